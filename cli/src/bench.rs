@@ -1,0 +1,178 @@
+//! `blaze bench`: throughput of settled frictional beds (particle-steps per second).
+//!
+//! The bed is a simple-cubic lattice of 8 mm spheres (the paper's deposition material:
+//! k = 5500 N/m, e = 0.4, mu = 0.4, dt = 1e-4 s) dropped by zero height onto the floor of
+//! a box: after the warm-up steps every sphere sits in contact with its lattice neighbours
+//! under gravity, with tangential history, as in a settled bed.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use blaze_dem::scene::{Fill, Integrator, Interaction, Material, ParticleType, Scene, Shape, Wall};
+use blaze_dem::sim::Simulation;
+use blaze_dem::{DeviceChoice, World, WorldOptions};
+use clap::Args;
+use serde::Serialize;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// auto, cpu or cuda.
+    #[arg(long, default_value = "auto")]
+    device: DeviceChoice,
+    /// Bed sizes (number of spheres), comma separated; 1e5 style accepted.
+    #[arg(long, value_delimiter = ',', default_value = "1e5,1e6,4e6")]
+    sizes: Vec<String>,
+    /// Steps per timed repeat.
+    #[arg(long, default_value_t = 100)]
+    steps: u64,
+    /// Timed repeats (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Untimed steps before timing (the bed settles into contact).
+    #[arg(long, default_value_t = 200)]
+    warmup: u64,
+    /// Write the results as JSON here.
+    #[arg(long, default_value = "bench.json")]
+    out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct BenchResult {
+    particles: usize,
+    device: String,
+    backend: String,
+    steps_per_repeat: u64,
+    repeats: Vec<f64>,
+    median_s: f64,
+    particle_steps_per_s: f64,
+    contacts_per_particle: f64,
+    neighbour_slots: u32,
+    bytes_per_particle: usize,
+    rebuilds_during_timing: u64,
+    stage_fraction: serde_json::Value,
+}
+
+fn parse_size(s: &str) -> anyhow::Result<usize> {
+    let v: f64 = s.trim().parse().with_context(|| format!("--sizes: not a number: {s:?}"))?;
+    if !(v >= 1.0 && v <= 2e8) {
+        anyhow::bail!("--sizes: each size must be in 1..=2e8, got {s}");
+    }
+    Ok(v.round() as usize)
+}
+
+/// The settled-bed scene of `n` spheres.
+pub fn bed_scene(n: usize) -> Scene {
+    let r = 0.004;
+    let d = 2.0 * r;
+    let side = (n as f64).cbrt().ceil().max(1.0) as usize;
+    let layers = n.div_ceil(side * side);
+    let width = side as f64 * d;
+    let height = layers as f64 * d;
+    let m = |a: &str, b: &str| Interaction {
+        materials: [a.into(), b.into()],
+        stiffness: Some(5500.0),
+        contact_time: None,
+        restitution: 0.4,
+        friction: 0.4,
+        tangential_stiffness_ratio: 2.0 / 7.0,
+        tangential_damping_ratio: 0.0,
+    };
+    Scene {
+        name: format!("settled_bed_{n}"),
+        description: Some("simple-cubic bed of 8 mm spheres resting under gravity".into()),
+        gravity: [0.0, 0.0, -9.81],
+        dt: 1e-4,
+        duration: 1.0,
+        output_interval: None,
+        integrator: Integrator::SymplecticEuler,
+        neighbor_skin: None,
+        materials: vec![
+            Material { name: "bead".into(), density: 1600.0 },
+            Material { name: "wall".into(), density: 7800.0 },
+        ],
+        particle_types: vec![ParticleType { name: "bead".into(), shape: Shape::Sphere, radius: r, material: "bead".into() }],
+        interactions: vec![m("bead", "bead"), m("bead", "wall")],
+        walls: vec![Wall::Box { min: [0.0; 3], max: [width, width, height * 1.5], material: "wall".into() }],
+        fill: vec![Fill::Lattice {
+            particle_type: "bead".into(),
+            count: n as u64,
+            min: [0.0; 3],
+            max: [width, width, height * 1.0001],
+            spacing: Some(d),
+            jitter: 0.0,
+            seed: 0,
+            velocity: [0.0; 3],
+        }],
+    }
+}
+
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    let mut results = Vec::new();
+    println!("{:>10} {:>12} {:>14} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "contacts", "B/part");
+    for s in &args.sizes {
+        let n = parse_size(s)?;
+        let world = World::from_scene(&bed_scene(n), &WorldOptions { allow_large_dt: true })?;
+        let backend = blaze_dem::open_backend(args.device)?;
+        let mut sim = Simulation::new(world, backend)?;
+        sim.stage_timing = false;
+        sim.run_steps(args.warmup)?;
+        let before = sim.rebuilds;
+        let mut times = Vec::new();
+        for _ in 0..args.repeats.max(1) {
+            times.push(sim.run_steps(args.steps)?.as_secs_f64());
+        }
+        let rebuilds = sim.rebuilds - before;
+        let mut sorted = times.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        // Stage split from a separate, synchronised run (it costs a sync per stage).
+        sim.stage_timing = true;
+        let t0 = sim.stage_times();
+        let start = Instant::now();
+        sim.run_steps(args.steps.min(50))?;
+        let total = start.elapsed().as_secs_f64();
+        let t1 = sim.stage_times();
+        let frac = |a: f64, b: f64| (b - a) / total;
+        let stage_fraction = serde_json::json!({
+            "integrate": frac(t0.integrate, t1.integrate),
+            "status": frac(t0.status, t1.status),
+            "broad_phase": frac(t0.broad_phase, t1.broad_phase),
+            "force": frac(t0.force, t1.force),
+        });
+        let state = sim.state()?;
+        let contacts = state.force.len();
+        let touching = contact_count(&state);
+        let r = BenchResult {
+            particles: n,
+            device: sim.device_name(),
+            backend: sim.backend_kind().into(),
+            steps_per_repeat: args.steps,
+            repeats: times,
+            median_s: median,
+            particle_steps_per_s: n as f64 * args.steps as f64 / median,
+            contacts_per_particle: touching as f64 / contacts.max(1) as f64,
+            neighbour_slots: sim.params().slots,
+            bytes_per_particle: blaze_dem::sim::bytes_per_particle(sim.params()),
+            rebuilds_during_timing: rebuilds,
+            stage_fraction,
+        };
+        println!(
+            "{:>10} {:>12.4e} {:>14.4e} {:>10.2} {:>8}  {} [{}]",
+            r.particles, r.median_s, r.particle_steps_per_s, r.contacts_per_particle, r.bytes_per_particle, r.device, r.backend
+        );
+        results.push(r);
+    }
+    let text = serde_json::to_string_pretty(&results)?;
+    std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// Number of (particle, contact) incidences: lattice neighbours closer than 2r, counted
+/// from the grid of the simple-cubic bed (each sphere's 6 lattice neighbours).
+fn contact_count(s: &blaze_dem::world::HostState) -> usize {
+    // The force stage stores the largest overlap ratio per particle in force.w: a particle
+    // with any contact has a positive value. Count particles in contact.
+    s.force.iter().filter(|f| f[3] > 0.0).count()
+}

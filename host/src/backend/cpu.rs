@@ -1,0 +1,359 @@
+//! The CPU backend: every stage is a rayon loop over the shared kernel functions.
+
+use blaze_kernels::arrays::{Contacts, Particles};
+use blaze_kernels::broad_phase::{self as bp, chunks, RADIX, RADIX_BITS, SORT_CHUNK};
+use blaze_kernels::math::f32_to_ordered;
+use blaze_kernels::params::{Geometry, StepParams};
+use blaze_kernels::{force, integrate, status};
+use rayon::prelude::*;
+
+use super::{Stages, Status};
+use crate::error::Error;
+use crate::world::{HostState, World};
+
+/// A raw pointer that may cross threads: every index is written by one thread only.
+#[derive(Clone, Copy)]
+struct P<T>(*mut T);
+unsafe impl<T> Send for P<T> {}
+unsafe impl<T> Sync for P<T> {}
+impl<T> P<T> {
+    // A method, so closures capture the Send wrapper rather than the bare pointer field.
+    fn get(self) -> *mut T {
+        self.0
+    }
+}
+
+/// Runs `f(i)` for `i in 0..n` on the rayon pool.
+fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
+    (0..n).into_par_iter().with_min_len(64).for_each(f);
+}
+
+/// Per-particle arrays that the broad phase reorders (double-buffered).
+#[derive(Default)]
+struct StateSet {
+    pos: Vec<[f32; 4]>,
+    vel: Vec<[f32; 4]>,
+    omega: Vec<[f32; 4]>,
+    x_ref: Vec<[f32; 4]>,
+    id: Vec<u32>,
+    wall_xi: Vec<[f32; 4]>,
+}
+
+#[derive(Default)]
+struct ContactSet {
+    count: Vec<u32>,
+    nbr: Vec<u32>,
+    hist_id: Vec<u32>,
+    hist_xi: Vec<[f32; 4]>,
+}
+
+impl ContactSet {
+    fn new(n: usize, slots: usize) -> Self {
+        ContactSet {
+            count: vec![0; n],
+            nbr: vec![0; n * slots],
+            hist_id: vec![u32::MAX; n * slots],
+            hist_xi: vec![[0.0; 4]; n * slots],
+        }
+    }
+    fn view(&mut self) -> Contacts {
+        Contacts {
+            count: self.count.as_mut_ptr(),
+            nbr: self.nbr.as_mut_ptr(),
+            hist_id: self.hist_id.as_mut_ptr(),
+            hist_xi: self.hist_xi.as_mut_ptr(),
+        }
+    }
+    /// Slot-major layout does not depend on the capacity: growing keeps every entry.
+    fn grow(&mut self, n: usize, slots: usize) {
+        self.nbr.resize(n * slots, 0);
+        self.hist_id.resize(n * slots, u32::MAX);
+        self.hist_xi.resize(n * slots, [0.0; 4]);
+    }
+}
+
+/// The CPU backend.
+pub struct CpuBackend {
+    geometry: Box<Geometry>,
+    sets: [StateSet; 2],
+    cur: usize,
+    force: Vec<[f32; 4]>,
+    torque: Vec<[f32; 4]>,
+    contacts: ContactSet,
+    prev: ContactSet,
+    keys: [Vec<u32>; 2],
+    vals: [Vec<u32>; 2],
+    counts: Vec<u32>,
+    levels: Vec<Vec<u32>>,
+    cell_start: Vec<u32>,
+    cell_end: Vec<u32>,
+    status: Status,
+}
+
+impl Default for CpuBackend {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl CpuBackend {
+    /// A backend with no scene loaded.
+    pub fn new() -> Self {
+        CpuBackend {
+            geometry: Box::new(Geometry::EMPTY),
+            sets: Default::default(),
+            cur: 0,
+            force: Vec::new(),
+            torque: Vec::new(),
+            contacts: Default::default(),
+            prev: Default::default(),
+            keys: Default::default(),
+            vals: Default::default(),
+            counts: Vec::new(),
+            levels: Vec::new(),
+            cell_start: Vec::new(),
+            cell_end: Vec::new(),
+            status: status::INIT,
+        }
+    }
+
+    fn particles(&mut self, set: usize) -> Particles {
+        let s = &mut self.sets[set];
+        Particles {
+            pos: s.pos.as_mut_ptr(),
+            vel: s.vel.as_mut_ptr(),
+            omega: s.omega.as_mut_ptr(),
+            force: self.force.as_mut_ptr(),
+            torque: self.torque.as_mut_ptr(),
+            x_ref: s.x_ref.as_mut_ptr(),
+            id: s.id.as_mut_ptr(),
+            wall_xi: s.wall_xi.as_mut_ptr(),
+            contacts: self.contacts.view(),
+        }
+    }
+
+    /// Exclusive scan of `data[..m]` in place, level by level (the GPU runs the same passes).
+    fn scan(levels: &mut [Vec<u32>], data: &mut [u32]) {
+        let m = data.len();
+        let d = P(data.as_mut_ptr());
+        if m <= SORT_CHUNK {
+            unsafe { bp::scan_chunk_apply(0, d.get(), m, 0) };
+            return;
+        }
+        let (sums, rest) = levels.split_first_mut().expect("scan levels sized for the data");
+        let nc = chunks(m);
+        let s = P(sums.as_mut_ptr());
+        par(nc, |c| unsafe { bp::scan_chunk_sum(c, d.get(), m, s.get()) });
+        Self::scan(rest, &mut sums[..nc]);
+        let s = P(sums.as_mut_ptr());
+        par(nc, |c| unsafe { bp::scan_chunk_apply(c, d.get(), m, *s.get().add(c)) });
+    }
+
+    fn build(&mut self, p: &StepParams) {
+        let a = self.particles(self.cur);
+        let prev = self.prev.view();
+        let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
+        let max = (0..p.n as usize)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| unsafe { bp::build_neighbors(i, &a, &prev, p, s.get(), e.get()) })
+            .max()
+            .unwrap_or(0);
+        self.status[status::MAX_NEIGHBOURS] = self.status[status::MAX_NEIGHBOURS].max(max);
+    }
+}
+
+/// Number of scan levels (and their sizes) for `m` elements.
+pub(crate) fn scan_level_sizes(mut m: usize) -> Vec<usize> {
+    let mut sizes = Vec::new();
+    while m > SORT_CHUNK {
+        m = chunks(m);
+        sizes.push(m);
+    }
+    sizes
+}
+
+/// Radix passes needed for keys below `n_cells`.
+pub(crate) fn radix_passes(n_cells: u32) -> u32 {
+    let bits = 32 - n_cells.saturating_sub(1).leading_zeros();
+    bits.div_ceil(RADIX_BITS).max(1)
+}
+
+impl Stages for CpuBackend {
+    fn kind(&self) -> &'static str {
+        "cpu"
+    }
+
+    fn device_name(&self) -> String {
+        format!("CPU ({} threads)", rayon::current_num_threads())
+    }
+
+    fn upload(&mut self, w: &World) -> Result<(), Error> {
+        let n = w.state.len();
+        let planes = w.params.n_planes as usize;
+        *self.geometry = w.geometry;
+        for set in &mut self.sets {
+            *set = StateSet {
+                pos: w.state.pos.clone(),
+                vel: w.state.vel.clone(),
+                omega: w.state.omega.clone(),
+                x_ref: w.state.pos.clone(),
+                id: w.state.id.clone(),
+                wall_xi: vec![[0.0; 4]; n * planes],
+            };
+        }
+        self.cur = 0;
+        self.force = vec![[0.0; 4]; n];
+        self.torque = vec![[0.0; 4]; n];
+        let slots = w.params.slots as usize;
+        self.contacts = ContactSet::new(n, slots);
+        self.prev = ContactSet::new(n, slots);
+        self.keys = [vec![0; n], vec![0; n]];
+        self.vals = [vec![0; n], vec![0; n]];
+        self.counts = vec![0; RADIX * chunks(n)];
+        self.levels = scan_level_sizes(self.counts.len()).into_iter().map(|m| vec![0; m]).collect();
+        self.status = status::INIT;
+        Ok(())
+    }
+
+    fn reset_status(&mut self, entries: &[usize]) -> Result<(), Error> {
+        for &e in entries {
+            self.status[e] = status::INIT[e];
+        }
+        Ok(())
+    }
+
+    fn read_status(&mut self) -> Result<Status, Error> {
+        Ok(self.status)
+    }
+
+    fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {
+        let a = self.particles(self.cur);
+        let g = &*self.geometry;
+        let (disp, bad) = (0..p.n as usize)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| {
+                let r = unsafe { integrate::integrate_pre(i, &a, p, g) };
+                (r.disp2.to_bits(), if r.finite { u32::MAX } else { i as u32 })
+            })
+            .reduce(|| (0, u32::MAX), |x, y| (x.0.max(y.0), x.1.min(y.1)));
+        let st = &mut self.status;
+        st[status::MAX_DISP2] = st[status::MAX_DISP2].max(disp);
+        st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
+        Ok(())
+    }
+
+    fn bbox(&mut self, p: &StepParams) -> Result<(), Error> {
+        let pos = &self.sets[self.cur].pos[..p.n as usize];
+        let (lo, hi) = pos
+            .par_iter()
+            .map(|x| {
+                let o = [f32_to_ordered(x[0]), f32_to_ordered(x[1]), f32_to_ordered(x[2])];
+                (o, o)
+            })
+            .reduce(
+                || ([u32::MAX; 3], [0; 3]),
+                |a, b| {
+                    (
+                        [a.0[0].min(b.0[0]), a.0[1].min(b.0[1]), a.0[2].min(b.0[2])],
+                        [a.1[0].max(b.1[0]), a.1[1].max(b.1[1]), a.1[2].max(b.1[2])],
+                    )
+                },
+            );
+        for d in 0..3 {
+            let st = &mut self.status;
+            st[status::BBOX_MIN + d] = st[status::BBOX_MIN + d].min(lo[d]);
+            st[status::BBOX_MAX + d] = st[status::BBOX_MAX + d].max(hi[d]);
+        }
+        Ok(())
+    }
+
+    fn sort_and_list(&mut self, p: &StepParams) -> Result<(), Error> {
+        let n = p.n as usize;
+        // Cell keys, then the stable LSD radix sort (histogram, scan, scatter per digit).
+        let a = self.particles(self.cur);
+        let (k0, v0) = (P(self.keys[0].as_mut_ptr()), P(self.vals[0].as_mut_ptr()));
+        par(n, |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) });
+        let mut src = 0;
+        for pass in 0..radix_passes(p.n_cells) {
+            let shift = pass * RADIX_BITS;
+            let (ki, vi) = (P(self.keys[src].as_mut_ptr()), P(self.vals[src].as_mut_ptr()));
+            let (ko, vo) = (P(self.keys[1 - src].as_mut_ptr()), P(self.vals[1 - src].as_mut_ptr()));
+            let c = P(self.counts.as_mut_ptr());
+            par(chunks(n), |ch| unsafe { bp::radix_histogram(ch, ki.get(), n, shift, c.get()) });
+            Self::scan(&mut self.levels, &mut self.counts);
+            let c = P(self.counts.as_mut_ptr());
+            par(chunks(n), |ch| unsafe { bp::radix_scatter(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
+            src = 1 - src;
+        }
+        // Reorder into sorted order; the old history rows go to `prev`.
+        let dst_set = 1 - self.cur;
+        let src_p = self.particles(self.cur);
+        let mut dst_p = self.particles(dst_set);
+        dst_p.contacts = self.prev.view();
+        let perm = P(self.vals[src].as_mut_ptr());
+        par(n, |k| unsafe { bp::reorder_particle(k, perm.get(), &src_p, &dst_p, p) });
+        self.cur = dst_set;
+        // Cell ranges over the sorted keys.
+        let cells = p.n_cells as usize;
+        if self.cell_start.len() < cells {
+            let cap = cells.next_power_of_two();
+            self.cell_start.resize(cap, 0);
+            self.cell_end.resize(cap, 0);
+        }
+        self.cell_start[..cells].fill(0);
+        self.cell_end[..cells].fill(0);
+        let keys = P(self.keys[src].as_mut_ptr());
+        let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
+        par(n, |k| unsafe { bp::cell_range(k, keys.get(), n, s.get(), e.get()) });
+        self.build(p);
+        Ok(())
+    }
+
+    fn list_again(&mut self, p: &StepParams) -> Result<(), Error> {
+        self.build(p);
+        Ok(())
+    }
+
+    fn grow_slots(&mut self, _old: u32, new: u32) -> Result<(), Error> {
+        let n = self.force.len();
+        self.contacts.grow(n, new as usize);
+        self.prev.grow(n, new as usize);
+        Ok(())
+    }
+
+    fn force(&mut self, p: &StepParams) -> Result<(), Error> {
+        let a = self.particles(self.cur);
+        let g = &*self.geometry;
+        let max = (0..p.n as usize)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| unsafe { force::force_particle(i, &a, p, g) }.max_overlap_ratio.to_bits())
+            .max()
+            .unwrap_or(0);
+        self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);
+        Ok(())
+    }
+
+    fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error> {
+        if p.integrator != blaze_kernels::params::Integrator::VelocityVerlet as u32 {
+            return Ok(());
+        }
+        let a = self.particles(self.cur);
+        let g = &*self.geometry;
+        par(p.n as usize, |i| unsafe { integrate::integrate_post(i, &a, p, g) });
+        Ok(())
+    }
+
+    fn download(&mut self) -> Result<HostState, Error> {
+        let s = &self.sets[self.cur];
+        Ok(HostState {
+            pos: s.pos.clone(),
+            vel: s.vel.clone(),
+            omega: s.omega.clone(),
+            id: s.id.clone(),
+            force: self.force.clone(),
+        })
+    }
+}

@@ -1,0 +1,455 @@
+//! The CUDA backend: the same stages as the CPU backend, launched as the PTX entry points
+//! of `blaze_kernels::gpu` through cudarc (the driver is loaded at run time, so the same
+//! binary runs where there is no GPU).
+//!
+//! All buffers are allocated in [`Stages::upload`] and grown geometrically; a step makes
+//! no allocation. The only synchronisation per step is the status read after the first
+//! integration half (it decides whether the neighbour lists must be rebuilt).
+
+use std::sync::Arc;
+
+use blaze_kernels::arrays::{Contacts, Particles};
+use blaze_kernels::broad_phase::{chunks, RADIX, RADIX_BITS, SORT_CHUNK};
+use blaze_kernels::params::{Geometry, Integrator, StepParams};
+use blaze_kernels::status;
+use cudarc::driver::{
+    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig,
+    PushKernelArg, ValidAsZeroBits,
+};
+use cudarc::nvrtc::Ptx;
+
+use super::cpu::{radix_passes, scan_level_sizes};
+use super::{Stages, Status};
+use crate::error::Error;
+use crate::world::{HostState, World};
+
+/// Passes a `#[repr(C)]` kernel struct by value.
+#[repr(transparent)]
+struct Arg<T>(T);
+unsafe impl<T: Copy> DeviceRepr for Arg<T> {}
+
+const BLOCK: u32 = 256;
+
+fn cfg(n: usize) -> LaunchConfig {
+    LaunchConfig { grid_dim: ((n as u32).div_ceil(BLOCK).max(1), 1, 1), block_dim: (BLOCK, 1, 1), shared_mem_bytes: 0 }
+}
+
+fn err(stage: &'static str) -> impl Fn(cudarc::driver::DriverError) -> Error {
+    move |e| Error::Cuda { stage, message: e.to_string() }
+}
+
+struct Kernels {
+    integrate_pre: CudaFunction,
+    integrate_post: CudaFunction,
+    force: CudaFunction,
+    bbox: CudaFunction,
+    cell_key: CudaFunction,
+    radix_histogram: CudaFunction,
+    radix_scatter: CudaFunction,
+    scan_chunk_sum: CudaFunction,
+    scan_chunk_apply: CudaFunction,
+    reorder: CudaFunction,
+    cell_range: CudaFunction,
+    build_neighbors: CudaFunction,
+}
+
+struct StateSet {
+    pos: CudaSlice<[f32; 4]>,
+    vel: CudaSlice<[f32; 4]>,
+    omega: CudaSlice<[f32; 4]>,
+    x_ref: CudaSlice<[f32; 4]>,
+    id: CudaSlice<u32>,
+    wall_xi: CudaSlice<[f32; 4]>,
+}
+
+struct ContactSet {
+    count: CudaSlice<u32>,
+    nbr: CudaSlice<u32>,
+    hist_id: CudaSlice<u32>,
+    hist_xi: CudaSlice<[f32; 4]>,
+}
+
+struct Buffers {
+    sets: [StateSet; 2],
+    force: CudaSlice<[f32; 4]>,
+    torque: CudaSlice<[f32; 4]>,
+    contacts: ContactSet,
+    prev: ContactSet,
+    keys: [CudaSlice<u32>; 2],
+    vals: [CudaSlice<u32>; 2],
+    counts: CudaSlice<u32>,
+    levels: Vec<CudaSlice<u32>>,
+    cell_start: CudaSlice<u32>,
+    cell_end: CudaSlice<u32>,
+    status: CudaSlice<u32>,
+}
+
+/// The CUDA backend.
+pub struct CudaBackend {
+    ctx: Arc<CudaContext>,
+    stream: Arc<CudaStream>,
+    module: Arc<CudaModule>,
+    k: Kernels,
+    name: String,
+    buf: Option<Buffers>,
+    cur: usize,
+    n: usize,
+}
+
+impl CudaBackend {
+    /// Loads the driver, opens GPU 0 and loads the kernels.
+    pub fn new(ptx: &str) -> Result<Self, Error> {
+        // CudaContext::new panics when libcuda is missing: ask first.
+        if !unsafe { cudarc::driver::sys::is_culib_present() } {
+            return Err(Error::NoGpu("no CUDA driver (libcuda.so) found".into()));
+        }
+        let ctx = CudaContext::new(0).map_err(|e| Error::NoGpu(format!("no usable GPU: {e}")))?;
+        // One stream, raw pointers in kernel structs: cudarc's per-buffer events would only
+        // add overhead.
+        unsafe { ctx.disable_event_tracking() };
+        let stream = ctx.default_stream();
+        let module = ctx.load_module(Ptx::from_src(ptx)).map_err(err("loading the PTX module"))?;
+        let f = |name: &str| module.load_function(name).map_err(err("loading a kernel"));
+        let k = Kernels {
+            integrate_pre: f("integrate_pre")?,
+            integrate_post: f("integrate_post")?,
+            force: f("force")?,
+            bbox: f("bbox")?,
+            cell_key: f("cell_key")?,
+            radix_histogram: f("radix_histogram")?,
+            radix_scatter: f("radix_scatter")?,
+            scan_chunk_sum: f("scan_chunk_sum")?,
+            scan_chunk_apply: f("scan_chunk_apply")?,
+            reorder: f("reorder")?,
+            cell_range: f("cell_range")?,
+            build_neighbors: f("build_neighbors")?,
+        };
+        let name = ctx.name().unwrap_or_else(|_| "CUDA GPU".into());
+        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0 })
+    }
+
+    fn buf(&mut self) -> &mut Buffers {
+        self.buf.as_mut().expect("upload() runs before any stage")
+    }
+
+    fn ptr<T>(&self, s: &CudaSlice<T>) -> u64 {
+        s.device_ptr(&self.stream).0
+    }
+
+    fn contacts_view(&self, c: &ContactSet) -> Contacts {
+        Contacts {
+            count: self.ptr(&c.count) as *mut u32,
+            nbr: self.ptr(&c.nbr) as *mut u32,
+            hist_id: self.ptr(&c.hist_id) as *mut u32,
+            hist_xi: self.ptr(&c.hist_xi) as *mut [f32; 4],
+        }
+    }
+
+    fn particles(&self, set: usize) -> Particles {
+        let b = self.buf.as_ref().expect("uploaded");
+        let s = &b.sets[set];
+        Particles {
+            pos: self.ptr(&s.pos) as *mut _,
+            vel: self.ptr(&s.vel) as *mut _,
+            omega: self.ptr(&s.omega) as *mut _,
+            force: self.ptr(&b.force) as *mut _,
+            torque: self.ptr(&b.torque) as *mut _,
+            x_ref: self.ptr(&s.x_ref) as *mut _,
+            id: self.ptr(&s.id) as *mut _,
+            wall_xi: self.ptr(&s.wall_xi) as *mut _,
+            contacts: self.contacts_view(&b.contacts),
+        }
+    }
+
+    fn alloc<T: DeviceRepr + ValidAsZeroBits>(&self, n: usize) -> Result<CudaSlice<T>, Error> {
+        self.stream.alloc_zeros::<T>(n.max(1)).map_err(err("allocating device memory"))
+    }
+
+    fn upload_vec<T: DeviceRepr + ValidAsZeroBits>(&self, v: &[T]) -> Result<CudaSlice<T>, Error> {
+        let mut d = self.alloc::<T>(v.len())?;
+        if !v.is_empty() {
+            self.stream.memcpy_htod(v, &mut d).map_err(err("uploading particles"))?;
+        }
+        Ok(d)
+    }
+
+    fn status_ptr(&self) -> u64 {
+        self.ptr(&self.buf.as_ref().expect("uploaded").status)
+    }
+
+    fn contact_set(&self, n: usize, slots: usize) -> Result<ContactSet, Error> {
+        Ok(ContactSet {
+            count: self.alloc(n)?,
+            nbr: self.alloc(n * slots)?,
+            hist_id: self.upload_vec(&vec![u32::MAX; n * slots])?,
+            hist_xi: self.alloc(n * slots)?,
+        })
+    }
+
+    /// Exclusive scan of the first `m` entries of `data` (levels as on the CPU).
+    fn scan(&self, data: u64, m: usize, level: usize) -> Result<(), Error> {
+        let null = 0u64;
+        let m32 = m as u32;
+        if m <= SORT_CHUNK {
+            let mut l = self.stream.launch_builder(&self.k.scan_chunk_apply);
+            l.arg(&data).arg(&m32).arg(&null);
+            unsafe { l.launch(cfg(1)) }.map_err(err("broad phase: scan"))?;
+            return Ok(());
+        }
+        let sums = self.ptr(&self.buf.as_ref().expect("uploaded").levels[level]);
+        let nc = chunks(m);
+        let mut l = self.stream.launch_builder(&self.k.scan_chunk_sum);
+        l.arg(&data).arg(&m32).arg(&sums);
+        unsafe { l.launch(cfg(nc)) }.map_err(err("broad phase: scan"))?;
+        self.scan(sums, nc, level + 1)?;
+        let mut l = self.stream.launch_builder(&self.k.scan_chunk_apply);
+        l.arg(&data).arg(&m32).arg(&sums);
+        unsafe { l.launch(cfg(nc)) }.map_err(err("broad phase: scan"))?;
+        Ok(())
+    }
+
+    fn build(&mut self, p: &StepParams) -> Result<(), Error> {
+        let a = Arg(self.particles(self.cur));
+        let b = self.buf.as_ref().expect("uploaded");
+        let prev = Arg(self.contacts_view(&b.prev));
+        let (s, e, st) = (self.ptr(&b.cell_start), self.ptr(&b.cell_end), self.ptr(&b.status));
+        let pp = Arg(*p);
+        let mut l = self.stream.launch_builder(&self.k.build_neighbors);
+        l.arg(&a).arg(&prev).arg(&pp).arg(&s).arg(&e).arg(&st);
+        unsafe { l.launch(cfg(self.n)) }.map_err(err("broad phase: neighbour lists"))?;
+        Ok(())
+    }
+}
+
+impl Stages for CudaBackend {
+    fn kind(&self) -> &'static str {
+        "cuda"
+    }
+
+    fn device_name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn upload(&mut self, w: &World) -> Result<(), Error> {
+        let n = w.state.len();
+        self.n = n;
+        // The constant-memory tables.
+        let bytes: &[u8] = unsafe {
+            std::slice::from_raw_parts((&w.geometry as *const Geometry).cast::<u8>(), size_of::<Geometry>())
+        };
+        {
+            let mut sym = self.module.get_global("GEOM", &self.stream).map_err(err("finding GEOM"))?;
+            if sym.len() != bytes.len() {
+                return Err(Error::Cuda {
+                    stage: "uploading geometry",
+                    message: format!("GEOM is {} bytes on the device, {} on the host", sym.len(), bytes.len()),
+                });
+            }
+            self.stream.memcpy_htod(bytes, &mut sym).map_err(err("uploading geometry"))?;
+        }
+        let planes = w.params.n_planes as usize;
+        let set = |this: &Self| -> Result<StateSet, Error> {
+            Ok(StateSet {
+                pos: this.upload_vec(&w.state.pos)?,
+                vel: this.upload_vec(&w.state.vel)?,
+                omega: this.upload_vec(&w.state.omega)?,
+                x_ref: this.upload_vec(&w.state.pos)?,
+                id: this.upload_vec(&w.state.id)?,
+                wall_xi: this.alloc(n * planes)?,
+            })
+        };
+        let slots = w.params.slots as usize;
+        let counts_len = RADIX * chunks(n);
+        let buf = Buffers {
+            sets: [set(self)?, set(self)?],
+            force: self.alloc(n)?,
+            torque: self.alloc(n)?,
+            contacts: self.contact_set(n, slots)?,
+            prev: self.contact_set(n, slots)?,
+            keys: [self.alloc(n)?, self.alloc(n)?],
+            vals: [self.alloc(n)?, self.alloc(n)?],
+            counts: self.alloc(counts_len)?,
+            levels: scan_level_sizes(counts_len).into_iter().map(|m| self.alloc(m)).collect::<Result<_, _>>()?,
+            cell_start: self.alloc(1024)?,
+            cell_end: self.alloc(1024)?,
+            status: self.upload_vec(&status::INIT)?,
+        };
+        self.buf = Some(buf);
+        self.cur = 0;
+        Ok(())
+    }
+
+    fn reset_status(&mut self, entries: &[usize]) -> Result<(), Error> {
+        // Entries are contiguous ranges in practice; write the whole small array's
+        // affected span from the initial values.
+        let lo = *entries.iter().min().unwrap_or(&0);
+        let hi = *entries.iter().max().unwrap_or(&0) + 1;
+        let stream = self.stream.clone();
+        let b = self.buf();
+        let mut view = b.status.slice_mut(lo..hi);
+        stream.memcpy_htod(&status::INIT[lo..hi], &mut view).map_err(err("resetting status"))?;
+        Ok(())
+    }
+
+    fn read_status(&mut self) -> Result<Status, Error> {
+        let mut out = [0u32; status::LEN];
+        let stream = self.stream.clone();
+        let b = self.buf();
+        stream.memcpy_dtoh(&b.status, &mut out).map_err(err("reading status"))?;
+        stream.synchronize().map_err(err("step (a kernel failed)"))?;
+        Ok(out)
+    }
+
+    fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {
+        let (a, pp, st) = (Arg(self.particles(self.cur)), Arg(*p), self.status_ptr());
+        let mut l = self.stream.launch_builder(&self.k.integrate_pre);
+        l.arg(&a).arg(&pp).arg(&st);
+        unsafe { l.launch(cfg(self.n)) }.map_err(err("integrate"))?;
+        Ok(())
+    }
+
+    fn bbox(&mut self, p: &StepParams) -> Result<(), Error> {
+        let (a, st) = (Arg(self.particles(self.cur)), self.status_ptr());
+        let mut l = self.stream.launch_builder(&self.k.bbox);
+        l.arg(&a).arg(&p.n).arg(&st);
+        unsafe { l.launch(cfg(self.n)) }.map_err(err("broad phase: bounding box"))?;
+        Ok(())
+    }
+
+    fn sort_and_list(&mut self, p: &StepParams) -> Result<(), Error> {
+        let n = self.n;
+        let n32 = n as u32;
+        let pp = Arg(*p);
+        {
+            let b = self.buf.as_ref().expect("uploaded");
+            let a = Arg(self.particles(self.cur));
+            let (k0, v0) = (self.ptr(&b.keys[0]), self.ptr(&b.vals[0]));
+            let mut l = self.stream.launch_builder(&self.k.cell_key);
+            l.arg(&a).arg(&pp).arg(&k0).arg(&v0);
+            unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: cell keys"))?;
+        }
+        let mut src = 0;
+        for pass in 0..radix_passes(p.n_cells) {
+            let shift = pass * RADIX_BITS;
+            let b = self.buf.as_ref().expect("uploaded");
+            let (ki, vi) = (self.ptr(&b.keys[src]), self.ptr(&b.vals[src]));
+            let (ko, vo) = (self.ptr(&b.keys[1 - src]), self.ptr(&b.vals[1 - src]));
+            let counts = self.ptr(&b.counts);
+            let mut l = self.stream.launch_builder(&self.k.radix_histogram);
+            l.arg(&ki).arg(&n32).arg(&shift).arg(&counts);
+            unsafe { l.launch(cfg(chunks(n))) }.map_err(err("broad phase: radix histogram"))?;
+            self.scan(counts, RADIX * chunks(n), 0)?;
+            let mut l = self.stream.launch_builder(&self.k.radix_scatter);
+            l.arg(&ki).arg(&vi).arg(&ko).arg(&vo).arg(&n32).arg(&shift).arg(&counts);
+            unsafe { l.launch(cfg(chunks(n))) }.map_err(err("broad phase: radix scatter"))?;
+            src = 1 - src;
+        }
+        // Reorder; the old history rows go to `prev`.
+        let dst_set = 1 - self.cur;
+        {
+            let b = self.buf.as_ref().expect("uploaded");
+            let perm = self.ptr(&b.vals[src]);
+            let s = Arg(self.particles(self.cur));
+            let mut d = self.particles(dst_set);
+            d.contacts = self.contacts_view(&b.prev);
+            let d = Arg(d);
+            let mut l = self.stream.launch_builder(&self.k.reorder);
+            l.arg(&perm).arg(&s).arg(&d).arg(&pp);
+            unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: reorder"))?;
+        }
+        self.cur = dst_set;
+        // Cell ranges.
+        let cells = p.n_cells as usize;
+        if self.buf.as_ref().expect("uploaded").cell_start.len() < cells {
+            let cap = cells.next_power_of_two();
+            let (s, e) = (self.alloc::<u32>(cap)?, self.alloc::<u32>(cap)?);
+            let b = self.buf();
+            b.cell_start = s;
+            b.cell_end = e;
+        }
+        {
+            let stream = self.stream.clone();
+            let b = self.buf();
+            stream.memset_zeros(&mut b.cell_start.slice_mut(0..cells)).map_err(err("broad phase: clear cells"))?;
+            stream.memset_zeros(&mut b.cell_end.slice_mut(0..cells)).map_err(err("broad phase: clear cells"))?;
+        }
+        {
+            let b = self.buf.as_ref().expect("uploaded");
+            let (keys, s, e) = (self.ptr(&b.keys[src]), self.ptr(&b.cell_start), self.ptr(&b.cell_end));
+            let mut l = self.stream.launch_builder(&self.k.cell_range);
+            l.arg(&keys).arg(&n32).arg(&s).arg(&e);
+            unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: cell ranges"))?;
+        }
+        self.build(p)
+    }
+
+    fn list_again(&mut self, p: &StepParams) -> Result<(), Error> {
+        self.build(p)
+    }
+
+    fn grow_slots(&mut self, old: u32, new: u32) -> Result<(), Error> {
+        let n = self.n;
+        let grow = |this: &Self, c: &ContactSet| -> Result<ContactSet, Error> {
+            let g = this.contact_set(n, new as usize)?;
+            let old_len = n * old as usize;
+            let copy = |src: u64, dst: u64, bytes: usize| -> Result<(), Error> {
+                if bytes > 0 {
+                    unsafe {
+                        cudarc::driver::result::memcpy_dtod_async(dst, src, bytes, this.stream.cu_stream())
+                    }
+                    .map_err(err("growing neighbour lists"))?;
+                }
+                Ok(())
+            };
+            copy(this.ptr(&c.count), this.ptr(&g.count), n * 4)?;
+            copy(this.ptr(&c.nbr), this.ptr(&g.nbr), old_len * 4)?;
+            copy(this.ptr(&c.hist_id), this.ptr(&g.hist_id), old_len * 4)?;
+            copy(this.ptr(&c.hist_xi), this.ptr(&g.hist_xi), old_len * 16)?;
+            Ok(g)
+        };
+        let b = self.buf.as_ref().expect("uploaded");
+        let (c, p) = (grow(self, &b.contacts)?, grow(self, &b.prev)?);
+        self.stream.synchronize().map_err(err("growing neighbour lists"))?;
+        let b = self.buf();
+        b.contacts = c;
+        b.prev = p;
+        Ok(())
+    }
+
+    fn force(&mut self, p: &StepParams) -> Result<(), Error> {
+        let (a, pp, st) = (Arg(self.particles(self.cur)), Arg(*p), self.status_ptr());
+        let mut l = self.stream.launch_builder(&self.k.force);
+        l.arg(&a).arg(&pp).arg(&st);
+        unsafe { l.launch(cfg(self.n)) }.map_err(err("force"))?;
+        Ok(())
+    }
+
+    fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error> {
+        if p.integrator != Integrator::VelocityVerlet as u32 {
+            return Ok(());
+        }
+        let (a, pp) = (Arg(self.particles(self.cur)), Arg(*p));
+        let mut l = self.stream.launch_builder(&self.k.integrate_post);
+        l.arg(&a).arg(&pp);
+        unsafe { l.launch(cfg(self.n)) }.map_err(err("integrate (second half)"))?;
+        Ok(())
+    }
+
+    fn download(&mut self) -> Result<HostState, Error> {
+        let stream = self.stream.clone();
+        let cur = self.cur;
+        let b = self.buf();
+        let s = &b.sets[cur];
+        let d = |e| err("downloading particles")(e);
+        let out = HostState {
+            pos: stream.clone_dtoh(&s.pos).map_err(d)?,
+            vel: stream.clone_dtoh(&s.vel).map_err(d)?,
+            omega: stream.clone_dtoh(&s.omega).map_err(d)?,
+            id: stream.clone_dtoh(&s.id).map_err(d)?,
+            force: stream.clone_dtoh(&b.force).map_err(d)?,
+        };
+        stream.synchronize().map_err(d)?;
+        let _ = &self.ctx;
+        Ok(out)
+    }
+}

@@ -1,0 +1,117 @@
+//! Backends: the same pipeline stages on the CPU (rayon) or a CUDA GPU (cudarc).
+//!
+//! Both run the functions of `blaze_kernels`; a backend only owns the buffers and maps an
+//! index range onto them. [`Stages`] is deliberately small: one method per pipeline stage.
+
+pub mod cpu;
+#[cfg(feature = "cuda")]
+pub mod cuda;
+
+use blaze_kernels::params::StepParams;
+use blaze_kernels::status;
+
+use crate::error::Error;
+use crate::world::{HostState, World};
+
+/// Which device to run on (`--device`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DeviceChoice {
+    /// The GPU when a driver and a card are present, else the CPU.
+    #[default]
+    Auto,
+    /// The CPU backend.
+    Cpu,
+    /// The CUDA backend; an error when no GPU can be used.
+    Cuda,
+}
+
+impl std::str::FromStr for DeviceChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "auto" => Ok(DeviceChoice::Auto),
+            "cpu" => Ok(DeviceChoice::Cpu),
+            "cuda" | "gpu" => Ok(DeviceChoice::Cuda),
+            other => Err(format!("--device: must be one of auto, cpu, cuda; got {other:?}")),
+        }
+    }
+}
+
+/// Status words read back after a stage (see `blaze_kernels::status`).
+pub type Status = [u32; status::LEN];
+
+/// The pipeline stages a backend provides.
+pub trait Stages {
+    /// `"cpu"` or `"cuda"`.
+    fn kind(&self) -> &'static str;
+    /// The device's name (card model, or the CPU and its thread count).
+    fn device_name(&self) -> String;
+    /// Allocates buffers for the world and uploads tables and particles.
+    fn upload(&mut self, world: &World) -> Result<(), Error>;
+    /// Resets the given status entries to their initial values.
+    fn reset_status(&mut self, entries: &[usize]) -> Result<(), Error>;
+    /// Waits for the device and returns the status words.
+    fn read_status(&mut self) -> Result<Status, Error>;
+    /// First half of the time step (integrate).
+    fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Broad phase, part 1: bounding box of the particle centres into the status.
+    fn bbox(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Broad phase, part 2: cell keys, radix sort, reorder, cell ranges, neighbour lists.
+    /// The largest neighbour count goes to the status.
+    fn sort_and_list(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Rebuilds only the neighbour lists (after [`Stages::grow_slots`]).
+    fn list_again(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Grows the neighbour-list capacity, keeping the previous lists' history.
+    fn grow_slots(&mut self, old: u32, new: u32) -> Result<(), Error>;
+    /// Contact forces (narrow phase and force models).
+    fn force(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Second half of the time step.
+    fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Copies the particle state back (in the current, sorted order).
+    fn download(&mut self) -> Result<HostState, Error>;
+}
+
+/// A backend chosen at run time.
+pub enum Backend {
+    /// rayon over the host cores.
+    Cpu(cpu::CpuBackend),
+    /// A CUDA GPU.
+    #[cfg(feature = "cuda")]
+    Cuda(Box<cuda::CudaBackend>),
+}
+
+impl Backend {
+    /// Opens the backend for `choice`; `ptx` is the kernels module (empty without CUDA).
+    pub fn open(choice: DeviceChoice, ptx: &str) -> Result<Backend, Error> {
+        match choice {
+            DeviceChoice::Cpu => Ok(Backend::Cpu(cpu::CpuBackend::new())),
+            DeviceChoice::Cuda => Self::open_cuda(ptx),
+            DeviceChoice::Auto => match Self::open_cuda(ptx) {
+                Ok(b) => Ok(b),
+                Err(_) => Ok(Backend::Cpu(cpu::CpuBackend::new())),
+            },
+        }
+    }
+
+    #[cfg(feature = "cuda")]
+    fn open_cuda(ptx: &str) -> Result<Backend, Error> {
+        if ptx.is_empty() {
+            return Err(Error::NoGpu("this build has no GPU kernels (built without the `cuda` feature)".into()));
+        }
+        Ok(Backend::Cuda(Box::new(cuda::CudaBackend::new(ptx)?)))
+    }
+
+    #[cfg(not(feature = "cuda"))]
+    fn open_cuda(_ptx: &str) -> Result<Backend, Error> {
+        Err(Error::NoGpu("this build has no CUDA backend (built without the `cuda` feature)".into()))
+    }
+
+    /// The backend as its stage interface.
+    pub fn stages(&mut self) -> &mut dyn Stages {
+        match self {
+            Backend::Cpu(b) => b,
+            #[cfg(feature = "cuda")]
+            Backend::Cuda(b) => b.as_mut(),
+        }
+    }
+}

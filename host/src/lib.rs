@@ -1,0 +1,21 @@
+//! Host side of Blaze-DEM: the scene model, world setup, the CPU and CUDA backends, the
+//! step pipeline and output.
+//!
+//! Pipeline of one step (see [`sim::Simulation::step`]), the same on both backends:
+//! `integrate` (first half) -> `broad_phase` (when a particle has moved more than half the
+//! Verlet skin) -> `force` (narrow phase + contact models, gathered per particle) ->
+//! `integrate` (second half). The physics itself is in `blaze_kernels`.
+#![warn(missing_docs)]
+
+pub mod backend;
+pub mod error;
+pub mod io;
+pub mod run;
+pub mod scene;
+pub mod sim;
+pub mod world;
+
+pub use backend::{Backend, DeviceChoice};
+pub use error::Error;
+pub use sim::Simulation;
+pub use world::{World, WorldOptions};

@@ -1,0 +1,200 @@
+//! `blaze run`: a scene from file to results on disk (snapshots, time series, summary).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::backend::{Backend, DeviceChoice};
+use crate::error::Error;
+use crate::io::{self, Progress, Snapshot, SnapshotSeries, TimeSeries};
+use crate::scene::Scene;
+use crate::sim::{Simulation, StageTimes};
+use crate::world::{HostState, World, WorldOptions};
+
+/// Options of one run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Run this many steps instead of the scene's duration.
+    pub steps: Option<u64>,
+    /// Device choice.
+    pub device: DeviceChoice,
+    /// Accept dt above t_c/10.
+    pub allow_large_dt: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+    /// Overwrite an existing output directory.
+    pub force: bool,
+    /// Write snapshots (VTK) at the scene's output interval.
+    pub snapshots: bool,
+}
+
+/// What a run reports in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Scene name.
+    pub scene: String,
+    /// Number of particles.
+    pub particles: usize,
+    /// Steps run.
+    pub steps: u64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Simulated time (s).
+    pub simulated_time_s: f64,
+    /// Wall time of the stepping loop, output included (s).
+    pub wall_time_s: f64,
+    /// particles * steps / wall time of the stepping loop without output.
+    pub particle_steps_per_s: f64,
+    /// Card name or CPU.
+    pub device: String,
+    /// `cpu` or `cuda`.
+    pub backend: String,
+    /// Final translational kinetic energy (J).
+    pub kinetic_energy_j: f64,
+    /// Final rotational kinetic energy (J).
+    pub rotational_energy_j: f64,
+    /// Largest overlap / smaller radius over the run.
+    pub max_overlap_ratio: f32,
+    /// Neighbour-list rebuilds.
+    pub rebuilds: u64,
+    /// Neighbour-list capacity at the end.
+    pub neighbour_slots: u32,
+    /// Shortest contact time of the scene (s) and dt as a fraction of it.
+    pub min_contact_time_s: f64,
+    /// Per-stage wall-time totals (s).
+    pub stage_time_s: StageTimes,
+    /// Time spent writing output (s).
+    pub output_time_s: f64,
+}
+
+fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Snapshot<'a> {
+    Snapshot { time, step, pos: &s.pos, vel: &s.vel, omega: &s.omega, ids: &s.id, types }
+}
+
+/// Prepares the output directory: refuses to overwrite unless `force`.
+pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
+    if out.exists() && out.read_dir().map(|mut d| d.next().is_some()).unwrap_or(true) {
+        if !force {
+            return Err(Error::Physics(format!(
+                "--out: {} exists and is not empty; pass --force to overwrite it, or choose another directory",
+                out.display()
+            )));
+        }
+        std::fs::remove_dir_all(out).map_err(|source| io::IoError::Io { path: out.into(), source })?;
+    }
+    std::fs::create_dir_all(out).map_err(|source| io::IoError::CreateDir { path: out.into(), source })?;
+    Ok(())
+}
+
+/// Runs a scene file to completion and writes its outputs.
+pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
+    let scene = Scene::load(scene_path)?;
+    let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
+    let backend = Backend::open(opts.device, ptx)?;
+    prepare_out_dir(&opts.out, opts.force)?;
+    run_world(world, backend, opts)
+}
+
+/// Runs a prepared world.
+pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Summary, Error> {
+    let steps = opts.steps.unwrap_or(world.steps);
+    let every = world.output_every;
+    let mut sim = Simulation::new(world, backend)?;
+    let out = &opts.out;
+    let mut series = SnapshotSeries::new(out)?;
+    let mut ts = TimeSeries::new(
+        &out.join("timeseries.csv"),
+        &["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "rebuilds"],
+    )?;
+    let mut output_time = 0.0;
+    let bounds = bounds_of(&sim.world);
+    io::write_walls_vtp(&out.join("walls.vtp"), &sim.world.planes, bounds.0, bounds.1)?;
+    let mut record = |sim: &mut Simulation, ts: &mut TimeSeries, series: &mut SnapshotSeries| -> Result<HostState, Error> {
+        let t = Instant::now();
+        let s = sim.state()?;
+        let (ke, rot) = sim.world.kinetic_energy(&s);
+        ts.push(&[sim.time(), sim.step as f64, ke, rot, sim.max_overlap_ratio as f64, sim.rebuilds as f64])?;
+        if opts.snapshots {
+            series.write(&snapshot(&s, &s.types(), sim.time(), sim.step))?;
+        }
+        output_time += t.elapsed().as_secs_f64();
+        Ok(s)
+    };
+    record(&mut sim, &mut ts, &mut series)?;
+    let mut progress = Progress::new(steps, opts.progress);
+    let start = Instant::now();
+    let mut last = None;
+    while sim.step < steps {
+        if let Err(e) = sim.step() {
+            // Leave what is known on disk: the failing state next to the last good snapshot.
+            if let Ok(s) = sim.state() {
+                let _ = io::write_snapshot_vtu(&out.join("failed_state.vtu"), &snapshot(&s, &s.types(), sim.time(), sim.step));
+            }
+            let _ = ts.flush();
+            return Err(e);
+        }
+        if sim.step % every == 0 || sim.step == steps {
+            last = Some(record(&mut sim, &mut ts, &mut series)?);
+        }
+        if sim.step % 16 == 0 || sim.step == steps {
+            progress.set(sim.step, sim.time());
+        }
+    }
+    progress.finish();
+    ts.flush()?;
+    let wall = start.elapsed().as_secs_f64();
+    let final_state = match last {
+        Some(s) => s,
+        None => sim.state()?,
+    };
+    let (ke, rot) = sim.world.kinetic_energy(&final_state);
+    let n = sim.world.state.len();
+    let stepping = (wall - output_time).max(1e-9);
+    let summary = Summary {
+        scene: sim.world.name.clone(),
+        particles: n,
+        steps: sim.step,
+        dt: sim.params().dt as f64,
+        simulated_time_s: sim.time(),
+        wall_time_s: wall,
+        particle_steps_per_s: n as f64 * sim.step as f64 / stepping,
+        device: sim.device_name(),
+        backend: sim.backend_kind().to_string(),
+        kinetic_energy_j: ke,
+        rotational_energy_j: rot,
+        max_overlap_ratio: sim.max_overlap_ratio,
+        rebuilds: sim.rebuilds,
+        neighbour_slots: sim.params().slots,
+        min_contact_time_s: sim.world.min_contact_time,
+        stage_time_s: sim.stage_times(),
+        output_time_s: output_time,
+    };
+    io::write_json_atomic(&out.join("summary.json"), &summary)?;
+    Ok(summary)
+}
+
+/// A box that holds the walls' useful part: the particles' initial extent, grown to the
+/// walls that bound it.
+fn bounds_of(w: &World) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in &w.state.pos {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d] as f64 - p[3] as f64);
+            hi[d] = hi[d].max(p[d] as f64 + p[3] as f64);
+        }
+    }
+    // Axis-aligned planes extend the box to where they are.
+    for (pt, n) in &w.planes {
+        for d in 0..3 {
+            if n[d].abs() > 0.999 {
+                lo[d] = lo[d].min(pt[d]);
+                hi[d] = hi[d].max(pt[d]);
+            }
+        }
+    }
+    (lo, hi)
+}

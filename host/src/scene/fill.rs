@@ -1,0 +1,214 @@
+//! Particle generation: the seeded PRNG, lattice geometry and the walk over every fill.
+
+use super::{fv3, Fill, ParticleInit, Plane, Scene, SceneError, Wall};
+
+const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// SplitMix64 (Steele, Lea, Flood 2014): integer-only, so the same seed gives the same
+/// bits on every platform. `at(seed, n)` is the `n`-th output (0-based) of the stream
+/// started from state `seed`, so fills can be generated in any order or in parallel.
+#[derive(Debug, Clone)]
+pub(crate) struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    #[allow(dead_code)]
+    pub(crate) fn new(seed: u64) -> Self {
+        SplitMix64 { state: seed }
+    }
+
+    #[allow(dead_code)]
+    pub(crate) fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(GOLDEN);
+        mix(self.state)
+    }
+
+    pub(crate) fn at(seed: u64, n: u64) -> u64 {
+        mix(seed.wrapping_add(n.wrapping_add(1).wrapping_mul(GOLDEN)))
+    }
+}
+
+fn mix(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Maps 64 random bits to a uniform value in [-1, 1), exactly (53-bit grid).
+pub(crate) fn symmetric_unit(bits: u64) -> f64 {
+    ((bits >> 11) as f64) * (1.0 / 9_007_199_254_740_992.0) * 2.0 - 1.0
+}
+
+/// Points of a simple cubic lattice along one axis of length `len` for spheres of radius
+/// `r` at `spacing`: `floor((len - 2r) / spacing) + 1` (with a 1e-9 relative tolerance so
+/// an exactly fitting region is not lost to rounding), 0 if `len < 2r`; capped at 1e12.
+pub(crate) fn axis_capacity(len: f64, r: f64, spacing: f64) -> u64 {
+    let q = (len - 2.0 * r) / spacing;
+    if q.is_nan() || q <= -1e-9 {
+        return 0;
+    }
+    let q = (q + 1e-9).floor();
+    if q >= 1e12 {
+        1_000_000_000_001
+    } else {
+        q as u64 + 1
+    }
+}
+
+/// A lattice fill resolved to numbers.
+pub(crate) struct Lattice {
+    pub origin: [f64; 3],
+    pub spacing: f64,
+    pub n: [u64; 3],
+    pub amplitude: f64,
+    pub seed: u64,
+}
+
+impl Lattice {
+    pub(crate) fn new(
+        min: [f64; 3],
+        max: [f64; 3],
+        r: f64,
+        spacing: Option<f64>,
+        jitter: f64,
+        seed: u64,
+    ) -> Self {
+        let s = spacing.unwrap_or(2.2 * r);
+        let n = [0, 1, 2].map(|a| axis_capacity(max[a] - min[a], r, s));
+        Lattice {
+            origin: [min[0] + r, min[1] + r, min[2] + r],
+            spacing: s,
+            n,
+            amplitude: jitter * (s - 2.0 * r) / 2.0,
+            seed,
+        }
+    }
+
+    pub(crate) fn capacity(&self) -> u64 {
+        self.n[0]
+            .saturating_mul(self.n[1])
+            .saturating_mul(self.n[2])
+    }
+
+    /// Centre of lattice point `k` (x fastest, then y, then z), jittered.
+    pub(crate) fn point(&self, k: u64) -> [f64; 3] {
+        let nx = self.n[0].max(1);
+        let nxy = nx.saturating_mul(self.n[1]).max(1);
+        let idx = [k % nx, (k / nx) % self.n[1].max(1), k / nxy];
+        let mut p = [0.0; 3];
+        for a in 0..3 {
+            let bits = SplitMix64::at(self.seed, k.wrapping_mul(3).wrapping_add(a as u64));
+            let offset = self.amplitude * symmetric_unit(bits);
+            p[a] = self.origin[a] + idx[a] as f64 * self.spacing + offset;
+        }
+        p
+    }
+}
+
+fn dot_rel(p: [f64; 3], plane: &Plane) -> f64 {
+    (p[0] - plane.point[0]) * plane.normal[0]
+        + (p[1] - plane.point[1]) * plane.normal[1]
+        + (p[2] - plane.point[2]) * plane.normal[2]
+}
+
+impl Scene {
+    /// Describes the wall a plane came from, for error messages.
+    fn wall_text(&self, plane: &Plane) -> String {
+        match self.walls.get(plane.wall_index) {
+            Some(Wall::Plane { point, .. }) => format!(
+                "is behind walls[{}] (plane through {} with inward normal {})",
+                plane.wall_index,
+                fv3(*point),
+                fv3(plane.normal)
+            ),
+            Some(Wall::Box { min, max, .. }) => format!(
+                "is outside walls[{}] (box {} .. {})",
+                plane.wall_index,
+                fv3(*min),
+                fv3(*max)
+            ),
+            None => format!("is outside walls[{}]", plane.wall_index),
+        }
+    }
+
+    /// Runs every fill in order, checks each centre against every wall and hands the
+    /// particles to `emit`. Assumes `validate_structure` passed (returns errors otherwise).
+    pub(crate) fn walk_particles(
+        &self,
+        mut emit: impl FnMut(ParticleInit),
+    ) -> Result<(), SceneError> {
+        let planes = self.planes();
+        let outside = |p: [f64; 3]| {
+            planes.iter().find(|pl| {
+                let d = dot_rel(p, pl);
+                d.is_nan() || d < 0.0
+            })
+        };
+        for (i, f) in self.fill.iter().enumerate() {
+            match f {
+                Fill::Lattice {
+                    particle_type,
+                    count,
+                    min,
+                    max,
+                    spacing,
+                    jitter,
+                    seed,
+                    velocity,
+                } => {
+                    let ti = self.type_index(particle_type).ok_or_else(|| {
+                        SceneError::invalid(
+                            format!("fill[{i}].particle_type"),
+                            "unknown particle type",
+                        )
+                    })?;
+                    let r = self.particle_types[ti].radius;
+                    let lat = Lattice::new(*min, *max, r, *spacing, *jitter, *seed);
+                    for k in 0..*count {
+                        let p = lat.point(k);
+                        if let Some(pl) = outside(p) {
+                            return Err(SceneError::invalid(
+                                format!("fill[{i}]"),
+                                format!(
+                                    "lattice particle {k} (centre {}) {}",
+                                    fv3(p),
+                                    self.wall_text(pl)
+                                ),
+                            ));
+                        }
+                        emit(ParticleInit {
+                            type_index: ti as u32,
+                            position: p,
+                            velocity: *velocity,
+                            angular_velocity: [0.0; 3],
+                        });
+                    }
+                }
+                Fill::Explicit { particles } => {
+                    for (j, q) in particles.iter().enumerate() {
+                        let ti = self.type_index(&q.particle_type).ok_or_else(|| {
+                            SceneError::invalid(
+                                format!("fill[{i}].particles[{j}].particle_type"),
+                                "unknown particle type",
+                            )
+                        })?;
+                        if let Some(pl) = outside(q.position) {
+                            return Err(SceneError::invalid(
+                                format!("fill[{i}].particles[{j}].position"),
+                                format!("centre {} {}", fv3(q.position), self.wall_text(pl)),
+                            ));
+                        }
+                        emit(ParticleInit {
+                            type_index: ti as u32,
+                            position: q.position,
+                            velocity: q.velocity,
+                            angular_velocity: q.angular_velocity,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

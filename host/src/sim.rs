@@ -1,0 +1,256 @@
+//! The step pipeline, driven the same way on every backend.
+
+use std::time::{Duration, Instant};
+
+use blaze_kernels::math::ordered_to_f32;
+use blaze_kernels::params::StepParams;
+use blaze_kernels::status;
+use serde::Serialize;
+
+use crate::backend::{Backend, Status};
+use crate::error::Error;
+use crate::world::{HostState, World};
+
+/// Overlap (relative to the smaller radius) beyond which a run is declared unstable.
+pub const MAX_OVERLAP_RATIO: f32 = 0.5;
+
+/// Wall time spent in each stage (s).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StageTimes {
+    /// Both integration halves.
+    pub integrate: f64,
+    /// Status reads (device synchronisation, rebuild decision, stability checks).
+    pub status: f64,
+    /// Bounding box, sort, reorder, cell ranges, neighbour lists.
+    pub broad_phase: f64,
+    /// Narrow phase and contact forces.
+    pub force: f64,
+}
+
+/// A running simulation: a world on a backend.
+pub struct Simulation {
+    backend: Backend,
+    /// The scene's world (tables, initial state, masses).
+    pub world: World,
+    params: StepParams,
+    /// Steps done.
+    pub step: u64,
+    /// Neighbour-list rebuilds done (including the initial one).
+    pub rebuilds: u64,
+    /// Largest overlap ratio seen in any force stage so far.
+    pub max_overlap_ratio: f32,
+    times: StageTimes,
+    /// Synchronise after each stage so that [`StageTimes`] attributes GPU time correctly.
+    /// Off for throughput measurements.
+    pub stage_timing: bool,
+}
+
+impl Simulation {
+    /// Uploads the world, builds the first neighbour lists and computes the first forces.
+    pub fn new(world: World, mut backend: Backend) -> Result<Simulation, Error> {
+        backend.stages().upload(&world)?;
+        let params = world.params;
+        let mut sim = Simulation {
+            backend,
+            world,
+            params,
+            step: 0,
+            rebuilds: 0,
+            max_overlap_ratio: 0.0,
+            times: StageTimes::default(),
+            stage_timing: true,
+        };
+        sim.rebuild()?;
+        let b = sim.backend.stages();
+        b.reset_status(&[status::MAX_OVERLAP])?;
+        b.force(&sim.params)?;
+        let st = b.read_status()?;
+        sim.check_overlap(&st)?;
+        Ok(sim)
+    }
+
+    /// The backend's kind (`cpu` or `cuda`).
+    pub fn backend_kind(&mut self) -> &'static str {
+        self.backend.stages().kind()
+    }
+
+    /// The device's name.
+    pub fn device_name(&mut self) -> String {
+        self.backend.stages().device_name()
+    }
+
+    /// Launch parameters in force (grid of the last rebuild, list capacity).
+    pub fn params(&self) -> &StepParams {
+        &self.params
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.params.dt as f64
+    }
+
+    /// Stage wall times so far.
+    pub fn stage_times(&self) -> StageTimes {
+        self.times
+    }
+
+    fn timed<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T, Error>, slot: fn(&mut StageTimes) -> &mut f64) -> Result<T, Error> {
+        let t = Instant::now();
+        let r = f(self)?;
+        if self.stage_timing {
+            self.backend.stages().read_status()?;
+        }
+        *slot(&mut self.times) += t.elapsed().as_secs_f64();
+        Ok(r)
+    }
+
+    /// One time step: integrate, rebuild the lists if the skin is used up, forces,
+    /// integrate. Stops with [`Error::Unstable`] on NaN or excessive overlap.
+    pub fn step(&mut self) -> Result<(), Error> {
+        let p = self.params;
+        self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
+        let t = Instant::now();
+        let st = self.backend.stages().read_status()?;
+        let bad = st[status::BAD_PARTICLE];
+        if bad != u32::MAX {
+            let state = self.backend.stages().download()?;
+            return Err(Error::Unstable(format!(
+                "step {}: particle {} has a non-finite position or velocity (the run is unstable; \
+                 reduce dt, the stiffness or the initial velocities)",
+                self.step + 1,
+                state.id.get(bad as usize).copied().unwrap_or(bad)
+            )));
+        }
+        self.check_overlap(&st)?;
+        self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+        let disp = f32::from_bits(st[status::MAX_DISP2]);
+        let half_skin = 0.5 * p.skin;
+        self.times.status += t.elapsed().as_secs_f64();
+        if disp > half_skin * half_skin {
+            self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
+        }
+        let p = self.params;
+        self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
+        self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
+        self.step += 1;
+        Ok(())
+    }
+
+    fn check_overlap(&mut self, st: &Status) -> Result<(), Error> {
+        let ratio = f32::from_bits(st[status::MAX_OVERLAP]);
+        self.max_overlap_ratio = self.max_overlap_ratio.max(ratio);
+        if ratio > MAX_OVERLAP_RATIO {
+            let state = self.backend.stages().download()?;
+            let k = (0..state.len())
+                .max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3]))
+                .unwrap_or(0);
+            return Err(Error::Unstable(format!(
+                "step {}: particle {} overlaps a neighbour or wall by {:.2} of its radius (limit {MAX_OVERLAP_RATIO}); \
+                 the time step is too large or the contacts too soft for these speeds",
+                self.step,
+                state.id[k],
+                ratio
+            )));
+        }
+        Ok(())
+    }
+
+    /// Broad phase: bounding box, grid, sort, reorder, neighbour lists (grown if full).
+    fn rebuild(&mut self) -> Result<(), Error> {
+        let b = self.backend.stages();
+        b.reset_status(&[status::BBOX_MIN, status::BBOX_MIN + 1, status::BBOX_MIN + 2, status::BBOX_MAX, status::BBOX_MAX + 1, status::BBOX_MAX + 2, status::MAX_NEIGHBOURS])?;
+        b.bbox(&self.params)?;
+        let st = b.read_status()?;
+        let lo: [f32; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MIN + d]));
+        let hi: [f32; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MAX + d]));
+        let grid = Grid::cover(lo, hi, self.world.cell_size(), self.params.n as usize);
+        self.params.grid_origin = grid.origin;
+        self.params.inv_cell = 1.0 / grid.cell;
+        self.params.grid_dims = grid.dims;
+        self.params.n_cells = grid.dims[0] * grid.dims[1] * grid.dims[2];
+        let b = self.backend.stages();
+        b.sort_and_list(&self.params)?;
+        let mut needed = b.read_status()?[status::MAX_NEIGHBOURS];
+        while needed > self.params.slots {
+            let new = (needed + needed / 4).next_multiple_of(4);
+            b.grow_slots(self.params.slots, new)?;
+            self.params.slots = new;
+            b.reset_status(&[status::MAX_NEIGHBOURS])?;
+            b.list_again(&self.params)?;
+            needed = b.read_status()?[status::MAX_NEIGHBOURS];
+        }
+        self.rebuilds += 1;
+        Ok(())
+    }
+
+    /// The current particle state, ordered by particle id.
+    pub fn state(&mut self) -> Result<HostState, Error> {
+        Ok(self.backend.stages().download()?.sorted_by_id())
+    }
+
+    /// Runs `n` steps.
+    pub fn run_steps(&mut self, n: u64) -> Result<Duration, Error> {
+        let t = Instant::now();
+        for _ in 0..n {
+            self.step()?;
+        }
+        self.backend.stages().read_status()?;
+        Ok(t.elapsed())
+    }
+}
+
+/// The uniform grid of one rebuild.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    /// Lower corner (m).
+    pub origin: [f32; 3],
+    /// Cell edge (m).
+    pub cell: f32,
+    /// Cells per axis.
+    pub dims: [u32; 3],
+}
+
+impl Grid {
+    /// Grid over the box `lo..hi` with cells of at least `cell`, coarsened when the box
+    /// would need more than `max(4 n, 4096)` cells (a few particles flying far away must
+    /// not exhaust memory; coarser cells only lengthen the candidate lists).
+    pub fn cover(lo: [f32; 3], hi: [f32; 3], cell: f32, n: usize) -> Grid {
+        let cap = (4 * n).max(4096) as f64;
+        // A hair over the interaction range, so rounding never puts a neighbour two cells away.
+        let mut h = cell as f64 * 1.0001;
+        loop {
+            let dims: [u32; 3] = std::array::from_fn(|d| {
+                let span = ((hi[d] - lo[d]) as f64).max(0.0);
+                ((span / h).floor() as u64 + 1).min(1 << 20) as u32
+            });
+            let total = dims.iter().map(|&d| d as f64).product::<f64>();
+            if total <= cap {
+                return Grid { origin: lo, cell: h as f32, dims };
+            }
+            h *= (total / cap).cbrt() * 1.01;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_covers_box_and_is_capped() {
+        let g = Grid::cover([0.0; 3], [1.0, 2.0, 0.5], 0.1, 10_000);
+        assert_eq!(g.dims, [11, 21, 6]);
+        let g = Grid::cover([0.0; 3], [1000.0, 1000.0, 1000.0], 0.01, 10);
+        let cells: u64 = g.dims.iter().map(|&d| d as u64).product();
+        assert!(cells <= 4096, "{:?}", g.dims);
+        assert!(g.cell >= 0.01);
+    }
+}
+
+/// Device bytes held per particle by the arrays of the pipeline (both state buffers,
+/// force and torque, both neighbour lists with history, sort keys), for capacity planning.
+pub fn bytes_per_particle(p: &StepParams) -> usize {
+    let state = 4 * 16 + 4 + 16 * p.n_planes as usize; // pos, vel, omega, x_ref, id, wall springs
+    let contacts = 4 + p.slots as usize * (4 + 4 + 16); // count, nbr, hist_id, hist_xi
+    2 * state + 2 * 16 + 2 * contacts + 4 * 4 + 4 // + keys/vals (x2) + radix counts
+}

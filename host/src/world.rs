@@ -1,0 +1,370 @@
+//! From a validated scene to what the kernels need: the constant tables ([`Geometry`]),
+//! the launch parameters ([`StepParams`]) and the initial particle arrays.
+//!
+//! Contact constants are resolved here, in f64, per pair of particle types (and per type
+//! and plane), so kernels only multiply and add. This is also where the time step is
+//! checked against the contact time of the stiffest, lightest pair.
+
+use std::f64::consts::PI;
+
+use blaze_kernels::params::{
+    flags, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams, TypeParams,
+    MAX_PLANES, MAX_TYPES,
+};
+
+use crate::error::Error;
+use crate::scene::{Integrator, Interaction, Scene};
+
+/// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HostState {
+    /// x, y, z, radius.
+    pub pos: Vec<[f32; 4]>,
+    /// vx, vy, vz, type index (`f32::from_bits`).
+    pub vel: Vec<[f32; 4]>,
+    /// Angular velocity.
+    pub omega: Vec<[f32; 4]>,
+    /// Global ids.
+    pub id: Vec<u32>,
+    /// Contact force of the last force stage, w = largest overlap / radius (empty in an
+    /// initial state).
+    pub force: Vec<[f32; 4]>,
+}
+
+impl HostState {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+    /// `true` when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+    /// Type index of each particle.
+    pub fn types(&self) -> Vec<u32> {
+        self.vel.iter().map(|v| v[3].to_bits()).collect()
+    }
+    /// The same state ordered by particle id, so runs can be compared element by element
+    /// whatever order the broad phase left the particles in.
+    pub fn sorted_by_id(&self) -> HostState {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by_key(|&k| self.id[k]);
+        HostState {
+            pos: order.iter().map(|&k| self.pos[k]).collect(),
+            vel: order.iter().map(|&k| self.vel[k]).collect(),
+            omega: order.iter().map(|&k| self.omega[k]).collect(),
+            id: order.iter().map(|&k| self.id[k]).collect(),
+            force: if self.force.is_empty() { Vec::new() } else { order.iter().map(|&k| self.force[k]).collect() },
+        }
+    }
+}
+
+/// Choices made outside the scene file.
+#[derive(Clone, Debug, Default)]
+pub struct WorldOptions {
+    /// Accept a time step above a tenth of the shortest contact time.
+    pub allow_large_dt: bool,
+}
+
+/// Contact constants of one pair, with the contact time they imply.
+#[derive(Clone, Copy, Debug)]
+pub struct ResolvedPair {
+    /// Kernel constants.
+    pub params: PairParams,
+    /// Duration of an isolated collision (s).
+    pub contact_time: f64,
+    /// Effective mass m* (kg).
+    pub reduced_mass: f64,
+}
+
+/// Resolves an interaction for a pair of effective mass `m_eff`.
+///
+/// `zeta = -ln e / sqrt(pi^2 + ln^2 e)`, `gamma_n = 2 zeta sqrt(m* k)`; with a contact time
+/// instead of a stiffness, `k = m* (pi / t_c)^2 / (1 - zeta^2)` so that the damped
+/// collision lasts exactly `t_c`.
+pub fn resolve_pair(it: &Interaction, m_eff: f64) -> ResolvedPair {
+    let ln_e = it.restitution.ln();
+    let zeta = -ln_e / (PI * PI + ln_e * ln_e).sqrt();
+    let kn = match (it.stiffness, it.contact_time) {
+        (Some(k), _) => k,
+        (None, Some(tc)) => m_eff * (PI / tc).powi(2) / (1.0 - zeta * zeta),
+        (None, None) => unreachable!("scene validation requires stiffness or contact_time"),
+    };
+    let gamma_n = 2.0 * zeta * (m_eff * kn).sqrt();
+    let contact_time = PI / ((kn / m_eff) * (1.0 - zeta * zeta)).sqrt();
+    ResolvedPair {
+        params: PairParams {
+            kn: kn as f32,
+            gamma_n: gamma_n as f32,
+            kt: (it.tangential_stiffness_ratio * kn) as f32,
+            gamma_t: (it.tangential_damping_ratio * gamma_n) as f32,
+            mu: it.friction as f32,
+            _pad: [0.0; 3],
+        },
+        contact_time,
+        reduced_mass: m_eff,
+    }
+}
+
+/// Everything needed to start a run.
+#[derive(Clone, Debug)]
+pub struct World {
+    /// Scene name.
+    pub name: String,
+    /// Constant tables.
+    pub geometry: Geometry,
+    /// Launch parameters (grid fields are filled in by each rebuild).
+    pub params: StepParams,
+    /// Initial particles, ordered by id.
+    pub state: HostState,
+    /// Planes as (point, unit inward normal), for output.
+    pub planes: Vec<([f64; 3], [f64; 3])>,
+    /// Mass of each particle type (kg).
+    pub type_mass: Vec<f64>,
+    /// Moment of inertia of each particle type (kg m^2).
+    pub type_inertia: Vec<f64>,
+    /// Largest and smallest radius (m).
+    pub radius_range: (f32, f32),
+    /// Shortest contact time over all pairs the scene can form (s).
+    pub min_contact_time: f64,
+    /// Steps to run.
+    pub steps: u64,
+    /// Steps between snapshots.
+    pub output_every: u64,
+}
+
+impl World {
+    /// Builds the world of a validated scene.
+    pub fn from_scene(scene: &Scene, opts: &WorldOptions) -> Result<World, Error> {
+        scene.validate()?;
+        let particles = scene.build_particles()?;
+        let planes = scene.planes();
+        if scene.particle_types.len() > MAX_TYPES || planes.len() > MAX_PLANES {
+            return Err(Error::Physics(format!(
+                "at most {MAX_TYPES} particle types and {MAX_PLANES} planes are supported, got {} and {}",
+                scene.particle_types.len(),
+                planes.len()
+            )));
+        }
+        let mut geometry = Geometry::EMPTY;
+        let mut type_mass = Vec::new();
+        let mut type_inertia = Vec::new();
+        for (t, pt) in scene.particle_types.iter().enumerate() {
+            let density = scene.materials[scene.type_material(t)].density;
+            let m = density * 4.0 / 3.0 * PI * pt.radius.powi(3);
+            let inertia = 0.4 * m * pt.radius * pt.radius;
+            type_mass.push(m);
+            type_inertia.push(inertia);
+            geometry.types[t] = TypeParams {
+                radius: pt.radius as f32,
+                inv_mass: (1.0 / m) as f32,
+                inv_inertia: (1.0 / inertia) as f32,
+                _pad: 0.0,
+            };
+        }
+        // Only pairs the scene can form count for the time-step check.
+        let mut present = vec![false; scene.particle_types.len()];
+        for p in &particles {
+            present[p.type_index as usize] = true;
+        }
+        let mut min_tc = f64::INFINITY;
+        let mut stiffest = String::new();
+        let mut friction = false;
+        let missing = |a: usize, b: usize| {
+            Error::Physics(format!(
+                "interactions: no entry for materials [\"{}\", \"{}\"]",
+                scene.materials[a].name, scene.materials[b].name
+            ))
+        };
+        for a in 0..scene.particle_types.len() {
+            for b in 0..scene.particle_types.len() {
+                let (ma, mb) = (scene.type_material(a), scene.type_material(b));
+                let it = match scene.interaction(ma, mb) {
+                    Some(it) => it,
+                    None if present[a] && present[b] => return Err(missing(ma, mb)),
+                    None => continue,
+                };
+                let m_eff = type_mass[a] * type_mass[b] / (type_mass[a] + type_mass[b]);
+                let r = resolve_pair(it, m_eff);
+                geometry.pairs[a * MAX_TYPES + b] = r.params;
+                if present[a] && present[b] {
+                    friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
+                    if r.contact_time < min_tc {
+                        min_tc = r.contact_time;
+                        stiffest = format!("{} - {}", scene.particle_types[a].name, scene.particle_types[b].name);
+                    }
+                }
+            }
+            for (w, plane) in planes.iter().enumerate() {
+                let ma = scene.type_material(a);
+                let it = match scene.interaction(ma, plane.material) {
+                    Some(it) => it,
+                    None if present[a] => return Err(missing(ma, plane.material)),
+                    None => continue,
+                };
+                let r = resolve_pair(it, type_mass[a]);
+                geometry.wall_pairs[w * MAX_TYPES + a] = r.params;
+                if present[a] {
+                    friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
+                    if r.contact_time < min_tc {
+                        min_tc = r.contact_time;
+                        stiffest = format!("{} - wall {}", scene.particle_types[a].name, plane.wall_index);
+                    }
+                }
+            }
+        }
+        for (w, plane) in planes.iter().enumerate() {
+            let n = plane.normal;
+            geometry.planes[w] = KPlane {
+                normal: [n[0] as f32, n[1] as f32, n[2] as f32],
+                offset: (n[0] * plane.point[0] + n[1] * plane.point[1] + n[2] * plane.point[2]) as f32,
+            };
+        }
+        if min_tc.is_finite() && scene.dt > min_tc / 10.0 && !opts.allow_large_dt {
+            return Err(Error::Physics(format!(
+                "dt: {} s is above the critical step t_c/10 = {:.3e} s (contact time t_c = {:.3e} s of the \
+                 stiffest, lightest pair: {stiffest}); use dt <= {:.2e} s (t_c/50 is common), or pass \
+                 --allow-large-dt to run anyway",
+                scene.dt,
+                min_tc / 10.0,
+                min_tc,
+                min_tc / 50.0
+            )));
+        }
+
+        let radii: Vec<f32> = scene.particle_types.iter().map(|t| t.radius as f32).collect();
+        let (mut rmax, mut rmin) = (0.0f32, f32::INFINITY);
+        for p in &particles {
+            let r = radii[p.type_index as usize];
+            rmax = rmax.max(r);
+            rmin = rmin.min(r);
+        }
+        let skin = scene.neighbor_skin.map(|s| s as f32).unwrap_or(0.2 * rmin);
+        let state = HostState {
+            pos: particles
+                .iter()
+                .map(|p| {
+                    let x = p.position;
+                    [x[0] as f32, x[1] as f32, x[2] as f32, radii[p.type_index as usize]]
+                })
+                .collect(),
+            vel: particles
+                .iter()
+                .map(|p| {
+                    let v = p.velocity;
+                    [v[0] as f32, v[1] as f32, v[2] as f32, f32::from_bits(p.type_index)]
+                })
+                .collect(),
+            omega: particles
+                .iter()
+                .map(|p| {
+                    let w = p.angular_velocity;
+                    [w[0] as f32, w[1] as f32, w[2] as f32, 0.0]
+                })
+                .collect(),
+            id: (0..particles.len() as u32).collect(),
+            force: Vec::new(),
+        };
+        let integrator = match scene.integrator {
+            Integrator::ForwardEuler => KIntegrator::ForwardEuler,
+            Integrator::SymplecticEuler => KIntegrator::SymplecticEuler,
+            Integrator::VelocityVerlet => KIntegrator::VelocityVerlet,
+        };
+        let g = scene.gravity;
+        let params = StepParams {
+            n: state.len() as u32,
+            slots: initial_slots(rmax, rmin, skin),
+            n_planes: planes.len() as u32,
+            // Without friction no contact makes a torque: rotation can be skipped whole.
+            flags: if friction { flags::FRICTION | flags::ROTATION } else { 0 }
+                | if state.omega.iter().any(|w| w[..3].iter().any(|&c| c != 0.0)) { flags::ROTATION } else { 0 },
+            dt: scene.dt as f32,
+            skin,
+            integrator: integrator as u32,
+            n_cells: 1,
+            gravity: [g[0] as f32, g[1] as f32, g[2] as f32],
+            inv_cell: 1.0,
+            grid_origin: [0.0; 3],
+            _pad: 0,
+            grid_dims: [1, 1, 1],
+            _pad2: 0,
+        };
+        let steps = scene.steps();
+        let interval = scene.output_interval.unwrap_or(scene.duration / 50.0);
+        let output_every = ((interval / scene.dt).round() as u64).clamp(1, steps.max(1));
+        Ok(World {
+            name: scene.name.clone(),
+            geometry,
+            params,
+            state,
+            planes: planes.iter().map(|p| (p.point, p.normal)).collect(),
+            type_mass,
+            type_inertia,
+            radius_range: (rmax, rmin),
+            min_contact_time: min_tc,
+            steps,
+            output_every,
+        })
+    }
+
+    /// Cell edge: the largest interaction distance, so 27 cells hold every neighbour.
+    pub fn cell_size(&self) -> f32 {
+        2.0 * self.radius_range.0 + self.params.skin
+    }
+
+    /// Kinetic energy (translational, rotational) of a state (J), summed in f64.
+    pub fn kinetic_energy(&self, s: &HostState) -> (f64, f64) {
+        let (mut lin, mut rot) = (0.0, 0.0);
+        for k in 0..s.len() {
+            let t = s.vel[k][3].to_bits() as usize;
+            let v2: f64 = s.vel[k][..3].iter().map(|&c| (c as f64) * (c as f64)).sum();
+            let w2: f64 = s.omega[k][..3].iter().map(|&c| (c as f64) * (c as f64)).sum();
+            lin += 0.5 * self.type_mass[t] * v2;
+            rot += 0.5 * self.type_inertia[t] * w2;
+        }
+        (lin, rot)
+    }
+}
+
+/// A first neighbour-list capacity: how many spheres of the smallest radius fit (at the
+/// densest packing) in the shell a largest sphere searches; grown at run time if exceeded.
+fn initial_slots(rmax: f32, rmin: f32, skin: f32) -> u32 {
+    let (r_big, r, s) = (rmax as f64, rmin as f64, skin as f64);
+    let shell = (r_big + 2.0 * r + s).powi(3) - r_big.powi(3);
+    let estimate = (0.7405 * shell / r.powi(3)).ceil() as u32;
+    estimate.clamp(8, 32).next_multiple_of(4)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn interaction(e: f64, k: Option<f64>, tc: Option<f64>) -> Interaction {
+        Interaction {
+            materials: ["a".into(), "a".into()],
+            stiffness: k,
+            contact_time: tc,
+            restitution: e,
+            friction: 0.0,
+            tangential_stiffness_ratio: 2.0 / 7.0,
+            tangential_damping_ratio: 0.0,
+        }
+    }
+
+    #[test]
+    fn contact_time_round_trips() {
+        // Stiffness from a contact time must give back that contact time.
+        let r = resolve_pair(&interaction(0.4, None, Some(1e-3)), 2e-4);
+        assert!((r.contact_time - 1e-3).abs() < 1e-15);
+        // And the damping ratio of e = 0.4 is 0.2800 (closed form).
+        let zeta = r.params.gamma_n as f64 / (2.0 * (2e-4 * r.params.kn as f64).sqrt());
+        assert!((zeta - 0.27999).abs() < 1e-4, "zeta {zeta}");
+    }
+
+    #[test]
+    fn elastic_pair_has_no_damping() {
+        let r = resolve_pair(&interaction(1.0, Some(5500.0), None), 1e-3);
+        assert_eq!(r.params.gamma_n, 0.0);
+        assert!((r.contact_time - PI / (5500.0f64 / 1e-3).sqrt()).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,59 @@
+//! Device-layout views of the particle and contact arrays (structure of arrays).
+//!
+//! Raw pointers, so the same struct describes device memory (passed by value to a
+//! kernel) and host memory (the CPU backend). Per-particle records are 16 bytes for
+//! vector loads; per-contact arrays are slot-major (`slot * n + i`) so that neighbouring
+//! threads touch neighbouring addresses.
+
+/// The particle state and the contact lists, as seen by one launch.
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub struct Particles {
+    /// x, y, z (m), radius (m).
+    pub pos: *mut [f32; 4],
+    /// vx, vy, vz (m/s), particle type index as `f32::from_bits`.
+    pub vel: *mut [f32; 4],
+    /// Angular velocity (rad/s), w unused.
+    pub omega: *mut [f32; 4],
+    /// Total force on the particle (N) from the last force stage, w = max overlap ratio.
+    pub force: *mut [f32; 4],
+    /// Total torque (N m) from the last force stage.
+    pub torque: *mut [f32; 4],
+    /// Position at the last neighbour-list build (Verlet skin check).
+    pub x_ref: *mut [f32; 4],
+    /// Global particle id (stable across re-sorting).
+    pub id: *mut u32,
+    /// Tangential spring of each particle-plane contact, `plane * n + i`.
+    pub wall_xi: *mut [f32; 4],
+    /// The neighbour (Verlet) list and its contact history.
+    pub contacts: Contacts,
+}
+
+/// A neighbour list with per-slot contact history.
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub struct Contacts {
+    /// Number of listed neighbours of each particle.
+    pub count: *mut u32,
+    /// Neighbour index (into the current particle order), `slot * n + i`.
+    pub nbr: *mut u32,
+    /// Global id of the partner whose history the slot holds.
+    pub hist_id: *mut u32,
+    /// Tangential spring (m) of the contact in the slot, `slot * n + i`.
+    pub hist_xi: *mut [f32; 4],
+}
+
+// The arrays are shared by every thread, but each thread writes only its own particle's
+// entries (gather, never scatter), so concurrent use is race-free by construction.
+unsafe impl Send for Particles {}
+unsafe impl Sync for Particles {}
+unsafe impl Send for Contacts {}
+unsafe impl Sync for Contacts {}
+
+impl Particles {
+    /// Type index of particle `i`.
+    #[inline(always)]
+    pub unsafe fn ptype(&self, i: usize) -> u32 {
+        (*self.vel.add(i))[3].to_bits()
+    }
+}

@@ -1,0 +1,262 @@
+//! Broad phase: uniform grid over the particles' bounding box, stable LSD radix sort of
+//! cell keys, reorder, cell ranges, and a Verlet neighbour list built from the 27
+//! surrounding cells.
+//!
+//! The sort and the scan are written as chunk functions: one thread owns `SORT_CHUNK`
+//! consecutive elements and walks them in order, which makes every pass stable and exact
+//! (integer arithmetic only) and lets the CPU run the identical passes over a rayon range.
+
+use crate::arrays::{Contacts, Particles};
+use crate::math::Vec3;
+use crate::params::StepParams;
+
+/// Elements owned by one thread in the radix and scan passes.
+pub const SORT_CHUNK: usize = 256;
+/// Bits per radix digit.
+pub const RADIX_BITS: u32 = 8;
+/// Buckets per radix digit.
+pub const RADIX: usize = 1 << RADIX_BITS;
+
+/// Number of chunks covering `n` elements.
+#[inline(always)]
+pub const fn chunks(n: usize) -> usize {
+    n.div_ceil(SORT_CHUNK)
+}
+
+#[inline(always)]
+fn axis_cell(x: f32, origin: f32, inv_cell: f32, dim: u32) -> u32 {
+    let f = (x - origin) * inv_cell;
+    // Clamp in float first: identical on both backends for any input, NaN included.
+    let max = (dim - 1) as f32;
+    let f = if f > 0.0 { f } else { 0.0 };
+    let f = if f < max { f } else { max };
+    f as u32
+}
+
+/// Integer cell coordinates of a point, clamped to the grid.
+#[inline(always)]
+pub fn cell_coords(x: Vec3, p: &StepParams) -> [u32; 3] {
+    [
+        axis_cell(x.x, p.grid_origin[0], p.inv_cell, p.grid_dims[0]),
+        axis_cell(x.y, p.grid_origin[1], p.inv_cell, p.grid_dims[1]),
+        axis_cell(x.z, p.grid_origin[2], p.inv_cell, p.grid_dims[2]),
+    ]
+}
+
+/// Linear cell index `(cz * ny + cy) * nx + cx`: x varies fastest, correct for any
+/// `nx, ny, nz` (the original's hash was only right for `nx == nz`).
+#[inline(always)]
+pub fn cell_index(c: [u32; 3], dims: [u32; 3]) -> u32 {
+    (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+}
+
+/// Sort key (cell index) and value (own index) of particle `i`.
+///
+/// # Safety
+/// `i < p.n`; `keys`, `vals` hold `p.n` entries.
+#[inline(always)]
+pub unsafe fn cell_key(i: usize, a: &Particles, p: &StepParams, keys: *mut u32, vals: *mut u32) {
+    let x = Vec3::from4(*a.pos.add(i));
+    *keys.add(i) = cell_index(cell_coords(x, p), p.grid_dims);
+    *vals.add(i) = i as u32;
+}
+
+/// Radix pass 1: digit histogram of one chunk, written digit-major
+/// (`counts[digit * n_chunks + chunk]`) so that an exclusive scan of `counts` gives every
+/// (digit, chunk) its first output slot, in stable order.
+///
+/// # Safety
+/// `chunk < chunks(n)`; `counts` holds `RADIX * chunks(n)` entries.
+#[inline(always)]
+pub unsafe fn radix_histogram(chunk: usize, keys: *const u32, n: usize, shift: u32, counts: *mut u32) {
+    let n_chunks = chunks(n);
+    let mut local = [0u32; RADIX];
+    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
+    for k in chunk * SORT_CHUNK..end {
+        let d = ((*keys.add(k) >> shift) as usize) & (RADIX - 1);
+        local[d] += 1;
+    }
+    for (d, c) in local.iter().enumerate() {
+        *counts.add(d * n_chunks + chunk) = *c;
+    }
+}
+
+/// Radix pass 3: moves one chunk's elements to their scanned slots, in order (stable).
+///
+/// # Safety
+/// `offsets` is the exclusive scan of the histogram of `keys_in`; outputs hold `n` entries.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn radix_scatter(
+    chunk: usize,
+    keys_in: *const u32,
+    vals_in: *const u32,
+    keys_out: *mut u32,
+    vals_out: *mut u32,
+    n: usize,
+    shift: u32,
+    offsets: *const u32,
+) {
+    let n_chunks = chunks(n);
+    let mut next = [0u32; RADIX];
+    for (d, o) in next.iter_mut().enumerate() {
+        *o = *offsets.add(d * n_chunks + chunk);
+    }
+    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
+    for k in chunk * SORT_CHUNK..end {
+        let key = *keys_in.add(k);
+        let d = ((key >> shift) as usize) & (RADIX - 1);
+        let o = next[d] as usize;
+        next[d] += 1;
+        *keys_out.add(o) = key;
+        *vals_out.add(o) = *vals_in.add(k);
+    }
+}
+
+/// Scan pass 1: the sum of one chunk.
+///
+/// # Safety
+/// `chunk < chunks(n)`; `sums` holds `chunks(n)` entries.
+#[inline(always)]
+pub unsafe fn scan_chunk_sum(chunk: usize, data: *const u32, n: usize, sums: *mut u32) {
+    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
+    let mut s = 0u32;
+    for k in chunk * SORT_CHUNK..end {
+        s += *data.add(k);
+    }
+    *sums.add(chunk) = s;
+}
+
+/// Scan pass 2: exclusive prefix sum of one chunk in place, starting from `base` (the
+/// scanned sum of the chunks before it).
+///
+/// # Safety
+/// `chunk < chunks(n)`.
+#[inline(always)]
+pub unsafe fn scan_chunk_apply(chunk: usize, data: *mut u32, n: usize, base: u32) {
+    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
+    let mut run = base;
+    for k in chunk * SORT_CHUNK..end {
+        let v = *data.add(k);
+        *data.add(k) = run;
+        run += v;
+    }
+}
+
+/// Moves particle `perm[k]` of `src` to slot `k` of `dst`, with its plane-contact springs
+/// and its neighbour history rows (into `dst.contacts`, which the neighbour build then
+/// reads as the previous list). Sets the Verlet reference position.
+///
+/// # Safety
+/// `k < p.n`; all arrays sized for `p`.
+#[inline(always)]
+pub unsafe fn reorder_particle(k: usize, perm: *const u32, src: &Particles, dst: &Particles, p: &StepParams) {
+    let n = p.n as usize;
+    let j = *perm.add(k) as usize;
+    let pos = *src.pos.add(j);
+    *dst.pos.add(k) = pos;
+    *dst.x_ref.add(k) = pos;
+    *dst.vel.add(k) = *src.vel.add(j);
+    *dst.omega.add(k) = *src.omega.add(j);
+    *dst.id.add(k) = *src.id.add(j);
+    for w in 0..p.n_planes as usize {
+        *dst.wall_xi.add(w * n + k) = *src.wall_xi.add(w * n + j);
+    }
+    let cnt = *src.contacts.count.add(j);
+    *dst.contacts.count.add(k) = cnt;
+    let cnt = if (cnt as usize) < p.slots as usize { cnt as usize } else { p.slots as usize };
+    for s in 0..cnt {
+        *dst.contacts.hist_id.add(s * n + k) = *src.contacts.hist_id.add(s * n + j);
+        *dst.contacts.hist_xi.add(s * n + k) = *src.contacts.hist_xi.add(s * n + j);
+    }
+}
+
+/// Marks where each occupied cell starts and ends in the sorted key array. Cells not
+/// marked keep `start == end == 0` (cleared before this pass).
+///
+/// # Safety
+/// `k < n`; `start`, `end` hold `p.n_cells` entries.
+#[inline(always)]
+pub unsafe fn cell_range(k: usize, keys: *const u32, n: usize, start: *mut u32, end: *mut u32) {
+    let key = *keys.add(k);
+    if k == 0 || *keys.add(k - 1) != key {
+        *start.add(key as usize) = k as u32;
+    }
+    if k + 1 == n || *keys.add(k + 1) != key {
+        *end.add(key as usize) = k as u32 + 1;
+    }
+}
+
+/// Builds the Verlet list of particle `i` from the 27 cells around it, in a fixed order
+/// (cells z, y, x ascending, then sorted index), and carries each pair's tangential spring
+/// over from `prev` (this particle's previous list, already in the new order) by matching
+/// partner ids. Returns the number of neighbours found, which may exceed `p.slots`: the
+/// host then grows the list and rebuilds.
+///
+/// # Safety
+/// `i < p.n`; arrays sized for `p`; `prev` rows belong to the same particle order as `a`.
+#[inline(always)]
+pub unsafe fn build_neighbors(
+    i: usize,
+    a: &Particles,
+    prev: &Contacts,
+    p: &StepParams,
+    cell_start: *const u32,
+    cell_end: *const u32,
+) -> u32 {
+    let n = p.n as usize;
+    let slots = p.slots as usize;
+    let pi = *a.pos.add(i);
+    let xi = Vec3::from4(pi);
+    let c = cell_coords(xi, p);
+    let prev_cnt = *prev.count.add(i) as usize;
+    let prev_cnt = if prev_cnt < slots { prev_cnt } else { slots };
+    let mut count = 0usize;
+    for dz in 0..3u32 {
+        let z = c[2] + dz;
+        if z == 0 || z > p.grid_dims[2] {
+            continue;
+        }
+        for dy in 0..3u32 {
+            let y = c[1] + dy;
+            if y == 0 || y > p.grid_dims[1] {
+                continue;
+            }
+            for dx in 0..3u32 {
+                let x = c[0] + dx;
+                if x == 0 || x > p.grid_dims[0] {
+                    continue;
+                }
+                let cell = cell_index([x - 1, y - 1, z - 1], p.grid_dims) as usize;
+                let (s, e) = (*cell_start.add(cell) as usize, *cell_end.add(cell) as usize);
+                for j in s..e {
+                    if j == i {
+                        continue;
+                    }
+                    let pj = *a.pos.add(j);
+                    let cut = pi[3] + pj[3] + p.skin;
+                    if (xi - Vec3::from4(pj)).length_squared() >= cut * cut {
+                        continue;
+                    }
+                    if count < slots {
+                        let k = count * n + i;
+                        let gid = *a.id.add(j);
+                        let mut spring = [0.0f32; 4];
+                        for s2 in 0..prev_cnt {
+                            if *prev.hist_id.add(s2 * n + i) == gid {
+                                spring = *prev.hist_xi.add(s2 * n + i);
+                                break;
+                            }
+                        }
+                        *a.contacts.nbr.add(k) = j as u32;
+                        *a.contacts.hist_id.add(k) = gid;
+                        *a.contacts.hist_xi.add(k) = spring;
+                    }
+                    count += 1;
+                }
+            }
+        }
+    }
+    *a.contacts.count.add(i) = count as u32;
+    count as u32
+}

@@ -1,0 +1,177 @@
+//! Contact force models and the per-particle force gather.
+//!
+//! Linear spring-dashpot normal force (damping from the restitution coefficient, resolved
+//! on the host) and a Coulomb-capped tangential spring with history. Each particle sums the
+//! forces of its own contacts in neighbour-list order: no scatter, no float atomics.
+
+use crate::arrays::Particles;
+use crate::math::{sqrt, Vec3};
+use crate::narrow_phase::{contact_sphere_plane, contact_sphere_sphere, Contact};
+use crate::params::{Geometry, PairParams, StepParams};
+
+/// Motion of one body at a contact.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyMotion {
+    /// Linear velocity of the centre.
+    pub v: Vec3,
+    /// Angular velocity.
+    pub w: Vec3,
+}
+
+/// Force and torque on body i from one contact.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactForce {
+    /// Force on i (N).
+    pub force: Vec3,
+    /// Torque on i about its centre (N m).
+    pub torque: Vec3,
+}
+
+/// Linear spring-dashpot contact with a Coulomb-capped tangential spring.
+///
+/// `xi` is the tangential spring of this contact (its history): it is rotated into the
+/// current tangent plane (keeping its length, so a rolling pair does not lose it), advanced
+/// by the tangential relative displacement, and rescaled when the force hits `mu |F_n|`.
+/// The normal force is not clamped at zero, so the restitution of an isolated collision is
+/// exactly the closed form `exp(-pi zeta / sqrt(1 - zeta^2))`.
+#[inline(always)]
+pub fn linear_contact(
+    c: &Contact,
+    bi: BodyMotion,
+    bj: BodyMotion,
+    p: &PairParams,
+    xi: &mut Vec3,
+    dt: f32,
+    friction: bool,
+) -> ContactForce {
+    let n = c.normal;
+    // Velocity of i's contact point relative to j's.
+    let v_rel = (bi.v + bi.w.cross(c.arm_i)) - (bj.v + bj.w.cross(c.arm_j));
+    let vn = v_rel.dot(n);
+    let fn_mag = p.kn * c.depth - p.gamma_n * vn;
+    let f_normal = n * fn_mag;
+    if !friction || p.mu == 0.0 {
+        return ContactForce { force: f_normal, torque: Vec3::ZERO };
+    }
+    let v_t = v_rel - n * vn;
+    // Rotate the old spring into the tangent plane, preserving its length.
+    let old_len2 = xi.length_squared();
+    let mut s = *xi - n * n.dot(*xi);
+    let new_len2 = s.length_squared();
+    if new_len2 > 0.0 {
+        s = s * sqrt(old_len2 / new_len2);
+    }
+    s += v_t * dt;
+    let mut f_t = s * -p.kt - v_t * p.gamma_t;
+    let f_t2 = f_t.length_squared();
+    let cap = p.mu * fn_mag.abs();
+    if f_t2 > cap * cap {
+        // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
+        f_t = f_t * (cap / sqrt(f_t2));
+        if p.kt > 0.0 {
+            s = (f_t + v_t * p.gamma_t) * (-1.0 / p.kt);
+        }
+    }
+    *xi = s;
+    ContactForce {
+        force: f_normal + f_t,
+        torque: c.arm_i.cross(f_t),
+    }
+}
+
+/// What the force stage reports per particle besides the forces it stores.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ForceReport {
+    /// Largest overlap / smaller radius over this particle's contacts.
+    pub max_overlap_ratio: f32,
+}
+
+/// Gathers all contact forces on particle `i` (neighbours, then planes), stores force and
+/// torque, and updates the particle's own contact history. Body forces (gravity) are
+/// added by the integrator, not here.
+///
+/// # Safety
+/// `i < p.n`, and `a` must describe arrays of the sizes `p` implies.
+#[inline(always)]
+pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> ForceReport {
+    let n = p.n as usize;
+    let pi = *a.pos.add(i);
+    let vi4 = *a.vel.add(i);
+    let ti = vi4[3].to_bits();
+    let xi_pos = Vec3::from4(pi);
+    let ri = pi[3];
+    let friction = p.friction();
+    let rotation = p.rotation();
+    let bi = BodyMotion {
+        v: Vec3::from4(vi4),
+        w: if rotation { Vec3::from4(*a.omega.add(i)) } else { Vec3::ZERO },
+    };
+    let mut force = Vec3::ZERO;
+    let mut torque = Vec3::ZERO;
+    let mut max_ratio = 0.0f32;
+
+    let cnt = *a.contacts.count.add(i) as usize;
+    let cnt = if cnt < p.slots as usize { cnt } else { p.slots as usize };
+    for s in 0..cnt {
+        let k = s * n + i;
+        let j = *a.contacts.nbr.add(k) as usize;
+        let pj = *a.pos.add(j);
+        let hist = a.contacts.hist_xi.add(k);
+        match contact_sphere_sphere(xi_pos, ri, Vec3::from4(pj), pj[3]) {
+            Some(c) => {
+                let vj4 = *a.vel.add(j);
+                let bj = BodyMotion {
+                    v: Vec3::from4(vj4),
+                    w: if rotation { Vec3::from4(*a.omega.add(j)) } else { Vec3::ZERO },
+                };
+                let mut spring = Vec3::from4(*hist);
+                let f = linear_contact(&c, bi, bj, g.pair(ti, vj4[3].to_bits()), &mut spring, p.dt, friction);
+                if friction {
+                    *hist = spring.to4(0.0);
+                }
+                force += f.force;
+                torque += f.torque;
+                let rmin = if ri < pj[3] { ri } else { pj[3] };
+                let ratio = c.depth / rmin;
+                if ratio > max_ratio {
+                    max_ratio = ratio;
+                }
+            }
+            None => {
+                // Contact broken (or not yet made): its history starts again from zero.
+                if friction {
+                    *hist = [0.0; 4];
+                }
+            }
+        }
+    }
+
+    let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
+    for w in 0..p.n_planes as usize {
+        let hist = a.wall_xi.add(w * n + i);
+        match contact_sphere_plane(xi_pos, ri, g.plane(w)) {
+            Some(c) => {
+                let mut spring = Vec3::from4(*hist);
+                let f = linear_contact(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction);
+                if friction {
+                    *hist = spring.to4(0.0);
+                }
+                force += f.force;
+                torque += f.torque;
+                let ratio = c.depth / ri;
+                if ratio > max_ratio {
+                    max_ratio = ratio;
+                }
+            }
+            None => {
+                if friction {
+                    *hist = [0.0; 4];
+                }
+            }
+        }
+    }
+
+    *a.force.add(i) = force.to4(max_ratio);
+    *a.torque.add(i) = torque.to4(0.0);
+    ForceReport { max_overlap_ratio: max_ratio }
+}

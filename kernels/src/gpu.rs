@@ -1,0 +1,176 @@
+//! GPU entry points: each maps the thread index to one call of the shared functions and
+//! folds the per-thread report into the status array with exact integer atomics.
+
+use core::arch::asm;
+use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
+
+use crate::arrays::{Contacts, Particles};
+use crate::math::f32_to_ordered;
+use crate::params::{Geometry, StepParams};
+use crate::{broad_phase as bp, force, integrate, status};
+
+// The per-scene tables live in constant memory; the host writes them once per scene.
+core::arch::global_asm!(".const .align 16 .b8 GEOM[{size}];", size = const core::mem::size_of::<Geometry>());
+
+#[inline(always)]
+fn geom() -> &'static Geometry {
+    let p: u64;
+    unsafe {
+        asm!("cvta.const.u64 {p}, GEOM;", p = out(reg64) p);
+        &*(p as *const Geometry)
+    }
+}
+
+#[inline(always)]
+fn tid() -> usize {
+    unsafe { (_block_idx_x() as usize) * (_block_dim_x() as usize) + _thread_idx_x() as usize }
+}
+
+#[inline(always)]
+unsafe fn atomic_max(addr: *mut u32, v: u32) {
+    asm!("red.max.u32 [{a}], {v};", a = in(reg64) addr, v = in(reg32) v);
+}
+
+#[inline(always)]
+unsafe fn atomic_min(addr: *mut u32, v: u32) {
+    asm!("red.min.u32 [{a}], {v};", a = in(reg64) addr, v = in(reg32) v);
+}
+
+/// First half of the step.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st: *mut u32) {
+    let i = tid();
+    if i >= p.n as usize {
+        return;
+    }
+    let r = integrate::integrate_pre(i, &a, &p, geom());
+    atomic_max(st.add(status::MAX_DISP2), r.disp2.to_bits());
+    if !r.finite {
+        atomic_min(st.add(status::BAD_PARTICLE), i as u32);
+    }
+}
+
+/// Second half of the step.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams) {
+    let i = tid();
+    if i < p.n as usize {
+        integrate::integrate_post(i, &a, &p, geom());
+    }
+}
+
+/// Contact forces.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn force(a: Particles, p: StepParams, st: *mut u32) {
+    let i = tid();
+    if i >= p.n as usize {
+        return;
+    }
+    let r = force::force_particle(i, &a, &p, geom());
+    atomic_max(st.add(status::MAX_OVERLAP), r.max_overlap_ratio.to_bits());
+}
+
+/// Bounding box of the particle centres.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn bbox(a: Particles, n: u32, st: *mut u32) {
+    let i = tid();
+    if i >= n as usize {
+        return;
+    }
+    let x = *a.pos.add(i);
+    for d in 0..3 {
+        let o = f32_to_ordered(x[d]);
+        atomic_min(st.add(status::BBOX_MIN + d), o);
+        atomic_max(st.add(status::BBOX_MAX + d), o);
+    }
+}
+
+/// Cell keys.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn cell_key(a: Particles, p: StepParams, keys: *mut u32, vals: *mut u32) {
+    let i = tid();
+    if i < p.n as usize {
+        bp::cell_key(i, &a, &p, keys, vals);
+    }
+}
+
+/// Radix digit histogram.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn radix_histogram(keys: *const u32, n: u32, shift: u32, counts: *mut u32) {
+    let c = tid();
+    if c < bp::chunks(n as usize) {
+        bp::radix_histogram(c, keys, n as usize, shift, counts);
+    }
+}
+
+/// Radix scatter.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn radix_scatter(
+    keys_in: *const u32,
+    vals_in: *const u32,
+    keys_out: *mut u32,
+    vals_out: *mut u32,
+    n: u32,
+    shift: u32,
+    offsets: *const u32,
+) {
+    let c = tid();
+    if c < bp::chunks(n as usize) {
+        bp::radix_scatter(c, keys_in, vals_in, keys_out, vals_out, n as usize, shift, offsets);
+    }
+}
+
+/// Scan: chunk sums.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn scan_chunk_sum(data: *const u32, n: u32, sums: *mut u32) {
+    let c = tid();
+    if c < bp::chunks(n as usize) {
+        bp::scan_chunk_sum(c, data, n as usize, sums);
+    }
+}
+
+/// Scan: in-place exclusive scan of each chunk from its base (`bases[chunk]`, or 0 when
+/// `bases` is null: a single chunk).
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn scan_chunk_apply(data: *mut u32, n: u32, bases: *const u32) {
+    let c = tid();
+    if c < bp::chunks(n as usize) {
+        let base = if bases.is_null() { 0 } else { *bases.add(c) };
+        bp::scan_chunk_apply(c, data, n as usize, base);
+    }
+}
+
+/// Reorder particles into sorted order.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn reorder(perm: *const u32, src: Particles, dst: Particles, p: StepParams) {
+    let k = tid();
+    if k < p.n as usize {
+        bp::reorder_particle(k, perm, &src, &dst, &p);
+    }
+}
+
+/// Cell start/end.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn cell_range(keys: *const u32, n: u32, start: *mut u32, end: *mut u32) {
+    let k = tid();
+    if k < n as usize {
+        bp::cell_range(k, keys, n as usize, start, end);
+    }
+}
+
+/// Verlet neighbour lists.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn build_neighbors(
+    a: Particles,
+    prev: Contacts,
+    p: StepParams,
+    start: *const u32,
+    end: *const u32,
+    st: *mut u32,
+) {
+    let i = tid();
+    if i < p.n as usize {
+        let c = bp::build_neighbors(i, &a, &prev, &p, start, end);
+        atomic_max(st.add(status::MAX_NEIGHBOURS), c);
+    }
+}

@@ -1,0 +1,48 @@
+use super::Contact;
+use crate::math::{sqrt, Vec3};
+
+/// Contact between sphere i (centre `xi`, radius `ri`) and sphere j.
+///
+/// The contact point is the middle of the overlap lens, so each lever arm is its radius
+/// minus half the depth. Returns `None` when the spheres do not touch, or are concentric
+/// (no defined normal).
+#[inline(always)]
+pub fn contact_sphere_sphere(xi: Vec3, ri: f32, xj: Vec3, rj: f32) -> Option<Contact> {
+    let d = xi - xj;
+    let dist2 = d.length_squared();
+    let rsum = ri + rj;
+    if dist2 >= rsum * rsum || dist2 == 0.0 {
+        return None;
+    }
+    let dist = sqrt(dist2);
+    let normal = d * (1.0 / dist);
+    let depth = rsum - dist;
+    let half = 0.5 * depth;
+    Some(Contact {
+        normal,
+        depth,
+        arm_i: normal * -(ri - half),
+        arm_j: normal * (rj - half),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlap_along_x() {
+        let c = contact_sphere_sphere(Vec3::new(0.0, 0.0, 0.0), 1.0, Vec3::new(1.5, 0.0, 0.0), 1.0)
+            .expect("overlapping spheres touch");
+        assert_eq!(c.normal, Vec3::new(-1.0, 0.0, 0.0));
+        assert_eq!(c.depth, 0.5);
+        assert_eq!(c.arm_i, Vec3::new(0.75, 0.0, 0.0));
+        assert_eq!(c.arm_j, Vec3::new(-0.75, 0.0, 0.0));
+    }
+
+    #[test]
+    fn apart_or_touching_is_no_contact() {
+        assert!(contact_sphere_sphere(Vec3::ZERO, 1.0, Vec3::new(2.0, 0.0, 0.0), 1.0).is_none());
+        assert!(contact_sphere_sphere(Vec3::ZERO, 1.0, Vec3::ZERO, 1.0).is_none());
+    }
+}

@@ -1,0 +1,23 @@
+//! Narrow phase: exact contact geometry of a candidate pair, one file per shape pair.
+
+mod contact_sphere_plane;
+mod contact_sphere_sphere;
+
+pub use contact_sphere_plane::contact_sphere_plane;
+pub use contact_sphere_sphere::contact_sphere_sphere;
+
+use crate::math::Vec3;
+
+/// Contact geometry seen from body i.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// Unit normal pointing from the other body towards body i (direction of the
+    /// repulsive force on i).
+    pub normal: Vec3,
+    /// Penetration depth (m), > 0.
+    pub depth: f32,
+    /// Lever arm from the centre of i to the contact point.
+    pub arm_i: Vec3,
+    /// Lever arm from the centre of the other body to the contact point.
+    pub arm_j: Vec3,
+}
