@@ -47,6 +47,17 @@ enum Command {
     },
     /// Throughput benchmark: particle-steps/s of settled beds of given sizes.
     Bench(bench::BenchArgs),
+    /// Run a scene on the CPU and on the GPU and compare the final states.
+    Compare {
+        /// Scene file.
+        scene: PathBuf,
+        /// Steps to run on each backend.
+        #[arg(long, default_value_t = 1000)]
+        steps: u64,
+        /// Accept a time step above a tenth of the shortest contact time.
+        #[arg(long)]
+        allow_large_dt: bool,
+    },
     /// Print the devices this binary can use.
     Devices,
 }
@@ -93,6 +104,25 @@ fn real_main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench(args) => bench::run(args),
+        Command::Compare { scene, steps, allow_large_dt } => {
+            let sc = blaze_dem::scene::Scene::load(&scene)?;
+            let world = blaze_dem::World::from_scene(&sc, &blaze_dem::WorldOptions { allow_large_dt })?;
+            let gpu = blaze_dem::open_backend(DeviceChoice::Cuda)?;
+            let cpu = blaze_dem::open_backend(DeviceChoice::Cpu)?;
+            let c = blaze_dem::sim::compare_backends(&world, cpu, gpu, steps)?;
+            println!("{}", serde_json::to_string_pretty(&c)?);
+            println!(
+                "cpu vs cuda after {} steps of {}: {} ({} of {} particles differ; max |dx| = {:.3e} m, max |dv| = {:.3e} m/s)",
+                c.steps,
+                scene.display(),
+                if c.bitwise_equal { "bitwise equal" } else { "NOT bitwise equal" },
+                c.differing_particles,
+                world.state.len(),
+                c.max_position_diff,
+                c.max_velocity_diff
+            );
+            Ok(())
+        }
         Command::Devices => {
             match blaze_dem::open_backend(DeviceChoice::Cuda) {
                 Ok(mut b) => println!("cuda: {}", b.stages().device_name()),

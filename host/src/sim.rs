@@ -239,7 +239,8 @@ mod tests {
     #[test]
     fn grid_covers_box_and_is_capped() {
         let g = Grid::cover([0.0; 3], [1.0, 2.0, 0.5], 0.1, 10_000);
-        assert_eq!(g.dims, [11, 21, 6]);
+        // Cells are a hair larger than asked (see `cover`): 1.0 / 0.10001 -> 9 full cells + 1.
+        assert_eq!(g.dims, [10, 20, 5]);
         let g = Grid::cover([0.0; 3], [1000.0, 1000.0, 1000.0], 0.01, 10);
         let cells: u64 = g.dims.iter().map(|&d| d as u64).product();
         assert!(cells <= 4096, "{:?}", g.dims);
@@ -250,7 +251,50 @@ mod tests {
 /// Device bytes held per particle by the arrays of the pipeline (both state buffers,
 /// force and torque, both neighbour lists with history, sort keys), for capacity planning.
 pub fn bytes_per_particle(p: &StepParams) -> usize {
-    let state = 4 * 16 + 4 + 16 * p.n_planes as usize; // pos, vel, omega, x_ref, id, wall springs
+    let state = 6 * 16 + 4 + 16 * p.n_planes as usize; // pos, vel, omega, 2 sync velocities, x_ref, id, wall springs
     let contacts = 4 + p.slots as usize * (4 + 4 + 16); // count, nbr, hist_id, hist_xi
     2 * state + 2 * 16 + 2 * contacts + 4 * 4 + 4 // + keys/vals (x2) + radix counts
+}
+
+/// How far two runs of the same world ended up apart.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Comparison {
+    /// Steps run on each.
+    pub steps: u64,
+    /// Largest |x_a - x_b| over all particles and axes (m).
+    pub max_position_diff: f64,
+    /// Largest |v_a - v_b| (m/s).
+    pub max_velocity_diff: f64,
+    /// Particles whose state differs in any bit.
+    pub differing_particles: usize,
+    /// Every bit of positions, velocities and angular velocities equal.
+    pub bitwise_equal: bool,
+}
+
+/// Compares two states of the same particles (ordered by id).
+pub fn compare_states(a: &HostState, b: &HostState, steps: u64) -> Comparison {
+    let (mut dx, mut dv, mut differ) = (0.0f64, 0.0f64, 0usize);
+    for k in 0..a.len().min(b.len()) {
+        let bits = |x: &[f32; 4]| x.map(f32::to_bits);
+        if bits(&a.pos[k]) != bits(&b.pos[k]) || bits(&a.vel[k]) != bits(&b.vel[k]) || bits(&a.omega[k]) != bits(&b.omega[k]) {
+            differ += 1;
+        }
+        for d in 0..3 {
+            dx = dx.max((a.pos[k][d] as f64 - b.pos[k][d] as f64).abs());
+            dv = dv.max((a.vel[k][d] as f64 - b.vel[k][d] as f64).abs());
+        }
+    }
+    let differ = differ + a.len().abs_diff(b.len());
+    Comparison { steps, max_position_diff: dx, max_velocity_diff: dv, differing_particles: differ, bitwise_equal: differ == 0 }
+}
+
+/// Runs `steps` of the same world on two backends and compares the final states.
+pub fn compare_backends(world: &World, a: Backend, b: Backend, steps: u64) -> Result<Comparison, Error> {
+    let mut sa = Simulation::new(world.clone(), a)?;
+    let mut sb = Simulation::new(world.clone(), b)?;
+    sa.stage_timing = false;
+    sb.stage_timing = false;
+    sa.run_steps(steps)?;
+    sb.run_steps(steps)?;
+    Ok(compare_states(&sa.state()?, &sb.state()?, steps))
 }

@@ -15,6 +15,11 @@ pub struct Particles {
     pub vel: *mut [f32; 4],
     /// Angular velocity (rad/s), w unused.
     pub omega: *mut [f32; 4],
+    /// Velocity estimate at the time of the positions (see `integrate`), type in w: what
+    /// velocity-dependent forces use.
+    pub vel_sync: *mut [f32; 4],
+    /// Angular velocity estimate at the time of the positions.
+    pub omega_sync: *mut [f32; 4],
     /// Total force on the particle (N) from the last force stage, w = max overlap ratio.
     pub force: *mut [f32; 4],
     /// Total torque (N m) from the last force stage.

@@ -158,6 +158,8 @@ pub unsafe fn reorder_particle(k: usize, perm: *const u32, src: &Particles, dst:
     *dst.x_ref.add(k) = pos;
     *dst.vel.add(k) = *src.vel.add(j);
     *dst.omega.add(k) = *src.omega.add(j);
+    *dst.vel_sync.add(k) = *src.vel_sync.add(j);
+    *dst.omega_sync.add(k) = *src.omega_sync.add(j);
     *dst.id.add(k) = *src.id.add(j);
     for w in 0..p.n_planes as usize {
         *dst.wall_xi.add(w * n + k) = *src.wall_xi.add(w * n + j);

@@ -48,7 +48,14 @@ pub fn linear_contact(
     // Velocity of i's contact point relative to j's.
     let v_rel = (bi.v + bi.w.cross(c.arm_i)) - (bj.v + bj.w.cross(c.arm_j));
     let vn = v_rel.dot(n);
-    let fn_mag = p.kn * c.depth - p.gamma_n * vn;
+    // The dashpot switches on and off with the contact, mid-step. A kick with the force at
+    // time t stands for the interval t +- dt/2 (leapfrog), of which the bodies overlap
+    // dt/2 + depth/|vn| in the first and last step of a contact: the dashpot acts for that
+    // part only. Without this, the restitution of an isolated collision at dt = t_c/100
+    // depends on the step phase by up to +-2%; the continuous model is unchanged.
+    let in_step = 0.5 + c.depth / (vn.abs() * dt);
+    let damp = if in_step < 1.0 { in_step } else { 1.0 };
+    let fn_mag = p.kn * c.depth - p.gamma_n * damp * vn;
     let f_normal = n * fn_mag;
     if !friction || p.mu == 0.0 {
         return ContactForce { force: f_normal, torque: Vec3::ZERO };
@@ -62,14 +69,14 @@ pub fn linear_contact(
         s = s * sqrt(old_len2 / new_len2);
     }
     s += v_t * dt;
-    let mut f_t = s * -p.kt - v_t * p.gamma_t;
+    let mut f_t = s * -p.kt - v_t * (p.gamma_t * damp);
     let f_t2 = f_t.length_squared();
     let cap = p.mu * fn_mag.abs();
     if f_t2 > cap * cap {
         // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
         f_t = f_t * (cap / sqrt(f_t2));
         if p.kt > 0.0 {
-            s = (f_t + v_t * p.gamma_t) * (-1.0 / p.kt);
+            s = (f_t + v_t * (p.gamma_t * damp)) * (-1.0 / p.kt);
         }
     }
     *xi = s;
@@ -96,7 +103,7 @@ pub struct ForceReport {
 pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> ForceReport {
     let n = p.n as usize;
     let pi = *a.pos.add(i);
-    let vi4 = *a.vel.add(i);
+    let vi4 = *a.vel_sync.add(i);
     let ti = vi4[3].to_bits();
     let xi_pos = Vec3::from4(pi);
     let ri = pi[3];
@@ -104,7 +111,7 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
     let rotation = p.rotation();
     let bi = BodyMotion {
         v: Vec3::from4(vi4),
-        w: if rotation { Vec3::from4(*a.omega.add(i)) } else { Vec3::ZERO },
+        w: if rotation { Vec3::from4(*a.omega_sync.add(i)) } else { Vec3::ZERO },
     };
     let mut force = Vec3::ZERO;
     let mut torque = Vec3::ZERO;
@@ -119,10 +126,10 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
         let hist = a.contacts.hist_xi.add(k);
         match contact_sphere_sphere(xi_pos, ri, Vec3::from4(pj), pj[3]) {
             Some(c) => {
-                let vj4 = *a.vel.add(j);
+                let vj4 = *a.vel_sync.add(j);
                 let bj = BodyMotion {
                     v: Vec3::from4(vj4),
-                    w: if rotation { Vec3::from4(*a.omega.add(j)) } else { Vec3::ZERO },
+                    w: if rotation { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
                 };
                 let mut spring = Vec3::from4(*hist);
                 let f = linear_contact(&c, bi, bj, g.pair(ti, vj4[3].to_bits()), &mut spring, p.dt, friction);

@@ -5,6 +5,12 @@
 //! the current state; velocity Verlet kicks half a step, drifts, and kicks the other
 //! half with the new forces in `integrate_post`. Gravity is added here, not in the force
 //! stage, so resting contacts are the only forces stored.
+//!
+//! In the symplectic schemes the stored velocity lags the positions by half a step (it is
+//! the leapfrog velocity). The dashpots and friction need the velocity at the time of the
+//! positions, so `integrate_pre` also stores `v + a dt/2` (the predictor of the modified
+//! velocity Verlet of Groot & Warren): without it the damping acts half a step late and an
+//! isolated collision at dt = t_c/100 comes out 1-2% more elastic than its restitution.
 
 use crate::arrays::Particles;
 use crate::math::Vec3;
@@ -40,24 +46,26 @@ pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometr
     let mut x = Vec3::from4(p4);
     let mut v = Vec3::from4(v4);
     let mut w = Vec3::from4(*a.omega.add(i));
+    let h = 0.5 * dt;
+    let (vs, ws);
     if p.integrator == Integrator::ForwardEuler as u32 {
         x += v * dt;
         v += acc * dt;
         w += alpha * dt;
-    } else if p.integrator == Integrator::SymplecticEuler as u32 {
-        v += acc * dt;
-        w += alpha * dt;
-        x += v * dt;
+        (vs, ws) = (v, w);
     } else {
-        let h = 0.5 * dt;
-        v += acc * h;
-        w += alpha * h;
+        let kick = if p.integrator == Integrator::SymplecticEuler as u32 { dt } else { h };
+        v += acc * kick;
+        w += alpha * kick;
         x += v * dt;
+        (vs, ws) = (v + acc * h, w + alpha * h);
     }
     *a.pos.add(i) = x.to4(p4[3]);
     *a.vel.add(i) = v.to4(v4[3]);
+    *a.vel_sync.add(i) = vs.to4(v4[3]);
     if p.rotation() {
         *a.omega.add(i) = w.to4(0.0);
+        *a.omega_sync.add(i) = ws.to4(0.0);
     }
     let d = x - Vec3::from4(*a.x_ref.add(i));
     IntegrateReport { disp2: d.length_squared(), finite: x.is_finite() & v.is_finite() & w.is_finite() }

@@ -34,6 +34,8 @@ struct StateSet {
     pos: Vec<[f32; 4]>,
     vel: Vec<[f32; 4]>,
     omega: Vec<[f32; 4]>,
+    vel_sync: Vec<[f32; 4]>,
+    omega_sync: Vec<[f32; 4]>,
     x_ref: Vec<[f32; 4]>,
     id: Vec<u32>,
     wall_xi: Vec<[f32; 4]>,
@@ -123,6 +125,8 @@ impl CpuBackend {
             pos: s.pos.as_mut_ptr(),
             vel: s.vel.as_mut_ptr(),
             omega: s.omega.as_mut_ptr(),
+            vel_sync: s.vel_sync.as_mut_ptr(),
+            omega_sync: s.omega_sync.as_mut_ptr(),
             force: self.force.as_mut_ptr(),
             torque: self.torque.as_mut_ptr(),
             x_ref: s.x_ref.as_mut_ptr(),
@@ -149,6 +153,19 @@ impl CpuBackend {
         par(nc, |c| unsafe { bp::scan_chunk_apply(c, d.get(), m, *s.get().add(c)) });
     }
 
+    /// The current neighbour pairs as (id, id), for checking the broad phase.
+    pub fn neighbour_pairs(&self, p: &StepParams) -> Vec<(u32, u32)> {
+        let n = p.n as usize;
+        let id = &self.sets[self.cur].id;
+        let mut out = Vec::new();
+        for i in 0..n {
+            for s in 0..(self.contacts.count[i] as usize).min(p.slots as usize) {
+                out.push((id[i], id[self.contacts.nbr[s * n + i] as usize]));
+            }
+        }
+        out
+    }
+
     fn build(&mut self, p: &StepParams) {
         let a = self.particles(self.cur);
         let prev = self.prev.view();
@@ -161,6 +178,31 @@ impl CpuBackend {
             .unwrap_or(0);
         self.status[status::MAX_NEIGHBOURS] = self.status[status::MAX_NEIGHBOURS].max(max);
     }
+}
+
+/// Stable LSD radix sort of `keys[0][..n]` (all below `n_cells`) carrying `vals[0]`:
+/// per digit a chunk histogram, an exclusive scan and a stable scatter, the same passes
+/// the GPU runs. Returns which of the two buffers holds the result.
+fn radix_sort(
+    keys: &mut [Vec<u32>; 2],
+    vals: &mut [Vec<u32>; 2],
+    counts: &mut [u32],
+    levels: &mut [Vec<u32>],
+    n: usize,
+    n_cells: u32,
+) -> usize {
+    let mut src = 0;
+    for pass in 0..radix_passes(n_cells) {
+        let shift = pass * RADIX_BITS;
+        let (ki, vi) = (P(keys[src].as_mut_ptr()), P(vals[src].as_mut_ptr()));
+        let (ko, vo) = (P(keys[1 - src].as_mut_ptr()), P(vals[1 - src].as_mut_ptr()));
+        let c = P(counts.as_mut_ptr());
+        par(chunks(n), |ch| unsafe { bp::radix_histogram(ch, ki.get(), n, shift, c.get()) });
+        CpuBackend::scan(levels, counts);
+        par(chunks(n), |ch| unsafe { bp::radix_scatter(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
+        src = 1 - src;
+    }
+    src
 }
 
 /// Number of scan levels (and their sizes) for `m` elements.
@@ -197,6 +239,8 @@ impl Stages for CpuBackend {
                 pos: w.state.pos.clone(),
                 vel: w.state.vel.clone(),
                 omega: w.state.omega.clone(),
+                vel_sync: w.state.vel.clone(),
+                omega_sync: w.state.omega.clone(),
                 x_ref: w.state.pos.clone(),
                 id: w.state.id.clone(),
                 wall_xi: vec![[0.0; 4]; n * planes],
@@ -275,18 +319,7 @@ impl Stages for CpuBackend {
         let a = self.particles(self.cur);
         let (k0, v0) = (P(self.keys[0].as_mut_ptr()), P(self.vals[0].as_mut_ptr()));
         par(n, |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) });
-        let mut src = 0;
-        for pass in 0..radix_passes(p.n_cells) {
-            let shift = pass * RADIX_BITS;
-            let (ki, vi) = (P(self.keys[src].as_mut_ptr()), P(self.vals[src].as_mut_ptr()));
-            let (ko, vo) = (P(self.keys[1 - src].as_mut_ptr()), P(self.vals[1 - src].as_mut_ptr()));
-            let c = P(self.counts.as_mut_ptr());
-            par(chunks(n), |ch| unsafe { bp::radix_histogram(ch, ki.get(), n, shift, c.get()) });
-            Self::scan(&mut self.levels, &mut self.counts);
-            let c = P(self.counts.as_mut_ptr());
-            par(chunks(n), |ch| unsafe { bp::radix_scatter(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
-            src = 1 - src;
-        }
+        let src = radix_sort(&mut self.keys, &mut self.vals, &mut self.counts, &mut self.levels, n, p.n_cells);
         // Reorder into sorted order; the old history rows go to `prev`.
         let dst_set = 1 - self.cur;
         let src_p = self.particles(self.cur);
@@ -355,5 +388,51 @@ impl Stages for CpuBackend {
             id: s.id.clone(),
             force: self.force.clone(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// SplitMix64: a fixed, portable sequence for test data.
+    fn splitmix(state: &mut u64) -> u64 {
+        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    #[test]
+    fn radix_sort_is_a_stable_sort() {
+        let mut seed = 7;
+        for &(n, n_cells) in &[(1usize, 1u32), (255, 3), (256, 1000), (5000, 70_000), (70_001, 1 << 24), (3000, u32::MAX)] {
+            let k0: Vec<u32> = (0..n).map(|_| (splitmix(&mut seed) % n_cells as u64) as u32).collect();
+            let mut keys = [k0.clone(), vec![0; n]];
+            let mut vals = [(0..n as u32).collect(), vec![0; n]];
+            let mut counts = vec![0; RADIX * chunks(n)];
+            let mut levels: Vec<Vec<u32>> = scan_level_sizes(counts.len()).into_iter().map(|m| vec![0; m]).collect();
+            let src = radix_sort(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells);
+            let mut expect: Vec<u32> = (0..n as u32).collect();
+            expect.sort_by_key(|&i| k0[i as usize]); // std's sort_by_key is stable
+            assert_eq!(vals[src], expect, "n = {n}, cells = {n_cells}");
+            assert!(keys[src].windows(2).all(|w| w[0] <= w[1]));
+        }
+    }
+
+    #[test]
+    fn scan_matches_prefix_sum() {
+        for &m in &[1usize, 256, 257, 65_536, 65_537, 300_000] {
+            let data: Vec<u32> = (0..m as u32).map(|i| i % 7).collect();
+            let mut d = data.clone();
+            let mut levels: Vec<Vec<u32>> = scan_level_sizes(m).into_iter().map(|s| vec![0; s]).collect();
+            CpuBackend::scan(&mut levels, &mut d);
+            let mut run = 0;
+            for k in 0..m {
+                assert_eq!(d[k], run, "m = {m}, k = {k}");
+                run += data[k];
+            }
+        }
     }
 }
