@@ -79,6 +79,11 @@ impl Simulation {
         self.backend.stages().device_name()
     }
 
+    /// The backend (for inspection in tests and tools).
+    pub fn backend_mut(&mut self) -> &mut Backend {
+        &mut self.backend
+    }
+
     /// Launch parameters in force (grid of the last rebuild, list capacity).
     pub fn params(&self) -> &StepParams {
         &self.params

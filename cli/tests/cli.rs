@@ -1,0 +1,104 @@
+//! The command line: promised error messages, output files, no silent overwrite.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn blaze(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_blaze")).args(args).output().expect("run blaze")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("blaze-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn scene_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
+}
+
+fn write_scene(name: &str, edit: impl Fn(&mut serde_json::Value)) -> PathBuf {
+    let text = std::fs::read_to_string(scene_dir().join("box_deposition_quick.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v);
+    let dir = tmp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("scene.json");
+    std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+    p
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn negative_radius_names_the_field() {
+    let p = write_scene("radius", |v| v["particle_types"][0]["radius"] = serde_json::json!(-0.004));
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "--out", tmp("radius-out").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("particle_types[0].radius: must be > 0, got -0.004"), "{}", stderr(&o));
+}
+
+#[test]
+fn unknown_field_is_rejected() {
+    let p = write_scene("unknown", |v| v["particle_types"][0]["colour"] = serde_json::json!("red"));
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "--out", tmp("unknown-out").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("particle_types[0]") && e.contains("colour"), "{e}");
+}
+
+#[test]
+fn large_dt_is_refused_unless_allowed() {
+    let p = write_scene("dt", |v| v["dt"] = serde_json::json!(1e-4));
+    let out = tmp("dt-out");
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "--out", out.to_str().unwrap(), "--steps", "5"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("above the critical step"), "{}", stderr(&o));
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "--out", out.to_str().unwrap(), "--steps", "5", "--allow-large-dt", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_device_lists_the_choices() {
+    let o = blaze(&["run", "x.json", "--device", "tpu"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("auto, cpu, cuda"), "{}", stderr(&o));
+}
+
+#[test]
+fn cuda_without_gpu_is_a_clear_error() {
+    if blaze(&["devices"]).stdout.starts_with(b"cuda: unavailable") {
+        let p = scene_dir().join("box_deposition_quick.json");
+        let o = blaze(&["run", p.to_str().unwrap(), "--device", "cuda", "--out", tmp("cuda-out").to_str().unwrap()]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains("CUDA device unavailable"), "{}", stderr(&o));
+    } else {
+        eprintln!("skipped: a GPU is present");
+    }
+}
+
+#[test]
+fn run_writes_summary_and_snapshots_and_never_clobbers() {
+    let p = scene_dir().join("box_deposition_quick.json");
+    let out = tmp("run-out");
+    let args = ["run", p.to_str().unwrap(), "--device", "cpu", "--out", out.to_str().unwrap(), "--steps", "400", "-q"];
+    let o = blaze(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in ["particles", "steps", "simulated_time_s", "wall_time_s", "particle_steps_per_s", "device", "backend", "kinetic_energy_j", "max_overlap_ratio", "stage_time_s"] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(summary["particles"], 512);
+    assert_eq!(summary["steps"], 400);
+    assert_eq!(summary["backend"], "cpu");
+    assert!(out.join("particles.pvd").exists() && out.join("walls.vtp").exists() && out.join("timeseries.csv").exists());
+    // A second run into the same directory is refused, then allowed with --force.
+    let o = blaze(&args);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert!(blaze(&forced).status.success());
+}
