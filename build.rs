@@ -77,12 +77,22 @@ fn ensure_rust_src() {
         .output();
     let installed = match list {
         Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).contains("rust-src"),
-        Ok(o) => fail(&format!(
-            "the `{TOOLCHAIN}` toolchain is needed to compile the GPU kernels: {}\n\
-             install it with `rustup toolchain install {TOOLCHAIN} --component rust-src`, \
-             or build without the GPU backend: `cargo build --no-default-features`",
-            String::from_utf8_lossy(&o.stderr).trim()
-        )),
+        Ok(_) => {
+            // No nightly yet: try to install it (minimal profile) with rust-src.
+            println!("cargo:warning=installing the {TOOLCHAIN} toolchain (needed once for the GPU kernels)");
+            let ok = clean_command("rustup")
+                .args(["toolchain", "install", TOOLCHAIN, "--profile", "minimal", "--component", "rust-src"])
+                .status()
+                .is_ok_and(|s| s.success());
+            if !ok {
+                fail(&format!(
+                    "the `{TOOLCHAIN}` toolchain is needed to compile the GPU kernels and could not be installed; \
+                     run `rustup toolchain install {TOOLCHAIN} --component rust-src`, \
+                     or build without the GPU backend: `cargo build --no-default-features`"
+                ));
+            }
+            true
+        }
         Err(e) => fail(&format!(
             "rustup is needed to compile the GPU kernels ({e}); install rustup and the \
              `{TOOLCHAIN}` toolchain, or build without the GPU backend: `cargo build --no-default-features`"

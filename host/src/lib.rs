@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod backend;
+pub mod bench_scenes;
 pub mod error;
 pub mod io;
 pub mod run;
