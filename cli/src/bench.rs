@@ -42,7 +42,8 @@ struct BenchResult {
     repeats: Vec<f64>,
     median_s: f64,
     particle_steps_per_s: f64,
-    contacts_per_particle: f64,
+    /// Particles touching at least one neighbour or wall at the end.
+    fraction_in_contact: f64,
     neighbour_slots: u32,
     bytes_per_particle: usize,
     rebuilds_during_timing: u64,
@@ -59,7 +60,7 @@ fn parse_size(s: &str) -> anyhow::Result<usize> {
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mut results = Vec::new();
-    println!("{:>10} {:>12} {:>14} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "contacts", "B/part");
+    println!("{:>10} {:>12} {:>14} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "touching", "B/part");
     for s in &args.sizes {
         let n = parse_size(s)?;
         let world = World::from_scene(&settled_bed(n), &WorldOptions { allow_large_dt: true })?;
@@ -91,8 +92,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             "force": frac(t0.force, t1.force),
         });
         let state = sim.state()?;
-        let contacts = state.force.len();
-        let touching = contact_count(&state);
+        // The force stage leaves each particle's largest overlap in force.w.
+        let touching = state.force.iter().filter(|f| f[3] > 0.0).count();
         let r = BenchResult {
             particles: n,
             device: sim.device_name(),
@@ -101,7 +102,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             repeats: times,
             median_s: median,
             particle_steps_per_s: n as f64 * args.steps as f64 / median,
-            contacts_per_particle: touching as f64 / contacts.max(1) as f64,
+            fraction_in_contact: touching as f64 / n.max(1) as f64,
             neighbour_slots: sim.params().slots,
             bytes_per_particle: blaze_dem::sim::bytes_per_particle(sim.params()),
             rebuilds_during_timing: rebuilds,
@@ -109,7 +110,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         };
         println!(
             "{:>10} {:>12.4e} {:>14.4e} {:>10.2} {:>8}  {} [{}]",
-            r.particles, r.median_s, r.particle_steps_per_s, r.contacts_per_particle, r.bytes_per_particle, r.device, r.backend
+            r.particles, r.median_s, r.particle_steps_per_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend
         );
         results.push(r);
     }
@@ -117,12 +118,4 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
-}
-
-/// Number of (particle, contact) incidences: lattice neighbours closer than 2r, counted
-/// from the grid of the simple-cubic bed (each sphere's 6 lattice neighbours).
-fn contact_count(s: &blaze_dem::world::HostState) -> usize {
-    // The force stage stores the largest overlap ratio per particle in force.w: a particle
-    // with any contact has a positive value. Count particles in contact.
-    s.force.iter().filter(|f| f[3] > 0.0).count()
 }
