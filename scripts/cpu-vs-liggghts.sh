@@ -9,7 +9,7 @@ PEER=${PEER:-../shared/peers/liggghts_box.in}
 if ! command -v liggghts >/dev/null; then
   apt-get update -qq && apt-get install -y -qq liggghts openmpi-bin >/dev/null
 fi
-cargo build --release -q
+[ -n "${SKIP_BUILD:-}" ] || cargo build --release -q
 work=$(mktemp -d)
 cp "$PEER" "$work/in.box"
 n=66560

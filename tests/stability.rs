@@ -36,7 +36,7 @@ fn non_finite_state_stops_the_run() {
     // first contact, and the guard must catch the non-finite state in the next step.
     let contact = r#""stiffness": 1.0e4, "restitution": 0.5, "friction": 0.0"#;
     let parts = r#"{"particle_type": "s", "position": [0.0, 0.0, 0.0], "velocity": [3.0e38, 0, 0]},
-           {"particle_type": "s", "position": [0.0099, 0.0, 0.0], "velocity": [-3.0e38, 0, 0]}"#;
+           {"particle_type": "s", "position": [0.00996, 0.0, 0.0], "velocity": [-3.0e38, 0, 0]}"#;
     let s = common::two_body_scene(0.005, 2500.0, contact, 1e-6, [0.0; 3], "", parts, "symplectic_euler");
     let mut sim = common::cpu_sim(&s);
     let msg = (0..10).find_map(|_| sim.step().err()).expect("must stop").to_string();

@@ -49,7 +49,8 @@ impl Simulation {
     /// Uploads the world, builds the first neighbour lists and computes the first forces.
     pub fn new(world: World, mut backend: Backend) -> Result<Simulation, Error> {
         backend.stages().upload(&world)?;
-        let params = world.params;
+        let mut params = world.params;
+        (params.slot_stride, params.part_stride) = backend.stages().contact_layout(params.n, params.slots);
         let mut sim = Simulation {
             backend,
             world,
@@ -177,9 +178,10 @@ impl Simulation {
         b.sort_and_list(&self.params)?;
         let mut needed = b.read_status()?[status::MAX_NEIGHBOURS];
         while needed > self.params.slots {
-            let new = (needed + needed / 4).next_multiple_of(4);
-            b.grow_slots(self.params.slots, new)?;
-            self.params.slots = new;
+            let old = self.params;
+            self.params.slots = (needed + needed / 4).next_multiple_of(4);
+            (self.params.slot_stride, self.params.part_stride) = b.contact_layout(old.n, self.params.slots);
+            b.grow_slots(&old, &self.params)?;
             b.reset_status(&[status::MAX_NEIGHBOURS])?;
             b.list_again(&self.params)?;
             needed = b.read_status()?[status::MAX_NEIGHBOURS];

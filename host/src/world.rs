@@ -285,9 +285,10 @@ impl World {
             gravity: [g[0] as f32, g[1] as f32, g[2] as f32],
             inv_cell: 1.0,
             grid_origin: [0.0; 3],
-            _pad: 0,
+            // Slot-major; the backend picks its layout when the simulation starts.
+            slot_stride: state.len() as u32,
             grid_dims: [1, 1, 1],
-            _pad2: 0,
+            part_stride: 1,
         };
         let steps = scene.steps();
         let interval = scene.output_interval.unwrap_or(scene.duration / 50.0);

@@ -168,8 +168,8 @@ pub unsafe fn reorder_particle(k: usize, perm: *const u32, src: &Particles, dst:
     *dst.contacts.count.add(k) = cnt;
     let cnt = if (cnt as usize) < p.slots as usize { cnt as usize } else { p.slots as usize };
     for s in 0..cnt {
-        *dst.contacts.hist_id.add(s * n + k) = *src.contacts.hist_id.add(s * n + j);
-        *dst.contacts.hist_xi.add(s * n + k) = *src.contacts.hist_xi.add(s * n + j);
+        *dst.contacts.hist_id.add(p.slot(k, s)) = *src.contacts.hist_id.add(p.slot(j, s));
+        *dst.contacts.hist_xi.add(p.slot(k, s)) = *src.contacts.hist_xi.add(p.slot(j, s));
     }
 }
 
@@ -206,7 +206,6 @@ pub unsafe fn build_neighbors(
     cell_start: *const u32,
     cell_end: *const u32,
 ) -> u32 {
-    let n = p.n as usize;
     let slots = p.slots as usize;
     let pi = *a.pos.add(i);
     let xi = Vec3::from4(pi);
@@ -241,12 +240,12 @@ pub unsafe fn build_neighbors(
                         continue;
                     }
                     if count < slots {
-                        let k = count * n + i;
+                        let k = p.slot(i, count);
                         let gid = *a.id.add(j);
                         let mut spring = [0.0f32; 4];
                         for s2 in 0..prev_cnt {
-                            if *prev.hist_id.add(s2 * n + i) == gid {
-                                spring = *prev.hist_xi.add(s2 * n + i);
+                            if *prev.hist_id.add(p.slot(i, s2)) == gid {
+                                spring = *prev.hist_xi.add(p.slot(i, s2));
                                 break;
                             }
                         }

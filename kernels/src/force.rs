@@ -86,6 +86,11 @@ pub fn linear_contact(
     }
 }
 
+#[inline(always)]
+fn nonzero(h: [f32; 4]) -> bool {
+    h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0
+}
+
 /// What the force stage reports per particle besides the forces it stores.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ForceReport {
@@ -120,7 +125,7 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
     let cnt = *a.contacts.count.add(i) as usize;
     let cnt = if cnt < p.slots as usize { cnt } else { p.slots as usize };
     for s in 0..cnt {
-        let k = s * n + i;
+        let k = p.slot(i, s);
         let j = *a.contacts.nbr.add(k) as usize;
         let pj = *a.pos.add(j);
         let hist = a.contacts.hist_xi.add(k);
@@ -146,7 +151,8 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
             }
             None => {
                 // Contact broken (or not yet made): its history starts again from zero.
-                if friction {
+                // Most listed pairs are apart: write only when there is something to clear.
+                if friction && nonzero(*hist) {
                     *hist = [0.0; 4];
                 }
             }
@@ -171,7 +177,7 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
                 }
             }
             None => {
-                if friction {
+                if friction && nonzero(*hist) {
                     *hist = [0.0; 4];
                 }
             }

@@ -147,12 +147,14 @@ pub struct StepParams {
     pub inv_cell: f32,
     /// Lower corner of the grid (m).
     pub grid_origin: [f32; 3],
-    /// Padding.
-    pub _pad: u32,
+    /// Distance between consecutive slots of one particle in the contact arrays.
+    pub slot_stride: u32,
     /// Cells per axis.
     pub grid_dims: [u32; 3],
-    /// Padding to a multiple of 16 bytes.
-    pub _pad2: u32,
+    /// Distance between the same slot of consecutive particles. Slot-major (`slot_stride
+    /// = n`, 1) coalesces GPU threads; particle-major (1, `slots`) keeps a CPU core's
+    /// accesses in a few streams. The backend chooses.
+    pub part_stride: u32,
 }
 
 impl StepParams {
@@ -160,6 +162,11 @@ impl StepParams {
     #[inline(always)]
     pub fn friction(&self) -> bool {
         self.flags & flags::FRICTION != 0
+    }
+    /// Index of slot `s` of particle `i` in the contact arrays.
+    #[inline(always)]
+    pub fn slot(&self, i: usize, s: usize) -> usize {
+        s * self.slot_stride as usize + i * self.part_stride as usize
     }
     /// `true` when rotation is integrated.
     #[inline(always)]

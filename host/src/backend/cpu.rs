@@ -66,11 +66,20 @@ impl ContactSet {
             hist_xi: self.hist_xi.as_mut_ptr(),
         }
     }
-    /// Slot-major layout does not depend on the capacity: growing keeps every entry.
-    fn grow(&mut self, n: usize, slots: usize) {
-        self.nbr.resize(n * slots, 0);
-        self.hist_id.resize(n * slots, u32::MAX);
-        self.hist_xi.resize(n * slots, [0.0; 4]);
+    /// The same lists with more slots per particle, moved to the layout of `new`.
+    fn regrown(&self, old: &StepParams, new: &StepParams) -> ContactSet {
+        let n = old.n as usize;
+        let mut g = ContactSet::new(n, new.slots as usize);
+        g.count.copy_from_slice(&self.count);
+        for i in 0..n {
+            for s in 0..(self.count[i].min(old.slots)) as usize {
+                let (a, b) = (old.slot(i, s), new.slot(i, s));
+                g.nbr[b] = self.nbr[a];
+                g.hist_id[b] = self.hist_id[a];
+                g.hist_xi[b] = self.hist_xi[a];
+            }
+        }
+        g
     }
 }
 
@@ -160,7 +169,7 @@ impl CpuBackend {
         let mut out = Vec::new();
         for i in 0..n {
             for s in 0..(self.contacts.count[i] as usize).min(p.slots as usize) {
-                out.push((id[i], id[self.contacts.nbr[s * n + i] as usize]));
+                out.push((id[i], id[self.contacts.nbr[p.slot(i, s)] as usize]));
             }
         }
         out
@@ -349,10 +358,14 @@ impl Stages for CpuBackend {
         Ok(())
     }
 
-    fn grow_slots(&mut self, _old: u32, new: u32) -> Result<(), Error> {
-        let n = self.force.len();
-        self.contacts.grow(n, new as usize);
-        self.prev.grow(n, new as usize);
+    fn contact_layout(&self, _n: u32, slots: u32) -> (u32, u32) {
+        // Particle-major: one core walks a particle's slots contiguously.
+        (1, slots)
+    }
+
+    fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error> {
+        self.prev = self.prev.regrown(old, new);
+        self.contacts = ContactSet::new(old.n as usize, new.slots as usize);
         Ok(())
     }
 

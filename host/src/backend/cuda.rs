@@ -393,32 +393,30 @@ impl Stages for CudaBackend {
         self.build(p)
     }
 
-    fn grow_slots(&mut self, old: u32, new: u32) -> Result<(), Error> {
+    fn contact_layout(&self, n: u32, _slots: u32) -> (u32, u32) {
+        // Slot-major: neighbouring threads read neighbouring addresses.
+        (n, 1)
+    }
+
+    fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error> {
+        // Slot-major entries keep their index when slots are added: copy the previous
+        // lists' history as it is; the current lists are rebuilt after this.
         let n = self.n;
-        let grow = |this: &Self, c: &ContactSet| -> Result<ContactSet, Error> {
-            let g = this.contact_set(n, new as usize)?;
-            let old_len = n * old as usize;
-            let copy = |src: u64, dst: u64, bytes: usize| -> Result<(), Error> {
-                if bytes > 0 {
-                    unsafe {
-                        cudarc::driver::result::memcpy_dtod_async(dst, src, bytes, this.stream.cu_stream())
-                    }
-                    .map_err(err("growing neighbour lists"))?;
-                }
-                Ok(())
-            };
-            copy(this.ptr(&c.count), this.ptr(&g.count), n * 4)?;
-            copy(this.ptr(&c.nbr), this.ptr(&g.nbr), old_len * 4)?;
-            copy(this.ptr(&c.hist_id), this.ptr(&g.hist_id), old_len * 4)?;
-            copy(this.ptr(&c.hist_xi), this.ptr(&g.hist_xi), old_len * 16)?;
-            Ok(g)
-        };
+        let old_len = n * old.slots as usize;
         let b = self.buf.as_ref().expect("uploaded");
-        let (c, p) = (grow(self, &b.contacts)?, grow(self, &b.prev)?);
+        let g = self.contact_set(n, new.slots as usize)?;
+        let copy = |src: u64, dst: u64, bytes: usize| -> Result<(), Error> {
+            unsafe { cudarc::driver::result::memcpy_dtod_async(dst, src, bytes, self.stream.cu_stream()) }
+                .map_err(err("growing neighbour lists"))
+        };
+        copy(self.ptr(&b.prev.count), self.ptr(&g.count), n * 4)?;
+        copy(self.ptr(&b.prev.hist_id), self.ptr(&g.hist_id), old_len * 4)?;
+        copy(self.ptr(&b.prev.hist_xi), self.ptr(&g.hist_xi), old_len * 16)?;
+        let c = self.contact_set(n, new.slots as usize)?;
         self.stream.synchronize().map_err(err("growing neighbour lists"))?;
         let b = self.buf();
+        b.prev = g;
         b.contacts = c;
-        b.prev = p;
         Ok(())
     }
 
