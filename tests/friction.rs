@@ -3,7 +3,7 @@
 
 mod common;
 
-use blaze_dem::kernels::force::{linear_contact, BodyMotion};
+use blaze_dem::kernels::force::{contact_force, BodyMotion};
 use blaze_dem::kernels::math::Vec3;
 use blaze_dem::kernels::narrow_phase::Contact;
 use blaze_dem::kernels::params::PairParams;
@@ -16,13 +16,13 @@ fn tangential_force_is_capped_at_mu_fn() {
         arm_i: Vec3::new(0.0, 0.0, -0.005),
         arm_j: Vec3::ZERO,
     };
-    let p = PairParams { kn: 1e4, gamma_n: 0.0, kt: 3e3, gamma_t: 0.0, mu: 0.3, _pad: [0.0; 3] };
+    let p = PairParams { kn: 1e4, gamma_n: 0.0, kt: 3e3, gamma_t: 0.0, mu: 0.3, ..PairParams::NONE };
     let slide = BodyMotion { v: Vec3::new(2.0, 1.0, 0.0), w: Vec3::ZERO };
     let still = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
     let mut spring = Vec3::ZERO;
     let fn_mag = 1e4 * 1e-4;
     for step in 0..200 {
-        let f = linear_contact(&c, slide, still, &p, &mut spring, 1e-5, true);
+        let f = contact_force(&c, slide, still, &p, &mut spring, 1e-5, true);
         let ft = Vec3::new(f.force.x, f.force.y, 0.0).length();
         // Relative tolerance 1e-6: f32 rounding of the rescale, nothing physical.
         assert!(ft <= 0.3 * fn_mag * (1.0 + 1e-6), "step {step}: |Ft| = {ft}");
@@ -34,7 +34,7 @@ fn tangential_force_is_capped_at_mu_fn() {
     }
     // A stuck contact (no sliding velocity) builds no force from nothing.
     let mut s2 = Vec3::ZERO;
-    let f = linear_contact(&c, still, still, &p, &mut s2, 1e-5, true);
+    let f = contact_force(&c, still, still, &p, &mut s2, 1e-5, true);
     assert_eq!((f.force.x, f.force.y), (0.0, 0.0));
 }
 

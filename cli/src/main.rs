@@ -9,6 +9,7 @@ use blaze_dem::DeviceChoice;
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod render;
 
 #[derive(Parser)]
 #[command(name = "blaze", version, about = "GPU/CPU discrete element method for granular materials")]
@@ -41,6 +42,9 @@ enum Command {
         /// Do not write particle snapshots (time series and summary only).
         #[arg(long)]
         no_snapshots: bool,
+        /// Also draw a PNG frame (frames/frame_NNNNNN.png) every N steps.
+        #[arg(long, value_name = "N")]
+        render_every: Option<u64>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -58,6 +62,10 @@ enum Command {
         #[arg(long)]
         allow_large_dt: bool,
     },
+    /// Draw a snapshot (.vtu, or a run directory's latest) as a shaded PNG.
+    Render(render::RenderArgs),
+    /// Plot a time series CSV against time, one PNG per column.
+    Plot(render::PlotArgs),
     /// Print the devices this binary can use.
     Devices,
 }
@@ -75,7 +83,7 @@ fn main() -> ExitCode {
 fn real_main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scene, device, out, steps, allow_large_dt, force, no_snapshots, quiet } => {
+        Command::Run { scene, device, out, steps, allow_large_dt, force, no_snapshots, render_every, quiet } => {
             let opts = RunOptions {
                 out: out.clone(),
                 steps,
@@ -84,6 +92,7 @@ fn real_main() -> anyhow::Result<()> {
                 progress: !quiet,
                 force,
                 snapshots: !no_snapshots,
+                render_every,
             };
             let s = run_scene(&scene, &opts, blaze_dem::PTX).with_context(|| format!("running {}", scene.display()))?;
             println!(
@@ -104,6 +113,8 @@ fn real_main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench(args) => bench::run(args),
+        Command::Render(args) => render::run_render(args),
+        Command::Plot(args) => render::run_plot(args),
         Command::Compare { scene, steps, allow_large_dt } => {
             let sc = blaze_dem::scene::Scene::load(&scene)?;
             let world = blaze_dem::World::from_scene(&sc, &blaze_dem::WorldOptions { allow_large_dt })?;

@@ -7,7 +7,8 @@ use serde::Serialize;
 
 use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
-use crate::io::{self, Progress, Snapshot, SnapshotSeries, TimeSeries};
+use crate::io::render::{self, RenderOptions};
+use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
 use crate::scene::Scene;
 use crate::sim::{Simulation, StageTimes};
 use crate::world::{HostState, World, WorldOptions};
@@ -29,6 +30,8 @@ pub struct RunOptions {
     pub force: bool,
     /// Write snapshots (VTK) at the scene's output interval.
     pub snapshots: bool,
+    /// Draw a PNG frame every this many steps.
+    pub render_every: Option<u64>,
 }
 
 /// What a run reports in `summary.json`.
@@ -112,7 +115,8 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
     let mut output_time = 0.0;
     let bounds = bounds_of(&sim.world);
     io::write_walls_vtp(&out.join("walls.vtp"), &sim.world.planes, bounds.0, bounds.1)?;
-    let mut record = |sim: &mut Simulation, ts: &mut TimeSeries, series: &mut SnapshotSeries| -> Result<HostState, Error> {
+    // Records the time series (and a snapshot); returns the state and the time it took.
+    let record = |sim: &mut Simulation, ts: &mut TimeSeries, series: &mut SnapshotSeries| -> Result<(HostState, f64), Error> {
         let t = Instant::now();
         let s = sim.state()?;
         let (ke, rot) = sim.world.kinetic_energy(&s);
@@ -120,10 +124,9 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
         if opts.snapshots {
             series.write(&snapshot(&s, &s.types(), sim.time(), sim.step))?;
         }
-        output_time += t.elapsed().as_secs_f64();
-        Ok(s)
+        Ok((s, t.elapsed().as_secs_f64()))
     };
-    record(&mut sim, &mut ts, &mut series)?;
+    output_time += record(&mut sim, &mut ts, &mut series)?.1;
     let mut progress = Progress::new(steps, opts.progress);
     let start = Instant::now();
     let mut last = None;
@@ -137,7 +140,21 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
             return Err(e);
         }
         if sim.step % every == 0 || sim.step == steps {
-            last = Some(record(&mut sim, &mut ts, &mut series)?);
+            let (s, t) = record(&mut sim, &mut ts, &mut series)?;
+            output_time += t;
+            last = Some(s);
+        }
+        if let Some(k) = opts.render_every.filter(|&k| k > 0) {
+            if sim.step % k == 0 {
+                let t = Instant::now();
+                let s = sim.state()?;
+                let frame = out.join("frames").join(format!("frame_{:06}.png", sim.step));
+                if let Some(dir) = frame.parent() {
+                    std::fs::create_dir_all(dir).map_err(|source| io::IoError::CreateDir { path: dir.into(), source })?;
+                }
+                render::render_snapshot_png(&frame, &snapshot(&s, &s.types(), sim.time(), sim.step), &sim.world.planes, Some(bounds), &RenderOptions::default())?;
+                output_time += t.elapsed().as_secs_f64();
+            }
         }
         if sim.step % 16 == 0 || sim.step == steps {
             progress.set(sim.step, sim.time());
@@ -145,6 +162,7 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
     }
     progress.finish();
     ts.flush()?;
+    plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
     let wall = start.elapsed().as_secs_f64();
     let final_state = match last {
         Some(s) => s,

@@ -99,7 +99,7 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64) -> ResolvedPair {
             kt: (it.tangential_stiffness_ratio * kn) as f32,
             gamma_t: (it.tangential_damping_ratio * gamma_n) as f32,
             mu: it.friction as f32,
-            _pad: [0.0; 3],
+            ..PairParams::NONE
         },
         contact_time,
         reduced_mass: m_eff,

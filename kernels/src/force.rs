@@ -1,13 +1,14 @@
 //! Contact force models and the per-particle force gather.
 //!
-//! Linear spring-dashpot normal force (damping from the restitution coefficient, resolved
-//! on the host) and a Coulomb-capped tangential spring with history. Each particle sums the
-//! forces of its own contacts in neighbour-list order: no scatter, no float atomics.
+//! Linear spring-dashpot or Hertz-Mindlin normal force (damping from the restitution
+//! coefficient, resolved on the host), a Coulomb-capped tangential spring with history, and
+//! optional rolling resistance. Each particle sums the forces of its own contacts in
+//! neighbour-list order: no scatter, no float atomics.
 
 use crate::arrays::Particles;
 use crate::math::{sqrt, Vec3};
 use crate::narrow_phase::{contact_sphere_plane, contact_sphere_sphere, Contact};
-use crate::params::{Geometry, PairParams, StepParams};
+use crate::params::{model, Geometry, PairParams, StepParams};
 
 /// Motion of one body at a contact.
 #[derive(Clone, Copy, Debug)]
@@ -27,7 +28,8 @@ pub struct ContactForce {
     pub torque: Vec3,
 }
 
-/// Linear spring-dashpot contact with a Coulomb-capped tangential spring.
+/// Spring-dashpot contact (linear or Hertz-Mindlin, per `p.model`) with a Coulomb-capped
+/// tangential spring and optional constant rolling resistance.
 ///
 /// `xi` is the tangential spring of this contact (its history): it is rotated into the
 /// current tangent plane (keeping its length, so a rolling pair does not lose it), advanced
@@ -35,7 +37,7 @@ pub struct ContactForce {
 /// The normal force is not clamped at zero, so the restitution of an isolated collision is
 /// exactly the closed form `exp(-pi zeta / sqrt(1 - zeta^2))`.
 #[inline(always)]
-pub fn linear_contact(
+pub fn contact_force(
     c: &Contact,
     bi: BodyMotion,
     bj: BodyMotion,
@@ -55,7 +57,15 @@ pub fn linear_contact(
     // depends on the step phase by up to +-2%; the continuous model is unchanged.
     let in_step = 0.5 + c.depth / (vn.abs() * dt);
     let damp = if in_step < 1.0 { in_step } else { 1.0 };
-    let fn_mag = p.kn * c.depth - p.gamma_n * damp * vn;
+    // Hertz: stiffness ~ sqrt(depth), damping ~ depth^(1/4) (EDEM form).
+    let (kn, gn, kt, gt) = if p.model == model::HERTZ_MINDLIN {
+        let s = sqrt(c.depth);
+        let q = sqrt(s);
+        (p.kn * s, p.gamma_n * q, p.kt * s, p.gamma_t * q)
+    } else {
+        (p.kn, p.gamma_n, p.kt, p.gamma_t)
+    };
+    let fn_mag = kn * c.depth - gn * damp * vn;
     let f_normal = n * fn_mag;
     if !friction || p.mu == 0.0 {
         return ContactForce { force: f_normal, torque: Vec3::ZERO };
@@ -69,21 +79,27 @@ pub fn linear_contact(
         s = s * sqrt(old_len2 / new_len2);
     }
     s += v_t * dt;
-    let mut f_t = s * -p.kt - v_t * (p.gamma_t * damp);
+    let mut f_t = s * -kt - v_t * (gt * damp);
     let f_t2 = f_t.length_squared();
     let cap = p.mu * fn_mag.abs();
     if f_t2 > cap * cap {
         // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
         f_t = f_t * (cap / sqrt(f_t2));
-        if p.kt > 0.0 {
-            s = (f_t + v_t * (p.gamma_t * damp)) * (-1.0 / p.kt);
+        if kt > 0.0 {
+            s = (f_t + v_t * (gt * damp)) * (-1.0 / kt);
         }
     }
     *xi = s;
-    ContactForce {
-        force: f_normal + f_t,
-        torque: c.arm_i.cross(f_t),
+    let mut torque = c.arm_i.cross(f_t);
+    if p.roll > 0.0 {
+        // Constant directional torque against the relative rotation.
+        let w_rel = bi.w - bj.w;
+        let w2 = w_rel.length_squared();
+        if w2 > 0.0 {
+            torque -= w_rel * (p.roll * fn_mag.abs() / sqrt(w2));
+        }
     }
+    ContactForce { force: f_normal + f_t, torque }
 }
 
 #[inline(always)]
@@ -137,7 +153,7 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
                     w: if rotation { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
                 };
                 let mut spring = Vec3::from4(*hist);
-                let f = linear_contact(&c, bi, bj, g.pair(ti, vj4[3].to_bits()), &mut spring, p.dt, friction);
+                let f = contact_force(&c, bi, bj, g.pair(ti, vj4[3].to_bits()), &mut spring, p.dt, friction);
                 if friction {
                     *hist = spring.to4(0.0);
                 }
@@ -165,7 +181,7 @@ pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geomet
         match contact_sphere_plane(xi_pos, ri, g.plane(w)) {
             Some(c) => {
                 let mut spring = Vec3::from4(*hist);
-                let f = linear_contact(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction);
+                let f = contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction);
                 if friction {
                     *hist = spring.to4(0.0);
                 }

@@ -23,23 +23,44 @@ pub struct TypeParams {
     pub _pad: f32,
 }
 
+/// Contact models.
+pub mod model {
+    /// Linear spring-dashpot: constants are used as they are.
+    pub const LINEAR: u32 = 0;
+    /// Hertz-Mindlin: `kn`, `kt` are multiplied by sqrt(depth), `gamma_n`, `gamma_t` by
+    /// depth^(1/4) (EDEM's velocity-independent restitution form).
+    pub const HERTZ_MINDLIN: u32 = 1;
+}
+
 /// Contact constants of one pair of particle types (or a type and a wall), resolved on the
 /// host in f64 from the scene's materials, so kernels never take a logarithm.
 #[derive(Clone, Copy, Default, Debug, PartialEq)]
 #[repr(C)]
 pub struct PairParams {
-    /// Normal spring stiffness k_n (N/m).
+    /// Normal stiffness: k_n (N/m) for the linear model, 4/3 E* sqrt(R*) for Hertz.
     pub kn: f32,
-    /// Normal damping coefficient gamma_n (N s/m), from the restitution coefficient.
+    /// Normal damping: gamma_n (N s/m) for the linear model, its depth^(1/4) coefficient
+    /// 2 sqrt(5/6) (-beta) sqrt(2 E* sqrt(R*) m*) for Hertz.
     pub gamma_n: f32,
-    /// Tangential spring stiffness k_t (N/m); 0 disables the spring.
+    /// Tangential stiffness: k_t (N/m) linear, 8 G* sqrt(R*) Hertz; 0 disables the spring.
     pub kt: f32,
-    /// Tangential damping coefficient gamma_t (N s/m).
+    /// Tangential damping (as `gamma_n`).
     pub gamma_t: f32,
     /// Coulomb friction coefficient mu; 0 disables the tangential force.
     pub mu: f32,
+    /// [`model`] constant.
+    pub model: u32,
+    /// Rolling resistance: mu_r R* (m); the torque is this times |F_n| against the
+    /// relative rotation. 0 disables it.
+    pub roll: f32,
     /// Padding to 32 bytes.
-    pub _pad: [f32; 3],
+    pub _pad: f32,
+}
+
+impl PairParams {
+    /// No interaction.
+    pub const NONE: PairParams =
+        PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, model: model::LINEAR, roll: 0.0, _pad: 0.0 };
 }
 
 /// An infinite plane: the signed distance of `x` is `normal . x - offset`, positive inside.
@@ -70,9 +91,9 @@ impl Geometry {
     /// An empty table (no types, no planes).
     pub const EMPTY: Geometry = Geometry {
         types: [TypeParams { radius: 0.0, inv_mass: 0.0, inv_inertia: 0.0, _pad: 0.0 }; MAX_TYPES],
-        pairs: [PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, _pad: [0.0; 3] };
+        pairs: [PairParams::NONE;
             MAX_TYPES * MAX_TYPES],
-        wall_pairs: [PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, _pad: [0.0; 3] };
+        wall_pairs: [PairParams::NONE;
             MAX_TYPES * MAX_PLANES],
         planes: [Plane { normal: [0.0; 3], offset: 0.0 }; MAX_PLANES],
     };

@@ -1,6 +1,6 @@
 //! Particle generation: the seeded PRNG, lattice geometry and the walk over every fill.
 
-use super::{fv3, Fill, ParticleInit, Plane, Scene, SceneError, Wall};
+use super::{fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP};
 
 const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
@@ -113,38 +113,70 @@ fn dot_rel(p: [f64; 3], plane: &Plane) -> f64 {
 }
 
 impl Scene {
-    /// Describes the wall a plane came from, for error messages.
-    fn wall_text(&self, plane: &Plane) -> String {
+    /// Names the wall a plane came from, for error messages: `walls[1] (box [..] .. [..])`.
+    fn wall_desc(&self, plane: &Plane) -> String {
         match self.walls.get(plane.wall_index) {
             Some(Wall::Plane { point, .. }) => format!(
-                "is behind walls[{}] (plane through {} with inward normal {})",
+                "walls[{}] (plane through {} with inward normal {})",
                 plane.wall_index,
                 fv3(*point),
                 fv3(plane.normal)
             ),
             Some(Wall::Box { min, max, .. }) => format!(
-                "is outside walls[{}] (box {} .. {})",
+                "walls[{}] (box {} .. {})",
                 plane.wall_index,
                 fv3(*min),
                 fv3(*max)
             ),
-            None => format!("is outside walls[{}]", plane.wall_index),
+            None => format!("walls[{}]", plane.wall_index),
         }
     }
 
-    /// Runs every fill in order, checks each centre against every wall and hands the
-    /// particles to `emit`. Assumes `validate_structure` passed (returns errors otherwise).
+    /// Why a sphere of radius `r` at `p` cannot start where it is, if it cannot: its centre
+    /// is outside a wall (or not representable), or the sphere reaches into a wall by more
+    /// than [`MAX_INITIAL_OVERLAP`] of its radius. The text follows the centre's description.
+    fn placement_error(&self, planes: &[Plane], p: [f64; 3], r: f64) -> Option<String> {
+        if !p.iter().all(|x| x.is_finite() && x.abs() <= f32::MAX as f64) {
+            return Some(format!(
+                "is not representable: every coordinate must be finite and within the \
+                 single-precision range |x| <= {:e} the kernels compute in",
+                f32::MAX
+            ));
+        }
+        if let Some(pl) = planes.iter().find(|pl| {
+            let d = dot_rel(p, pl);
+            d.is_nan() || d < 0.0
+        }) {
+            let how = match self.walls.get(pl.wall_index) {
+                Some(Wall::Plane { .. }) => "is behind",
+                _ => "is outside",
+            };
+            return Some(format!("{how} {}", self.wall_desc(pl)));
+        }
+        let limit = r * (1.0 - MAX_INITIAL_OVERLAP);
+        if let Some(pl) = planes.iter().find(|pl| dot_rel(p, pl) < limit) {
+            let depth = r - dot_rel(p, pl);
+            return Some(format!(
+                "reaches into {} by {} m = {}% of its radius {} m (at most {}% is allowed at the start)",
+                self.wall_desc(pl),
+                fv(sig(depth)),
+                fv(sig(100.0 * depth / r)),
+                fv(r),
+                fv(100.0 * MAX_INITIAL_OVERLAP)
+            ));
+        }
+        None
+    }
+
+    /// Runs every fill in order, checks each sphere against every wall (centre inside, at
+    /// most [`MAX_INITIAL_OVERLAP`] of its radius into a wall, coordinates within f32) and
+    /// hands the particles to `emit`. Assumes `validate_structure` passed (returns errors
+    /// otherwise). Particle-particle overlaps are checked afterwards ([`Scene::check_overlaps`]).
     pub(crate) fn walk_particles(
         &self,
         mut emit: impl FnMut(ParticleInit),
     ) -> Result<(), SceneError> {
         let planes = self.planes();
-        let outside = |p: [f64; 3]| {
-            planes.iter().find(|pl| {
-                let d = dot_rel(p, pl);
-                d.is_nan() || d < 0.0
-            })
-        };
         for (i, f) in self.fill.iter().enumerate() {
             match f {
                 Fill::Lattice {
@@ -167,14 +199,10 @@ impl Scene {
                     let lat = Lattice::new(*min, *max, r, *spacing, *jitter, *seed);
                     for k in 0..*count {
                         let p = lat.point(k);
-                        if let Some(pl) = outside(p) {
+                        if let Some(why) = self.placement_error(&planes, p, r) {
                             return Err(SceneError::invalid(
                                 format!("fill[{i}]"),
-                                format!(
-                                    "lattice particle {k} (centre {}) {}",
-                                    fv3(p),
-                                    self.wall_text(pl)
-                                ),
+                                format!("lattice particle {k} (centre {}) {why}", fv3(p)),
                             ));
                         }
                         emit(ParticleInit {
@@ -193,10 +221,11 @@ impl Scene {
                                 "unknown particle type",
                             )
                         })?;
-                        if let Some(pl) = outside(q.position) {
+                        let r = self.particle_types[ti].radius;
+                        if let Some(why) = self.placement_error(&planes, q.position, r) {
                             return Err(SceneError::invalid(
                                 format!("fill[{i}].particles[{j}].position"),
-                                format!("centre {} {}", fv3(q.position), self.wall_text(pl)),
+                                format!("centre {} {why}", fv3(q.position)),
                             ));
                         }
                         emit(ParticleInit {

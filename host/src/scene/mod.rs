@@ -44,6 +44,14 @@ pub const MAX_PLANES: usize = 32;
 pub const MAX_SIZE_RATIO: f64 = 4.0;
 /// Most time steps a scene may ask for (`round(duration / dt)`).
 pub const MAX_STEPS: u64 = 1_000_000_000_000;
+/// Largest overlap two particles, or a particle and a wall, may have at the start, as a
+/// fraction of the smaller radius: `r_a + r_b - |x_a - x_b| <= 0.01 min(r_a, r_b)` and
+/// `r - d <= 0.01 r` for a centre at distance `d` inside a wall.
+pub const MAX_INITIAL_OVERLAP: f64 = 0.01;
+/// Largest extent of the particles along any axis, in largest diameters (2^40, about 1.1e12).
+/// Wider scenes are refused: neither the overlap check's grid nor the f32 kernels can
+/// resolve particles that far apart.
+pub const MAX_SPAN_DIAMETERS: f64 = 1_099_511_627_776.0;
 
 /// Everything that can go wrong loading or validating a scene.
 #[derive(Debug, thiserror::Error)]
@@ -424,7 +432,8 @@ impl Scene {
         out
     }
 
-    /// Validates the scene, then runs every fill in order and returns the particles.
+    /// Validates the scene, then runs every fill in order and returns the particles (with the
+    /// same per-particle checks as [`Scene::validate`]).
     pub fn build_particles(&self) -> Result<Vec<ParticleInit>, SceneError> {
         self.validate_structure()?;
         let total = self.particle_count();
@@ -436,6 +445,7 @@ impl Scene {
             )
         })?;
         self.walk_particles(|p| out.push(p))?;
+        self.check_overlaps(out.len(), |k| (out[k].position, out[k].type_index))?;
         Ok(out)
     }
 }
@@ -456,6 +466,12 @@ pub(crate) fn fv(x: f64) -> String {
     } else {
         format!("{x:e}")
     }
+}
+
+/// Rounds a computed value to 4 significant digits for an error message (so messages show
+/// `0.002`, not `0.0020000000000000018`).
+pub(crate) fn sig(x: f64) -> f64 {
+    format!("{x:.3e}").parse().unwrap_or(x)
 }
 
 /// Formats a 3-vector for an error message.

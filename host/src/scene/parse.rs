@@ -1,12 +1,72 @@
 //! JSON -> [`Scene`]. Walls and fills are read through flat intermediate structs (a `kind`
 //! plus every field as optional) rather than serde's internally tagged enums, because
 //! those buffer their content and lose the field path of errors inside them.
+//!
+//! Every object of the format is read through [`Obj`], which asks for a JSON object: serde's
+//! derived structs would also take an array of the field values in declaration order, and
+//! their "expected struct XRepr" messages would name internal types.
 
 use super::{
     ExplicitParticle, Fill, Integrator, Interaction, Material, ParticleType, Scene, SceneError,
     Wall,
 };
+use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
+use serde_path_to_error::Segment;
+use std::fmt;
+use std::marker::PhantomData;
+
+/// A `T` that must be written as a JSON object (not as an array of its fields).
+struct Obj<T>(T);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Obj<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<T>(PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> Visitor<'de> for V<T> {
+            type Value = Obj<T>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Obj<T>, A::Error> {
+                T::deserialize(de::value::MapAccessDeserializer::new(map)).map(Obj)
+            }
+        }
+        d.deserialize_map(V(PhantomData))
+    }
+}
+
+fn objs<T>(v: Vec<Obj<T>>) -> Vec<T> {
+    v.into_iter().map(|o| o.0).collect()
+}
+
+/// The field path of a parse error: field names joined by `.`, indices as `[i]`. It stops
+/// before a key that is not a field name of the format (`[a-z_][a-z0-9_]*`; such a key can
+/// only be an unknown field, which the message names) and before a place the parser could
+/// not name (inside an unfinished key).
+fn field_path(path: &serde_path_to_error::Path) -> String {
+    let mut out = String::new();
+    for seg in path.iter() {
+        match seg {
+            Segment::Seq { index } => out.push_str(&format!("[{index}]")),
+            Segment::Map { key } | Segment::Enum { variant: key }
+                if key
+                    .chars()
+                    .next()
+                    .is_some_and(|c| c.is_ascii_lowercase() || c == '_')
+                    && key
+                        .chars()
+                        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_') =>
+            {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(key);
+            }
+            _ => break,
+        }
+    }
+    out
+}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -23,12 +83,12 @@ struct SceneRepr {
     integrator: Integrator,
     #[serde(default)]
     neighbor_skin: Option<f64>,
-    materials: Vec<Material>,
-    particle_types: Vec<ParticleType>,
-    interactions: Vec<Interaction>,
+    materials: Vec<Obj<Material>>,
+    particle_types: Vec<Obj<ParticleType>>,
+    interactions: Vec<Obj<Interaction>>,
     #[serde(default)]
-    walls: Vec<WallRepr>,
-    fill: Vec<FillRepr>,
+    walls: Vec<Obj<WallRepr>>,
+    fill: Vec<Obj<FillRepr>>,
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -81,20 +141,17 @@ struct FillRepr {
     #[serde(default)]
     velocity: Option<[f64; 3]>,
     #[serde(default)]
-    particles: Option<Vec<ExplicitParticle>>,
+    particles: Option<Vec<Obj<ExplicitParticle>>>,
 }
 
 /// Parses without validating.
 pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
     let mut de = serde_json::Deserializer::from_str(s);
-    let repr: SceneRepr = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let path = e.path().to_string();
-        let path = if path == "." { String::new() } else { path };
-        SceneError::Parse {
-            path,
+    let Obj(repr): Obj<SceneRepr> =
+        serde_path_to_error::deserialize(&mut de).map_err(|e| SceneError::Parse {
+            path: field_path(e.path()),
             message: e.into_inner().to_string(),
-        }
-    })?;
+        })?;
     de.end().map_err(|e| SceneError::Parse {
         path: String::new(),
         message: e.to_string(),
@@ -104,13 +161,13 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         .walls
         .into_iter()
         .enumerate()
-        .map(|(i, w)| wall(i, w))
+        .map(|(i, w)| wall(i, w.0))
         .collect::<Result<Vec<_>, _>>()?;
     let fill = repr
         .fill
         .into_iter()
         .enumerate()
-        .map(|(i, f)| fill(i, f))
+        .map(|(i, f)| fill(i, f.0))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Scene {
         name: repr.name,
@@ -121,9 +178,9 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         output_interval: repr.output_interval,
         integrator: repr.integrator,
         neighbor_skin: repr.neighbor_skin,
-        materials: repr.materials,
-        particle_types: repr.particle_types,
-        interactions: repr.interactions,
+        materials: objs(repr.materials),
+        particle_types: objs(repr.particle_types),
+        interactions: objs(repr.interactions),
         walls,
         fill,
     })
@@ -232,7 +289,7 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
         FillKind::Explicit => {
             check_fields(&path, "explicit", &given, &["particles"], &[])?;
             Fill::Explicit {
-                particles: f.particles.unwrap_or_default(),
+                particles: objs(f.particles.unwrap_or_default()),
             }
         }
     })

@@ -638,3 +638,238 @@ fn shipped_scenes_validate() {
     }
     assert!(n >= 4, "expected the shipped scenes in {}", dir.display());
 }
+
+// --- physically meaningless scenes (issue 8): overlaps, walls, masses, extent
+
+/// `base()` with its explicit fill replaced by `particles` (JSON list) and the box kept.
+fn with_explicit(particles: Value) -> Value {
+    let mut v = base();
+    v["fill"][1]["particles"] = particles;
+    v
+}
+
+#[test]
+fn overlapping_particles_rejected_naming_both() {
+    let v = with_explicit(json!([
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.257]}]));
+    assert_eq!(
+        err(&v),
+        "fill[1].particles[1].position: centre [0.06, 0.06, 0.257] overlaps fill[1].particles[0] \
+         (centre [0.06, 0.06, 0.25]) by 0.001 m = 25% of the smaller radius 0.004 m \
+         (at most 1% is allowed at the start)"
+    );
+    // build_particles refuses it as well (it does not go through validate())
+    let mut s = load(&base()).unwrap();
+    if let Fill::Explicit { particles } = &mut s.fill[1] {
+        let mut q = particles[0].clone();
+        q.position[2] += 0.007;
+        particles.push(q);
+    }
+    assert!(s.build_particles().unwrap_err().to_string().starts_with(
+        "fill[1].particles[1].position: centre [0.06, 0.06, 0.257] overlaps fill[1].particles[0]"
+    ));
+    // the tolerance: 1% of the smaller radius (0.04 mm here)
+    let v = with_explicit(json!([
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.25796]}]));
+    load(&v).unwrap(); // 0.5%
+    let v = with_explicit(json!([
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.2579]}]));
+    assert!(err(&v).contains("by 0.0001 m = 2.5% of the smaller radius"), "{}", err(&v));
+    // touching spheres are fine, so is an exact-fit lattice (spacing = 2r, no jitter)
+    let v = with_explicit(json!([
+        {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
+        {"particle_type": "bead8", "position": [0.06, 0.068, 0.25]}]));
+    load(&v).unwrap();
+    let mut v = base();
+    v["fill"][0]["spacing"] = json!(0.008);
+    v["fill"][0]["jitter"] = json!(0.0);
+    load(&v).unwrap();
+}
+
+#[test]
+fn overlapping_fills_rejected_with_the_lowest_pair() {
+    // the same lattice twice: fill[0] particle 0 sits exactly on fill[2] particle 0
+    let mut v = base();
+    let lattice = v["fill"][0].clone();
+    v["fill"].as_array_mut().unwrap().push(lattice);
+    let s = load(&base()).unwrap();
+    let p0 = s.build_particles().unwrap()[0].position;
+    assert_eq!(
+        err(&v),
+        format!(
+            "fill[2]: lattice particle 0 (centre {c}) overlaps fill[0] lattice particle 0 \
+             (centre {c}) by 0.008 m = 200% of the smaller radius 0.004 m \
+             (at most 1% is allowed at the start)",
+            c = fv3(p0)
+        )
+    );
+    // an explicit particle dropped into a lattice, two sizes: the smaller radius counts
+    let mut v = base();
+    v["particle_types"] = json!([
+        {"name": "bead8", "shape": "sphere", "radius": 0.004, "material": "bead"},
+        {"name": "bead2", "shape": "sphere", "radius": 0.002, "material": "bead"}]);
+    v["fill"][1]["particles"] = json!([{"particle_type": "bead2",
+        "position": [p0[0] + 0.005, p0[1], p0[2]]}]);
+    let e = err(&v);
+    assert!(
+        e.starts_with("fill[1].particles[0].position: centre [")
+            && e.contains(&format!("overlaps fill[0] lattice particle 0 (centre {}) by 0.001 m = 50% of the smaller radius 0.002 m", fv3(p0))),
+        "{e}"
+    );
+}
+
+#[test]
+fn overlap_check_is_linear() {
+    // 200,000 spheres in two abutting lattice fills plus an explicit one: well under a second
+    let mut v = base();
+    v["walls"] = json!([]);
+    v["fill"] = json!([
+        {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0],
+         "max": [0.5, 0.5, 0.5], "spacing": 0.0088, "jitter": 1.0, "seed": 3},
+        {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0.5],
+         "max": [0.5, 0.5, 1.0], "spacing": 0.0088, "jitter": 1.0, "seed": 4},
+        {"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [-1, -1, -1]}]}]);
+    let s = load(&v).unwrap();
+    let ps = s.build_particles().unwrap();
+    assert_eq!(ps.len(), 200_001);
+    let t = std::time::Instant::now();
+    s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index)).unwrap();
+    let dt = t.elapsed().as_secs_f64();
+    eprintln!("overlap check of 200,001 particles: {dt:.3} s");
+    assert!(dt < 2.0, "overlap check took {dt} s");
+    // a pile of 20,000 particles on one spot is refused at once, not after n^2 tests
+    let pile: Vec<Value> = (0..20_000)
+        .map(|_| json!({"particle_type": "bead8", "position": [0.06, 0.06, 0.25]}))
+        .collect();
+    let v = with_explicit(Value::Array(pile));
+    let t = std::time::Instant::now();
+    assert!(err(&v).starts_with("fill[1].particles[1].position: centre [0.06, 0.06, 0.25] overlaps fill[1].particles[0] (centre [0.06, 0.06, 0.25]) by 0.008 m = 200%"));
+    assert!(t.elapsed().as_secs_f64() < 2.0);
+}
+
+#[test]
+fn particles_spread_too_far_rejected() {
+    let mut v = with_explicit(json!([
+        {"particle_type": "bead8", "position": [0.0, 0.0, 0.0]},
+        {"particle_type": "bead8", "position": [1e11, 0.0, 0.0]}]));
+    v["walls"] = json!([]);
+    v["fill"].as_array_mut().unwrap().remove(0);
+    assert_eq!(
+        err(&v),
+        "fill: the particles span 100000000000 m along x (fill[0].particles[0] at 0, \
+         fill[0].particles[1] at 100000000000), more than 2^40 (1.1e12) times the largest \
+         diameter 0.008 m; particles this far apart cannot be resolved in single precision"
+    );
+    v["fill"][0]["particles"][1]["position"][0] = json!(1e9);
+    load(&v).unwrap();
+}
+
+#[test]
+fn positions_outside_f32_rejected() {
+    let mut v = with_explicit(json!([{"particle_type": "bead8", "position": [1e39, 0.06, 0.25]}]));
+    v["walls"] = json!([]);
+    assert_eq!(
+        err(&v),
+        "fill[1].particles[0].position: centre [1e39, 0.06, 0.25] is not representable: every \
+         coordinate must be finite and within the single-precision range |x| <= 3.4028235e38 \
+         the kernels compute in"
+    );
+    // a lattice whose region overflows f64 used to emit an infinite centre without walls
+    let mut v = base();
+    v["walls"] = json!([]);
+    v["fill"] = json!([{"kind": "lattice", "particle_type": "bead8", "count": 8,
+        "min": [-1.7e308, 0, 0], "max": [1.7e308, 1, 1], "spacing": 1e308, "jitter": 0.0}]);
+    let e = err(&v);
+    assert!(
+        e.starts_with("fill[0]: lattice particle 0 (centre [-1.7e308, 0.004, 0.004]) is not representable"),
+        "{e}"
+    );
+    let mut s = load(&base()).unwrap();
+    s.walls.clear();
+    s.fill = vec![Fill::Lattice {
+        particle_type: "bead8".into(),
+        count: 8,
+        min: [-1.7e308, 0.0, 0.0],
+        max: [1.7e308, 1.0, 1.0],
+        spacing: Some(1e308),
+        jitter: 0.0,
+        seed: 0,
+        velocity: [0.0; 3],
+    }];
+    assert!(s.build_particles().is_err());
+}
+
+#[test]
+fn particles_reaching_into_walls_rejected() {
+    let v = with_explicit(json!([{"particle_type": "bead8", "position": [0.06, 0.06, 0.299]}]));
+    assert_eq!(
+        err(&v),
+        "fill[1].particles[0].position: centre [0.06, 0.06, 0.299] reaches into walls[1] \
+         (box [0, 0, 0] .. [0.12, 0.12, 0.3]) by 0.003 m = 75% of its radius 0.004 m \
+         (at most 1% is allowed at the start)"
+    );
+    let mut v = base();
+    v["fill"].as_array_mut().unwrap().remove(0);
+    v["walls"][0]["point"] = json!([0, 0, 0.2475]);
+    assert_eq!(
+        err(&v),
+        "fill[0].particles[0].position: centre [0.06, 0.06, 0.25] reaches into walls[0] \
+         (plane through [0, 0, 0.2475] with inward normal [0, 0, 1]) by 0.0015 m = 37.5% of its \
+         radius 0.004 m (at most 1% is allowed at the start)"
+    );
+    // touching the wall, or 0.5% into it, is fine
+    for z in [0.296, 0.29602] {
+        load(&with_explicit(json!([{"particle_type": "bead8", "position": [0.06, 0.06, z]}]))).unwrap();
+    }
+    // a lattice filling its box exactly (particles touching the walls)
+    let mut v = base();
+    v["fill"][0] = json!({"kind": "lattice", "particle_type": "bead8", "count": 100,
+        "min": [0, 0, 0], "max": [0.12, 0.12, 0.2], "spacing": 0.008, "jitter": 0.0});
+    load(&v).unwrap();
+}
+
+#[test]
+fn unusable_masses_rejected_naming_the_type() {
+    let mut v = base();
+    v["materials"][0]["density"] = json!(1e-300);
+    assert_eq!(
+        err(&v),
+        "particle_types[0]: type \"bead8\" has mass 2.681e-307 kg (radius 0.004 m, density 1e-300 \
+         kg/m^3 of material \"bead\"); the mass and its inverse must lie within the single-precision \
+         range 1.2e-38 to 3.4e38 the kernels compute in"
+    );
+    let mut v = base();
+    v["particle_types"][0]["radius"] = json!(1e13);
+    v["fill"] = json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [0, 0, 0]}]}]);
+    v["walls"] = json!([]);
+    assert!(
+        err(&v).starts_with("particle_types[0]: type \"bead8\" has mass 6.702e42 kg (radius 10000000000000 m"),
+        "{}",
+        err(&v)
+    );
+    let mut v = base();
+    v["particle_types"][0]["radius"] = json!(1e-9);
+    assert_eq!(
+        err(&v),
+        "particle_types[0]: type \"bead8\" has moment of inertia 2.681e-42 kg m^2 (2/5 m r^2 with \
+         mass 6.702e-24 kg, radius 1e-9 m); it and its inverse must lie within the single-precision \
+         range 1.2e-38 to 3.4e38 the kernels compute in"
+    );
+    // small but usable: a 10 micron sphere
+    let mut v = base();
+    v["particle_types"][0]["radius"] = json!(1e-5);
+    v["fill"] = json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [0.06, 0.06, 0.25]}]}]);
+    load(&v).unwrap();
+}
+
+#[test]
+fn empty_scene_rejected() {
+    let mut v = base();
+    v["fill"] = json!([]);
+    assert_eq!(err(&v), "fill: total particle count must be > 0, got 0");
+    v.as_object_mut().unwrap().remove("fill");
+    assert!(err(&v).starts_with("missing field `fill`"), "{}", err(&v));
+}

@@ -2,9 +2,11 @@
 
 use super::fill::Lattice;
 use super::{
-    fv, fv3, Fill, Scene, SceneError, Wall, MAX_PARTICLES, MAX_PARTICLE_TYPES, MAX_PLANES,
-    MAX_SIZE_RATIO, MAX_STEPS,
+    fv, fv3, sig, Fill, ParticleType, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP,
+    MAX_PARTICLES, MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
 };
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 type R = Result<(), SceneError>;
 
@@ -91,12 +93,253 @@ fn box_order(path_max: &str, min: [f64; 3], max: [f64; 3]) -> R {
     }
 }
 
+/// `true` when `x` is a normal (not zero, subnormal, infinite or NaN) `f32` once rounded.
+fn normal_f32(x: f64) -> bool {
+    (x as f32).is_normal()
+}
+
+/// Mass and moment of inertia of a sphere type must be usable by the kernels, which store
+/// `1/m` and `1/I` in single precision: `m`, `1/m`, `I = 2/5 m r^2` and `1/I` must all be
+/// normal `f32` numbers (about 1.2e-38 to 3.4e38; computed in f64, then rounded).
+fn mass_check(i: usize, t: &ParticleType, density: f64) -> R {
+    let r = t.radius;
+    let m = density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    if !(normal_f32(m) && normal_f32(1.0 / m)) {
+        return Err(SceneError::invalid(
+            format!("particle_types[{i}]"),
+            format!(
+                "type \"{}\" has mass {} kg (radius {} m, density {} kg/m^3 of material \"{}\"); \
+                 the mass and its inverse must lie within the single-precision range \
+                 1.2e-38 to 3.4e38 the kernels compute in",
+                t.name,
+                fv(sig(m)),
+                fv(r),
+                fv(density),
+                t.material
+            ),
+        ));
+    }
+    let inertia = 0.4 * m * r * r;
+    if !(normal_f32(inertia) && normal_f32(1.0 / inertia)) {
+        return Err(SceneError::invalid(
+            format!("particle_types[{i}]"),
+            format!(
+                "type \"{}\" has moment of inertia {} kg m^2 (2/5 m r^2 with mass {} kg, radius {} m); \
+                 it and its inverse must lie within the single-precision range \
+                 1.2e-38 to 3.4e38 the kernels compute in",
+                t.name,
+                fv(sig(inertia)),
+                fv(sig(m)),
+                fv(r)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// FxHash-style hasher for the overlap check's cell map (the keys are not attacker-chosen
+/// in any way that matters: the worst case is a slower check, never a wrong one).
+#[derive(Default)]
+struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(*b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
+type CellMap = HashMap<[u64; 3], (usize, usize), BuildHasherDefault<CellHasher>>;
+
 impl Scene {
-    /// Checks every range and reference, then runs the fills (without storing the
-    /// particles) to check that every particle centre starts inside every wall.
+    /// Checks every range and reference, then runs the fills to check every particle: its
+    /// centre inside every wall, at most [`MAX_INITIAL_OVERLAP`] of its radius into a wall,
+    /// and no two particles overlapping by more than [`MAX_INITIAL_OVERLAP`] of the smaller
+    /// radius (see [`Scene::check_overlaps`]).
     pub fn validate(&self) -> Result<(), SceneError> {
         self.validate_structure()?;
-        self.walk_particles(|_| {})
+        let mut pts: Vec<([f64; 3], u32)> = Vec::new();
+        let total = self.particle_count();
+        pts.try_reserve_exact(total as usize).map_err(|_| {
+            SceneError::invalid(
+                "fill",
+                format!("cannot allocate memory for {total} particles"),
+            )
+        })?;
+        self.walk_particles(|p| pts.push((p.position, p.type_index)))?;
+        self.check_overlaps(pts.len(), |k| pts[k])
+    }
+
+    /// Names particle `g` (index over all fills, in fill order) for an error message:
+    /// (field path, how it reads as the subject, how it reads when referred to).
+    fn particle_names(&self, g: usize) -> (String, String, String) {
+        let mut start = 0usize;
+        for (i, f) in self.fill.iter().enumerate() {
+            let len = match f {
+                Fill::Lattice { count, .. } => *count as usize,
+                Fill::Explicit { particles } => particles.len(),
+            };
+            if g < start + len {
+                let k = g - start;
+                return match f {
+                    Fill::Lattice { .. } => (
+                        format!("fill[{i}]"),
+                        format!("lattice particle {k}"),
+                        format!("fill[{i}] lattice particle {k}"),
+                    ),
+                    Fill::Explicit { .. } => (
+                        format!("fill[{i}].particles[{k}].position"),
+                        format!("fill[{i}].particles[{k}]"),
+                        format!("fill[{i}].particles[{k}]"),
+                    ),
+                };
+            }
+            start += len;
+        }
+        ("fill".into(), format!("particle {g}"), format!("particle {g}"))
+    }
+
+    /// Refuses overlapping initial particles: for any two particles `a`, `b`,
+    /// `r_a + r_b - |x_a - x_b|` must be at most [`MAX_INITIAL_OVERLAP`] times the smaller
+    /// radius. The error names the pair with the lowest index of the first particle (then
+    /// of the second) among the offending pairs, with both fills, their indices within the
+    /// fills, the centres and the overlap. `at(k)` gives the centre and type of particle `k`
+    /// of `n` (in fill order; every centre finite, as `walk_particles` guarantees).
+    ///
+    /// O(n): a hash grid of cells of edge 2.02 r_max, each particle tested against the 27
+    /// cells around it. The particles must span at most [`MAX_SPAN_DIAMETERS`] largest
+    /// diameters along every axis (else an error), which keeps the cell indices exact.
+    pub(crate) fn check_overlaps(&self, n: usize, at: impl Fn(usize) -> ([f64; 3], u32)) -> R {
+        if n < 2 {
+            return Ok(());
+        }
+        let radius = |t: u32| self.particle_types.get(t as usize).map_or(0.0, |p| p.radius);
+        let mut rmax = 0.0f64;
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        let (mut ilo, mut ihi) = ([0usize; 3], [0usize; 3]);
+        for k in 0..n {
+            let (x, t) = at(k);
+            rmax = rmax.max(radius(t));
+            for a in 0..3 {
+                if x[a] < lo[a] {
+                    lo[a] = x[a];
+                    ilo[a] = k;
+                }
+                if x[a] > hi[a] {
+                    hi[a] = x[a];
+                    ihi[a] = k;
+                }
+            }
+        }
+        if !(rmax > 0.0 && rmax.is_finite()) {
+            return Ok(()); // impossible after validate_structure
+        }
+        let h = 2.0 * rmax * (1.0 + MAX_INITIAL_OVERLAP);
+        for a in 0..3 {
+            let span = hi[a] - lo[a];
+            if !(span / (2.0 * rmax) <= MAX_SPAN_DIAMETERS) {
+                let (_, _, first) = self.particle_names(ilo[a]);
+                let (_, _, last) = self.particle_names(ihi[a]);
+                return Err(SceneError::invalid(
+                    "fill",
+                    format!(
+                        "the particles span {} m along {} ({first} at {}, {last} at {}), more than \
+                         2^40 (1.1e12) times the largest diameter {} m; particles this far apart \
+                         cannot be resolved in single precision",
+                        fv(sig(span)),
+                        ["x", "y", "z"][a],
+                        fv(lo[a]),
+                        fv(hi[a]),
+                        fv(2.0 * rmax)
+                    ),
+                ));
+            }
+        }
+        // span / h < 2^40, so every cell index is an exact integer below 2^40 and two
+        // centres closer than 2 r_max on an axis are at most one cell apart on it (the
+        // rounding error of the index, < 2^40 * 2^-51, is far below the 1% margin of h).
+        let key = |x: [f64; 3]| -> [u64; 3] { [0, 1, 2].map(|a| ((x[a] - lo[a]) / h).floor() as u64) };
+        let mut sorted: Vec<([u64; 3], usize)> = (0..n).map(|k| (key(at(k).0), k)).collect();
+        sorted.sort_unstable();
+        let mut cells = CellMap::default();
+        let mut s = 0;
+        while s < n {
+            let mut e = s + 1;
+            while e < n && sorted[e].0 == sorted[s].0 {
+                e += 1;
+            }
+            cells.insert(sorted[s].0, (s, e));
+            s = e;
+        }
+        for ia in 0..n {
+            let (xa, ta) = at(ia);
+            let ra = radius(ta);
+            let ka = key(xa);
+            // (overlap, index b) of the lowest b > ia overlapping ia beyond the tolerance
+            let mut found: Option<(f64, usize)> = None;
+            for dz in 0..3u64 {
+                for dy in 0..3u64 {
+                    for dx in 0..3u64 {
+                        let (Some(cx), Some(cy), Some(cz)) = (
+                            (ka[0] + dx).checked_sub(1),
+                            (ka[1] + dy).checked_sub(1),
+                            (ka[2] + dz).checked_sub(1),
+                        ) else {
+                            continue;
+                        };
+                        let Some(&(s, e)) = cells.get(&[cx, cy, cz]) else {
+                            continue;
+                        };
+                        for &(_, ib) in &sorted[s..e] {
+                            if ib <= ia || found.is_some_and(|(_, f)| ib >= f) {
+                                continue;
+                            }
+                            let (xb, tb) = at(ib);
+                            let rb = radius(tb);
+                            let d2 = (0..3).map(|m| (xa[m] - xb[m]) * (xa[m] - xb[m])).sum::<f64>();
+                            let limit = ra + rb - MAX_INITIAL_OVERLAP * ra.min(rb);
+                            if d2 < limit * limit {
+                                found = Some((ra + rb - d2.sqrt(), ib));
+                            }
+                        }
+                    }
+                }
+            }
+            if let Some((overlap, ib)) = found {
+                let (xb, tb) = at(ib);
+                let rmin = ra.min(radius(tb));
+                let (path, subject, _) = self.particle_names(ib);
+                let (_, _, other) = self.particle_names(ia);
+                let centre = if path.ends_with(".position") {
+                    format!("centre {}", fv3(xb))
+                } else {
+                    format!("{subject} (centre {})", fv3(xb))
+                };
+                return Err(SceneError::invalid(
+                    path,
+                    format!(
+                        "{centre} overlaps {other} (centre {}) by {} m = {}% of the smaller radius {} m \
+                         (at most {}% is allowed at the start)",
+                        fv3(xa),
+                        fv(sig(overlap)),
+                        fv(sig(100.0 * overlap / rmin)),
+                        fv(rmin),
+                        fv(100.0 * MAX_INITIAL_OVERLAP)
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn material_ref(&self, path: &str, name: &str) -> Result<usize, SceneError> {
@@ -179,7 +422,8 @@ impl Scene {
         )?;
         for (i, t) in self.particle_types.iter().enumerate() {
             positive(&format!("particle_types[{i}].radius"), t.radius)?;
-            self.material_ref(&format!("particle_types[{i}].material"), &t.material)?;
+            let m = self.material_ref(&format!("particle_types[{i}].material"), &t.material)?;
+            mass_check(i, t, self.materials[m].density)?;
         }
         let (mut imin, mut imax) = (0, 0);
         for (i, t) in self.particle_types.iter().enumerate() {

@@ -1,0 +1,1443 @@
+//! Pictures of a particle snapshot without a GPU or a display: a shaded PNG.
+//!
+//! Spheres are projected with a perspective camera and drawn far to near (painter's
+//! algorithm) as anti-aliased discs with Lambert + ambient shading (and a faint highlight),
+//! written straight into the pixel buffer, so a million spheres take about a second. Walls are
+//! drawn as translucent polygons, the planes clipped to the bounding box: the walls behind the
+//! particles (the camera is on their inner side) filled lightly under the spheres, the ones in
+//! front only outlined over them. A legend (colour bar with min/max, or type swatches) and a
+//! title line (time, step, count) are drawn with the `font8x8` bitmap font.
+//!
+//! [`read_snapshot_vtu`] and [`read_walls_vtp`] read back the files a run writes, so
+//! `blaze render` can picture a finished run.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+
+use rayon::prelude::*;
+use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+use vtkio::model::{Attribute, DataSet, IOBuffer, Piece, Vtk};
+
+use super::{clip_plane_to_box, write_atomic, IoError, Snapshot};
+
+/// What the sphere colours show.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ColorBy {
+    /// Speed |v| (m/s), colour bar from 0 to the largest speed.
+    #[default]
+    Velocity,
+    /// Particle type index, one colour per type.
+    Type,
+    /// Global particle id, colour bar from the smallest to the largest id.
+    Id,
+}
+
+impl FromStr for ColorBy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "velocity" | "speed" => Ok(ColorBy::Velocity),
+            "type" => Ok(ColorBy::Type),
+            "id" => Ok(ColorBy::Id),
+            _ => Err(format!(
+                "unknown colouring `{s}`: expected velocity, type or id"
+            )),
+        }
+    }
+}
+
+/// A perspective camera (SI units, world coordinates).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// Where the camera is.
+    pub eye: [f64; 3],
+    /// The point at the image centre.
+    pub target: [f64; 3],
+    /// Which way is up (need not be perpendicular to the view direction, must not be parallel).
+    pub up: [f64; 3],
+    /// Vertical field of view, degrees (0, 180).
+    pub fov_deg: f64,
+}
+
+/// Image size, colouring and camera for [`render_snapshot_png`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// What the colours show.
+    pub color: ColorBy,
+    /// The camera; `None` fits one to the scene (oblique view, z up).
+    pub camera: Option<Camera>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            width: 1280,
+            height: 960,
+            color: ColorBy::Velocity,
+            camera: None,
+        }
+    }
+}
+
+/// Default camera's vertical field of view (degrees).
+const DEFAULT_FOV_DEG: f64 = 30.0;
+/// Default view direction (from the scene centre towards the eye): front-right, above.
+const DEFAULT_VIEW_DIR: [f64; 3] = [0.62, -1.0, 0.72];
+/// Background (light grey-blue).
+const BACKGROUND: [u8; 3] = [246, 247, 250];
+const TEXT: [u8; 3] = [30, 32, 38];
+/// Largest image side accepted.
+const MAX_SIDE: u32 = 16384;
+
+/// Renders `snap` to a PNG at `path` (written atomically; the parent directory is created).
+///
+/// `walls` are planes `(point, inward unit normal)`, drawn clipped to `bounds` (min, max
+/// corners); `bounds` also frames the default camera together with the particles' extent.
+/// With `bounds = None` the particles' extent is used (and walls are clipped to it).
+/// Errors name `path`: mismatched snapshot arrays, a bad size or camera, a failed write.
+pub fn render_snapshot_png(
+    path: &Path,
+    snap: &Snapshot,
+    walls: &[([f64; 3], [f64; 3])],
+    bounds: Option<([f64; 3], [f64; 3])>,
+    opts: &RenderOptions,
+) -> Result<(), IoError> {
+    let pix = render_pixmap(path, snap, walls, bounds, opts)?;
+    write_png(path, &pix)
+}
+
+/// Encodes `pix` and writes it to `path` atomically.
+pub(crate) fn write_png(path: &Path, pix: &Pixmap) -> Result<(), IoError> {
+    let bytes = pix
+        .encode_png()
+        .map_err(|e| IoError::io(path, std::io::Error::other(format!("PNG encoding: {e}"))))?;
+    write_atomic(path, false, |w| {
+        w.write_all(&bytes).map_err(|e| IoError::io(path, e))
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Small vector helpers.
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+fn normalize(a: [f64; 3]) -> [f64; 3] {
+    let l = norm(a);
+    [a[0] / l, a[1] / l, a[2] / l]
+}
+fn finite3(a: [f64; 3]) -> bool {
+    a.iter().all(|x| x.is_finite())
+}
+
+/// Camera basis and pinhole projection onto the image.
+struct View {
+    eye: [f64; 3],
+    right: [f64; 3],
+    up: [f64; 3],
+    fwd: [f64; 3],
+    focal: f64,
+    cx: f64,
+    cy: f64,
+    near: f64,
+}
+
+impl View {
+    fn new(cam: &Camera, w: u32, h: u32, near: f64) -> Result<View, String> {
+        if !finite3(cam.eye) || !finite3(cam.target) || !finite3(cam.up) {
+            return Err(format!("camera {cam:?} is not finite"));
+        }
+        if !(cam.fov_deg > 0.0 && cam.fov_deg < 180.0) {
+            return Err(format!(
+                "camera fov_deg must be in (0, 180), got {}",
+                cam.fov_deg
+            ));
+        }
+        let f = sub(cam.target, cam.eye);
+        if norm(f) == 0.0 {
+            return Err("camera eye and target coincide".into());
+        }
+        let fwd = normalize(f);
+        let r = cross(fwd, cam.up);
+        if norm(cam.up) == 0.0 || norm(r) <= 1e-9 * norm(cam.up) {
+            return Err("camera up is zero or parallel to the view direction".into());
+        }
+        let right = normalize(r);
+        let up = cross(right, fwd);
+        let focal = 0.5 * h as f64 / (0.5 * cam.fov_deg.to_radians()).tan();
+        Ok(View {
+            eye: cam.eye,
+            right,
+            up,
+            fwd,
+            focal,
+            cx: 0.5 * w as f64,
+            cy: 0.5 * h as f64,
+            near,
+        })
+    }
+
+    /// Camera coordinates (right, up, depth along the view direction).
+    fn cam(&self, p: [f64; 3]) -> [f64; 3] {
+        let d = sub(p, self.eye);
+        [dot(d, self.right), dot(d, self.up), dot(d, self.fwd)]
+    }
+
+    /// Pixel coordinates (x right, y down) and depth, or `None` behind the near plane.
+    fn project(&self, p: [f64; 3]) -> Option<(f64, f64, f64)> {
+        let c = self.cam(p);
+        if c[2] <= self.near {
+            return None;
+        }
+        let s = self.focal / c[2];
+        Some((self.cx + c[0] * s, self.cy - c[1] * s, c[2]))
+    }
+}
+
+impl Camera {
+    /// A camera looking at the box `[lo, hi]` from the front-right and above (z up), at the
+    /// distance where the whole box fits in the image of `width` x `height` pixels, leaving
+    /// `margin_x` pixels free on the left and right and `margin_y` on the top and bottom.
+    pub fn fit(
+        lo: [f64; 3],
+        hi: [f64; 3],
+        width: u32,
+        height: u32,
+        margin_x: u32,
+        margin_y: u32,
+    ) -> Camera {
+        let c = [
+            0.5 * (lo[0] + hi[0]),
+            0.5 * (lo[1] + hi[1]),
+            0.5 * (lo[2] + hi[2]),
+        ];
+        let diag = norm(sub(hi, lo)).max(1e-9);
+        let dir = normalize(DEFAULT_VIEW_DIR);
+        let up = [0.0, 0.0, 1.0];
+        let fwd = [-dir[0], -dir[1], -dir[2]];
+        let right = normalize(cross(fwd, up));
+        let cup = cross(right, fwd);
+        let tan_v = (0.5 * DEFAULT_FOV_DEG.to_radians()).tan();
+        let focal = 0.5 * height as f64 / tan_v;
+        let half_w = (0.5 * width as f64 - margin_x as f64).max(0.2 * width as f64);
+        let half_h = (0.5 * height as f64 - margin_y as f64).max(0.2 * height as f64);
+        let (tx, ty) = (half_w / focal, half_h / focal);
+        // Corner at camera coordinates (a_r, a_u, dist + a_f) fits when |a_r| <= tx (dist + a_f)
+        // and |a_u| <= ty (dist + a_f).
+        let mut dist: f64 = 0.6 * diag;
+        for i in 0..8 {
+            let p = [
+                if i & 1 == 1 { hi[0] } else { lo[0] },
+                if i & 2 == 2 { hi[1] } else { lo[1] },
+                if i & 4 == 4 { hi[2] } else { lo[2] },
+            ];
+            let d = sub(p, c);
+            let (ar, au, af) = (dot(d, right), dot(d, cup), dot(d, fwd));
+            dist = dist.max(ar.abs() / tx - af).max(au.abs() / ty - af);
+        }
+        let dist = 1.04 * dist;
+        Camera {
+            eye: [
+                c[0] + dist * dir[0],
+                c[1] + dist * dir[1],
+                c[2] + dist * dir[2],
+            ],
+            target: c,
+            up,
+            fov_deg: DEFAULT_FOV_DEG,
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Colours.
+
+/// Google's Turbo colour map (polynomial fit), `t` in [0, 1].
+fn turbo(t: f64) -> [u8; 3] {
+    let x = t.clamp(0.0, 1.0);
+    let r = 0.13572138
+        + x * (4.61539260
+            + x * (-42.66032258 + x * (132.13108234 + x * (-152.94239396 + x * 59.28637943))));
+    let g = 0.09140261
+        + x * (2.19418839
+            + x * (4.84296658 + x * (-14.18503333 + x * (4.27729857 + x * 2.82956604))));
+    let b = 0.10667330
+        + x * (12.64194608
+            + x * (-60.58204836 + x * (110.36276771 + x * (-89.90310912 + x * 27.34824973))));
+    let q = |v: f64| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    [q(r), q(g), q(b)]
+}
+
+/// The colour bar's map: Turbo without its near-black and dark-red ends, so slow particles
+/// are blue, fast ones red, both still readable under shading.
+pub(crate) fn colormap(t: f64) -> [u8; 3] {
+    turbo(0.08 + 0.86 * t.clamp(0.0, 1.0))
+}
+
+/// Tableau 10: one colour per particle type (repeating after ten).
+const TYPE_PALETTE: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
+
+fn type_color(t: u32) -> [u8; 3] {
+    TYPE_PALETTE[t as usize % TYPE_PALETTE.len()]
+}
+
+fn speed(v: [f32; 4]) -> f64 {
+    let (x, y, z) = (v[0] as f64, v[1] as f64, v[2] as f64);
+    (x * x + y * y + z * z).sqrt()
+}
+
+/// Formats a legend / tick value compactly: 4 significant digits, exponent form outside
+/// [1e-3, 1e5).
+pub(crate) fn fmt_value(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{x:.2e}");
+    }
+    let decimals = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Text with the font8x8 bitmap font (ASCII), straight into an opaque pixmap.
+
+/// Width in pixels of `text` at `scale` (8 x 8 glyphs).
+pub(crate) fn text_width(text: &str, scale: u32) -> i32 {
+    (text.chars().count() as u32 * 8 * scale) as i32
+}
+
+/// Draws `text` with its top-left corner at (x, y), each font pixel a `scale` x `scale` block.
+/// The pixmap must be opaque (it is written as straight RGBA).
+pub(crate) fn draw_text(pix: &mut Pixmap, x: i32, y: i32, scale: u32, text: &str, rgb: [u8; 3]) {
+    let (w, h) = (pix.width() as i32, pix.height() as i32);
+    let s = scale.max(1) as i32;
+    let data = pix.data_mut();
+    for (k, ch) in text.chars().enumerate() {
+        let code = ch as usize;
+        let glyph = if code < 128 {
+            font8x8::legacy::BASIC_LEGACY[code]
+        } else {
+            font8x8::legacy::BASIC_LEGACY[b'?' as usize]
+        };
+        let gx = x + k as i32 * 8 * s;
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..8 {
+                if bits >> col & 1 == 0 {
+                    continue;
+                }
+                for dy in 0..s {
+                    let py = y + row as i32 * s + dy;
+                    if py < 0 || py >= h {
+                        continue;
+                    }
+                    for dx in 0..s {
+                        let px = gx + col * s + dx;
+                        if px < 0 || px >= w {
+                            continue;
+                        }
+                        let i = 4 * (py as usize * w as usize + px as usize);
+                        data[i..i + 4].copy_from_slice(&[rgb[0], rgb[1], rgb[2], 255]);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A tiny-skia paint of one colour with alpha in [0, 1].
+pub(crate) fn paint(rgb: [u8; 3], alpha: f32) -> Paint<'static> {
+    let mut p = Paint::default();
+    p.set_color(Color::from_rgba8(
+        rgb[0],
+        rgb[1],
+        rgb[2],
+        (alpha.clamp(0.0, 1.0) * 255.0).round() as u8,
+    ));
+    p.anti_alias = true;
+    p
+}
+
+pub(crate) fn fill_rect(
+    pix: &mut Pixmap,
+    x: f32,
+    y: f32,
+    w: f32,
+    h: f32,
+    rgb: [u8; 3],
+    alpha: f32,
+) {
+    if let Some(r) = Rect::from_xywh(x, y, w, h) {
+        pix.fill_rect(r, &paint(rgb, alpha), Transform::identity(), None);
+    }
+}
+
+pub(crate) fn stroke_rect(
+    pix: &mut Pixmap,
+    x: f32,
+    y: f32,
+    w: f32,
+    h: f32,
+    rgb: [u8; 3],
+    width: f32,
+) {
+    if let Some(r) = Rect::from_xywh(x, y, w, h) {
+        let path = PathBuilder::from_rect(r);
+        let stroke = Stroke {
+            width,
+            ..Stroke::default()
+        };
+        pix.stroke_path(
+            &path,
+            &paint(rgb, 1.0),
+            &stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
+/// Text scale for an image: 8 px glyphs up to 480 px height, then one step per 480 px.
+fn text_scale(w: u32, h: u32) -> u32 {
+    ((w.min(h * 4 / 3) as f64 / 640.0).round() as u32).max(1)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rendering.
+
+/// One projected sphere: depth (for sorting), centre and radius in pixels, base colour.
+#[derive(Clone, Copy)]
+struct Disc {
+    depth: f32,
+    x: f32,
+    y: f32,
+    r: f32,
+    rgb: [u8; 3],
+}
+
+/// The legend's content.
+enum Legend {
+    Bar { label: String, min: f64, max: f64 },
+    Types(Vec<(u32, usize)>),
+}
+
+impl Legend {
+    /// Width and height in pixels at text scale `s`.
+    fn size(&self, s: u32) -> (i32, i32) {
+        let ch = 8 * s as i32;
+        let pad = ch;
+        match self {
+            Legend::Bar { label, min, max } => {
+                let bar_w = 2 * ch;
+                let lw = text_width(&fmt_value(*max), s).max(text_width(&fmt_value(*min), s));
+                let w = text_width(label, s).max(bar_w + ch / 2 + lw);
+                (w + 2 * pad, 12 * ch + ch + 2 * pad + ch / 2)
+            }
+            Legend::Types(types) => {
+                let w = types
+                    .iter()
+                    .map(|(t, c)| text_width(&format!("{t}  ({c})"), s) + 2 * ch)
+                    .max()
+                    .unwrap_or(0)
+                    .max(text_width("type (count)", s));
+                (
+                    w + 2 * pad,
+                    (types.len() as i32 + 1) * (ch * 3 / 2) + 2 * pad,
+                )
+            }
+        }
+    }
+}
+
+/// Renders to a pixmap (opaque); errors name `path`.
+pub(crate) fn render_pixmap(
+    path: &Path,
+    snap: &Snapshot,
+    walls: &[([f64; 3], [f64; 3])],
+    bounds: Option<([f64; 3], [f64; 3])>,
+    opts: &RenderOptions,
+) -> Result<Pixmap, IoError> {
+    let invalid = |reason: String| IoError::InvalidInput {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let n = snap.check(path)?;
+    let (w, h) = (opts.width, opts.height);
+    if w < 16 || h < 16 || w > MAX_SIDE || h > MAX_SIDE {
+        return Err(invalid(format!(
+            "image size {w} x {h}: each side must be in 16..={MAX_SIDE} pixels"
+        )));
+    }
+    if let Some((lo, hi)) = bounds {
+        if !finite3(lo) || !finite3(hi) || (0..3).any(|k| hi[k] < lo[k]) {
+            return Err(invalid(format!(
+                "bounds min {lo:?} / max {hi:?} are not a finite box"
+            )));
+        }
+    }
+    for (i, &(p, nrm)) in walls.iter().enumerate() {
+        if !finite3(p) || !finite3(nrm) || norm(nrm) == 0.0 {
+            return Err(invalid(format!(
+                "wall {i}: point {p:?} / normal {nrm:?} do not define a plane"
+            )));
+        }
+    }
+
+    // Particles' extent (finite ones only).
+    let ext = snap
+        .pos
+        .par_iter()
+        .filter(|p| p.iter().all(|x| x.is_finite()))
+        .fold(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), p| {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k] as f64 - p[3].abs() as f64);
+                    hi[k] = hi[k].max(p[k] as f64 + p[3].abs() as f64);
+                }
+                (lo, hi)
+            },
+        )
+        .reduce(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |a, b| {
+                let mut r = a;
+                for k in 0..3 {
+                    r.0[k] = a.0[k].min(b.0[k]);
+                    r.1[k] = a.1[k].max(b.1[k]);
+                }
+                r
+            },
+        );
+    let has_ext = (0..3).all(|k| ext.0[k] <= ext.1[k]);
+    let wall_box = match (bounds, has_ext) {
+        (Some(b), _) => b,
+        (None, true) => ext,
+        (None, false) => ([0.0; 3], [1.0; 3]),
+    };
+    let mut scene = wall_box;
+    if has_ext {
+        for k in 0..3 {
+            scene.0[k] = scene.0[k].min(ext.0[k]);
+            scene.1[k] = scene.1[k].max(ext.1[k]);
+        }
+    }
+    let diag = norm(sub(scene.1, scene.0)).max(1e-9);
+
+    // Colours and legend.
+    let (legend, colors): (Legend, Vec<[u8; 3]>) = match opts.color {
+        ColorBy::Velocity => {
+            let vmax = snap
+                .vel
+                .par_iter()
+                .map(|&v| speed(v))
+                .filter(|s| s.is_finite())
+                .reduce(|| 0.0, f64::max);
+            let inv = if vmax > 0.0 { 1.0 / vmax } else { 0.0 };
+            let cols = snap
+                .vel
+                .par_iter()
+                .map(|&v| colormap(speed(v) * inv))
+                .collect();
+            (
+                Legend::Bar {
+                    label: "speed (m/s)".into(),
+                    min: 0.0,
+                    max: vmax,
+                },
+                cols,
+            )
+        }
+        ColorBy::Id => {
+            let lo = snap.ids.par_iter().copied().min().unwrap_or(0);
+            let hi = snap.ids.par_iter().copied().max().unwrap_or(0);
+            let span = (hi - lo).max(1) as f64;
+            let cols = snap
+                .ids
+                .par_iter()
+                .map(|&i| colormap((i - lo) as f64 / span))
+                .collect();
+            (
+                Legend::Bar {
+                    label: "id".into(),
+                    min: lo as f64,
+                    max: hi as f64,
+                },
+                cols,
+            )
+        }
+        ColorBy::Type => {
+            let mut counts = std::collections::BTreeMap::<u32, usize>::new();
+            for &t in snap.types {
+                *counts.entry(t).or_default() += 1;
+            }
+            let cols = snap.types.par_iter().map(|&t| type_color(t)).collect();
+            (Legend::Types(counts.into_iter().collect()), cols)
+        }
+    };
+
+    let s = text_scale(w, h);
+    let ch = 8 * s as i32;
+    let (leg_w, leg_h) = legend.size(s);
+    let title_h = 3 * ch;
+    let cam = match opts.camera {
+        Some(c) => c,
+        None => Camera::fit(
+            scene.0,
+            scene.1,
+            w,
+            h,
+            (leg_w + ch).min(w as i32 / 4) as u32,
+            (title_h + ch / 2) as u32,
+        ),
+    };
+    let view = View::new(&cam, w, h, 1e-6 * diag).map_err(invalid)?;
+
+    let mut pix =
+        Pixmap::new(w, h).ok_or_else(|| invalid(format!("cannot allocate a {w} x {h} image")))?;
+    pix.fill(Color::from_rgba8(
+        BACKGROUND[0],
+        BACKGROUND[1],
+        BACKGROUND[2],
+        255,
+    ));
+
+    // Walls: clipped polygons, split into behind (camera on the inner side) and in front.
+    let line_w = (1.0 + 0.6 * s as f32).min(4.0);
+    let mut back = Vec::new();
+    let mut front = Vec::new();
+    for &(p, nrm) in walls {
+        let poly = clip_plane_to_box(p, nrm, wall_box.0, wall_box.1);
+        let pts: Option<Vec<(f32, f32)>> = poly
+            .iter()
+            .map(|&q| view.project(q).map(|(x, y, _)| (x as f32, y as f32)))
+            .collect();
+        let Some(pts) = pts else { continue };
+        if pts.len() < 3 {
+            continue;
+        }
+        let mut pb = PathBuilder::new();
+        pb.move_to(pts[0].0, pts[0].1);
+        for q in &pts[1..] {
+            pb.line_to(q.0, q.1);
+        }
+        pb.close();
+        let Some(path) = pb.finish() else { continue };
+        if dot(nrm, sub(cam.eye, p)) > 0.0 {
+            back.push(path);
+        } else {
+            front.push(path);
+        }
+    }
+    let wall_rgb = [70, 90, 125];
+    let stroke = Stroke {
+        width: line_w,
+        ..Stroke::default()
+    };
+    for path in &back {
+        pix.fill_path(
+            path,
+            &paint(wall_rgb, 0.09),
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+        pix.stroke_path(
+            path,
+            &paint(wall_rgb, 0.55),
+            &stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+
+    // Spheres: project (parallel), sort far to near, draw.
+    let (wf, hf) = (w as f32, h as f32);
+    let mut discs: Vec<Disc> = (0..n)
+        .into_par_iter()
+        .filter_map(|i| {
+            let p = snap.pos[i];
+            if !p.iter().all(|x| x.is_finite()) {
+                return None;
+            }
+            let (x, y, z) = view.project([p[0] as f64, p[1] as f64, p[2] as f64])?;
+            let r = (view.focal * p[3].abs() as f64 / z) as f32;
+            let (x, y) = (x as f32, y as f32);
+            let rr = r + 1.0;
+            if x + rr < 0.0 || y + rr < 0.0 || x - rr > wf || y - rr > hf {
+                return None;
+            }
+            Some(Disc {
+                depth: z as f32,
+                x,
+                y,
+                r,
+                rgb: colors[i],
+            })
+        })
+        .collect();
+    discs.par_sort_by(|a, b| b.depth.total_cmp(&a.depth));
+    {
+        let data = pix.data_mut();
+        for d in &discs {
+            draw_disc(data, w as usize, h as usize, d);
+        }
+    }
+
+    for path in &front {
+        pix.fill_path(
+            path,
+            &paint(wall_rgb, 0.03),
+            FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+        pix.stroke_path(
+            path,
+            &paint(wall_rgb, 0.45),
+            &stroke,
+            Transform::identity(),
+            None,
+        );
+    }
+
+    // Title and legend.
+    let mut title = String::new();
+    if snap.time.is_finite() {
+        title.push_str(&format!("t = {} s   ", fmt_value(snap.time)));
+    }
+    title.push_str(&format!("step {}   {} spheres", snap.step, n));
+    fill_rect(&mut pix, 0.0, 0.0, wf, title_h as f32, [255, 255, 255], 0.6);
+    draw_text(&mut pix, ch, ch, s, &title, TEXT);
+    draw_legend(
+        &mut pix,
+        &legend,
+        s,
+        w as i32 - leg_w - ch / 2,
+        title_h + ch / 2,
+        leg_w,
+        leg_h,
+    );
+    Ok(pix)
+}
+
+/// Draws one shaded, anti-aliased disc into straight RGBA `data` (opaque).
+fn draw_disc(data: &mut [u8], w: usize, h: usize, d: &Disc) {
+    // Light from the upper left, towards the scene (camera coordinates: right, up, to-viewer).
+    const L: [f32; 3] = [-0.4915, 0.6554, 0.5735];
+    // Blinn half vector of L and the view direction (0, 0, 1).
+    const HV: [f32; 3] = [-0.2754, 0.3672, 0.8882];
+    let r = d.r.max(0.6);
+    let reach = r + 0.5;
+    let x0 = ((d.x - reach).floor().max(0.0)) as usize;
+    let y0 = ((d.y - reach).floor().max(0.0)) as usize;
+    let x1 = ((d.x + reach).ceil().min(w as f32 - 1.0)).max(0.0) as usize;
+    let y1 = ((d.y + reach).ceil().min(h as f32 - 1.0)).max(0.0) as usize;
+    if x0 > x1 || y0 > y1 {
+        return;
+    }
+    let inv_r = 1.0 / r;
+    let base = [d.rgb[0] as f32, d.rgb[1] as f32, d.rgb[2] as f32];
+    for py in y0..=y1 {
+        let dy = py as f32 + 0.5 - d.y;
+        let row = py * w;
+        for px in x0..=x1 {
+            let dx = px as f32 + 0.5 - d.x;
+            let d2 = dx * dx + dy * dy;
+            if d2 >= reach * reach {
+                continue;
+            }
+            let dist = d2.sqrt();
+            let cov = (reach - dist).min(1.0);
+            let nx = dx * inv_r;
+            let ny = -dy * inv_r;
+            let rho2 = (nx * nx + ny * ny).min(1.0);
+            let nz = (1.0 - rho2).sqrt();
+            let lam = (nx * L[0] + ny * L[1] + nz * L[2]).max(0.0);
+            let nh = (nx * HV[0] + ny * HV[1] + nz * HV[2]).max(0.0);
+            let nh2 = nh * nh;
+            let nh4 = nh2 * nh2;
+            let nh8 = nh4 * nh4;
+            let spec = 0.22 * 255.0 * nh8 * nh8 * nh8;
+            let shade = 0.30 + 0.70 * lam;
+            let i = 4 * (row + px);
+            let px_ = &mut data[i..i + 3];
+            for k in 0..3 {
+                let c = (base[k] * shade + spec).min(255.0);
+                let v = cov * c + (1.0 - cov) * px_[k] as f32;
+                px_[k] = v.round() as u8;
+            }
+        }
+    }
+}
+
+fn draw_legend(pix: &mut Pixmap, legend: &Legend, s: u32, x: i32, y: i32, lw: i32, lh: i32) {
+    let ch = 8 * s as i32;
+    let pad = ch;
+    fill_rect(
+        pix,
+        x as f32,
+        y as f32,
+        lw as f32,
+        lh as f32,
+        [255, 255, 255],
+        0.82,
+    );
+    stroke_rect(
+        pix,
+        x as f32 + 0.5,
+        y as f32 + 0.5,
+        lw as f32 - 1.0,
+        lh as f32 - 1.0,
+        [200, 204, 212],
+        1.0,
+    );
+    let (x, y) = (x + pad, y + pad);
+    match legend {
+        Legend::Bar { label, min, max } => {
+            draw_text(pix, x, y, s, label, TEXT);
+            let bar_w = 2 * ch;
+            let bar_h = 12 * ch;
+            let by = y + ch + ch / 2;
+            for j in 0..bar_h {
+                let t = 1.0 - (j as f64 + 0.5) / bar_h as f64;
+                fill_rect(
+                    pix,
+                    x as f32,
+                    (by + j) as f32,
+                    bar_w as f32,
+                    1.0,
+                    colormap(t),
+                    1.0,
+                );
+            }
+            stroke_rect(
+                pix,
+                x as f32 + 0.5,
+                by as f32 + 0.5,
+                bar_w as f32 - 1.0,
+                bar_h as f32 - 1.0,
+                [90, 94, 104],
+                1.0,
+            );
+            let tx = x + bar_w + ch / 2;
+            draw_text(pix, tx, by, s, &fmt_value(*max), TEXT);
+            draw_text(pix, tx, by + bar_h - ch, s, &fmt_value(*min), TEXT);
+        }
+        Legend::Types(types) => {
+            draw_text(pix, x, y, s, "type (count)", TEXT);
+            let step = ch * 3 / 2;
+            for (k, (t, c)) in types.iter().enumerate() {
+                let ty = y + (k as i32 + 1) * step;
+                fill_rect(
+                    pix,
+                    x as f32,
+                    ty as f32,
+                    ch as f32,
+                    ch as f32,
+                    type_color(*t),
+                    1.0,
+                );
+                draw_text(pix, x + 2 * ch, ty, s, &format!("{t}  ({c})"), TEXT);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading back what a run wrote.
+
+/// A snapshot read from a `.vtu` (owned arrays); [`SnapshotData::as_snapshot`] borrows it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SnapshotData {
+    /// Simulated time (s); NaN when unknown (no `particles.pvd` lists the file).
+    pub time: f64,
+    /// Step (from the `particles_NNNNNN.vtu` name; 0 when the name has none).
+    pub step: u64,
+    /// x, y, z, radius (m).
+    pub pos: Vec<[f32; 4]>,
+    /// Velocity (m/s), w = 0.
+    pub vel: Vec<[f32; 4]>,
+    /// Angular velocity (rad/s), w = 0.
+    pub omega: Vec<[f32; 4]>,
+    /// Global ids.
+    pub ids: Vec<u32>,
+    /// Type indices.
+    pub types: Vec<u32>,
+}
+
+impl SnapshotData {
+    /// The borrowed view the writers and the renderer take.
+    pub fn as_snapshot(&self) -> Snapshot<'_> {
+        Snapshot {
+            time: self.time,
+            step: self.step,
+            pos: &self.pos,
+            vel: &self.vel,
+            omega: &self.omega,
+            ids: &self.ids,
+            types: &self.types,
+        }
+    }
+}
+
+/// Imports a VTK file: a missing or unreadable file is an [`IoError::Io`], a file vtkio
+/// cannot parse an [`IoError::InvalidInput`] (both name `path`).
+fn import_vtk(path: &Path) -> Result<Vtk, IoError> {
+    std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
+    Vtk::import(path).map_err(|e| IoError::InvalidInput {
+        path: path.to_path_buf(),
+        reason: format!("cannot read it as VTK XML: {e}"),
+    })
+}
+
+fn find_array(attrs: &[Attribute], name: &str) -> Option<(IOBuffer, usize)> {
+    attrs.iter().find_map(|a| match a {
+        Attribute::DataArray(d) if d.name == name => Some((d.data.clone(), d.num_comp())),
+        _ => None,
+    })
+}
+
+/// Reads a particle snapshot written by [`super::write_snapshot_vtu`] (point arrays `radius`,
+/// `velocity`, `angular_velocity`, `type`, `id`). The step comes from the file name
+/// (`particles_000500.vtu`), the time from a `particles.pvd` in the file's directory or the
+/// one above that lists it. Errors name `path`.
+pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
+    let invalid = |reason: String| IoError::InvalidInput {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let vtk = import_vtk(path)?;
+    let piece = match vtk.data {
+        DataSet::UnstructuredGrid { mut pieces, .. } if !pieces.is_empty() => {
+            match pieces.remove(0) {
+                Piece::Inline(p) => *p,
+                _ => return Err(invalid("expected an inline UnstructuredGrid piece".into())),
+            }
+        }
+        _ => {
+            return Err(invalid(
+                "not a VTK UnstructuredGrid (.vtu) with a piece".into(),
+            ))
+        }
+    };
+    let points: Vec<f32> = piece
+        .points
+        .cast_into()
+        .ok_or_else(|| invalid("points are not numbers".into()))?;
+    let n = points.len() / 3;
+    if 3 * n != points.len() {
+        return Err(invalid(format!(
+            "{} point coordinates is not a multiple of 3",
+            points.len()
+        )));
+    }
+    let attrs = &piece.data.point;
+    let get = |name: &str, comps: usize, required: bool| -> Result<Option<Vec<f64>>, IoError> {
+        match find_array(attrs, name) {
+            None if required => Err(invalid(format!("no point array `{name}`"))),
+            None => Ok(None),
+            Some((buf, nc)) => {
+                let v: Vec<f64> = buf
+                    .cast_into()
+                    .ok_or_else(|| invalid(format!("array `{name}` is not numeric")))?;
+                if nc != comps || v.len() != comps * n {
+                    return Err(invalid(format!(
+                        "array `{name}` has {} values in {nc} components, expected {} ({n} points x {comps})",
+                        v.len(),
+                        comps * n
+                    )));
+                }
+                Ok(Some(v))
+            }
+        }
+    };
+    let radius = get("radius", 1, true)?.unwrap_or_default();
+    let vel = get("velocity", 3, false)?;
+    let omega = get("angular_velocity", 3, false)?;
+    let types = get("type", 1, false)?;
+    let ids = get("id", 1, false)?;
+    let vec4 = |v: &Option<Vec<f64>>| -> Vec<[f32; 4]> {
+        match v {
+            Some(v) => v
+                .chunks_exact(3)
+                .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32, 0.0])
+                .collect(),
+            None => vec![[0.0; 4]; n],
+        }
+    };
+    let pos = points
+        .chunks_exact(3)
+        .zip(&radius)
+        .map(|(c, &r)| [c[0], c[1], c[2], r as f32])
+        .collect();
+    let step = step_from_name(path).unwrap_or(0);
+    Ok(SnapshotData {
+        time: time_from_pvd(path).unwrap_or(f64::NAN),
+        step,
+        pos,
+        vel: vec4(&vel),
+        omega: vec4(&omega),
+        ids: match ids {
+            Some(v) => v.iter().map(|&x| x as u32).collect(),
+            None => (0..n as u32).collect(),
+        },
+        types: match types {
+            Some(v) => v.iter().map(|&x| x as u32).collect(),
+            None => vec![0; n],
+        },
+    })
+}
+
+/// `particles_000500.vtu` -> 500.
+fn step_from_name(path: &Path) -> Option<u64> {
+    let stem = path.file_stem()?.to_str()?;
+    let digits = stem.rsplit('_').next()?;
+    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
+/// The `timestep` of the `<DataSet ... file="...NAME"/>` entry for `path` in a
+/// `particles.pvd` next to it or one directory up.
+fn time_from_pvd(path: &Path) -> Option<f64> {
+    let name = path.file_name()?.to_str()?;
+    let dir = path.parent()?;
+    let dirs = [Some(dir), dir.parent()];
+    for d in dirs.into_iter().flatten() {
+        let d = if d.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            d
+        };
+        let Ok(text) = std::fs::read_to_string(d.join("particles.pvd")) else {
+            continue;
+        };
+        for line in text.lines() {
+            let Some(file) = xml_attr(line, "file") else {
+                continue;
+            };
+            if file == name || file.ends_with(&format!("/{name}")) {
+                if let Some(t) = xml_attr(line, "timestep").and_then(|t| t.parse().ok()) {
+                    return Some(t);
+                }
+            }
+        }
+    }
+    None
+}
+
+fn xml_attr<'a>(line: &'a str, key: &str) -> Option<&'a str> {
+    let pat = format!(" {key}=\"");
+    let start = line.find(&pat)? + pat.len();
+    let end = line[start..].find('"')? + start;
+    Some(&line[start..end])
+}
+
+/// Walls read from a `.vtp` written by [`super::write_walls_vtp`]: one plane per polygon
+/// (its first vertex and its `normal`) and the box the polygons span.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Walls {
+    /// (point, inward unit normal) per wall.
+    pub planes: Vec<([f64; 3], [f64; 3])>,
+    /// (min, max) corners of all polygon vertices.
+    pub bounds: ([f64; 3], [f64; 3]),
+}
+
+/// Reads the walls' polygons back as planes (see [`Walls`]). A polygon without a usable
+/// `normal` cell value gets the normal from its vertices (right-hand order). Errors name
+/// `path`.
+pub fn read_walls_vtp(path: &Path) -> Result<Walls, IoError> {
+    let invalid = |reason: String| IoError::InvalidInput {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let vtk = import_vtk(path)?;
+    let piece = match vtk.data {
+        DataSet::PolyData { mut pieces, .. } if !pieces.is_empty() => match pieces.remove(0) {
+            Piece::Inline(p) => *p,
+            _ => return Err(invalid("expected an inline PolyData piece".into())),
+        },
+        _ => return Err(invalid("not a VTK PolyData (.vtp) with a piece".into())),
+    };
+    let pts: Vec<f64> = piece
+        .points
+        .cast_into()
+        .ok_or_else(|| invalid("points are not numbers".into()))?;
+    let np = pts.len() / 3;
+    let point = |i: u64| -> Option<[f64; 3]> {
+        let i = i as usize;
+        (i < np).then(|| [pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]])
+    };
+    let normals: Option<Vec<f64>> =
+        find_array(&piece.data.cell, "normal").and_then(|(b, _)| b.cast_into());
+    let mut planes = Vec::new();
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    if let Some(polys) = piece.polys {
+        let (conn, offs) = polys.into_xml();
+        let mut start = 0usize;
+        for (c, &end) in offs.iter().enumerate() {
+            let end = end as usize;
+            if end < start || end > conn.len() {
+                return Err(invalid(format!("polygon {c}: offsets out of range")));
+            }
+            let verts: Option<Vec<[f64; 3]>> = conn[start..end].iter().map(|&i| point(i)).collect();
+            let verts =
+                verts.ok_or_else(|| invalid(format!("polygon {c}: vertex index out of range")))?;
+            start = end;
+            if verts.len() < 3 {
+                continue;
+            }
+            for v in &verts {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(v[k]);
+                    hi[k] = hi[k].max(v[k]);
+                }
+            }
+            let from_cell = normals
+                .as_ref()
+                .and_then(|nv| nv.get(3 * c..3 * c + 3))
+                .map(|s| [s[0], s[1], s[2]])
+                .filter(|nn| finite3(*nn) && norm(*nn) > 0.0);
+            let nrm = from_cell.or_else(|| {
+                // Newell's method.
+                let mut acc = [0.0; 3];
+                for i in 0..verts.len() {
+                    let (a, b) = (verts[i], verts[(i + 1) % verts.len()]);
+                    acc[0] += (a[1] - b[1]) * (a[2] + b[2]);
+                    acc[1] += (a[2] - b[2]) * (a[0] + b[0]);
+                    acc[2] += (a[0] - b[0]) * (a[1] + b[1]);
+                }
+                (norm(acc) > 0.0).then(|| normalize(acc))
+            });
+            if let Some(nrm) = nrm {
+                planes.push((verts[0], normalize(nrm)));
+            }
+        }
+    }
+    if planes.is_empty() {
+        return Err(invalid("no polygons".into()));
+    }
+    Ok(Walls {
+        planes,
+        bounds: (lo, hi),
+    })
+}
+
+/// The `walls.vtp` that belongs to a snapshot: in the snapshot's directory, or one up (a run
+/// writes `DIR/walls.vtp` and `DIR/snapshots/particles_*.vtu`).
+pub fn find_walls_vtp(snapshot: &Path) -> Option<PathBuf> {
+    let dir = snapshot.parent()?;
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    [Some(dir), dir.parent()]
+        .into_iter()
+        .flatten()
+        .map(|d| d.join("walls.vtp"))
+        .find(|p| p.is_file())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_util::TempDir;
+    use super::super::{write_snapshot_vtu, write_walls_vtp};
+    use super::*;
+
+    /// 50 spheres on a jittered grid in a unit box, slow, ids 0..49, two types.
+    fn fifty() -> SnapshotData {
+        let mut d = SnapshotData {
+            time: 0.25,
+            step: 2500,
+            ..Default::default()
+        };
+        for i in 0..50u32 {
+            let (a, b, c) = (i % 5, (i / 5) % 5, i / 25);
+            let r = 0.05 + 0.01 * (i % 3) as f32;
+            d.pos.push([
+                0.15 + 0.17 * a as f32,
+                0.15 + 0.17 * b as f32,
+                0.1 + 0.12 * c as f32,
+                r,
+            ]);
+            d.vel.push([0.01 * (i % 7) as f32, 0.0, -0.02, 0.0]);
+            d.omega.push([0.0; 4]);
+            d.ids.push(i);
+            d.types.push(i % 2);
+        }
+        d
+    }
+
+    fn box_walls() -> Vec<([f64; 3], [f64; 3])> {
+        vec![
+            ([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+            ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+            ([1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            ([0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+            ([0.0, 1.0, 0.0], [0.0, -1.0, 0.0]),
+        ]
+    }
+
+    const UNIT: ([f64; 3], [f64; 3]) = ([0.0; 3], [1.0; 3]);
+
+    fn variance(p: &Pixmap) -> f64 {
+        let px = p.pixels();
+        let lum: Vec<f64> = px
+            .iter()
+            .map(|c| 0.299 * c.red() as f64 + 0.587 * c.green() as f64 + 0.114 * c.blue() as f64)
+            .collect();
+        let m = lum.iter().sum::<f64>() / lum.len() as f64;
+        lum.iter().map(|l| (l - m) * (l - m)).sum::<f64>() / lum.len() as f64
+    }
+
+    #[test]
+    fn fifty_spheres_render_to_a_png_of_the_requested_size() {
+        let dir = TempDir::new("render");
+        let d = fifty();
+        for (color, name) in [
+            (ColorBy::Velocity, "v.png"),
+            (ColorBy::Type, "t.png"),
+            (ColorBy::Id, "i.png"),
+        ] {
+            let path = dir.0.join("pics").join(name);
+            let opts = RenderOptions {
+                width: 640,
+                height: 480,
+                color,
+                camera: None,
+            };
+            render_snapshot_png(&path, &d.as_snapshot(), &box_walls(), Some(UNIT), &opts).unwrap();
+            let back = Pixmap::load_png(&path).expect("decodes");
+            assert_eq!((back.width(), back.height()), (640, 480));
+            let var = variance(&back);
+            assert!(var > 100.0, "{name}: image looks blank (variance {var})");
+            if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
+                std::fs::copy(&path, Path::new(&keep).join(name)).unwrap();
+            }
+        }
+    }
+
+    /// One big sphere at the camera target, among small ones: the centre pixel shows its
+    /// colour (blue for type 0; red for the fastest sphere under velocity colouring).
+    #[test]
+    fn sphere_at_the_target_colours_the_centre_pixel() {
+        let mut d = fifty();
+        d.pos.push([0.5, 0.5, 0.5, 0.1]);
+        d.vel.push([0.0, 0.0, -3.0, 0.0]); // the fastest
+        d.omega.push([0.0; 4]);
+        d.ids.push(50);
+        d.types.push(0);
+        for t in d.types.iter_mut().take(50) {
+            *t = 1;
+        }
+        let cam = Camera {
+            eye: [0.5, -2.0, 0.5],
+            target: [0.5, 0.5, 0.5],
+            up: [0.0, 0.0, 1.0],
+            fov_deg: 30.0,
+        };
+        let path = Path::new("unused.png");
+        let mut opts = RenderOptions {
+            width: 320,
+            height: 240,
+            color: ColorBy::Type,
+            camera: Some(cam),
+        };
+        let pix = render_pixmap(path, &d.as_snapshot(), &[], None, &opts).unwrap();
+        let c = pix.pixel(160, 120).unwrap();
+        assert!(
+            c.blue() > c.red() + 40 && c.blue() > c.green() + 20,
+            "type 0 should be blue: {c:?}"
+        );
+
+        opts.color = ColorBy::Velocity;
+        let pix = render_pixmap(path, &d.as_snapshot(), &[], None, &opts).unwrap();
+        let c = pix.pixel(160, 120).unwrap();
+        assert!(
+            c.red() > c.blue() + 60 && c.red() > c.green(),
+            "fastest should be red: {c:?}"
+        );
+        // A corner shows the background.
+        let bg = pix.pixel(2, h_minus(&pix, 3)).unwrap();
+        assert_eq!(
+            (bg.red(), bg.green(), bg.blue()),
+            (BACKGROUND[0], BACKGROUND[1], BACKGROUND[2])
+        );
+    }
+
+    fn h_minus(p: &Pixmap, k: u32) -> u32 {
+        p.height() - k
+    }
+
+    #[test]
+    fn bad_inputs_name_the_file() {
+        let d = fifty();
+        let path = Path::new("/nonexistent-dir-for-test/x.png");
+        let opts = RenderOptions {
+            width: 4,
+            ..Default::default()
+        };
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &opts).unwrap_err();
+        assert_eq!(e.path(), path);
+        assert!(e.to_string().contains("image size"), "{e}");
+        let cam = Camera {
+            eye: [0.0; 3],
+            target: [0.0; 3],
+            up: [0.0, 0.0, 1.0],
+            fov_deg: 30.0,
+        };
+        let opts = RenderOptions {
+            camera: Some(cam),
+            ..Default::default()
+        };
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &opts).unwrap_err();
+        assert!(e.to_string().contains("coincide"), "{e}");
+        let mut short = d.as_snapshot();
+        short.ids = &d.ids[..3];
+        let e =
+            render_snapshot_png(path, &short, &[], None, &RenderOptions::default()).unwrap_err();
+        assert!(matches!(e, IoError::InvalidSnapshot { .. }), "{e}");
+    }
+
+    #[test]
+    fn empty_snapshot_renders() {
+        let d = SnapshotData::default();
+        let pix = render_pixmap(
+            Path::new("e.png"),
+            &d.as_snapshot(),
+            &box_walls(),
+            Some(UNIT),
+            &RenderOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(pix.width(), 1280);
+    }
+
+    #[test]
+    fn vtu_and_vtp_read_back() {
+        let dir = TempDir::new("renderio");
+        let d = fifty();
+        let vtu = dir.0.join("snapshots").join("particles_002500.vtu");
+        write_snapshot_vtu(&vtu, &d.as_snapshot()).unwrap();
+        std::fs::write(
+            dir.0.join("particles.pvd"),
+            "<VTKFile>\n  <Collection>\n    <DataSet timestep=\"0.25\" group=\"\" part=\"0\" file=\"snapshots/particles_002500.vtu\"/>\n  </Collection>\n</VTKFile>\n",
+        )
+        .unwrap();
+        write_walls_vtp(&dir.0.join("walls.vtp"), &box_walls(), UNIT.0, UNIT.1).unwrap();
+
+        let back = read_snapshot_vtu(&vtu).unwrap();
+        assert_eq!(back, d);
+        let wp = find_walls_vtp(&vtu).unwrap();
+        assert_eq!(wp, dir.0.join("walls.vtp"));
+        let walls = read_walls_vtp(&wp).unwrap();
+        assert_eq!(walls.bounds, UNIT);
+        assert_eq!(walls.planes.len(), 5);
+        for ((p0, n0), (p, n)) in box_walls().iter().zip(&walls.planes) {
+            assert_eq!(n0, n);
+            // The point lies on the original plane.
+            assert!(dot(*n, sub(*p, *p0)).abs() < 1e-12);
+        }
+        // Rendering what was read back gives the same picture as rendering the original.
+        let opts = RenderOptions {
+            width: 200,
+            height: 150,
+            ..Default::default()
+        };
+        let a = render_pixmap(&vtu, &d.as_snapshot(), &box_walls(), Some(UNIT), &opts).unwrap();
+        let b = render_pixmap(
+            &vtu,
+            &back.as_snapshot(),
+            &walls.planes,
+            Some(walls.bounds),
+            &opts,
+        )
+        .unwrap();
+        assert!(a.data() == b.data());
+
+        let e = read_snapshot_vtu(&dir.0.join("walls.vtp")).unwrap_err();
+        assert!(e.to_string().contains("walls.vtp"), "{e}");
+        let e = read_snapshot_vtu(&dir.0.join("missing.vtu")).unwrap_err();
+        assert!(e.to_string().contains("missing.vtu"), "{e}");
+    }
+
+    #[test]
+    #[ignore = "timing: cargo test --release -p blaze-host render_million -- --ignored"]
+    fn render_million() {
+        let n = 1_000_000usize;
+        let side = 100usize;
+        let mut d = SnapshotData::default();
+        for i in 0..n {
+            let (a, b, c) = (i % side, (i / side) % side, i / (side * side));
+            d.pos.push([
+                0.01 * a as f32 + 0.005,
+                0.01 * b as f32 + 0.005,
+                0.01 * c as f32 + 0.005,
+                0.005,
+            ]);
+            d.vel.push([0.0, 0.0, -(c as f32) * 0.01, 0.0]);
+            d.omega.push([0.0; 4]);
+            d.ids.push(i as u32);
+            d.types.push((i % 3) as u32);
+        }
+        let dir = TempDir::new("million");
+        let path = dir.0.join("m.png");
+        let t = std::time::Instant::now();
+        render_snapshot_png(
+            &path,
+            &d.as_snapshot(),
+            &box_walls(),
+            Some(UNIT),
+            &RenderOptions::default(),
+        )
+        .unwrap();
+        let el = t.elapsed().as_secs_f64();
+        eprintln!("1e6 spheres, 1280x960: {el:.2} s");
+        if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
+            std::fs::copy(&path, Path::new(&keep).join("million.png")).unwrap();
+        }
+        assert!(el < 10.0);
+    }
+}
