@@ -4,7 +4,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use blaze_dem::run::{run_scene, RunOptions};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use blaze_dem::run::{resume_run, run_scene, RunOptions};
 use blaze_dem::DeviceChoice;
 use clap::{Parser, Subcommand};
 
@@ -18,36 +21,106 @@ struct Cli {
     command: Command,
 }
 
+/// Options shared by `run` and `resume`.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// auto (GPU if present, else CPU), cpu, or cuda.
+    #[arg(long, default_value = "auto")]
+    device: DeviceChoice,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Run until this step instead of the scene's duration.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Overwrite a non-empty output directory.
+    #[arg(long)]
+    force: bool,
+    /// Do not write particle snapshots (time series and summary only).
+    #[arg(long)]
+    no_snapshots: bool,
+    /// Also draw a PNG frame (frames/frame_NNNNNN.png) every N steps.
+    #[arg(long, value_name = "N")]
+    render_every: Option<u64>,
+    /// Write DIR/checkpoint.blz every T simulated seconds (Ctrl-C always writes one).
+    #[arg(long, value_name = "T")]
+    checkpoint_every: Option<f64>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+impl RunArgs {
+    fn options(&self, allow_large_dt: bool) -> anyhow::Result<RunOptions> {
+        if let Some(t) = self.checkpoint_every {
+            if !(t > 0.0 && t.is_finite()) {
+                anyhow::bail!("--checkpoint-every: must be a positive number of seconds, got {t}");
+            }
+        }
+        // First Ctrl-C (or SIGTERM): checkpoint and stop cleanly; the second exits at once.
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                eprintln!("\ninterrupted again: exiting without a checkpoint");
+                std::process::exit(130);
+            }
+            eprintln!("\ninterrupted: writing a checkpoint (Ctrl-C again to exit at once)");
+        })?;
+        Ok(RunOptions {
+            out: self.out.clone(),
+            steps: self.steps,
+            device: self.device,
+            allow_large_dt,
+            progress: !self.quiet,
+            force: self.force,
+            snapshots: !self.no_snapshots,
+            render_every: self.render_every,
+            checkpoint_every: self.checkpoint_every,
+            stop: Some(stop),
+        })
+    }
+}
+
+fn report(s: &blaze_dem::run::Summary, out: &std::path::Path) {
+    println!(
+        "{}: {} particles, {} steps ({:.3} s simulated) in {:.2} s on {} [{}]: {:.3e} particle-steps/s; \
+         final kinetic energy {:.3e} J, max overlap {:.3} r",
+        s.scene,
+        s.particles,
+        s.steps,
+        s.simulated_time_s,
+        s.wall_time_s,
+        s.device,
+        s.backend,
+        s.particle_steps_per_s,
+        s.kinetic_energy_j,
+        s.max_overlap_ratio
+    );
+    println!("results in {} (open particles.pvd and walls.vtp in ParaView)", out.display());
+    if let Some(ck) = &s.checkpoint {
+        println!("checkpoint: {} (continue with `blaze resume {}`)", ck.display(), ck.display());
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a scene and write snapshots (VTK), a time series and summary.json.
+    /// Simulate a scene and write snapshots (VTK), a time series, plots and summary.json.
     Run {
         /// Scene file (JSON, SI units).
         scene: PathBuf,
-        /// auto (GPU if present, else CPU), cpu, or cuda.
-        #[arg(long, default_value = "auto")]
-        device: DeviceChoice,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
-        /// Run this many steps instead of the scene's duration.
-        #[arg(long)]
-        steps: Option<u64>,
+        #[command(flatten)]
+        run: RunArgs,
         /// Accept a time step above a tenth of the shortest contact time.
         #[arg(long)]
         allow_large_dt: bool,
-        /// Overwrite a non-empty output directory.
-        #[arg(long)]
-        force: bool,
-        /// Do not write particle snapshots (time series and summary only).
-        #[arg(long)]
-        no_snapshots: bool,
-        /// Also draw a PNG frame (frames/frame_NNNNNN.png) every N steps.
-        #[arg(long, value_name = "N")]
-        render_every: Option<u64>,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
+    },
+    /// Continue a run from its checkpoint (same bits as a run that never stopped).
+    Resume {
+        /// A checkpoint.blz written by `run --checkpoint-every` or by Ctrl-C.
+        checkpoint: PathBuf,
+        #[command(flatten)]
+        run: RunArgs,
     },
     /// Throughput benchmark: particle-steps/s of settled beds of given sizes.
     Bench(bench::BenchArgs),
@@ -83,33 +156,23 @@ fn main() -> ExitCode {
 fn real_main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scene, device, out, steps, allow_large_dt, force, no_snapshots, render_every, quiet } => {
-            let opts = RunOptions {
-                out: out.clone(),
-                steps,
-                device,
-                allow_large_dt,
-                progress: !quiet,
-                force,
-                snapshots: !no_snapshots,
-                render_every,
-            };
+        Command::Run { scene, run, allow_large_dt } => {
+            let opts = run.options(allow_large_dt)?;
             let s = run_scene(&scene, &opts, blaze_dem::PTX).with_context(|| format!("running {}", scene.display()))?;
-            println!(
-                "{}: {} particles, {} steps ({:.3} s simulated) in {:.2} s on {} [{}]: {:.3e} particle-steps/s; \
-                 final kinetic energy {:.3e} J, max overlap {:.3} r",
-                s.scene,
-                s.particles,
-                s.steps,
-                s.simulated_time_s,
-                s.wall_time_s,
-                s.device,
-                s.backend,
-                s.particle_steps_per_s,
-                s.kinetic_energy_j,
-                s.max_overlap_ratio
-            );
-            println!("results in {} (open particles.pvd and walls.vtp in ParaView)", out.display());
+            report(&s, &opts.out);
+            if s.interrupted {
+                std::process::exit(130);
+            }
+            Ok(())
+        }
+        Command::Resume { checkpoint, run } => {
+            let opts = run.options(false)?;
+            let s = resume_run(&checkpoint, &opts, blaze_dem::PTX)
+                .with_context(|| format!("resuming {}", checkpoint.display()))?;
+            report(&s, &opts.out);
+            if s.interrupted {
+                std::process::exit(130);
+            }
             Ok(())
         }
         Command::Bench(args) => bench::run(args),

@@ -9,6 +9,7 @@
 
 pub mod backend;
 pub mod bench_scenes;
+pub mod checkpoint;
 pub mod error;
 pub mod io;
 pub mod run;

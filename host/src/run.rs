@@ -1,6 +1,8 @@
 //! `blaze run`: a scene from file to results on disk (snapshots, time series, summary).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 use serde::Serialize;
@@ -9,6 +11,7 @@ use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
 use crate::io::render::{self, RenderOptions};
 use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
+use crate::checkpoint::Checkpoint;
 use crate::scene::Scene;
 use crate::sim::{Simulation, StageTimes};
 use crate::world::{HostState, World, WorldOptions};
@@ -32,6 +35,10 @@ pub struct RunOptions {
     pub snapshots: bool,
     /// Draw a PNG frame every this many steps.
     pub render_every: Option<u64>,
+    /// Write `checkpoint.blz` every this many simulated seconds.
+    pub checkpoint_every: Option<f64>,
+    /// Set (by a signal handler) to stop: the run writes a checkpoint and returns.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 /// What a run reports in `summary.json`.
@@ -71,6 +78,10 @@ pub struct Summary {
     pub stage_time_s: StageTimes,
     /// Time spent writing output (s).
     pub output_time_s: f64,
+    /// The run was stopped (Ctrl-C) before its last step; `checkpoint` continues it.
+    pub interrupted: bool,
+    /// The last checkpoint written, if any.
+    pub checkpoint: Option<PathBuf>,
 }
 
 fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Snapshot<'a> {
@@ -98,14 +109,29 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
     let backend = Backend::open(opts.device, ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
-    run_world(world, backend, opts)
+    let steps = opts.steps.unwrap_or(world.steps);
+    let sim = Simulation::new(world, backend)?;
+    drive(sim, &scene, opts, steps)
 }
 
-/// Runs a prepared world.
-pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Summary, Error> {
-    let steps = opts.steps.unwrap_or(world.steps);
-    let every = world.output_every;
-    let mut sim = Simulation::new(world, backend)?;
+/// Continues a checkpointed run to its end (or `opts.steps` in total) into `opts.out`.
+pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
+    let ck = Checkpoint::read(checkpoint)?;
+    let backend = Backend::open(opts.device, ptx)?;
+    prepare_out_dir(&opts.out, opts.force)?;
+    let scene = Scene::from_json_str(&ck.header.scene)?;
+    let steps = opts.steps.unwrap_or(ck.header.total_steps);
+    let sim = Simulation::resume(&ck, backend)?;
+    let opts = RunOptions { allow_large_dt: ck.header.allow_large_dt, ..opts.clone() };
+    drive(sim, &scene, &opts, steps)
+}
+
+/// The stepping loop with its outputs.
+fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> Result<Summary, Error> {
+    let every = sim.world.output_every;
+    let ck_every = opts.checkpoint_every.map(|t| ((t / scene.dt).round() as u64).max(1));
+    let ck_path = opts.out.join("checkpoint.blz");
+    let mut last_ck = None;
     let out = &opts.out;
     let mut series = SnapshotSeries::new(out)?;
     let mut ts = TimeSeries::new(
@@ -130,7 +156,15 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
     let mut progress = Progress::new(steps, opts.progress);
     let start = Instant::now();
     let mut last = None;
+    let mut interrupted = false;
+    let first_step = sim.step;
     while sim.step < steps {
+        if opts.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+            sim.checkpoint(scene, opts.allow_large_dt, steps)?.write(&ck_path)?;
+            last_ck = Some(ck_path.clone());
+            interrupted = true;
+            break;
+        }
         if let Err(e) = sim.step() {
             // Leave what is known on disk: the failing state next to the last good snapshot.
             if let Ok(s) = sim.state() {
@@ -156,6 +190,12 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
                 output_time += t.elapsed().as_secs_f64();
             }
         }
+        if ck_every.is_some_and(|k| sim.step % k == 0) {
+            let t = Instant::now();
+            sim.checkpoint(scene, opts.allow_large_dt, steps)?.write(&ck_path)?;
+            last_ck = Some(ck_path.clone());
+            output_time += t.elapsed().as_secs_f64();
+        }
         if sim.step % 16 == 0 || sim.step == steps {
             progress.set(sim.step, sim.time());
         }
@@ -178,7 +218,7 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
         dt: sim.params().dt as f64,
         simulated_time_s: sim.time(),
         wall_time_s: wall,
-        particle_steps_per_s: n as f64 * sim.step as f64 / stepping,
+        particle_steps_per_s: n as f64 * (sim.step - first_step) as f64 / stepping,
         device: sim.device_name(),
         backend: sim.backend_kind().to_string(),
         kinetic_energy_j: ke,
@@ -189,6 +229,8 @@ pub fn run_world(world: World, backend: Backend, opts: &RunOptions) -> Result<Su
         min_contact_time_s: sim.world.min_contact_time,
         stage_time_s: sim.stage_times(),
         output_time_s: output_time,
+        interrupted,
+        checkpoint: last_ck,
     };
     io::write_json_atomic(&out.join("summary.json"), &summary)?;
     Ok(summary)

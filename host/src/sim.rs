@@ -9,7 +9,9 @@ use serde::Serialize;
 
 use crate::backend::{Backend, Status};
 use crate::error::Error;
-use crate::world::{HostState, World};
+use crate::checkpoint::Checkpoint;
+use crate::scene::Scene;
+use crate::world::{HostState, World, WorldOptions};
 
 /// Overlap (relative to the smaller radius) beyond which a run is declared unstable.
 pub const MAX_OVERLAP_RATIO: f32 = 0.5;
@@ -68,6 +70,37 @@ impl Simulation {
         let st = b.read_status()?;
         sim.check_overlap(&st)?;
         Ok(sim)
+    }
+
+    /// Continues a checkpointed run on `backend`: the same bits as if it had never stopped.
+    pub fn resume(ck: &Checkpoint, mut backend: Backend) -> Result<Simulation, Error> {
+        let scene = Scene::from_json_str(&ck.header.scene)?;
+        let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: ck.header.allow_large_dt })?;
+        if world.state.len() != ck.header.params.to_params((0, 0)).n as usize {
+            return Err(Error::Physics("checkpoint: particle count differs from its scene".into()));
+        }
+        backend.stages().upload(&world)?;
+        let n = world.state.len() as u32;
+        let layout = backend.stages().contact_layout(n, ck.header.params.to_params((0, 0)).slots);
+        let params = ck.header.params.to_params(layout);
+        backend.stages().load_state(&params, &ck.state)?;
+        Ok(Simulation {
+            backend,
+            world,
+            params,
+            step: ck.header.step,
+            rebuilds: ck.header.rebuilds,
+            max_overlap_ratio: ck.header.max_overlap_ratio,
+            times: StageTimes::default(),
+            stage_timing: true,
+        })
+    }
+
+    /// The full state, for a checkpoint of `scene` (the scene this world came from).
+    pub fn checkpoint(&mut self, scene: &Scene, allow_large_dt: bool, total_steps: u64) -> Result<Checkpoint, Error> {
+        let state = self.backend.stages().save_state(&self.params)?;
+        let json = serde_json::to_string(scene).map_err(|e| Error::Physics(format!("checkpoint: scene: {e}")))?;
+        Ok(Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state))
     }
 
     /// The backend's kind (`cpu` or `cuda`).

@@ -8,6 +8,7 @@ use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
 
 use super::{Stages, Status};
+use crate::checkpoint::{relayout, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
 
@@ -389,6 +390,49 @@ impl Stages for CpuBackend {
         let a = self.particles(self.cur);
         let g = &*self.geometry;
         par(p.n as usize, |i| unsafe { integrate::integrate_post(i, &a, p, g) });
+        Ok(())
+    }
+
+    fn save_state(&mut self, p: &StepParams) -> Result<FullState, Error> {
+        let s = &self.sets[self.cur];
+        let c = &self.contacts;
+        Ok(FullState {
+            vec4: vec![
+                s.pos.clone(),
+                s.vel.clone(),
+                s.omega.clone(),
+                s.vel_sync.clone(),
+                s.omega_sync.clone(),
+                self.force.clone(),
+                self.torque.clone(),
+                s.x_ref.clone(),
+                s.wall_xi.clone(),
+            ],
+            id: s.id.clone(),
+            count: c.count.clone(),
+            nbr: relayout(&c.nbr, p, true),
+            hist_id: relayout(&c.hist_id, p, true),
+            hist_xi: relayout(&c.hist_xi, p, true),
+        })
+    }
+
+    fn load_state(&mut self, p: &StepParams, st: &FullState) -> Result<(), Error> {
+        let [pos, vel, omega, vel_sync, omega_sync, force, torque, x_ref, wall_xi] = &st.vec4[..] else {
+            return Err(Error::Physics("checkpoint: wrong number of particle arrays".into()));
+        };
+        let s = &mut self.sets[self.cur];
+        (s.pos, s.vel, s.omega) = (pos.clone(), vel.clone(), omega.clone());
+        (s.vel_sync, s.omega_sync, s.x_ref, s.wall_xi) = (vel_sync.clone(), omega_sync.clone(), x_ref.clone(), wall_xi.clone());
+        s.id = st.id.clone();
+        (self.force, self.torque) = (force.clone(), torque.clone());
+        let n = p.n as usize;
+        self.contacts = ContactSet {
+            count: st.count.clone(),
+            nbr: relayout(&st.nbr, p, false),
+            hist_id: relayout(&st.hist_id, p, false),
+            hist_xi: relayout(&st.hist_xi, p, false),
+        };
+        self.prev = ContactSet::new(n, p.slots as usize);
         Ok(())
     }
 

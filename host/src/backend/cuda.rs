@@ -20,6 +20,7 @@ use cudarc::nvrtc::Ptx;
 
 use super::cpu::{radix_passes, scan_level_sizes};
 use super::{Stages, Status};
+use crate::checkpoint::{relayout, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
 
@@ -436,6 +437,73 @@ impl Stages for CudaBackend {
         let mut l = self.stream.launch_builder(&self.k.integrate_post);
         l.arg(&a).arg(&pp);
         unsafe { l.launch(cfg(self.n)) }.map_err(err("integrate (second half)"))?;
+        Ok(())
+    }
+
+    fn save_state(&mut self, p: &StepParams) -> Result<FullState, Error> {
+        let stream = self.stream.clone();
+        let cur = self.cur;
+        let b = self.buf.as_ref().expect("uploaded");
+        let s = &b.sets[cur];
+        let d = |e| err("saving a checkpoint")(e);
+        let mut vec4 = Vec::new();
+        for a in [&s.pos, &s.vel, &s.omega, &s.vel_sync, &s.omega_sync, &b.force, &b.torque, &s.x_ref, &s.wall_xi] {
+            vec4.push(stream.clone_dtoh(a).map_err(d)?);
+        }
+        let c = &b.contacts;
+        let n = self.n;
+        let k = p.slots as usize;
+        let st = FullState {
+            vec4,
+            id: stream.clone_dtoh(&s.id).map_err(d)?,
+            count: stream.clone_dtoh(&c.count).map_err(d)?,
+            nbr: relayout(&stream.clone_dtoh(&c.nbr).map_err(d)?[..n * k], p, true),
+            hist_id: relayout(&stream.clone_dtoh(&c.hist_id).map_err(d)?[..n * k], p, true),
+            hist_xi: relayout(&stream.clone_dtoh(&c.hist_xi).map_err(d)?[..n * k], p, true),
+        };
+        stream.synchronize().map_err(d)?;
+        let mut st = st;
+        // Buffers are allocated with at least one element; trim to the real sizes.
+        for (v, name) in st.vec4.iter_mut().zip(FullState::VEC4_NAMES) {
+            v.truncate(if name == "wall_xi" { n * p.n_planes as usize } else { n });
+        }
+        st.id.truncate(n);
+        st.count.truncate(n);
+        Ok(st)
+    }
+
+    fn load_state(&mut self, p: &StepParams, st: &FullState) -> Result<(), Error> {
+        let n = self.n;
+        if st.vec4.len() != FullState::VEC4_NAMES.len() {
+            return Err(Error::Physics("checkpoint: wrong number of particle arrays".into()));
+        }
+        let contacts = ContactSet {
+            count: self.upload_vec(&st.count)?,
+            nbr: self.upload_vec(&relayout(&st.nbr, p, false))?,
+            hist_id: self.upload_vec(&relayout(&st.hist_id, p, false))?,
+            hist_xi: self.upload_vec(&relayout(&st.hist_xi, p, false))?,
+        };
+        let prev = self.contact_set(n, p.slots as usize)?;
+        let v = &st.vec4;
+        let set = StateSet {
+            pos: self.upload_vec(&v[0])?,
+            vel: self.upload_vec(&v[1])?,
+            omega: self.upload_vec(&v[2])?,
+            vel_sync: self.upload_vec(&v[3])?,
+            omega_sync: self.upload_vec(&v[4])?,
+            x_ref: self.upload_vec(&v[7])?,
+            id: self.upload_vec(&st.id)?,
+            wall_xi: self.upload_vec(&v[8])?,
+        };
+        let (force, torque) = (self.upload_vec(&v[5])?, self.upload_vec(&v[6])?);
+        self.stream.synchronize().map_err(err("loading a checkpoint"))?;
+        let cur = self.cur;
+        let b = self.buf();
+        b.sets[cur] = set;
+        b.force = force;
+        b.torque = torque;
+        b.contacts = contacts;
+        b.prev = prev;
         Ok(())
     }
 

@@ -10,6 +10,7 @@ pub mod cuda;
 use blaze_kernels::params::StepParams;
 use blaze_kernels::status;
 
+use crate::checkpoint::FullState;
 use crate::error::Error;
 use crate::world::{HostState, World};
 
@@ -73,6 +74,10 @@ pub trait Stages {
     fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error>;
     /// Copies the particle state back (in the current, sorted order).
     fn download(&mut self) -> Result<HostState, Error>;
+    /// Everything a resumed run needs, in the current order (for checkpoints).
+    fn save_state(&mut self, p: &StepParams) -> Result<FullState, Error>;
+    /// Replaces the whole state (after [`Stages::upload`] of the same world).
+    fn load_state(&mut self, p: &StepParams, s: &FullState) -> Result<(), Error>;
 }
 
 /// A backend chosen at run time.
