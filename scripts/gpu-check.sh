@@ -1,16 +1,44 @@
 #!/usr/bin/env bash
-# The whole GPU check in one device call: devices, CPU/GPU parity, the paper's box
-# deposition on the GPU, and the throughput benchmark. Run from the repository root on
-# the GPU machine with the release binary carried along (target/release/blaze).
-# Results go to $OUT (or ./gpu-out) and the last lines printed are the summary table.
+# The whole GPU check in one device call: devices, the test binaries that need a GPU
+# (CPU/GPU parity, checkpoint/resume), CPU/GPU comparison on scenes, the paper's box
+# deposition on the GPU, and the throughput benchmark.
+#
+# Here (with Rust):   bash scripts/gpu-check.sh --build   # builds and stages gpu-bin/
+# There (the device): bash scripts/gpu-check.sh           # with gpu-bin/ carried along
+# Results go to $OUT (or ./gpu-out); the last lines printed are the summary.
 set -uo pipefail
-BLAZE=${BLAZE:-target/release/blaze}
+cd "$(dirname "$0")/.."
+if [ "${1:-}" = "--build" ]; then
+  set -e
+  cargo build --release
+  rm -rf gpu-bin && mkdir -p gpu-bin
+  cp target/release/blaze gpu-bin/
+  for t in parity checkpoint; do
+    exe=$(cargo test --release --test "$t" --no-run --message-format=json 2>/dev/null \
+      | python3 -c 'import sys,json
+for l in sys.stdin:
+    m=json.loads(l)
+    if m.get("reason")=="compiler-artifact" and m.get("executable"): print(m["executable"])' | tail -1)
+    cp "$exe" "gpu-bin/test-$t"
+  done
+  strip gpu-bin/*
+  grep -qx '/gpu-bin/' .git/info/exclude 2>/dev/null || echo '/gpu-bin/' >> .git/info/exclude
+  ls -la gpu-bin
+  exit 0
+fi
+BLAZE=${BLAZE:-gpu-bin/blaze}
 OUT=${OUT:-gpu-out}
 SIZES=${SIZES:-1e5,1e6,4e6}
 mkdir -p "$OUT"
+# The test binaries look for the repository where they were built.
+here=$(pwd)
+if [ ! -e /work/main/scenes ]; then mkdir -p /work && ln -sfn "$here" /work/main; fi
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 "$BLAZE" devices
-echo "== parity: quick box, CPU vs CUDA"
+echo "== tests that need a GPU"
+gpu-bin/test-parity --nocapture 2>&1 | tee "$OUT/test_parity.txt"
+gpu-bin/test-checkpoint --nocapture 2>&1 | tee "$OUT/test_checkpoint.txt"
+echo "== CPU vs CUDA on scenes"
 "$BLAZE" compare scenes/box_deposition_quick.json --steps 2000 | tee "$OUT/parity_quick.txt"
 "$BLAZE" compare scenes/box_deposition_polydisperse.json --steps 500 --allow-large-dt | tee "$OUT/parity_poly.txt"
 echo "== box deposition (paper benchmark, 32768 spheres, 5 s) on the GPU"
