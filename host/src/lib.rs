@@ -14,6 +14,7 @@ pub mod error;
 pub mod io;
 pub mod run;
 pub mod scene;
+pub mod shape;
 pub mod sim;
 pub mod world;
 

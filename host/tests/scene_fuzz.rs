@@ -4,7 +4,8 @@
 //! numbers written as raw text: huge, tiny, out of range, `NaN`-like tokens), truncated or
 //! garbled scene files, and mutations of the shipped scenes in `scenes/*.json` (a leaf
 //! replaced by a random value, a key deleted, an unknown key added, a number's sign flipped
-//! or its magnitude changed by 1e+-30, a count set to 1e12 and other extremes, an array
+//! or its magnitude changed by 1e+-30 or by a factor 0.5 to 2 (which often keeps the scene
+//! valid, so the particle checks run), a count set to 1e12 and other extremes, an array
 //! entry duplicated; one to three of these per case).
 //!
 //! For every input, [`Scene::from_json_str`]:
@@ -16,14 +17,15 @@
 //!   `fill[0].count` or `particle_types[1].radius`, or, for errors about the document as a
 //!   whole (empty `field_path()`: not JSON, not an object, a missing top-level field,
 //!   trailing characters), serde_json's message, which ends with the position
-//!   ` at line L column C`;
+//!   ` at line L column C`; never empty and free of control characters (one line: user
+//!   text such as an unknown key is shown escaped);
 //! - on `Ok`, `validate()` passes again and, below [`BUILD_LIMIT`] particles,
 //!   `build_particles()` returns exactly `particle_count()` particles; neither panics and
 //!   each returns within [`TIME_LIMIT`].
 //!
 //! 256 cases per property by default; `PROPTEST_CASES=10000 cargo test --release -p
 //! blaze-host --test scene_fuzz` runs more. Failing inputs are shrunk and printed (no
-//! regression files are written).
+//! regression files are written). `SCENE_FUZZ_PRINT=1` prints every error message.
 
 use blaze_host::scene::Scene;
 use proptest::prelude::*;
@@ -135,18 +137,22 @@ fn ends_with_position(msg: &str) -> bool {
 }
 
 /// The message rule (see the module docs): `field_path(): reason` for a field, serde_json's
-/// positioned message for the document as a whole; one line, never empty.
+/// positioned message for the document as a whole; never empty, no control characters
+/// (so always one line).
 fn check_message(e: &blaze_host::scene::SceneError, text: &str) -> Result<(), TestCaseError> {
     let msg = e.to_string();
     let path = e.field_path();
+    if std::env::var_os("SCENE_FUZZ_PRINT").is_some() {
+        eprintln!("ERR {msg}");
+    }
     let fail = |why: &str| {
         Err(TestCaseError::fail(format!(
             "error message {why}: {msg:?} (field_path {path:?})\ninput: {}",
             excerpt(text)
         )))
     };
-    if msg.trim().is_empty() || msg.contains('\n') {
-        return fail("is empty or spans several lines");
+    if msg.trim().is_empty() || msg.chars().any(char::is_control) {
+        return fail("is empty or has a control character (a line break, say)");
     }
     if path.is_empty() {
         if !ends_with_position(&msg) {
@@ -203,39 +209,128 @@ fn shipped() -> &'static [(String, String, Value)] {
             .iter()
             .map(|p| {
                 let text = std::fs::read_to_string(p).unwrap();
-                let value = serde_json::from_str(&text)
-                    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-                (p.file_name().unwrap().to_string_lossy().into_owned(), text, value)
+                let value =
+                    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                (
+                    p.file_name().unwrap().to_string_lossy().into_owned(),
+                    text,
+                    value,
+                )
             })
             .collect();
-        assert!(scenes.len() >= 4, "expected the shipped scenes in {}", dir.display());
+        assert!(
+            scenes.len() >= 4,
+            "expected the shipped scenes in {}",
+            dir.display()
+        );
         scenes
     })
 }
 
 /// Words of the scene format, so that generated objects often hit real fields and values.
 const WORDS: &[&str] = &[
-    "name", "description", "gravity", "dt", "duration", "output_interval", "integrator",
-    "neighbor_skin", "materials", "density", "particle_types", "shape", "radius", "material",
-    "interactions", "stiffness", "contact_time", "restitution", "friction",
-    "tangential_stiffness_ratio", "tangential_damping_ratio", "walls", "kind", "point",
-    "normal", "min", "max", "fill", "particle_type", "count", "spacing", "jitter", "seed",
-    "velocity", "particles", "position", "angular_velocity", "plane", "box", "lattice",
-    "explicit", "sphere", "forward_euler", "symplectic_euler", "velocity_verlet", "bead",
-    "bead8", "bead16", "steel_wall", "wall", "",
+    "name",
+    "description",
+    "gravity",
+    "dt",
+    "duration",
+    "output_interval",
+    "integrator",
+    "neighbor_skin",
+    "materials",
+    "density",
+    "particle_types",
+    "shape",
+    "radius",
+    "material",
+    "interactions",
+    "stiffness",
+    "contact_time",
+    "restitution",
+    "friction",
+    "tangential_stiffness_ratio",
+    "tangential_damping_ratio",
+    "walls",
+    "kind",
+    "point",
+    "normal",
+    "min",
+    "max",
+    "fill",
+    "particle_type",
+    "count",
+    "spacing",
+    "jitter",
+    "seed",
+    "velocity",
+    "particles",
+    "position",
+    "angular_velocity",
+    "plane",
+    "box",
+    "lattice",
+    "explicit",
+    "sphere",
+    "forward_euler",
+    "symplectic_euler",
+    "velocity_verlet",
+    "bead",
+    "bead8",
+    "bead16",
+    "steel_wall",
+    "wall",
+    "",
 ];
 
 /// Numbers as raw JSON text, including ones a `serde_json::Value` cannot hold and tokens
 /// that are not JSON at all.
 fn number_text() -> impl Strategy<Value = String> {
     const SPECIAL: &[&str] = &[
-        "0", "-0", "0.0", "-0.0", "1", "-1", "2", "0.5", "1e308", "-1e308",
-        "1.7976931348623157e308", "1e309", "-1e400", "1e-400", "5e-324", "-5e-324",
-        "2.2250738585072014e-308", "1e-30", "1e30", "-1e30", "1e-45", "3.4028235e38",
-        "3.5e38", "1e12", "1000000000000", "200000001", "18446744073709551615",
-        "18446744073709551616", "-9223372036854775808", "9007199254740993",
-        "123456789012345678901234567890", "0.004", "0.0001", "1600", "NaN", "-NaN",
-        "Infinity", "-Infinity", "nan", "inf", "1e", "--1", "0x10", "01", ".5",
+        "0",
+        "-0",
+        "0.0",
+        "-0.0",
+        "1",
+        "-1",
+        "2",
+        "0.5",
+        "1e308",
+        "-1e308",
+        "1.7976931348623157e308",
+        "1e309",
+        "-1e400",
+        "1e-400",
+        "5e-324",
+        "-5e-324",
+        "2.2250738585072014e-308",
+        "1e-30",
+        "1e30",
+        "-1e30",
+        "1e-45",
+        "3.4028235e38",
+        "3.5e38",
+        "1e12",
+        "1000000000000",
+        "200000001",
+        "18446744073709551615",
+        "18446744073709551616",
+        "-9223372036854775808",
+        "9007199254740993",
+        "123456789012345678901234567890",
+        "0.004",
+        "0.0001",
+        "1600",
+        "NaN",
+        "-NaN",
+        "Infinity",
+        "-Infinity",
+        "nan",
+        "inf",
+        "1e",
+        "--1",
+        "0x10",
+        "01",
+        ".5",
     ];
     prop_oneof![
         4 => prop::sample::select(SPECIAL).prop_map(str::to_string),
@@ -281,8 +376,19 @@ fn json_text() -> impl Strategy<Value = String> {
 /// A scene-shaped object: each top-level field present or not, each with an arbitrary value.
 fn scene_shaped_text() -> impl Strategy<Value = String> {
     const TOP: &[&str] = &[
-        "name", "description", "gravity", "dt", "duration", "output_interval", "integrator",
-        "neighbor_skin", "materials", "particle_types", "interactions", "walls", "fill",
+        "name",
+        "description",
+        "gravity",
+        "dt",
+        "duration",
+        "output_interval",
+        "integrator",
+        "neighbor_skin",
+        "materials",
+        "particle_types",
+        "interactions",
+        "walls",
+        "fill",
     ];
     prop::collection::vec((any::<bool>(), json_text()), TOP.len()).prop_map(|fields| {
         let body: Vec<String> = TOP
@@ -303,6 +409,7 @@ enum Mutation {
     DeleteKey(usize),
     AddUnknownKey(usize, String, String),
     ScaleNumber(usize, f64),
+    NudgeNumber(usize, f64),
     SetCount(usize, String),
     DuplicateEntry(usize),
     ReplaceAny(usize, String),
@@ -317,6 +424,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
             .prop_map(|(s, k, v)| Mutation::AddUnknownKey(s, k, v)),
         3 => (sel, prop::sample::select(&[-1.0, 1e30, 1e-30, -1e30, -1e-30][..]))
             .prop_map(|(s, f)| Mutation::ScaleNumber(s, f)),
+        4 => (sel, 0.5f64..2.0).prop_map(|(s, f)| Mutation::NudgeNumber(s, f)),
         2 => (sel, prop::sample::select(&[
                 "1000000000000", "1e12", "0", "-1", "1", "2", "18446744073709551615",
                 "200000001", "300000000", "1.5", "\"many\"", "null",
@@ -362,7 +470,10 @@ fn pointers(v: &Value, want: &dyn Fn(&Value, Option<&str>) -> bool) -> Vec<Strin
 /// Splits a JSON pointer into (parent pointer, last token unescaped).
 fn parent_of(ptr: &str) -> Option<(&str, String)> {
     let i = ptr.rfind('/')?;
-    Some((&ptr[..i], ptr[i + 1..].replace("~1", "/").replace("~0", "~")))
+    Some((
+        &ptr[..i],
+        ptr[i + 1..].replace("~1", "/").replace("~0", "~"),
+    ))
 }
 
 /// Applies the mutations; raw-text values are kept in `raws` and spliced in by `render`.
@@ -405,13 +516,17 @@ fn mutate(mut v: Value, muts: &[Mutation], raws: &mut Vec<String>) -> Value {
                 if !ps.is_empty() {
                     let val = raw(text.clone(), raws);
                     let p = ps[s % ps.len()].clone();
-                    let target = if p.is_empty() { Some(&mut v) } else { v.pointer_mut(&p) };
+                    let target = if p.is_empty() {
+                        Some(&mut v)
+                    } else {
+                        v.pointer_mut(&p)
+                    };
                     if let Some(Value::Object(m)) = target {
                         m.insert(format!("x_{key}"), val);
                     }
                 }
             }
-            Mutation::ScaleNumber(s, f) => {
+            Mutation::ScaleNumber(s, f) | Mutation::NudgeNumber(s, f) => {
                 let ps = pointers(&v, &|n, _| n.is_number());
                 if !ps.is_empty() {
                     let p = ps[s % ps.len()].clone();
@@ -527,8 +642,14 @@ fn huge_count_is_refused_before_generating() {
             if f.contains_key("count") {
                 f.insert("count".into(), Value::from(1_000_000_000_000u64));
                 let t = Instant::now();
-                let e = Scene::from_json_str(&v.to_string()).unwrap_err().to_string();
-                assert!(t.elapsed() < Duration::from_millis(100), "{name}: {:?}", t.elapsed());
+                let e = Scene::from_json_str(&v.to_string())
+                    .unwrap_err()
+                    .to_string();
+                assert!(
+                    t.elapsed() < Duration::from_millis(100),
+                    "{name}: {:?}",
+                    t.elapsed()
+                );
                 assert!(e.starts_with("fill[0].count: "), "{name}: {e}");
             }
         }
@@ -550,4 +671,19 @@ fn message_rule_examples() {
     for text in ["", "{", "[]", "42", "{\"name\": 1}", "{} x"] {
         check_input(text).unwrap_or_else(|e| panic!("{text:?}: {e}"));
     }
+}
+
+#[test]
+fn docs_example_scene_loads() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENES.md");
+    let doc = std::fs::read_to_string(&path).unwrap();
+    let example = doc.split("## Example").nth(1).expect("an Example section");
+    let json = example
+        .split("```json")
+        .nth(1)
+        .and_then(|s| s.split("```").next())
+        .unwrap();
+    let scene =
+        Scene::from_json_str(json).unwrap_or_else(|e| panic!("docs/SCENES.md example: {e}"));
+    assert_eq!(scene.build_particles().unwrap().len(), 65);
 }

@@ -1,6 +1,8 @@
 //! Particle generation: the seeded PRNG, lattice geometry and the walk over every fill.
 
-use super::{fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP};
+use super::{
+    fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP,
+};
 
 const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
@@ -136,7 +138,10 @@ impl Scene {
     /// is outside a wall (or not representable), or the sphere reaches into a wall by more
     /// than [`MAX_INITIAL_OVERLAP`] of its radius. The text follows the centre's description.
     fn placement_error(&self, planes: &[Plane], p: [f64; 3], r: f64) -> Option<String> {
-        if !p.iter().all(|x| x.is_finite() && x.abs() <= f32::MAX as f64) {
+        if !p
+            .iter()
+            .all(|x| x.is_finite() && x.abs() <= f32::MAX as f64)
+        {
             return Some(format!(
                 "is not representable: every coordinate must be finite and within the \
                  single-precision range |x| <= {:e} the kernels compute in",

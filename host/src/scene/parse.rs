@@ -144,13 +144,30 @@ struct FillRepr {
     particles: Option<Vec<Obj<ExplicitParticle>>>,
 }
 
+/// Escapes control characters (a newline in an unknown key, say) so that every message
+/// stays on one line.
+fn one_line(s: String) -> String {
+    if !s.chars().any(char::is_control) {
+        return s;
+    }
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// Parses without validating.
 pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
     let mut de = serde_json::Deserializer::from_str(s);
     let Obj(repr): Obj<SceneRepr> =
         serde_path_to_error::deserialize(&mut de).map_err(|e| SceneError::Parse {
             path: field_path(e.path()),
-            message: e.into_inner().to_string(),
+            message: one_line(e.into_inner().to_string()),
         })?;
     de.end().map_err(|e| SceneError::Parse {
         path: String::new(),

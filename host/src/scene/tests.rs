@@ -677,7 +677,11 @@ fn overlapping_particles_rejected_naming_both() {
     let v = with_explicit(json!([
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.2579]}]));
-    assert!(err(&v).contains("by 0.0001 m = 2.5% of the smaller radius"), "{}", err(&v));
+    assert!(
+        err(&v).contains("by 0.0001 m = 2.5% of the smaller radius"),
+        "{}",
+        err(&v)
+    );
     // touching spheres are fine, so is an exact-fit lattice (spacing = 2r, no jitter)
     let v = with_explicit(json!([
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
@@ -723,23 +727,31 @@ fn overlapping_fills_rejected_with_the_lowest_pair() {
 
 #[test]
 fn overlap_check_is_linear() {
-    // 200,000 spheres in two abutting lattice fills plus an explicit one: well under a second
-    let mut v = base();
-    v["walls"] = json!([]);
-    v["fill"] = json!([
-        {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0],
-         "max": [0.5, 0.5, 0.5], "spacing": 0.0088, "jitter": 1.0, "seed": 3},
-        {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0.5],
-         "max": [0.5, 0.5, 1.0], "spacing": 0.0088, "jitter": 1.0, "seed": 4},
-        {"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [-1, -1, -1]}]}]);
-    let s = load(&v).unwrap();
-    let ps = s.build_particles().unwrap();
-    assert_eq!(ps.len(), 200_001);
-    let t = std::time::Instant::now();
-    s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index)).unwrap();
-    let dt = t.elapsed().as_secs_f64();
-    eprintln!("overlap check of 200,001 particles: {dt:.3} s");
-    assert!(dt < 2.0, "overlap check took {dt} s");
+    // 200,000 spheres in two abutting lattice fills plus an explicit one, near them (a
+    // compact grid: dense cell table) or 1 m away (a sparse grid: hashed cells). Measured
+    // 0.05 s and 0.16 s in release on one core; the bound only catches an O(n^2) check.
+    for (far, grid) in [
+        ([0.25, 0.25, 1.01], "dense"),
+        ([-1.0, -1.0, -1.0], "hashed"),
+    ] {
+        let mut v = base();
+        v["walls"] = json!([]);
+        v["fill"] = json!([
+            {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0],
+             "max": [0.5, 0.5, 0.5], "spacing": 0.0088, "jitter": 1.0, "seed": 3},
+            {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0.5],
+             "max": [0.5, 0.5, 1.0], "spacing": 0.0088, "jitter": 1.0, "seed": 4},
+            {"kind": "explicit", "particles": [{"particle_type": "bead8", "position": far}]}]);
+        let s = load(&v).unwrap();
+        let ps = s.build_particles().unwrap();
+        assert_eq!(ps.len(), 200_001);
+        let t = std::time::Instant::now();
+        s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index))
+            .unwrap();
+        let dt = t.elapsed().as_secs_f64();
+        eprintln!("overlap check of 200,001 particles ({grid} grid): {dt:.3} s");
+        assert!(dt < 2.0, "overlap check took {dt} s");
+    }
     // a pile of 20,000 particles on one spot is refused at once, not after n^2 tests
     let pile: Vec<Value> = (0..20_000)
         .map(|_| json!({"particle_type": "bead8", "position": [0.06, 0.06, 0.25]}))
@@ -784,7 +796,9 @@ fn positions_outside_f32_rejected() {
         "min": [-1.7e308, 0, 0], "max": [1.7e308, 1, 1], "spacing": 1e308, "jitter": 0.0}]);
     let e = err(&v);
     assert!(
-        e.starts_with("fill[0]: lattice particle 0 (centre [-1.7e308, 0.004, 0.004]) is not representable"),
+        e.starts_with(
+            "fill[0]: lattice particle 0 (centre [-1.7e308, 0.004, 0.004]) is not representable"
+        ),
         "{e}"
     );
     let mut s = load(&base()).unwrap();
@@ -822,7 +836,10 @@ fn particles_reaching_into_walls_rejected() {
     );
     // touching the wall, or 0.5% into it, is fine
     for z in [0.296, 0.29602] {
-        load(&with_explicit(json!([{"particle_type": "bead8", "position": [0.06, 0.06, z]}]))).unwrap();
+        load(&with_explicit(
+            json!([{"particle_type": "bead8", "position": [0.06, 0.06, z]}]),
+        ))
+        .unwrap();
     }
     // a lattice filling its box exactly (particles touching the walls)
     let mut v = base();
@@ -846,7 +863,9 @@ fn unusable_masses_rejected_naming_the_type() {
     v["fill"] = json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [0, 0, 0]}]}]);
     v["walls"] = json!([]);
     assert!(
-        err(&v).starts_with("particle_types[0]: type \"bead8\" has mass 6.702e42 kg (radius 10000000000000 m"),
+        err(&v).starts_with(
+            "particle_types[0]: type \"bead8\" has mass 6.702e42 kg (radius 10000000000000 m"
+        ),
         "{}",
         err(&v)
     );
@@ -872,4 +891,73 @@ fn empty_scene_rejected() {
     assert_eq!(err(&v), "fill: total particle count must be > 0, got 0");
     v.as_object_mut().unwrap().remove("fill");
     assert!(err(&v).starts_with("missing field `fill`"), "{}", err(&v));
+}
+
+#[test]
+fn overlap_check_matches_brute_force() {
+    // random two-size spheres, compact (dense grid) and spread out (hashed cells): the
+    // check must report exactly the lowest pair that the O(n^2) search finds
+    let mut st = 99u64;
+    let mut rnd = || {
+        st = st.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        fill::symmetric_unit(SplitMix64::at(st, 0)) * 0.5 + 0.5
+    };
+    let radii: [f64; 2] = [0.004, 0.002];
+    let mut hits = 0;
+    for case in 0..60 {
+        let n = 2 + (rnd() * 300.0) as usize;
+        let size = if case % 3 == 0 {
+            1e4
+        } else {
+            0.05 + rnd() * 0.3
+        };
+        let mut v = base();
+        v["walls"] = json!([]);
+        v["particle_types"] = json!([
+            {"name": "bead8", "shape": "sphere", "radius": radii[0], "material": "bead"},
+            {"name": "bead4", "shape": "sphere", "radius": radii[1], "material": "bead"}]);
+        let mut ps = Vec::new();
+        for _ in 0..n {
+            let t = (rnd() * 2.0) as usize % 2;
+            let x = [rnd() * size, rnd() * size, rnd() * 0.05];
+            ps.push((x, t));
+        }
+        let list: Vec<Value> = ps
+            .iter()
+            .map(|(x, t)| {
+                let name = ["bead8", "bead4"][*t];
+                json!({"particle_type": name, "position": x})
+            })
+            .collect();
+        v["fill"] = json!([{"kind": "explicit", "particles": list}]);
+        let mut want = None;
+        'outer: for a in 0..n {
+            for b in a + 1..n {
+                let (ra, rb) = (radii[ps[a].1], radii[ps[b].1]);
+                let d2: f64 = (0..3).map(|m| (ps[a].0[m] - ps[b].0[m]).powi(2)).sum();
+                let limit = ra + rb - MAX_INITIAL_OVERLAP * ra.min(rb);
+                if d2 < limit * limit {
+                    want = Some((a, b));
+                    break 'outer;
+                }
+            }
+        }
+        match (load(&v), want) {
+            (Ok(_), None) => {}
+            (Err(e), Some((a, b))) => {
+                hits += 1;
+                let e = e.to_string();
+                assert!(
+                    e.starts_with(&format!("fill[0].particles[{b}].position: "))
+                        && e.contains(&format!(" overlaps fill[0].particles[{a}] (centre")),
+                    "case {case}: expected particles {a} and {b}: {e}"
+                );
+            }
+            (got, want) => panic!("case {case}: got {got:?}, brute force {want:?}"),
+        }
+    }
+    assert!(
+        hits > 10 && hits < 55,
+        "{hits} of 60 cases overlap: make the test discriminate"
+    );
 }

@@ -2,8 +2,8 @@
 
 use super::fill::Lattice;
 use super::{
-    fv, fv3, sig, Fill, ParticleType, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP,
-    MAX_PARTICLES, MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
+    fv, fv3, sig, Fill, ParticleType, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
+    MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
 };
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -53,7 +53,7 @@ fn finite3(path: &str, v: [f64; 3]) -> R {
 }
 
 fn quoted_list<'a>(names: impl Iterator<Item = &'a str>) -> String {
-    let v: Vec<String> = names.map(|n| format!("\"{n}\"")).collect();
+    let v: Vec<String> = names.map(|n| format!("{n:?}")).collect();
     if v.is_empty() {
         "(none defined)".to_string()
     } else {
@@ -71,7 +71,7 @@ fn unique_names<'a>(list: &str, names: impl Iterator<Item = &'a str>) -> R {
         if let Some(j) = names[..i].iter().position(|m| m == n) {
             return Err(SceneError::invalid(
                 path,
-                format!("duplicate name \"{n}\", already used by {list}[{j}]"),
+                format!("duplicate name {n:?}, already used by {list}[{j}]"),
             ));
         }
     }
@@ -108,7 +108,7 @@ fn mass_check(i: usize, t: &ParticleType, density: f64) -> R {
         return Err(SceneError::invalid(
             format!("particle_types[{i}]"),
             format!(
-                "type \"{}\" has mass {} kg (radius {} m, density {} kg/m^3 of material \"{}\"); \
+                "type {:?} has mass {} kg (radius {} m, density {} kg/m^3 of material {:?}); \
                  the mass and its inverse must lie within the single-precision range \
                  1.2e-38 to 3.4e38 the kernels compute in",
                 t.name,
@@ -124,7 +124,7 @@ fn mass_check(i: usize, t: &ParticleType, density: f64) -> R {
         return Err(SceneError::invalid(
             format!("particle_types[{i}]"),
             format!(
-                "type \"{}\" has moment of inertia {} kg m^2 (2/5 m r^2 with mass {} kg, radius {} m); \
+                "type {:?} has moment of inertia {} kg m^2 (2/5 m r^2 with mass {} kg, radius {} m); \
                  it and its inverse must lie within the single-precision range \
                  1.2e-38 to 3.4e38 the kernels compute in",
                 t.name,
@@ -160,6 +160,102 @@ impl Hasher for CellHasher {
 }
 
 type CellMap = HashMap<[u64; 3], (usize, usize), BuildHasherDefault<CellHasher>>;
+
+/// The particles bucketed into grid cells: `order` lists the particle indices cell by cell
+/// (cells in lexicographic order of their `[x, y, z]` index, particles in index order
+/// within a cell), `runs` each occupied cell with its range in `order`, and [`CellGrid::cell`]
+/// finds a cell's range: through a dense table when the grid has at most 8 cells per
+/// particle (compact scenes; a counting sort, no hashing), else through a hash map.
+struct CellGrid {
+    order: Vec<usize>,
+    runs: Vec<([u64; 3], usize, usize)>,
+    lookup: Lookup,
+}
+
+enum Lookup {
+    /// Start of each cell's range in `order` (one more entry than cells), for a grid of
+    /// `dims` cells.
+    Dense {
+        dims: [u64; 3],
+        start: Vec<u32>,
+    },
+    Hashed(CellMap),
+}
+
+impl CellGrid {
+    /// `key(k)` is the cell of particle `k`, each component at most `max_key`'s.
+    fn new(n: usize, max_key: [u64; 3], key: impl Fn(usize) -> [u64; 3]) -> CellGrid {
+        let dims = max_key.map(|k| k.saturating_add(1));
+        let cells = dims[0]
+            .checked_mul(dims[1])
+            .and_then(|c| c.checked_mul(dims[2]))
+            .filter(|&c| c <= 8 * n as u64 + 64 && n < u32::MAX as usize);
+        if let Some(cells) = cells {
+            let id = |k: [u64; 3]| ((k[0] * dims[1] + k[1]) * dims[2] + k[2]) as usize;
+            let mut start = vec![0u32; cells as usize + 1];
+            let ids: Vec<u32> = (0..n).map(|k| id(key(k)) as u32).collect();
+            for &c in &ids {
+                start[c as usize + 1] += 1;
+            }
+            for c in 0..cells as usize {
+                start[c + 1] += start[c];
+            }
+            let mut fill = start.clone();
+            let mut order = vec![0usize; n];
+            for (k, &c) in ids.iter().enumerate() {
+                order[fill[c as usize] as usize] = k;
+                fill[c as usize] += 1;
+            }
+            let mut runs = Vec::new();
+            for (k, &c) in ids.iter().enumerate() {
+                let (s, e) = (start[c as usize] as usize, start[c as usize + 1] as usize);
+                if order[s] == k {
+                    runs.push((key(k), s, e));
+                }
+            }
+            runs.sort_unstable_by_key(|r| r.1);
+            return CellGrid {
+                order,
+                runs,
+                lookup: Lookup::Dense { dims, start },
+            };
+        }
+        let mut sorted: Vec<([u64; 3], usize)> = (0..n).map(|k| (key(k), k)).collect();
+        sorted.sort_unstable();
+        let mut map = CellMap::default();
+        let mut runs = Vec::new();
+        let mut s = 0;
+        while s < n {
+            let mut e = s + 1;
+            while e < n && sorted[e].0 == sorted[s].0 {
+                e += 1;
+            }
+            map.insert(sorted[s].0, (s, e));
+            runs.push((sorted[s].0, s, e));
+            s = e;
+        }
+        CellGrid {
+            order: sorted.into_iter().map(|(_, k)| k).collect(),
+            runs,
+            lookup: Lookup::Hashed(map),
+        }
+    }
+
+    /// The range in `order` of the particles in cell `k`, if any.
+    fn cell(&self, k: [u64; 3]) -> Option<(usize, usize)> {
+        match &self.lookup {
+            Lookup::Dense { dims, start } => {
+                if (0..3).any(|a| k[a] >= dims[a]) {
+                    return None;
+                }
+                let c = ((k[0] * dims[1] + k[1]) * dims[2] + k[2]) as usize;
+                let (s, e) = (start[c] as usize, start[c + 1] as usize);
+                (e > s).then_some((s, e))
+            }
+            Lookup::Hashed(map) => map.get(&k).copied(),
+        }
+    }
+}
 
 impl Scene {
     /// Checks every range and reference, then runs the fills to check every particle: its
@@ -206,7 +302,11 @@ impl Scene {
             }
             start += len;
         }
-        ("fill".into(), format!("particle {g}"), format!("particle {g}"))
+        (
+            "fill".into(),
+            format!("particle {g}"),
+            format!("particle {g}"),
+        )
     }
 
     /// Refuses overlapping initial particles: for any two particles `a`, `b`,
@@ -223,7 +323,11 @@ impl Scene {
         if n < 2 {
             return Ok(());
         }
-        let radius = |t: u32| self.particle_types.get(t as usize).map_or(0.0, |p| p.radius);
+        let radius = |t: u32| {
+            self.particle_types
+                .get(t as usize)
+                .map_or(0.0, |p| p.radius)
+        };
         let mut rmax = 0.0f64;
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         let (mut ilo, mut ihi) = ([0usize; 3], [0usize; 3]);
@@ -268,19 +372,65 @@ impl Scene {
         // span / h < 2^40, so every cell index is an exact integer below 2^40 and two
         // centres closer than 2 r_max on an axis are at most one cell apart on it (the
         // rounding error of the index, < 2^40 * 2^-51, is far below the 1% margin of h).
-        let key = |x: [f64; 3]| -> [u64; 3] { [0, 1, 2].map(|a| ((x[a] - lo[a]) / h).floor() as u64) };
-        let mut sorted: Vec<([u64; 3], usize)> = (0..n).map(|k| (key(at(k).0), k)).collect();
-        sorted.sort_unstable();
-        let mut cells = CellMap::default();
-        let mut s = 0;
-        while s < n {
-            let mut e = s + 1;
-            while e < n && sorted[e].0 == sorted[s].0 {
-                e += 1;
+        let key =
+            |x: [f64; 3]| -> [u64; 3] { [0, 1, 2].map(|a| ((x[a] - lo[a]) / h).floor() as u64) };
+        let grid = CellGrid::new(n, key(hi), |k| key(at(k).0));
+        let sorted = &grid.order;
+        // Pass 1, fast: cell by cell over centres and radii copied into cell order, each
+        // unordered pair once (the cell itself, then the 13 neighbours that follow it).
+        let sp: Vec<[f64; 4]> = sorted
+            .iter()
+            .map(|&k| {
+                let (x, t) = at(k);
+                [x[0], x[1], x[2], radius(t)]
+            })
+            .collect();
+        let too_close = |a: &[f64; 4], b: &[f64; 4]| {
+            let d2 = (a[0] - b[0]) * (a[0] - b[0])
+                + (a[1] - b[1]) * (a[1] - b[1])
+                + (a[2] - b[2]) * (a[2] - b[2]);
+            let limit = a[3] + b[3] - MAX_INITIAL_OVERLAP * a[3].min(b[3]);
+            d2 < limit * limit
+        };
+        let any = grid.runs.iter().any(|&(k, s, e)| {
+            for i in s..e {
+                for j in i + 1..e {
+                    if too_close(&sp[i], &sp[j]) {
+                        return true;
+                    }
+                }
             }
-            cells.insert(sorted[s].0, (s, e));
-            s = e;
+            for dx in 0..3u64 {
+                for dy in 0..3u64 {
+                    for dz in 0..3u64 {
+                        if (dx, dy, dz) <= (1, 1, 1) {
+                            continue; // this cell and the 13 before it
+                        }
+                        let (Some(cx), Some(cy), Some(cz)) = (
+                            (k[0] + dx).checked_sub(1),
+                            (k[1] + dy).checked_sub(1),
+                            (k[2] + dz).checked_sub(1),
+                        ) else {
+                            continue;
+                        };
+                        if let Some((s2, e2)) = grid.cell([cx, cy, cz]) {
+                            for a in &sp[s..e] {
+                                if sp[s2..e2].iter().any(|b| too_close(a, b)) {
+                                    return true;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            false
+        });
+        if !any {
+            return Ok(());
         }
+        drop(sp);
+        // Pass 2, only when something overlaps: particle by particle in index order, to
+        // report the pair with the lowest indices.
         for ia in 0..n {
             let (xa, ta) = at(ia);
             let ra = radius(ta);
@@ -297,16 +447,18 @@ impl Scene {
                         ) else {
                             continue;
                         };
-                        let Some(&(s, e)) = cells.get(&[cx, cy, cz]) else {
+                        let Some((s, e)) = grid.cell([cx, cy, cz]) else {
                             continue;
                         };
-                        for &(_, ib) in &sorted[s..e] {
+                        for &ib in &sorted[s..e] {
                             if ib <= ia || found.is_some_and(|(_, f)| ib >= f) {
                                 continue;
                             }
                             let (xb, tb) = at(ib);
                             let rb = radius(tb);
-                            let d2 = (0..3).map(|m| (xa[m] - xb[m]) * (xa[m] - xb[m])).sum::<f64>();
+                            let d2 = (0..3)
+                                .map(|m| (xa[m] - xb[m]) * (xa[m] - xb[m]))
+                                .sum::<f64>();
                             let limit = ra + rb - MAX_INITIAL_OVERLAP * ra.min(rb);
                             if d2 < limit * limit {
                                 found = Some((ra + rb - d2.sqrt(), ib));
@@ -347,7 +499,7 @@ impl Scene {
             SceneError::invalid(
                 path,
                 format!(
-                    "unknown material \"{name}\", allowed values: {}",
+                    "unknown material {name:?}, allowed values: {}",
                     quoted_list(self.materials.iter().map(|m| m.name.as_str()))
                 ),
             )
@@ -359,7 +511,7 @@ impl Scene {
             SceneError::invalid(
                 path,
                 format!(
-                    "unknown particle type \"{name}\", allowed values: {}",
+                    "unknown particle type {name:?}, allowed values: {}",
                     quoted_list(self.particle_types.iter().map(|t| t.name.as_str()))
                 ),
             )
@@ -461,7 +613,7 @@ impl Scene {
                 return Err(SceneError::invalid(
                     format!("{p}.materials"),
                     format!(
-                        "duplicate pair [\"{}\", \"{}\"], already given by interactions[{j}]",
+                        "duplicate pair [{:?}, {:?}], already given by interactions[{j}]",
                         it.materials[0], it.materials[1]
                     ),
                 ));
@@ -470,13 +622,15 @@ impl Scene {
             match (it.stiffness, it.contact_time) {
                 (Some(k), None) => positive(&format!("{p}.stiffness"), k)?,
                 (None, Some(t)) => positive(&format!("{p}.contact_time"), t)?,
-                (s, _) => return Err(SceneError::invalid(
-                    p,
-                    format!(
+                (s, _) => {
+                    return Err(SceneError::invalid(
+                        p,
+                        format!(
                         "give exactly one of \"stiffness\" (N/m) and \"contact_time\" (s), got {}",
                         if s.is_some() { "both" } else { "neither" }
                     ),
-                )),
+                    ))
+                }
             }
             let e = it.restitution;
             finite(&format!("{p}.restitution"), e)?;
@@ -551,7 +705,7 @@ impl Scene {
                 Err(SceneError::invalid(
                     "interactions",
                     format!(
-                        "missing entry for materials [\"{}\", \"{}\"], needed by {why}",
+                        "missing entry for materials [{:?}, {:?}], needed by {why}",
                         self.materials[a].name, self.materials[b].name
                     ),
                 ))
@@ -609,7 +763,7 @@ impl Scene {
                             return Err(SceneError::invalid(
                                 format!("{p}.spacing"),
                                 format!(
-                                    "must be >= 2 * radius of particle type \"{particle_type}\" = {}, got {}",
+                                    "must be >= 2 * radius of particle type {particle_type:?} = {}, got {}",
                                     fv(2.0 * r),
                                     fv(*s)
                                 ),
