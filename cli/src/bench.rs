@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use blaze_dem::bench_scenes::settled_bed;
+use blaze_dem::bench_scenes::settled_bed_with_friction;
+use blaze_dem::kernels::params::flags;
 use blaze_dem::sim::Simulation;
 use blaze_dem::{DeviceChoice, World, WorldOptions};
 use clap::Args;
@@ -28,6 +29,13 @@ pub struct BenchArgs {
     /// Untimed steps before timing (the bed settles into contact).
     #[arg(long, default_value_t = 200)]
     warmup: u64,
+    /// A frictionless bed (no tangential history, no rotation).
+    #[arg(long)]
+    frictionless: bool,
+    /// Run the general kernels (friction and rotation stages on) even where the scene
+    /// does not need them, to measure what the specialised kernels save.
+    #[arg(long)]
+    general_kernels: bool,
     /// Write the results as JSON here.
     #[arg(long, default_value = "bench.json")]
     out: PathBuf,
@@ -36,6 +44,8 @@ pub struct BenchArgs {
 #[derive(Serialize)]
 struct BenchResult {
     particles: usize,
+    frictionless: bool,
+    general_kernels: bool,
     device: String,
     backend: String,
     steps_per_repeat: u64,
@@ -63,7 +73,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     println!("{:>10} {:>12} {:>14} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "touching", "B/part");
     for s in &args.sizes {
         let n = parse_size(s)?;
-        let world = World::from_scene(&settled_bed(n), &WorldOptions { allow_large_dt: true })?;
+        let mu = if args.frictionless { 0.0 } else { 0.4 };
+        let mut world = World::from_scene(&settled_bed_with_friction(n, mu), &WorldOptions { allow_large_dt: true })?;
+        if args.general_kernels {
+            world.params.flags |= flags::FRICTION | flags::ROTATION;
+        }
         let backend = blaze_dem::open_backend(args.device)?;
         let mut sim = Simulation::new(world, backend)?;
         sim.stage_timing = false;
@@ -96,6 +110,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let touching = state.force.iter().filter(|f| f[3] > 0.0).count();
         let r = BenchResult {
             particles: n,
+            frictionless: args.frictionless,
+            general_kernels: args.general_kernels,
             device: sim.device_name(),
             backend: sim.backend_kind().into(),
             steps_per_repeat: args.steps,

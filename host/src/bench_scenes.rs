@@ -7,6 +7,11 @@ use crate::scene::{Fill, Integrator, Interaction, Material, ParticleType, Scene,
 /// the floor of a box. After a few hundred steps every sphere sits in contact with its
 /// lattice neighbours under gravity, with tangential history, as in a settled bed.
 pub fn settled_bed(n: usize) -> Scene {
+    settled_bed_with_friction(n, 0.4)
+}
+
+/// [`settled_bed`] with another friction coefficient (0: a frictionless bed).
+pub fn settled_bed_with_friction(n: usize, mu: f64) -> Scene {
     let r = 0.004;
     let d = 2.0 * r;
     let side = (n as f64).cbrt().ceil().max(1.0) as usize;
@@ -18,7 +23,7 @@ pub fn settled_bed(n: usize) -> Scene {
         stiffness: Some(5500.0),
         contact_time: None,
         restitution: 0.4,
-        friction: 0.4,
+        friction: mu,
         tangential_stiffness_ratio: 2.0 / 7.0,
         tangential_damping_ratio: 0.0,
     };

@@ -118,18 +118,25 @@ pub struct ForceReport {
 /// torque, and updates the particle's own contact history. Body forces (gravity) are
 /// added by the integrator, not here.
 ///
+/// `FRICTION` and `ROTATION` select a specialised variant (the scene's [`crate::params::flags`]):
+/// a frictionless scene reads no angular velocities and no history.
+///
 /// # Safety
 /// `i < p.n`, and `a` must describe arrays of the sizes `p` implies.
 #[inline(always)]
-pub unsafe fn force_particle(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> ForceReport {
+pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+) -> ForceReport {
     let n = p.n as usize;
     let pi = *a.pos.add(i);
     let vi4 = *a.vel_sync.add(i);
     let ti = vi4[3].to_bits();
     let xi_pos = Vec3::from4(pi);
     let ri = pi[3];
-    let friction = p.friction();
-    let rotation = p.rotation();
+    let (friction, rotation) = (FRICTION, ROTATION);
     let bi = BodyMotion {
         v: Vec3::from4(vi4),
         w: if rotation { Vec3::from4(*a.omega_sync.add(i)) } else { Vec3::ZERO },

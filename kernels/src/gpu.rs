@@ -59,16 +59,24 @@ pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams) {
     }
 }
 
-/// Contact forces.
-#[no_mangle]
-pub unsafe extern "ptx-kernel" fn force(a: Particles, p: StepParams, st: *mut u32) {
-    let i = tid();
-    if i >= p.n as usize {
-        return;
-    }
-    let r = force::force_particle(i, &a, &p, geom());
-    atomic_max(st.add(status::MAX_OVERLAP), r.max_overlap_ratio.to_bits());
+/// Contact forces, one entry point per specialisation (see `force::force_particle`).
+macro_rules! force_entry {
+    ($name:ident, $friction:literal, $rotation:literal) => {
+        /// Contact forces.
+        #[no_mangle]
+        pub unsafe extern "ptx-kernel" fn $name(a: Particles, p: StepParams, st: *mut u32) {
+            let i = tid();
+            if i >= p.n as usize {
+                return;
+            }
+            let r = force::force_particle::<$friction, $rotation>(i, &a, &p, geom());
+            atomic_max(st.add(status::MAX_OVERLAP), r.max_overlap_ratio.to_bits());
+        }
+    };
 }
+force_entry!(force_friction_rotation, true, true);
+force_entry!(force_rotation, false, true);
+force_entry!(force_plain, false, false);
 
 /// Bounding box of the particle centres.
 #[no_mangle]

@@ -373,10 +373,15 @@ impl Stages for CpuBackend {
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
         let a = self.particles(self.cur);
         let g = &*self.geometry;
+        let f = match (p.friction(), p.rotation()) {
+            (true, _) => force::force_particle::<true, true>,
+            (false, true) => force::force_particle::<false, true>,
+            (false, false) => force::force_particle::<false, false>,
+        };
         let max = (0..p.n as usize)
             .into_par_iter()
             .with_min_len(64)
-            .map(|i| unsafe { force::force_particle(i, &a, p, g) }.max_overlap_ratio.to_bits())
+            .map(|i| unsafe { f(i, &a, p, g) }.max_overlap_ratio.to_bits())
             .max()
             .unwrap_or(0);
         self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);

@@ -42,7 +42,9 @@ fn err(stage: &'static str) -> impl Fn(cudarc::driver::DriverError) -> Error {
 struct Kernels {
     integrate_pre: CudaFunction,
     integrate_post: CudaFunction,
-    force: CudaFunction,
+    force_friction_rotation: CudaFunction,
+    force_rotation: CudaFunction,
+    force_plain: CudaFunction,
     bbox: CudaFunction,
     cell_key: CudaFunction,
     radix_histogram: CudaFunction,
@@ -116,7 +118,9 @@ impl CudaBackend {
         let k = Kernels {
             integrate_pre: f("integrate_pre")?,
             integrate_post: f("integrate_post")?,
-            force: f("force")?,
+            force_friction_rotation: f("force_friction_rotation")?,
+            force_rotation: f("force_rotation")?,
+            force_plain: f("force_plain")?,
             bbox: f("bbox")?,
             cell_key: f("cell_key")?,
             radix_histogram: f("radix_histogram")?,
@@ -423,7 +427,12 @@ impl Stages for CudaBackend {
 
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
         let (a, pp, st) = (Arg(self.particles(self.cur)), Arg(*p), self.status_ptr());
-        let mut l = self.stream.launch_builder(&self.k.force);
+        let f = match (p.friction(), p.rotation()) {
+            (true, _) => &self.k.force_friction_rotation,
+            (false, true) => &self.k.force_rotation,
+            (false, false) => &self.k.force_plain,
+        };
+        let mut l = self.stream.launch_builder(f);
         l.arg(&a).arg(&pp).arg(&st);
         unsafe { l.launch(cfg(self.n)) }.map_err(err("force"))?;
         Ok(())

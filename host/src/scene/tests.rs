@@ -742,14 +742,18 @@ fn overlap_check_is_linear() {
             {"kind": "lattice", "particle_type": "bead8", "count": 100_000, "min": [0, 0, 0.5],
              "max": [0.5, 0.5, 1.0], "spacing": 0.0088, "jitter": 1.0, "seed": 4},
             {"kind": "explicit", "particles": [{"particle_type": "bead8", "position": far}]}]);
+        let t = std::time::Instant::now();
         let s = load(&v).unwrap();
+        let t_load = t.elapsed().as_secs_f64();
         let ps = s.build_particles().unwrap();
         assert_eq!(ps.len(), 200_001);
         let t = std::time::Instant::now();
         s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index))
             .unwrap();
         let dt = t.elapsed().as_secs_f64();
-        eprintln!("overlap check of 200,001 particles ({grid} grid): {dt:.3} s");
+        eprintln!(
+            "overlap check of 200,001 particles ({grid} grid): {dt:.3} s, whole load {t_load:.3} s"
+        );
         assert!(dt < 2.0, "overlap check took {dt} s");
     }
     // a pile of 20,000 particles on one spot is refused at once, not after n^2 tests
