@@ -122,6 +122,16 @@ enum Command {
         #[command(flatten)]
         run: RunArgs,
     },
+    /// Run the validation suite (Chung & Ooi 2011 impact benchmarks, analytic cases);
+    /// writes DIR/validation.json and exits with 1 if any case fails.
+    Validate {
+        /// auto, cpu or cuda.
+        #[arg(long, default_value = "auto")]
+        device: DeviceChoice,
+        /// Output directory.
+        #[arg(long, default_value = "validation")]
+        out: PathBuf,
+    },
     /// Throughput benchmark: particle-steps/s of settled beds of given sizes.
     Bench(bench::BenchArgs),
     /// Run a scene on the CPU and on the GPU and compare the final states.
@@ -172,6 +182,18 @@ fn real_main() -> anyhow::Result<()> {
             report(&s, &opts.out);
             if s.interrupted {
                 std::process::exit(130);
+            }
+            Ok(())
+        }
+        Command::Validate { device, out } => {
+            let cases = blaze_dem::validate::run_validation(device, blaze_dem::PTX)?;
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let path = out.join("validation.json");
+            std::fs::write(&path, serde_json::to_string_pretty(&cases)?).with_context(|| format!("writing {}", path.display()))?;
+            print!("{}", blaze_dem::validate::table(&cases));
+            println!("wrote {}", path.display());
+            if cases.iter().any(|c| !c.pass) {
+                std::process::exit(1);
             }
             Ok(())
         }

@@ -1,6 +1,6 @@
 //! Scenes built in code for benchmarks and tests.
 
-use crate::scene::{Fill, Integrator, Interaction, Material, ParticleType, Scene, Shape, Wall};
+use crate::scene::{ContactModel, Fill, Integrator, Interaction, Material, ParticleType, Scene, Shape, Wall};
 
 /// A settled frictional bed of `n` spheres: a simple-cubic lattice of 8 mm spheres (the
 /// paper's deposition material: k = 5500 N/m, e = 0.4, mu = 0.4, dt = 1e-4 s) standing on
@@ -20,6 +20,8 @@ pub fn settled_bed_with_friction(n: usize, mu: f64) -> Scene {
     let height = layers as f64 * d;
     let m = |a: &str, b: &str| Interaction {
         materials: [a.into(), b.into()],
+        model: ContactModel::Linear,
+        rolling_friction: 0.0,
         stiffness: Some(5500.0),
         contact_time: None,
         restitution: 0.4,
@@ -37,8 +39,8 @@ pub fn settled_bed_with_friction(n: usize, mu: f64) -> Scene {
         integrator: Integrator::SymplecticEuler,
         neighbor_skin: None,
         materials: vec![
-            Material { name: "bead".into(), density: 1600.0 },
-            Material { name: "wall".into(), density: 7800.0 },
+            Material { name: "bead".into(), density: 1600.0, youngs_modulus: None, poisson_ratio: None, rigid: false },
+            Material { name: "wall".into(), density: 7800.0, youngs_modulus: None, poisson_ratio: None, rigid: false },
         ],
         particle_types: vec![ParticleType { name: "bead".into(), shape: Shape::Sphere, radius: r, material: "bead".into() }],
         interactions: vec![m("bead", "bead"), m("bead", "wall")],

@@ -8,12 +8,12 @@
 use std::f64::consts::PI;
 
 use blaze_kernels::params::{
-    flags, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams, TypeParams,
+    flags, model, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams, TypeParams,
     MAX_PLANES, MAX_TYPES,
 };
 
 use crate::error::Error;
-use crate::scene::{Integrator, Interaction, Scene};
+use crate::scene::{ContactModel, Integrator, Interaction, Material, Scene};
 
 /// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -77,14 +77,80 @@ pub struct ResolvedPair {
     pub reduced_mass: f64,
 }
 
-/// Resolves an interaction for a pair of effective mass `m_eff`.
+/// Elastic constants of a Hertz-Mindlin pair.
+#[derive(Clone, Copy, Debug)]
+pub struct HertzPair {
+    /// Effective Young's modulus E* (Pa).
+    pub e_eff: f64,
+    /// Effective shear modulus G* (Pa).
+    pub g_eff: f64,
+    /// Effective radius R* (m).
+    pub r_eff: f64,
+    /// Rayleigh time of the smaller particle of the pair (s).
+    pub rayleigh_time: f64,
+}
+
+impl HertzPair {
+    /// E*, G* from two materials (a rigid one adds no compliance) and R* from two radii
+    /// (`None`: a plane).
+    pub fn new(a: &Material, b: &Material, ra: f64, rb: Option<f64>) -> HertzPair {
+        // Compliances (1 - nu^2)/E and 2 (2 - nu)(1 + nu)/E; zero for a rigid material.
+        let compliance = |m: &Material| -> (f64, f64) {
+            match (m.rigid, m.youngs_modulus, m.poisson_ratio) {
+                (false, Some(e), Some(nu)) => ((1.0 - nu * nu) / e, 2.0 * (2.0 - nu) * (1.0 + nu) / e),
+                _ => (0.0, 0.0),
+            }
+        };
+        let (ca, cb) = (compliance(a), compliance(b));
+        // Rayleigh time of a sphere of radius r of material m (infinite when rigid).
+        let rayleigh = |m: &Material, r: f64| -> f64 {
+            match (m.rigid, m.youngs_modulus, m.poisson_ratio) {
+                (false, Some(e), Some(nu)) => {
+                    PI * r * (m.density * 2.0 * (1.0 + nu) / e).sqrt() / (0.1631 * nu + 0.8766)
+                }
+                _ => f64::INFINITY,
+            }
+        };
+        let (r_eff, rayleigh_time) = match rb {
+            Some(rb) => (ra * rb / (ra + rb), rayleigh(a, ra).min(rayleigh(b, rb))),
+            None => (ra, rayleigh(a, ra)),
+        };
+        HertzPair { e_eff: 1.0 / (ca.0 + cb.0), g_eff: 1.0 / (ca.1 + cb.1), r_eff, rayleigh_time }
+    }
+}
+
+/// Resolves an interaction for a pair of effective mass `m_eff` (and, for Hertz-Mindlin,
+/// its elastic constants).
 ///
-/// `zeta = -ln e / sqrt(pi^2 + ln^2 e)`, `gamma_n = 2 zeta sqrt(m* k)`; with a contact time
-/// instead of a stiffness, `k = m* (pi / t_c)^2 / (1 - zeta^2)` so that the damped
-/// collision lasts exactly `t_c`.
-pub fn resolve_pair(it: &Interaction, m_eff: f64) -> ResolvedPair {
+/// Linear: `zeta = -ln e / sqrt(pi^2 + ln^2 e)`, `gamma_n = 2 zeta sqrt(m* k)`; with a
+/// contact time instead of a stiffness, `k = m* (pi / t_c)^2 / (1 - zeta^2)` so that the
+/// damped collision lasts exactly `t_c`. Hertz-Mindlin (EDEM): `k_n = 4/3 E* sqrt(R* d)`,
+/// `gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*)` with `S_n = 2 E* sqrt(R* d)`,
+/// `beta = ln e / sqrt(ln^2 e + pi^2)`, `k_t = 8 G* sqrt(R* d)`; the depth factors are
+/// applied in the kernel. The returned contact time of a Hertz pair is 0.4 of its Rayleigh
+/// time x 10, so that the common "dt <= t_c/10" test reads "dt <= 0.4 T_R".
+pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> ResolvedPair {
     let ln_e = it.restitution.ln();
-    let zeta = -ln_e / (PI * PI + ln_e * ln_e).sqrt();
+    let mu = it.friction as f32;
+    let roll_radius = hertz.map(|h| h.r_eff);
+    if let (ContactModel::HertzMindlin, Some(h)) = (it.model, hertz) {
+        // beta -> -1 as e -> 0 (ln e -> -inf).
+        let beta = if it.restitution > 0.0 { ln_e / (ln_e * ln_e + PI * PI).sqrt() } else { -1.0 };
+        let c = 2.0 * (5.0f64 / 6.0).sqrt() * (-beta);
+        let sr = h.r_eff.sqrt();
+        let params = PairParams {
+            kn: (4.0 / 3.0 * h.e_eff * sr) as f32,
+            gamma_n: (c * (2.0 * h.e_eff * sr * m_eff).sqrt()) as f32,
+            kt: (8.0 * h.g_eff * sr) as f32,
+            gamma_t: (c * (8.0 * h.g_eff * sr * m_eff).sqrt()) as f32,
+            mu,
+            model: model::HERTZ_MINDLIN,
+            roll: (it.rolling_friction * h.r_eff) as f32,
+            _pad: 0.0,
+        };
+        return ResolvedPair { params, contact_time: 4.0 * h.rayleigh_time, reduced_mass: m_eff };
+    }
+    let zeta = if it.restitution > 0.0 { -ln_e / (PI * PI + ln_e * ln_e).sqrt() } else { 1.0 };
     let kn = match (it.stiffness, it.contact_time) {
         (Some(k), _) => k,
         (None, Some(tc)) => m_eff * (PI / tc).powi(2) / (1.0 - zeta * zeta),
@@ -98,7 +164,8 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64) -> ResolvedPair {
             gamma_n: gamma_n as f32,
             kt: (it.tangential_stiffness_ratio * kn) as f32,
             gamma_t: (it.tangential_damping_ratio * gamma_n) as f32,
-            mu: it.friction as f32,
+            mu,
+            roll: (it.rolling_friction * roll_radius.unwrap_or(0.0)) as f32,
             ..PairParams::NONE
         },
         contact_time,
@@ -185,7 +252,9 @@ impl World {
                     None => continue,
                 };
                 let m_eff = type_mass[a] * type_mass[b] / (type_mass[a] + type_mass[b]);
-                let r = resolve_pair(it, m_eff);
+                let (pa, pb) = (&scene.particle_types[a], &scene.particle_types[b]);
+                let h = HertzPair::new(&scene.materials[ma], &scene.materials[mb], pa.radius, Some(pb.radius));
+                let r = resolve_pair(it, m_eff, Some(h));
                 geometry.pairs[a * MAX_TYPES + b] = r.params;
                 if present[a] && present[b] {
                     friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
@@ -202,7 +271,13 @@ impl World {
                     None if present[a] => return Err(missing(ma, plane.material)),
                     None => continue,
                 };
-                let r = resolve_pair(it, type_mass[a]);
+                let h = HertzPair::new(
+                    &scene.materials[ma],
+                    &scene.materials[plane.material],
+                    scene.particle_types[a].radius,
+                    None,
+                );
+                let r = resolve_pair(it, type_mass[a], Some(h));
                 geometry.wall_pairs[w * MAX_TYPES + a] = r.params;
                 if present[a] {
                     friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
@@ -223,11 +298,16 @@ impl World {
         if min_tc.is_finite() && scene.dt > min_tc / 10.0 && !opts.allow_large_dt {
             return Err(Error::Physics(format!(
                 "dt: {} s is above the critical step t_c/10 = {:.3e} s (contact time t_c = {:.3e} s of the \
-                 stiffest, lightest pair: {stiffest}); use dt <= {:.2e} s (t_c/50 is common), or pass \
+                 stiffest, lightest pair: {stiffest}{}); use dt <= {:.2e} s (t_c/50 is common), or pass \
                  --allow-large-dt to run anyway",
                 scene.dt,
                 min_tc / 10.0,
                 min_tc,
+                if scene.interactions.iter().any(|i| i.model == ContactModel::HertzMindlin) {
+                    "; for Hertz-Mindlin pairs t_c stands for 4 Rayleigh times, so the limit is 0.4 T_R"
+                } else {
+                    ""
+                },
                 min_tc / 50.0
             )));
         }
@@ -343,6 +423,8 @@ mod tests {
     fn interaction(e: f64, k: Option<f64>, tc: Option<f64>) -> Interaction {
         Interaction {
             materials: ["a".into(), "a".into()],
+            model: ContactModel::Linear,
+            rolling_friction: 0.0,
             stiffness: k,
             contact_time: tc,
             restitution: e,
@@ -355,7 +437,7 @@ mod tests {
     #[test]
     fn contact_time_round_trips() {
         // Stiffness from a contact time must give back that contact time.
-        let r = resolve_pair(&interaction(0.4, None, Some(1e-3)), 2e-4);
+        let r = resolve_pair(&interaction(0.4, None, Some(1e-3)), 2e-4, None);
         assert!((r.contact_time - 1e-3).abs() < 1e-15);
         // And the damping ratio of e = 0.4 is 0.2800 (closed form).
         let zeta = r.params.gamma_n as f64 / (2.0 * (2e-4 * r.params.kn as f64).sqrt());
@@ -364,7 +446,7 @@ mod tests {
 
     #[test]
     fn elastic_pair_has_no_damping() {
-        let r = resolve_pair(&interaction(1.0, Some(5500.0), None), 1e-3);
+        let r = resolve_pair(&interaction(1.0, Some(5500.0), None), 1e-3, None);
         assert_eq!(r.params.gamma_n, 0.0);
         assert!((r.contact_time - PI / (5500.0f64 / 1e-3).sqrt()).abs() < 1e-12);
     }

@@ -167,6 +167,26 @@ pub struct Material {
     pub name: String,
     /// Density, kg/m^3, > 0.
     pub density: f64,
+    /// Young's modulus E, Pa, > 0 (needed by Hertz-Mindlin interactions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub youngs_modulus: Option<f64>,
+    /// Poisson's ratio nu, in (-1, 0.5) (needed by Hertz-Mindlin interactions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson_ratio: Option<f64>,
+    /// Infinitely stiff (a rigid wall): contributes no compliance to E* and G*.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rigid: bool,
+}
+
+/// Contact law of an interaction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// Linear spring-dashpot (`stiffness` or `contact_time`).
+    #[default]
+    Linear,
+    /// Hertz normal force with Mindlin tangential stiffness, from the materials' E and nu.
+    HertzMindlin,
 }
 
 /// Particle geometry. Only spheres so far.
@@ -195,20 +215,30 @@ fn default_tangential_stiffness_ratio() -> f64 {
     2.0 / 7.0
 }
 
-/// Linear spring-dashpot contact law between two materials, with Coulomb friction.
+/// Contact law between two materials (linear spring-dashpot or Hertz-Mindlin), with
+/// Coulomb friction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Interaction {
     /// The two material names (unordered; may be equal).
     pub materials: [String; 2],
-    /// Normal spring stiffness k_n, N/m, > 0. Exactly one of `stiffness` and `contact_time`.
+    /// `"linear"` (default) or `"hertz_mindlin"`.
+    #[serde(default)]
+    pub model: ContactModel,
+    /// Rolling friction coefficient mu_r, >= 0 (optional; default 0): a constant torque
+    /// mu_r R* |F_n| against the relative rotation.
+    #[serde(default)]
+    pub rolling_friction: f64,
+    /// Normal spring stiffness k_n, N/m, > 0. Linear model: exactly one of `stiffness` and
+    /// `contact_time`; Hertz-Mindlin: neither.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stiffness: Option<f64>,
     /// Contact duration t_c, s, > 0, from which the host derives k_n per pair of particle
     /// types. Exactly one of `stiffness` and `contact_time`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_time: Option<f64>,
-    /// Coefficient of restitution e, in (0, 1]; sets the normal damping gamma_n.
+    /// Coefficient of restitution e: in (0, 1] for the linear model, [0, 1] for
+    /// Hertz-Mindlin; sets the normal damping.
     pub restitution: f64,
     /// Coulomb friction coefficient mu, >= 0.
     pub friction: f64,

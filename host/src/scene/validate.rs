@@ -2,6 +2,7 @@
 
 use super::fill::Lattice;
 use super::{
+    ContactModel,
     fv, fv3, sig, Fill, ParticleType, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
     MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
 };
@@ -553,6 +554,18 @@ impl Scene {
         unique_names("materials", self.materials.iter().map(|m| m.name.as_str()))?;
         for (i, m) in self.materials.iter().enumerate() {
             positive(&format!("materials[{i}].density"), m.density)?;
+            if let Some(e) = m.youngs_modulus {
+                positive(&format!("materials[{i}].youngs_modulus"), e)?;
+            }
+            if let Some(nu) = m.poisson_ratio {
+                finite(&format!("materials[{i}].poisson_ratio"), nu)?;
+                if !(nu > -1.0 && nu < 0.5) {
+                    return Err(SceneError::invalid(
+                        format!("materials[{i}].poisson_ratio"),
+                        format!("must be in (-1, 0.5), got {}", fv(nu)),
+                    ));
+                }
+            }
         }
 
         // --- particle types
@@ -619,26 +632,56 @@ impl Scene {
                 ));
             }
             pairs.push(key);
-            match (it.stiffness, it.contact_time) {
-                (Some(k), None) => positive(&format!("{p}.stiffness"), k)?,
-                (None, Some(t)) => positive(&format!("{p}.contact_time"), t)?,
-                (s, _) => {
-                    return Err(SceneError::invalid(
-                        p,
-                        format!(
-                        "give exactly one of \"stiffness\" (N/m) and \"contact_time\" (s), got {}",
-                        if s.is_some() { "both" } else { "neither" }
-                    ),
-                    ))
+            match it.model {
+                ContactModel::Linear => match (it.stiffness, it.contact_time) {
+                    (Some(k), None) => positive(&format!("{p}.stiffness"), k)?,
+                    (None, Some(t)) => positive(&format!("{p}.contact_time"), t)?,
+                    (s, _) => {
+                        return Err(SceneError::invalid(
+                            p,
+                            format!(
+                                "give exactly one of \"stiffness\" (N/m) and \"contact_time\" (s), got {}",
+                                if s.is_some() { "both" } else { "neither" }
+                            ),
+                        ))
+                    }
+                },
+                ContactModel::HertzMindlin => {
+                    if it.stiffness.is_some() || it.contact_time.is_some() {
+                        return Err(SceneError::invalid(
+                            p,
+                            "model \"hertz_mindlin\" takes its stiffness from the materials' youngs_modulus and \
+                             poisson_ratio: remove \"stiffness\" / \"contact_time\"",
+                        ));
+                    }
+                    for (k, &mi) in [a, b].iter().enumerate() {
+                        let m = &self.materials[mi];
+                        if !m.rigid && (m.youngs_modulus.is_none() || m.poisson_ratio.is_none()) {
+                            return Err(SceneError::invalid(
+                                format!("{p}.materials[{k}]"),
+                                format!(
+                                    "model \"hertz_mindlin\" needs youngs_modulus and poisson_ratio (or \"rigid\": true) \
+                                     on material {:?}",
+                                    m.name
+                                ),
+                            ));
+                        }
+                    }
+                    if self.materials[a].rigid && self.materials[b].rigid {
+                        return Err(SceneError::invalid(format!("{p}.materials"), "both materials are rigid"));
+                    }
                 }
             }
+            non_negative(&format!("{p}.rolling_friction"), it.rolling_friction)?;
             let e = it.restitution;
             finite(&format!("{p}.restitution"), e)?;
-            if !(e > 0.0 && e <= 1.0) {
-                return Err(SceneError::invalid(
-                    format!("{p}.restitution"),
-                    format!("must be in (0, 1], got {}", fv(e)),
-                ));
+            let e_ok = match it.model {
+                ContactModel::Linear => e > 0.0 && e <= 1.0,
+                ContactModel::HertzMindlin => (0.0..=1.0).contains(&e),
+            };
+            if !e_ok {
+                let range = if it.model == ContactModel::Linear { "(0, 1]" } else { "[0, 1]" };
+                return Err(SceneError::invalid(format!("{p}.restitution"), format!("must be in {range}, got {}", fv(e))));
             }
             non_negative(&format!("{p}.friction"), it.friction)?;
             let r = it.tangential_stiffness_ratio;

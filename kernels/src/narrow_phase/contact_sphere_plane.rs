@@ -14,11 +14,11 @@ pub fn contact_sphere_plane(x: Vec3, r: f32, plane: &Plane) -> Option<Contact> {
     if dist >= r || dist <= -r {
         return None;
     }
-    let depth = r - dist;
     Some(Contact {
         normal: n,
-        depth,
-        arm_i: n * -dist,
+        depth: r - dist,
+        // The undeformed radius, as for sphere-sphere contacts.
+        arm_i: n * -r,
         // The plane does not rotate: its lever arm is never used for torque.
         arm_j: Vec3::ZERO,
     })
@@ -34,7 +34,7 @@ mod tests {
         let c = contact_sphere_plane(Vec3::new(3.0, 4.0, 0.75), 1.0, &floor).expect("touches");
         assert_eq!(c.depth, 0.25);
         assert_eq!(c.normal, Vec3::new(0.0, 0.0, 1.0));
-        assert_eq!(c.arm_i, Vec3::new(0.0, 0.0, -0.75));
+        assert_eq!(c.arm_i, Vec3::new(0.0, 0.0, -1.0));
         assert!(contact_sphere_plane(Vec3::new(0.0, 0.0, 1.5), 1.0, &floor).is_none());
         assert!(contact_sphere_plane(Vec3::new(0.0, 0.0, -1.5), 1.0, &floor).is_none());
         assert_eq!(contact_sphere_plane(Vec3::new(0.0, 0.0, -0.5), 1.0, &floor).map(|c| c.depth), Some(1.5));

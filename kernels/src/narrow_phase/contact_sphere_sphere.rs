@@ -3,9 +3,10 @@ use crate::math::{sqrt, Vec3};
 
 /// Contact between sphere i (centre `xi`, radius `ri`) and sphere j.
 ///
-/// The contact point is the middle of the overlap lens, so each lever arm is its radius
-/// minus half the depth. Returns `None` when the spheres do not touch, or are concentric
-/// (no defined normal).
+/// Lever arms are the undeformed radii along the normal (the LAMMPS/LIGGGHTS convention,
+/// and what the Chung & Ooi benchmarks assume): the contact is modelled as rigid spheres
+/// touching, the overlap only sets the force. Returns `None` when the spheres do not touch,
+/// or are concentric (no defined normal).
 #[inline(always)]
 pub fn contact_sphere_sphere(xi: Vec3, ri: f32, xj: Vec3, rj: f32) -> Option<Contact> {
     let d = xi - xj;
@@ -16,13 +17,11 @@ pub fn contact_sphere_sphere(xi: Vec3, ri: f32, xj: Vec3, rj: f32) -> Option<Con
     }
     let dist = sqrt(dist2);
     let normal = d * (1.0 / dist);
-    let depth = rsum - dist;
-    let half = 0.5 * depth;
     Some(Contact {
         normal,
-        depth,
-        arm_i: normal * -(ri - half),
-        arm_j: normal * (rj - half),
+        depth: rsum - dist,
+        arm_i: normal * -ri,
+        arm_j: normal * rj,
     })
 }
 
@@ -36,8 +35,8 @@ mod tests {
             .expect("overlapping spheres touch");
         assert_eq!(c.normal, Vec3::new(-1.0, 0.0, 0.0));
         assert_eq!(c.depth, 0.5);
-        assert_eq!(c.arm_i, Vec3::new(0.75, 0.0, 0.0));
-        assert_eq!(c.arm_j, Vec3::new(-0.75, 0.0, 0.0));
+        assert_eq!(c.arm_i, Vec3::new(1.0, 0.0, 0.0));
+        assert_eq!(c.arm_j, Vec3::new(-1.0, 0.0, 0.0));
     }
 
     #[test]
