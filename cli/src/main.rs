@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod render;
+mod shape;
 
 #[derive(Parser)]
 #[command(name = "blaze", version, about = "GPU/CPU discrete element method for granular materials")]
@@ -149,6 +150,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Plot a time series CSV against time, one PNG per column.
     Plot(render::PlotArgs),
+    /// Mass properties of a convex polyhedral shape (JSON on stdout); see docs/SHAPES.md.
+    Shape(shape::ShapeArgs),
     /// Print the devices this binary can use.
     Devices,
 }
@@ -200,6 +203,7 @@ fn real_main() -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Render(args) => render::run_render(args),
         Command::Plot(args) => render::run_plot(args),
+        Command::Shape(args) => shape::run_shape(args),
         Command::Compare { scene, steps, allow_large_dt } => {
             let sc = blaze_dem::scene::Scene::load(&scene)?;
             let world = blaze_dem::World::from_scene(&sc, &blaze_dem::WorldOptions { allow_large_dt })?;
