@@ -44,5 +44,7 @@ echo "== CPU vs CUDA on scenes"
 echo "== box deposition (paper benchmark, 32768 spheres, 5 s) on the GPU"
 "$BLAZE" run scenes/box_deposition_spheres.json --device cuda --allow-large-dt --out /tmp/box --force --no-snapshots -q \
   && cp /tmp/box/summary.json "$OUT/box_summary.json"
+echo "== validation on the GPU"
+"$BLAZE" validate --device cuda --out "$OUT" | tail -4
 echo "== throughput"
 "$BLAZE" bench --device cuda --sizes "$SIZES" --out "$OUT/bench.json"

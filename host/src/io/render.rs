@@ -124,22 +124,7 @@ pub(crate) fn write_png(path: &Path, pix: &Pixmap) -> Result<(), IoError> {
 // ---------------------------------------------------------------------------------------------
 // Small vector helpers.
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
+use super::vtk::{cross, dot, norm, sub};
 fn normalize(a: [f64; 3]) -> [f64; 3] {
     let l = norm(a);
     [a[0] / l, a[1] / l, a[2] / l]
