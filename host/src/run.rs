@@ -243,8 +243,8 @@ fn bounds_of(w: &World) -> ([f64; 3], [f64; 3]) {
     let mut hi = [f64::NEG_INFINITY; 3];
     for p in &w.state.pos {
         for d in 0..3 {
-            lo[d] = lo[d].min(p[d] as f64 - p[3] as f64);
-            hi[d] = hi[d].max(p[d] as f64 + p[3] as f64);
+            lo[d] = lo[d].min(w.origin[d] + p[d] as f64 - p[3] as f64);
+            hi[d] = hi[d].max(w.origin[d] + p[d] as f64 + p[3] as f64);
         }
     }
     // Axis-aligned planes extend the box to where they are.

@@ -223,8 +223,23 @@ impl Simulation {
         Ok(())
     }
 
-    /// The current particle state, ordered by particle id.
+    /// The current particle state, ordered by particle id, in scene coordinates.
     pub fn state(&mut self) -> Result<HostState, Error> {
+        let mut s = self.state_relative()?;
+        let o = self.world.origin;
+        if o != [0.0; 3] {
+            for p in &mut s.pos {
+                for d in 0..3 {
+                    p[d] = (p[d] as f64 + o[d]) as f32;
+                }
+            }
+        }
+        Ok(s)
+    }
+
+    /// The current state with positions relative to `world.origin` (the device's f32
+    /// coordinates, exact), ordered by particle id.
+    pub fn state_relative(&mut self) -> Result<HostState, Error> {
         Ok(self.backend.stages().download()?.sorted_by_id())
     }
 

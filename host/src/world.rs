@@ -186,6 +186,10 @@ pub struct World {
     pub state: HostState,
     /// Planes as (point, unit inward normal), for output.
     pub planes: Vec<([f64; 3], [f64; 3])>,
+    /// Where the device coordinates are centred (m): positions on the device are
+    /// `x - origin` in f32, so a scene 1 km from the origin keeps the resolution it has
+    /// at the origin. Zero for scenes near the origin.
+    pub origin: [f64; 3],
     /// Mass of each particle type (kg).
     pub type_mass: Vec<f64>,
     /// Moment of inertia of each particle type (kg m^2).
@@ -288,11 +292,13 @@ impl World {
                 }
             }
         }
+        let origin = device_origin(&particles, 2.0 * scene.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max));
         for (w, plane) in planes.iter().enumerate() {
             let n = plane.normal;
+            let q: [f64; 3] = std::array::from_fn(|d| plane.point[d] - origin[d]);
             geometry.planes[w] = KPlane {
                 normal: [n[0] as f32, n[1] as f32, n[2] as f32],
-                offset: (n[0] * plane.point[0] + n[1] * plane.point[1] + n[2] * plane.point[2]) as f32,
+                offset: (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]) as f32,
             };
         }
         if min_tc.is_finite() && scene.dt > min_tc / 10.0 && !opts.allow_large_dt {
@@ -324,7 +330,7 @@ impl World {
             pos: particles
                 .iter()
                 .map(|p| {
-                    let x = p.position;
+                    let x: [f64; 3] = std::array::from_fn(|d| p.position[d] - origin[d]);
                     [x[0] as f32, x[1] as f32, x[2] as f32, radii[p.type_index as usize]]
                 })
                 .collect(),
@@ -379,6 +385,7 @@ impl World {
             params,
             state,
             planes: planes.iter().map(|p| (p.point, p.normal)).collect(),
+            origin,
             type_mass,
             type_inertia,
             radius_range: (rmax, rmin),
@@ -405,6 +412,28 @@ impl World {
         }
         (lin, rot)
     }
+}
+
+/// The device-coordinate origin: zero for a scene near the origin (within 8 of its own
+/// extents), else its centre rounded to a multiple of its extent, so that the same scene
+/// translated by a multiple of that extent gets the same f32 coordinates.
+fn device_origin(particles: &[crate::scene::ParticleInit], min_extent: f64) -> [f64; 3] {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in particles {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p.position[d]);
+            hi[d] = hi[d].max(p.position[d]);
+        }
+    }
+    let extent = (0..3).map(|d| hi[d] - lo[d]).fold(min_extent, f64::max).max(f64::MIN_POSITIVE);
+    std::array::from_fn(|d| {
+        let c = 0.5 * (lo[d] + hi[d]);
+        if !c.is_finite() || c.abs() <= 8.0 * extent {
+            0.0
+        } else {
+            (c / extent).round() * extent
+        }
+    })
 }
 
 /// A first neighbour-list capacity: how many spheres of the smallest radius fit (at the
