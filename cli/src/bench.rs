@@ -93,6 +93,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let median = sorted[sorted.len() / 2];
         // Stage split from a separate, synchronised run (it costs a sync per stage).
         sim.stage_timing = true;
+        sim.stage_sample = 1;
         let t0 = sim.stage_times();
         let start = Instant::now();
         sim.run_steps(args.steps.min(50))?;

@@ -16,7 +16,8 @@ use crate::world::{HostState, World, WorldOptions};
 /// Overlap (relative to the smaller radius) beyond which a run is declared unstable.
 pub const MAX_OVERLAP_RATIO: f32 = 0.5;
 
-/// Wall time spent in each stage (s).
+/// Wall time spent in each stage (s); on the GPU measured on every 32nd step (with a
+/// synchronisation after each stage) and scaled by 32.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct StageTimes {
     /// Both integration halves.
@@ -42,9 +43,11 @@ pub struct Simulation {
     /// Largest overlap ratio seen in any force stage so far.
     pub max_overlap_ratio: f32,
     times: StageTimes,
-    /// Synchronise after each stage so that [`StageTimes`] attributes GPU time correctly.
-    /// Off for throughput measurements.
+    /// Time the stages (see [`StageTimes`]). Off for throughput measurements.
     pub stage_timing: bool,
+    /// Stages are timed on every this many steps and scaled: on the GPU each timed stage
+    /// ends with a device synchronisation, too costly to pay every step.
+    pub stage_sample: u64,
 }
 
 impl Simulation {
@@ -62,7 +65,9 @@ impl Simulation {
             max_overlap_ratio: 0.0,
             times: StageTimes::default(),
             stage_timing: true,
+            stage_sample: 1,
         };
+        sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
         sim.rebuild()?;
         let b = sim.backend.stages();
         b.reset_status(&[status::MAX_OVERLAP])?;
@@ -93,6 +98,11 @@ impl Simulation {
             max_overlap_ratio: ck.header.max_overlap_ratio,
             times: StageTimes::default(),
             stage_timing: true,
+            stage_sample: 1,
+        })
+        .map(|mut sim| {
+            sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
+            sim
         })
     }
 
@@ -134,12 +144,15 @@ impl Simulation {
     }
 
     fn timed<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T, Error>, slot: fn(&mut StageTimes) -> &mut f64) -> Result<T, Error> {
+        let sampled = self.stage_timing && self.step % self.stage_sample == 0;
         let t = Instant::now();
         let r = f(self)?;
-        if self.stage_timing {
-            self.backend.stages().read_status()?;
+        if sampled {
+            if self.stage_sample > 1 {
+                self.backend.stages().read_status()?;
+            }
+            *slot(&mut self.times) += t.elapsed().as_secs_f64() * self.stage_sample as f64;
         }
-        *slot(&mut self.times) += t.elapsed().as_secs_f64();
         Ok(r)
     }
 
