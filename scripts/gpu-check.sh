@@ -12,7 +12,7 @@ if [ "${1:-}" = "--build" ]; then
   set -e
   cargo build --release
   rm -rf gpu-bin && mkdir -p gpu-bin
-  cp target/release/blaze gpu-bin/
+  cp "${CARGO_TARGET_DIR:-target}/release/blaze" gpu-bin/
   for t in parity checkpoint; do
     exe=$(cargo test --release --test "$t" --no-run --message-format=json 2>/dev/null \
       | python3 -c 'import sys,json
