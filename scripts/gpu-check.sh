@@ -32,7 +32,9 @@ SIZES=${SIZES:-1e5,1e6,4e6}
 mkdir -p "$OUT"
 # The test binaries look for the repository where they were built.
 here=$(pwd)
-if [ ! -e /work/main/scenes ]; then mkdir -p /work && ln -sfn "$here" /work/main; fi
+for d in /work/main /tmp/gpuwt; do
+  if [ ! -e "$d/scenes" ]; then mkdir -p "$(dirname "$d")" && ln -sfn "$here" "$d"; fi
+done
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 "$BLAZE" devices
 echo "== tests that need a GPU"
