@@ -148,7 +148,8 @@ impl Simulation {
         let t = Instant::now();
         let r = f(self)?;
         if sampled {
-            if self.stage_sample > 1 {
+            // The CPU is done when the call returns; a GPU only when synchronised.
+            if self.backend_kind() != "cpu" {
                 self.backend.stages().read_status()?;
             }
             *slot(&mut self.times) += t.elapsed().as_secs_f64() * self.stage_sample as f64;
