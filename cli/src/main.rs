@@ -148,6 +148,8 @@ enum Command {
     },
     /// Draw a snapshot (.vtu, or a run directory's latest) as a shaded PNG.
     Render(render::RenderArgs),
+    /// Animate a run's snapshots: a looping GIF and/or a PNG series for ffmpeg.
+    Animate(render::AnimateArgs),
     /// Plot a time series CSV against time, one PNG per column.
     Plot(render::PlotArgs),
     /// Mass properties of a convex polyhedral shape (JSON on stdout); see docs/SHAPES.md.
@@ -202,6 +204,7 @@ fn real_main() -> anyhow::Result<()> {
         }
         Command::Bench(args) => bench::run(args),
         Command::Render(args) => render::run_render(args),
+        Command::Animate(args) => render::run_animate(args),
         Command::Plot(args) => render::run_plot(args),
         Command::Shape(args) => shape::run_shape(args),
         Command::Compare { scene, steps, allow_large_dt } => {

@@ -1,9 +1,11 @@
-//! `blaze render` (a snapshot to a shaded PNG) and `blaze plot` (a time series to PNG plots).
-//! Both run without a GPU or a display.
+//! `blaze render` (a snapshot to a shaded PNG), `blaze animate` (a run's snapshots to an
+//! animated GIF and/or a PNG series) and `blaze plot` (a time series to PNG plots). All run
+//! without a GPU or a display.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use blaze_dem::io::animate::{animate_run, AnimateOptions};
 use blaze_dem::io::plot::plot_timeseries;
 use blaze_dem::io::render::{
     find_walls_vtp, read_snapshot_vtu, read_walls_vtp, render_snapshot_png, ColorBy, RenderOptions,
@@ -54,6 +56,34 @@ pub struct RenderArgs {
     /// Do not draw the walls.
     #[arg(long)]
     pub no_walls: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct AnimateArgs {
+    /// Run directory written by `blaze run` (its particles.pvd, or snapshots/*.vtu by step).
+    pub run_dir: PathBuf,
+    /// Output GIF [default: RUN_DIR/anim.gif; none when only --png-series is given].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// GIF frame rate (frames per second, 0.01 to 50).
+    #[arg(long, default_value_t = 20.0)]
+    pub fps: f64,
+    /// Use every N-th snapshot.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub stride: u64,
+    /// Frame width (pixels; even for yuv420p video).
+    #[arg(long, default_value_t = 640)]
+    pub width: u32,
+    /// Frame height (pixels; even for yuv420p video).
+    #[arg(long, default_value_t = 480)]
+    pub height: u32,
+    /// What the colours show (one scale for the whole run).
+    #[arg(long, value_enum, default_value_t = ColorArg::Velocity)]
+    pub color: ColorArg,
+    /// Also (or, without --out, only) write DIR/frame_000000.png, frame_000001.png, ... for
+    /// `ffmpeg -framerate 25 -i DIR/frame_%06d.png -pix_fmt yuv420p out.mp4`.
+    #[arg(long, value_name = "DIR")]
+    pub png_series: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -133,6 +163,49 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
     };
     render_snapshot_png(&out, &snap.as_snapshot(), planes, bounds, &opts)?;
     println!("{}", out.display());
+    Ok(())
+}
+
+/// `blaze animate`: prints the GIF's path and/or the PNG series' pattern (with the ffmpeg
+/// line that makes it an MP4).
+pub fn run_animate(args: AnimateArgs) -> anyhow::Result<()> {
+    let gif = match (&args.out, &args.png_series) {
+        (Some(out), _) => Some(out.clone()),
+        (None, Some(_)) => None,
+        (None, None) => Some(args.run_dir.join("anim.gif")),
+    };
+    let mut opts = AnimateOptions {
+        width: args.width,
+        height: args.height,
+        color: args.color.into(),
+        fps: args.fps,
+        stride: usize::try_from(args.stride).unwrap_or(usize::MAX),
+        png_series: false,
+        also_gif: None,
+    };
+    let out = match &args.png_series {
+        Some(dir) => {
+            opts.png_series = true;
+            opts.also_gif = gif;
+            dir.clone()
+        }
+        None => gif.expect("a GIF when there is no PNG series"),
+    };
+    // The error names the file or directory it is about.
+    let rep = animate_run(&args.run_dir, &out, &opts)?;
+    let frames = rep.sources.len();
+    if let Some(g) = &rep.gif {
+        println!("{}  ({frames} frames at {} fps)", g.display(), args.fps);
+    }
+    if opts.png_series {
+        let pattern = out.join("frame_%06d.png");
+        println!("{}  ({frames} frames)", pattern.display());
+        eprintln!(
+            "MP4: ffmpeg -framerate {} -i {} -pix_fmt yuv420p out.mp4",
+            args.fps,
+            pattern.display()
+        );
+    }
     Ok(())
 }
 

@@ -7,6 +7,7 @@
 //! while a run is going (`.vtu`, `.pvd`, `.json`) are written to a temporary file in the same
 //! directory and renamed into place, so a reader never sees a half-written file.
 
+pub mod animate;
 pub mod plot;
 mod progress;
 pub mod render;

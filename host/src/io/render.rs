@@ -480,6 +480,124 @@ pub(crate) fn render_pixmap(
     bounds: Option<([f64; 3], [f64; 3])>,
     opts: &RenderOptions,
 ) -> Result<Pixmap, IoError> {
+    render_snapshot_pixmap(path, snap, walls, bounds, opts, None)
+}
+
+/// The legend and the per-particle colours of `snap` under `color`. `range` fixes the colour
+/// bar's (min, max) for [`ColorBy::Velocity`] and [`ColorBy::Id`] (values outside are clamped
+/// to its ends); `None` takes it from the snapshot (0 to the largest speed, smallest to
+/// largest id).
+fn legend_and_colors(
+    snap: &Snapshot,
+    color: ColorBy,
+    range: Option<(f64, f64)>,
+) -> (Legend, Vec<[u8; 3]>) {
+    match color {
+        ColorBy::Velocity => {
+            let (lo, hi) = range.unwrap_or_else(|| {
+                let vmax = snap
+                    .vel
+                    .par_iter()
+                    .map(|&v| speed(v))
+                    .filter(|s| s.is_finite())
+                    .reduce(|| 0.0, f64::max);
+                (0.0, vmax)
+            });
+            let inv = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
+            let cols = snap
+                .vel
+                .par_iter()
+                .map(|&v| colormap((speed(v) - lo) * inv))
+                .collect();
+            (
+                Legend::Bar {
+                    label: "speed (m/s)".into(),
+                    min: lo,
+                    max: hi,
+                },
+                cols,
+            )
+        }
+        ColorBy::Id => {
+            let (lo, hi) = range.unwrap_or_else(|| {
+                let lo = snap.ids.par_iter().copied().min().unwrap_or(0);
+                let hi = snap.ids.par_iter().copied().max().unwrap_or(0);
+                (lo as f64, hi as f64)
+            });
+            let span = if hi > lo { hi - lo } else { 1.0 };
+            let cols = snap
+                .ids
+                .par_iter()
+                .map(|&i| colormap((i as f64 - lo) / span))
+                .collect();
+            (
+                Legend::Bar {
+                    label: "id".into(),
+                    min: lo,
+                    max: hi,
+                },
+                cols,
+            )
+        }
+        ColorBy::Type => {
+            let mut counts = std::collections::BTreeMap::<u32, usize>::new();
+            for &t in snap.types {
+                *counts.entry(t).or_default() += 1;
+            }
+            let cols = snap.types.par_iter().map(|&t| type_color(t)).collect();
+            (Legend::Types(counts.into_iter().collect()), cols)
+        }
+    }
+}
+
+/// Title bar height (pixels) at text scale `s`.
+fn title_height(s: u32) -> i32 {
+    3 * 8 * s as i32
+}
+
+/// The default camera for the box `scene`, leaving room for `legend` and the title.
+fn fit_with_legend(scene: ([f64; 3], [f64; 3]), w: u32, h: u32, legend: &Legend) -> Camera {
+    let s = text_scale(w, h);
+    let ch = 8 * s as i32;
+    let (leg_w, _) = legend.size(s);
+    Camera::fit(
+        scene.0,
+        scene.1,
+        w,
+        h,
+        (leg_w + ch).min(w as i32 / 4) as u32,
+        (title_height(s) + ch / 2) as u32,
+    )
+}
+
+/// The camera [`render_snapshot_pixmap`] fits when `opts.camera` is `None`, but framing the
+/// box `[lo, hi]` (instead of the walls' box and this snapshot's particles), with room for
+/// the legend `snap` gets under `opts.color` and `color_range`. For a sequence of frames:
+/// fit once to the union of all snapshots' bounds and pass it as `opts.camera`.
+pub fn fit_camera(
+    lo: [f64; 3],
+    hi: [f64; 3],
+    snap: &Snapshot,
+    opts: &RenderOptions,
+    color_range: Option<(f64, f64)>,
+) -> Camera {
+    let (legend, _) = legend_and_colors(snap, opts.color, color_range);
+    fit_with_legend((lo, hi), opts.width, opts.height, &legend)
+}
+
+/// Renders `snap` into an opaque pixmap (straight RGBA, alpha 255), as
+/// [`render_snapshot_png`] writes it. `color_range` fixes the colour bar's (min, max) for
+/// [`ColorBy::Velocity`] and [`ColorBy::Id`] (ignored for [`ColorBy::Type`]), so frames of a
+/// sequence are comparable; `None` takes it from the snapshot. `path` only names the errors
+/// (mismatched snapshot arrays, a bad size, camera or colour range).
+pub fn render_snapshot_pixmap(
+    path: &Path,
+    snap: &Snapshot,
+    walls: &[([f64; 3], [f64; 3])],
+    bounds: Option<([f64; 3], [f64; 3])>,
+    opts: &RenderOptions,
+    color_range: Option<(f64, f64)>,
+) -> Result<Pixmap, IoError> {
     let invalid = |reason: String| IoError::InvalidInput {
         path: path.to_path_buf(),
         reason,
@@ -490,6 +608,13 @@ pub(crate) fn render_pixmap(
         return Err(invalid(format!(
             "image size {w} x {h}: each side must be in 16..={MAX_SIDE} pixels"
         )));
+    }
+    if let Some((lo, hi)) = color_range {
+        if !lo.is_finite() || !hi.is_finite() || hi < lo {
+            return Err(invalid(format!(
+                "colour range ({lo}, {hi}) is not a finite interval"
+            )));
+        }
     }
     if let Some((lo, hi)) = bounds {
         if !finite3(lo) || !finite3(hi) || (0..3).any(|k| hi[k] < lo[k]) {
@@ -507,31 +632,7 @@ pub(crate) fn render_pixmap(
     }
 
     // Particles' extent (finite ones only).
-    let ext = snap
-        .pos
-        .par_iter()
-        .filter(|p| p.iter().all(|x| x.is_finite()))
-        .fold(
-            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-            |(mut lo, mut hi), p| {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(p[k] as f64 - p[3].abs() as f64);
-                    hi[k] = hi[k].max(p[k] as f64 + p[3].abs() as f64);
-                }
-                (lo, hi)
-            },
-        )
-        .reduce(
-            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-            |a, b| {
-                let mut r = a;
-                for k in 0..3 {
-                    r.0[k] = a.0[k].min(b.0[k]);
-                    r.1[k] = a.1[k].max(b.1[k]);
-                }
-                r
-            },
-        );
+    let ext = particle_extent(snap);
     let has_ext = (0..3).all(|k| ext.0[k] <= ext.1[k]);
     let wall_box = match (bounds, has_ext) {
         (Some(b), _) => b,
@@ -548,71 +649,15 @@ pub(crate) fn render_pixmap(
     let diag = norm(sub(scene.1, scene.0)).max(1e-9);
 
     // Colours and legend.
-    let (legend, colors): (Legend, Vec<[u8; 3]>) = match opts.color {
-        ColorBy::Velocity => {
-            let vmax = snap
-                .vel
-                .par_iter()
-                .map(|&v| speed(v))
-                .filter(|s| s.is_finite())
-                .reduce(|| 0.0, f64::max);
-            let inv = if vmax > 0.0 { 1.0 / vmax } else { 0.0 };
-            let cols = snap
-                .vel
-                .par_iter()
-                .map(|&v| colormap(speed(v) * inv))
-                .collect();
-            (
-                Legend::Bar {
-                    label: "speed (m/s)".into(),
-                    min: 0.0,
-                    max: vmax,
-                },
-                cols,
-            )
-        }
-        ColorBy::Id => {
-            let lo = snap.ids.par_iter().copied().min().unwrap_or(0);
-            let hi = snap.ids.par_iter().copied().max().unwrap_or(0);
-            let span = (hi - lo).max(1) as f64;
-            let cols = snap
-                .ids
-                .par_iter()
-                .map(|&i| colormap((i - lo) as f64 / span))
-                .collect();
-            (
-                Legend::Bar {
-                    label: "id".into(),
-                    min: lo as f64,
-                    max: hi as f64,
-                },
-                cols,
-            )
-        }
-        ColorBy::Type => {
-            let mut counts = std::collections::BTreeMap::<u32, usize>::new();
-            for &t in snap.types {
-                *counts.entry(t).or_default() += 1;
-            }
-            let cols = snap.types.par_iter().map(|&t| type_color(t)).collect();
-            (Legend::Types(counts.into_iter().collect()), cols)
-        }
-    };
+    let (legend, colors) = legend_and_colors(snap, opts.color, color_range);
 
     let s = text_scale(w, h);
     let ch = 8 * s as i32;
     let (leg_w, leg_h) = legend.size(s);
-    let title_h = 3 * ch;
+    let title_h = title_height(s);
     let cam = match opts.camera {
         Some(c) => c,
-        None => Camera::fit(
-            scene.0,
-            scene.1,
-            w,
-            h,
-            (leg_w + ch).min(w as i32 / 4) as u32,
-            (title_h + ch / 2) as u32,
-        ),
+        None => fit_with_legend(scene, w, h, &legend),
     };
     let view = View::new(&cam, w, h, 1e-6 * diag).map_err(invalid)?;
 
@@ -742,6 +787,35 @@ pub(crate) fn render_pixmap(
         leg_h,
     );
     Ok(pix)
+}
+
+/// The (min, max) corners of the finite particles' spheres (centre -/+ radius); inverted
+/// (min > max) when there are none.
+pub(crate) fn particle_extent(snap: &Snapshot) -> ([f64; 3], [f64; 3]) {
+    snap.pos
+        .par_iter()
+        .filter(|p| p.iter().all(|x| x.is_finite()))
+        .fold(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), p| {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k] as f64 - p[3].abs() as f64);
+                    hi[k] = hi[k].max(p[k] as f64 + p[3].abs() as f64);
+                }
+                (lo, hi)
+            },
+        )
+        .reduce(
+            || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |a, b| {
+                let mut r = a;
+                for k in 0..3 {
+                    r.0[k] = a.0[k].min(b.0[k]);
+                    r.1[k] = a.1[k].max(b.1[k]);
+                }
+                r
+            },
+        )
 }
 
 /// Draws one shaded, anti-aliased disc into straight RGBA `data` (opaque).
@@ -1051,7 +1125,7 @@ fn time_from_pvd(path: &Path) -> Option<f64> {
     None
 }
 
-fn xml_attr<'a>(line: &'a str, key: &str) -> Option<&'a str> {
+pub(crate) fn xml_attr<'a>(line: &'a str, key: &str) -> Option<&'a str> {
     let pat = format!(" {key}=\"");
     let start = line.find(&pat)? + pat.len();
     let end = line[start..].find('"')? + start;
