@@ -201,6 +201,8 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         }
     }
     progress.finish();
+    // The last step's status has not been looked at yet.
+    sim.check_pending()?;
     ts.flush()?;
     plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
     let wall = start.elapsed().as_secs_f64();

@@ -48,6 +48,25 @@ pub struct Simulation {
     /// Stages are timed on every this many steps and scaled: on the GPU each timed stage
     /// ends with a device synchronisation, too costly to pay every step.
     pub stage_sample: u64,
+    /// The status the next step decides with.
+    pending: Pending,
+}
+
+/// The status of the last step: still in its host buffer, or already read.
+#[derive(Clone, Copy, Debug)]
+enum Pending {
+    /// In stash slot `.0`; `.1`: a rebuild came after it.
+    Slot(usize, bool),
+    /// Read.
+    Value(Status, bool),
+}
+
+/// The status a fresh simulation starts from: lists just built, the largest initial speed.
+fn initial_status(state: &HostState) -> Status {
+    let mut st = status::INIT;
+    let speed2 = state.vel.iter().map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).fold(0.0f32, f32::max);
+    st[status::MAX_SPEED2] = speed2.to_bits();
+    st
 }
 
 impl Simulation {
@@ -66,7 +85,9 @@ impl Simulation {
             times: StageTimes::default(),
             stage_timing: true,
             stage_sample: 1,
+            pending: Pending::Value(status::INIT, false),
         };
+        sim.pending = Pending::Value(initial_status(&sim.world.state), false);
         sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
         sim.rebuild()?;
         let b = sim.backend.stages();
@@ -89,6 +110,11 @@ impl Simulation {
         let layout = backend.stages().contact_layout(n, ck.header.params.to_params((0, 0)).slots);
         let params = ck.header.params.to_params(layout);
         backend.stages().load_state(&params, &ck.state)?;
+        let mut pending = status::INIT;
+        if ck.header.pending.len() != status::LEN {
+            return Err(Error::Physics("checkpoint: status record has the wrong length".into()));
+        }
+        pending.copy_from_slice(&ck.header.pending);
         Ok(Simulation {
             backend,
             world,
@@ -99,6 +125,7 @@ impl Simulation {
             times: StageTimes::default(),
             stage_timing: true,
             stage_sample: 1,
+            pending: Pending::Value(pending, ck.header.pending_stale),
         })
         .map(|mut sim| {
             sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
@@ -110,7 +137,11 @@ impl Simulation {
     pub fn checkpoint(&mut self, scene: &Scene, allow_large_dt: bool, total_steps: u64) -> Result<Checkpoint, Error> {
         let state = self.backend.stages().save_state(&self.params)?;
         let json = serde_json::to_string(scene).map_err(|e| Error::Physics(format!("checkpoint: scene: {e}")))?;
-        Ok(Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state))
+        let (pending, stale) = self.take_pending()?;
+        let mut ck = Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state);
+        ck.header.pending = pending.to_vec();
+        ck.header.pending_stale = stale;
+        Ok(ck)
     }
 
     /// The backend's kind (`cpu` or `cuda`).
@@ -163,30 +194,59 @@ impl Simulation {
         let p = self.params;
         self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
         let t = Instant::now();
-        let st = self.backend.stages().read_status()?;
-        let bad = st[status::BAD_PARTICLE];
-        if bad != u32::MAX {
-            let state = self.backend.stages().download()?;
-            return Err(Error::Unstable(format!(
-                "step {}: particle {} has a non-finite position or velocity (the run is unstable; \
-                 reduce dt, the stiffness or the initial velocities)",
-                self.step + 1,
-                state.id.get(bad as usize).copied().unwrap_or(bad)
-            )));
-        }
-        self.check_overlap(&st)?;
-        self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
-        let disp = f32::from_bits(st[status::MAX_DISP2]);
-        let half_skin = 0.5 * p.skin;
+        // The host decides with the previous step's status: its copy finished while this
+        // step's work was queued, so the device never waits for the host. The skin check
+        // adds a margin for the motion the host has not seen yet (two steps at the
+        // largest speed).
+        let (prev, stale_ref) = self.take_pending()?;
+        let slot = (self.step % 2) as usize;
+        let b = self.backend.stages();
+        b.stash_status(slot)?;
+        b.reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP, status::MAX_SPEED2])?;
+        self.check_status(&prev)?;
+        let disp = if stale_ref { 0.0 } else { f32::from_bits(prev[status::MAX_DISP2]).sqrt() };
+        let margin = 2.0 * f32::from_bits(prev[status::MAX_SPEED2]).sqrt() * p.dt;
         self.times.status += t.elapsed().as_secs_f64();
-        if disp > half_skin * half_skin {
+        let rebuild = disp + margin > 0.5 * p.skin;
+        if rebuild {
             self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
         }
+        // A rebuild resets the Verlet reference: the displacement in this step's status
+        // (taken before it) is then out of date.
+        self.pending = Pending::Slot(slot, rebuild);
         let p = self.params;
         self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
         self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
         self.step += 1;
         Ok(())
+    }
+
+    /// The status the next step decides with, and whether its displacement predates a
+    /// rebuild.
+    fn take_pending(&mut self) -> Result<(Status, bool), Error> {
+        match self.pending {
+            Pending::Value(st, stale) => Ok((st, stale)),
+            Pending::Slot(slot, stale) => Ok((self.backend.stages().stashed_status(slot)?, stale)),
+        }
+    }
+
+    /// Checks the newest status (after the last step) for NaN and deep overlaps.
+    pub fn check_pending(&mut self) -> Result<(), Error> {
+        let (st, stale) = self.take_pending()?;
+        self.pending = Pending::Value(st, stale);
+        self.check_status(&st)
+    }
+
+    fn check_status(&mut self, st: &Status) -> Result<(), Error> {
+        let bad = st[status::BAD_PARTICLE];
+        if bad != u32::MAX {
+            return Err(Error::Unstable(format!(
+                "step {}: particle {bad} has a non-finite position or velocity (the run is unstable; \
+                 reduce dt, the stiffness or the initial velocities)",
+                self.step
+            )));
+        }
+        self.check_overlap(st)
     }
 
     fn check_overlap(&mut self, st: &Status) -> Result<(), Error> {
@@ -216,6 +276,17 @@ impl Simulation {
         let st = b.read_status()?;
         let lo: [f32; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MIN + d]));
         let hi: [f32; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MAX + d]));
+        if lo.iter().chain(&hi).any(|x| !x.is_finite()) {
+            // Caught here rather than a step later from the status: name the particle.
+            let s = self.backend.stages().download()?;
+            let k = (0..s.len()).find(|&k| s.pos[k][..3].iter().any(|x| !x.is_finite())).unwrap_or(0);
+            return Err(Error::Unstable(format!(
+                "step {}: particle {} has a non-finite position (the run is unstable; \
+                 reduce dt, the stiffness or the initial velocities)",
+                self.step + 1,
+                s.id.get(k).copied().unwrap_or(0)
+            )));
+        }
         let grid = Grid::cover(lo, hi, self.world.cell_size(), self.params.n as usize);
         self.params.grid_origin = grid.origin;
         self.params.inv_cell = 1.0 / grid.cell;
@@ -263,7 +334,7 @@ impl Simulation {
         for _ in 0..n {
             self.step()?;
         }
-        self.backend.stages().read_status()?;
+        self.check_pending()?;
         Ok(t.elapsed())
     }
 }
@@ -290,7 +361,8 @@ impl Grid {
         loop {
             let dims: [u32; 3] = std::array::from_fn(|d| {
                 let span = ((hi[d] - lo[d]) as f64).max(0.0);
-                ((span / h).floor() as u64 + 1).min(1 << 20) as u32
+                let span = if span.is_finite() { span } else { 0.0 };
+                ((span / h).floor().min((1u64 << 20) as f64) as u64 + 1).min(1 << 20) as u32
             });
             let total = dims.iter().map(|&d| d as f64).product::<f64>();
             if total <= cap {

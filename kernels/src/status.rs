@@ -6,7 +6,7 @@
 pub const MAX_DISP2: usize = 0;
 /// Largest overlap / smaller radius of any contact in the last force stage (`f32` bits).
 pub const MAX_OVERLAP: usize = 1;
-/// Lowest index of a particle with a non-finite position or velocity (`u32::MAX`: none).
+/// Lowest global id of a particle with a non-finite position or velocity (`u32::MAX`: none).
 pub const BAD_PARTICLE: usize = 2;
 /// Largest neighbour count found by the last build (may exceed the slot capacity).
 pub const MAX_NEIGHBOURS: usize = 3;
@@ -14,8 +14,11 @@ pub const MAX_NEIGHBOURS: usize = 3;
 pub const BBOX_MIN: usize = 4;
 /// Bounding box maximum, x y z, as [`crate::math::f32_to_ordered`].
 pub const BBOX_MAX: usize = 7;
+/// Largest squared speed after the first integration half (`f32` bits, >= 0): bounds how
+/// far particles can move before the host sees the next status.
+pub const MAX_SPEED2: usize = 10;
 /// Length of the status array.
-pub const LEN: usize = 10;
+pub const LEN: usize = 11;
 
 /// Status values before a stage writes them (identity of each reduction).
-pub const INIT: [u32; LEN] = [0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0];
+pub const INIT: [u32; LEN] = [0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0];

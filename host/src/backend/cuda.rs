@@ -13,7 +13,7 @@ use blaze_kernels::broad_phase::{chunks, RADIX, RADIX_BITS, SORT_CHUNK};
 use blaze_kernels::params::{Geometry, Integrator, StepParams};
 use blaze_kernels::status;
 use cudarc::driver::{
-    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig,
+    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig, PinnedHostSlice,
     PushKernelArg, ValidAsZeroBits,
 };
 use cudarc::nvrtc::Ptx;
@@ -99,6 +99,8 @@ pub struct CudaBackend {
     buf: Option<Buffers>,
     cur: usize,
     n: usize,
+    /// Page-locked copies of the status, written asynchronously (double-buffered).
+    stash: Vec<PinnedHostSlice<u32>>,
 }
 
 impl CudaBackend {
@@ -132,7 +134,12 @@ impl CudaBackend {
             build_neighbors: f("build_neighbors")?,
         };
         let name = ctx.name().unwrap_or_else(|_| "CUDA GPU".into());
-        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0 })
+        // Plain page-locked memory (not write-combined: the host reads it).
+        let stash = (0..2)
+            .map(|_| unsafe { ctx.alloc_pinned_with_flags::<u32>(status::LEN, 0) })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(err("allocating page-locked status buffers"))?;
+        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0, stash })
     }
 
     fn buf(&mut self) -> &mut Buffers {
@@ -308,6 +315,19 @@ impl Stages for CudaBackend {
         let b = self.buf();
         stream.memcpy_dtoh(&b.status, &mut out).map_err(err("reading status"))?;
         stream.synchronize().map_err(err("step (a kernel failed)"))?;
+        Ok(out)
+    }
+
+    fn stash_status(&mut self, slot: usize) -> Result<(), Error> {
+        let stream = self.stream.clone();
+        let b = self.buf.as_ref().expect("uploaded");
+        stream.memcpy_dtoh(&b.status, &mut self.stash[slot]).map_err(err("copying status"))
+    }
+
+    fn stashed_status(&mut self, slot: usize) -> Result<Status, Error> {
+        let s = self.stash[slot].as_slice().map_err(err("step (a kernel failed)"))?;
+        let mut out = [0u32; status::LEN];
+        out.copy_from_slice(&s[..status::LEN]);
         Ok(out)
     }
 
