@@ -14,6 +14,7 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod render;
 mod shape;
+mod stress;
 
 #[derive(Parser)]
 #[command(name = "blaze", version, about = "GPU/CPU discrete element method for granular materials")]
@@ -154,6 +155,10 @@ enum Command {
     Plot(render::PlotArgs),
     /// Mass properties of a convex polyhedral shape (JSON on stdout); see docs/SHAPES.md.
     Shape(shape::ShapeArgs),
+    /// Stability stress tests (dt sweep past the critical step, impacts up to 100 m/s,
+    /// 1000:1 stiffness / 4:1 size contrast, elastic-gas energy drift, translation 1 km
+    /// away); writes DIR/stress.json and exits with 1 if any case fails.
+    Stress(stress::StressArgs),
     /// Print the devices this binary can use.
     Devices,
 }
@@ -207,6 +212,7 @@ fn real_main() -> anyhow::Result<()> {
         Command::Animate(args) => render::run_animate(args),
         Command::Plot(args) => render::run_plot(args),
         Command::Shape(args) => shape::run_shape(args),
+        Command::Stress(args) => stress::run_stress_cmd(args),
         Command::Compare { scene, steps, allow_large_dt } => {
             let sc = blaze_dem::scene::Scene::load(&scene)?;
             let world = blaze_dem::World::from_scene(&sc, &blaze_dem::WorldOptions { allow_large_dt })?;

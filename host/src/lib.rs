@@ -16,6 +16,7 @@ pub mod run;
 pub mod scene;
 pub mod shape;
 pub mod sim;
+pub mod stress;
 pub mod validate;
 pub mod world;
 

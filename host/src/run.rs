@@ -174,6 +174,12 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             return Err(e);
         }
         if sim.step % every == 0 || sim.step == steps {
+            // The step's own status is read lazily (see `Simulation::step`): check it before
+            // anything of this state reaches the disk.
+            if let Err(e) = sim.check_pending() {
+                let _ = ts.flush();
+                return Err(e);
+            }
             let (s, t) = record(&mut sim, &mut ts, &mut series)?;
             output_time += t;
             last = Some(s);

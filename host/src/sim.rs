@@ -230,11 +230,15 @@ impl Simulation {
         }
     }
 
-    /// Checks the newest status (after the last step) for NaN and deep overlaps.
+    /// Checks the state after the last step for NaN and deep overlaps: the last step's
+    /// status (its integration) and the device's status now (its force stage). Waits for
+    /// the device; `blaze run` calls it before it writes anything.
     pub fn check_pending(&mut self) -> Result<(), Error> {
         let (st, stale) = self.take_pending()?;
         self.pending = Pending::Value(st, stale);
-        self.check_status(&st)
+        self.check_status(&st)?;
+        let now = self.backend.stages().read_status()?;
+        self.check_status(&now)
     }
 
     fn check_status(&mut self, st: &Status) -> Result<(), Error> {

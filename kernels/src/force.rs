@@ -185,7 +185,18 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
     for w in 0..p.n_planes as usize {
         let hist = a.wall_xi.add(w * n + i);
-        match contact_sphere_plane(xi_pos, ri, g.plane(w)) {
+        let plane = g.plane(w);
+        // A centre behind a wall got there by tunnelling (scenes never start so): report
+        // it as an overlap of more than a radius, so the overlap guard stops the run even
+        // when the sphere is already too far behind the wall to touch it.
+        let behind = Vec3::from3(plane.normal).dot(xi_pos) - plane.offset;
+        if behind < 0.0 {
+            let ratio = 1.0 - behind / ri;
+            if ratio > max_ratio {
+                max_ratio = ratio;
+            }
+        }
+        match contact_sphere_plane(xi_pos, ri, plane) {
             Some(c) => {
                 let mut spring = Vec3::from4(*hist);
                 let f = contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction);
