@@ -13,7 +13,7 @@ use blaze_kernels::broad_phase::{chunks, RADIX, RADIX_BITS, SORT_CHUNK};
 use blaze_kernels::params::{Geometry, Integrator, StepParams};
 use blaze_kernels::status;
 use cudarc::driver::{
-    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig, PinnedHostSlice,
+    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig,
     PushKernelArg, ValidAsZeroBits,
 };
 use cudarc::nvrtc::Ptx;
@@ -99,8 +99,8 @@ pub struct CudaBackend {
     buf: Option<Buffers>,
     cur: usize,
     n: usize,
-    /// Page-locked copies of the status, written asynchronously (double-buffered).
-    stash: Vec<PinnedHostSlice<u32>>,
+    /// Copies of the status for the host's lagged decisions (double-buffered).
+    stash: [Status; 2],
 }
 
 impl CudaBackend {
@@ -134,12 +134,7 @@ impl CudaBackend {
             build_neighbors: f("build_neighbors")?,
         };
         let name = ctx.name().unwrap_or_else(|_| "CUDA GPU".into());
-        // Plain page-locked memory (not write-combined: the host reads it).
-        let stash = (0..2)
-            .map(|_| unsafe { ctx.alloc_pinned_with_flags::<u32>(status::LEN, 0) })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(err("allocating page-locked status buffers"))?;
-        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0, stash })
+        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0, stash: [status::INIT; 2] })
     }
 
     fn buf(&mut self) -> &mut Buffers {
@@ -319,16 +314,16 @@ impl Stages for CudaBackend {
     }
 
     fn stash_status(&mut self, slot: usize) -> Result<(), Error> {
-        let stream = self.stream.clone();
-        let b = self.buf.as_ref().expect("uploaded");
-        stream.memcpy_dtoh(&b.status, &mut self.stash[slot]).map_err(err("copying status"))
+        // Synchronous for now: an asynchronous copy into page-locked memory is the plan
+        // (see docs/PERFORMANCE.md), but it has not been checked on a GPU yet. Note for it:
+        // with event tracking off, cudarc does not record a pinned buffer's event after a
+        // copy, so the copy needs an event of its own.
+        self.stash[slot] = self.read_status()?;
+        Ok(())
     }
 
     fn stashed_status(&mut self, slot: usize) -> Result<Status, Error> {
-        let s = self.stash[slot].as_slice().map_err(err("step (a kernel failed)"))?;
-        let mut out = [0u32; status::LEN];
-        out.copy_from_slice(&s[..status::LEN]);
-        Ok(out)
+        Ok(self.stash[slot])
     }
 
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {
