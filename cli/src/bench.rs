@@ -62,7 +62,7 @@ struct BenchResult {
 
 fn parse_size(s: &str) -> anyhow::Result<usize> {
     let v: f64 = s.trim().parse().with_context(|| format!("--sizes: not a number: {s:?}"))?;
-    if !(v >= 1.0 && v <= 2e8) {
+    if !(1.0..=2e8).contains(&v) {
         anyhow::bail!("--sizes: each size must be in 1..=2e8, got {s}");
     }
     Ok(v.round() as usize)

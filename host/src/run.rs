@@ -173,7 +173,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             let _ = ts.flush();
             return Err(e);
         }
-        if sim.step % every == 0 || sim.step == steps {
+        if sim.step.is_multiple_of(every) || sim.step == steps {
             // The step's own status is read lazily (see `Simulation::step`): check it before
             // anything of this state reaches the disk.
             if let Err(e) = sim.check_pending() {
@@ -185,7 +185,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             last = Some(s);
         }
         if let Some(k) = opts.render_every.filter(|&k| k > 0) {
-            if sim.step % k == 0 {
+            if sim.step.is_multiple_of(k) {
                 let t = Instant::now();
                 let s = sim.state()?;
                 let frame = out.join("frames").join(format!("frame_{:06}.png", sim.step));
@@ -196,13 +196,13 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
                 output_time += t.elapsed().as_secs_f64();
             }
         }
-        if ck_every.is_some_and(|k| sim.step % k == 0) {
+        if ck_every.is_some_and(|k| sim.step.is_multiple_of(k)) {
             let t = Instant::now();
             sim.checkpoint(scene, opts.allow_large_dt, steps)?.write(&ck_path)?;
             last_ck = Some(ck_path.clone());
             output_time += t.elapsed().as_secs_f64();
         }
-        if sim.step % 16 == 0 || sim.step == steps {
+        if sim.step.is_multiple_of(16) || sim.step == steps {
             progress.set(sim.step, sim.time());
         }
     }

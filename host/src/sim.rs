@@ -175,7 +175,7 @@ impl Simulation {
     }
 
     fn timed<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T, Error>, slot: fn(&mut StageTimes) -> &mut f64) -> Result<T, Error> {
-        let sampled = self.stage_timing && self.step % self.stage_sample == 0;
+        let sampled = self.stage_timing && self.step.is_multiple_of(self.stage_sample);
         let t = Instant::now();
         let r = f(self)?;
         if sampled {

@@ -57,6 +57,9 @@ unsafe impl Sync for Contacts {}
 
 impl Particles {
     /// Type index of particle `i`.
+    ///
+    /// # Safety
+    /// `i` is below the particle count the arrays were made for.
     #[inline(always)]
     pub unsafe fn ptype(&self, i: usize) -> u32 {
         (*self.vel.add(i))[3].to_bits()

@@ -21,6 +21,7 @@ pub fn sqrt(x: f32) -> f32 {
 
 /// `true` unless `x` is NaN or infinite.
 #[inline(always)]
+#[allow(clippy::eq_op)]
 pub fn finite(x: f32) -> bool {
     // (x - x) is NaN for inf and NaN, 0 otherwise; comparison with itself fails on NaN.
     let d = x - x;

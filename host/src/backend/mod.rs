@@ -86,6 +86,8 @@ pub trait Stages {
 }
 
 /// A backend chosen at run time.
+// One per run: the size difference between the variants does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Backend {
     /// rayon over the host cores.
     Cpu(cpu::CpuBackend),
