@@ -12,6 +12,54 @@ use blaze_dem::{DeviceChoice, World, WorldOptions};
 use clap::Args;
 use serde::Serialize;
 
+/// `blaze bench [throughput] ...` or `blaze bench accuracy ...`.
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct BenchCommand {
+    #[command(subcommand)]
+    sub: Option<BenchSub>,
+    /// Without a subcommand: the throughput benchmark.
+    #[command(flatten)]
+    throughput: BenchArgs,
+}
+
+#[derive(clap::Subcommand)]
+enum BenchSub {
+    /// Particle-steps/s of settled beds (the default).
+    Throughput(BenchArgs),
+    /// Error against run time over dt (t_c/5 to t_c/500) and integrator, on impacts with
+    /// exact answers: DIR/accuracy.csv, orders.json, work_precision.png, convergence.png.
+    Accuracy {
+        /// auto, cpu or cuda.
+        #[arg(long, default_value = "auto")]
+        device: DeviceChoice,
+        /// Output directory.
+        #[arg(long, default_value = "accuracy")]
+        out: PathBuf,
+    },
+}
+
+pub fn dispatch(cmd: BenchCommand) -> anyhow::Result<()> {
+    match cmd.sub {
+        None => run(cmd.throughput),
+        Some(BenchSub::Throughput(a)) => run(a),
+        Some(BenchSub::Accuracy { device, out }) => {
+            let (rows, orders) = blaze_dem::accuracy::run_accuracy(device, blaze_dem::PTX)?;
+            blaze_dem::accuracy::write_accuracy(&out, &rows, &orders)?;
+            println!("{:<34} {:<18} {:>10} {:>12} {:>10}", "case", "integrator", "t_c/dt", "error", "wall_s");
+            for r in &rows {
+                println!("{:<34} {:<18} {:>10} {:>12.3e} {:>10.3e}", r.case, r.integrator, r.steps_per_contact, r.error, r.wall_time_s);
+            }
+            println!("observed order of convergence (t_c/5 to t_c/50):");
+            for o in &orders {
+                println!("  {:<34} {:<18} {:.2}", o.case, o.integrator, o.order);
+            }
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct BenchArgs {
     /// auto, cpu or cuda.

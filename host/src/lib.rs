@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod backend;
+pub mod accuracy;
 pub mod bench_scenes;
 pub mod checkpoint;
 pub mod error;

@@ -46,14 +46,14 @@ impl Case {
 
 /// An elastic material of the benchmarks.
 #[derive(Clone, Copy)]
-struct Mat {
-    name: &'static str,
-    e: f64,
-    nu: f64,
-    rho: f64,
+pub(crate) struct Mat {
+    pub(crate) name: &'static str,
+    pub(crate) e: f64,
+    pub(crate) nu: f64,
+    pub(crate) rho: f64,
 }
 
-const GLASS: Mat = Mat { name: "glass", e: 4.8e10, nu: 0.20, rho: 2800.0 };
+pub(crate) const GLASS: Mat = Mat { name: "glass", e: 4.8e10, nu: 0.20, rho: 2800.0 };
 const LIMESTONE: Mat = Mat { name: "limestone", e: 2.0e10, nu: 0.25, rho: 2500.0 };
 const AL_ALLOY: Mat = Mat { name: "al_alloy", e: 7.0e10, nu: 0.30, rho: 2699.0 };
 const MG_ALLOY: Mat = Mat { name: "mg_alloy", e: 4.0e10, nu: 0.35, rho: 1800.0 };
@@ -64,14 +64,28 @@ const CAST_IRON: Mat = Mat { name: "cast_iron", e: 1.0e11, nu: 0.25, rho: 7000.0
 const STEEL: Mat = Mat { name: "steel", e: 2.0e11, nu: 0.30, rho: 7800.0 };
 const POLYETHYLENE: Mat = Mat { name: "polyethylene", e: 1.0e9, nu: 0.40, rho: 1400.0 };
 
-fn mass(m: Mat, r: f64) -> f64 {
+pub(crate) fn mass(m: Mat, r: f64) -> f64 {
     m.rho * 4.0 / 3.0 * PI * r.powi(3)
 }
 
 /// One sphere type of material `m`, radius `r`, Hertz-Mindlin against itself and a wall of
-/// `wall` (`None`: a rigid wall).
-#[allow(clippy::too_many_arguments)]
+/// `wall` (`None`: a rigid wall), integrated with velocity Verlet.
 fn hertz_scene(m: Mat, r: f64, e: f64, mu: f64, dt: f64, wall: Option<Option<Mat>>, particles: &str) -> Scene {
+    hertz_scene_with(m, r, e, mu, dt, wall, particles, "velocity_verlet")
+}
+
+/// [`hertz_scene`] with another integrator.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn hertz_scene_with(
+    m: Mat,
+    r: f64,
+    e: f64,
+    mu: f64,
+    dt: f64,
+    wall: Option<Option<Mat>>,
+    particles: &str,
+    integrator: &str,
+) -> Scene {
     let wall_mat = match wall {
         Some(Some(w)) => format!(
             r#", {{"name": "wall", "density": {}, "youngs_modulus": {:e}, "poisson_ratio": {}}}"#,
@@ -91,7 +105,7 @@ fn hertz_scene(m: Mat, r: f64, e: f64, mu: f64, dt: f64, wall: Option<Option<Mat
         String::new()
     };
     let json = format!(
-        r#"{{"name": "validation_{}", "gravity": [0, 0, 0], "dt": {dt:e}, "duration": 1.0, "integrator": "velocity_verlet",
+        r#"{{"name": "validation_{}", "gravity": [0, 0, 0], "dt": {dt:e}, "duration": 1.0, "integrator": "{integrator}",
         "materials": [{{"name": "m", "density": {}, "youngs_modulus": {:e}, "poisson_ratio": {}}}{wall_mat}],
         "particle_types": [{{"name": "s", "shape": "sphere", "radius": {r:e}, "material": "m"}}],
         "interactions": [{{"materials": ["m", "m"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}}}{wall_int}],
@@ -107,15 +121,15 @@ fn hertz_scene(m: Mat, r: f64, e: f64, mu: f64, dt: f64, wall: Option<Option<Mat
 
 /// What an impact did.
 #[derive(Clone, Copy, Debug, Default)]
-struct Impact {
+pub(crate) struct Impact {
     max_overlap: f64,
     max_force: f64,
     contact_time: f64,
     /// Final state of particle 0: velocity and angular velocity.
-    v: [f64; 3],
+    pub(crate) v: [f64; 3],
     w: [f64; 3],
     /// Final state of particle 1 (two-sphere cases).
-    v1: [f64; 3],
+    pub(crate) v1: [f64; 3],
     w1: [f64; 3],
 }
 
@@ -124,7 +138,7 @@ struct Impact {
 /// impact, e = 0, never separates but creeps out ever more slowly (v ~ d^(5/4) for the
 /// overdamped Hertz dashpot), and its velocity then is what is reported. `overlap` gives
 /// the current overlap from the state (particles ordered by id).
-fn impact(scene: &Scene, device: DeviceChoice, ptx: &str, overlap: impl Fn(&crate::world::HostState) -> f64) -> Result<Impact, Error> {
+pub(crate) fn impact(scene: &Scene, device: DeviceChoice, ptx: &str, overlap: impl Fn(&crate::world::HostState) -> f64) -> Result<Impact, Error> {
     let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true })?;
     let dt = scene.dt;
     let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
@@ -160,19 +174,19 @@ fn impact(scene: &Scene, device: DeviceChoice, ptx: &str, overlap: impl Fn(&crat
     )))
 }
 
-fn sphere_pair_overlap(r: f64) -> impl Fn(&crate::world::HostState) -> f64 {
+pub(crate) fn sphere_pair_overlap(r: f64) -> impl Fn(&crate::world::HostState) -> f64 {
     move |s| {
         let d: f64 = (0..3).map(|k| (s.pos[1][k] as f64 - s.pos[0][k] as f64).powi(2)).sum::<f64>().sqrt();
         2.0 * r - d
     }
 }
 
-fn sphere_floor_overlap(r: f64) -> impl Fn(&crate::world::HostState) -> f64 {
+pub(crate) fn sphere_floor_overlap(r: f64) -> impl Fn(&crate::world::HostState) -> f64 {
     move |s| r - s.pos[0][2] as f64
 }
 
 /// Hertz closed forms: (d_max, F_max, t_c) for effective modulus, radius, mass and speed.
-fn hertz_closed_form(e_eff: f64, r_eff: f64, m_eff: f64, v: f64) -> (f64, f64, f64) {
+pub(crate) fn hertz_closed_form(e_eff: f64, r_eff: f64, m_eff: f64, v: f64) -> (f64, f64, f64) {
     let d = (15.0 * m_eff * v * v / (16.0 * e_eff * r_eff.sqrt())).powf(0.4);
     let f = 4.0 / 3.0 * e_eff * r_eff.sqrt() * d.powf(1.5);
     (d, f, 2.9433 * d / v)

@@ -73,8 +73,6 @@ pub struct ResolvedPair {
     pub params: PairParams,
     /// Duration of an isolated collision (s).
     pub contact_time: f64,
-    /// Effective mass m* (kg).
-    pub reduced_mass: f64,
 }
 
 /// Elastic constants of a Hertz-Mindlin pair.
@@ -148,7 +146,7 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> R
             roll: (it.rolling_friction * h.r_eff) as f32,
             _pad: 0.0,
         };
-        return ResolvedPair { params, contact_time: 4.0 * h.rayleigh_time, reduced_mass: m_eff };
+        return ResolvedPair { params, contact_time: 4.0 * h.rayleigh_time };
     }
     let zeta = if it.restitution > 0.0 { -ln_e / (PI * PI + ln_e * ln_e).sqrt() } else { 1.0 };
     let kn = match (it.stiffness, it.contact_time) {
@@ -169,7 +167,6 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> R
             ..PairParams::NONE
         },
         contact_time,
-        reduced_mass: m_eff,
     }
 }
 

@@ -315,13 +315,25 @@ fn finite_range(v: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Draws `y` against `x` (same length) into a new pixmap; `path` names errors.
-fn plot_xy(
-    path: &Path,
-    x: &[f64],
-    y: &[f64],
-    xlabel: &str,
-    ylabel: &str,
-) -> Result<Pixmap, IoError> {
+fn plot_xy(path: &Path, x: &[f64], y: &[f64], xlabel: &str, ylabel: &str) -> Result<Pixmap, IoError> {
+    plot_lines(path, &[("", x, y)], xlabel, ylabel, false)
+}
+
+/// One line of a plot: legend label, x values, y values.
+pub type Series<'a> = (&'a str, &'a [f64], &'a [f64]);
+
+/// Writes a log-log plot of several series (a work-precision diagram, say) to `path`.
+pub fn plot_loglog(path: &Path, series: &[Series], xlabel: &str, ylabel: &str) -> Result<(), IoError> {
+    let pix = plot_lines(path, series, xlabel, ylabel, true)?;
+    write_png(path, &pix)
+}
+
+const PALETTE: [[u8; 3]; 6] = [[31, 119, 180], [214, 39, 40], [44, 160, 44], [148, 103, 189], [255, 127, 14], [23, 190, 207]];
+
+/// Draws each series `(label, x, y)` into a new pixmap; `path` names errors. The y axis is
+/// logarithmic when the values are positive and span more than two decades; the x axis
+/// when `x_log` (positive values only are shown then).
+fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log: bool) -> Result<Pixmap, IoError> {
     let (w, h) = (PLOT_WIDTH, PLOT_HEIGHT);
     let mut pix = Pixmap::new(w, h).ok_or_else(|| IoError::InvalidInput {
         path: path.to_path_buf(),
@@ -331,17 +343,24 @@ fn plot_xy(
     let s = SCALE;
     let ch = 8 * s as i32;
 
-    let (xlo, xhi) = finite_range(x.iter().copied());
-    let xa = Axis::linear(xlo, xhi, false);
-    let (ylo, yhi) = finite_range(y.iter().copied());
-    let (plo, phi) = finite_range(y.iter().copied().filter(|v| *v > 0.0));
-    let log = ylo >= 0.0 && plo.is_finite() && phi > 100.0 * plo;
+    let all_x = || series.iter().flat_map(|s| s.1.iter().copied());
+    let all_y = || series.iter().flat_map(|s| s.2.iter().copied());
+    let xa = if x_log {
+        let (lo, hi) = finite_range(all_x().filter(|v| *v > 0.0));
+        if lo.is_finite() { Axis::log(lo, hi) } else { Axis::log(1.0, 10.0) }
+    } else {
+        let (xlo, xhi) = finite_range(all_x());
+        Axis::linear(xlo, xhi, false)
+    };
+    let (ylo, yhi) = finite_range(all_y());
+    let (plo, phi) = finite_range(all_y().filter(|v| *v > 0.0));
+    let log = (x_log && plo.is_finite()) || (ylo >= 0.0 && plo.is_finite() && phi > 100.0 * plo);
     let ya = if log {
         Axis::log(plo, phi)
     } else {
         Axis::linear(ylo, yhi, true)
     };
-    let skipped = log && y.iter().any(|v| v.is_finite() && *v <= 0.0);
+    let skipped = log && all_y().any(|v| v.is_finite() && v <= 0.0);
 
     // Layout.
     let ylabel_w = ya
@@ -415,51 +434,48 @@ fn plot_xy(
         }
     }
 
-    // The data: a polyline broken at values that cannot be shown.
-    let shown = |i: usize| x[i].is_finite() && y[i].is_finite() && (!log || y[i] > 0.0);
-    let mut pb = PathBuilder::new();
-    let mut pen_down = false;
+    // The data: per series a polyline broken at values that cannot be shown.
     let mut count = 0usize;
-    for i in 0..x.len() {
-        if !shown(i) {
-            pen_down = false;
-            continue;
-        }
-        let (qx, qy) = (to_px(x[i]), to_py(y[i]));
-        if pen_down {
-            pb.line_to(qx, qy);
-        } else {
-            pb.move_to(qx, qy);
-            pen_down = true;
-        }
-        count += 1;
-    }
-    let data_rgb = [31, 119, 180];
-    if let Some(p) = pb.finish() {
-        let stroke = Stroke {
-            width: line_w,
-            line_join: tiny_skia::LineJoin::Round,
-            ..Stroke::default()
+    for (k, &(label, x, y)) in series.iter().enumerate() {
+        let data_rgb = PALETTE[k % PALETTE.len()];
+        let shown = |i: usize| {
+            x[i].is_finite() && y[i].is_finite() && (!log || y[i] > 0.0) && (!x_log || x[i] > 0.0)
         };
-        pix.stroke_path(
-            &p,
-            &paint(data_rgb, 1.0),
-            &stroke,
-            Transform::identity(),
-            None,
-        );
-    }
-    if count <= 60 {
-        for i in (0..x.len()).filter(|&i| shown(i)) {
-            if let Some(c) = PathBuilder::from_circle(to_px(x[i]), to_py(y[i]), 0.3 * ch as f32) {
-                pix.fill_path(
-                    &c,
-                    &paint(data_rgb, 1.0),
-                    tiny_skia::FillRule::Winding,
-                    Transform::identity(),
-                    None,
-                );
+        let mut pb = PathBuilder::new();
+        let mut pen_down = false;
+        let mut n_shown = 0usize;
+        for i in 0..x.len().min(y.len()) {
+            if !shown(i) {
+                pen_down = false;
+                continue;
             }
+            let (qx, qy) = (to_px(x[i]), to_py(y[i]));
+            if pen_down {
+                pb.line_to(qx, qy);
+            } else {
+                pb.move_to(qx, qy);
+                pen_down = true;
+            }
+            n_shown += 1;
+        }
+        count += n_shown;
+        if let Some(p) = pb.finish() {
+            let stroke = Stroke { width: line_w, line_join: tiny_skia::LineJoin::Round, ..Stroke::default() };
+            pix.stroke_path(&p, &paint(data_rgb, 1.0), &stroke, Transform::identity(), None);
+        }
+        if n_shown <= 60 {
+            for i in (0..x.len().min(y.len())).filter(|&i| shown(i)) {
+                if let Some(c) = PathBuilder::from_circle(to_px(x[i]), to_py(y[i]), 0.3 * ch as f32) {
+                    pix.fill_path(&c, &paint(data_rgb, 1.0), tiny_skia::FillRule::Winding, Transform::identity(), None);
+                }
+            }
+        }
+        if !label.is_empty() {
+            // Legend, top right inside the plot.
+            let ly = py0 as i32 + ch / 2 + k as i32 * (ch * 3 / 2);
+            let lx = (px0 + pw) as i32 - text_width(label, s) - 3 * ch;
+            fill_rect(&mut pix, (lx - 2 * ch) as f32, (ly + ch / 2) as f32 - 1.0, (1.5 * ch as f32).max(4.0), 2.0 + line_w, data_rgb, 1.0);
+            draw_text(&mut pix, lx, ly, s, label, text);
         }
     }
     stroke_rect(&mut pix, px0, py0, pw, ph, axis_rgb, 1.5);
