@@ -135,7 +135,7 @@ enum Command {
         out: PathBuf,
     },
     /// Throughput benchmark: particle-steps/s of settled beds of given sizes.
-    Bench(bench::BenchArgs),
+    Bench(bench::BenchCommand),
     /// Run a scene on the CPU and on the GPU and compare the final states.
     Compare {
         /// Scene file.
@@ -207,7 +207,7 @@ fn real_main() -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench(args) => bench::run(args),
+        Command::Bench(cmd) => bench::dispatch(cmd),
         Command::Render(args) => render::run_render(args),
         Command::Animate(args) => render::run_animate(args),
         Command::Plot(args) => render::run_plot(args),
