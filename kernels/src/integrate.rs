@@ -13,7 +13,7 @@
 //! isolated collision at dt = t_c/100 comes out 1-2% more elastic than its restitution.
 
 use crate::arrays::Particles;
-use crate::math::Vec3;
+use crate::math::{sqrt, Quat, Vec3};
 use crate::params::{Geometry, Integrator, StepParams};
 
 /// What the first half of the step reports per particle.
@@ -92,5 +92,113 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
     *a.vel.add(i) = (Vec3::from4(v4) + acc * h).to4(v4[3]);
     if p.rotation() {
         *a.omega.add(i) = (Vec3::from4(*a.omega.add(i)) + alpha * h).to4(0.0);
+    }
+}
+
+/// One step of a rigid body's rotation: Euler's equations in the body frame, gyroscopic
+/// term included, by the splitting of Dullweber, Leimkuhler & McLachlan (1997).
+///
+/// The free rotation is split into rotations of the body angular momentum `l` about each
+/// principal axis (`X(h/2) Y(h/2) Z(h) Y(h/2) X(h/2)`, symmetric, so second order and
+/// time-reversible), and the torque enters as two half kicks around it. Each axis rotation
+/// uses the Cayley form (angle `2 atan(a/2)` for `a = l_k / I_k h`): exactly orthogonal
+/// with `+ - * / sqrt` only, so it is the same bits on the CPU and the GPU, keeps `|l|` to
+/// rounding and each `l_k^2 / I_k` term exactly, and bounds the energy error by O(h^2).
+///
+/// `q`: orientation (body -> world); `l`: angular momentum in the body (principal) frame;
+/// `inertia`: principal moments; `torque`: world frame.
+#[inline(always)]
+pub fn rotate_rigid_body(q: &mut Quat, l: &mut Vec3, inertia: Vec3, torque: Vec3, dt: f32) {
+    let h = 0.5 * dt;
+    *l += q.rotate_inv(torque) * h;
+    axis_rotation(q, l, 0, inertia.x, h);
+    axis_rotation(q, l, 1, inertia.y, h);
+    axis_rotation(q, l, 2, inertia.z, dt);
+    axis_rotation(q, l, 1, inertia.y, h);
+    axis_rotation(q, l, 0, inertia.x, h);
+    *q = q.normalized();
+    *l += q.rotate_inv(torque) * h;
+}
+
+/// Free rotation about principal axis `k` for time `t`: the body turns by `+phi` about
+/// the axis, so `l` (constant in the world) turns by `-phi` in the body frame.
+#[inline(always)]
+fn axis_rotation(q: &mut Quat, l: &mut Vec3, k: usize, inertia_k: f32, t: f32) {
+    let lk = if k == 0 { l.x } else if k == 1 { l.y } else { l.z };
+    let s = 0.5 * lk / inertia_k * t; // tan(phi / 2)
+    let d = 1.0 + s * s;
+    let (c2, s2) = ((1.0 - s * s) / d, 2.0 * s / d); // cos phi, sin phi
+    let r = 1.0 / sqrt(d);
+    let (ch, sh) = (r, s * r); // cos(phi/2), sin(phi/2)
+    // The other two components, in cyclic order after k.
+    let (a, b) = if k == 0 { (l.y, l.z) } else if k == 1 { (l.z, l.x) } else { (l.x, l.y) };
+    let (na, nb) = (c2 * a + s2 * b, c2 * b - s2 * a);
+    let dq = if k == 0 {
+        l.y = na;
+        l.z = nb;
+        Quat { w: ch, x: sh, y: 0.0, z: 0.0 }
+    } else if k == 1 {
+        l.z = na;
+        l.x = nb;
+        Quat { w: ch, x: 0.0, y: sh, z: 0.0 }
+    } else {
+        l.x = na;
+        l.y = nb;
+        Quat { w: ch, x: 0.0, y: 0.0, z: sh }
+    };
+    *q = q.mul(dq);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Largest relative energy and world angular-momentum errors over 100 turns of a
+    /// torque-free asymmetric body (moments 1, 2, 3, spun mostly about the unstable middle
+    /// axis, so it tumbles), at `steps_per_turn`.
+    fn free_body_errors(steps_per_turn: f32) -> (f32, f32) {
+        let inertia = Vec3::new(1.0, 2.0, 3.0);
+        let w0 = Vec3::new(1.0, 0.4, 0.3);
+        let mut l = w0.mul_elem(inertia);
+        let mut q = Quat::IDENTITY;
+        let energy = |l: Vec3| 0.5 * (l.x * l.x / inertia.x + l.y * l.y / inertia.y + l.z * l.z / inertia.z);
+        let (e0, lw0) = (energy(l), q.rotate(l));
+        let dt = 2.0 * core::f32::consts::PI / steps_per_turn;
+        let (mut worst_e, mut worst_l) = (0.0f32, 0.0f32);
+        for _ in 0..(100.0 * steps_per_turn) as usize {
+            rotate_rigid_body(&mut q, &mut l, inertia, Vec3::ZERO, dt);
+            worst_e = worst_e.max(((energy(l) - e0) / e0).abs());
+            worst_l = worst_l.max((q.rotate(l) - lw0).length() / lw0.length());
+        }
+        (worst_e, worst_l)
+    }
+
+    #[test]
+    fn torque_free_asymmetric_body_conserves_energy_and_momentum() {
+        for steps_per_turn in [50.0, 100.0, 200.0, 400.0] {
+            let (e, l) = free_body_errors(steps_per_turn);
+            // The splitting's own energy error is bounded (symplectic) at O((w dt)^2), at
+            // most 1.6e-2 at 50 steps a turn but far smaller on this orbit; world angular
+            // momentum is conserved by every substep. What the f32 state adds is rounding
+            // of about 1e-8 a step: 2e-4 over the 2e4 steps of 100 turns at 200 a turn, as
+            // measured (2.6e-4 energy, 1.8e-4 momentum). 1e-3 bounds both for up to 4e4 steps.
+            assert!(e < 1e-3, "{steps_per_turn} steps a turn: energy error {e}");
+            assert!(l < 1e-3, "{steps_per_turn} steps a turn: angular momentum error {l}");
+        }
+    }
+
+    #[test]
+    fn constant_torque_spins_up_linearly() {
+        // About a principal axis: L grows as torque * t, the body turns by L t / (2 I).
+        let (mut q, mut l) = (Quat::IDENTITY, Vec3::ZERO);
+        let inertia = Vec3::new(2.0, 2.0, 2.0);
+        for _ in 0..1000 {
+            rotate_rigid_body(&mut q, &mut l, inertia, Vec3::new(0.0, 0.0, 1.0), 1e-3);
+        }
+        // 2000 half kicks of 5e-4 summed in f32: ~1e-5 of rounding expected, 1e-4 allowed.
+        assert!((l.z - 1.0).abs() < 1e-4, "L_z {}", l.z);
+        // Angle turned: integral of t / I = t^2 / (2 I) = 0.25 rad; q.z = sin(angle/2).
+        let angle = 2.0 * q.z.atan2(q.w);
+        assert!((angle - 0.25).abs() < 1e-3, "angle {angle}");
     }
 }

@@ -162,3 +162,54 @@ pub fn ordered_to_f32(u: u32) -> f32 {
         f32::from_bits(!u)
     }
 }
+
+/// A unit quaternion `w + x i + y j + z k`: the orientation of a body (body -> world).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Quat {
+    /// Scalar part.
+    pub w: f32,
+    /// Vector part, x.
+    pub x: f32,
+    /// Vector part, y.
+    pub y: f32,
+    /// Vector part, z.
+    pub z: f32,
+}
+
+impl Quat {
+    /// No rotation.
+    pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
+
+    /// Hamilton product `self * o` (apply `o` first, in the body frame).
+    #[inline(always)]
+    pub fn mul(self, o: Quat) -> Quat {
+        Quat {
+            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        }
+    }
+
+    /// Rotates a body-frame vector into the world frame.
+    #[inline(always)]
+    pub fn rotate(self, v: Vec3) -> Vec3 {
+        let u = Vec3::new(self.x, self.y, self.z);
+        let t = u.cross(v) * 2.0;
+        v + t * self.w + u.cross(t)
+    }
+
+    /// Rotates a world-frame vector into the body frame.
+    #[inline(always)]
+    pub fn rotate_inv(self, v: Vec3) -> Vec3 {
+        Quat { w: self.w, x: -self.x, y: -self.y, z: -self.z }.rotate(v)
+    }
+
+    /// The same rotation with unit norm restored (rounding drifts it slowly).
+    #[inline(always)]
+    pub fn normalized(self) -> Quat {
+        let s = 1.0 / sqrt(self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z);
+        Quat { w: self.w * s, x: self.x * s, y: self.y * s, z: self.z * s }
+    }
+}
