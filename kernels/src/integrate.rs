@@ -146,7 +146,7 @@ fn axis_rotation(q: &mut Quat, l: &mut Vec3, k: usize, inertia_k: f32, t: f32) {
         l.y = nb;
         Quat { w: ch, x: 0.0, y: 0.0, z: sh }
     };
-    *q = q.mul(dq);
+    *q = *q * dq;
 }
 
 #[cfg(test)]

@@ -181,17 +181,6 @@ impl Quat {
     /// No rotation.
     pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
 
-    /// Hamilton product `self * o` (apply `o` first, in the body frame).
-    #[inline(always)]
-    pub fn mul(self, o: Quat) -> Quat {
-        Quat {
-            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
-            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
-            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
-            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
-        }
-    }
-
     /// Rotates a body-frame vector into the world frame.
     #[inline(always)]
     pub fn rotate(self, v: Vec3) -> Vec3 {
@@ -211,5 +200,19 @@ impl Quat {
     pub fn normalized(self) -> Quat {
         let s = 1.0 / sqrt(self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z);
         Quat { w: self.w * s, x: self.x * s, y: self.y * s, z: self.z * s }
+    }
+}
+
+impl Mul for Quat {
+    type Output = Quat;
+    /// Hamilton product `self * o` (apply `o` first, in the body frame).
+    #[inline(always)]
+    fn mul(self, o: Quat) -> Quat {
+        Quat {
+            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        }
     }
 }
