@@ -1,8 +1,10 @@
 //! Narrow phase: exact contact geometry of a candidate pair, one file per shape pair.
 
+mod contact_poly_plane;
 mod contact_sphere_plane;
 mod contact_sphere_sphere;
 
+pub use contact_poly_plane::contact_poly_plane;
 pub use contact_sphere_plane::contact_sphere_plane;
 pub use contact_sphere_sphere::contact_sphere_sphere;
 
