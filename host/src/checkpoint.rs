@@ -135,10 +135,6 @@ pub struct Header {
     pub rebuilds: u64,
     /// Largest overlap ratio so far.
     pub max_overlap_ratio: f32,
-    /// The status the next step decides with (see `sim::Simulation::step`).
-    pub pending: Vec<u32>,
-    /// Its displacement predates a rebuild.
-    pub pending_stale: bool,
     /// Lengths of the arrays that follow.
     lengths: Vec<usize>,
 }
@@ -169,8 +165,6 @@ impl Checkpoint {
                 total_steps,
                 rebuilds,
                 max_overlap_ratio,
-                pending: Vec::new(),
-                pending_stale: false,
                 lengths: Vec::new(),
             },
             state,

@@ -48,25 +48,6 @@ pub struct Simulation {
     /// Stages are timed on every this many steps and scaled: on the GPU each timed stage
     /// ends with a device synchronisation, too costly to pay every step.
     pub stage_sample: u64,
-    /// The status the next step decides with.
-    pending: Pending,
-}
-
-/// The status of the last step: still in its host buffer, or already read.
-#[derive(Clone, Copy, Debug)]
-enum Pending {
-    /// In stash slot `.0`; `.1`: a rebuild came after it.
-    Slot(usize, bool),
-    /// Read.
-    Value(Status, bool),
-}
-
-/// The status a fresh simulation starts from: lists just built, the largest initial speed.
-fn initial_status(state: &HostState) -> Status {
-    let mut st = status::INIT;
-    let speed2 = state.vel.iter().map(|v| v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).fold(0.0f32, f32::max);
-    st[status::MAX_SPEED2] = speed2.to_bits();
-    st
 }
 
 impl Simulation {
@@ -85,9 +66,7 @@ impl Simulation {
             times: StageTimes::default(),
             stage_timing: true,
             stage_sample: 1,
-            pending: Pending::Value(status::INIT, false),
         };
-        sim.pending = Pending::Value(initial_status(&sim.world.state), false);
         sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
         sim.rebuild()?;
         let b = sim.backend.stages();
@@ -110,11 +89,6 @@ impl Simulation {
         let layout = backend.stages().contact_layout(n, ck.header.params.to_params((0, 0)).slots);
         let params = ck.header.params.to_params(layout);
         backend.stages().load_state(&params, &ck.state)?;
-        let mut pending = status::INIT;
-        if ck.header.pending.len() != status::LEN {
-            return Err(Error::Physics("checkpoint: status record has the wrong length".into()));
-        }
-        pending.copy_from_slice(&ck.header.pending);
         Ok(Simulation {
             backend,
             world,
@@ -125,7 +99,6 @@ impl Simulation {
             times: StageTimes::default(),
             stage_timing: true,
             stage_sample: 1,
-            pending: Pending::Value(pending, ck.header.pending_stale),
         })
         .map(|mut sim| {
             sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
@@ -137,11 +110,7 @@ impl Simulation {
     pub fn checkpoint(&mut self, scene: &Scene, allow_large_dt: bool, total_steps: u64) -> Result<Checkpoint, Error> {
         let state = self.backend.stages().save_state(&self.params)?;
         let json = serde_json::to_string(scene).map_err(|e| Error::Physics(format!("checkpoint: scene: {e}")))?;
-        let (pending, stale) = self.take_pending()?;
-        let mut ck = Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state);
-        ck.header.pending = pending.to_vec();
-        ck.header.pending_stale = stale;
-        Ok(ck)
+        Ok(Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state))
     }
 
     /// The backend's kind (`cpu` or `cuda`).
@@ -194,26 +163,15 @@ impl Simulation {
         let p = self.params;
         self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
         let t = Instant::now();
-        // The host decides with the previous step's status: its copy finished while this
-        // step's work was queued, so the device never waits for the host. The skin check
-        // adds a margin for the motion the host has not seen yet (two steps at the
-        // largest speed).
-        let (prev, stale_ref) = self.take_pending()?;
-        let slot = (self.step % 2) as usize;
-        let b = self.backend.stages();
-        b.stash_status(slot)?;
-        b.reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP, status::MAX_SPEED2])?;
-        self.check_status(&prev)?;
-        let disp = if stale_ref { 0.0 } else { f32::from_bits(prev[status::MAX_DISP2]).sqrt() };
-        let margin = 2.0 * f32::from_bits(prev[status::MAX_SPEED2]).sqrt() * p.dt;
+        let st = self.backend.stages().read_status()?;
+        self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+        self.check_status(&st, self.step + 1)?;
+        let disp = f32::from_bits(st[status::MAX_DISP2]);
+        let half_skin = 0.5 * p.skin;
         self.times.status += t.elapsed().as_secs_f64();
-        let rebuild = disp + margin > 0.5 * p.skin;
-        if rebuild {
+        if disp > half_skin * half_skin {
             self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
         }
-        // A rebuild resets the Verlet reference: the displacement in this step's status
-        // (taken before it) is then out of date.
-        self.pending = Pending::Slot(slot, rebuild);
         let p = self.params;
         self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
         self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
@@ -221,33 +179,22 @@ impl Simulation {
         Ok(())
     }
 
-    /// The status the next step decides with, and whether its displacement predates a
-    /// rebuild.
-    fn take_pending(&mut self) -> Result<(Status, bool), Error> {
-        match self.pending {
-            Pending::Value(st, stale) => Ok((st, stale)),
-            Pending::Slot(slot, stale) => Ok((self.backend.stages().stashed_status(slot)?, stale)),
-        }
-    }
-
-    /// Checks the state after the last step for NaN and deep overlaps: the last step's
-    /// status (its integration) and the device's status now (its force stage). Waits for
-    /// the device; `blaze run` calls it before it writes anything.
+    /// Checks the state after the last step for NaN and deep overlaps: each step checks
+    /// its integration and the force stage before it, so this adds the last force stage.
+    /// Waits for the device; `blaze run` calls it before it writes anything.
     pub fn check_pending(&mut self) -> Result<(), Error> {
-        let (st, stale) = self.take_pending()?;
-        self.pending = Pending::Value(st, stale);
-        self.check_status(&st)?;
         let now = self.backend.stages().read_status()?;
-        self.check_status(&now)
+        self.check_status(&now, self.step)
     }
 
-    fn check_status(&mut self, st: &Status) -> Result<(), Error> {
+    /// `step`: the step whose integration the status reports.
+    fn check_status(&mut self, st: &Status, step: u64) -> Result<(), Error> {
         let bad = st[status::BAD_PARTICLE];
         if bad != u32::MAX {
             return Err(Error::Unstable(format!(
                 "step {}: particle {bad} has a non-finite position or velocity (the run is unstable; \
                  reduce dt, the stiffness or the initial velocities)",
-                self.step
+                step
             )));
         }
         self.check_overlap(st)

@@ -45,7 +45,6 @@ pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st:
     }
     let r = integrate::integrate_pre(i, &a, &p, geom());
     atomic_max(st.add(status::MAX_DISP2), r.disp2.to_bits());
-    atomic_max(st.add(status::MAX_SPEED2), r.speed2.to_bits());
     if !r.finite {
         atomic_min(st.add(status::BAD_PARTICLE), *a.id.add(i));
     }

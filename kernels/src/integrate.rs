@@ -23,8 +23,6 @@ pub struct IntegrateReport {
     pub disp2: f32,
     /// `false` when position or velocity became NaN or infinite.
     pub finite: bool,
-    /// Squared speed after the update.
-    pub speed2: f32,
 }
 
 #[inline(always)]
@@ -70,11 +68,7 @@ pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometr
         *a.omega_sync.add(i) = ws.to4(0.0);
     }
     let d = x - Vec3::from4(*a.x_ref.add(i));
-    IntegrateReport {
-        disp2: d.length_squared(),
-        finite: x.is_finite() & v.is_finite() & w.is_finite(),
-        speed2: v.length_squared(),
-    }
+    IntegrateReport { disp2: d.length_squared(), finite: x.is_finite() & v.is_finite() & w.is_finite() }
 }
 
 /// Second half of the step (velocity Verlet only): the closing half kick.

@@ -14,11 +14,8 @@ pub const MAX_NEIGHBOURS: usize = 3;
 pub const BBOX_MIN: usize = 4;
 /// Bounding box maximum, x y z, as [`crate::math::f32_to_ordered`].
 pub const BBOX_MAX: usize = 7;
-/// Largest squared speed after the first integration half (`f32` bits, >= 0): bounds how
-/// far particles can move before the host sees the next status.
-pub const MAX_SPEED2: usize = 10;
 /// Length of the status array.
-pub const LEN: usize = 11;
+pub const LEN: usize = 10;
 
 /// Status values before a stage writes them (identity of each reduction).
-pub const INIT: [u32; LEN] = [0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0];
+pub const INIT: [u32; LEN] = [0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0];

@@ -100,7 +100,6 @@ pub struct CpuBackend {
     cell_start: Vec<u32>,
     cell_end: Vec<u32>,
     status: Status,
-    stash: [Status; 2],
 }
 
 impl Default for CpuBackend {
@@ -127,7 +126,6 @@ impl CpuBackend {
             cell_start: Vec::new(),
             cell_end: Vec::new(),
             status: status::INIT,
-            stash: [status::INIT; 2],
         }
     }
 
@@ -283,30 +281,20 @@ impl Stages for CpuBackend {
         Ok(self.status)
     }
 
-    fn stash_status(&mut self, slot: usize) -> Result<(), Error> {
-        self.stash[slot] = self.status;
-        Ok(())
-    }
-
-    fn stashed_status(&mut self, slot: usize) -> Result<Status, Error> {
-        Ok(self.stash[slot])
-    }
-
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {
         let a = self.particles(self.cur);
         let g = &*self.geometry;
-        let (disp, bad, speed) = (0..p.n as usize)
+        let (disp, bad) = (0..p.n as usize)
             .into_par_iter()
             .with_min_len(64)
             .map(|i| {
                 let r = unsafe { integrate::integrate_pre(i, &a, p, g) };
-                (r.disp2.to_bits(), if r.finite { u32::MAX } else { unsafe { *a.id.add(i) } }, r.speed2.to_bits())
+                (r.disp2.to_bits(), if r.finite { u32::MAX } else { unsafe { *a.id.add(i) } })
             })
-            .reduce(|| (0, u32::MAX, 0), |x, y| (x.0.max(y.0), x.1.min(y.1), x.2.max(y.2)));
+            .reduce(|| (0, u32::MAX), |x, y| (x.0.max(y.0), x.1.min(y.1)));
         let st = &mut self.status;
         st[status::MAX_DISP2] = st[status::MAX_DISP2].max(disp);
         st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
-        st[status::MAX_SPEED2] = st[status::MAX_SPEED2].max(speed);
         Ok(())
     }
 
@@ -371,9 +359,11 @@ impl Stages for CpuBackend {
         Ok(())
     }
 
-    fn contact_layout(&self, _n: u32, slots: u32) -> (u32, u32) {
-        // Particle-major: one core walks a particle's slots contiguously.
-        (1, slots)
+    fn contact_layout(&self, n: u32, _slots: u32) -> (u32, u32) {
+        // Slot-major, as on the GPU: measured faster here than particle-major (2.17e7 vs
+        // 1.77e7 particle-steps/s on the LIGGGHTS box, 2 cores), the rayon chunks of
+        // neighbouring particles share cache lines of every slot array.
+        (n, 1)
     }
 
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error> {

@@ -99,8 +99,6 @@ pub struct CudaBackend {
     buf: Option<Buffers>,
     cur: usize,
     n: usize,
-    /// Copies of the status for the host's lagged decisions (double-buffered).
-    stash: [Status; 2],
 }
 
 impl CudaBackend {
@@ -134,7 +132,7 @@ impl CudaBackend {
             build_neighbors: f("build_neighbors")?,
         };
         let name = ctx.name().unwrap_or_else(|_| "CUDA GPU".into());
-        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0, stash: [status::INIT; 2] })
+        Ok(CudaBackend { ctx, stream, module, k, name, buf: None, cur: 0, n: 0 })
     }
 
     fn buf(&mut self) -> &mut Buffers {
@@ -311,19 +309,6 @@ impl Stages for CudaBackend {
         stream.memcpy_dtoh(&b.status, &mut out).map_err(err("reading status"))?;
         stream.synchronize().map_err(err("step (a kernel failed)"))?;
         Ok(out)
-    }
-
-    fn stash_status(&mut self, slot: usize) -> Result<(), Error> {
-        // Synchronous for now: an asynchronous copy into page-locked memory is the plan
-        // (see docs/PERFORMANCE.md), but it has not been checked on a GPU yet. Note for it:
-        // with event tracking off, cudarc does not record a pinned buffer's event after a
-        // copy, so the copy needs an event of its own.
-        self.stash[slot] = self.read_status()?;
-        Ok(())
-    }
-
-    fn stashed_status(&mut self, slot: usize) -> Result<Status, Error> {
-        Ok(self.stash[slot])
     }
 
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {

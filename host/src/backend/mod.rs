@@ -53,11 +53,6 @@ pub trait Stages {
     fn reset_status(&mut self, entries: &[usize]) -> Result<(), Error>;
     /// Waits for the device and returns the status words.
     fn read_status(&mut self) -> Result<Status, Error>;
-    /// Starts copying the status words to host buffer `slot` (0 or 1) without waiting.
-    fn stash_status(&mut self, slot: usize) -> Result<(), Error>;
-    /// The status words of the last [`Stages::stash_status`] into `slot`, waiting for
-    /// that copy only.
-    fn stashed_status(&mut self, slot: usize) -> Result<Status, Error>;
     /// First half of the time step (integrate).
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error>;
     /// Broad phase, part 1: bounding box of the particle centres into the status.
