@@ -51,12 +51,15 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Uploads the world, builds the first neighbour lists and computes the first forces.
-    pub fn new(world: World, mut backend: Backend) -> Result<Simulation, Error> {
+    /// Uploads the world to the backend, with the backend's contact layout for `slots`.
+    fn on_backend(world: World, mut backend: Backend, slots: u32) -> Result<Simulation, Error> {
         backend.stages().upload(&world)?;
         let mut params = world.params;
-        (params.slot_stride, params.part_stride) = backend.stages().contact_layout(params.n, params.slots);
-        let mut sim = Simulation {
+        params.slots = slots;
+        (params.slot_stride, params.part_stride) = backend.stages().contact_layout(params.n, slots);
+        // A GPU stage is timed with a synchronisation: only every 32nd step.
+        let stage_sample = if backend.stages().kind() == "cpu" { 1 } else { 32 };
+        Ok(Simulation {
             backend,
             world,
             params,
@@ -65,9 +68,14 @@ impl Simulation {
             max_overlap_ratio: 0.0,
             times: StageTimes::default(),
             stage_timing: true,
-            stage_sample: 1,
-        };
-        sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
+            stage_sample,
+        })
+    }
+
+    /// Uploads the world, builds the first neighbour lists and computes the first forces.
+    pub fn new(world: World, backend: Backend) -> Result<Simulation, Error> {
+        let slots = world.params.slots;
+        let mut sim = Simulation::on_backend(world, backend, slots)?;
         sim.rebuild()?;
         let b = sim.backend.stages();
         b.reset_status(&[status::MAX_OVERLAP])?;
@@ -78,32 +86,20 @@ impl Simulation {
     }
 
     /// Continues a checkpointed run on `backend`: the same bits as if it had never stopped.
-    pub fn resume(ck: &Checkpoint, mut backend: Backend) -> Result<Simulation, Error> {
+    pub fn resume(ck: &Checkpoint, backend: Backend) -> Result<Simulation, Error> {
         let scene = Scene::from_json_str(&ck.header.scene)?;
         let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: ck.header.allow_large_dt })?;
-        if world.state.len() != ck.header.params.to_params((0, 0)).n as usize {
+        let saved = ck.header.params.to_params((0, 0));
+        if world.state.len() != saved.n as usize {
             return Err(Error::Physics("checkpoint: particle count differs from its scene".into()));
         }
-        backend.stages().upload(&world)?;
-        let n = world.state.len() as u32;
-        let layout = backend.stages().contact_layout(n, ck.header.params.to_params((0, 0)).slots);
-        let params = ck.header.params.to_params(layout);
-        backend.stages().load_state(&params, &ck.state)?;
-        Ok(Simulation {
-            backend,
-            world,
-            params,
-            step: ck.header.step,
-            rebuilds: ck.header.rebuilds,
-            max_overlap_ratio: ck.header.max_overlap_ratio,
-            times: StageTimes::default(),
-            stage_timing: true,
-            stage_sample: 1,
-        })
-        .map(|mut sim| {
-            sim.stage_sample = if sim.backend.stages().kind() == "cpu" { 1 } else { 32 };
-            sim
-        })
+        let mut sim = Simulation::on_backend(world, backend, saved.slots)?;
+        sim.params = ck.header.params.to_params((sim.params.slot_stride, sim.params.part_stride));
+        sim.backend.stages().load_state(&sim.params, &ck.state)?;
+        sim.step = ck.header.step;
+        sim.rebuilds = ck.header.rebuilds;
+        sim.max_overlap_ratio = ck.header.max_overlap_ratio;
+        Ok(sim)
     }
 
     /// The full state, for a checkpoint of `scene` (the scene this world came from).
