@@ -62,12 +62,12 @@ fn sphere_wall_restitution(e: f64, integrator: &str, gap: f64) -> f64 {
 /// Initial gaps that put the first contact at different points of a time step.
 const GAPS: [f64; 4] = [2.0e-4, 2.13e-4, 2.27e-4, 2.41e-4];
 
-#[test]
-fn sphere_sphere_restitution_within_one_percent() {
+/// `measure(e, integrator, gap)` within 1% of e for every e, symplectic integrator and gap.
+fn assert_within_one_percent(measure: fn(f64, &str, f64) -> f64) {
     for &e in &[0.3, 0.4, 0.5, 0.9] {
         for integ in ["symplectic_euler", "velocity_verlet"] {
             for gap in GAPS {
-                let got = sphere_sphere_restitution(e, integ, gap);
+                let got = measure(e, integ, gap);
                 assert!((got - e).abs() <= 0.01 * e, "e = {e}, {integ}, gap {gap}: measured {got}");
             }
         }
@@ -75,15 +75,13 @@ fn sphere_sphere_restitution_within_one_percent() {
 }
 
 #[test]
+fn sphere_sphere_restitution_within_one_percent() {
+    assert_within_one_percent(sphere_sphere_restitution);
+}
+
+#[test]
 fn sphere_wall_restitution_within_one_percent() {
-    for &e in &[0.3, 0.4, 0.5, 0.9] {
-        for integ in ["symplectic_euler", "velocity_verlet"] {
-            for gap in GAPS {
-                let got = sphere_wall_restitution(e, integ, gap);
-                assert!((got - e).abs() <= 0.01 * e, "e = {e}, {integ}, gap {gap}: measured {got}");
-            }
-        }
-    }
+    assert_within_one_percent(sphere_wall_restitution);
 }
 
 #[test]
