@@ -51,12 +51,11 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Uploads the world to the backend, with the backend's contact layout for `slots`.
+    /// Uploads the world to the backend, with `slots` neighbour slots per particle.
     fn on_backend(world: World, mut backend: Backend, slots: u32) -> Result<Simulation, Error> {
         backend.stages().upload(&world)?;
         let mut params = world.params;
         params.slots = slots;
-        (params.slot_stride, params.part_stride) = backend.stages().contact_layout(params.n, slots);
         // A GPU stage is timed with a synchronisation: only every 32nd step.
         let stage_sample = if backend.stages().kind() == "cpu" { 1 } else { 32 };
         Ok(Simulation {
@@ -94,7 +93,7 @@ impl Simulation {
             return Err(Error::Physics("checkpoint: particle count differs from its scene".into()));
         }
         let mut sim = Simulation::on_backend(world, backend, saved.slots)?;
-        sim.params = ck.header.params.to_params((sim.params.slot_stride, sim.params.part_stride));
+        sim.params = ck.header.params.to_params((saved.n, 1));
         sim.backend.stages().load_state(&sim.params, &ck.state)?;
         sim.step = ck.header.step;
         sim.rebuilds = ck.header.rebuilds;
@@ -245,7 +244,6 @@ impl Simulation {
         while needed > self.params.slots {
             let old = self.params;
             self.params.slots = (needed + needed / 4).next_multiple_of(4);
-            (self.params.slot_stride, self.params.part_stride) = b.contact_layout(old.n, self.params.slots);
             b.grow_slots(&old, &self.params)?;
             b.reset_status(&[status::MAX_NEIGHBOURS])?;
             b.list_again(&self.params)?;

@@ -368,7 +368,7 @@ impl World {
             gravity: [g[0] as f32, g[1] as f32, g[2] as f32],
             inv_cell: 1.0,
             grid_origin: [0.0; 3],
-            // Slot-major; the backend picks its layout when the simulation starts.
+            // Slot-major on both backends (measured faster on the CPU too).
             slot_stride: state.len() as u32,
             grid_dims: [1, 1, 1],
             part_stride: 1,

@@ -172,9 +172,9 @@ pub struct StepParams {
     pub slot_stride: u32,
     /// Cells per axis.
     pub grid_dims: [u32; 3],
-    /// Distance between the same slot of consecutive particles. Slot-major (`slot_stride
-    /// = n`, 1) coalesces GPU threads; particle-major (1, `slots`) keeps a CPU core's
-    /// accesses in a few streams. The backend chooses.
+    /// Distance between the same slot of consecutive particles. Both backends use
+    /// slot-major (`slot_stride = n`, 1): it coalesces GPU threads, and on the CPU it
+    /// measured faster than particle-major (1, `slots`) too.
     pub part_stride: u32,
 }
 

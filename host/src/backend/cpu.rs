@@ -359,13 +359,6 @@ impl Stages for CpuBackend {
         Ok(())
     }
 
-    fn contact_layout(&self, n: u32, _slots: u32) -> (u32, u32) {
-        // Slot-major, as on the GPU: measured faster here than particle-major (2.17e7 vs
-        // 1.77e7 particle-steps/s on the LIGGGHTS box, 2 cores), the rayon chunks of
-        // neighbouring particles share cache lines of every slot array.
-        (n, 1)
-    }
-
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error> {
         self.prev = self.prev.regrown(old, new);
         self.contacts = ContactSet::new(old.n as usize, new.slots as usize);

@@ -398,11 +398,6 @@ impl Stages for CudaBackend {
         self.build(p)
     }
 
-    fn contact_layout(&self, n: u32, _slots: u32) -> (u32, u32) {
-        // Slot-major: neighbouring threads read neighbouring addresses.
-        (n, 1)
-    }
-
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error> {
         // Slot-major entries keep their index when slots are added: copy the previous
         // lists' history as it is; the current lists are rebuilt after this.

@@ -62,9 +62,6 @@ pub trait Stages {
     fn sort_and_list(&mut self, p: &StepParams) -> Result<(), Error>;
     /// Rebuilds only the neighbour lists (after [`Stages::grow_slots`]).
     fn list_again(&mut self, p: &StepParams) -> Result<(), Error>;
-    /// Strides `(slot_stride, part_stride)` of the contact arrays for `n` particles with
-    /// `slots` slots each (see `StepParams::slot`).
-    fn contact_layout(&self, n: u32, slots: u32) -> (u32, u32);
     /// Grows the neighbour-list capacity to `new.slots`, keeping the history of the
     /// previous lists (laid out as `old`); the current lists are rebuilt after this.
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error>;
