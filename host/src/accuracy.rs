@@ -13,12 +13,14 @@ use serde::Serialize;
 
 use crate::backend::DeviceChoice;
 use crate::error::Error;
-use crate::io::{plot, IoError, TimeSeries};
+use crate::io::{plot, IoError};
 use crate::scene::Scene;
 use crate::validate::{hertz_closed_form, hertz_scene_with, impact, mass, sphere_floor_overlap, sphere_pair_overlap, GLASS};
 
 /// The time steps, as fractions 1/k of the contact time.
 pub const DT_FRACTIONS: [f64; 7] = [5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0];
+/// The reference problems.
+pub const CASES: [&str; 2] = ["chung_ooi_test1_glass_rebound", "linear_sphere_wall_restitution"];
 /// The integrators compared.
 pub const INTEGRATORS: [&str; 3] = ["forward_euler", "symplectic_euler", "velocity_verlet"];
 
@@ -85,20 +87,22 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str) -> Result<(Vec<Row>, Vec<Or
     );
     for integrator in INTEGRATORS {
         for k in DT_FRACTIONS {
-            for case in ["chung_ooi_test1_glass_rebound", "linear_sphere_wall_restitution"] {
-                let (scene, exact, overlap): (Scene, f64, Box<dyn Fn(&crate::world::HostState) -> f64>) = match case {
-                    "linear_sphere_wall_restitution" => {
-                        (linear_wall_scene(tc_linear / k, integrator), 0.5, Box::new(sphere_floor_overlap(0.005)))
-                    }
-                    _ => (
-                        hertz_scene_with(GLASS, r, 1.0, 0.0, tc_hertz / k, None, &pair, integrator),
-                        1.0,
-                        Box::new(sphere_pair_overlap(r)),
-                    ),
+            for case in CASES {
+                let linear = case == CASES[1];
+                let scene = if linear {
+                    linear_wall_scene(tc_linear / k, integrator)
+                } else {
+                    hertz_scene_with(GLASS, r, 1.0, 0.0, tc_hertz / k, None, &pair, integrator)
                 };
+                let exact = if linear { 0.5 } else { 1.0 };
                 let t = Instant::now();
-                let measured = match impact(&scene, device, ptx, overlap) {
-                    Ok(im) if case == "linear_sphere_wall_restitution" => im.v[2] / 0.5,
+                let result = if linear {
+                    impact(&scene, device, ptx, sphere_floor_overlap(0.005))
+                } else {
+                    impact(&scene, device, ptx, sphere_pair_overlap(r))
+                };
+                let measured = match result {
+                    Ok(im) if linear => im.v[2] / 0.5,
                     Ok(im) => (im.v1[0] - im.v[0]) / 20.0,
                     Err(Error::Unstable(_)) => f64::NAN,
                     Err(e) => return Err(e),
@@ -116,7 +120,7 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str) -> Result<(Vec<Row>, Vec<Or
         }
     }
     let mut orders = Vec::new();
-    for case in ["chung_ooi_test1_glass_rebound", "linear_sphere_wall_restitution"] {
+    for case in CASES {
         for integrator in INTEGRATORS {
             let pts: Vec<(f64, f64)> = rows
                 .iter()
@@ -145,30 +149,30 @@ fn slope(p: &[(f64, f64)]) -> f64 {
 /// (error against wall time) and `DIR/convergence.png` (error against t_c/dt).
 pub fn write_accuracy(dir: &Path, rows: &[Row], orders: &[Order]) -> Result<(), Error> {
     std::fs::create_dir_all(dir).map_err(|source| IoError::CreateDir { path: dir.into(), source })?;
-    let mut csv = TimeSeries::new(&dir.join("accuracy.csv"), &["case", "integrator", "precision_bits", "steps_per_contact", "dt_s", "error", "wall_time_s"])?;
+    let mut csv = String::from("case,integrator,precision,steps_per_contact,dt_s,error,wall_time_s\n");
     for r in rows {
-        let case = if r.case.starts_with("chung") { 1.0 } else { 2.0 };
-        let integ = INTEGRATORS.iter().position(|i| *i == r.integrator).unwrap_or(0) as f64;
-        csv.push(&[case, integ, 32.0, r.steps_per_contact, r.dt, r.error, r.wall_time_s])?;
+        csv += &format!(
+            "{},{},{},{},{:e},{:e},{:e}\n",
+            r.case, r.integrator, r.precision, r.steps_per_contact, r.dt, r.error, r.wall_time_s
+        );
     }
-    csv.flush()?;
+    let path = dir.join("accuracy.csv");
+    std::fs::write(&path, csv).map_err(|source| IoError::Io { path, source })?;
     crate::io::write_json_atomic(&dir.join("orders.json"), &orders)?;
-    let mut data: Vec<(String, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
-    for case in ["chung_ooi_test1_glass_rebound", "linear_sphere_wall_restitution"] {
+    // One line per case and integrator: (label, wall times, t_c/dt, errors).
+    let column = |sel: &[&Row], f: fn(&Row) -> f64| sel.iter().map(|r| f(r)).collect::<Vec<f64>>();
+    let mut lines = Vec::new();
+    for case in CASES {
         for integrator in INTEGRATORS {
             let sel: Vec<&Row> = rows.iter().filter(|r| r.case == case && r.integrator == integrator).collect();
-            let short = if case.starts_with("chung") { "hertz" } else { "linear" };
-            data.push((
-                format!("{short} {integrator}"),
-                sel.iter().map(|r| r.wall_time_s).collect(),
-                sel.iter().map(|r| r.steps_per_contact).collect(),
-                sel.iter().map(|r| r.error).collect(),
-            ));
+            let short = if case == CASES[0] { "hertz" } else { "linear" };
+            let label = format!("{short} {integrator}");
+            lines.push((label, column(&sel, |r| r.wall_time_s), column(&sel, |r| r.steps_per_contact), column(&sel, |r| r.error)));
         }
     }
-    let wp: Vec<plot::Series> = data.iter().map(|d| (d.0.as_str(), d.1.as_slice(), d.3.as_slice())).collect();
+    let wp: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.1.as_slice(), d.3.as_slice())).collect();
     plot::plot_loglog(&dir.join("work_precision.png"), &wp, "wall time (s)", "error")?;
-    let cv: Vec<plot::Series> = data.iter().map(|d| (d.0.as_str(), d.2.as_slice(), d.3.as_slice())).collect();
+    let cv: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.2.as_slice(), d.3.as_slice())).collect();
     plot::plot_loglog(&dir.join("convergence.png"), &cv, "t_c / dt", "error")?;
     Ok(())
 }
