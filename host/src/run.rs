@@ -176,7 +176,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         if sim.step.is_multiple_of(every) || sim.step == steps {
             // The step's own status is read lazily (see `Simulation::step`): check it before
             // anything of this state reaches the disk.
-            if let Err(e) = sim.check_pending() {
+            if let Err(e) = sim.check_state() {
                 let _ = ts.flush();
                 return Err(e);
             }
@@ -208,7 +208,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     }
     progress.finish();
     // The last step's status has not been looked at yet.
-    sim.check_pending()?;
+    sim.check_state()?;
     ts.flush()?;
     plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
     let wall = start.elapsed().as_secs_f64();

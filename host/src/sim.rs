@@ -177,7 +177,7 @@ impl Simulation {
     /// Checks the state after the last step for NaN and deep overlaps: each step checks
     /// its integration and the force stage before it, so this adds the last force stage.
     /// Waits for the device; `blaze run` calls it before it writes anything.
-    pub fn check_pending(&mut self) -> Result<(), Error> {
+    pub fn check_state(&mut self) -> Result<(), Error> {
         let now = self.backend.stages().read_status()?;
         self.check_status(&now, self.step)
     }
@@ -279,7 +279,7 @@ impl Simulation {
         for _ in 0..n {
             self.step()?;
         }
-        self.check_pending()?;
+        self.check_state()?;
         Ok(t.elapsed())
     }
 }

@@ -171,7 +171,7 @@ fn outside(s: &HostState, lo: [f64; 3], hi: [f64; 3]) -> Option<usize> {
 ///
 /// Was: the overlap of step n was checked only at the start of step n + 1, so step n's
 /// state, already past the limit, was returned as good. Fixed: states are checked
-/// (`Simulation::check_pending`) before they are looked at or written.
+/// (`Simulation::check_state`) before they are looked at or written.
 const KNOWN_LATE_OVERLAP_CHECK: bool = false;
 /// Was: a sphere driven through a wall by more than its radius in one step no longer
 /// touched that one-sided plane, and no guard saw it leave the box. Fixed: a centre behind
@@ -301,7 +301,7 @@ fn watch(
         let look = n % every == 0 || n == steps;
         // As `blaze run` does before it writes anything: the last step's own status is
         // checked before its state is looked at (`Simulation::step` reads it lazily).
-        match sim.step().and_then(|()| if look { sim.check_pending() } else { Ok(()) }) {
+        match sim.step().and_then(|()| if look { sim.check_state() } else { Ok(()) }) {
             Ok(()) => o.steps = n,
             Err(Error::Unstable(m)) => {
                 o.guard = Some(m);
