@@ -50,3 +50,7 @@ echo "== validation on the GPU"
 "$BLAZE" validate --device cuda --out "$OUT" | tail -4
 echo "== throughput"
 "$BLAZE" bench --device cuda --sizes "$SIZES" --out "$OUT/bench.json"
+echo "== stability stress tests on the GPU"
+"$BLAZE" stress --device cuda --full --out "$OUT/stress" | tail -12
+echo "== work-precision sweep on the GPU"
+"$BLAZE" bench accuracy --device cuda --out "$OUT/accuracy" | tail -6
