@@ -8,7 +8,7 @@
 use std::f64::consts::PI;
 
 use blaze_kernels::params::{
-    flags, model, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams, TypeParams,
+    flags, model, shape as kshape, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams, TypeParams,
     MAX_PLANES, MAX_TYPES,
 };
 
@@ -226,8 +226,10 @@ impl World {
             geometry.types[t] = TypeParams {
                 radius: pt.radius as f32,
                 inv_mass: (1.0 / m) as f32,
-                inv_inertia: (1.0 / inertia) as f32,
+                shape: kshape::SPHERE,
                 _pad: 0.0,
+                inv_inertia: [(1.0 / inertia) as f32; 3],
+                _pad2: 0.0,
             };
         }
         // Only pairs the scene can form count for the time-step check.

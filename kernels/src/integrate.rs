@@ -29,7 +29,7 @@ pub struct IntegrateReport {
 unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> (Vec3, Vec3) {
     let t = g.ptype(a.ptype(i));
     let lin = Vec3::from4(*a.force.add(i)) * t.inv_mass + Vec3::from3(p.gravity);
-    let ang = if p.rotation() { Vec3::from4(*a.torque.add(i)) * t.inv_inertia } else { Vec3::ZERO };
+    let ang = if p.rotation() { Vec3::from4(*a.torque.add(i)).mul_elem(Vec3::from3(t.inv_inertia)) } else { Vec3::ZERO };
     (lin, ang)
 }
 

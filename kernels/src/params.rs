@@ -8,19 +8,79 @@
 pub const MAX_TYPES: usize = 8;
 /// Largest number of planes (a box counts six).
 pub const MAX_PLANES: usize = 32;
+/// Polyhedron vertices over all types of a scene (constant memory holds them all).
+pub const MAX_POLY_VERTS: usize = 512;
+/// Polyhedron faces over all types.
+pub const MAX_POLY_FACES: usize = 512;
+/// Polyhedron edges over all types.
+pub const MAX_POLY_EDGES: usize = 1024;
+/// Entries of all face vertex loops over all types (the sum of the faces' vertex counts).
+pub const MAX_POLY_LOOP: usize = 2048;
+
+/// Particle shape kinds ([`TypeParams::shape`]).
+pub mod shape {
+    /// A sphere of radius [`super::TypeParams::radius`].
+    pub const SPHERE: u32 = 0;
+    /// A convex polyhedron: the type's [`super::PolyShape`] in [`super::Geometry::polys`].
+    pub const POLYHEDRON: u32 = 1;
+}
 
 /// Per particle-type constants.
 #[derive(Clone, Copy, Default, Debug, PartialEq)]
 #[repr(C)]
 pub struct TypeParams {
-    /// Sphere radius (m).
+    /// Sphere radius, or a polyhedron's bounding radius about its centre of mass (m): what
+    /// the broad phase sees.
     pub radius: f32,
     /// 1 / mass (1/kg).
     pub inv_mass: f32,
-    /// 1 / moment of inertia (sphere: 1 / (2/5 m r^2)).
-    pub inv_inertia: f32,
+    /// [`shape`] constant.
+    pub shape: u32,
     /// Padding to 16 bytes.
     pub _pad: f32,
+    /// 1 / principal moments of inertia, body frame (sphere: all 1 / (2/5 m r^2)).
+    pub inv_inertia: [f32; 3],
+    /// Padding to 32 bytes.
+    pub _pad2: f32,
+}
+
+/// Where one polyhedral type's tables sit in [`Geometry`]'s shared arrays. Vertices are
+/// in the body frame: about the centre of mass, along the principal axes of inertia.
+#[derive(Clone, Copy, Default, Debug, PartialEq)]
+#[repr(C)]
+pub struct PolyShape {
+    /// First vertex in `poly_verts`.
+    pub vert_start: u32,
+    /// Number of vertices.
+    pub n_verts: u32,
+    /// First face in `poly_faces` and `poly_face_loops`.
+    pub face_start: u32,
+    /// Number of faces.
+    pub n_faces: u32,
+    /// First edge in `poly_edges`.
+    pub edge_start: u32,
+    /// Number of edges.
+    pub n_edges: u32,
+    /// First entry in `poly_loops`.
+    pub loop_start: u32,
+    /// Number of entries in `poly_loops`.
+    pub n_loop: u32,
+}
+
+/// One polyhedron's tables as slices (body frame). Indices are relative to the shape:
+/// `edges` and `loops` index `verts`, `face_loops[f] = [start, len]` indexes `loops`.
+#[derive(Clone, Copy, Debug)]
+pub struct PolyView<'a> {
+    /// Vertices x, y, z (w unused).
+    pub verts: &'a [[f32; 4]],
+    /// Face planes: outward unit normal x, y, z and offset w; inside is `n . x <= w`.
+    pub faces: &'a [[f32; 4]],
+    /// Each face's vertex loop (counter-clockwise seen from outside) in `loops`.
+    pub face_loops: &'a [[u16; 2]],
+    /// Vertex indices of all faces' loops.
+    pub loops: &'a [u16],
+    /// Edges as pairs of vertex indices.
+    pub edges: &'a [[u16; 2]],
 }
 
 /// Contact models.
@@ -85,18 +145,67 @@ pub struct Geometry {
     pub wall_pairs: [PairParams; MAX_TYPES * MAX_PLANES],
     /// Planes.
     pub planes: [Plane; MAX_PLANES],
+    /// Polyhedral shape of each type (unused for spheres).
+    pub polys: [PolyShape; MAX_TYPES],
+    /// Vertices of all polyhedral types.
+    pub poly_verts: [[f32; 4]; MAX_POLY_VERTS],
+    /// Face planes of all polyhedral types.
+    pub poly_faces: [[f32; 4]; MAX_POLY_FACES],
+    /// Face loops of all polyhedral types.
+    pub poly_face_loops: [[u16; 2]; MAX_POLY_FACES],
+    /// Loop entries of all polyhedral types.
+    pub poly_loops: [u16; MAX_POLY_LOOP],
+    /// Edges of all polyhedral types.
+    pub poly_edges: [[u16; 2]; MAX_POLY_EDGES],
 }
 
 impl Geometry {
     /// An empty table (no types, no planes).
     pub const EMPTY: Geometry = Geometry {
-        types: [TypeParams { radius: 0.0, inv_mass: 0.0, inv_inertia: 0.0, _pad: 0.0 }; MAX_TYPES],
+        types: [TypeParams { radius: 0.0, inv_mass: 0.0, shape: shape::SPHERE, _pad: 0.0, inv_inertia: [0.0; 3], _pad2: 0.0 };
+            MAX_TYPES],
         pairs: [PairParams::NONE;
             MAX_TYPES * MAX_TYPES],
         wall_pairs: [PairParams::NONE;
             MAX_TYPES * MAX_PLANES],
         planes: [Plane { normal: [0.0; 3], offset: 0.0 }; MAX_PLANES],
+        polys: [PolyShape {
+            vert_start: 0,
+            n_verts: 0,
+            face_start: 0,
+            n_faces: 0,
+            edge_start: 0,
+            n_edges: 0,
+            loop_start: 0,
+            n_loop: 0,
+        }; MAX_TYPES],
+        poly_verts: [[0.0; 4]; MAX_POLY_VERTS],
+        poly_faces: [[0.0; 4]; MAX_POLY_FACES],
+        poly_face_loops: [[0; 2]; MAX_POLY_FACES],
+        poly_loops: [0; MAX_POLY_LOOP],
+        poly_edges: [[0; 2]; MAX_POLY_EDGES],
     };
+
+    /// The tables of polyhedral type `t` as slices.
+    ///
+    /// The ranges are validated on the host (inside the arrays); building the slices with
+    /// raw parts keeps bounds-check panics out of the PTX.
+    #[inline(always)]
+    pub fn poly(&self, t: u32) -> PolyView<'_> {
+        let s = unsafe { self.polys.get_unchecked(t as usize & (MAX_TYPES - 1)) };
+        unsafe {
+            PolyView {
+                verts: core::slice::from_raw_parts(self.poly_verts.as_ptr().add(s.vert_start as usize), s.n_verts as usize),
+                faces: core::slice::from_raw_parts(self.poly_faces.as_ptr().add(s.face_start as usize), s.n_faces as usize),
+                face_loops: core::slice::from_raw_parts(
+                    self.poly_face_loops.as_ptr().add(s.face_start as usize),
+                    s.n_faces as usize,
+                ),
+                loops: core::slice::from_raw_parts(self.poly_loops.as_ptr().add(s.loop_start as usize), s.n_loop as usize),
+                edges: core::slice::from_raw_parts(self.poly_edges.as_ptr().add(s.edge_start as usize), s.n_edges as usize),
+            }
+        }
+    }
 
     /// Contact constants for two particle types.
     #[inline(always)]
