@@ -1,11 +1,17 @@
 //! Narrow phase: exact contact geometry of a candidate pair, one file per shape pair.
 
 mod contact_poly_plane;
+mod contact_poly_poly;
 mod contact_sphere_plane;
+mod contact_sphere_poly;
 mod contact_sphere_sphere;
+#[cfg(test)]
+pub(crate) mod test_shapes;
 
 pub use contact_poly_plane::contact_poly_plane;
+pub use contact_poly_poly::contact_poly_poly;
 pub use contact_sphere_plane::contact_sphere_plane;
+pub use contact_sphere_poly::contact_sphere_poly;
 pub use contact_sphere_sphere::contact_sphere_sphere;
 
 use crate::math::Vec3;
@@ -22,4 +28,12 @@ pub struct Contact {
     pub arm_i: Vec3,
     /// Lever arm from the centre of the other body to the contact point.
     pub arm_j: Vec3,
+}
+
+impl Contact {
+    /// The same contact seen from the other body: normal negated, lever arms swapped.
+    #[inline(always)]
+    pub fn flipped(self) -> Contact {
+        Contact { normal: -self.normal, depth: self.depth, arm_i: self.arm_j, arm_j: self.arm_i }
+    }
 }
