@@ -1,3 +1,6 @@
+// `!(x > 0.0)` is deliberate throughout: a NaN reads as "no contact".
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::Contact;
 use crate::math::{sqrt, Quat, Vec3};
 use crate::params::PolyView;
@@ -700,24 +703,24 @@ mod tests {
         std::println!("slide: {k} steps, max depth step {md:.2e}, max point step {mp:.2e} (anywhere {ma:.2e})");
         assert!(k > 1000 && mp < 15.0 * dd, "{mp}");
         // Rotate a cube resting 0.05 deep on b's face by 90 deg: face-face, edge, face-face.
-        let dd = 3.0f32.sqrt() * 1.5708 / n as f32 + 0.414 * 2.0 / n as f32;
+        let dd = 3.0f32.sqrt() * core::f32::consts::FRAC_PI_2 / n as f32 + 0.414 * 2.0 / n as f32;
         let (md, mp, ma, k) = sweep(
             &cube,
             &cube,
             n,
-            |s| (Vec3::new(0.3, 0.2, 1.95 + 0.414 * (1.0 - (2.0 * s - 1.0).abs())), axis_angle([0.0, 1.0, 0.0], s * 1.5708)),
+            |s| (Vec3::new(0.3, 0.2, 1.95 + 0.414 * (1.0 - (2.0 * s - 1.0).abs())), axis_angle([0.0, 1.0, 0.0], s * core::f32::consts::FRAC_PI_2)),
             dd,
         );
         std::println!("rock: {k} steps, max depth step {md:.2e}, max point step {mp:.2e} (anywhere {ma:.2e})");
         assert!(k == n && mp < 15.0 * dd, "{k} {mp}");
         // Orbit a tumbling tetrahedron around the cube (every feature pair on the way).
-        let dd = (2.0 + 3.0 * 3.0f32.sqrt()) * 6.2832 / (4 * n) as f32;
+        let dd = (2.0 + 3.0 * 3.0f32.sqrt()) * core::f32::consts::TAU / (4 * n) as f32;
         let (md, mp, ma, k) = sweep(
             &tet,
             &cube,
             4 * n,
             |s| {
-                let a = 6.2832 * s;
+                let a = core::f32::consts::TAU * s;
                 (Vec3::new(2.0 * a.cos(), 0.3 * a.sin(), 2.0 * a.sin()), axis_angle([0.2, 0.9, 0.4], 3.0 * a))
             },
             dd,

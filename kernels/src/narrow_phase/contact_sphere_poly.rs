@@ -1,3 +1,7 @@
+// `!(x > 0.0)` is deliberate throughout: a NaN reads as "no contact".
+// max/min rather than clamp: clamp carries an assertion (a panicking path on the GPU).
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::manual_clamp)]
+
 use super::contact_poly_poly::{face_loop, vert};
 use super::Contact;
 use crate::math::{sqrt, Quat, Vec3};
@@ -101,4 +105,107 @@ pub fn contact_sphere_poly(xs: Vec3, r: f32, xp: Vec3, qp: Quat, p: &PolyView) -
     };
     let normal = qp.rotate(n);
     Some(Contact { normal, depth, arm_i: normal * -r, arm_j: qp.rotate(q) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::narrow_phase::test_shapes::{axis_angle, Shape};
+
+    const I: Quat = Quat::IDENTITY;
+
+    /// Asserts normal, depth, arms (arm_i = -normal r, xp + arm_j = point) within `tol`.
+    #[track_caller]
+    fn check(c: Option<Contact>, r: f32, xp: Vec3, normal: Vec3, depth: f32, point: Vec3, tol: f32) {
+        let c = c.expect("contact expected");
+        assert!((c.normal - normal).length() <= tol, "normal {:?} expected {normal:?}", c.normal);
+        assert!((c.depth - depth).abs() <= tol, "depth {} expected {depth}", c.depth);
+        assert!((c.arm_i + normal * r).length() <= tol, "arm_i {:?}", c.arm_i);
+        assert!((xp + c.arm_j - point).length() <= tol, "point {:?} expected {point:?}", xp + c.arm_j);
+    }
+
+    #[test]
+    fn face_edge_vertex_and_inside() {
+        // Unit-half-edge cube at the origin; tolerances 1e-6.
+        let cube = Shape::cube(1.0);
+        let p = cube.view();
+        let s = 0.3 / 2.0f32.sqrt();
+        let t = 0.3 / 3.0f32.sqrt();
+        let o = Vec3::ZERO;
+        // Face: 0.4 above the top face.
+        check(contact_sphere_poly(Vec3::new(0.2, 0.3, 1.4), 0.5, o, I, &p), 0.5, o, Vec3::new(0.0, 0.0, 1.0), 0.1, Vec3::new(0.2, 0.3, 1.0), 1e-6);
+        // Edge (x = 1, z = 1): 0.3 away along (1, 0, 1) / sqrt 2.
+        let n = Vec3::new(1.0, 0.0, 1.0) * (1.0 / 2.0f32.sqrt());
+        check(contact_sphere_poly(Vec3::new(1.0 + s, 0.1, 1.0 + s), 0.5, o, I, &p), 0.5, o, n, 0.2, Vec3::new(1.0, 0.1, 1.0), 1e-6);
+        // Vertex (1, 1, 1): 0.3 away along the diagonal.
+        let n = Vec3::new(1.0, 1.0, 1.0) * (1.0 / 3.0f32.sqrt());
+        check(contact_sphere_poly(Vec3::new(1.0 + t, 1.0 + t, 1.0 + t), 0.5, o, I, &p), 0.5, o, n, 0.2, Vec3::new(1.0, 1.0, 1.0), 1e-6);
+        // Centre inside, 0.1 from the +x face: depth r + 0.1.
+        check(contact_sphere_poly(Vec3::new(0.9, 0.2, 0.1), 0.5, o, I, &p), 0.5, o, Vec3::new(1.0, 0.0, 0.0), 0.6, Vec3::new(1.0, 0.2, 0.1), 1e-6);
+        // Centre exactly on an edge: depth r, point on the edge, a face normal.
+        let c = contact_sphere_poly(Vec3::new(1.0, 0.3, 1.0), 0.5, o, I, &p).expect("contact");
+        assert!((c.depth - 0.5).abs() < 1e-6 && (c.normal.x == 1.0 || c.normal.z == 1.0), "{c:?}");
+        assert!((c.arm_j - Vec3::new(1.0, 0.3, 1.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn separated() {
+        let cube = Shape::cube(1.0);
+        let p = cube.view();
+        // In front of a face by more than r.
+        assert!(contact_sphere_poly(Vec3::new(0.0, 0.0, 1.6), 0.5, Vec3::ZERO, I, &p).is_none());
+        // Near the edge (1, 1, z): 0.424 from it, r = 0.4, though 0.3 in front of both faces
+        // and well inside the cube's bounding sphere.
+        assert!(contact_sphere_poly(Vec3::new(1.3, 1.3, 0.0), 0.4, Vec3::ZERO, I, &p).is_none());
+        assert!(contact_sphere_poly(Vec3::new(1.3, 1.3, 0.0), 0.43, Vec3::ZERO, I, &p).is_some());
+    }
+
+    #[test]
+    fn rotated_and_translated_polyhedron() {
+        // The edge case of `face_edge_vertex_and_inside`, with the box moved and turned:
+        // the result turns with it (1e-5).
+        let cube = Shape::cube(1.0);
+        let p = cube.view();
+        let q = axis_angle([0.3, -0.5, 0.8], 1.1);
+        let xp = Vec3::new(3.0, -1.0, 2.0);
+        let s = 0.3 / 2.0f32.sqrt();
+        let xs = xp + q.rotate(Vec3::new(1.0 + s, 0.1, 1.0 + s));
+        let n = q.rotate(Vec3::new(1.0, 0.0, 1.0) * (1.0 / 2.0f32.sqrt()));
+        check(contact_sphere_poly(xs, 0.5, xp, q, &p), 0.5, xp, n, 0.2, xp + q.rotate(Vec3::new(1.0, 0.1, 1.0)), 1e-5);
+        // A tetrahedron: the sphere over the centre of a face (normal (1, 1, 1) / sqrt 3 for
+        // the face opposite (-1, -1, -1) ... here the face through the other three).
+        let tet = Shape::tetra(1.0);
+        let n = Vec3::new(-1.0, -1.0, -1.0) * (1.0 / 3.0f32.sqrt());
+        let foot = Vec3::new(-1.0, -1.0, -1.0) * (1.0 / 3.0);
+        let c = contact_sphere_poly(foot + n * 0.2, 0.25, Vec3::ZERO, I, &tet.view());
+        check(c, 0.25, Vec3::ZERO, n, 0.05, foot, 1e-6);
+    }
+
+    #[test]
+    fn circling_a_box_is_continuous() {
+        // A sphere of r = 0.6 orbits a box at 1.3 from its centre through face, edge and vertex
+        // regions; steps of ~8e-4: the point and the depth change by at most
+        // 2 times the step; outside (at distance d) the normal turns by at most 1.5 step / d
+        // (it follows the direction to the closest point, whose rate is 1 / d).
+        let bx = Shape::cuboid([1.0, 0.7, 0.5]);
+        let p = bx.view();
+        let q = axis_angle([0.1, 0.2, 1.0], 0.3);
+        let n = 10000;
+        let mut prev: Option<(Contact, Vec3)> = None;
+        for k in 0..=n {
+            let a = core::f32::consts::TAU * k as f32 / n as f32;
+            let xs = Vec3::new(1.3 * a.cos(), 1.3 * a.sin(), 0.9 * (2.0 * a).sin());
+            let step = 1.3 * core::f32::consts::TAU / n as f32 * 2.0;
+            let c = contact_sphere_poly(xs, 0.6, Vec3::ZERO, q, &p);
+            if let (Some(c), Some((pc, pp))) = (c, prev) {
+                assert!((c.depth - pc.depth).abs() <= step, "step {k}: {pc:?} -> {c:?}");
+                assert!((c.arm_j - pp).length() <= step, "step {k}: {pc:?} -> {c:?}");
+                let d = (0.6 - c.depth).min(0.6 - pc.depth);
+                if d > 0.0 {
+                    assert!((c.normal - pc.normal).length() <= 1.5 * step / d, "step {k}: {pc:?} -> {c:?}");
+                }
+            }
+            prev = c.map(|c| (c, c.arm_j));
+        }
+    }
 }
