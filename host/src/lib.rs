@@ -13,6 +13,7 @@ pub mod bench_scenes;
 pub mod checkpoint;
 pub mod error;
 pub mod io;
+pub mod objects;
 pub mod run;
 pub mod scene;
 pub mod shape;
