@@ -26,6 +26,7 @@ pub mod force;
 pub mod integrate;
 pub mod math;
 pub mod narrow_phase;
+pub mod objects;
 pub mod params;
 pub mod status;
 

@@ -1,0 +1,428 @@
+//! Boundary objects: finite convex polygons, cylinders (drums), cone frustums (hoppers) and
+//! triangle meshes, each with a rigid motion (rotation about an axis at a constant angular
+//! speed plus a constant translation velocity) and an active time window.
+//!
+//! # Frames
+//! Every shape is described in its *rest frame*: world coordinates at the moment the object
+//! appears, `t = t_on`. At time `t` the object has turned by the angle `omega * (t - t_on)`
+//! about the line through `origin` along `axis`, and that line has moved by
+//! `velocity * (t - t_on)`. A rest point `p0` is then at
+//! `centre(t) + R(t) (p0 - origin)`, with `centre(t) = origin + velocity * (t - t_on)`.
+//!
+//! # No trigonometry on the GPU
+//! `R(t)` needs cos and sin of half the angle, which PTX has no correctly rounded instruction
+//! for. The host writes the current pose into the table once per step
+//! ([`WallObject::set_time`], f64 trig, then rounded to f32); kernels only read it
+//! ([`WallObject::pose`]) and use `+ - * / sqrt`.
+//!
+//! # Contacts
+//! [`contact_sphere_object`] maps a sphere into the rest frame, calls the narrow-phase
+//! function of the object's kind (`narrow_phase::contact_sphere_*`) and maps the contacts
+//! back. Contact conventions: `normal` points from the object towards the particle,
+//! `arm_i = normal * -r`, `arm_j` = contact point minus the rotation centre (`centre(t)`),
+//! so the wall's velocity at the contact is `omega x arm_j + velocity`
+//! ([`WallObject::wall_velocity`]).
+//!
+//! Memory: [`WallObject`] is 128 bytes; [`MAX_OBJECTS`] of them and the polygon vertex table
+//! ([`MAX_OBJECT_VERTS`]) are 3 KiB, small enough for constant memory next to `Geometry`.
+//! Mesh triangles ([`MeshTriangle`]) are many, so they live in a global-memory array.
+
+use crate::math::{Quat, Vec3};
+use crate::narrow_phase::{
+    contact_sphere_cone, contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, Contact,
+};
+
+/// Largest number of boundary objects in a scene.
+pub const MAX_OBJECTS: usize = 16;
+/// Polygon vertices over all polygon objects of a scene.
+pub const MAX_OBJECT_VERTS: usize = 64;
+/// Most contacts one sphere can have with one object (cylinder: side and two caps; mesh:
+/// the candidates kept by [`contact_sphere_mesh`]).
+pub const MAX_OBJECT_CONTACTS: usize = 4;
+
+/// Object kinds ([`WallObject::kind`]).
+pub mod kind {
+    /// Finite convex planar polygon: vertices `first .. first + count` of the polygon
+    /// vertex table, counter-clockwise seen from the front (the side its normal points to).
+    pub const POLYGON: u32 = 0;
+    /// Cylinder of radius `radius0` from `base` along `dir` for `length`; particles inside.
+    pub const CYLINDER: u32 = 1;
+    /// Cone frustum: radius `radius0` at `base`, `radius1` at `base + dir * length`;
+    /// particles inside. A hopper is a frustum whose small end is open (the orifice).
+    pub const CONE: u32 = 2;
+    /// Triangle mesh: triangles `first .. first + count` of the mesh triangle table.
+    pub const MESH: u32 = 3;
+}
+
+/// Object flag bits ([`WallObject::flags`]).
+pub mod flags {
+    /// Cylinder/cone: a flat end disc closes the end at `base` (s = 0).
+    pub const CAP_START: u32 = 1;
+    /// Cylinder/cone: a flat end disc closes the end at `base + dir * length` (s = length).
+    pub const CAP_END: u32 = 2;
+    /// Polygon/mesh: contacts on both sides (thin shell). Without it only the front side
+    /// (counter-clockwise winding) acts, and a centre just behind is pushed back to the front.
+    pub const TWO_SIDED: u32 = 4;
+}
+
+/// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 128 bytes.
+///
+/// The host fills the description once and rewrites `rotation` and `centre` every step
+/// ([`WallObject::set_time`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct WallObject {
+    /// [`kind`] constant.
+    pub kind: u32,
+    /// [`flags`] bits.
+    pub flags: u32,
+    /// First polygon vertex or mesh triangle in its table.
+    pub first: u32,
+    /// Number of polygon vertices or mesh triangles.
+    pub count: u32,
+    /// Rotation centre at `t_on` (m): a point of the rotation axis, and the reference point
+    /// of `arm_j`.
+    pub origin: [f32; 3],
+    /// Angular speed about `axis` (rad/s), right-handed.
+    pub omega: f32,
+    /// Unit rotation axis.
+    pub axis: [f32; 3],
+    /// Time the object appears (s).
+    pub t_on: f32,
+    /// Translation velocity (m/s).
+    pub velocity: [f32; 3],
+    /// Time the object disappears (s); active while `t_on <= t < t_off`.
+    pub t_off: f32,
+    /// Cylinder/cone: centre of the end at s = 0 (rest frame, m).
+    pub base: [f32; 3],
+    /// Cylinder/cone: length along `dir` (m).
+    pub length: f32,
+    /// Cylinder/cone: unit shape axis (rest frame), from `base` towards the other end.
+    pub dir: [f32; 3],
+    /// Cylinder radius; cone radius at s = 0 (m).
+    pub radius0: f32,
+    /// Current rotation `R(t)` as a unit quaternion `[w, x, y, z]` (host-written each step).
+    pub rotation: [f32; 4],
+    /// Current rotation centre `centre(t)` (host-written each step).
+    pub centre: [f32; 3],
+    /// Cone radius at s = `length` (m); unused otherwise.
+    pub radius1: f32,
+}
+
+/// A mesh triangle (rest frame): corners a, b, c in lanes x, y, z (w unused), the front side
+/// is the one its counter-clockwise winding faces. 48 bytes, global memory.
+pub type MeshTriangle = [[f32; 4]; 3];
+
+/// The current rigid motion of an object: `world = centre + rotation (rest - origin)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Rotation `R(t)`.
+    pub rotation: Quat,
+    /// Where the rotation centre is now.
+    pub centre: Vec3,
+    /// Where the rotation centre was at `t_on`.
+    pub origin: Vec3,
+}
+
+impl Pose {
+    /// A rest-frame point in the world now.
+    #[inline(always)]
+    pub fn to_world(&self, p_rest: Vec3) -> Vec3 {
+        self.centre + self.rotation.rotate(p_rest - self.origin)
+    }
+    /// A world point in the rest frame.
+    #[inline(always)]
+    pub fn to_rest(&self, p_world: Vec3) -> Vec3 {
+        self.origin + self.rotation.rotate_inv(p_world - self.centre)
+    }
+}
+
+/// Geometry of a cylinder (rest frame): the axis segment `base + dir * s`, `0 <= s <= length`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cylinder {
+    /// Centre of the end at s = 0.
+    pub base: Vec3,
+    /// Unit axis.
+    pub dir: Vec3,
+    /// Axial length.
+    pub length: f32,
+    /// Radius.
+    pub radius: f32,
+    /// [`flags::CAP_START`] / [`flags::CAP_END`] bits.
+    pub caps: u32,
+}
+
+/// Geometry of a cone frustum (rest frame): radius `radius0` at s = 0 and `radius1` at
+/// s = `length` along `base + dir * s`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frustum {
+    /// Centre of the end at s = 0.
+    pub base: Vec3,
+    /// Unit axis.
+    pub dir: Vec3,
+    /// Axial length.
+    pub length: f32,
+    /// Radius at s = 0.
+    pub radius0: f32,
+    /// Radius at s = length.
+    pub radius1: f32,
+    /// [`flags::CAP_START`] / [`flags::CAP_END`] bits.
+    pub caps: u32,
+}
+
+impl WallObject {
+    /// A still object of kind `kind`, active forever, with the rest pose written; shape
+    /// fields zero.
+    pub const fn still(kind: u32, flags: u32) -> WallObject {
+        WallObject {
+            kind,
+            flags,
+            first: 0,
+            count: 0,
+            origin: [0.0; 3],
+            omega: 0.0,
+            axis: [0.0, 0.0, 1.0],
+            t_on: 0.0,
+            velocity: [0.0; 3],
+            t_off: f32::INFINITY,
+            base: [0.0; 3],
+            length: 0.0,
+            dir: [0.0, 0.0, 1.0],
+            radius0: 0.0,
+            rotation: [1.0, 0.0, 0.0, 0.0],
+            centre: [0.0; 3],
+            radius1: 0.0,
+        }
+    }
+
+    /// `true` while the object exists: `t_on <= t < t_off`.
+    #[inline(always)]
+    pub fn is_active(&self, t: f32) -> bool {
+        t >= self.t_on && t < self.t_off
+    }
+
+    /// The pose the host wrote for the current step.
+    #[inline(always)]
+    pub fn pose(&self) -> Pose {
+        let [w, x, y, z] = self.rotation;
+        Pose { rotation: Quat { w, x, y, z }, centre: Vec3::from3(self.centre), origin: Vec3::from3(self.origin) }
+    }
+
+    /// The angular velocity vector `omega * axis` (rad/s). The axis turns about itself, so
+    /// it is the same in the rest frame and in the world.
+    #[inline(always)]
+    pub fn angular_velocity(&self) -> Vec3 {
+        Vec3::from3(self.axis) * self.omega
+    }
+
+    /// Velocity of the wall material at world point `p` now: `omega x (p - centre) + v`.
+    #[inline(always)]
+    pub fn wall_velocity(&self, p: Vec3) -> Vec3 {
+        self.angular_velocity().cross(p - Vec3::from3(self.centre)) + Vec3::from3(self.velocity)
+    }
+
+    /// The same, from a contact's lever arm `arm_j = p - centre`.
+    #[inline(always)]
+    pub fn wall_velocity_at_arm(&self, arm_j: Vec3) -> Vec3 {
+        self.angular_velocity().cross(arm_j) + Vec3::from3(self.velocity)
+    }
+
+    /// Cylinder view of the shape fields (rest frame).
+    #[inline(always)]
+    pub fn cylinder(&self) -> Cylinder {
+        Cylinder {
+            base: Vec3::from3(self.base),
+            dir: Vec3::from3(self.dir),
+            length: self.length,
+            radius: self.radius0,
+            caps: self.flags & (flags::CAP_START | flags::CAP_END),
+        }
+    }
+
+    /// Frustum view of the shape fields (rest frame).
+    #[inline(always)]
+    pub fn frustum(&self) -> Frustum {
+        Frustum {
+            base: Vec3::from3(self.base),
+            dir: Vec3::from3(self.dir),
+            length: self.length,
+            radius0: self.radius0,
+            radius1: self.radius1,
+            caps: self.flags & (flags::CAP_START | flags::CAP_END),
+        }
+    }
+
+    /// `true` for two-sided polygons and meshes.
+    #[inline(always)]
+    pub fn two_sided(&self) -> bool {
+        self.flags & flags::TWO_SIDED != 0
+    }
+
+    /// Host only: writes the pose at time `t` into `rotation` and `centre`, computed in f64
+    /// (`angle = omega (t - t_on)`, `q = [cos(angle/2), axis sin(angle/2)]`) and rounded.
+    #[cfg(not(target_arch = "nvptx64"))]
+    pub fn set_time(&mut self, t: f64) {
+        let tau = t - f64::from(self.t_on);
+        let half = 0.5 * f64::from(self.omega) * tau;
+        let (s, c) = half.sin_cos();
+        let a = self.axis.map(f64::from);
+        let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        let k = if n > 0.0 { s / n } else { 0.0 };
+        self.rotation = [c as f32, (a[0] * k) as f32, (a[1] * k) as f32, (a[2] * k) as f32];
+        for i in 0..3 {
+            self.centre[i] = (f64::from(self.origin[i]) + f64::from(self.velocity[i]) * tau) as f32;
+        }
+    }
+}
+
+/// The empty contact, for initialising output buffers.
+pub const NO_CONTACT: Contact = Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO };
+
+/// Contacts of sphere (world centre `x`, radius `r`) with object `obj` in its current pose,
+/// written to `out` (at most `out.len()`, [`MAX_OBJECT_CONTACTS`] is enough for every kind),
+/// their number returned. `polygon_verts` is the polygon vertex table, `triangles` the mesh
+/// triangle table; bad ranges read as empty, never panic. Inactive objects are not tested
+/// here: the caller checks [`WallObject::is_active`].
+///
+/// Returned contacts are in the world frame: `normal` and `arm_i` rotated, `arm_j` =
+/// contact point - `centre(t)`.
+#[inline(always)]
+pub fn contact_sphere_object(
+    obj: &WallObject,
+    polygon_verts: &[[f32; 4]],
+    triangles: &[MeshTriangle],
+    x: Vec3,
+    r: f32,
+    out: &mut [Contact],
+) -> usize {
+    let pose = obj.pose();
+    let xr = pose.to_rest(x);
+    let start = obj.first as usize;
+    let end = start.saturating_add(obj.count as usize);
+    let n = match obj.kind {
+        kind::POLYGON => {
+            let verts = polygon_verts.get(start..end).unwrap_or(&[]);
+            match (contact_sphere_polygon(xr, r, verts, obj.two_sided(), pose.origin), out.first_mut()) {
+                (Some(c), Some(o)) => {
+                    *o = c;
+                    1
+                }
+                _ => 0,
+            }
+        }
+        kind::CYLINDER => contact_sphere_cylinder(xr, r, &obj.cylinder(), pose.origin, out),
+        kind::CONE => contact_sphere_cone(xr, r, &obj.frustum(), pose.origin, out),
+        kind::MESH => {
+            let tris = triangles.get(start..end).unwrap_or(&[]);
+            contact_sphere_mesh(xr, r, tris, obj.two_sided(), pose.origin, out)
+        }
+        _ => 0,
+    };
+    let n = if n < out.len() { n } else { out.len() };
+    for c in out.iter_mut().take(n) {
+        c.normal = pose.rotation.rotate(c.normal);
+        c.arm_i = pose.rotation.rotate(c.arm_i);
+        c.arm_j = pose.rotation.rotate(c.arm_j);
+    }
+    n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
+        (a - b).length() <= tol
+    }
+
+    /// A drum of radius 1 along z, turning at 2 rad/s about its own axis.
+    fn drum() -> WallObject {
+        let mut d = WallObject::still(kind::CYLINDER, flags::CAP_START | flags::CAP_END);
+        d.origin = [0.0, 0.0, 0.0];
+        d.axis = [0.0, 0.0, 1.0];
+        d.omega = 2.0;
+        d.base = [0.0, 0.0, -0.5];
+        d.dir = [0.0, 0.0, 1.0];
+        d.length = 1.0;
+        d.radius0 = 1.0;
+        d
+    }
+
+    #[test]
+    fn drum_wall_velocity_is_omega_cross_r() {
+        let mut d = drum();
+        d.set_time(0.3);
+        // omega = 2 z, r = (1, 0, 0.2): omega x r = (0, 2, 0); the axial offset adds nothing.
+        assert_eq!(d.wall_velocity(Vec3::new(1.0, 0.0, 0.2)), Vec3::new(0.0, 2.0, 0.0));
+        assert_eq!(d.wall_velocity(Vec3::new(0.0, -1.0, 0.0)), Vec3::new(2.0, 0.0, 0.0));
+        // A drum that also translates along x at 0.5 m/s: centre(t) moves, v adds.
+        d.velocity = [0.5, 0.0, 0.0];
+        d.set_time(2.0);
+        assert_eq!(d.centre, [1.0, 0.0, 0.0]);
+        assert_eq!(d.wall_velocity(Vec3::new(2.0, 0.0, 0.0)), Vec3::new(0.5, 2.0, 0.0));
+    }
+
+    #[test]
+    fn posed_point_at_time_t_matches_hand_result() {
+        // Rotation centre (1, 2, 0), axis z, omega = pi/2 rad/s, velocity (0, 0, 1), t_on = 1.
+        // At t = 2: a quarter turn and 1 m up. The rest point (2, 2, 0) is 1 m along +x from
+        // the centre; a quarter turn about z takes it to +y: (1, 3, 1).
+        let mut o = WallObject::still(kind::POLYGON, 0);
+        o.origin = [1.0, 2.0, 0.0];
+        o.omega = core::f32::consts::FRAC_PI_2;
+        o.velocity = [0.0, 0.0, 1.0];
+        o.t_on = 1.0;
+        o.set_time(2.0);
+        let pose = o.pose();
+        // Tolerance 1e-6 m: f32 rounding of cos/sin(pi/4) and two quaternion rotations.
+        assert!(close(pose.to_world(Vec3::new(2.0, 2.0, 0.0)), Vec3::new(1.0, 3.0, 1.0), 1e-6));
+        assert!(close(pose.to_rest(Vec3::new(1.0, 3.0, 1.0)), Vec3::new(2.0, 2.0, 0.0), 1e-6));
+        // At t_on the pose is the rest pose, exactly.
+        o.set_time(1.0);
+        assert_eq!(o.pose().to_world(Vec3::new(2.0, 2.0, 0.0)), Vec3::new(2.0, 2.0, 0.0));
+        assert!(o.is_active(1.0) && !o.is_active(0.999));
+        o.t_off = 3.0;
+        assert!(o.is_active(2.999) && !o.is_active(3.0));
+    }
+
+    #[test]
+    fn rotated_square_plate_contact_is_mapped_back_to_the_world() {
+        // A 2 x 2 square in the z = 0 plane centred on the origin, front +z. A quarter turn
+        // about x (through the origin) stands it up in the y = 0 plane, front -y.
+        let verts = [[-1.0, -1.0, 0.0, 0.0], [1.0, -1.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0], [-1.0, 1.0, 0.0, 0.0]];
+        let mut o = WallObject::still(kind::POLYGON, 0);
+        o.count = 4;
+        o.axis = [1.0, 0.0, 0.0];
+        o.omega = core::f32::consts::FRAC_PI_2;
+        o.set_time(1.0);
+        // R = quarter turn about x: (x, y, z) -> (x, -z, y); the front normal +z -> -y.
+        let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
+        let n = contact_sphere_object(&o, &verts, &[], Vec3::new(0.5, -0.25, 0.3), 0.5, &mut out);
+        assert_eq!(n, 1);
+        let c = out[0];
+        // Tolerance 1e-6: f32 rotation rounding.
+        assert!(close(c.normal, Vec3::new(0.0, -1.0, 0.0), 1e-6), "{c:?}");
+        assert!((c.depth - 0.25).abs() < 1e-6);
+        assert!(close(c.arm_i, Vec3::new(0.0, 0.5, 0.0), 1e-6));
+        // Contact point (0.5, 0, 0.3) on the plate, relative to the centre (origin).
+        assert!(close(c.arm_j, Vec3::new(0.5, 0.0, 0.3), 1e-6), "{c:?}");
+        // Wall velocity there: omega x arm_j = (pi/2, 0, 0) x (0.5, 0, 0.3) = (0, -0.3 pi/2, 0).
+        let v = o.wall_velocity_at_arm(c.arm_j);
+        assert!(close(v, Vec3::new(0.0, -0.3 * core::f32::consts::FRAC_PI_2, 0.0), 1e-6), "{v:?}");
+    }
+
+    #[test]
+    fn drum_object_contacts_side_in_world() {
+        let mut d = drum();
+        d.set_time(0.7);
+        let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
+        // Sphere r = 0.1 at (0, 0.95, 0): side overlap 0.05, normal towards the axis -y.
+        let n = contact_sphere_object(&d, &[], &[], Vec3::new(0.0, 0.95, 0.0), 0.1, &mut out);
+        assert_eq!(n, 1);
+        // Tolerance 1e-6: the point is rotated into the rest frame and back.
+        assert!(close(out[0].normal, Vec3::new(0.0, -1.0, 0.0), 1e-6), "{:?}", out[0]);
+        assert!((out[0].depth - 0.05).abs() < 1e-6);
+        assert!(close(out[0].arm_j, Vec3::new(0.0, 1.0, 0.0), 1e-6));
+        assert!(close(d.wall_velocity_at_arm(out[0].arm_j), Vec3::new(-2.0, 0.0, 0.0), 1e-6));
+    }
+}
