@@ -349,6 +349,12 @@ mod tests {
     }
 
     #[test]
+    fn table_rows_have_the_documented_sizes() {
+        assert_eq!(core::mem::size_of::<WallObject>(), 128);
+        assert_eq!(core::mem::size_of::<MeshTriangle>(), 48);
+    }
+
+    #[test]
     fn drum_wall_velocity_is_omega_cross_r() {
         let mut d = drum();
         d.set_time(0.3);

@@ -87,7 +87,7 @@ pub fn read_stl<R: Read + Seek>(reader: &mut R, path: &Path, scale: f64) -> Resu
             return Err(StlError::NonFinite { path: path.to_path_buf(), index });
         }
         let aspect = aspect(&corners);
-        if !(aspect >= MIN_ASPECT) {
+        if aspect.is_nan() || aspect < MIN_ASPECT {
             return Err(StlError::Degenerate { path: path.to_path_buf(), index, aspect, corners });
         }
         out.push(corners);
