@@ -42,7 +42,7 @@ pub fn settled_bed_with_friction(n: usize, mu: f64) -> Scene {
             Material { name: "bead".into(), density: 1600.0, youngs_modulus: None, poisson_ratio: None, rigid: false },
             Material { name: "wall".into(), density: 7800.0, youngs_modulus: None, poisson_ratio: None, rigid: false },
         ],
-        particle_types: vec![ParticleType { name: "bead".into(), shape: Shape::Sphere, radius: r, material: "bead".into() }],
+        particle_types: vec![ParticleType { name: "bead".into(), shape: Shape::Sphere, radius: r, material: "bead".into(), polyhedron: None }],
         interactions: vec![m("bead", "bead"), m("bead", "wall")],
         walls: vec![Wall::Box { min: [0.0; 3], max: [width, width, height * 1.5], material: "wall".into() }],
         fill: vec![Fill::Lattice {
@@ -54,6 +54,7 @@ pub fn settled_bed_with_friction(n: usize, mu: f64) -> Scene {
             jitter: 0.0,
             seed: 0,
             velocity: [0.0; 3],
+            random_orientation: false,
         }],
     }
 }

@@ -19,7 +19,7 @@ use crate::io::IoError;
 
 const MAGIC: &[u8; 8] = b"BLAZECKP";
 /// Bumped whenever the layout or the meaning of a field changes; other versions are refused.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Particle and contact arrays in the current particle order. Contact arrays are
 /// particle-major (`i * slots + s`) whatever layout the backend uses.
@@ -41,8 +41,8 @@ pub struct FullState {
 
 impl FullState {
     /// The per-particle 16-byte arrays, in storage order.
-    pub const VEC4_NAMES: [&'static str; 9] =
-        ["pos", "vel", "omega", "vel_sync", "omega_sync", "force", "torque", "x_ref", "wall_xi"];
+    pub const VEC4_NAMES: [&'static str; 10] =
+        ["pos", "vel", "omega", "vel_sync", "omega_sync", "force", "torque", "x_ref", "wall_xi", "orient"];
 }
 
 /// Converts contact arrays between a backend layout (`p.slot`) and particle-major.

@@ -85,7 +85,7 @@ pub struct Summary {
 }
 
 fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Snapshot<'a> {
-    Snapshot { time, step, pos: &s.pos, vel: &s.vel, omega: &s.omega, ids: &s.id, types }
+    Snapshot { time, step, pos: &s.pos, vel: &s.vel, omega: &s.omega, orient: &s.orient, ids: &s.id, types }
 }
 
 /// Prepares the output directory: refuses to overwrite unless `force`.
@@ -133,7 +133,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     let ck_path = opts.out.join("checkpoint.blz");
     let mut last_ck = None;
     let out = &opts.out;
-    let mut series = SnapshotSeries::new(out)?;
+    let mut series = SnapshotSeries::new(out)?.with_shapes(sim.world.type_shapes.clone());
     let mut ts = TimeSeries::new(
         &out.join("timeseries.csv"),
         &["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "rebuilds"],

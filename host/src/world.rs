@@ -7,13 +7,15 @@
 
 use std::f64::consts::PI;
 
+use blaze_kernels::math::{Quat, Vec3};
 use blaze_kernels::params::{
-    flags, model, shape as kshape, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams, TypeParams,
-    MAX_PLANES, MAX_TYPES,
+    flags, model, shape as kshape, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, PolyShape,
+    StepParams, TypeParams, MAX_PLANES, MAX_POLY_EDGES, MAX_POLY_FACES, MAX_POLY_LOOP, MAX_POLY_VERTS, MAX_TYPES,
 };
 
 use crate::error::Error;
-use crate::scene::{ContactModel, Integrator, Interaction, Material, Scene};
+use crate::scene::{ContactModel, Integrator, Interaction, Material, Scene, Shape};
+use crate::shape::ConvexShape;
 
 /// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -24,6 +26,8 @@ pub struct HostState {
     pub vel: Vec<[f32; 4]>,
     /// Angular velocity.
     pub omega: Vec<[f32; 4]>,
+    /// Orientation quaternion `[w, x, y, z]` (body -> world; identity for spheres).
+    pub orient: Vec<[f32; 4]>,
     /// Global ids.
     pub id: Vec<u32>,
     /// Contact force of the last force stage, w = largest overlap / radius (empty in an
@@ -53,6 +57,7 @@ impl HostState {
             pos: order.iter().map(|&k| self.pos[k]).collect(),
             vel: order.iter().map(|&k| self.vel[k]).collect(),
             omega: order.iter().map(|&k| self.omega[k]).collect(),
+            orient: order.iter().map(|&k| self.orient[k]).collect(),
             id: order.iter().map(|&k| self.id[k]).collect(),
             force: if self.force.is_empty() { Vec::new() } else { order.iter().map(|&k| self.force[k]).collect() },
         }
@@ -189,8 +194,10 @@ pub struct World {
     pub origin: [f64; 3],
     /// Mass of each particle type (kg).
     pub type_mass: Vec<f64>,
-    /// Moment of inertia of each particle type (kg m^2).
-    pub type_inertia: Vec<f64>,
+    /// Principal moments of inertia of each particle type (kg m^2).
+    pub type_inertia: Vec<[f64; 3]>,
+    /// Each polyhedral type's shape in its body frame (`None` for spheres).
+    pub type_shapes: Vec<Option<ConvexShape>>,
     /// Largest and smallest radius (m).
     pub radius_range: (f32, f32),
     /// Shortest contact time over all pairs the scene can form (s).
@@ -217,21 +224,28 @@ impl World {
         let mut geometry = Geometry::EMPTY;
         let mut type_mass = Vec::new();
         let mut type_inertia = Vec::new();
+        let mut tables = PolyTables::default();
+        let mut type_shapes = Vec::new();
         for (t, pt) in scene.particle_types.iter().enumerate() {
-            let density = scene.materials[scene.type_material(t)].density;
-            let m = density * 4.0 / 3.0 * PI * pt.radius.powi(3);
-            let inertia = 0.4 * m * pt.radius * pt.radius;
-            type_mass.push(m);
-            type_inertia.push(inertia);
+            let body = scene.type_body(t)?;
+            type_mass.push(body.mass);
+            type_inertia.push(body.inertia);
+            if let Some(shape) = &body.shape {
+                tables.add(&mut geometry, t, shape).map_err(|why| {
+                    Error::Physics(format!("particle_types[{t}].polyhedron ({:?}): {why}", pt.name))
+                })?;
+            }
             geometry.types[t] = TypeParams {
                 radius: pt.radius as f32,
-                inv_mass: (1.0 / m) as f32,
-                shape: kshape::SPHERE,
+                inv_mass: (1.0 / body.mass) as f32,
+                shape: if body.shape.is_some() { kshape::POLYHEDRON } else { kshape::SPHERE },
                 _pad: 0.0,
-                inv_inertia: [(1.0 / inertia) as f32; 3],
+                inv_inertia: body.inertia.map(|i| (1.0 / i) as f32),
                 _pad2: 0.0,
             };
+            type_shapes.push(body.shape);
         }
+        let poly = scene.particle_types.iter().any(|t| t.shape == Shape::Polyhedron);
         // Only pairs the scene can form count for the time-step check.
         let mut present = vec![false; scene.particle_types.len()];
         for p in &particles {
@@ -347,6 +361,7 @@ impl World {
                     [w[0] as f32, w[1] as f32, w[2] as f32, 0.0]
                 })
                 .collect(),
+            orient: particles.iter().map(|p| p.orientation.map(|c| c as f32)).collect(),
             id: (0..particles.len() as u32).collect(),
             force: Vec::new(),
         };
@@ -360,8 +375,10 @@ impl World {
             n: state.len() as u32,
             slots: initial_slots(rmax, rmin, skin),
             n_planes: planes.len() as u32,
-            // Without friction no contact makes a torque: rotation can be skipped whole.
+            // Without friction no contact with a sphere makes a torque: rotation can be
+            // skipped whole. A polyhedron's normal forces have lever arms.
             flags: if friction { flags::FRICTION | flags::ROTATION } else { 0 }
+                | if poly { flags::POLY | flags::ROTATION } else { 0 }
                 | if state.omega.iter().any(|w| w[..3].iter().any(|&c| c != 0.0)) { flags::ROTATION } else { 0 },
             dt: scene.dt as f32,
             skin,
@@ -387,6 +404,7 @@ impl World {
             origin,
             type_mass,
             type_inertia,
+            type_shapes,
             radius_range: (rmax, rmin),
             min_contact_time: min_tc,
             steps,
@@ -405,9 +423,11 @@ impl World {
         for k in 0..s.len() {
             let t = s.vel[k][3].to_bits() as usize;
             let v2: f64 = s.vel[k][..3].iter().map(|&c| (c as f64) * (c as f64)).sum();
-            let w2: f64 = s.omega[k][..3].iter().map(|&c| (c as f64) * (c as f64)).sum();
+            // The angular velocity in the body (principal) frame.
+            let w = Quat::from4(s.orient[k]).rotate_inv(Vec3::from4(s.omega[k]));
+            let i = self.type_inertia[t];
             lin += 0.5 * self.type_mass[t] * v2;
-            rot += 0.5 * self.type_inertia[t] * w2;
+            rot += 0.5 * (i[0] * (w.x as f64).powi(2) + i[1] * (w.y as f64).powi(2) + i[2] * (w.z as f64).powi(2));
         }
         (lin, rot)
     }
@@ -433,6 +453,65 @@ fn device_origin(particles: &[crate::scene::ParticleInit], min_extent: f64) -> [
             (c / extent).round() * extent
         }
     })
+}
+
+/// Fills the polyhedron tables of [`Geometry`] type by type.
+#[derive(Default)]
+struct PolyTables {
+    verts: usize,
+    faces: usize,
+    edges: usize,
+    loops: usize,
+}
+
+impl PolyTables {
+    /// Appends the body-frame `shape` of type `t`; the error says which table is full.
+    fn add(&mut self, g: &mut Geometry, t: usize, shape: &ConvexShape) -> Result<(), String> {
+        let (v, f, e) = (shape.vertices(), shape.faces(), shape.edges());
+        let l: usize = f.iter().map(|f| f.vertices.len()).sum();
+        for (what, used, more, max) in [
+            ("vertices", self.verts, v.len(), MAX_POLY_VERTS),
+            ("faces", self.faces, f.len(), MAX_POLY_FACES),
+            ("edges", self.edges, e.len(), MAX_POLY_EDGES),
+            ("face-vertex entries", self.loops, l, MAX_POLY_LOOP),
+        ] {
+            if used + more > max {
+                return Err(format!(
+                    "{more} {what}, and the polyhedron types before it use {used}: all types of a scene may have \
+                     at most {max} {what} together (GPU constant memory)"
+                ));
+            }
+        }
+        g.polys[t] = PolyShape {
+            vert_start: self.verts as u32,
+            n_verts: v.len() as u32,
+            face_start: self.faces as u32,
+            n_faces: f.len() as u32,
+            edge_start: self.edges as u32,
+            n_edges: e.len() as u32,
+            loop_start: self.loops as u32,
+            n_loop: l as u32,
+        };
+        for (k, p) in v.iter().enumerate() {
+            g.poly_verts[self.verts + k] = [p[0] as f32, p[1] as f32, p[2] as f32, 0.0];
+        }
+        let mut at = 0;
+        for (k, face) in f.iter().enumerate() {
+            let n = face.normal;
+            g.poly_faces[self.faces + k] = [n[0] as f32, n[1] as f32, n[2] as f32, face.offset as f32];
+            g.poly_face_loops[self.faces + k] = [at as u16, face.vertices.len() as u16];
+            for &vi in &face.vertices {
+                g.poly_loops[self.loops + at] = vi as u16;
+                at += 1;
+            }
+        }
+        for (k, ed) in e.iter().enumerate() {
+            g.poly_edges[self.edges + k] = [ed[0] as u16, ed[1] as u16];
+        }
+        (self.verts, self.faces, self.edges, self.loops) =
+            (self.verts + v.len(), self.faces + f.len(), self.edges + e.len(), self.loops + l);
+        Ok(())
+    }
 }
 
 /// A first neighbour-list capacity: how many spheres of the smallest radius fit (at the

@@ -15,6 +15,9 @@ pub struct Particles {
     pub vel: *mut [f32; 4],
     /// Angular velocity (rad/s), w unused.
     pub omega: *mut [f32; 4],
+    /// Orientation (body -> world) as a unit quaternion `[w, x, y, z]`; identity for
+    /// spheres, and only read or written in scenes with polyhedra.
+    pub orient: *mut [f32; 4],
     /// Velocity estimate at the time of the positions (see `integrate`), type in w: what
     /// velocity-dependent forces use.
     pub vel_sync: *mut [f32; 4],

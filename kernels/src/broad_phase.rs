@@ -160,6 +160,9 @@ pub unsafe fn reorder_particle(k: usize, perm: *const u32, src: &Particles, dst:
     *dst.omega.add(k) = *src.omega.add(j);
     *dst.vel_sync.add(k) = *src.vel_sync.add(j);
     *dst.omega_sync.add(k) = *src.omega_sync.add(j);
+    if p.poly() {
+        *dst.orient.add(k) = *src.orient.add(j);
+    }
     *dst.id.add(k) = *src.id.add(j);
     for w in 0..p.n_planes as usize {
         *dst.wall_xi.add(w * n + k) = *src.wall_xi.add(w * n + j);

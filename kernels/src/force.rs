@@ -6,9 +6,11 @@
 //! neighbour-list order: no scatter, no float atomics.
 
 use crate::arrays::Particles;
-use crate::math::{sqrt, Vec3};
-use crate::narrow_phase::{contact_sphere_plane, contact_sphere_sphere, Contact};
-use crate::params::{model, Geometry, PairParams, StepParams};
+use crate::math::{sqrt, Quat, Vec3};
+use crate::narrow_phase::{
+    contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
+};
+use crate::params::{model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.
 #[derive(Clone, Copy, Debug)]
@@ -24,8 +26,12 @@ pub struct BodyMotion {
 pub struct ContactForce {
     /// Force on i (N).
     pub force: Vec3,
-    /// Torque on i about its centre (N m).
+    /// Torque on i about its centre from the tangential force and rolling resistance
+    /// (N m). The normal force's own torque is zero for a sphere (its lever arm lies along
+    /// the normal); for a polyhedron it is `arm_i x normal * normal_force`, which the caller adds.
     pub torque: Vec3,
+    /// Normal force along `Contact::normal` (N; negative when the dashpot pulls).
+    pub normal_force: f32,
 }
 
 /// Spring-dashpot contact (linear or Hertz-Mindlin, per `p.model`) with a Coulomb-capped
@@ -55,41 +61,14 @@ pub fn contact_force(
     // dt/2 + depth/|vn| in the first and last step of a contact: the dashpot acts for that
     // part only. Without this, the restitution of an isolated collision at dt = t_c/100
     // depends on the step phase by up to +-2%; the continuous model is unchanged.
-    let in_step = 0.5 + c.depth / (vn.abs() * dt);
-    let damp = if in_step < 1.0 { in_step } else { 1.0 };
-    // Hertz: stiffness ~ sqrt(depth), damping ~ depth^(1/4) (EDEM form).
-    let (kn, gn, kt, gt) = if p.model == model::HERTZ_MINDLIN {
-        let s = sqrt(c.depth);
-        let q = sqrt(s);
-        (p.kn * s, p.gamma_n * q, p.kt * s, p.gamma_t * q)
-    } else {
-        (p.kn, p.gamma_n, p.kt, p.gamma_t)
-    };
+    let damp = dashpot_fraction(c.depth, vn, dt);
+    let (kn, gn, kt, gt) = coefficients(p, c.depth);
     let fn_mag = kn * c.depth - gn * damp * vn;
     let f_normal = n * fn_mag;
     if !friction || p.mu == 0.0 {
-        return ContactForce { force: f_normal, torque: Vec3::ZERO };
+        return ContactForce { force: f_normal, torque: Vec3::ZERO, normal_force: fn_mag };
     }
-    let v_t = v_rel - n * vn;
-    // Rotate the old spring into the tangent plane, preserving its length.
-    let old_len2 = xi.length_squared();
-    let mut s = *xi - n * n.dot(*xi);
-    let new_len2 = s.length_squared();
-    if new_len2 > 0.0 {
-        s = s * sqrt(old_len2 / new_len2);
-    }
-    s += v_t * dt;
-    let mut f_t = s * -kt - v_t * (gt * damp);
-    let f_t2 = f_t.length_squared();
-    let cap = p.mu * fn_mag.abs();
-    if f_t2 > cap * cap {
-        // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
-        f_t = f_t * (cap / sqrt(f_t2));
-        if kt > 0.0 {
-            s = (f_t + v_t * (gt * damp)) * (-1.0 / kt);
-        }
-    }
-    *xi = s;
+    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu, xi, dt);
     let mut torque = c.arm_i.cross(f_t);
     if p.roll > 0.0 {
         // Constant directional torque against the relative rotation.
@@ -99,7 +78,60 @@ pub fn contact_force(
             torque -= w_rel * (p.roll * fn_mag.abs() / sqrt(w2));
         }
     }
-    ContactForce { force: f_normal + f_t, torque }
+    ContactForce { force: f_normal + f_t, torque, normal_force: fn_mag }
+}
+
+/// The part of the step a contact's dashpot acts in (see [`contact_force`]).
+#[inline(always)]
+fn dashpot_fraction(depth: f32, vn: f32, dt: f32) -> f32 {
+    let in_step = 0.5 + depth / (vn.abs() * dt);
+    if in_step < 1.0 {
+        in_step
+    } else {
+        1.0
+    }
+}
+
+/// `(k_n, gamma_n, k_t, gamma_t)` at `depth`. Hertz: stiffness ~ sqrt(depth), damping ~
+/// depth^(1/4) (EDEM form).
+#[inline(always)]
+fn coefficients(p: &PairParams, depth: f32) -> (f32, f32, f32, f32) {
+    if p.model == model::HERTZ_MINDLIN {
+        let s = sqrt(depth);
+        let q = sqrt(s);
+        (p.kn * s, p.gamma_n * q, p.kt * s, p.gamma_t * q)
+    } else {
+        (p.kn, p.gamma_n, p.kt, p.gamma_t)
+    }
+}
+
+/// The Coulomb-capped tangential spring-dashpot: advances the spring `xi` (rotated into
+/// the tangent plane of `n`, keeping its length, so a rolling pair does not lose it) by
+/// the tangential relative displacement, and returns the force, at most `mu |fn_mag|`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn tangential_force(n: Vec3, v_rel: Vec3, vn: f32, fn_mag: f32, kt: f32, gt: f32, mu: f32, xi: &mut Vec3, dt: f32) -> Vec3 {
+    let v_t = v_rel - n * vn;
+    // Rotate the old spring into the tangent plane, preserving its length.
+    let old_len2 = xi.length_squared();
+    let mut s = *xi - n * n.dot(*xi);
+    let new_len2 = s.length_squared();
+    if new_len2 > 0.0 {
+        s = s * sqrt(old_len2 / new_len2);
+    }
+    s += v_t * dt;
+    let mut f_t = s * -kt - v_t * gt;
+    let f_t2 = f_t.length_squared();
+    let cap = mu * fn_mag.abs();
+    if f_t2 > cap * cap {
+        // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
+        f_t = f_t * (cap / sqrt(f_t2));
+        if kt > 0.0 {
+            s = (f_t + v_t * gt) * (-1.0 / kt);
+        }
+    }
+    *xi = s;
+    f_t
 }
 
 #[inline(always)]
@@ -114,17 +146,105 @@ pub struct ForceReport {
     pub max_overlap_ratio: f32,
 }
 
+/// Contact geometry of listed particles i and j, whatever their shapes.
+///
+/// Most listed pairs are apart: a polyhedron pair whose bounding spheres do not touch is
+/// rejected before any shape test. A polyhedron pair is always computed with the lower
+/// index first and flipped for the other partner, so the two forces are exactly opposite.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn pair_contact<const POLY: bool>(
+    i: usize,
+    j: usize,
+    (xi, ri, ti): (Vec3, f32, u32),
+    (xj, rj, tj): (Vec3, f32, u32),
+    a: &Particles,
+    g: &Geometry,
+) -> Option<Contact> {
+    if !POLY {
+        return contact_sphere_sphere(xi, ri, xj, rj);
+    }
+    let (si, sj) = (g.ptype(ti).shape, g.ptype(tj).shape);
+    if si == shape::SPHERE && sj == shape::SPHERE {
+        return contact_sphere_sphere(xi, ri, xj, rj);
+    }
+    let rs = ri + rj;
+    if (xi - xj).length_squared() >= rs * rs {
+        return None;
+    }
+    if si == shape::SPHERE {
+        return contact_sphere_poly(xi, ri, xj, Quat::from4(*a.orient.add(j)), &g.poly(tj));
+    }
+    let qi = Quat::from4(*a.orient.add(i));
+    if sj == shape::SPHERE {
+        return contact_sphere_poly(xj, rj, xi, qi, &g.poly(ti)).map(Contact::flipped);
+    }
+    let qj = Quat::from4(*a.orient.add(j));
+    if i < j {
+        contact_poly_poly(xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
+    } else {
+        contact_poly_poly(xj, qj, &g.poly(tj), xi, qi, &g.poly(ti)).map(Contact::flipped)
+    }
+}
+
+/// A polyhedron against a plane. The normal force acts at every vertex behind the plane,
+/// each its own spring-dashpot: a face resting on the floor is held flat by four (or five)
+/// equal forces, and rocking compresses one side's dashpots, which damps it. The
+/// tangential spring (one per particle and plane: its history) acts once, at the
+/// depth-weighted centre of those vertices, capped by `mu` times the total normal force,
+/// so a cube on an incline slides exactly when tan(theta) > mu. Returns the force, the
+/// torque about the centre, and the deepest vertex's depth.
+#[inline(always)]
+fn poly_plane_force<const FRICTION: bool>(
+    x: Vec3,
+    q: Quat,
+    poly: &PolyView,
+    plane: &Plane,
+    body: BodyMotion,
+    pp: &PairParams,
+    spring: &mut Vec3,
+    dt: f32,
+) -> (ContactForce, f32) {
+    let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
+    let mut total = ContactForce::default();
+    let (mut arm_sum, mut depth_sum, mut deepest) = (Vec3::ZERO, 0.0f32, 0.0f32);
+    contact_poly_plane(x, q, poly.verts, plane, |c| {
+        let f = contact_force(&c, body, wall, pp, spring, dt, false);
+        total.force += f.force;
+        total.torque += c.arm_i.cross(f.force);
+        total.normal_force += f.normal_force;
+        arm_sum += c.arm_i * c.depth;
+        depth_sum += c.depth;
+        if c.depth > deepest {
+            deepest = c.depth;
+        }
+    });
+    if FRICTION && depth_sum > 0.0 && pp.mu != 0.0 {
+        let n = Vec3::from3(plane.normal);
+        let arm = arm_sum * (1.0 / depth_sum);
+        let v_rel = body.v + body.w.cross(arm);
+        let vn = v_rel.dot(n);
+        let (_, _, kt, gt) = coefficients(pp, deepest);
+        let gt = gt * dashpot_fraction(deepest, vn, dt);
+        let f_t = tangential_force(n, v_rel, vn, total.normal_force, kt, gt, pp.mu, spring, dt);
+        total.force += f_t;
+        total.torque += arm.cross(f_t);
+    }
+    (total, deepest)
+}
+
 /// Gathers all contact forces on particle `i` (neighbours, then planes), stores force and
 /// torque, and updates the particle's own contact history. Body forces (gravity) are
 /// added by the integrator, not here.
 ///
-/// `FRICTION` and `ROTATION` select a specialised variant (the scene's [`crate::params::flags`]):
-/// a frictionless scene reads no angular velocities and no history.
+/// `FRICTION`, `ROTATION` and `POLY` select a specialised variant (the scene's
+/// [`crate::params::flags`]): a frictionless scene reads no angular velocities and no
+/// history, a scene of spheres never looks at shapes or orientations.
 ///
 /// # Safety
 /// `i < p.n`, and `a` must describe arrays of the sizes `p` implies.
 #[inline(always)]
-pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
+pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
     i: usize,
     a: &Particles,
     p: &StepParams,
@@ -141,6 +261,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
         v: Vec3::from4(vi4),
         w: if rotation { Vec3::from4(*a.omega_sync.add(i)) } else { Vec3::ZERO },
     };
+    let i_poly = POLY && g.ptype(ti).shape == shape::POLYHEDRON;
     let mut force = Vec3::ZERO;
     let mut torque = Vec3::ZERO;
     let mut max_ratio = 0.0f32;
@@ -152,9 +273,11 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
         let j = *a.contacts.nbr.add(k) as usize;
         let pj = *a.pos.add(j);
         let hist = a.contacts.hist_xi.add(k);
-        match contact_sphere_sphere(xi_pos, ri, Vec3::from4(pj), pj[3]) {
+        let vj4 = if POLY { *a.vel_sync.add(j) } else { [0.0; 4] };
+        let tj = if POLY { vj4[3].to_bits() } else { 0 };
+        match pair_contact::<POLY>(i, j, (xi_pos, ri, ti), (Vec3::from4(pj), pj[3], tj), a, g) {
             Some(c) => {
-                let vj4 = *a.vel_sync.add(j);
+                let vj4 = if POLY { vj4 } else { *a.vel_sync.add(j) };
                 let bj = BodyMotion {
                     v: Vec3::from4(vj4),
                     w: if rotation { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
@@ -166,6 +289,9 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
                 }
                 force += f.force;
                 torque += f.torque;
+                if i_poly {
+                    torque += c.arm_i.cross(c.normal * f.normal_force);
+                }
                 let rmin = if ri < pj[3] { ri } else { pj[3] };
                 let ratio = c.depth / rmin;
                 if ratio > max_ratio {
@@ -183,6 +309,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
     }
 
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
+    let qi = if i_poly { Quat::from4(*a.orient.add(i)) } else { Quat::IDENTITY };
     for w in 0..p.n_planes as usize {
         let hist = a.wall_xi.add(w * n + i);
         let plane = g.plane(w);
@@ -196,25 +323,31 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool>(
                 max_ratio = ratio;
             }
         }
-        match contact_sphere_plane(xi_pos, ri, plane) {
-            Some(c) => {
-                let mut spring = Vec3::from4(*hist);
-                let f = contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction);
-                if friction {
-                    *hist = spring.to4(0.0);
-                }
-                force += f.force;
-                torque += f.torque;
-                let ratio = c.depth / ri;
-                if ratio > max_ratio {
-                    max_ratio = ratio;
-                }
+        let mut spring = Vec3::from4(*hist);
+        let (f, depth) = if i_poly {
+            if behind >= ri {
+                (ContactForce::default(), 0.0)
+            } else {
+                poly_plane_force::<FRICTION>(xi_pos, qi, &g.poly(ti), plane, bi, g.wall_pair(w, ti), &mut spring, p.dt)
             }
-            None => {
-                if friction && nonzero(*hist) {
-                    *hist = [0.0; 4];
-                }
+        } else {
+            match contact_sphere_plane(xi_pos, ri, plane) {
+                Some(c) => (contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction), c.depth),
+                None => (ContactForce::default(), 0.0),
             }
+        };
+        if depth > 0.0 {
+            if friction {
+                *hist = spring.to4(0.0);
+            }
+            force += f.force;
+            torque += f.torque;
+            let ratio = depth / ri;
+            if ratio > max_ratio {
+                max_ratio = ratio;
+            }
+        } else if friction && nonzero(*hist) {
+            *hist = [0.0; 4];
         }
     }
 

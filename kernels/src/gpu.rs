@@ -61,7 +61,7 @@ pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams) {
 
 /// Contact forces, one entry point per specialisation (see `force::force_particle`).
 macro_rules! force_entry {
-    ($name:ident, $friction:literal, $rotation:literal) => {
+    ($name:ident, $friction:literal, $rotation:literal, $poly:literal) => {
         /// Contact forces.
         #[no_mangle]
         pub unsafe extern "ptx-kernel" fn $name(a: Particles, p: StepParams, st: *mut u32) {
@@ -69,14 +69,16 @@ macro_rules! force_entry {
             if i >= p.n as usize {
                 return;
             }
-            let r = force::force_particle::<$friction, $rotation>(i, &a, &p, geom());
+            let r = force::force_particle::<$friction, $rotation, $poly>(i, &a, &p, geom());
             atomic_max(st.add(status::MAX_OVERLAP), r.max_overlap_ratio.to_bits());
         }
     };
 }
-force_entry!(force_friction_rotation, true, true);
-force_entry!(force_rotation, false, true);
-force_entry!(force_plain, false, false);
+force_entry!(force_friction_rotation, true, true, false);
+force_entry!(force_rotation, false, true, false);
+force_entry!(force_plain, false, false, false);
+force_entry!(force_poly_friction, true, true, true);
+force_entry!(force_poly, false, true, true);
 
 /// Bounding box of the particle centres.
 #[no_mangle]

@@ -14,7 +14,7 @@
 
 use crate::arrays::Particles;
 use crate::math::{sqrt, Quat, Vec3};
-use crate::params::{Geometry, Integrator, StepParams};
+use crate::params::{shape, Geometry, Integrator, StepParams};
 
 /// What the first half of the step reports per particle.
 #[derive(Clone, Copy, Debug, Default)]
@@ -25,12 +25,23 @@ pub struct IntegrateReport {
     pub finite: bool,
 }
 
+/// Linear and angular acceleration (world frame) of particle `i`, and its orientation
+/// when it is a polyhedron (whose inverse inertia is a tensor in the body frame).
 #[inline(always)]
-unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> (Vec3, Vec3) {
+unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> (Vec3, Vec3, Option<Quat>) {
     let t = g.ptype(a.ptype(i));
     let lin = Vec3::from4(*a.force.add(i)) * t.inv_mass + Vec3::from3(p.gravity);
-    let ang = if p.rotation() { Vec3::from4(*a.torque.add(i)).mul_elem(Vec3::from3(t.inv_inertia)) } else { Vec3::ZERO };
-    (lin, ang)
+    if !p.rotation() {
+        return (lin, Vec3::ZERO, None);
+    }
+    let torque = Vec3::from4(*a.torque.add(i));
+    let inv_i = Vec3::from3(t.inv_inertia);
+    if p.poly() && t.shape == shape::POLYHEDRON {
+        let q = Quat::from4(*a.orient.add(i));
+        (lin, q.rotate(q.rotate_inv(torque).mul_elem(inv_i)), Some(q))
+    } else {
+        (lin, torque.mul_elem(inv_i), None)
+    }
 }
 
 /// First half of the step for particle `i`: moves it to the next position.
@@ -40,14 +51,14 @@ unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -
 #[inline(always)]
 pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> IntegrateReport {
     let dt = p.dt;
-    let (acc, alpha) = accelerations(i, a, p, g);
+    let (acc, alpha, orient) = accelerations(i, a, p, g);
     let p4 = *a.pos.add(i);
     let v4 = *a.vel.add(i);
     let mut x = Vec3::from4(p4);
     let mut v = Vec3::from4(v4);
     let mut w = Vec3::from4(*a.omega.add(i));
     let h = 0.5 * dt;
-    let (vs, ws);
+    let (vs, mut ws);
     if p.integrator == Integrator::ForwardEuler as u32 {
         x += v * dt;
         v += acc * dt;
@@ -59,6 +70,21 @@ pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometr
         w += alpha * kick;
         x += v * dt;
         (vs, ws) = (v + acc * h, w + alpha * h);
+    }
+    if let Some(mut q) = orient {
+        // The torque kick above is linear in the angular velocity, so it can be taken in
+        // the world frame; what is left is the torque-free turn of the body over dt, with
+        // its gyroscopic term, in the body frame. (Forward Euler turns the body with the
+        // kicked angular velocity too: explicit rotation of an asymmetric body is unstable.)
+        let t = g.ptype(a.ptype(i));
+        let inv_i = Vec3::from3(t.inv_inertia);
+        let inertia = Vec3::new(1.0 / inv_i.x, 1.0 / inv_i.y, 1.0 / inv_i.z);
+        let mut l = q.rotate_inv(w).mul_elem(inertia);
+        free_rotation(&mut q, &mut l, inertia, dt);
+        let turned = q.rotate(l.mul_elem(inv_i));
+        ws = ws + (turned - w);
+        w = turned;
+        *a.orient.add(i) = q.to4();
     }
     *a.pos.add(i) = x.to4(p4[3]);
     *a.vel.add(i) = v.to4(v4[3]);
@@ -81,7 +107,7 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
         return;
     }
     let h = 0.5 * p.dt;
-    let (acc, alpha) = accelerations(i, a, p, g);
+    let (acc, alpha, _) = accelerations(i, a, p, g);
     let v4 = *a.vel.add(i);
     *a.vel.add(i) = (Vec3::from4(v4) + acc * h).to4(v4[3]);
     if p.rotation() {
@@ -105,13 +131,20 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
 pub fn rotate_rigid_body(q: &mut Quat, l: &mut Vec3, inertia: Vec3, torque: Vec3, dt: f32) {
     let h = 0.5 * dt;
     *l += q.rotate_inv(torque) * h;
+    free_rotation(q, l, inertia, dt);
+    *l += q.rotate_inv(torque) * h;
+}
+
+/// The torque-free part of [`rotate_rigid_body`]: `X(h/2) Y(h/2) Z(h) Y(h/2) X(h/2)`.
+#[inline(always)]
+pub fn free_rotation(q: &mut Quat, l: &mut Vec3, inertia: Vec3, dt: f32) {
+    let h = 0.5 * dt;
     axis_rotation(q, l, 0, inertia.x, h);
     axis_rotation(q, l, 1, inertia.y, h);
     axis_rotation(q, l, 2, inertia.z, dt);
     axis_rotation(q, l, 1, inertia.y, h);
     axis_rotation(q, l, 0, inertia.x, h);
     *q = q.normalized();
-    *l += q.rotate_inv(torque) * h;
 }
 
 /// Free rotation about principal axis `k` for time `t`: the body turns by `+phi` about

@@ -181,6 +181,18 @@ impl Quat {
     /// No rotation.
     pub const IDENTITY: Quat = Quat { w: 1.0, x: 0.0, y: 0.0, z: 0.0 };
 
+    /// From a stored `[w, x, y, z]` record.
+    #[inline(always)]
+    pub fn from4(a: [f32; 4]) -> Quat {
+        Quat { w: a[0], x: a[1], y: a[2], z: a[3] }
+    }
+
+    /// As a stored `[w, x, y, z]` record.
+    #[inline(always)]
+    pub fn to4(self) -> [f32; 4] {
+        [self.w, self.x, self.y, self.z]
+    }
+
     /// Rotates a body-frame vector into the world frame.
     #[inline(always)]
     pub fn rotate(self, v: Vec3) -> Vec3 {

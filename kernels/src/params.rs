@@ -249,6 +249,8 @@ pub mod flags {
     pub const FRICTION: u32 = 1;
     /// Angular velocity integration and contact torques.
     pub const ROTATION: u32 = 2;
+    /// The scene has polyhedra: orientations are integrated and shapes dispatched.
+    pub const POLY: u32 = 4;
 }
 
 /// Everything a launch needs besides the arrays; passed by value.
@@ -297,6 +299,11 @@ impl StepParams {
     #[inline(always)]
     pub fn slot(&self, i: usize, s: usize) -> usize {
         s * self.slot_stride as usize + i * self.part_stride as usize
+    }
+    /// `true` when the scene has polyhedra.
+    #[inline(always)]
+    pub fn poly(&self) -> bool {
+        self.flags & flags::POLY != 0
     }
     /// `true` when rotation is integrated.
     #[inline(always)]

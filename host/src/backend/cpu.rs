@@ -37,6 +37,7 @@ struct StateSet {
     omega: Vec<[f32; 4]>,
     vel_sync: Vec<[f32; 4]>,
     omega_sync: Vec<[f32; 4]>,
+    orient: Vec<[f32; 4]>,
     x_ref: Vec<[f32; 4]>,
     id: Vec<u32>,
     wall_xi: Vec<[f32; 4]>,
@@ -137,6 +138,7 @@ impl CpuBackend {
             omega: s.omega.as_mut_ptr(),
             vel_sync: s.vel_sync.as_mut_ptr(),
             omega_sync: s.omega_sync.as_mut_ptr(),
+            orient: s.orient.as_mut_ptr(),
             force: self.force.as_mut_ptr(),
             torque: self.torque.as_mut_ptr(),
             x_ref: s.x_ref.as_mut_ptr(),
@@ -251,6 +253,7 @@ impl Stages for CpuBackend {
                 omega: w.state.omega.clone(),
                 vel_sync: w.state.vel.clone(),
                 omega_sync: w.state.omega.clone(),
+                orient: w.state.orient.clone(),
                 x_ref: w.state.pos.clone(),
                 id: w.state.id.clone(),
                 wall_xi: vec![[0.0; 4]; n * planes],
@@ -368,10 +371,12 @@ impl Stages for CpuBackend {
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
         let a = self.particles(self.cur);
         let g = &*self.geometry;
-        let f = match (p.friction(), p.rotation()) {
-            (true, _) => force::force_particle::<true, true>,
-            (false, true) => force::force_particle::<false, true>,
-            (false, false) => force::force_particle::<false, false>,
+        let f = match (p.poly(), p.friction(), p.rotation()) {
+            (true, true, _) => force::force_particle::<true, true, true>,
+            (true, false, _) => force::force_particle::<false, true, true>,
+            (false, true, _) => force::force_particle::<true, true, false>,
+            (false, false, true) => force::force_particle::<false, true, false>,
+            (false, false, false) => force::force_particle::<false, false, false>,
         };
         let max = (0..p.n as usize)
             .into_par_iter()
@@ -407,6 +412,7 @@ impl Stages for CpuBackend {
                 self.torque.clone(),
                 s.x_ref.clone(),
                 s.wall_xi.clone(),
+                s.orient.clone(),
             ],
             id: s.id.clone(),
             count: c.count.clone(),
@@ -417,13 +423,14 @@ impl Stages for CpuBackend {
     }
 
     fn load_state(&mut self, p: &StepParams, st: &FullState) -> Result<(), Error> {
-        let [pos, vel, omega, vel_sync, omega_sync, force, torque, x_ref, wall_xi] = &st.vec4[..] else {
+        let [pos, vel, omega, vel_sync, omega_sync, force, torque, x_ref, wall_xi, orient] = &st.vec4[..] else {
             return Err(Error::Physics("checkpoint: wrong number of particle arrays".into()));
         };
         let s = &mut self.sets[self.cur];
         (s.pos, s.vel, s.omega) = (pos.clone(), vel.clone(), omega.clone());
         (s.vel_sync, s.omega_sync, s.x_ref, s.wall_xi) = (vel_sync.clone(), omega_sync.clone(), x_ref.clone(), wall_xi.clone());
         s.id = st.id.clone();
+        s.orient = orient.clone();
         (self.force, self.torque) = (force.clone(), torque.clone());
         let n = p.n as usize;
         self.contacts = ContactSet {
@@ -442,6 +449,7 @@ impl Stages for CpuBackend {
             pos: s.pos.clone(),
             vel: s.vel.clone(),
             omega: s.omega.clone(),
+            orient: s.orient.clone(),
             id: s.id.clone(),
             force: self.force.clone(),
         })

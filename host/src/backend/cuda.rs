@@ -45,6 +45,8 @@ struct Kernels {
     force_friction_rotation: CudaFunction,
     force_rotation: CudaFunction,
     force_plain: CudaFunction,
+    force_poly_friction: CudaFunction,
+    force_poly: CudaFunction,
     bbox: CudaFunction,
     cell_key: CudaFunction,
     radix_histogram: CudaFunction,
@@ -62,6 +64,7 @@ struct StateSet {
     omega: CudaSlice<[f32; 4]>,
     vel_sync: CudaSlice<[f32; 4]>,
     omega_sync: CudaSlice<[f32; 4]>,
+    orient: CudaSlice<[f32; 4]>,
     x_ref: CudaSlice<[f32; 4]>,
     id: CudaSlice<u32>,
     wall_xi: CudaSlice<[f32; 4]>,
@@ -121,6 +124,8 @@ impl CudaBackend {
             force_friction_rotation: f("force_friction_rotation")?,
             force_rotation: f("force_rotation")?,
             force_plain: f("force_plain")?,
+            force_poly_friction: f("force_poly_friction")?,
+            force_poly: f("force_poly")?,
             bbox: f("bbox")?,
             cell_key: f("cell_key")?,
             radix_histogram: f("radix_histogram")?,
@@ -161,6 +166,7 @@ impl CudaBackend {
             omega: self.ptr(&s.omega) as *mut _,
             vel_sync: self.ptr(&s.vel_sync) as *mut _,
             omega_sync: self.ptr(&s.omega_sync) as *mut _,
+            orient: self.ptr(&s.orient) as *mut _,
             force: self.ptr(&b.force) as *mut _,
             torque: self.ptr(&b.torque) as *mut _,
             x_ref: self.ptr(&s.x_ref) as *mut _,
@@ -264,6 +270,7 @@ impl Stages for CudaBackend {
                 omega: this.upload_vec(&w.state.omega)?,
                 vel_sync: this.upload_vec(&w.state.vel)?,
                 omega_sync: this.upload_vec(&w.state.omega)?,
+                orient: this.upload_vec(&w.state.orient)?,
                 x_ref: this.upload_vec(&w.state.pos)?,
                 id: this.upload_vec(&w.state.id)?,
                 wall_xi: this.alloc(n * planes)?,
@@ -422,10 +429,12 @@ impl Stages for CudaBackend {
 
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
         let (a, pp, st) = (Arg(self.particles(self.cur)), Arg(*p), self.status_ptr());
-        let f = match (p.friction(), p.rotation()) {
-            (true, _) => &self.k.force_friction_rotation,
-            (false, true) => &self.k.force_rotation,
-            (false, false) => &self.k.force_plain,
+        let f = match (p.poly(), p.friction(), p.rotation()) {
+            (true, true, _) => &self.k.force_poly_friction,
+            (true, false, _) => &self.k.force_poly,
+            (false, true, _) => &self.k.force_friction_rotation,
+            (false, false, true) => &self.k.force_rotation,
+            (false, false, false) => &self.k.force_plain,
         };
         let mut l = self.stream.launch_builder(f);
         l.arg(&a).arg(&pp).arg(&st);
@@ -451,7 +460,7 @@ impl Stages for CudaBackend {
         let s = &b.sets[cur];
         let d = |e| err("saving a checkpoint")(e);
         let mut vec4 = Vec::new();
-        for a in [&s.pos, &s.vel, &s.omega, &s.vel_sync, &s.omega_sync, &b.force, &b.torque, &s.x_ref, &s.wall_xi] {
+        for a in [&s.pos, &s.vel, &s.omega, &s.vel_sync, &s.omega_sync, &b.force, &b.torque, &s.x_ref, &s.wall_xi, &s.orient] {
             vec4.push(stream.clone_dtoh(a).map_err(d)?);
         }
         let c = &b.contacts;
@@ -498,6 +507,7 @@ impl Stages for CudaBackend {
             x_ref: self.upload_vec(&v[7])?,
             id: self.upload_vec(&st.id)?,
             wall_xi: self.upload_vec(&v[8])?,
+            orient: self.upload_vec(&v[9])?,
         };
         let (force, torque) = (self.upload_vec(&v[5])?, self.upload_vec(&v[6])?);
         self.stream.synchronize().map_err(err("loading a checkpoint"))?;
@@ -521,6 +531,7 @@ impl Stages for CudaBackend {
             pos: stream.clone_dtoh(&s.pos).map_err(d)?,
             vel: stream.clone_dtoh(&s.vel).map_err(d)?,
             omega: stream.clone_dtoh(&s.omega).map_err(d)?,
+            orient: stream.clone_dtoh(&s.orient).map_err(d)?,
             id: stream.clone_dtoh(&s.id).map_err(d)?,
             force: stream.clone_dtoh(&b.force).map_err(d)?,
         };

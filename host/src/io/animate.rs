@@ -492,6 +492,7 @@ mod tests {
                     pos: &pos,
                     vel: &vel,
                     omega: &omega,
+                    orient: &[],
                     ids: &ids,
                     types: &types,
                 })
@@ -709,6 +710,7 @@ mod tests {
                     pos: &pos,
                     vel: &vel,
                     omega: &omega,
+                    orient: &[],
                     ids: &ids,
                     types: &types,
                 })

@@ -39,6 +39,8 @@ pub struct Snapshot<'a> {
     pub vel: &'a [[f32; 4]],
     /// Angular velocity (rad/s), w unused.
     pub omega: &'a [[f32; 4]],
+    /// Orientation quaternions `[w, x, y, z]`, or empty (all unrotated).
+    pub orient: &'a [[f32; 4]],
     /// Global particle id.
     pub ids: &'a [u32],
     /// Particle type index.
@@ -64,6 +66,7 @@ impl Snapshot<'_> {
             ("omega", self.omega.len()),
             ("ids", self.ids.len()),
             ("types", self.types.len()),
+            ("orient", if self.orient.is_empty() { n } else { self.orient.len() }),
         ];
         for (name, len) in lens {
             if len != n {

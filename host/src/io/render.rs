@@ -972,6 +972,7 @@ impl SnapshotData {
             pos: &self.pos,
             vel: &self.vel,
             omega: &self.omega,
+            orient: &[],
             ids: &self.ids,
             types: &self.types,
         }

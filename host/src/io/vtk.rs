@@ -10,7 +10,10 @@ use vtkio::model::{
     UnstructuredGridPiece, Version, VertexNumbers, Vtk,
 };
 
+use blaze_kernels::math::{Quat, Vec3};
+
 use super::{fmt_f64, write_atomic, IoError, Snapshot};
+use crate::shape::ConvexShape;
 
 /// XML file format version. 1.0 is the first that carries `header_type` (vtkio writes UInt64
 /// block headers), which ParaView needs to decode the base64 arrays.
@@ -96,6 +99,46 @@ pub fn write_snapshot_vtu(path: &Path, s: &Snapshot) -> Result<(), IoError> {
     export_xml(path, new_vtk(DataSet::inline(piece)))
 }
 
+/// Writes the polyhedral particles of a snapshot as VTK XML PolyData (`.vtp`): each
+/// particle's faces as polygons at its position and orientation (`shapes[type]`, body
+/// frame; spheres have none and are left out, they are in the `.vtu`). Point data:
+/// `velocity` of the body at the vertex (v + w x r); cell data: `id`, `type`.
+pub fn write_polyhedra_vtp(path: &Path, s: &Snapshot, shapes: &[Option<ConvexShape>]) -> Result<(), IoError> {
+    let n = s.check(path)?;
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_unstable_by_key(|&i| (s.ids[i], i));
+    let (mut points, mut velocity, mut connectivity, mut offsets, mut ids, mut types) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for &i in &order {
+        let Some(Some(shape)) = shapes.get(s.types[i] as usize) else { continue };
+        let q = s.orient.get(i).map(|q| Quat::from4(*q)).unwrap_or(Quat::IDENTITY);
+        let (x, v, w) = (Vec3::from4(s.pos[i]), Vec3::from4(s.vel[i]), Vec3::from4(s.omega[i]));
+        let base = (points.len() / 3) as u64;
+        for p in shape.vertices() {
+            let r = q.rotate(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+            let (xp, vp) = (x + r, v + w.cross(r));
+            points.extend_from_slice(&[xp.x, xp.y, xp.z]);
+            velocity.extend_from_slice(&[vp.x, vp.y, vp.z]);
+        }
+        for f in shape.faces() {
+            connectivity.extend(f.vertices.iter().map(|&k| base + k as u64));
+            offsets.push(connectivity.len() as u64);
+            ids.push(s.ids[i]);
+            types.push(s.types[i]);
+        }
+    }
+    let piece = PolyDataPiece {
+        points: IOBuffer::F32(points),
+        polys: if offsets.is_empty() { None } else { Some(VertexNumbers::XML { connectivity, offsets }) },
+        data: Attributes {
+            point: vec![Attribute::vectors("velocity").with_data(velocity)],
+            cell: vec![Attribute::generic("id", 1).with_data(ids), Attribute::generic("type", 1).with_data(types)],
+        },
+        ..Default::default()
+    };
+    export_xml(path, new_vtk(DataSet::inline(piece)))
+}
+
 struct PvdEntry {
     time: f64,
     /// Path relative to the `.pvd`, with `/` separators.
@@ -107,10 +150,14 @@ struct PvdEntry {
 /// times, rewritten (atomically) after every snapshot so it can be opened while the run goes.
 ///
 /// Writing a second snapshot at the same step replaces the first (file and `.pvd` entry).
+///
+/// A scene with polyhedra also gets `snapshots/polyhedra_<step>.vtp` (the shapes as
+/// polygon meshes, see [`write_polyhedra_vtp`]) and their collection `DIR/polyhedra.pvd`.
 pub struct SnapshotSeries {
     dir: PathBuf,
     pvd_path: PathBuf,
     entries: Vec<PvdEntry>,
+    shapes: Vec<Option<ConvexShape>>,
 }
 
 impl SnapshotSeries {
@@ -126,7 +173,19 @@ impl SnapshotSeries {
             dir: dir.to_path_buf(),
             pvd_path: dir.join("particles.pvd"),
             entries: Vec::new(),
+            shapes: Vec::new(),
         })
+    }
+
+    /// The body-frame shape of each particle type (`None` for spheres): polyhedra are
+    /// written as polygon meshes too.
+    pub fn with_shapes(mut self, shapes: Vec<Option<ConvexShape>>) -> Self {
+        self.shapes = shapes;
+        self
+    }
+
+    fn has_polyhedra(&self) -> bool {
+        self.shapes.iter().any(Option::is_some)
     }
 
     /// Writes the snapshot's `.vtu`, updates `particles.pvd`, and returns the `.vtu` path.
@@ -134,12 +193,20 @@ impl SnapshotSeries {
         let name = format!("particles_{:06}.vtu", s.step);
         let path = self.dir.join("snapshots").join(&name);
         write_snapshot_vtu(&path, s)?;
+        if self.has_polyhedra() {
+            let poly = self.dir.join("snapshots").join(format!("polyhedra_{:06}.vtp", s.step));
+            write_polyhedra_vtp(&poly, s, &self.shapes)?;
+        }
         let file = format!("snapshots/{name}");
         match self.entries.iter_mut().find(|e| e.file == file) {
             Some(e) => e.time = s.time,
             None => self.entries.push(PvdEntry { time: s.time, file }),
         }
-        self.write_pvd()?;
+        self.write_pvd(&self.pvd_path, |f| f.to_string())?;
+        if self.has_polyhedra() {
+            let to_poly = |f: &str| f.replace("particles_", "polyhedra_").replace(".vtu", ".vtp");
+            self.write_pvd(&self.dir.join("polyhedra.pvd"), to_poly)?;
+        }
         Ok(path)
     }
 
@@ -158,7 +225,7 @@ impl SnapshotSeries {
         self.entries.is_empty()
     }
 
-    fn write_pvd(&self) -> Result<(), IoError> {
+    fn write_pvd(&self, path: &Path, file: impl Fn(&str) -> String) -> Result<(), IoError> {
         let mut xml = String::with_capacity(128 + 96 * self.entries.len());
         xml.push_str("<?xml version=\"1.0\"?>\n");
         xml.push_str("<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n");
@@ -168,11 +235,10 @@ impl SnapshotSeries {
                 xml,
                 "    <DataSet timestep=\"{}\" group=\"\" part=\"0\" file=\"{}\"/>",
                 fmt_f64(e.time),
-                xml_escape(&e.file)
+                xml_escape(&file(&e.file))
             );
         }
         xml.push_str("  </Collection>\n</VTKFile>\n");
-        let path = &self.pvd_path;
         write_atomic(path, false, |w| {
             w.write_all(xml.as_bytes())
                 .map_err(|e| IoError::io(path, e))
@@ -455,6 +521,7 @@ mod tests {
             pos: &o.pos,
             vel: &o.vel,
             omega: &o.omega,
+            orient: &[],
             ids: &o.ids,
             types: &o.types,
         }
@@ -525,6 +592,7 @@ mod tests {
             pos: &[],
             vel: &[],
             omega: &[],
+            orient: &[],
             ids: &[],
             types: &[],
         };

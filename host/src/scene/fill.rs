@@ -42,6 +42,39 @@ pub(crate) fn symmetric_unit(bits: u64) -> f64 {
     ((bits >> 11) as f64) * (1.0 / 9_007_199_254_740_992.0) * 2.0 - 1.0
 }
 
+/// The `k`-th of a seeded stream of rotations, uniform over all rotations (Shoemake 1992),
+/// as a unit quaternion `[w, x, y, z]`. Its own stream: the jitter's is not disturbed.
+pub(crate) fn random_rotation(seed: u64, k: u64) -> [f64; 4] {
+    let stream = seed ^ 0x0071_7A7E_D0C0_FFEE;
+    let u = |j: u64| 0.5 * (symmetric_unit(SplitMix64::at(stream, 3 * k + j)) + 1.0);
+    let (u1, u2, u3) = (u(0), u(1), u(2));
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    let tau = 2.0 * std::f64::consts::PI;
+    [b * (tau * u3).cos(), a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin()]
+}
+
+/// `q` scaled to unit length (validation has checked it is finite and nonzero).
+pub(crate) fn normalized(q: [f64; 4]) -> [f64; 4] {
+    let l = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+    q.map(|c| c / l)
+}
+
+/// `v` rotated by the unit quaternion `q = [w, x, y, z]`.
+pub(crate) fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let u = [q[1], q[2], q[3]];
+    let t = cross3(u, v).map(|c| 2.0 * c);
+    let ut = cross3(u, t);
+    std::array::from_fn(|d| v[d] + q[0] * t[d] + ut[d])
+}
+
+fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
 /// Points of a simple cubic lattice along one axis of length `len` for spheres of radius
 /// `r` at `spacing`: `floor((len - 2r) / spacing) + 1` (with a 1e-9 relative tolerance so
 /// an exactly fitting region is not lost to rounding), 0 if `len < 2r`; capped at 1e12.
@@ -134,10 +167,18 @@ impl Scene {
         }
     }
 
-    /// Why a sphere of radius `r` at `p` cannot start where it is, if it cannot: its centre
-    /// is outside a wall (or not representable), or the sphere reaches into a wall by more
-    /// than [`MAX_INITIAL_OVERLAP`] of its radius. The text follows the centre's description.
-    fn placement_error(&self, planes: &[Plane], p: [f64; 3], r: f64) -> Option<String> {
+    /// Why a particle of radius `r` at `p` cannot start where it is, if it cannot: its centre
+    /// is outside a wall (or not representable), or it reaches into a wall by more than
+    /// [`MAX_INITIAL_OVERLAP`] of its radius. `reach(n)` is how far the particle extends
+    /// against the direction `n` (`r` for a sphere, a polyhedron's lowest vertex).
+    /// The text follows the centre's description.
+    fn placement_error(
+        &self,
+        planes: &[Plane],
+        p: [f64; 3],
+        r: f64,
+        reach: impl Fn([f64; 3]) -> f64,
+    ) -> Option<String> {
         if !p
             .iter()
             .all(|x| x.is_finite() && x.abs() <= f32::MAX as f64)
@@ -158,9 +199,8 @@ impl Scene {
             };
             return Some(format!("{how} {}", self.wall_desc(pl)));
         }
-        let limit = r * (1.0 - MAX_INITIAL_OVERLAP);
-        if let Some(pl) = planes.iter().find(|pl| dot_rel(p, pl) < limit) {
-            let depth = r - dot_rel(p, pl);
+        if let Some(pl) = planes.iter().find(|pl| dot_rel(p, pl) < reach(pl.normal) - r * MAX_INITIAL_OVERLAP) {
+            let depth = reach(pl.normal) - dot_rel(p, pl);
             return Some(format!(
                 "reaches into {} by {} m = {}% of its radius {} m (at most {}% is allowed at the start)",
                 self.wall_desc(pl),
@@ -182,6 +222,14 @@ impl Scene {
         mut emit: impl FnMut(ParticleInit),
     ) -> Result<(), SceneError> {
         let planes = self.planes();
+        // Body-frame vertices of each polyhedral type, for the wall check.
+        let verts: Vec<Option<Vec<[f64; 3]>>> = (0..self.particle_types.len())
+            .map(|t| self.type_body(t).map(|b| b.shape.map(|s| s.vertices().to_vec())))
+            .collect::<Result<_, _>>()?;
+        let reach = |t: usize, q: [f64; 4], n: [f64; 3]| match &verts[t] {
+            None => self.particle_types[t].radius,
+            Some(vs) => vs.iter().map(|v| -dot3(rotate(q, *v), n)).fold(f64::NEG_INFINITY, f64::max),
+        };
         for (i, f) in self.fill.iter().enumerate() {
             match f {
                 Fill::Lattice {
@@ -193,6 +241,7 @@ impl Scene {
                     jitter,
                     seed,
                     velocity,
+                    random_orientation,
                 } => {
                     let ti = self.type_index(particle_type).ok_or_else(|| {
                         SceneError::invalid(
@@ -204,7 +253,8 @@ impl Scene {
                     let lat = Lattice::new(*min, *max, r, *spacing, *jitter, *seed);
                     for k in 0..*count {
                         let p = lat.point(k);
-                        if let Some(why) = self.placement_error(&planes, p, r) {
+                        let q = if *random_orientation { random_rotation(*seed, k) } else { [1.0, 0.0, 0.0, 0.0] };
+                        if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
                             return Err(SceneError::invalid(
                                 format!("fill[{i}]"),
                                 format!("lattice particle {k} (centre {}) {why}", fv3(p)),
@@ -215,6 +265,7 @@ impl Scene {
                             position: p,
                             velocity: *velocity,
                             angular_velocity: [0.0; 3],
+                            orientation: q,
                         });
                     }
                 }
@@ -227,7 +278,8 @@ impl Scene {
                             )
                         })?;
                         let r = self.particle_types[ti].radius;
-                        if let Some(why) = self.placement_error(&planes, q.position, r) {
+                        let o = normalized(q.orientation);
+                        if let Some(why) = self.placement_error(&planes, q.position, r, |n| reach(ti, o, n)) {
                             return Err(SceneError::invalid(
                                 format!("fill[{i}].particles[{j}].position"),
                                 format!("centre {} {why}", fv3(q.position)),
@@ -238,6 +290,7 @@ impl Scene {
                             position: q.position,
                             velocity: q.velocity,
                             angular_velocity: q.angular_velocity,
+                            orientation: o,
                         });
                     }
                 }

@@ -27,8 +27,10 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+mod body;
 mod fill;
 mod parse;
+pub use body::TypeBody;
 #[cfg(test)]
 mod tests;
 mod validate;
@@ -189,12 +191,15 @@ pub enum ContactModel {
     HertzMindlin,
 }
 
-/// Particle geometry. Only spheres so far.
+/// Particle geometry.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Shape {
     /// A sphere of the type's `radius`.
     Sphere,
+    /// A convex polyhedron (the type's `polyhedron`), scaled so that its bounding radius
+    /// about its centre of mass is the type's `radius`.
+    Polyhedron,
 }
 
 /// A kind of particle: shape, size and material.
@@ -203,12 +208,18 @@ pub enum Shape {
 pub struct ParticleType {
     /// Unique, non-empty name referenced by fills.
     pub name: String,
-    /// Shape: `"sphere"`.
+    /// Shape: `"sphere"` or `"polyhedron"`.
     pub shape: Shape,
-    /// Sphere radius, m, > 0.
+    /// Sphere radius, or a polyhedron's bounding radius about its centre of mass, m, > 0.
     pub radius: f64,
     /// Name of a material in `materials`.
     pub material: String,
+    /// The polyhedron of a `"polyhedron"` type (and only of one): a name (`"cube"`,
+    /// `"dodecahedron"`, `"box:AxBxC"`, `"prism:N:R:H"`, ... as `blaze shape` takes) or an
+    /// object `{"vertices": [...], "faces": [...]}` (faces optional: convex hull). Its size
+    /// does not matter: it is scaled to `radius`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polyhedron: Option<serde_json::Value>,
 }
 
 fn default_tangential_stiffness_ratio() -> f64 {
@@ -300,6 +311,9 @@ pub enum Fill {
         seed: u64,
         /// Initial velocity of every particle, m/s, finite (optional; default zero).
         velocity: [f64; 3],
+        /// Polyhedra only: give each particle a random orientation (uniform over
+        /// rotations, from `seed`) instead of none (optional; default false).
+        random_orientation: bool,
     },
     /// Particles listed one by one.
     Explicit {
@@ -322,6 +336,14 @@ pub struct ExplicitParticle {
     /// Angular velocity, rad/s, finite (optional; default zero).
     #[serde(default)]
     pub angular_velocity: [f64; 3],
+    /// Orientation of a polyhedron as a quaternion `[w, x, y, z]` (body frame: principal
+    /// axes; normalised by the loader; optional; default no rotation).
+    #[serde(default = "identity_quaternion")]
+    pub orientation: [f64; 4],
+}
+
+fn identity_quaternion() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
 }
 
 /// The initial state of one particle, as produced by [`Scene::build_particles`].
@@ -335,6 +357,8 @@ pub struct ParticleInit {
     pub velocity: [f64; 3],
     /// Angular velocity, rad/s.
     pub angular_velocity: [f64; 3],
+    /// Orientation `[w, x, y, z]`, unit.
+    pub orientation: [f64; 4],
 }
 
 /// One wall plane after expansion (see [`Scene::planes`]).

@@ -141,6 +141,8 @@ struct FillRepr {
     #[serde(default)]
     velocity: Option<[f64; 3]>,
     #[serde(default)]
+    random_orientation: Option<bool>,
+    #[serde(default)]
     particles: Option<Vec<Obj<ExplicitParticle>>>,
 }
 
@@ -281,6 +283,7 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
         ("jitter", f.jitter.is_some()),
         ("seed", f.seed.is_some()),
         ("velocity", f.velocity.is_some()),
+        ("random_orientation", f.random_orientation.is_some()),
         ("particles", f.particles.is_some()),
     ];
     Ok(match f.kind {
@@ -290,7 +293,7 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
                 "lattice",
                 &given,
                 &["particle_type", "count", "min", "max"],
-                &["spacing", "jitter", "seed", "velocity"],
+                &["spacing", "jitter", "seed", "velocity", "random_orientation"],
             )?;
             Fill::Lattice {
                 particle_type: f.particle_type.unwrap_or_default(),
@@ -301,6 +304,7 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
                 jitter: f.jitter.unwrap_or(0.1),
                 seed: f.seed.unwrap_or(0),
                 velocity: f.velocity.unwrap_or_default(),
+                random_orientation: f.random_orientation.unwrap_or(false),
             }
         }
         FillKind::Explicit => {

@@ -816,6 +816,7 @@ fn positions_outside_f32_rejected() {
         jitter: 0.0,
         seed: 0,
         velocity: [0.0; 3],
+        random_orientation: false,
     }];
     assert!(s.build_particles().is_err());
 }

@@ -1,9 +1,10 @@
 //! Range and reference checks. Every error names the field path, the rule and the bad value.
 
+use super::body::mass_check;
 use super::fill::Lattice;
 use super::{
     ContactModel,
-    fv, fv3, sig, Fill, ParticleType, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
+    fv, fv3, sig, Fill, Scene, Shape, SceneError, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
     MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
 };
 use std::collections::HashMap;
@@ -95,48 +96,10 @@ fn box_order(path_max: &str, min: [f64; 3], max: [f64; 3]) -> R {
 }
 
 /// `true` when `x` is a normal (not zero, subnormal, infinite or NaN) `f32` once rounded.
-fn normal_f32(x: f64) -> bool {
+pub(super) fn normal_f32(x: f64) -> bool {
     (x as f32).is_normal()
 }
 
-/// Mass and moment of inertia of a sphere type must be usable by the kernels, which store
-/// `1/m` and `1/I` in single precision: `m`, `1/m`, `I = 2/5 m r^2` and `1/I` must all be
-/// normal `f32` numbers (about 1.2e-38 to 3.4e38; computed in f64, then rounded).
-fn mass_check(i: usize, t: &ParticleType, density: f64) -> R {
-    let r = t.radius;
-    let m = density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
-    if !(normal_f32(m) && normal_f32(1.0 / m)) {
-        return Err(SceneError::invalid(
-            format!("particle_types[{i}]"),
-            format!(
-                "type {:?} has mass {} kg (radius {} m, density {} kg/m^3 of material {:?}); \
-                 the mass and its inverse must lie within the single-precision range \
-                 1.2e-38 to 3.4e38 the kernels compute in",
-                t.name,
-                fv(sig(m)),
-                fv(r),
-                fv(density),
-                t.material
-            ),
-        ));
-    }
-    let inertia = 0.4 * m * r * r;
-    if !(normal_f32(inertia) && normal_f32(1.0 / inertia)) {
-        return Err(SceneError::invalid(
-            format!("particle_types[{i}]"),
-            format!(
-                "type {:?} has moment of inertia {} kg m^2 (2/5 m r^2 with mass {} kg, radius {} m); \
-                 it and its inverse must lie within the single-precision range \
-                 1.2e-38 to 3.4e38 the kernels compute in",
-                t.name,
-                fv(sig(inertia)),
-                fv(sig(m)),
-                fv(r)
-            ),
-        ));
-    }
-    Ok(())
-}
 
 /// FxHash-style hasher for the overlap check's cell map (the keys are not attacker-chosen
 /// in any way that matters: the worst case is a slower check, never a wrong one).
@@ -588,7 +551,7 @@ impl Scene {
         for (i, t) in self.particle_types.iter().enumerate() {
             positive(&format!("particle_types[{i}].radius"), t.radius)?;
             let m = self.material_ref(&format!("particle_types[{i}].material"), &t.material)?;
-            mass_check(i, t, self.materials[m].density)?;
+            mass_check(i, t, &self.type_body(i)?, self.materials[m].density)?;
         }
         let (mut imin, mut imax) = (0, 0);
         for (i, t) in self.particle_types.iter().enumerate() {
@@ -782,9 +745,16 @@ impl Scene {
                     jitter,
                     seed,
                     velocity,
+                    random_orientation,
                 } => {
                     let ti = self.type_ref(&format!("{p}.particle_type"), particle_type)?;
                     let r = self.particle_types[ti].radius;
+                    if *random_orientation && self.particle_types[ti].shape != Shape::Polyhedron {
+                        return Err(SceneError::invalid(
+                            format!("{p}.random_orientation"),
+                            format!("applies to polyhedra only; {particle_type:?} is a sphere"),
+                        ));
+                    }
                     if *count == 0 {
                         return Err(SceneError::invalid(
                             format!("{p}.count"),
@@ -856,7 +826,8 @@ impl Scene {
                         let ok = self.type_index(&q.particle_type).is_some()
                             && [q.position, q.velocity, q.angular_velocity]
                                 .iter()
-                                .all(|v| v.iter().all(|x| x.is_finite()));
+                                .all(|v| v.iter().all(|x| x.is_finite()))
+                            && quaternion_ok(q.orientation);
                         if ok {
                             continue; // no per-particle string formatting on the good path
                         }
@@ -865,6 +836,15 @@ impl Scene {
                         finite3(&format!("{pj}.position"), q.position)?;
                         finite3(&format!("{pj}.velocity"), q.velocity)?;
                         finite3(&format!("{pj}.angular_velocity"), q.angular_velocity)?;
+                        if !quaternion_ok(q.orientation) {
+                            return Err(SceneError::invalid(
+                                format!("{pj}.orientation"),
+                                format!(
+                                    "must be a quaternion [w, x, y, z] of finite numbers, not all zero, got {:?}",
+                                    q.orientation
+                                ),
+                            ));
+                        }
                     }
                 }
             }
@@ -884,4 +864,9 @@ impl Scene {
         }
         Ok(())
     }
+}
+
+/// A quaternion that can be normalised.
+fn quaternion_ok(q: [f64; 4]) -> bool {
+    q.iter().all(|c| c.is_finite()) && q.iter().map(|c| c * c).sum::<f64>() > 1e-12
 }

@@ -31,12 +31,12 @@ mod tests;
 pub use generators::named;
 pub use mass::{BodyFrame, MassProperties};
 
-/// Most vertices a particle type may have on the GPU: the narrow phase keeps particle
-/// geometry in device constant memory (64 KB, shared with walls and the other types) and
-/// loops over a fixed-size vertex array, as the original code did (32 vertices, enough for
-/// a dodecahedron's 20). The host type accepts any number; a shape with more vertices is
-/// refused when a scene is turned into device tables (see `docs/SHAPES.md`).
-pub const MAX_VERTICES: usize = 32;
+/// Most vertices a particle type may have: the GPU keeps every type's geometry in
+/// constant memory (64 KB, shared with walls and contact tables), 512 vertices for all
+/// types together, so 64 per type for the 8 types a scene may have (the original allowed
+/// 32; a dodecahedron has 20). The host type accepts any number; a scene with a larger
+/// shape is refused with a message that names it (see `docs/SHAPES.md`).
+pub const MAX_VERTICES: usize = blaze_kernels::params::MAX_POLY_VERTS / blaze_kernels::params::MAX_TYPES;
 
 /// Default geometric tolerance, relative to the diagonal of the vertices' bounding box:
 /// points closer than this are duplicates, a point this close to a plane is on it.

@@ -4,29 +4,22 @@ use crate::params::Plane;
 
 /// Contacts of a convex polyhedron (vertices in its body frame, about its centre of mass;
 /// position `x`, orientation `q`) with a plane: one contact per vertex below the plane,
-/// written to `out`, their number returned.
+/// each handed to `visit` (no buffer: on the GPU it would live in local memory).
 ///
 /// Several simultaneous points are what let a cube rest flat: four equal vertex contacts
 /// give no net torque, and a tilt makes the lower vertices push harder, which rights it.
 /// Each point gets the plane's normal, its own depth and its own lever arm, so the force
 /// model treats it like any other contact.
 #[inline(always)]
-pub fn contact_poly_plane(x: Vec3, q: Quat, vertices: &[[f32; 4]], plane: &Plane, out: &mut [Contact]) -> usize {
+pub fn contact_poly_plane(x: Vec3, q: Quat, vertices: &[[f32; 4]], plane: &Plane, mut visit: impl FnMut(Contact)) {
     let n = Vec3::from3(plane.normal);
-    let mut k = 0;
     for v in vertices {
-        if k == out.len() {
-            break;
-        }
         let arm = q.rotate(Vec3::from4(*v));
         let dist = n.dot(x + arm) - plane.offset;
         if dist < 0.0 {
-            // k < out.len() (checked above): no bounds-check panic path in the PTX.
-            unsafe { *out.get_unchecked_mut(k) = Contact { normal: n, depth: -dist, arm_i: arm, arm_j: Vec3::ZERO } };
-            k += 1;
+            visit(Contact { normal: n, depth: -dist, arm_i: arm, arm_j: Vec3::ZERO });
         }
     }
-    k
 }
 
 #[cfg(test)]
@@ -48,13 +41,18 @@ mod tests {
 
     const FLOOR: Plane = Plane { normal: [0.0, 0.0, 1.0], offset: 0.0 };
 
+    fn contacts(x: Vec3, q: Quat, v: &[[f32; 4]]) -> std::vec::Vec<Contact> {
+        let mut out = std::vec::Vec::new();
+        contact_poly_plane(x, q, v, &FLOOR, |c| out.push(c));
+        out
+    }
+
     #[test]
     fn cube_resting_flat_touches_with_four_equal_corners() {
-        let mut out = [Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO }; 8];
-        let n = contact_poly_plane(Vec3::new(0.3, -0.2, 0.999), Quat::IDENTITY, &cube(1.0), &FLOOR, &mut out);
-        assert_eq!(n, 4);
+        let out = contacts(Vec3::new(0.3, -0.2, 0.999), Quat::IDENTITY, &cube(1.0));
+        assert_eq!(out.len(), 4);
         let mut torque = Vec3::ZERO;
-        for c in &out[..n] {
+        for c in &out {
             assert_eq!(c.normal, Vec3::new(0.0, 0.0, 1.0));
             assert!((c.depth - 0.001).abs() < 1e-6);
             // Equal forces along the normal at the four corners: no net torque.
@@ -72,18 +70,10 @@ mod tests {
         let q = Quat { w: c, x: s, y: 0.0, z: 0.0 } * Quat { w: 0.99, x: 0.0, y: 0.141, z: 0.0 }.normalized();
         let v = cube(1.0);
         let lowest = v.iter().map(|p| q.rotate(Vec3::from4(*p)).z).fold(f32::INFINITY, f32::min);
-        let mut out = [Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO }; 8];
-        let n = contact_poly_plane(Vec3::new(0.0, 0.0, -lowest - 0.01), q, &v, &FLOOR, &mut out);
-        assert_eq!(n, 1);
+        let out = contacts(Vec3::new(0.0, 0.0, -lowest - 0.01), q, &v);
+        assert_eq!(out.len(), 1);
         assert!((out[0].depth - 0.01).abs() < 1e-5);
         // The contact point lies on (just below) the floor.
         assert!((out[0].arm_i.z + (-lowest - 0.01)).abs() < 0.011);
-    }
-
-    #[test]
-    fn output_capacity_is_respected() {
-        let mut out = [Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO }; 2];
-        let n = contact_poly_plane(Vec3::new(0.0, 0.0, 0.5), Quat::IDENTITY, &cube(1.0), &FLOOR, &mut out);
-        assert_eq!(n, 2);
     }
 }
