@@ -43,6 +43,11 @@ gpu-bin/test-checkpoint --nocapture 2>&1 | tee "$OUT/test_checkpoint.txt"
 echo "== CPU vs CUDA on scenes"
 "$BLAZE" compare scenes/box_deposition_quick.json --steps 2000 | tee "$OUT/parity_quick.txt"
 "$BLAZE" compare scenes/box_deposition_polydisperse.json --steps 500 --allow-large-dt | tee "$OUT/parity_poly.txt"
+echo "== CPU vs CUDA on polyhedral scenes"
+"$BLAZE" compare scenes/two_cube_impact.json --steps 25000 | tail -1 | tee "$OUT/parity_two_cubes.txt"
+for s in box_deposition_cubes box_deposition_polyhedra box_deposition_mixed; do
+  "$BLAZE" compare scenes/$s.json --steps 300 --allow-large-dt | tail -1 | tee "$OUT/parity_$s.txt"
+done
 echo "== box deposition (paper benchmark, 32768 spheres, 5 s) on the GPU"
 "$BLAZE" run scenes/box_deposition_spheres.json --device cuda --allow-large-dt --out /tmp/box --force --no-snapshots -q \
   && cp /tmp/box/summary.json "$OUT/box_summary.json"
@@ -50,7 +55,14 @@ echo "== validation on the GPU"
 "$BLAZE" validate --device cuda --out "$OUT" | tail -4
 echo "== throughput"
 "$BLAZE" bench --device cuda --sizes "$SIZES" --out "$OUT/bench.json"
+echo "== polyhedron throughput"
+for sh in cube dodecahedron; do
+  "$BLAZE" bench --device cuda --shape $sh --sizes "${POLY_SIZES:-1e5,1e6}" --steps 50 --out "$OUT/bench_$sh.json"
+done
+echo "== polyhedral deposition (paper benchmark, 8192 dodecahedra, 1 s) on the GPU"
+"$BLAZE" run scenes/box_deposition_polyhedra.json --device cuda --allow-large-dt --out /tmp/poly --force --no-snapshots -q \
+  && cp /tmp/poly/summary.json "$OUT/poly_summary.json"
 echo "== stability stress tests on the GPU"
-"$BLAZE" stress --device cuda --full --out "$OUT/stress" | tail -12
+"$BLAZE" stress --device cuda --full --out "$OUT" | tail -3
 echo "== work-precision sweep on the GPU"
-"$BLAZE" bench accuracy --device cuda --out "$OUT/accuracy" | tail -6
+"$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6

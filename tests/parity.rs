@@ -1,14 +1,14 @@
 //! CPU/GPU parity: the same scene on both backends. Runs when a GPU is present and says
-//! it was skipped otherwise. The goal is bitwise equality; the tolerance below is what the
-//! test enforces meanwhile (1e-5 m after 1000 steps of the quick box).
+//! it was skipped otherwise. The goal is bitwise equality; the tolerances below are what
+//! the tests enforce meanwhile (1e-5 m after 1000 steps of the quick box, and after 300
+//! steps of the mixed spheres-and-cubes box).
 
 use std::path::Path;
 
 use blaze_dem::scene::Scene;
 use blaze_dem::{DeviceChoice, World, WorldOptions};
 
-#[test]
-fn cpu_and_gpu_agree_on_the_quick_box() {
+fn parity(scene: &str, steps: u64) {
     let gpu = match blaze_dem::open_backend(DeviceChoice::Cuda) {
         Ok(b) => b,
         Err(e) => {
@@ -17,10 +17,20 @@ fn cpu_and_gpu_agree_on_the_quick_box() {
         }
     };
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let scene = Scene::load(&root.join("scenes/box_deposition_quick.json")).unwrap();
-    let world = World::from_scene(&scene, &WorldOptions::default()).unwrap();
+    let scene = Scene::load(&root.join("scenes").join(scene)).unwrap();
+    let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true }).unwrap();
     let cpu = blaze_dem::open_backend(DeviceChoice::Cpu).unwrap();
-    let c = blaze_dem::sim::compare_backends(&world, cpu, gpu, 1000).unwrap();
-    eprintln!("parity after 1000 steps: {c:?}");
+    let c = blaze_dem::sim::compare_backends(&world, cpu, gpu, steps).unwrap();
+    eprintln!("parity of {} after {steps} steps: {c:?}", scene.name);
     assert!(c.max_position_diff < 1e-5, "{c:?}");
+}
+
+#[test]
+fn cpu_and_gpu_agree_on_the_quick_box() {
+    parity("box_deposition_quick.json", 1000);
+}
+
+#[test]
+fn cpu_and_gpu_agree_on_spheres_and_cubes() {
+    parity("box_deposition_mixed.json", 300);
 }

@@ -58,3 +58,88 @@ fn cube_dropped_flat_comes_to_rest_flat() {
     assert!(speed < 3.0 * 9.81 * 2e-6 && spin < 1e-3, "still moving: v {v:?} m/s, w {w:?} rad/s");
 }
 
+
+/// Velocity along the slope of a cube resting flat on an incline of `theta` (gravity
+/// tilted by theta about y, the floor stays z = 0), over `t` seconds from rest.
+fn incline_run(theta: f64, mu: f64, t: f64) -> (f64, f64) {
+    let g = [9.81 * theta.sin(), 0.0, -9.81 * theta.cos()];
+    let p = r#"{"particle_type": "cube", "position": [0.0, 0.0, 0.00505]}"#;
+    let dt = 5e-6;
+    let scene = cube_scene(0.01, 0.3, mu, g, dt, p);
+    let mut sim = common::cpu_sim(&scene);
+    // Land and load the contact (0.02 s), then time the slide.
+    sim.run_steps((0.02 / dt) as u64).unwrap();
+    let s0 = sim.state().unwrap();
+    sim.run_steps((t / dt) as u64).unwrap();
+    let s1 = sim.state().unwrap();
+    assert!(tilt(s1.orient[0]) < 1e-3, "the cube tipped: {} rad", tilt(s1.orient[0]));
+    ((s1.vel[0][0] - s0.vel[0][0]) as f64 / t, (s1.pos[0][0] - s0.pos[0][0]) as f64)
+}
+
+#[test]
+fn cube_on_incline_sticks_below_and_slides_above_the_friction_angle() {
+    let mu = 0.5; // friction angle atan(0.5) = 26.6 degrees
+    // Below: tan(20 deg) = 0.36 < mu. Static friction holds it: the spring stretches by
+    // m g sin / k_t = 0.3 um and then it stops (1 um bound over 0.1 s).
+    let (_, dx) = incline_run(20f64.to_radians(), mu, 0.1);
+    assert!(dx.abs() < 1e-6, "stuck cube moved {dx} m");
+    // Above: tan(35 deg) = 0.70 > mu. It slides with a = g (sin - mu cos) within 2%.
+    let th = 35f64.to_radians();
+    let (a, _) = incline_run(th, mu, 0.1);
+    let exact = 9.81 * (th.sin() - mu * th.cos());
+    assert!((a - exact).abs() < 0.02 * exact, "slide acceleration {a} m/s^2, expected {exact}");
+}
+
+/// Total kinetic energy (translational + rotational) of a state.
+fn kinetic(sim: &mut blaze_dem::sim::Simulation) -> f64 {
+    let st = sim.state().unwrap();
+    let (lin, rot) = sim.world.kinetic_energy(&st);
+    lin + rot
+}
+
+/// Largest relative gain of kinetic energy over the free-flight samples (no force on any
+/// body, so all energy is kinetic) of an elastic, frictionless run, and whether they met.
+fn worst_energy_gain(particles: &str, steps: u64) -> (f64, bool) {
+    let scene = cube_scene(0.01, 1.0, 0.0, [0.0; 3], 2e-6, particles);
+    let mut sim = common::cpu_sim(&scene);
+    let e0 = kinetic(&mut sim);
+    let (mut worst, mut touched) = (f64::NEG_INFINITY, false);
+    for _ in 0..steps / 100 {
+        sim.run_steps(100).unwrap();
+        touched |= sim.max_overlap_ratio > 0.0;
+        let st = sim.state().unwrap();
+        if st.force.iter().all(|f| f[..3].iter().all(|&c| c == 0.0)) {
+            worst = worst.max(kinetic(&mut sim) / e0 - 1.0);
+        }
+    }
+    (worst, touched)
+}
+
+#[test]
+fn elastic_frictionless_cube_collisions_never_gain_energy() {
+    // Face on face, head on: the contact is a spring along one fixed normal, so the
+    // energy comes back whole. 1e-4 bounds the f32 state and the O(dt^2) integrator at
+    // dt = t_c/100 (measured ~1e-6).
+    let p = r#"{"particle_type": "cube", "position": [-0.011, 0.0, 0.05], "velocity": [0.5, 0.0, 0.0]},
+               {"particle_type": "cube", "position": [0.011, 0.002, 0.05], "velocity": [-0.5, 0.0, 0.0]}"#;
+    let (gain, touched) = worst_energy_gain(p, 20_000);
+    assert!(touched, "the cubes never met");
+    assert!(gain < 1e-4, "face-face: kinetic energy rose by {gain} of its initial value");
+    // Tilted and spinning: corner onto face, then edge contacts while they turn. The
+    // force k d n at the centroid of the overlap volume is not the gradient of a
+    // potential once the contact point moves over the bodies (no penalty model of this
+    // kind is; only volume-energy models are, see docs/PHYSICS.md), so energy is not
+    // conserved exactly: this collision loses 0.2% in its first contact and gains 0.65%
+    // in its second. Bound: 1% of the initial energy.
+    let (c1, s1) = (0.3f64.cos(), 0.3f64.sin());
+    let (c2, s2) = (0.4f64.cos(), 0.4f64.sin());
+    let p = format!(
+        r#"{{"particle_type": "cube", "position": [-0.011, 0.0, 0.05], "velocity": [0.5, 0.0, 0.0],
+             "orientation": [{c1}, {s1}, 0, {s1}]}},
+           {{"particle_type": "cube", "position": [0.011, 0.003, 0.052], "velocity": [-0.5, 0.0, 0.0],
+             "angular_velocity": [0, 5, 0], "orientation": [{c2}, 0, {s2}, 0]}}"#
+    );
+    let (gain, touched) = worst_energy_gain(&p, 30_000);
+    assert!(touched, "the cubes never met");
+    assert!(gain < 1e-2, "tilted: kinetic energy rose by {gain} of its initial value");
+}

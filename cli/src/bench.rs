@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use blaze_dem::bench_scenes::settled_bed_with_friction;
+use blaze_dem::bench_scenes::{polyhedron_bed, settled_bed_with_friction};
 use blaze_dem::kernels::params::flags;
 use blaze_dem::sim::Simulation;
 use blaze_dem::{DeviceChoice, World, WorldOptions};
@@ -80,6 +80,10 @@ pub struct BenchArgs {
     /// A frictionless bed (no tangential history, no rotation).
     #[arg(long)]
     frictionless: bool,
+    /// Particle shape: sphere, or a polyhedron name as `blaze shape` takes (cube,
+    /// dodecahedron, tetrahedron, octahedron, icosahedron, box:AxBxC, prism:N:R:H).
+    #[arg(long, default_value = "sphere")]
+    shape: String,
     /// Run the general kernels (friction and rotation stages on) even where the scene
     /// does not need them, to measure what the specialised kernels save.
     #[arg(long)]
@@ -92,6 +96,7 @@ pub struct BenchArgs {
 #[derive(Serialize)]
 struct BenchResult {
     particles: usize,
+    shape: String,
     frictionless: bool,
     general_kernels: bool,
     device: String,
@@ -122,7 +127,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     for s in &args.sizes {
         let n = parse_size(s)?;
         let mu = if args.frictionless { 0.0 } else { 0.4 };
-        let mut world = World::from_scene(&settled_bed_with_friction(n, mu), &WorldOptions { allow_large_dt: true })?;
+        let scene = if args.shape == "sphere" {
+            settled_bed_with_friction(n, mu)
+        } else {
+            polyhedron_bed(n, mu, &args.shape).with_context(|| format!("--shape {:?}", args.shape))?
+        };
+        let mut world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true })?;
         if args.general_kernels {
             world.params.flags |= flags::FRICTION | flags::ROTATION;
         }
@@ -159,6 +169,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let touching = state.force.iter().filter(|f| f[3] > 0.0).count();
         let r = BenchResult {
             particles: n,
+            shape: args.shape.clone(),
             frictionless: args.frictionless,
             general_kernels: args.general_kernels,
             device: sim.device_name(),

@@ -353,7 +353,7 @@ pub struct Comparison {
     pub max_velocity_diff: f64,
     /// Particles whose state differs in any bit.
     pub differing_particles: usize,
-    /// Every bit of positions, velocities and angular velocities equal.
+    /// Every bit of positions, velocities, angular velocities and orientations equal.
     pub bitwise_equal: bool,
 }
 
@@ -362,7 +362,11 @@ pub fn compare_states(a: &HostState, b: &HostState, steps: u64) -> Comparison {
     let (mut dx, mut dv, mut differ) = (0.0f64, 0.0f64, 0usize);
     for k in 0..a.len().min(b.len()) {
         let bits = |x: &[f32; 4]| x.map(f32::to_bits);
-        if bits(&a.pos[k]) != bits(&b.pos[k]) || bits(&a.vel[k]) != bits(&b.vel[k]) || bits(&a.omega[k]) != bits(&b.omega[k]) {
+        if bits(&a.pos[k]) != bits(&b.pos[k])
+            || bits(&a.vel[k]) != bits(&b.vel[k])
+            || bits(&a.omega[k]) != bits(&b.omega[k])
+            || a.orient.get(k).map(bits) != b.orient.get(k).map(bits)
+        {
             differ += 1;
         }
         for d in 0..3 {

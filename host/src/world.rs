@@ -9,12 +9,12 @@ use std::f64::consts::PI;
 
 use blaze_kernels::math::{Quat, Vec3};
 use blaze_kernels::params::{
-    flags, model, shape as kshape, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, PolyShape,
-    StepParams, TypeParams, MAX_PLANES, MAX_POLY_EDGES, MAX_POLY_FACES, MAX_POLY_LOOP, MAX_POLY_VERTS, MAX_TYPES,
+    flags, model, shape as kshape, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams,
+    TypeParams, MAX_PLANES, MAX_TYPES,
 };
 
 use crate::error::Error;
-use crate::scene::{ContactModel, Integrator, Interaction, Material, Scene, Shape};
+use crate::scene::{pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
 use crate::shape::ConvexShape;
 
 /// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
@@ -224,17 +224,12 @@ impl World {
         let mut geometry = Geometry::EMPTY;
         let mut type_mass = Vec::new();
         let mut type_inertia = Vec::new();
-        let mut tables = PolyTables::default();
         let mut type_shapes = Vec::new();
-        for (t, pt) in scene.particle_types.iter().enumerate() {
-            let body = scene.type_body(t)?;
+        let bodies = scene.type_bodies()?;
+        pack_polyhedra(&mut geometry, &bodies)?;
+        for (t, (pt, body)) in scene.particle_types.iter().zip(bodies).enumerate() {
             type_mass.push(body.mass);
             type_inertia.push(body.inertia);
-            if let Some(shape) = &body.shape {
-                tables.add(&mut geometry, t, shape).map_err(|why| {
-                    Error::Physics(format!("particle_types[{t}].polyhedron ({:?}): {why}", pt.name))
-                })?;
-            }
             geometry.types[t] = TypeParams {
                 radius: pt.radius as f32,
                 inv_mass: (1.0 / body.mass) as f32,
@@ -453,65 +448,6 @@ fn device_origin(particles: &[crate::scene::ParticleInit], min_extent: f64) -> [
             (c / extent).round() * extent
         }
     })
-}
-
-/// Fills the polyhedron tables of [`Geometry`] type by type.
-#[derive(Default)]
-struct PolyTables {
-    verts: usize,
-    faces: usize,
-    edges: usize,
-    loops: usize,
-}
-
-impl PolyTables {
-    /// Appends the body-frame `shape` of type `t`; the error says which table is full.
-    fn add(&mut self, g: &mut Geometry, t: usize, shape: &ConvexShape) -> Result<(), String> {
-        let (v, f, e) = (shape.vertices(), shape.faces(), shape.edges());
-        let l: usize = f.iter().map(|f| f.vertices.len()).sum();
-        for (what, used, more, max) in [
-            ("vertices", self.verts, v.len(), MAX_POLY_VERTS),
-            ("faces", self.faces, f.len(), MAX_POLY_FACES),
-            ("edges", self.edges, e.len(), MAX_POLY_EDGES),
-            ("face-vertex entries", self.loops, l, MAX_POLY_LOOP),
-        ] {
-            if used + more > max {
-                return Err(format!(
-                    "{more} {what}, and the polyhedron types before it use {used}: all types of a scene may have \
-                     at most {max} {what} together (GPU constant memory)"
-                ));
-            }
-        }
-        g.polys[t] = PolyShape {
-            vert_start: self.verts as u32,
-            n_verts: v.len() as u32,
-            face_start: self.faces as u32,
-            n_faces: f.len() as u32,
-            edge_start: self.edges as u32,
-            n_edges: e.len() as u32,
-            loop_start: self.loops as u32,
-            n_loop: l as u32,
-        };
-        for (k, p) in v.iter().enumerate() {
-            g.poly_verts[self.verts + k] = [p[0] as f32, p[1] as f32, p[2] as f32, 0.0];
-        }
-        let mut at = 0;
-        for (k, face) in f.iter().enumerate() {
-            let n = face.normal;
-            g.poly_faces[self.faces + k] = [n[0] as f32, n[1] as f32, n[2] as f32, face.offset as f32];
-            g.poly_face_loops[self.faces + k] = [at as u16, face.vertices.len() as u16];
-            for &vi in &face.vertices {
-                g.poly_loops[self.loops + at] = vi as u16;
-                at += 1;
-            }
-        }
-        for (k, ed) in e.iter().enumerate() {
-            g.poly_edges[self.edges + k] = [ed[0] as u16, ed[1] as u16];
-        }
-        (self.verts, self.faces, self.edges, self.loops) =
-            (self.verts + v.len(), self.faces + f.len(), self.edges + e.len(), self.loops + l);
-        Ok(())
-    }
 }
 
 /// A first neighbour-list capacity: how many spheres of the smallest radius fit (at the

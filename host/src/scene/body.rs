@@ -2,6 +2,10 @@
 //! polyhedron, its shape in the body frame (centre of mass at the origin, principal axes
 //! along x, y, z), which is what the kernels store.
 
+use blaze_kernels::params::{
+    shape as kshape, Geometry, PolyShape, MAX_POLY_EDGES, MAX_POLY_FACES, MAX_POLY_LOOP, MAX_POLY_VERTS,
+};
+
 use super::validate::normal_f32;
 use super::{fv, sig, ParticleType, Scene, SceneError, Shape};
 use crate::shape::{self, ConvexShape, DEFAULT_TOLERANCE};
@@ -18,6 +22,27 @@ pub struct TypeBody {
 }
 
 impl Scene {
+    /// The bodies of all particle types, in order.
+    pub fn type_bodies(&self) -> Result<Vec<TypeBody>, SceneError> {
+        (0..self.particle_types.len()).map(|t| self.type_body(t)).collect()
+    }
+
+    /// The kernels' shape tables (type shapes, radii, polyhedra) when the scene has
+    /// polyhedra: the host's exact overlap checks use the very narrow phase of the run.
+    pub(crate) fn poly_geometry(&self) -> Result<Option<Box<Geometry>>, SceneError> {
+        if !self.particle_types.iter().any(|t| t.shape == Shape::Polyhedron) {
+            return Ok(None);
+        }
+        let bodies = self.type_bodies()?;
+        let mut g = Box::new(Geometry::EMPTY);
+        pack_polyhedra(&mut g, &bodies)?;
+        for (t, (pt, b)) in self.particle_types.iter().zip(&bodies).enumerate() {
+            g.types[t].radius = pt.radius as f32;
+            g.types[t].shape = if b.shape.is_some() { kshape::POLYHEDRON } else { kshape::SPHERE };
+        }
+        Ok(Some(g))
+    }
+
     /// The body of particle type `i`: a sphere's closed forms, or the polyhedron's mass
     /// properties integrated over its faces.
     pub fn type_body(&self, i: usize) -> Result<TypeBody, SceneError> {
@@ -100,4 +125,75 @@ pub(super) fn mass_check(i: usize, t: &ParticleType, body: &TypeBody, density: f
         ));
     }
     Ok(())
+}
+
+/// Writes every polyhedral type's body-frame shape into the polyhedron tables of `g`;
+/// the error names the type and the table that is full.
+pub fn pack_polyhedra(g: &mut Geometry, bodies: &[TypeBody]) -> Result<(), SceneError> {
+    let mut tables = PolyTables::default();
+    for (t, b) in bodies.iter().enumerate() {
+        if let Some(shape) = &b.shape {
+            tables.add(g, t, shape).map_err(|why| SceneError::invalid(format!("particle_types[{t}].polyhedron"), why))?;
+        }
+    }
+    Ok(())
+}
+
+/// Fills the polyhedron tables of [`Geometry`] type by type.
+#[derive(Default)]
+struct PolyTables {
+    verts: usize,
+    faces: usize,
+    edges: usize,
+    loops: usize,
+}
+
+impl PolyTables {
+    /// Appends the body-frame `shape` of type `t`; the error says which table is full.
+    fn add(&mut self, g: &mut Geometry, t: usize, shape: &ConvexShape) -> Result<(), String> {
+        let (v, f, e) = (shape.vertices(), shape.faces(), shape.edges());
+        let l: usize = f.iter().map(|f| f.vertices.len()).sum();
+        for (what, used, more, max) in [
+            ("vertices", self.verts, v.len(), MAX_POLY_VERTS),
+            ("faces", self.faces, f.len(), MAX_POLY_FACES),
+            ("edges", self.edges, e.len(), MAX_POLY_EDGES),
+            ("face-vertex entries", self.loops, l, MAX_POLY_LOOP),
+        ] {
+            if used + more > max {
+                return Err(format!(
+                    "{more} {what}, and the polyhedron types before it use {used}: all types of a scene may have \
+                     at most {max} {what} together (GPU constant memory)"
+                ));
+            }
+        }
+        g.polys[t] = PolyShape {
+            vert_start: self.verts as u32,
+            n_verts: v.len() as u32,
+            face_start: self.faces as u32,
+            n_faces: f.len() as u32,
+            edge_start: self.edges as u32,
+            n_edges: e.len() as u32,
+            loop_start: self.loops as u32,
+            n_loop: l as u32,
+        };
+        for (k, p) in v.iter().enumerate() {
+            g.poly_verts[self.verts + k] = [p[0] as f32, p[1] as f32, p[2] as f32, 0.0];
+        }
+        let mut at = 0;
+        for (k, face) in f.iter().enumerate() {
+            let n = face.normal;
+            g.poly_faces[self.faces + k] = [n[0] as f32, n[1] as f32, n[2] as f32, face.offset as f32];
+            g.poly_face_loops[self.faces + k] = [at as u16, face.vertices.len() as u16];
+            for &vi in &face.vertices {
+                g.poly_loops[self.loops + at] = vi as u16;
+                at += 1;
+            }
+        }
+        for (k, ed) in e.iter().enumerate() {
+            g.poly_edges[self.edges + k] = [ed[0] as u16, ed[1] as u16];
+        }
+        (self.verts, self.faces, self.edges, self.loops) =
+            (self.verts + v.len(), self.faces + f.len(), self.edges + e.len(), self.loops + l);
+        Ok(())
+    }
 }

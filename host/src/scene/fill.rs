@@ -115,7 +115,8 @@ impl Lattice {
             origin: [min[0] + r, min[1] + r, min[2] + r],
             spacing: s,
             n,
-            amplitude: jitter * (s - 2.0 * r) / 2.0,
+            // Polyhedra closer than their bounding spheres get no jitter.
+            amplitude: (jitter * (s - 2.0 * r) / 2.0).max(0.0),
             seed,
         }
     }

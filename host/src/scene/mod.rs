@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 mod body;
 mod fill;
 mod parse;
-pub use body::TypeBody;
+pub use body::{pack_polyhedra, TypeBody};
 #[cfg(test)]
 mod tests;
 mod validate;
@@ -499,7 +499,7 @@ impl Scene {
             )
         })?;
         self.walk_particles(|p| out.push(p))?;
-        self.check_overlaps(out.len(), |k| (out[k].position, out[k].type_index))?;
+        self.check_overlaps(out.len(), |k| (out[k].position, out[k].type_index), |k| out[k].orientation)?;
         Ok(out)
     }
 }

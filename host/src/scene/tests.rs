@@ -748,7 +748,7 @@ fn overlap_check_is_linear() {
         let ps = s.build_particles().unwrap();
         assert_eq!(ps.len(), 200_001);
         let t = std::time::Instant::now();
-        s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index))
+        s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index), |k| ps[k].orientation)
             .unwrap();
         let dt = t.elapsed().as_secs_f64();
         eprintln!(

@@ -1,5 +1,9 @@
 //! Range and reference checks. Every error names the field path, the rule and the bad value.
 
+use blaze_kernels::math::{Quat, Vec3};
+use blaze_kernels::narrow_phase::{contact_poly_poly, contact_sphere_poly};
+use blaze_kernels::params::{shape as kshape, Geometry};
+
 use super::body::mass_check;
 use super::fill::Lattice;
 use super::{
@@ -228,7 +232,7 @@ impl Scene {
     /// radius (see [`Scene::check_overlaps`]).
     pub fn validate(&self) -> Result<(), SceneError> {
         self.validate_structure()?;
-        let mut pts: Vec<([f64; 3], u32)> = Vec::new();
+        let mut pts: Vec<([f64; 3], u32, [f64; 4])> = Vec::new();
         let total = self.particle_count();
         pts.try_reserve_exact(total as usize).map_err(|_| {
             SceneError::invalid(
@@ -236,8 +240,8 @@ impl Scene {
                 format!("cannot allocate memory for {total} particles"),
             )
         })?;
-        self.walk_particles(|p| pts.push((p.position, p.type_index)))?;
-        self.check_overlaps(pts.len(), |k| pts[k])
+        self.walk_particles(|p| pts.push((p.position, p.type_index, p.orientation)))?;
+        self.check_overlaps(pts.len(), |k| (pts[k].0, pts[k].1), |k| pts[k].2)
     }
 
     /// Names particle `g` (index over all fills, in fill order) for an error message:
@@ -283,10 +287,23 @@ impl Scene {
     /// O(n): a hash grid of cells of edge 2.02 r_max, each particle tested against the 27
     /// cells around it. The particles must span at most [`MAX_SPAN_DIAMETERS`] largest
     /// diameters along every axis (else an error), which keeps the cell indices exact.
-    pub(crate) fn check_overlaps(&self, n: usize, at: impl Fn(usize) -> ([f64; 3], u32)) -> R {
+    pub(crate) fn check_overlaps(&self, n: usize, at: impl Fn(usize) -> ([f64; 3], u32), orient: impl Fn(usize) -> [f64; 4]) -> R {
         if n < 2 {
             return Ok(());
         }
+        // Polyhedra: bounding spheres that overlap are only a candidate; the shapes decide.
+        let shapes = self.poly_geometry()?;
+        let depth = |ia: usize, ib: usize, sphere_depth: f64| -> f64 {
+            let ((xa, ta), (xb, tb)) = (at(ia), at(ib));
+            match &shapes {
+                Some(g) if self.particle_types[ta as usize].shape == Shape::Polyhedron
+                    || self.particle_types[tb as usize].shape == Shape::Polyhedron =>
+                {
+                    shape_overlap(g, (xa, ta, orient(ia)), (xb, tb, orient(ib)))
+                }
+                _ => sphere_depth,
+            }
+        };
         let radius = |t: u32| {
             self.particle_types
                 .get(t as usize)
@@ -349,17 +366,20 @@ impl Scene {
                 [x[0], x[1], x[2], radius(t)]
             })
             .collect();
-        let too_close = |a: &[f64; 4], b: &[f64; 4]| {
+        // Entries i, j of `sp` (cell order).
+        let too_close = |i: usize, j: usize| {
+            let (a, b) = (&sp[i], &sp[j]);
             let d2 = (a[0] - b[0]) * (a[0] - b[0])
                 + (a[1] - b[1]) * (a[1] - b[1])
                 + (a[2] - b[2]) * (a[2] - b[2]);
-            let limit = a[3] + b[3] - MAX_INITIAL_OVERLAP * a[3].min(b[3]);
-            d2 < limit * limit
+            let tol = MAX_INITIAL_OVERLAP * a[3].min(b[3]);
+            let limit = a[3] + b[3] - tol;
+            d2 < limit * limit && depth(sorted[i], sorted[j], a[3] + b[3] - d2.sqrt()) > tol
         };
         let any = grid.runs.iter().any(|&(k, s, e)| {
             for i in s..e {
                 for j in i + 1..e {
-                    if too_close(&sp[i], &sp[j]) {
+                    if too_close(i, j) {
                         return true;
                     }
                 }
@@ -378,8 +398,8 @@ impl Scene {
                             continue;
                         };
                         if let Some((s2, e2)) = grid.cell([cx, cy, cz]) {
-                            for a in &sp[s..e] {
-                                if sp[s2..e2].iter().any(|b| too_close(a, b)) {
+                            for i in s..e {
+                                if (s2..e2).any(|j| too_close(i, j)) {
                                     return true;
                                 }
                             }
@@ -423,9 +443,13 @@ impl Scene {
                             let d2 = (0..3)
                                 .map(|m| (xa[m] - xb[m]) * (xa[m] - xb[m]))
                                 .sum::<f64>();
-                            let limit = ra + rb - MAX_INITIAL_OVERLAP * ra.min(rb);
+                            let tol = MAX_INITIAL_OVERLAP * ra.min(rb);
+                            let limit = ra + rb - tol;
                             if d2 < limit * limit {
-                                found = Some((ra + rb - d2.sqrt(), ib));
+                                let d = depth(ia, ib, ra + rb - d2.sqrt());
+                                if d > tol {
+                                    found = Some((d, ib));
+                                }
                             }
                         }
                     }
@@ -772,7 +796,10 @@ impl Scene {
                     box_order(&format!("{p}.max"), *min, *max)?;
                     if let Some(s) = spacing {
                         positive(&format!("{p}.spacing"), *s)?;
-                        if *s < 2.0 * r {
+                        // Polyhedra may stand closer than their bounding spheres: the
+                        // exact overlap check decides.
+                        let poly = self.particle_types[ti].shape == Shape::Polyhedron;
+                        if *s < 2.0 * r && !poly {
                             return Err(SceneError::invalid(
                                 format!("{p}.spacing"),
                                 format!(
@@ -869,4 +896,18 @@ impl Scene {
 /// A quaternion that can be normalised.
 fn quaternion_ok(q: [f64; 4]) -> bool {
     q.iter().all(|c| c.is_finite()) && q.iter().map(|c| c * c).sum::<f64>() > 1e-12
+}
+
+/// Penetration depth (m, 0 when apart) of two particles of which at least one is a
+/// polyhedron, by the kernels' own narrow phase, in f32 about the first centre.
+fn shape_overlap(g: &Geometry, (xa, ta, qa): ([f64; 3], u32, [f64; 4]), (xb, tb, qb): ([f64; 3], u32, [f64; 4])) -> f64 {
+    let d = Vec3::new((xb[0] - xa[0]) as f32, (xb[1] - xa[1]) as f32, (xb[2] - xa[2]) as f32);
+    let q = |q: [f64; 4]| Quat::from4(q.map(|c| c as f32));
+    let (sa, sb) = (g.ptype(ta), g.ptype(tb));
+    let c = match (sa.shape == kshape::SPHERE, sb.shape == kshape::SPHERE) {
+        (true, _) => contact_sphere_poly(Vec3::ZERO, sa.radius, d, q(qb), &g.poly(tb)),
+        (false, true) => contact_sphere_poly(d, sb.radius, Vec3::ZERO, q(qa), &g.poly(ta)),
+        (false, false) => contact_poly_poly(Vec3::ZERO, q(qa), &g.poly(ta), d, q(qb), &g.poly(tb)),
+    };
+    c.map_or(0.0, |c| c.depth as f64)
 }
