@@ -28,7 +28,8 @@ enum BenchSub {
     /// Particle-steps/s of settled beds (the default).
     Throughput(BenchArgs),
     /// Error against run time over dt (t_c/5 to t_c/500) and integrator, on impacts with
-    /// exact answers: DIR/accuracy.csv, orders.json, work_precision.png, convergence.png.
+    /// exact answers and a settling bed against a fine-dt reference: DIR/accuracy.csv,
+    /// orders.json, bed_reference.json, work_precision.png, convergence.png.
     Accuracy {
         /// auto, cpu or cuda.
         #[arg(long, default_value = "auto")]
@@ -44,14 +45,26 @@ pub fn dispatch(cmd: BenchCommand) -> anyhow::Result<()> {
         None => run(cmd.throughput),
         Some(BenchSub::Throughput(a)) => run(a),
         Some(BenchSub::Accuracy { device, out }) => {
-            let (rows, orders) = blaze_dem::accuracy::run_accuracy(device, blaze_dem::PTX)?;
-            blaze_dem::accuracy::write_accuracy(&out, &rows, &orders)?;
+            let sweep = blaze_dem::accuracy::run_accuracy(device, blaze_dem::PTX, &blaze_dem::accuracy::Bed::FULL)?;
+            blaze_dem::accuracy::write_accuracy(&out, &sweep)?;
+            let (rows, orders, b) = (&sweep.rows, &sweep.orders, &sweep.bed_reference);
+            let m = &b.measure;
+            println!(
+                "bed reference (velocity Verlet, f32, dt = t_c/{}, {:.1} s): at {} t_c centre of mass {:.6e} m, kinetic energy {:.4e} J; \
+                 at {} t_c centre of mass {:.6e} m, kinetic energy {:.3e} J ({:.2e} of the {:.4e} J released)",
+                b.bed.reference, b.wall_time_s, b.bed.compare_at, m.com_height, m.kinetic_energy, b.bed.duration, m.final_com_height,
+                m.final_kinetic_energy, m.final_kinetic_energy / m.released, m.released
+            );
+            println!(
+                "bed divergence floor ({} runs, spheres shifted 1 um, ...): centre of mass {:.2e}, kinetic energy {:.2e}, final centre of mass {:.2e}",
+                b.bed.floor_runs, b.floor_com_height, b.floor_kinetic_energy, b.floor_final_com_height
+            );
             println!("{:<34} {:<18} {:>10} {:>12} {:>10}", "case", "integrator", "t_c/dt", "error", "wall_s");
-            for r in &rows {
+            for r in rows {
                 println!("{:<34} {:<18} {:>10} {:>12.3e} {:>10.3e}", r.case, r.integrator, r.steps_per_contact, r.error, r.wall_time_s);
             }
             println!("observed order of convergence (t_c/5 to t_c/50):");
-            for o in &orders {
+            for o in orders {
                 println!("  {:<34} {:<18} {:.2}", o.case, o.integrator, o.order);
             }
             println!("wrote {}", out.display());

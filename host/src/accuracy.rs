@@ -2,25 +2,39 @@
 //! on reference problems with exact answers (a work-precision diagram).
 //!
 //! Cases: the elastic glass impact of Chung & Ooi test 1 (Hertz, e = 1: the rebound speed
-//! must equal the impact speed) and a linear spring-dashpot sphere-wall impact (e = 0.5:
-//! the rebound ratio must equal e exactly in the continuous model). The time step runs
-//! from t_c/5 to t_c/500. Only f32 exists so far: the precision column says so.
+//! must equal the impact speed), a linear spring-dashpot sphere-wall impact (e = 0.5:
+//! the rebound ratio must equal e exactly in the continuous model), and a settling bed
+//! against a fine-dt velocity Verlet run of the same scene (no exact answer exists: the
+//! bed is compared in bulk quantities, see [`Bed`]). The time step runs from t_c/5 to
+//! t_c/500. Only f32 exists so far: the precision column says so, and the bed's
+//! reference is f32 too.
 
 use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::backend::DeviceChoice;
+use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
 use crate::io::{plot, IoError};
 use crate::scene::Scene;
+use crate::sim::Simulation;
+use crate::world::{HostState, World, WorldOptions};
 use crate::validate::{hertz_closed_form, hertz_scene_with, impact, mass, sphere_floor_overlap, sphere_pair_overlap, GLASS};
 
 /// The time steps, as fractions 1/k of the contact time.
 pub const DT_FRACTIONS: [f64; 7] = [5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0];
-/// The reference problems.
-pub const CASES: [&str; 2] = ["chung_ooi_test1_glass_rebound", "linear_sphere_wall_restitution"];
+/// The reference problems: two impacts, then the bed's three bulk measures (one run
+/// gives all three).
+pub const CASES: [&str; 5] = [
+    "chung_ooi_test1_glass_rebound",
+    "linear_sphere_wall_restitution",
+    "settling_bed_com_height",
+    "settling_bed_kinetic_energy",
+    "settling_bed_final_com_height",
+];
+/// Short plot labels of [`CASES`].
+const LABELS: [&str; 5] = ["hertz", "linear", "bed h(t1)", "bed KE(t1)", "bed h(end)"];
 /// The integrators compared.
 pub const INTEGRATORS: [&str; 3] = ["forward_euler", "symplectic_euler", "velocity_verlet"];
 
@@ -37,7 +51,8 @@ pub struct Row {
     pub steps_per_contact: f64,
     /// Time step (s).
     pub dt: f64,
-    /// |measured - exact| of the case's quantity (NaN: the run was unstable).
+    /// |measured - exact| of the case's quantity; for the bed, |measured - reference| /
+    /// |reference| (NaN: the run was unstable).
     pub error: f64,
     /// Wall time of the run (s).
     pub wall_time_s: f64,
@@ -55,6 +70,145 @@ pub struct Order {
     pub order: f64,
 }
 
+/// The settling bed: 288 spheres of 8 mm (a 6 x 6 x 8 lattice with 2 mm gaps and seeded
+/// jitter) dropped from rest onto the floor of a 6 cm wide box under gravity; linear
+/// spring-dashpot, e = 0.4, mu = 0.4 with tangential history. The bed turns disordered
+/// within a few collisions, so particle trajectories diverge between time steps (and
+/// between roundoff orders): it is compared in bulk quantities only, at `compare_at`
+/// (the lattice collapsing) and at the end (settled). Times are whole contact times, so
+/// every dt of the sweep (t_c/k, k whole) lands on them exactly.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Bed {
+    /// Contact times until the first comparison (t1, the bed still moving).
+    pub compare_at: u32,
+    /// Contact times until the end of the run.
+    pub duration: u32,
+    /// t_c / dt of the reference run (velocity Verlet).
+    pub reference: f64,
+    /// Runs of the reference with the spheres shifted by 1, 2, ... um, for the floor.
+    pub floor_runs: u32,
+}
+
+impl Bed {
+    /// What `blaze bench accuracy` runs.
+    /// At 100 t_c the bed's kinetic energy is near its peak (the lattice collapsing);
+    /// by 400 t_c it is below 2e-4 of the potential energy released.
+    pub const FULL: Bed = Bed { compare_at: 100, duration: 400, reference: 2000.0, floor_runs: 3 };
+    /// A shorter variant for `cargo test` (2 cores, a few minutes for the whole suite):
+    /// at 250 t_c the kinetic energy is below 1% of the energy released.
+    pub const QUICK: Bed = Bed { compare_at: 100, duration: 250, reference: 1000.0, floor_runs: 1 };
+}
+
+/// Bulk state of one bed run.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct BedMeasure {
+    /// Centre-of-mass height above the floor at `compare_at` (m): the potential energy
+    /// over M g.
+    pub com_height: f64,
+    /// Kinetic energy, translation and rotation, at `compare_at` (J), from the stored
+    /// velocity (half a step behind for symplectic Euler, as a user reads it).
+    pub kinetic_energy: f64,
+    /// Centre-of-mass height at the end (m): for a level bed h = H/2, inversely
+    /// proportional to the packing fraction.
+    pub final_com_height: f64,
+    /// Kinetic energy at the end (J).
+    pub final_kinetic_energy: f64,
+    /// Potential energy released from the start to the end (J): the bed has settled when
+    /// the final kinetic energy is small against it.
+    pub released: f64,
+}
+
+/// The bed's reference: velocity Verlet at t_c / `bed.reference`, f32 like every run.
+#[derive(Clone, Debug, Serialize)]
+pub struct BedReference {
+    /// The bed's settings.
+    pub bed: Bed,
+    /// Floating-point precision of the state.
+    pub precision: String,
+    /// Particle-particle contact time (s).
+    pub contact_time_s: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Its bulk state.
+    pub measure: BedMeasure,
+    /// Wall time of the run (s).
+    pub wall_time_s: f64,
+    /// Largest relative difference of the centre-of-mass height at `compare_at` between
+    /// the reference and the same run with the spheres shifted by 1, 2, ... um (1/4000 of
+    /// a radius) at the start: the trajectory-divergence floor, below which an error
+    /// says nothing about dt.
+    pub floor_com_height: f64,
+    /// The same for the kinetic energy at `compare_at`.
+    pub floor_kinetic_energy: f64,
+    /// The same for the final centre-of-mass height.
+    pub floor_final_com_height: f64,
+}
+
+/// Everything one sweep measures.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    /// One row per case, integrator and time step.
+    pub rows: Vec<Row>,
+    /// Observed orders per case and integrator.
+    pub orders: Vec<Order>,
+    /// The bed's reference run.
+    pub bed_reference: BedReference,
+}
+
+/// `shift`: moves the spheres' lattice along x (m), to seed a divergent trajectory.
+fn bed_scene(dt: f64, duration: f64, integrator: &str, shift: f64) -> Scene {
+    let (x0, x1) = (0.001 + shift, 0.059 + shift);
+    let json = format!(
+        r#"{{"name": "accuracy_bed", "gravity": [0, 0, -9.81], "dt": {dt:e}, "duration": {duration:e}, "integrator": "{integrator}",
+        "materials": [{{"name": "bead", "density": 1600}}, {{"name": "wall", "density": 7800}}],
+        "particle_types": [{{"name": "b", "shape": "sphere", "radius": 0.004, "material": "bead"}}],
+        "interactions": [{{"materials": ["bead", "bead"], "stiffness": 5500, "restitution": 0.4, "friction": 0.4}},
+                         {{"materials": ["bead", "wall"], "stiffness": 5500, "restitution": 0.4, "friction": 0.4}}],
+        "walls": [{{"kind": "box", "min": [0, 0, 0], "max": [0.06, 0.06, 0.15], "material": "wall"}}],
+        "fill": [{{"kind": "lattice", "particle_type": "b", "count": 288, "min": [{x0:e}, 0.001, 0.002], "max": [{x1:e}, 0.059, 0.09],
+                  "spacing": 0.01, "jitter": 0.8, "seed": 11}}]}}"#
+    );
+    Scene::from_json_str(&json).expect("valid accuracy bed scene")
+}
+
+/// Sum of m z, total mass and kinetic energy (translation and rotation) of a state.
+fn bulk(s: &HostState, mass: &[f64], inertia: &[f64]) -> (f64, f64, f64) {
+    let (mut mz, mut m_total, mut ke) = (0.0, 0.0, 0.0);
+    for k in 0..s.len() {
+        let t = s.vel[k][3].to_bits() as usize;
+        let sq = |a: [f32; 4]| (0..3).map(|d| (a[d] as f64).powi(2)).sum::<f64>();
+        mz += mass[t] * s.pos[k][2] as f64;
+        m_total += mass[t];
+        ke += 0.5 * mass[t] * sq(s.vel[k]) + 0.5 * inertia[t] * sq(s.omega[k]);
+    }
+    (mz, m_total, ke)
+}
+
+/// Runs the bed at dt = t_c / k for `bed.duration` contact times: its bulk state and the
+/// wall time.
+fn bed_run(bed: &Bed, tc: f64, k: f64, integrator: &str, shift: f64, device: DeviceChoice, ptx: &str) -> Result<(BedMeasure, f64), Error> {
+    let t = Instant::now();
+    let scene = bed_scene(tc / k, bed.duration as f64 * tc, integrator, shift);
+    let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true })?;
+    let (mass, inertia) = (world.type_mass.clone(), world.type_inertia.clone());
+    let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
+    sim.stage_timing = false;
+    let steps = |c: u32| (c as f64 * k).round() as u64;
+    let (mz0, _, _) = bulk(&sim.state()?, &mass, &inertia);
+    sim.run_steps(steps(bed.compare_at))?;
+    let (mz1, m_total, ke1) = bulk(&sim.state()?, &mass, &inertia);
+    sim.run_steps(steps(bed.duration) - steps(bed.compare_at))?;
+    let (mz, _, ke_end) = bulk(&sim.state()?, &mass, &inertia);
+    let measure = BedMeasure {
+        com_height: mz1 / m_total,
+        kinetic_energy: ke1,
+        final_com_height: mz / m_total,
+        final_kinetic_energy: ke_end,
+        released: 9.81 * (mz0 - mz),
+    };
+    Ok((measure, t.elapsed().as_secs_f64()))
+}
+
 fn linear_wall_scene(dt: f64, integrator: &str) -> Scene {
     let json = format!(
         r#"{{"name": "accuracy_linear", "gravity": [0, 0, 0], "dt": {dt:e}, "duration": 1.0, "integrator": "{integrator}",
@@ -68,9 +222,20 @@ fn linear_wall_scene(dt: f64, integrator: &str) -> Scene {
     Scene::from_json_str(&json).expect("valid accuracy scene")
 }
 
-/// Runs every case x integrator x time step.
-pub fn run_accuracy(device: DeviceChoice, ptx: &str) -> Result<(Vec<Row>, Vec<Order>), Error> {
+/// Runs every case x integrator x time step, the bed as `bed` says.
+pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep, Error> {
     let mut rows = Vec::new();
+    // The bed: t_c of a sphere pair (shorter than sphere-wall), then the reference run.
+    let tc_bed = World::from_scene(&bed_scene(1e-5, 1.0, "velocity_verlet", 0.0), &WorldOptions { allow_large_dt: true })?.min_contact_time;
+    let (reference, ref_wall) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", 0.0, device, ptx)?;
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    let mut floor = [0.0f64; 3];
+    for j in 1..=bed.floor_runs {
+        let (s, _) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", j as f64 * 1e-6, device, ptx)?;
+        floor[0] = floor[0].max(rel(s.com_height, reference.com_height));
+        floor[1] = floor[1].max(rel(s.kinetic_energy, reference.kinetic_energy));
+        floor[2] = floor[2].max(rel(s.final_com_height, reference.final_com_height));
+    }
     // Linear sphere-wall: t_c of the damped oscillator, e = 0.5.
     let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3);
     let ln = 0.5f64.ln();
@@ -87,7 +252,8 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str) -> Result<(Vec<Row>, Vec<Or
     );
     for integrator in INTEGRATORS {
         for k in DT_FRACTIONS {
-            for case in CASES {
+            for case in &CASES[..2] {
+                let case = *case;
                 let linear = case == CASES[1];
                 let scene = if linear {
                     linear_wall_scene(tc_linear / k, integrator)
@@ -117,6 +283,31 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str) -> Result<(Vec<Row>, Vec<Or
                     wall_time_s: t.elapsed().as_secs_f64(),
                 });
             }
+            // Unstable: NaN for both measures, as for the impacts.
+            let (m, wall) = match bed_run(bed, tc_bed, k, integrator, 0.0, device, ptx) {
+                Ok(r) => r,
+                Err(Error::Unstable(_)) => {
+                    let nan = f64::NAN;
+                    let m = BedMeasure { com_height: nan, kinetic_energy: nan, final_com_height: nan, final_kinetic_energy: nan, released: nan };
+                    (m, nan)
+                }
+                Err(e) => return Err(e),
+            };
+            for (case, error) in [
+                (CASES[2], rel(m.com_height, reference.com_height)),
+                (CASES[3], rel(m.kinetic_energy, reference.kinetic_energy)),
+                (CASES[4], rel(m.final_com_height, reference.final_com_height)),
+            ] {
+                rows.push(Row {
+                    case: case.into(),
+                    integrator: integrator.into(),
+                    precision: "f32".into(),
+                    steps_per_contact: k,
+                    dt: tc_bed / k,
+                    error,
+                    wall_time_s: wall,
+                });
+            }
         }
     }
     let mut orders = Vec::new();
@@ -131,7 +322,18 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str) -> Result<(Vec<Row>, Vec<Or
             orders.push(Order { case: case.into(), integrator: integrator.into(), order: slope(&pts) });
         }
     }
-    Ok((rows, orders))
+    let bed_reference = BedReference {
+        bed: *bed,
+        precision: "f32".into(),
+        contact_time_s: tc_bed,
+        dt_s: tc_bed / bed.reference,
+        measure: reference,
+        wall_time_s: ref_wall,
+        floor_com_height: floor[0],
+        floor_kinetic_energy: floor[1],
+        floor_final_com_height: floor[2],
+    };
+    Ok(Sweep { rows, orders, bed_reference })
 }
 
 fn slope(p: &[(f64, f64)]) -> f64 {
@@ -145,9 +347,11 @@ fn slope(p: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
-/// Writes `DIR/accuracy.csv`, `DIR/orders.json`, and the plots `DIR/work_precision.png`
-/// (error against wall time) and `DIR/convergence.png` (error against t_c/dt).
-pub fn write_accuracy(dir: &Path, rows: &[Row], orders: &[Order]) -> Result<(), Error> {
+/// Writes `DIR/accuracy.csv`, `DIR/orders.json`, `DIR/bed_reference.json`, and the plots
+/// `DIR/work_precision.png` (error against wall time) and `DIR/convergence.png` (error
+/// against t_c/dt).
+pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<(), Error> {
+    let (rows, orders) = (&sweep.rows, &sweep.orders);
     std::fs::create_dir_all(dir).map_err(|source| IoError::CreateDir { path: dir.into(), source })?;
     let mut csv = String::from("case,integrator,precision,steps_per_contact,dt_s,error,wall_time_s\n");
     for r in rows {
@@ -158,14 +362,14 @@ pub fn write_accuracy(dir: &Path, rows: &[Row], orders: &[Order]) -> Result<(), 
     }
     let path = dir.join("accuracy.csv");
     std::fs::write(&path, csv).map_err(|source| IoError::Io { path, source })?;
-    crate::io::write_json_atomic(&dir.join("orders.json"), &orders)?;
+    crate::io::write_json_atomic(&dir.join("orders.json"), orders)?;
+    crate::io::write_json_atomic(&dir.join("bed_reference.json"), &sweep.bed_reference)?;
     // One line per case and integrator: (label, wall times, t_c/dt, errors).
     let column = |sel: &[&Row], f: fn(&Row) -> f64| sel.iter().map(|r| f(r)).collect::<Vec<f64>>();
     let mut lines = Vec::new();
-    for case in CASES {
+    for (case, short) in CASES.iter().zip(LABELS) {
         for integrator in INTEGRATORS {
-            let sel: Vec<&Row> = rows.iter().filter(|r| r.case == case && r.integrator == integrator).collect();
-            let short = if case == CASES[0] { "hertz" } else { "linear" };
+            let sel: Vec<&Row> = rows.iter().filter(|r| r.case == *case && r.integrator == integrator).collect();
             let label = format!("{short} {integrator}");
             lines.push((label, column(&sel, |r| r.wall_time_s), column(&sel, |r| r.steps_per_contact), column(&sel, |r| r.error)));
         }
@@ -176,3 +380,5 @@ pub fn write_accuracy(dir: &Path, rows: &[Row], orders: &[Order]) -> Result<(), 
     plot::plot_loglog(&dir.join("convergence.png"), &cv, "t_c / dt", "error")?;
     Ok(())
 }
+
+

@@ -328,7 +328,12 @@ pub fn plot_loglog(path: &Path, series: &[Series], xlabel: &str, ylabel: &str) -
     write_png(path, &pix)
 }
 
-const PALETTE: [[u8; 3]; 6] = [[31, 119, 180], [214, 39, 40], [44, 160, 44], [148, 103, 189], [255, 127, 14], [23, 190, 207]];
+/// Distinct colours for up to 15 lines (the accuracy sweep's 5 cases x 3 integrators).
+const PALETTE: [[u8; 3]; 15] = [
+    [31, 119, 180], [214, 39, 40], [44, 160, 44], [148, 103, 189], [255, 127, 14], [23, 190, 207],
+    [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [0, 0, 128], [0, 100, 0],
+    [128, 0, 0], [255, 215, 0], [0, 0, 0],
+];
 
 /// Draws each series `(label, x, y)` into a new pixmap; `path` names errors. The y axis is
 /// logarithmic when the values are positive and span more than two decades; the x axis
