@@ -5,7 +5,10 @@
 #
 # Here (with Rust):   bash scripts/gpu-check.sh --build   # builds and stages gpu-bin/
 # There (the device): bash scripts/gpu-check.sh           # with gpu-bin/ carried along
-# Results go to $OUT (or ./gpu-out); the last lines printed are the summary.
+# Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
+# files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
+# limit, so one slow part cannot cost the results of the others; STAGES picks parts
+# (default: all of tests,parity,spheres,poly,stress,accuracy).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--build" ]; then
@@ -27,9 +30,17 @@ for l in sys.stdin:
   exit 0
 fi
 BLAZE=${BLAZE:-gpu-bin/blaze}
-OUT=${OUT:-gpu-out}
+FINAL=${OUT:-gpu-out}
 SIZES=${SIZES:-1e5,1e6,4e6}
-mkdir -p "$OUT"
+STAGES=${STAGES:-tests,parity,spheres,poly,stress,accuracy}
+OUT=$(mktemp -d)
+mkdir -p "$FINAL"
+pack() { tar czf "$FINAL/gpu-check.tgz" -C "$OUT" .; }
+trap pack EXIT
+exec > >(tee "$FINAL/gpu-check.log") 2>&1
+want() { [[ ",$STAGES," == *",$1,"* ]]; }
+# limit SECONDS COMMAND...: runs the command, stopped after SECONDS.
+limit() { local t=$1; shift; timeout --signal=INT --kill-after=10 "$t" "$@" || echo "(exit $? after at most $t s: $*)"; }
 # The test binaries look for the repository where they were built.
 here=$(pwd)
 for d in /work/main /tmp/gpuwt; do
@@ -37,32 +48,41 @@ for d in /work/main /tmp/gpuwt; do
 done
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 "$BLAZE" devices
-echo "== tests that need a GPU"
-gpu-bin/test-parity --nocapture 2>&1 | tee "$OUT/test_parity.txt"
-gpu-bin/test-checkpoint --nocapture 2>&1 | tee "$OUT/test_checkpoint.txt"
-echo "== CPU vs CUDA on scenes"
-"$BLAZE" compare scenes/box_deposition_quick.json --steps 2000 | tee "$OUT/parity_quick.txt"
-"$BLAZE" compare scenes/box_deposition_polydisperse.json --steps 500 --allow-large-dt | tee "$OUT/parity_poly.txt"
-echo "== CPU vs CUDA on polyhedral scenes"
-"$BLAZE" compare scenes/two_cube_impact.json --steps 25000 | tail -1 | tee "$OUT/parity_two_cubes.txt"
-for s in box_deposition_cubes box_deposition_polyhedra box_deposition_mixed; do
-  "$BLAZE" compare scenes/$s.json --steps 300 --allow-large-dt | tail -1 | tee "$OUT/parity_$s.txt"
-done
-echo "== box deposition (paper benchmark, 32768 spheres, 5 s) on the GPU"
-"$BLAZE" run scenes/box_deposition_spheres.json --device cuda --allow-large-dt --out /tmp/box --force --no-snapshots -q \
-  && cp /tmp/box/summary.json "$OUT/box_summary.json"
-echo "== validation on the GPU"
-"$BLAZE" validate --device cuda --out "$OUT" | tail -4
-echo "== throughput"
-"$BLAZE" bench --device cuda --sizes "$SIZES" --out "$OUT/bench.json"
-echo "== polyhedron throughput"
-for sh in cube dodecahedron; do
-  "$BLAZE" bench --device cuda --shape $sh --sizes "${POLY_SIZES:-1e5,1e6}" --steps 50 --out "$OUT/bench_$sh.json"
-done
-echo "== polyhedral deposition (paper benchmark, 8192 dodecahedra, 1 s) on the GPU"
-"$BLAZE" run scenes/box_deposition_polyhedra.json --device cuda --allow-large-dt --out /tmp/poly --force --no-snapshots -q \
-  && cp /tmp/poly/summary.json "$OUT/poly_summary.json"
-echo "== stability stress tests on the GPU"
-"$BLAZE" stress --device cuda --full --out "$OUT" | tail -3
-echo "== work-precision sweep on the GPU"
-"$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6
+if want tests; then
+  echo "== tests that need a GPU"
+  limit 120 gpu-bin/test-parity --nocapture
+  limit 60 gpu-bin/test-checkpoint --nocapture
+fi
+if want parity; then
+  echo "== CPU vs CUDA on scenes"
+  limit 60 "$BLAZE" compare scenes/box_deposition_quick.json --steps 2000
+  limit 60 "$BLAZE" compare scenes/box_deposition_polydisperse.json --steps 500 --allow-large-dt
+  limit 60 "$BLAZE" compare scenes/two_cube_impact.json --steps 25000
+  for s in box_deposition_cubes box_deposition_polyhedra box_deposition_mixed; do
+    limit 60 "$BLAZE" compare scenes/$s.json --steps 300 --allow-large-dt
+  done
+fi
+if want spheres; then
+  echo "== box deposition (paper benchmark, 32768 spheres, 5 s) on the GPU"
+  limit 60 "$BLAZE" run scenes/box_deposition_spheres.json --device cuda --allow-large-dt --out "$OUT/box" --no-snapshots -q
+  echo "== validation on the GPU"
+  limit 60 "$BLAZE" validate --device cuda --out "$OUT" | tail -4
+  echo "== throughput"
+  limit 90 "$BLAZE" bench --device cuda --sizes "$SIZES" --out "$OUT/bench.json"
+fi
+if want poly; then
+  echo "== polyhedron throughput"
+  for sh in cube dodecahedron; do
+    limit 90 "$BLAZE" bench --device cuda --shape $sh --sizes "${POLY_SIZES:-1e5,1e6}" --steps 50 --out "$OUT/bench_$sh.json"
+  done
+  echo "== polyhedral deposition (paper benchmark, 8192 dodecahedra, 1 s) on the GPU"
+  limit 120 "$BLAZE" run scenes/box_deposition_polyhedra.json --device cuda --allow-large-dt --out "$OUT/poly" --no-snapshots -q
+fi
+if want stress; then
+  echo "== stability stress tests on the GPU"
+  limit 90 "$BLAZE" stress --device cuda --full --out "$OUT" | tail -3
+fi
+if want accuracy; then
+  echo "== work-precision sweep on the GPU"
+  limit 90 "$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6
+fi
