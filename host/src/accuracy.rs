@@ -172,16 +172,15 @@ fn bed_scene(dt: f64, duration: f64, integrator: &str, shift: f64) -> Scene {
 }
 
 /// Sum of m z, total mass and kinetic energy (translation and rotation) of a state.
-fn bulk(s: &HostState, mass: &[f64], inertia: &[f64]) -> (f64, f64, f64) {
-    let (mut mz, mut m_total, mut ke) = (0.0, 0.0, 0.0);
+fn bulk(s: &HostState, w: &World) -> (f64, f64, f64) {
+    let (mut mz, mut m_total) = (0.0, 0.0);
     for k in 0..s.len() {
-        let t = s.vel[k][3].to_bits() as usize;
-        let sq = |a: [f32; 4]| (0..3).map(|d| (a[d] as f64).powi(2)).sum::<f64>();
-        mz += mass[t] * s.pos[k][2] as f64;
-        m_total += mass[t];
-        ke += 0.5 * mass[t] * sq(s.vel[k]) + 0.5 * inertia[t] * sq(s.omega[k]);
+        let m = w.type_mass[s.vel[k][3].to_bits() as usize];
+        mz += m * s.pos[k][2] as f64;
+        m_total += m;
     }
-    (mz, m_total, ke)
+    let (lin, rot) = w.kinetic_energy(s);
+    (mz, m_total, lin + rot)
 }
 
 /// Runs the bed at dt = t_c / k for `bed.duration` contact times: its bulk state and the
@@ -190,15 +189,14 @@ fn bed_run(bed: &Bed, tc: f64, k: f64, integrator: &str, shift: f64, device: Dev
     let t = Instant::now();
     let scene = bed_scene(tc / k, bed.duration as f64 * tc, integrator, shift);
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true })?;
-    let (mass, inertia) = (world.type_mass.clone(), world.type_inertia.clone());
     let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
     sim.stage_timing = false;
     let steps = |c: u32| (c as f64 * k).round() as u64;
-    let (mz0, _, _) = bulk(&sim.state()?, &mass, &inertia);
+    let (mz0, _, _) = bulk(&sim.state()?, &sim.world);
     sim.run_steps(steps(bed.compare_at))?;
-    let (mz1, m_total, ke1) = bulk(&sim.state()?, &mass, &inertia);
+    let (mz1, m_total, ke1) = bulk(&sim.state()?, &sim.world);
     sim.run_steps(steps(bed.duration) - steps(bed.compare_at))?;
-    let (mz, _, ke_end) = bulk(&sim.state()?, &mass, &inertia);
+    let (mz, _, ke_end) = bulk(&sim.state()?, &sim.world);
     let measure = BedMeasure {
         com_height: mz1 / m_total,
         kinetic_energy: ke1,

@@ -115,10 +115,12 @@ pub(super) fn mass_check(i: usize, t: &ParticleType, body: &TypeBody, density: f
         return Err(SceneError::invalid(
             format!("particle_types[{i}]"),
             format!(
-                "type {:?} has a moment of inertia of {} kg m^2 (mass {} kg, radius {} m); it and its inverse \
+                "type {:?} has {} {} kg m^2 ({}mass {} kg, {what}radius {} m); it and its inverse \
                  must lie within the single-precision range 1.2e-38 to 3.4e38 the kernels compute in",
                 t.name,
+                if body.shape.is_some() { "a principal moment of inertia of" } else { "moment of inertia" },
                 fv(sig(inertia)),
+                if body.shape.is_some() { "" } else { "2/5 m r^2 with " },
                 fv(sig(m)),
                 fv(t.radius)
             ),
