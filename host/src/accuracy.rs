@@ -171,15 +171,16 @@ fn bed_scene(dt: f64, duration: f64, integrator: &str, shift: f64) -> Scene {
     Scene::from_json_str(&json).expect("valid accuracy bed scene")
 }
 
-/// Sum of m z, total mass and kinetic energy (translation and rotation) of a state.
-fn bulk(s: &HostState, mass: &[f64], inertia: &[f64]) -> (f64, f64, f64) {
+/// Sum of m z, total mass and kinetic energy (translation and rotation) of a state. The bed
+/// is spheres: their principal moments are equal, the first stands for all.
+fn bulk(s: &HostState, mass: &[f64], inertia: &[[f64; 3]]) -> (f64, f64, f64) {
     let (mut mz, mut m_total, mut ke) = (0.0, 0.0, 0.0);
     for k in 0..s.len() {
         let t = s.vel[k][3].to_bits() as usize;
         let sq = |a: [f32; 4]| (0..3).map(|d| (a[d] as f64).powi(2)).sum::<f64>();
         mz += mass[t] * s.pos[k][2] as f64;
         m_total += mass[t];
-        ke += 0.5 * mass[t] * sq(s.vel[k]) + 0.5 * inertia[t] * sq(s.omega[k]);
+        ke += 0.5 * mass[t] * sq(s.vel[k]) + 0.5 * inertia[t][0] * sq(s.omega[k]);
     }
     (mz, m_total, ke)
 }
