@@ -77,6 +77,11 @@ pub struct ParamsRecord {
     inv_cell: f32,
     grid_origin: [f32; 3],
     grid_dims: [u32; 3],
+    /// Absent in checkpoints from before boundary objects: none.
+    #[serde(default)]
+    n_objects: u32,
+    #[serde(default)]
+    n_triangles: u32,
 }
 
 impl ParamsRecord {
@@ -95,6 +100,8 @@ impl ParamsRecord {
             inv_cell: p.inv_cell,
             grid_origin: p.grid_origin,
             grid_dims: p.grid_dims,
+            n_objects: p.n_objects,
+            n_triangles: p.n_triangles,
         }
     }
     /// Launch parameters with the given contact layout.
@@ -114,6 +121,8 @@ impl ParamsRecord {
             slot_stride: layout.0,
             grid_dims: self.grid_dims,
             part_stride: layout.1,
+            n_objects: self.n_objects,
+            n_triangles: self.n_triangles,
         }
     }
 }

@@ -3,11 +3,12 @@
 use std::time::{Duration, Instant};
 
 use blaze_kernels::math::ordered_to_f32;
-use blaze_kernels::params::StepParams;
+use blaze_kernels::objects::WallObject;
+use blaze_kernels::params::{flags, StepParams};
 use blaze_kernels::status;
 use serde::Serialize;
 
-use crate::backend::{Backend, Status};
+use crate::backend::{Backend, ObjectLoad, Status};
 use crate::error::Error;
 use crate::checkpoint::Checkpoint;
 use crate::scene::Scene;
@@ -48,6 +49,11 @@ pub struct Simulation {
     /// Stages are timed on every this many steps and scaled: on the GPU each timed stage
     /// ends with a device synchronisation, too costly to pay every step.
     pub stage_sample: u64,
+    /// The object rows as the backend has them (pose and activity of the last force stage).
+    objects: Vec<WallObject>,
+    /// Have every force stage write the particles' loads on the objects, for
+    /// [`Simulation::object_loads`] (costs two 16-byte writes per object and particle).
+    pub record_object_loads: bool,
 }
 
 impl Simulation {
@@ -60,7 +66,6 @@ impl Simulation {
         let stage_sample = if backend.stages().kind() == "cpu" { 1 } else { 32 };
         Ok(Simulation {
             backend,
-            world,
             params,
             step: 0,
             rebuilds: 0,
@@ -68,6 +73,9 @@ impl Simulation {
             times: StageTimes::default(),
             stage_timing: true,
             stage_sample,
+            objects: world.objects.rows.clone(),
+            record_object_loads: false,
+            world,
         })
     }
 
@@ -76,9 +84,10 @@ impl Simulation {
         let slots = world.params.slots;
         let mut sim = Simulation::on_backend(world, backend, slots)?;
         sim.rebuild()?;
+        let p = sim.force_params();
         let b = sim.backend.stages();
         b.reset_status(&[status::MAX_OVERLAP])?;
-        b.force(&sim.params)?;
+        b.force(&p)?;
         let st = b.read_status()?;
         sim.check_overlap(&st)?;
         Ok(sim)
@@ -167,11 +176,52 @@ impl Simulation {
         if disp > half_skin * half_skin {
             self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
         }
-        let p = self.params;
+        // The force stage sees the positions at the end of this step.
+        self.update_objects((self.step + 1) as f64 * f64::from(self.params.dt))?;
+        let p = self.force_params();
         self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
         self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
         self.step += 1;
         Ok(())
+    }
+
+    /// Launch parameters of a force stage: the stored ones, plus the load output when asked.
+    fn force_params(&self) -> StepParams {
+        let mut p = self.params;
+        if self.record_object_loads && p.n_objects > 0 {
+            p.flags |= flags::OBJECT_LOADS;
+        }
+        p
+    }
+
+    /// Poses and activity of the objects at time `t` (s); only changed rows go to the
+    /// backend, so still objects cost nothing per step.
+    fn update_objects(&mut self, t: f64) -> Result<(), Error> {
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for (k, row) in self.objects.iter_mut().enumerate() {
+            if row.update(t) {
+                lo = lo.min(k);
+                hi = k + 1;
+            }
+        }
+        if lo < hi {
+            self.backend.stages().update_objects(lo, &self.objects[lo..hi])?;
+        }
+        Ok(())
+    }
+
+    /// The object rows in force (device coordinates; pose and activity of the last force
+    /// stage).
+    pub fn objects(&self) -> &[WallObject] {
+        &self.objects
+    }
+
+    /// Force and torque of the particles on each object at the last force stage (needs
+    /// [`Simulation::record_object_loads`]; zero otherwise). Torque about the object's
+    /// rotation centre in device coordinates (`world.origin` subtracted).
+    pub fn object_loads(&mut self) -> Result<Vec<ObjectLoad>, Error> {
+        let p = self.params;
+        self.backend.stages().object_loads(&p)
     }
 
     /// Checks the state after the last step for NaN and deep overlaps: each step checks
@@ -337,9 +387,10 @@ mod tests {
 /// Device bytes held per particle by the arrays of the pipeline (both state buffers,
 /// force and torque, both neighbour lists with history, sort keys), for capacity planning.
 pub fn bytes_per_particle(p: &StepParams) -> usize {
-    let state = 6 * 16 + 4 + 16 * p.n_planes as usize; // pos, vel, omega, 2 sync velocities, x_ref, id, wall springs
+    let state = 6 * 16 + 4 + 16 * p.wall_rows(); // pos, vel, omega, 2 sync velocities, x_ref, id, wall springs
     let contacts = 4 + p.slots as usize * (4 + 4 + 16); // count, nbr, hist_id, hist_xi
-    2 * state + 2 * 16 + 2 * contacts + 4 * 4 + 4 // + keys/vals (x2) + radix counts
+    // + keys/vals (x2) + radix counts + object loads (force and torque per object)
+    2 * state + 2 * 16 + 2 * contacts + 4 * 4 + 4 + 32 * p.n_objects as usize
 }
 
 /// How far two runs of the same world ended up apart.

@@ -14,6 +14,7 @@ use blaze_kernels::params::{
 };
 
 use crate::error::Error;
+use crate::objects::ObjectTable;
 use crate::scene::{pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
 use crate::shape::ConvexShape;
 
@@ -188,6 +189,9 @@ pub struct World {
     pub state: HostState,
     /// Planes as (point, unit inward normal), for output.
     pub planes: Vec<([f64; 3], [f64; 3])>,
+    /// Boundary objects (device coordinates), posed for t = 0; their rows are also in
+    /// `geometry.objects`.
+    pub objects: ObjectTable,
     /// Where the device coordinates are centred (m): positions on the device are
     /// `x - origin` in f32, so a scene 1 km from the origin keeps the resolution it has
     /// at the origin. Zero for scenes near the origin.
@@ -299,6 +303,26 @@ impl World {
                     }
                 }
             }
+            for (o, obj) in scene.objects.iter().enumerate() {
+                let ma = scene.type_material(a);
+                let Some(mo) = scene.material_index(obj.material()) else { continue };
+                let it = match scene.interaction(ma, mo) {
+                    Some(it) => it,
+                    None if present[a] => return Err(missing(ma, mo)),
+                    None => continue,
+                };
+                // Objects are walls: the particle's own mass and radius (as for planes).
+                let h = HertzPair::new(&scene.materials[ma], &scene.materials[mo], scene.particle_types[a].radius, None);
+                let r = resolve_pair(it, type_mass[a], Some(h));
+                geometry.object_pairs[o * MAX_TYPES + a] = r.params;
+                if present[a] {
+                    friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
+                    if r.contact_time < min_tc {
+                        min_tc = r.contact_time;
+                        stiffest = format!("{} - object {o}", scene.particle_types[a].name);
+                    }
+                }
+            }
         }
         let origin = device_origin(&particles, 2.0 * scene.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max));
         for (w, plane) in planes.iter().enumerate() {
@@ -309,6 +333,9 @@ impl World {
                 offset: (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]) as f32,
             };
         }
+        let objects = ObjectTable::build(scene, origin)?;
+        geometry.objects[..objects.rows.len()].copy_from_slice(&objects.rows);
+        geometry.object_verts[..objects.verts.len()].copy_from_slice(&objects.verts);
         if min_tc.is_finite() && scene.dt > min_tc / 10.0 && !opts.allow_large_dt {
             return Err(Error::Physics(format!(
                 "dt: {} s is above the critical step t_c/10 = {:.3e} s (contact time t_c = {:.3e} s of the \
@@ -386,6 +413,8 @@ impl World {
             slot_stride: state.len() as u32,
             grid_dims: [1, 1, 1],
             part_stride: 1,
+            n_objects: objects.rows.len() as u32,
+            n_triangles: objects.triangles.len() as u32,
         };
         let steps = scene.steps();
         let interval = scene.output_interval.unwrap_or(scene.duration / 50.0);
@@ -396,6 +425,7 @@ impl World {
             params,
             state,
             planes: planes.iter().map(|p| (p.point, p.normal)).collect(),
+            objects,
             origin,
             type_mass,
             type_inertia,

@@ -31,8 +31,16 @@ pub struct Particles {
     pub x_ref: *mut [f32; 4],
     /// Global particle id (stable across re-sorting).
     pub id: *mut u32,
-    /// Tangential spring of each particle-plane contact, `plane * n + i`.
+    /// Tangential spring of each particle-wall contact, `row * n + i`: row `plane` for
+    /// planes, then `n_planes + object * MAX_OBJECT_CONTACTS + contact` for objects.
     pub wall_xi: *mut [f32; 4],
+    /// Mesh triangles of all mesh objects (rest frame, read only), `StepParams::n_triangles`.
+    pub triangles: *const crate::objects::MeshTriangle,
+    /// Load of each particle on each object, written by force stages with
+    /// `flags::OBJECT_LOADS`: row `2 * object` the force on the object (N), row
+    /// `2 * object + 1` the torque on it about its current rotation centre (N m);
+    /// `row * n + i`. The host sums over particles in index order (no float atomics).
+    pub object_load: *mut [f32; 4],
     /// The neighbour (Verlet) list and its contact history.
     pub contacts: Contacts,
 }

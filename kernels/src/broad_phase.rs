@@ -164,7 +164,7 @@ pub unsafe fn reorder_particle(k: usize, perm: *const u32, src: &Particles, dst:
         *dst.orient.add(k) = *src.orient.add(j);
     }
     *dst.id.add(k) = *src.id.add(j);
-    for w in 0..p.n_planes as usize {
+    for w in 0..p.wall_rows() {
         *dst.wall_xi.add(w * n + k) = *src.wall_xi.add(w * n + j);
     }
     let cnt = *src.contacts.count.add(j);

@@ -10,7 +10,8 @@ use crate::math::{sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
 };
-use crate::params::{model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
+use crate::objects::{contact_point_object, contact_sphere_object, MeshTriangle, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT};
+use crate::params::{flags, model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.
 #[derive(Clone, Copy, Debug)]
@@ -233,8 +234,166 @@ fn poly_plane_force<const FRICTION: bool>(
     (total, deepest)
 }
 
-/// Gathers all contact forces on particle `i` (neighbours, then planes), stores force and
-/// torque, and updates the particle's own contact history. Body forces (gravity) are
+/// A polyhedron against a boundary object, as [`poly_plane_force`] does for planes: every
+/// vertex behind the object's surface (by less than the bounding radius `r`) gets its own
+/// normal spring-dashpot, one tangential spring (`spring`) acts at the depth-weighted
+/// centre of those vertices along their depth-weighted mean normal, capped by `mu` times the
+/// total normal force. The wall moves as `wall` (its velocity and angular velocity about its
+/// rotation centre; contacts carry `arm_j` from that centre). Returns the force, the torque
+/// about the particle's centre, and the deepest vertex's depth.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn poly_object_force<const FRICTION: bool>(
+    (x, q, r): (Vec3, Quat, f32),
+    poly: &PolyView,
+    (obj, verts, tris): (&WallObject, &[[f32; 4]], &[MeshTriangle]),
+    body: BodyMotion,
+    wall: BodyMotion,
+    pp: &PairParams,
+    spring: &mut Vec3,
+    dt: f32,
+) -> (ContactForce, f32) {
+    let mut total = ContactForce::default();
+    let (mut arm_sum, mut n_sum, mut depth_sum, mut deepest) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
+    let (mut jarm_sum, mut out) = (Vec3::ZERO, [NO_CONTACT; MAX_OBJECT_CONTACTS]);
+    for v in poly.verts {
+        let arm = q.rotate(Vec3::from4(*v));
+        let k = contact_point_object(obj, verts, tris, x + arm, r, &mut out);
+        for c in out.iter_mut().take(k) {
+            c.arm_i = arm;
+            let f = contact_force(c, body, wall, pp, spring, dt, false);
+            total.force += f.force;
+            total.torque += arm.cross(f.force);
+            total.normal_force += f.normal_force;
+            arm_sum += arm * c.depth;
+            jarm_sum += c.arm_j * c.depth;
+            n_sum += c.normal * c.depth;
+            depth_sum += c.depth;
+            if c.depth > deepest {
+                deepest = c.depth;
+            }
+        }
+    }
+    let n_len2 = n_sum.length_squared();
+    if FRICTION && depth_sum > 0.0 && n_len2 > 0.0 && pp.mu != 0.0 {
+        let n = n_sum * (1.0 / sqrt(n_len2));
+        let w = 1.0 / depth_sum;
+        let (arm, arm_j) = (arm_sum * w, jarm_sum * w);
+        let v_rel = (body.v + body.w.cross(arm)) - (wall.v + wall.w.cross(arm_j));
+        let vn = v_rel.dot(n);
+        let (_, _, kt, gt) = coefficients(pp, deepest);
+        let gt = gt * dashpot_fraction(deepest, vn, dt);
+        let f_t = tangential_force(n, v_rel, vn, total.normal_force, kt, gt, pp.mu, spring, dt);
+        total.force += f_t;
+        total.torque += arm.cross(f_t);
+    }
+    (total, deepest)
+}
+
+/// Forces of the boundary objects on particle `i` (see [`crate::objects`]), added to
+/// `force` and `torque`; returns the largest overlap ratio. Spheres: up to
+/// [`MAX_OBJECT_CONTACTS`] contacts per object, each with its own tangential spring in
+/// history row `n_planes + object * MAX_OBJECT_CONTACTS + k` for the k-th contact the
+/// narrow phase returns (a contact changing rank, as when a sphere in a drum's corner
+/// leaves the side, inherits the spring of that rank, rotated into its tangent plane).
+/// Polyhedra: [`poly_object_force`], one spring in the object's first row. With
+/// [`flags::OBJECT_LOADS`] each particle's reaction on each object is written to
+/// `object_load` (torque about the object's rotation centre).
+///
+/// # Safety
+/// As [`force_particle`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    (xi_pos, ri, ti, qi, i_poly): (Vec3, f32, u32, Quat, bool),
+    bi: BodyMotion,
+    force: &mut Vec3,
+    torque: &mut Vec3,
+) -> f32 {
+    let n = p.n as usize;
+    let tris = core::slice::from_raw_parts(a.triangles, p.n_triangles as usize);
+    let verts = &g.object_verts[..];
+    let loads = p.flags & flags::OBJECT_LOADS != 0;
+    let mut max_ratio = 0.0f32;
+    for o in 0..p.n_objects as usize {
+        let obj = g.object(o);
+        let row0 = p.n_planes as usize + o * MAX_OBJECT_CONTACTS;
+        let (mut f_sum, mut t_sum) = (Vec3::ZERO, Vec3::ZERO);
+        let mut used = 0usize;
+        if obj.active() {
+            let wall = BodyMotion { v: Vec3::from3(obj.velocity), w: obj.angular_velocity() };
+            let pp = g.object_pair(o, ti);
+            if POLY && i_poly {
+                let hist = a.wall_xi.add(row0 * n + i);
+                let mut spring = Vec3::from4(*hist);
+                let (f, depth) = poly_object_force::<FRICTION>(
+                    (xi_pos, qi, ri),
+                    &g.poly(ti),
+                    (obj, verts, tris),
+                    bi,
+                    wall,
+                    pp,
+                    &mut spring,
+                    p.dt,
+                );
+                if depth > 0.0 {
+                    used = 1;
+                    if FRICTION {
+                        *hist = spring.to4(0.0);
+                    }
+                    (f_sum, t_sum) = (f.force, f.torque);
+                    let ratio = depth / ri;
+                    if ratio > max_ratio {
+                        max_ratio = ratio;
+                    }
+                }
+            } else {
+                let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
+                used = contact_sphere_object(obj, verts, tris, xi_pos, ri, &mut out);
+                for (k, c) in out.iter().take(used).enumerate() {
+                    let hist = a.wall_xi.add((row0 + k) * n + i);
+                    let mut spring = Vec3::from4(*hist);
+                    let f = contact_force(c, bi, wall, pp, &mut spring, p.dt, FRICTION);
+                    if FRICTION {
+                        *hist = spring.to4(0.0);
+                    }
+                    f_sum += f.force;
+                    t_sum += f.torque;
+                    let ratio = c.depth / ri;
+                    if ratio > max_ratio {
+                        max_ratio = ratio;
+                    }
+                }
+            }
+        }
+        if FRICTION {
+            // Slots without a contact now start again from zero.
+            for k in used..MAX_OBJECT_CONTACTS {
+                let hist = a.wall_xi.add((row0 + k) * n + i);
+                if nonzero(*hist) {
+                    *hist = [0.0; 4];
+                }
+            }
+        }
+        *force += f_sum;
+        *torque += t_sum;
+        if loads {
+            // Reaction on the object: -F at the contacts; about the object's centre c the
+            // particle feels (x - c) x F + its own torque, the object the opposite.
+            let lever = xi_pos - Vec3::from3(obj.centre);
+            *a.object_load.add(2 * o * n + i) = (-f_sum).to4(0.0);
+            *a.object_load.add((2 * o + 1) * n + i) = (-(lever.cross(f_sum) + t_sum)).to4(0.0);
+        }
+    }
+    max_ratio
+}
+
+/// Gathers all contact forces on particle `i` (neighbours, planes, then boundary objects),
+/// stores force and torque, and updates the particle's own contact history. Body forces (gravity) are
 /// added by the integrator, not here.
 ///
 /// `FRICTION`, `ROTATION` and `POLY` select a specialised variant (the scene's
@@ -348,6 +507,14 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             }
         } else if friction && nonzero(*hist) {
             *hist = [0.0; 4];
+        }
+    }
+
+    if p.n_objects > 0 {
+        let ratio =
+            object_forces::<FRICTION, POLY>(i, a, p, g, (xi_pos, ri, ti, qi, i_poly), bi, &mut force, &mut torque);
+        if ratio > max_ratio {
+            max_ratio = ratio;
         }
     }
 

@@ -29,7 +29,8 @@
 
 use crate::math::{Quat, Vec3};
 use crate::narrow_phase::{
-    contact_sphere_cone, contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, Contact,
+    contact_point_cone, contact_point_cylinder, contact_point_polygon, contact_point_triangle, contact_sphere_cone,
+    contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, Contact,
 };
 
 /// Largest number of boundary objects in a scene.
@@ -63,6 +64,10 @@ pub mod flags {
     /// Polygon/mesh: contacts on both sides (thin shell). Without it only the front side
     /// (counter-clockwise winding) acts, and a centre just behind is pushed back to the front.
     pub const TWO_SIDED: u32 = 4;
+    /// Host-written before every force stage: the object exists now (`t_on <= t < t_off`,
+    /// decided in f64 on the host; an f32 time would blur the window after long runs).
+    /// Kernels skip objects without it.
+    pub const ACTIVE: u32 = 8;
 }
 
 /// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 128 bytes.
@@ -252,6 +257,18 @@ impl WallObject {
         }
     }
 
+    /// `true` when the host marked the object as existing now ([`flags::ACTIVE`]).
+    #[inline(always)]
+    pub fn active(&self) -> bool {
+        self.flags & flags::ACTIVE != 0
+    }
+
+    /// `true` when the object moves (turns or translates): its pose changes every step.
+    #[inline(always)]
+    pub fn moves(&self) -> bool {
+        self.omega != 0.0 || self.velocity != [0.0; 3]
+    }
+
     /// `true` for two-sided polygons and meshes.
     #[inline(always)]
     pub fn two_sided(&self) -> bool {
@@ -272,6 +289,19 @@ impl WallObject {
         for i in 0..3 {
             self.centre[i] = (f64::from(self.origin[i]) + f64::from(self.velocity[i]) * tau) as f32;
         }
+    }
+
+    /// Host only: pose and [`flags::ACTIVE`] at time `t` (f64, so the window stays sharp
+    /// however long the run). Returns `true` when anything the kernels read changed.
+    #[cfg(not(target_arch = "nvptx64"))]
+    pub fn update(&mut self, t: f64) -> bool {
+        let before = *self;
+        if self.moves() {
+            self.set_time(t);
+        }
+        let on = t >= f64::from(self.t_on) && t < f64::from(self.t_off);
+        self.flags = if on { self.flags | flags::ACTIVE } else { self.flags & !flags::ACTIVE };
+        *self != before
     }
 }
 
@@ -322,6 +352,64 @@ pub fn contact_sphere_object(
     for c in out.iter_mut().take(n) {
         c.normal = pose.rotation.rotate(c.normal);
         c.arm_i = pose.rotation.rotate(c.arm_i);
+        c.arm_j = pose.rotation.rotate(c.arm_j);
+    }
+    n
+}
+
+/// Contacts of a point `p` (world; a polyhedron vertex) behind the surface of object `obj`
+/// by less than `max_depth`, written to `out`, their number returned: the `contact_point_*`
+/// function of the kind in the rest frame, mapped back as in [`contact_sphere_object`].
+/// Faces and caps only, no edges (see the point functions). `arm_i` is zero: the caller
+/// sets the vertex's lever arm. A mesh gives one contact per triangle the point is behind,
+/// at most `out.len()`.
+#[inline(always)]
+pub fn contact_point_object(
+    obj: &WallObject,
+    polygon_verts: &[[f32; 4]],
+    triangles: &[MeshTriangle],
+    p: Vec3,
+    max_depth: f32,
+    out: &mut [Contact],
+) -> usize {
+    let pose = obj.pose();
+    let pr = pose.to_rest(p);
+    let start = obj.first as usize;
+    let end = start.saturating_add(obj.count as usize);
+    let one = |c: Option<Contact>, out: &mut [Contact]| match (c, out.first_mut()) {
+        (Some(c), Some(o)) => {
+            *o = c;
+            1
+        }
+        _ => 0,
+    };
+    let n = match obj.kind {
+        kind::POLYGON => {
+            let verts = polygon_verts.get(start..end).unwrap_or(&[]);
+            one(contact_point_polygon(pr, verts, max_depth, pose.origin), out)
+        }
+        kind::CYLINDER => contact_point_cylinder(pr, max_depth, &obj.cylinder(), pose.origin, out),
+        kind::CONE => contact_point_cone(pr, max_depth, &obj.frustum(), pose.origin, out),
+        kind::MESH => {
+            let tris = triangles.get(start..end).unwrap_or(&[]);
+            let mut k = 0;
+            for t in tris {
+                if k >= out.len() {
+                    break;
+                }
+                let (a, b, c) = (Vec3::from4(t[0]), Vec3::from4(t[1]), Vec3::from4(t[2]));
+                if let (Some(c), Some(o)) = (contact_point_triangle(pr, a, b, c, max_depth, pose.origin), out.get_mut(k)) {
+                    *o = c;
+                    k += 1;
+                }
+            }
+            k
+        }
+        _ => 0,
+    };
+    let n = if n < out.len() { n } else { out.len() };
+    for c in out.iter_mut().take(n) {
+        c.normal = pose.rotation.rotate(c.normal);
         c.arm_j = pose.rotation.rotate(c.arm_j);
     }
     n

@@ -1,8 +1,11 @@
 //! Parameters shared by host and device, `#[repr(C)]` so both sides agree on the bytes.
 //!
-//! [`Geometry`] is the per-scene table (particle types, contact pairs, walls) that the GPU
+//! [`Geometry`] is the per-scene table (particle types, contact pairs, walls, boundary
+//! objects) that the GPU
 //! keeps in constant memory, as the paper does; [`StepParams`] travels by value with every
 //! launch (it changes when the grid is rebuilt).
+
+use crate::objects::{WallObject, MAX_OBJECTS, MAX_OBJECT_CONTACTS, MAX_OBJECT_VERTS};
 
 /// Largest number of particle types in one scene.
 pub const MAX_TYPES: usize = 8;
@@ -157,6 +160,13 @@ pub struct Geometry {
     pub poly_loops: [u16; MAX_POLY_LOOP],
     /// Edges of all polyhedral types.
     pub poly_edges: [[u16; 2]; MAX_POLY_EDGES],
+    /// Boundary objects (see [`crate::objects`]); the host rewrites the rows of moving
+    /// objects (pose) and of objects switching on or off before a force stage.
+    pub objects: [WallObject; MAX_OBJECTS],
+    /// Polygon vertices of all polygon objects (rest frame).
+    pub object_verts: [[f32; 4]; MAX_OBJECT_VERTS],
+    /// Type-object contact constants, `object_pairs[object * MAX_TYPES + type]`.
+    pub object_pairs: [PairParams; MAX_TYPES * MAX_OBJECTS],
 }
 
 impl Geometry {
@@ -184,6 +194,9 @@ impl Geometry {
         poly_face_loops: [[0; 2]; MAX_POLY_FACES],
         poly_loops: [0; MAX_POLY_LOOP],
         poly_edges: [[0; 2]; MAX_POLY_EDGES],
+        objects: [WallObject::still(0, 0); MAX_OBJECTS],
+        object_verts: [[0.0; 4]; MAX_OBJECT_VERTS],
+        object_pairs: [PairParams::NONE; MAX_TYPES * MAX_OBJECTS],
     };
 
     /// The tables of polyhedral type `t` as slices.
@@ -229,7 +242,20 @@ impl Geometry {
     pub fn plane(&self, w: usize) -> &Plane {
         unsafe { self.planes.get_unchecked(w % MAX_PLANES) }
     }
+    /// A boundary object (the host keeps `o < MAX_OBJECTS`; the mask keeps it in bounds).
+    #[inline(always)]
+    pub fn object(&self, o: usize) -> &WallObject {
+        unsafe { self.objects.get_unchecked(o & (MAX_OBJECTS - 1)) }
+    }
+    /// Contact constants for a particle type against an object.
+    #[inline(always)]
+    pub fn object_pair(&self, o: usize, t: u32) -> &PairParams {
+        unsafe { self.object_pairs.get_unchecked((o * MAX_TYPES + t as usize) & (MAX_TYPES * MAX_OBJECTS - 1)) }
+    }
 }
+
+// The masks above need powers of two.
+const _: () = assert!(MAX_OBJECTS.is_power_of_two() && MAX_TYPES.is_power_of_two());
 
 /// Time integration scheme, chosen per scene.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -251,6 +277,9 @@ pub mod flags {
     pub const ROTATION: u32 = 2;
     /// The scene has polyhedra: orientations are integrated and shapes dispatched.
     pub const POLY: u32 = 4;
+    /// The force stage writes each particle's load on each object (`Particles::object_load`),
+    /// for the host to sum: set only on steps whose object loads are read.
+    pub const OBJECT_LOADS: u32 = 8;
 }
 
 /// Everything a launch needs besides the arrays; passed by value.
@@ -287,6 +316,10 @@ pub struct StepParams {
     /// slot-major (`slot_stride = n`, 1): it coalesces GPU threads, and on the CPU it
     /// measured faster than particle-major (1, `slots`) too.
     pub part_stride: u32,
+    /// Number of boundary objects (`Geometry::objects`), active or not.
+    pub n_objects: u32,
+    /// Number of mesh triangles (`Particles::triangles`).
+    pub n_triangles: u32,
 }
 
 impl StepParams {
@@ -304,6 +337,12 @@ impl StepParams {
     #[inline(always)]
     pub fn poly(&self) -> bool {
         self.flags & flags::POLY != 0
+    }
+    /// Rows of per-particle wall history (`Particles::wall_xi`): one per plane, then
+    /// [`MAX_OBJECT_CONTACTS`] per object.
+    #[inline(always)]
+    pub fn wall_rows(&self) -> usize {
+        self.n_planes as usize + self.n_objects as usize * MAX_OBJECT_CONTACTS
     }
     /// `true` when rotation is integrated.
     #[inline(always)]

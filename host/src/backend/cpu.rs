@@ -3,11 +3,12 @@
 use blaze_kernels::arrays::{Contacts, Particles};
 use blaze_kernels::broad_phase::{self as bp, chunks, RADIX, RADIX_BITS, SORT_CHUNK};
 use blaze_kernels::math::f32_to_ordered;
+use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{Geometry, StepParams};
 use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
 
-use super::{Stages, Status};
+use super::{sum_object_loads, ObjectLoad, Stages, Status};
 use crate::checkpoint::{relayout, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
@@ -101,6 +102,8 @@ pub struct CpuBackend {
     cell_start: Vec<u32>,
     cell_end: Vec<u32>,
     status: Status,
+    triangles: Vec<MeshTriangle>,
+    object_load: Vec<[f32; 4]>,
 }
 
 impl Default for CpuBackend {
@@ -127,6 +130,8 @@ impl CpuBackend {
             cell_start: Vec::new(),
             cell_end: Vec::new(),
             status: status::INIT,
+            triangles: Vec::new(),
+            object_load: Vec::new(),
         }
     }
 
@@ -144,6 +149,8 @@ impl CpuBackend {
             x_ref: s.x_ref.as_mut_ptr(),
             id: s.id.as_mut_ptr(),
             wall_xi: s.wall_xi.as_mut_ptr(),
+            triangles: self.triangles.as_ptr(),
+            object_load: self.object_load.as_mut_ptr(),
             contacts: self.contacts.view(),
         }
     }
@@ -244,8 +251,10 @@ impl Stages for CpuBackend {
 
     fn upload(&mut self, w: &World) -> Result<(), Error> {
         let n = w.state.len();
-        let planes = w.params.n_planes as usize;
+        let planes = w.params.wall_rows();
         *self.geometry = w.geometry;
+        self.triangles = w.objects.triangles.clone();
+        self.object_load = vec![[0.0; 4]; 2 * w.params.n_objects as usize * n];
         for set in &mut self.sets {
             *set = StateSet {
                 pos: w.state.pos.clone(),
@@ -386,6 +395,15 @@ impl Stages for CpuBackend {
             .unwrap_or(0);
         self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);
         Ok(())
+    }
+
+    fn update_objects(&mut self, first: usize, rows: &[WallObject]) -> Result<(), Error> {
+        self.geometry.objects[first..first + rows.len()].copy_from_slice(rows);
+        Ok(())
+    }
+
+    fn object_loads(&mut self, p: &StepParams) -> Result<Vec<ObjectLoad>, Error> {
+        Ok(sum_object_loads(&self.object_load, p.n as usize, p.n_objects as usize))
     }
 
     fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error> {

@@ -10,6 +10,7 @@ use std::sync::Arc;
 
 use blaze_kernels::arrays::{Contacts, Particles};
 use blaze_kernels::broad_phase::{chunks, RADIX, RADIX_BITS, SORT_CHUNK};
+use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{Geometry, Integrator, StepParams};
 use blaze_kernels::status;
 use cudarc::driver::{
@@ -19,7 +20,7 @@ use cudarc::driver::{
 use cudarc::nvrtc::Ptx;
 
 use super::cpu::{radix_passes, scan_level_sizes};
-use super::{Stages, Status};
+use super::{sum_object_loads, ObjectLoad, Stages, Status};
 use crate::checkpoint::{relayout, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
@@ -90,6 +91,9 @@ struct Buffers {
     cell_start: CudaSlice<u32>,
     cell_end: CudaSlice<u32>,
     status: CudaSlice<u32>,
+    /// Mesh triangles, three `[f32; 4]` corners each.
+    triangles: CudaSlice<[f32; 4]>,
+    object_load: CudaSlice<[f32; 4]>,
 }
 
 /// The CUDA backend.
@@ -172,6 +176,8 @@ impl CudaBackend {
             x_ref: self.ptr(&s.x_ref) as *mut _,
             id: self.ptr(&s.id) as *mut _,
             wall_xi: self.ptr(&s.wall_xi) as *mut _,
+            triangles: self.ptr(&b.triangles) as *const _,
+            object_load: self.ptr(&b.object_load) as *mut _,
             contacts: self.contacts_view(&b.contacts),
         }
     }
@@ -262,7 +268,8 @@ impl Stages for CudaBackend {
             }
             self.stream.memcpy_htod(bytes, &mut sym).map_err(err("uploading geometry"))?;
         }
-        let planes = w.params.n_planes as usize;
+        let planes = w.params.wall_rows();
+        let tri_corners: Vec<[f32; 4]> = w.objects.triangles.iter().flatten().copied().collect();
         let set = |this: &Self| -> Result<StateSet, Error> {
             Ok(StateSet {
                 pos: this.upload_vec(&w.state.pos)?,
@@ -291,6 +298,8 @@ impl Stages for CudaBackend {
             cell_start: self.alloc(1024)?,
             cell_end: self.alloc(1024)?,
             status: self.upload_vec(&status::INIT)?,
+            triangles: self.upload_vec(&tri_corners)?,
+            object_load: self.alloc(2 * w.params.n_objects as usize * n)?,
         };
         self.buf = Some(buf);
         self.cur = 0;
@@ -442,6 +451,26 @@ impl Stages for CudaBackend {
         Ok(())
     }
 
+    fn update_objects(&mut self, first: usize, rows: &[WallObject]) -> Result<(), Error> {
+        // Only the changed rows of GEOM: 128 bytes per object, one copy on the stream, so
+        // it lands between the previous and the next launch.
+        let bytes: &[u8] =
+            unsafe { std::slice::from_raw_parts(rows.as_ptr().cast::<u8>(), std::mem::size_of_val(rows)) };
+        let off = std::mem::offset_of!(Geometry, objects) + first * size_of::<WallObject>();
+        let mut sym = self.module.get_global("GEOM", &self.stream).map_err(err("finding GEOM"))?;
+        let mut rows_view = sym.slice_mut(off..off + bytes.len());
+        self.stream.memcpy_htod(bytes, &mut rows_view).map_err(err("updating objects"))?;
+        Ok(())
+    }
+
+    fn object_loads(&mut self, p: &StepParams) -> Result<Vec<ObjectLoad>, Error> {
+        let stream = self.stream.clone();
+        let b = self.buf();
+        let rows = stream.clone_dtoh(&b.object_load).map_err(err("reading object loads"))?;
+        stream.synchronize().map_err(err("reading object loads"))?;
+        Ok(sum_object_loads(&rows, p.n as usize, p.n_objects as usize))
+    }
+
     fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error> {
         if p.integrator != Integrator::VelocityVerlet as u32 {
             return Ok(());
@@ -478,7 +507,7 @@ impl Stages for CudaBackend {
         let mut st = st;
         // Buffers are allocated with at least one element; trim to the real sizes.
         for (v, name) in st.vec4.iter_mut().zip(FullState::VEC4_NAMES) {
-            v.truncate(if name == "wall_xi" { n * p.n_planes as usize } else { n });
+            v.truncate(if name == "wall_xi" { n * p.wall_rows() } else { n });
         }
         st.id.truncate(n);
         st.count.truncate(n);

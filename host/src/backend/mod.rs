@@ -7,6 +7,7 @@ pub mod cpu;
 #[cfg(feature = "cuda")]
 pub mod cuda;
 
+use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::StepParams;
 use blaze_kernels::status;
 
@@ -38,6 +39,33 @@ impl std::str::FromStr for DeviceChoice {
     }
 }
 
+/// The load of the particles on one boundary object.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ObjectLoad {
+    /// Force on the object (N).
+    pub force: [f64; 3],
+    /// Torque on the object about its current rotation centre (N m).
+    pub torque: [f64; 3],
+}
+
+/// Sums the per-(object, particle) load rows (`2 * object` force, `2 * object + 1` torque,
+/// `row * n + i`) over particles in index order, in f64.
+pub(crate) fn sum_object_loads(rows: &[[f32; 4]], n: usize, n_objects: usize) -> Vec<ObjectLoad> {
+    (0..n_objects)
+        .map(|o| {
+            let mut l = ObjectLoad::default();
+            for i in 0..n {
+                let (f, t) = (rows[2 * o * n + i], rows[(2 * o + 1) * n + i]);
+                for d in 0..3 {
+                    l.force[d] += f64::from(f[d]);
+                    l.torque[d] += f64::from(t[d]);
+                }
+            }
+            l
+        })
+        .collect()
+}
+
 /// Status words read back after a stage (see `blaze_kernels::status`).
 pub type Status = [u32; status::LEN];
 
@@ -67,6 +95,13 @@ pub trait Stages {
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error>;
     /// Contact forces (narrow phase and force models).
     fn force(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// Replaces object rows `first .. first + rows.len()` of the geometry table (poses and
+    /// activity, rewritten by the host before a force stage when they change).
+    fn update_objects(&mut self, first: usize, rows: &[WallObject]) -> Result<(), Error>;
+    /// Force and torque (about its rotation centre) of the particles on each object, from
+    /// the last force stage run with `flags::OBJECT_LOADS`: the per-particle loads summed
+    /// in f64 in particle order (deterministic).
+    fn object_loads(&mut self, p: &StepParams) -> Result<Vec<ObjectLoad>, Error>;
     /// Second half of the time step.
     fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error>;
     /// Copies the particle state back (in the current, sorted order).

@@ -3,3 +3,5 @@
 //! `blaze_kernels::narrow_phase`; see docs/OBJECTS.md.
 
 pub mod stl;
+pub mod table;
+pub use table::ObjectTable;

@@ -29,7 +29,9 @@ use std::path::{Path, PathBuf};
 
 mod body;
 mod fill;
+pub mod object;
 mod parse;
+pub use object::{Caps, Object, ObjectShape, Rotation};
 pub use body::{pack_polyhedra, TypeBody};
 #[cfg(test)]
 mod tests;
@@ -157,6 +159,10 @@ pub struct Scene {
     pub interactions: Vec<Interaction>,
     /// Static walls (optional; default none; at most [`MAX_PLANES`] planes after expansion).
     pub walls: Vec<Wall>,
+    /// Boundary objects: polygons, cylinders, cones, meshes, possibly moving or switching
+    /// on and off (optional; default none; at most [`object::MAX_OBJECTS`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub objects: Vec<Object>,
     /// Particle generators, run in order (total 1 to [`MAX_PARTICLES`] particles).
     pub fill: Vec<Fill>,
 }
@@ -388,7 +394,17 @@ impl Scene {
             path: path.to_path_buf(),
             source,
         })?;
-        Scene::from_json_str(&text)
+        let mut scene = parse::parse(&text)?;
+        // Mesh files are relative to the scene file; absolute from here on, so the scene
+        // a checkpoint stores finds them from anywhere.
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let dir = if dir.as_os_str().is_empty() { PathBuf::from(".") } else { dir };
+        let dir = std::path::absolute(&dir).unwrap_or(dir);
+        for o in &mut scene.objects {
+            o.resolve_paths(&dir);
+        }
+        scene.validate()?;
+        Ok(scene)
     }
 
     /// Number of time steps, `round(duration / dt)` (saturating; 0 for a nonsensical scene).

@@ -6,6 +6,7 @@
 //! derived structs would also take an array of the field values in declaration order, and
 //! their "expected struct XRepr" messages would name internal types.
 
+use super::object::{Caps, Object, ObjectShape, Rotation};
 use super::{
     ExplicitParticle, Fill, Integrator, Interaction, Material, ParticleType, Scene, SceneError,
     Wall,
@@ -88,7 +89,55 @@ struct SceneRepr {
     interactions: Vec<Obj<Interaction>>,
     #[serde(default)]
     walls: Vec<Obj<WallRepr>>,
+    #[serde(default)]
+    objects: Vec<Obj<ObjectRepr>>,
     fill: Vec<Obj<FillRepr>>,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum ObjectKind {
+    Polygon,
+    Cylinder,
+    Cone,
+    Mesh,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectRepr {
+    kind: ObjectKind,
+    material: String,
+    #[serde(default)]
+    vertices: Option<Vec<[f64; 3]>>,
+    #[serde(default)]
+    two_sided: Option<bool>,
+    #[serde(default)]
+    base: Option<[f64; 3]>,
+    #[serde(default)]
+    axis: Option<[f64; 3]>,
+    #[serde(default)]
+    length: Option<f64>,
+    #[serde(default)]
+    radius: Option<f64>,
+    #[serde(default)]
+    radius_start: Option<f64>,
+    #[serde(default)]
+    radius_end: Option<f64>,
+    #[serde(default)]
+    caps: Option<Caps>,
+    #[serde(default)]
+    file: Option<std::path::PathBuf>,
+    #[serde(default)]
+    scale: Option<f64>,
+    #[serde(default)]
+    rotation: Option<Obj<Rotation>>,
+    #[serde(default)]
+    velocity: Option<[f64; 3]>,
+    #[serde(default)]
+    t_on: Option<f64>,
+    #[serde(default)]
+    t_off: Option<f64>,
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -182,6 +231,12 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         .enumerate()
         .map(|(i, w)| wall(i, w.0))
         .collect::<Result<Vec<_>, _>>()?;
+    let objects = repr
+        .objects
+        .into_iter()
+        .enumerate()
+        .map(|(i, o)| object(i, o.0))
+        .collect::<Result<Vec<_>, _>>()?;
     let fill = repr
         .fill
         .into_iter()
@@ -201,6 +256,7 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         particle_types: objs(repr.particle_types),
         interactions: objs(repr.interactions),
         walls,
+        objects,
         fill,
     })
 }
@@ -313,5 +369,74 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
                 particles: objs(f.particles.unwrap_or_default()),
             }
         }
+    })
+}
+
+fn object(i: usize, o: ObjectRepr) -> Result<Object, SceneError> {
+    let path = format!("objects[{i}]");
+    let given = [
+        ("vertices", o.vertices.is_some()),
+        ("two_sided", o.two_sided.is_some()),
+        ("base", o.base.is_some()),
+        ("axis", o.axis.is_some()),
+        ("length", o.length.is_some()),
+        ("radius", o.radius.is_some()),
+        ("radius_start", o.radius_start.is_some()),
+        ("radius_end", o.radius_end.is_some()),
+        ("caps", o.caps.is_some()),
+        ("file", o.file.is_some()),
+        ("scale", o.scale.is_some()),
+    ];
+    // Every kind takes these.
+    let common = ["rotation", "velocity", "t_on", "t_off"];
+    let opt = |extra: &[&'static str]| -> Vec<&'static str> { extra.iter().chain(common.iter()).copied().collect() };
+    let shape = match o.kind {
+        ObjectKind::Polygon => {
+            check_fields(&path, "polygon", &given, &["vertices", "material"], &opt(&["two_sided"]))?;
+            ObjectShape::Polygon { vertices: o.vertices.unwrap_or_default(), two_sided: o.two_sided.unwrap_or(false) }
+        }
+        ObjectKind::Cylinder => {
+            check_fields(&path, "cylinder", &given, &["base", "axis", "length", "radius", "material"], &opt(&["caps"]))?;
+            ObjectShape::Cylinder {
+                base: o.base.unwrap_or_default(),
+                axis: o.axis.unwrap_or_default(),
+                length: o.length.unwrap_or_default(),
+                radius: o.radius.unwrap_or_default(),
+                caps: o.caps.unwrap_or_default(),
+            }
+        }
+        ObjectKind::Cone => {
+            check_fields(
+                &path,
+                "cone",
+                &given,
+                &["base", "axis", "length", "radius_start", "radius_end", "material"],
+                &opt(&["caps"]),
+            )?;
+            ObjectShape::Cone {
+                base: o.base.unwrap_or_default(),
+                axis: o.axis.unwrap_or_default(),
+                length: o.length.unwrap_or_default(),
+                radius_start: o.radius_start.unwrap_or_default(),
+                radius_end: o.radius_end.unwrap_or_default(),
+                caps: o.caps.unwrap_or_default(),
+            }
+        }
+        ObjectKind::Mesh => {
+            check_fields(&path, "mesh", &given, &["file", "material"], &opt(&["scale", "two_sided"]))?;
+            ObjectShape::Mesh {
+                file: o.file.unwrap_or_default(),
+                scale: o.scale.unwrap_or(1.0),
+                two_sided: o.two_sided.unwrap_or(false),
+            }
+        }
+    };
+    Ok(Object {
+        shape,
+        material: o.material,
+        rotation: o.rotation.map(|r| r.0),
+        velocity: o.velocity.unwrap_or_default(),
+        t_on: o.t_on.unwrap_or(0.0),
+        t_off: o.t_off,
     })
 }

@@ -724,6 +724,12 @@ impl Scene {
             ));
         }
 
+        // --- boundary objects
+        super::object::validate_objects(&self.objects)?;
+        for (i, o) in self.objects.iter().enumerate() {
+            self.material_ref(&format!("objects[{i}].material"), o.material())?;
+        }
+
         // --- every interaction the scene needs
         let type_mats: Vec<usize> = (0..self.particle_types.len())
             .map(|t| self.type_material(t))
@@ -753,6 +759,10 @@ impl Scene {
                 let (Wall::Plane { material, .. } | Wall::Box { material, .. }) = w;
                 let b = self.material_ref(&format!("walls[{wi}].material"), material)?;
                 need(a, b, format!("particle_types[{ti}] and walls[{wi}]"))?;
+            }
+            for (oi, o) in self.objects.iter().enumerate() {
+                let b = self.material_ref(&format!("objects[{oi}].material"), o.material())?;
+                need(a, b, format!("particle_types[{ti}] and objects[{oi}]"))?;
             }
         }
 

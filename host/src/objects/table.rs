@@ -1,0 +1,194 @@
+//! Scene objects -> the kernels' object rows ([`WallObject`]), polygon vertex table and
+//! mesh triangle table, in device coordinates (scene coordinates minus the world origin),
+//! and their surfaces for output.
+
+use std::f64::consts::PI;
+
+use blaze_kernels::objects::{flags, kind, MeshTriangle, WallObject};
+
+use super::stl::load_stl;
+use crate::scene::object::MAX_MESH_TRIANGLES;
+use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError};
+
+/// The object tables of a scene.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObjectTable {
+    /// One row per scene object, in scene order, posed and flagged for t = 0.
+    pub rows: Vec<WallObject>,
+    /// Polygon vertices of all polygons (rest frame, device coordinates).
+    pub verts: Vec<[f32; 4]>,
+    /// Triangles of all meshes (rest frame, device coordinates).
+    pub triangles: Vec<MeshTriangle>,
+}
+
+fn f32x3(a: [f64; 3]) -> [f32; 3] {
+    a.map(|x| x as f32)
+}
+
+fn rel(p: [f64; 3], o: [f64; 3]) -> [f64; 3] {
+    [p[0] - o[0], p[1] - o[1], p[2] - o[2]]
+}
+
+fn caps_bits(c: Caps) -> u32 {
+    match c {
+        Caps::None => 0,
+        Caps::Start => flags::CAP_START,
+        Caps::End => flags::CAP_END,
+        Caps::Both => flags::CAP_START | flags::CAP_END,
+    }
+}
+
+impl ObjectTable {
+    /// The tables of a validated scene, device coordinates `x - origin`. Loads mesh files
+    /// (an unreadable or bad file is an error naming `objects[i].file`).
+    pub fn build(scene: &Scene, origin: [f64; 3]) -> Result<ObjectTable, SceneError> {
+        let mut t = ObjectTable::default();
+        for (i, o) in scene.objects.iter().enumerate() {
+            let (mut row, reference) = match &o.shape {
+                ObjectShape::Polygon { vertices, two_sided } => {
+                    let mut row = WallObject::still(kind::POLYGON, if *two_sided { flags::TWO_SIDED } else { 0 });
+                    row.first = t.verts.len() as u32;
+                    row.count = vertices.len() as u32;
+                    let mut c = [0.0; 3];
+                    for v in vertices {
+                        let q = rel(*v, origin);
+                        t.verts.push([q[0] as f32, q[1] as f32, q[2] as f32, 0.0]);
+                        for d in 0..3 {
+                            c[d] += q[d] / vertices.len() as f64;
+                        }
+                    }
+                    (row, c)
+                }
+                ObjectShape::Cylinder { base, axis, length, radius, caps } => {
+                    let mut row = WallObject::still(kind::CYLINDER, caps_bits(*caps));
+                    row.base = f32x3(rel(*base, origin));
+                    row.dir = f32x3(unit(*axis));
+                    row.length = *length as f32;
+                    row.radius0 = *radius as f32;
+                    (row, rel(*base, origin))
+                }
+                ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
+                    let mut row = WallObject::still(kind::CONE, caps_bits(*caps));
+                    row.base = f32x3(rel(*base, origin));
+                    row.dir = f32x3(unit(*axis));
+                    row.length = *length as f32;
+                    row.radius0 = *radius_start as f32;
+                    row.radius1 = *radius_end as f32;
+                    (row, rel(*base, origin))
+                }
+                ObjectShape::Mesh { file, scale, two_sided } => {
+                    let path = format!("objects[{i}].file");
+                    let tris = load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?;
+                    if t.triangles.len() + tris.len() > MAX_MESH_TRIANGLES {
+                        return Err(SceneError::invalid(
+                            path,
+                            format!(
+                                "the meshes have {} triangles in all, more than {MAX_MESH_TRIANGLES} (every triangle is \
+                                 tested against every particle; simplify the mesh)",
+                                t.triangles.len() + tris.len()
+                            ),
+                        ));
+                    }
+                    let mut row = WallObject::still(kind::MESH, if *two_sided { flags::TWO_SIDED } else { 0 });
+                    row.first = t.triangles.len() as u32;
+                    row.count = tris.len() as u32;
+                    let mut c = [0.0; 3];
+                    for tri in &tris {
+                        let mut m = [[0.0f32; 4]; 3];
+                        for (k, corner) in tri.iter().enumerate() {
+                            let q = rel(*corner, origin);
+                            m[k] = [q[0] as f32, q[1] as f32, q[2] as f32, 0.0];
+                            for d in 0..3 {
+                                c[d] += q[d] / (3 * tris.len()) as f64;
+                            }
+                        }
+                        t.triangles.push(m);
+                    }
+                    (row, c)
+                }
+            };
+            match &o.rotation {
+                Some(r) => {
+                    row.origin = f32x3(rel(r.axis_point, origin));
+                    row.axis = f32x3(unit(r.axis));
+                    row.omega = (r.rpm * 2.0 * PI / 60.0) as f32;
+                }
+                // No rotation: the reference point for lever arms and loads is the shape's
+                // base or centroid.
+                None => row.origin = f32x3(reference),
+            }
+            row.velocity = f32x3(o.velocity);
+            row.t_on = o.t_on as f32;
+            row.t_off = o.t_off.map_or(f32::INFINITY, |t| t as f32);
+            row.set_time(0.0);
+            row.update(0.0);
+            t.rows.push(row);
+        }
+        Ok(t)
+    }
+
+    /// `true` when some object turns or translates (its pose must be rewritten every step).
+    pub fn any_moving(&self) -> bool {
+        self.rows.iter().any(WallObject::moves)
+    }
+
+    /// The surface of object `o` in its current pose, in scene coordinates (`origin`
+    /// added back): points and polygons (indices into the points). Cylinders and cones are
+    /// drawn with `segments` facets around.
+    pub fn surface(&self, o: usize, origin: [f64; 3], segments: usize) -> (Vec<[f64; 3]>, Vec<Vec<usize>>) {
+        let row = &self.rows[o];
+        let pose = row.pose();
+        let world = |p: [f64; 3]| -> [f64; 3] {
+            let w = pose.to_world(blaze_kernels::math::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+            [w.x as f64 + origin[0], w.y as f64 + origin[1], w.z as f64 + origin[2]]
+        };
+        let (mut pts, mut polys) = (Vec::new(), Vec::new());
+        let (s, e) = (row.first as usize, row.first as usize + row.count as usize);
+        match row.kind {
+            kind::POLYGON => {
+                for v in &self.verts[s..e] {
+                    pts.push(world([v[0] as f64, v[1] as f64, v[2] as f64]));
+                }
+                polys.push((0..pts.len()).collect());
+            }
+            kind::MESH => {
+                for tri in &self.triangles[s..e] {
+                    let k = pts.len();
+                    for c in tri {
+                        pts.push(world([c[0] as f64, c[1] as f64, c[2] as f64]));
+                    }
+                    polys.push(vec![k, k + 1, k + 2]);
+                }
+            }
+            _ => {
+                let (r0, r1) = if row.kind == kind::CONE { (row.radius0, row.radius1) } else { (row.radius0, row.radius0) };
+                let b = row.base.map(f64::from);
+                let d = row.dir.map(f64::from);
+                // Two unit vectors across the axis.
+                let a = if d[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+                let u = unit([d[1] * a[2] - d[2] * a[1], d[2] * a[0] - d[0] * a[2], d[0] * a[1] - d[1] * a[0]]);
+                let v = [d[1] * u[2] - d[2] * u[1], d[2] * u[0] - d[0] * u[2], d[0] * u[1] - d[1] * u[0]];
+                let len = row.length as f64;
+                let n = segments.max(3);
+                for (s_ax, r) in [(0.0, r0 as f64), (len, r1 as f64)] {
+                    for k in 0..n {
+                        let ang = 2.0 * PI * k as f64 / n as f64;
+                        let (c, sn) = (ang.cos() * r, ang.sin() * r);
+                        pts.push(world(std::array::from_fn(|q| b[q] + d[q] * s_ax + u[q] * c + v[q] * sn)));
+                    }
+                }
+                for k in 0..n {
+                    let k1 = (k + 1) % n;
+                    polys.push(vec![k, k1, n + k1, n + k]);
+                }
+                if row.flags & flags::CAP_START != 0 {
+                    polys.push((0..n).collect());
+                }
+                if row.flags & flags::CAP_END != 0 {
+                    polys.push((n..2 * n).collect());
+                }
+            }
+        }
+        (pts, polys)
+    }
+}

@@ -1,0 +1,294 @@
+//! Boundary objects of a scene (`"objects"`): finite polygons, cylinders (drums), cone
+//! frustums (hoppers) and STL meshes, each with a material, an optional rotation, a
+//! translation velocity and an active window. Turned into kernel rows by `world.rs`.
+
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+use super::{fv, fv3, SceneError};
+
+/// Most objects a scene may define (they live in device constant memory).
+pub use blaze_kernels::objects::MAX_OBJECTS;
+/// Most polygon vertices over all polygon objects.
+pub use blaze_kernels::objects::MAX_OBJECT_VERTS;
+/// Most mesh triangles over all mesh objects. Every triangle is tested against every
+/// particle near nothing in particular (there is no mesh broad phase yet), so the force
+/// stage costs O(n x triangles): larger meshes would be unusably slow, not wrong.
+pub const MAX_MESH_TRIANGLES: usize = 65_536;
+
+/// Which ends of a cylinder or cone are closed by a flat disc.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Caps {
+    /// Both ends open (default).
+    #[default]
+    None,
+    /// The end at `base` is closed.
+    Start,
+    /// The far end (`base + axis * length`) is closed.
+    End,
+    /// Both ends closed.
+    Both,
+}
+
+/// The shape of an object, in scene coordinates at `t_on`. JSON: `"kind"` and its fields.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ObjectShape {
+    /// A finite convex planar polygon; particles on the front (the side its
+    /// counter-clockwise winding faces), both sides with `two_sided`.
+    Polygon {
+        /// Corners (m), at least 3, convex, planar, counter-clockwise seen from the front.
+        vertices: Vec<[f64; 3]>,
+        /// Contacts on both sides (optional; default false).
+        #[serde(skip_serializing_if = "std::ops::Not::not")]
+        two_sided: bool,
+    },
+    /// A cylinder holding the particles inside (a drum).
+    Cylinder {
+        /// Centre of the start end (m).
+        base: [f64; 3],
+        /// Direction from the start end to the far end (nonzero; normalised).
+        axis: [f64; 3],
+        /// Length along `axis` (m), > 0.
+        length: f64,
+        /// Radius (m), > 0.
+        radius: f64,
+        /// Closed ends (optional; default `"none"`).
+        caps: Caps,
+    },
+    /// A cone frustum holding the particles inside (a hopper: the small end open).
+    Cone {
+        /// Centre of the start end (m).
+        base: [f64; 3],
+        /// Direction from the start end to the far end (nonzero; normalised).
+        axis: [f64; 3],
+        /// Length along `axis` (m), > 0.
+        length: f64,
+        /// Radius at the start end (m), >= 0.
+        radius_start: f64,
+        /// Radius at the far end (m), >= 0; not both zero.
+        radius_end: f64,
+        /// Closed ends (optional; default `"none"`).
+        caps: Caps,
+    },
+    /// A triangle mesh from an STL file; particles on the front of each triangle (its
+    /// counter-clockwise winding), both sides with `two_sided`.
+    Mesh {
+        /// STL file (ASCII or binary); a relative path is relative to the scene file's
+        /// directory (to the working directory for a scene given as text).
+        file: PathBuf,
+        /// Factor applied to the file's coordinates (optional; default 1; 1e-3 for mm).
+        scale: f64,
+        /// Contacts on both sides (optional; default false).
+        #[serde(skip_serializing_if = "std::ops::Not::not")]
+        two_sided: bool,
+    },
+}
+
+/// Rotation of an object about a fixed axis at a constant speed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rotation {
+    /// A point of the rotation axis at `t_on` (m); moves with `velocity`.
+    pub axis_point: [f64; 3],
+    /// Axis direction (nonzero; right-handed rotation for positive `rpm`).
+    pub axis: [f64; 3],
+    /// Speed in revolutions per minute (finite; negative turns the other way).
+    pub rpm: f64,
+}
+
+/// One boundary object.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Object {
+    /// Shape and its parameters.
+    #[serde(flatten)]
+    pub shape: ObjectShape,
+    /// Name of a material in `materials`.
+    pub material: String,
+    /// Rotation (optional; default none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<Rotation>,
+    /// Translation velocity (m/s; optional; default zero).
+    pub velocity: [f64; 3],
+    /// Time the object appears (s, >= 0; optional; default 0). The shape is given as it is
+    /// at this time.
+    pub t_on: f64,
+    /// Time the object disappears (s, > `t_on`; optional; default never), e.g. a hatch
+    /// that opens.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_off: Option<f64>,
+}
+
+impl Object {
+    /// The material name.
+    pub fn material(&self) -> &str {
+        &self.material
+    }
+
+    /// A mesh file path made absolute against `dir` (other kinds unchanged).
+    pub(crate) fn resolve_paths(&mut self, dir: &Path) {
+        if let ObjectShape::Mesh { file, .. } = &mut self.shape {
+            if file.is_relative() {
+                *file = dir.join(&*file);
+            }
+        }
+    }
+}
+
+type R = Result<(), SceneError>;
+
+fn finite3(path: &str, v: [f64; 3]) -> R {
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(SceneError::invalid(format!("{path}[{i}]"), format!("must be finite, got {}", fv(*x))));
+        }
+    }
+    Ok(())
+}
+
+fn nonzero3(path: &str, v: [f64; 3]) -> R {
+    finite3(path, v)?;
+    if v.iter().all(|x| *x == 0.0) {
+        return Err(SceneError::invalid(path, format!("must be nonzero, got {}", fv3(v))));
+    }
+    Ok(())
+}
+
+fn positive(path: &str, x: f64) -> R {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(path, format!("must be finite and > 0, got {}", fv(x))))
+    }
+}
+
+fn non_negative(path: &str, x: f64) -> R {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(path, format!("must be finite and >= 0, got {}", fv(x))))
+    }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Checks a polygon: at least 3 corners, finite, planar and strictly convex with one
+/// winding (the kernels' closest-point test assumes all of it).
+fn check_polygon(path: &str, v: &[[f64; 3]]) -> R {
+    let pv = format!("{path}.vertices");
+    if v.len() < 3 {
+        return Err(SceneError::invalid(pv, format!("a polygon needs at least 3 vertices, got {}", v.len())));
+    }
+    for (k, p) in v.iter().enumerate() {
+        finite3(&format!("{pv}[{k}]"), *p)?;
+    }
+    // Newell's normal: robust for any planar polygon.
+    let mut n = [0.0; 3];
+    for k in 0..v.len() {
+        let (a, b) = (v[k], v[(k + 1) % v.len()]);
+        n[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        n[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        n[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    let size = v.iter().flat_map(|p| sub(*p, v[0])).fold(0.0f64, |m, x| m.max(x.abs()));
+    let len = dot(n, n).sqrt();
+    if !(len > 1e-12 * size * size) || size == 0.0 {
+        return Err(SceneError::invalid(pv, "the vertices enclose no area (collinear or repeated)"));
+    }
+    let n = n.map(|c| c / len);
+    for (k, p) in v.iter().enumerate() {
+        let off = dot(sub(*p, v[0]), n);
+        if off.abs() > 1e-6 * size {
+            return Err(SceneError::invalid(
+                format!("{pv}[{k}]"),
+                format!("is {} m off the polygon's plane (the polygon must be planar)", fv(off)),
+            ));
+        }
+    }
+    for k in 0..v.len() {
+        let (a, b, c) = (v[k], v[(k + 1) % v.len()], v[(k + 2) % v.len()]);
+        let turn = dot(cross(sub(b, a), sub(c, b)), n);
+        if turn < -1e-9 * size * size {
+            return Err(SceneError::invalid(
+                format!("{pv}[{}]", (k + 1) % v.len()),
+                "the polygon turns the other way here: it must be convex, all corners in one (counter-clockwise) order",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Range checks of objects (references to materials are checked by the caller).
+pub(super) fn validate_objects(objects: &[Object]) -> R {
+    if objects.len() > MAX_OBJECTS {
+        return Err(SceneError::invalid(
+            "objects",
+            format!("at most {MAX_OBJECTS} objects are supported, got {}", objects.len()),
+        ));
+    }
+    let mut n_verts = 0usize;
+    for (i, o) in objects.iter().enumerate() {
+        let p = format!("objects[{i}]");
+        match &o.shape {
+            ObjectShape::Polygon { vertices, .. } => {
+                check_polygon(&p, vertices)?;
+                n_verts += vertices.len();
+            }
+            ObjectShape::Cylinder { base, axis, length, radius, .. } => {
+                finite3(&format!("{p}.base"), *base)?;
+                nonzero3(&format!("{p}.axis"), *axis)?;
+                positive(&format!("{p}.length"), *length)?;
+                positive(&format!("{p}.radius"), *radius)?;
+            }
+            ObjectShape::Cone { base, axis, length, radius_start, radius_end, .. } => {
+                finite3(&format!("{p}.base"), *base)?;
+                nonzero3(&format!("{p}.axis"), *axis)?;
+                positive(&format!("{p}.length"), *length)?;
+                non_negative(&format!("{p}.radius_start"), *radius_start)?;
+                non_negative(&format!("{p}.radius_end"), *radius_end)?;
+                if *radius_start == 0.0 && *radius_end == 0.0 {
+                    return Err(SceneError::invalid(format!("{p}.radius_end"), "radius_start and radius_end must not both be 0"));
+                }
+            }
+            ObjectShape::Mesh { file, scale, .. } => {
+                positive(&format!("{p}.scale"), *scale)?;
+                if file.as_os_str().is_empty() {
+                    return Err(SceneError::invalid(format!("{p}.file"), "must not be empty"));
+                }
+            }
+        }
+        if let Some(r) = &o.rotation {
+            finite3(&format!("{p}.rotation.axis_point"), r.axis_point)?;
+            nonzero3(&format!("{p}.rotation.axis"), r.axis)?;
+            if !r.rpm.is_finite() {
+                return Err(SceneError::invalid(format!("{p}.rotation.rpm"), format!("must be finite, got {}", fv(r.rpm))));
+            }
+        }
+        finite3(&format!("{p}.velocity"), o.velocity)?;
+        non_negative(&format!("{p}.t_on"), o.t_on)?;
+        if let Some(t_off) = o.t_off {
+            if !(t_off.is_finite() && t_off > o.t_on) {
+                return Err(SceneError::invalid(
+                    format!("{p}.t_off"),
+                    format!("must be finite and > t_on = {}, got {}", fv(o.t_on), fv(t_off)),
+                ));
+            }
+        }
+    }
+    if n_verts > MAX_OBJECT_VERTS {
+        return Err(SceneError::invalid(
+            "objects",
+            format!("at most {MAX_OBJECT_VERTS} polygon vertices over all polygons are supported, got {n_verts}"),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,246 @@
+//! Boundary objects through the whole pipeline on the CPU: a moving wall drags a sphere
+//! along, a hatch that is removed lets a sphere fall, a cube in a rotating drum is carried
+//! to the friction angle (slow) or all the way round (above the critical speed), and a cube
+//! rests on a polygon floor.
+
+mod common;
+
+use blaze_dem::kernels::math::{Quat, Vec3};
+use blaze_dem::scene::Scene;
+
+const G: f64 = 9.81;
+
+/// A scene of one particle type (`ptype` JSON), material "m" (density 2500) against itself
+/// and the wall material "w" (`contact`), the `objects` and the explicit `particles`.
+fn object_scene(ptype: &str, contact: &str, dt: f64, gravity: [f64; 3], objects: &str, particles: &str) -> Scene {
+    common::scene(&format!(
+        r#"{{
+        "name": "objects", "gravity": {gravity:?}, "dt": {dt:e}, "duration": 1.0, "integrator": "velocity_verlet",
+        "materials": [{{"name": "m", "density": 2500.0}}, {{"name": "w", "density": 7800.0}}],
+        "particle_types": [{ptype}],
+        "interactions": [{{"materials": ["m", "m"], {contact}}}, {{"materials": ["m", "w"], {contact}}}],
+        "objects": [{objects}],
+        "fill": [{{"kind": "explicit", "particles": [{particles}]}}]
+    }}"#
+    ))
+}
+
+const SPHERE: &str = r#"{"name": "s", "shape": "sphere", "radius": 0.005, "material": "m"}"#;
+
+/// A cube of edge `a` (bounding radius a sqrt(3) / 2).
+fn cube(a: f64) -> String {
+    format!(r#"{{"name": "c", "shape": "polyhedron", "polyhedron": "cube", "radius": {:e}, "material": "m"}}"#, 0.5 * a * 3f64.sqrt())
+}
+
+/// A square polygon of half-width `h` in the plane through `c` with normal +`axis`
+/// (0 = x, 2 = z), counter-clockwise seen from the front.
+fn square(c: [f64; 3], axis: usize, h: f64) -> String {
+    let corners: Vec<[f64; 3]> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .iter()
+        .map(|&(u, v)| match axis {
+            0 => [c[0], c[1] + u * h, c[2] + v * h],
+            _ => [c[0] + u * h, c[1] + v * h, c[2]],
+        })
+        .collect();
+    format!("{corners:?}")
+}
+
+fn speed(v: [f32; 4]) -> f64 {
+    ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt()
+}
+
+#[test]
+fn translating_wall_pushes_a_sphere_at_its_own_velocity() {
+    // A wall x = 0 (front +x) moving at +0.5 m/s; gravity along -x holds the sphere
+    // (r = 5 mm, at rest, touching) against it. Once the contact has settled, the sphere
+    // moves with the wall: the same velocity and a constant static overlap m g / k.
+    let v = 0.5;
+    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "velocity": [{v}, 0, 0]}}"#, square([0.0; 3], 0, 0.05));
+    let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.0"#;
+    let p = r#"{"particle_type": "s", "position": [0.005, 0, 0]}"#;
+    let scene = object_scene(SPHERE, contact, 2e-5, [-G, 0.0, 0.0], &objects, p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(10_000).unwrap(); // 0.2 s: the impact (t_c = 1.1 ms) has died out
+    let st = sim.state().unwrap();
+    let t = sim.time();
+    let (x, vx) = (st.pos[0][0] as f64, st.vel[0][0] as f64);
+    // Velocity within 0.1% of the wall's (the dashpot has damped the bounce: e = 0.3 per
+    // 1.1 ms contact, and the residual oscillation decays as exp(-zeta w t) ~ 1e-30).
+    assert!((vx - v).abs() < 1e-3 * v, "vx {vx} m/s, wall {v} m/s");
+    // Centre r - m g / k in front of the wall: m g / k = 1.3e-3 * 9.81 / 1e4 = 1.3e-6 m;
+    // 1e-6 m covers the f32 resolution of x ~ 0.1 m (7e-9) and the rounding of the pose.
+    let m = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3);
+    let expect = v * t + 0.005 - m * G / 1e4;
+    assert!((x - expect).abs() < 1e-6, "x {x} m, expected {expect} m");
+}
+
+#[test]
+fn sphere_on_a_moving_belt_ends_at_two_sevenths_of_its_speed() {
+    // A floor z = 0 sliding along +x at 0.7 m/s under a sphere at rest: friction spins it
+    // up until it rolls without slipping on the moving floor. Angular momentum about the
+    // contact line is conserved (the friction force passes through it), which gives the
+    // centre 2/7 of the floor's speed: the wall's velocity must enter the tangential force.
+    let v = 0.7;
+    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "velocity": [{v}, 0, 0]}}"#, square([0.0; 3], 2, 1.0));
+    let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.3"#;
+    let p = r#"{"particle_type": "s", "position": [0, 0, 0.005]}"#;
+    let scene = object_scene(SPHERE, contact, 2e-5, [0.0, 0.0, -G], &objects, p);
+    let mut sim = common::cpu_sim(&scene);
+    // Slipping lasts v_rel / (7/2 mu g) = 0.7 / 10.3 = 68 ms; run 0.3 s.
+    sim.run_steps(15_000).unwrap();
+    let st = sim.state().unwrap();
+    let vx = st.vel[0][0] as f64;
+    // 1%: the tangential spring's elastic stretch, and the normal dashpot, shift the
+    // rolling speed slightly; a missing wall velocity would leave the sphere at rest.
+    assert!((vx - 2.0 / 7.0 * v).abs() < 0.01 * v, "vx {vx} m/s, expected {} m/s", 2.0 / 7.0 * v);
+    // Rolling on the belt: the contact point moves with the floor, v - w r = v_floor.
+    let slip = vx - st.omega[0][1] as f64 * 0.005 - v;
+    assert!(slip.abs() < 0.01 * v, "contact point slips at {slip} m/s");
+}
+
+#[test]
+fn sphere_on_a_hatch_falls_after_t_off() {
+    // A polygon floor at z = 0 that exists until t_off = 0.2 s; a sphere resting on it.
+    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "t_off": 0.2}}"#, square([0.0; 3], 2, 0.05));
+    let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.3"#;
+    let p = r#"{"particle_type": "s", "position": [0, 0, 0.005]}"#;
+    let scene = object_scene(SPHERE, contact, 2e-5, [0.0, 0.0, -G], &objects, p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(9_500).unwrap(); // t = 0.19 s: still on the hatch
+    let st = sim.state().unwrap();
+    // Resting: centre within 1e-5 m of r (static overlap 1.3e-6 m), speed below 1 mm/s.
+    assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-5 && speed(st.vel[0]) < 1e-3, "{:?} {:?}", st.pos[0], st.vel[0]);
+    sim.run_steps(10_500).unwrap(); // t = 0.4 s: 0.2 s of free fall
+    let st = sim.state().unwrap();
+    let (z, vz) = (st.pos[0][2] as f64, st.vel[0][2] as f64);
+    // Free fall from t_off: v = -g 0.2 s = -1.962 m/s, z = r - g 0.2^2 / 2 = -0.191 m;
+    // one step (2e-5 s) of timing error is 1e-4 relative; 1% allows for the release from
+    // the compressed contact.
+    assert!((vz + G * 0.2).abs() < 0.01 * G * 0.2, "vz {vz} m/s");
+    assert!((z - (0.005 - 0.5 * G * 0.04)).abs() < 0.01 * 0.5 * G * 0.04, "z {z} m");
+}
+
+/// A horizontal drum (axis y, radius R = 0.1 m, capped both ends) turning at `rpm`, with a
+/// cube of edge 1 cm resting at its bottom; friction `mu`. Returns the cube's polar angle
+/// about the axis (rad from the bottom, in the direction the wall moves there), its
+/// distance from the axis, and the wall's angle, every 5 ms over `seconds`.
+fn drum_run(rpm: f64, mu: f64, seconds: f64) -> Vec<(f64, f64, f64)> {
+    let a = 0.01;
+    let objects = format!(
+        r#"{{"kind": "cylinder", "base": [0, -0.05, 0], "axis": [0, 1, 0], "length": 0.1, "radius": 0.1, "caps": "both",
+            "material": "w", "rotation": {{"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": {rpm}}}}}"#
+    );
+    let contact = format!(r#""stiffness": 1e5, "restitution": 0.3, "friction": {mu}"#);
+    // Dropped from 0.2 mm above the wall (the bottom face's corners are 1.3e-4 m higher
+    // than its centre on the curved wall).
+    let p = format!(r#"{{"particle_type": "c", "position": [0, 0, {:e}]}}"#, -0.1 + 0.5 * a + 2e-4 + 1.3e-4);
+    let scene = object_scene(&cube(a), &contact, 5e-6, [0.0, 0.0, -G], &objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    let omega = rpm * 2.0 * std::f64::consts::PI / 60.0;
+    let mut out = Vec::new();
+    let (mut last, mut turns) = (0.0f64, 0.0f64);
+    for _ in 0..(seconds / 5e-3).round() as usize {
+        sim.run_steps(1000).unwrap();
+        let x = sim.state().unwrap().pos[0];
+        // Rotation about +y moves the bottom towards -x: measure the angle that way, and
+        // unwrap it so full turns count.
+        let ang = (-(x[0] as f64)).atan2(-(x[2] as f64));
+        if ang - last < -std::f64::consts::PI {
+            turns += 1.0;
+        } else if ang - last > std::f64::consts::PI {
+            turns -= 1.0;
+        }
+        last = ang;
+        let rho = ((x[0] * x[0] + x[2] * x[2]) as f64).sqrt();
+        out.push((ang + 2.0 * std::f64::consts::PI * turns, rho, omega * sim.time()));
+    }
+    out
+}
+
+#[test]
+fn cube_in_a_slow_drum_slips_at_the_friction_angle() {
+    // At 5 rpm the centrifugal acceleration (Omega^2 R = 0.027 m/s^2) is 0.3% of g: a cube
+    // carried up the wall sticks while tan(theta) < mu and slips at theta_c = atan(mu).
+    // Once slipping it decelerates as R theta'' = -(g / cos theta_c) (theta - theta_c): it
+    // overshoots by Omega / sqrt(g / (R cos theta_c)) = 0.052 rad = 3.0 degrees and slides
+    // back, stick-slip about theta_c. Checked: the highest angle reached lies between
+    // theta_c and theta_c + 3.0 deg + 1 deg (the curved wall tilts the corner normals by
+    // +-2.9 deg, which shifts the slip angle by well under a degree), and the cube never
+    // comes near the top.
+    let mu: f64 = 0.3;
+    let theta_c = mu.atan();
+    let run = drum_run(5.0, mu, 1.5);
+    let peak = run.iter().map(|r| r.0).fold(f64::MIN, f64::max);
+    let deg = 180.0 / std::f64::consts::PI;
+    assert!(
+        peak > theta_c && peak < theta_c + 4.0 / deg,
+        "highest angle {:.2} deg, friction angle {:.2} deg",
+        peak * deg,
+        theta_c * deg
+    );
+    // It was carried, not left at the bottom: the wall turned 45 deg, the cube stayed low.
+    assert!(run.last().unwrap().2 > 40.0 / deg && run.last().unwrap().0 < 2.0 * theta_c);
+}
+
+#[test]
+fn cube_in_a_drum_above_critical_speed_goes_round_with_the_wall() {
+    // Critical speed N_c = 42.3 / sqrt(D - d) rpm = 42.3 / sqrt(0.2 - 0.01) = 97.0 rpm.
+    // At 2 N_c the wall presses with 4 g at the top, and mu = 0.8 holds the cube against
+    // gravity at the sides (needs mu > g / (Omega^2 R) = 0.25): it goes round with the
+    // drum. Checked over the last full turn: the cube's angle advances by the drum's
+    // within 5% (no slip), and it stays on the wall (its centre within a / 2 + 1 mm of it).
+    let nc = 42.3 / (0.2f64 - 0.01).sqrt();
+    let run = drum_run(2.0 * nc, 0.8, 1.0);
+    let omega = 2.0 * nc * 2.0 * std::f64::consts::PI / 60.0;
+    let turn = (2.0 * std::f64::consts::PI / omega / 5e-3).round() as usize;
+    let (end, start) = (run[run.len() - 1], run[run.len() - 1 - turn]);
+    let (cube_turn, drum_turn) = (end.0 - start.0, end.2 - start.2);
+    assert!((cube_turn - drum_turn).abs() < 0.05 * drum_turn, "cube turned {cube_turn} rad, drum {drum_turn} rad");
+    for r in &run[run.len() - 1 - turn..] {
+        assert!(r.1 > 0.1 - 0.005 - 1e-3, "left the wall: centre {} m from the axis", r.1);
+    }
+    // Control: below the critical speed (0.7 N_c) the same cube cannot pass the top.
+    let slow = drum_run(0.7 * nc, 0.8, 1.0);
+    let peak = slow.iter().map(|r| r.0).fold(f64::MIN, f64::max);
+    assert!(peak < std::f64::consts::PI, "passed the top below the critical speed (peak {peak} rad)");
+}
+
+#[test]
+fn cube_rests_flat_on_a_polygon_floor() {
+    // As the plane test in polyhedra.rs, on a finite polygon object instead.
+    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w"}}"#, square([0.0; 3], 2, 0.05));
+    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
+    let (s, c) = (0.01f64.sin(), 0.01f64.cos());
+    let p = format!(r#"{{"particle_type": "c", "position": [0.0, 0.0, 0.0065], "orientation": [{c}, {s}, 0, 0]}}"#);
+    let scene = object_scene(&cube(0.01), contact, 2e-6, [0.0, 0.0, -G], &objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(100_000).unwrap(); // 0.2 s: landed, righted, settled
+    let st = sim.state().unwrap();
+    let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
+    let tilt = (z.z as f64).clamp(-1.0, 1.0).acos();
+    // Flat within 1e-3 rad, centre at a / 2 within 1e-6 m (static overlap 6e-8 m), at rest
+    // (3 g dt, as in polyhedra.rs).
+    assert!(tilt < 1e-3, "tilt {tilt} rad");
+    assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-6, "height {}", st.pos[0][2]);
+    assert!(speed(st.vel[0]) < 3.0 * G * 2e-6, "still moving: {:?}", st.vel[0]);
+}
+
+#[test]
+fn object_loads_balance_the_weight_of_a_resting_sphere() {
+    // The per-(object, particle) loads summed on the host: a sphere resting on a hatch
+    // pushes down with its weight m g (within 1e-4 relative: the resting contact's
+    // oscillation has died out), and about the hatch's centroid (0, 0, 0) with no torque
+    // beyond the sphere's offset x m g.
+    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w"}}"#, square([0.0; 3], 2, 0.05));
+    let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.3"#;
+    let p = r#"{"particle_type": "s", "position": [0.02, 0, 0.005]}"#;
+    let scene = object_scene(SPHERE, contact, 2e-5, [0.0, 0.0, -G], &objects, p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.record_object_loads = true;
+    sim.run_steps(10_000).unwrap();
+    let l = sim.object_loads().unwrap();
+    let w = 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3) * G;
+    assert!((l[0].force[2] + w).abs() < 1e-4 * w && l[0].force[0].abs() < 1e-4 * w, "{:?}", l[0]);
+    // Torque of -w z at x = 0.02 about the centroid: (0.02, 0, 0) x (0, 0, -w) = (0, 0.02 w, 0).
+    assert!((l[0].torque[1] - 0.02 * w).abs() < 1e-3 * 0.02 * w, "{:?}", l[0]);
+}
