@@ -878,8 +878,8 @@ fn unusable_masses_rejected_naming_the_type() {
     v["particle_types"][0]["radius"] = json!(1e-9);
     assert_eq!(
         err(&v),
-        "particle_types[0]: type \"bead8\" has moment of inertia 2.681e-42 kg m^2 (2/5 m r^2 with \
-         mass 6.702e-24 kg, radius 1e-9 m); it and its inverse must lie within the single-precision \
+        "particle_types[0]: type \"bead8\" has a moment of inertia of 2.681e-42 kg m^2 (mass \
+         6.702e-24 kg, radius 1e-9 m); it and its inverse must lie within the single-precision \
          range 1.2e-38 to 3.4e38 the kernels compute in"
     );
     // small but usable: a 10 micron sphere
@@ -965,4 +965,68 @@ fn overlap_check_matches_brute_force() {
         hits > 10 && hits < 55,
         "{hits} of 60 cases overlap: make the test discriminate"
     );
+}
+
+/// The base scene with one object of each analytic kind.
+fn with_objects() -> Value {
+    let mut v = base();
+    v["objects"] = json!([
+        {"kind": "polygon", "vertices": [[0, 0, 0.05], [0.12, 0, 0.05], [0.12, 0.12, 0.05], [0, 0.12, 0.05]],
+         "material": "steel_wall", "t_off": 0.5},
+        {"kind": "cylinder", "base": [0.06, 0, 0.15], "axis": [0, 1, 0], "length": 0.12, "radius": 0.2,
+         "caps": "both", "material": "steel_wall",
+         "rotation": {"axis_point": [0.06, 0, 0.15], "axis": [0, 1, 0], "rpm": 30}},
+        {"kind": "cone", "base": [0.06, 0.06, 0.3], "axis": [0, 0, -1], "length": 0.2, "radius_start": 0.3,
+         "radius_end": 0.01, "material": "steel_wall", "velocity": [0, 0, 0.1], "t_on": 0.1}
+    ]);
+    v
+}
+
+#[test]
+fn objects_parse_and_round_trip() {
+    let s = load(&with_objects()).unwrap();
+    assert_eq!(s.objects.len(), 3);
+    assert_eq!(s.objects[1].rotation.unwrap().rpm, 30.0);
+    assert!(matches!(s.objects[1].shape, ObjectShape::Cylinder { caps: Caps::Both, .. }));
+    assert_eq!(s.objects[0].t_off, Some(0.5));
+    assert_eq!(s.objects[2].t_on, 0.1);
+    // Checkpoints store the scene as JSON and parse it back.
+    let back = Scene::from_json_str(&serde_json::to_string(&s).unwrap()).unwrap();
+    assert_eq!(back, s);
+}
+
+#[test]
+fn object_errors_name_the_field() {
+    let mut v = with_objects();
+    v["objects"][0]["radius"] = json!(1.0);
+    assert_eq!(
+        err(&v),
+        "objects[0].radius: field not allowed for kind \"polygon\" (its fields: kind, vertices, material, two_sided, \
+         rotation, velocity, t_on, t_off)"
+    );
+    let mut v = with_objects();
+    v["objects"][1].as_object_mut().unwrap().remove("radius");
+    assert_eq!(err(&v), "objects[1].radius: missing field, required for kind \"cylinder\"");
+    let mut v = with_objects();
+    v["objects"][1]["rotation"]["rmp"] = json!(3);
+    assert!(err(&v).starts_with("objects[1].rotation: unknown field `rmp`"), "{}", err(&v));
+    let mut v = with_objects();
+    v["objects"][1]["radius"] = json!(-0.2);
+    assert_eq!(err(&v), "objects[1].radius: must be finite and > 0, got -0.2");
+    let mut v = with_objects();
+    v["objects"][0]["t_off"] = json!(0.0);
+    assert_eq!(err(&v), "objects[0].t_off: must be finite and > t_on = 0, got 0");
+    let mut v = with_objects();
+    v["objects"][2]["material"] = json!("rubber");
+    assert!(err(&v).starts_with("objects[2].material: "), "{}", err(&v));
+    // A bow-tie (not convex) and a bent polygon (not planar).
+    let mut v = with_objects();
+    v["objects"][0]["vertices"] = json!([[0, 0, 0.05], [0.12, 0.12, 0.05], [0.12, 0, 0.05], [0, 0.12, 0.05]]);
+    assert!(err(&v).starts_with("objects[0].vertices["), "{}", err(&v));
+    let mut v = with_objects();
+    v["objects"][0]["vertices"][2][2] = json!(0.06);
+    assert!(err(&v).contains("off the polygon's plane"), "{}", err(&v));
+    let mut v = with_objects();
+    v["objects"][1]["rotation"]["axis"] = json!([0, 0, 0]);
+    assert_eq!(err(&v), "objects[1].rotation.axis: must be nonzero, got [0, 0, 0]");
 }
