@@ -141,6 +141,16 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     let mut output_time = 0.0;
     let bounds = bounds_of(&sim.world);
     io::write_walls_vtp(&out.join("walls.vtp"), &sim.world.planes, bounds.0, bounds.1)?;
+    // Objects: their surfaces at the start; per snapshot too when some move or switch.
+    let objects_change = sim.world.objects.any_moving()
+        || sim.world.objects.rows.iter().any(|r| r.t_on > 0.0 || r.t_off.is_finite());
+    if !sim.world.objects.rows.is_empty() {
+        io::write_objects_vtp(&out.join("objects.vtp"), &sim.world.objects, sim.objects(), sim.world.origin)?;
+        if objects_change && opts.snapshots {
+            let dir = out.join("objects");
+            std::fs::create_dir_all(&dir).map_err(|source| io::IoError::CreateDir { path: dir.clone(), source })?;
+        }
+    }
     // Records the time series (and a snapshot); returns the state and the time it took.
     let record = |sim: &mut Simulation, ts: &mut TimeSeries, series: &mut SnapshotSeries| -> Result<(HostState, f64), Error> {
         let t = Instant::now();
@@ -149,6 +159,10 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         ts.push(&[sim.time(), sim.step as f64, ke, rot, sim.max_overlap_ratio as f64, sim.rebuilds as f64])?;
         if opts.snapshots {
             series.write(&snapshot(&s, &s.types(), sim.time(), sim.step))?;
+            if objects_change {
+                let path = out.join("objects").join(format!("objects_{:06}.vtp", sim.step));
+                io::write_objects_vtp(&path, &sim.world.objects, sim.objects(), sim.world.origin)?;
+            }
         }
         Ok((s, t.elapsed().as_secs_f64()))
     };

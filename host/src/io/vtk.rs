@@ -450,6 +450,43 @@ pub fn write_walls_vtp(
     export_xml(path, new_vtk(DataSet::inline(piece)))
 }
 
+/// Writes boundary objects as VTK XML PolyData (`.vtp`): each object's surface in its current
+/// pose ([`crate::objects::ObjectTable::surface`], scene coordinates), cylinders and cones with
+/// 48 facets around. Objects whose row is not active are left out. Cell data: `object`
+/// (index into the scene's `objects`).
+pub fn write_objects_vtp(
+    path: &Path,
+    table: &crate::objects::ObjectTable,
+    rows: &[blaze_kernels::objects::WallObject],
+    origin: [f64; 3],
+) -> Result<(), IoError> {
+    let mut posed = table.clone();
+    posed.rows = rows.to_vec();
+    let (mut points, mut connectivity, mut offsets, mut object) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for (o, row) in rows.iter().enumerate() {
+        if !row.active() {
+            continue;
+        }
+        let (pts, polys) = posed.surface(o, origin, 48);
+        let base = (points.len() / 3) as u64;
+        for p in &pts {
+            points.extend_from_slice(p);
+        }
+        for poly in polys {
+            connectivity.extend(poly.iter().map(|&k| base + k as u64));
+            offsets.push(connectivity.len() as u64);
+            object.push(o as i32);
+        }
+    }
+    let piece = PolyDataPiece {
+        points: IOBuffer::F64(points),
+        polys: if offsets.is_empty() { None } else { Some(VertexNumbers::XML { connectivity, offsets }) },
+        data: Attributes { point: Vec::new(), cell: vec![Attribute::generic("object", 1).with_data(object)] },
+        ..Default::default()
+    };
+    export_xml(path, new_vtk(DataSet::inline(piece)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::test_util::TempDir;
