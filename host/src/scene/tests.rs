@@ -1009,7 +1009,7 @@ fn object_errors_name_the_field() {
     assert_eq!(err(&v), "objects[1].radius: missing field, required for kind \"cylinder\"");
     let mut v = with_objects();
     v["objects"][1]["rotation"]["rmp"] = json!(3);
-    assert!(err(&v).starts_with("objects[1].rotation: unknown field `rmp`"), "{}", err(&v));
+    assert!(err(&v).starts_with("objects[1].rotation.rmp: unknown field `rmp`"), "{}", err(&v));
     let mut v = with_objects();
     v["objects"][1]["radius"] = json!(-0.2);
     assert_eq!(err(&v), "objects[1].radius: must be finite and > 0, got -0.2");
@@ -1019,10 +1019,15 @@ fn object_errors_name_the_field() {
     let mut v = with_objects();
     v["objects"][2]["material"] = json!("rubber");
     assert!(err(&v).starts_with("objects[2].material: "), "{}", err(&v));
-    // A bow-tie (not convex) and a bent polygon (not planar).
+    // A notched square (not convex: the corner at vertex 2 turns the other way), a bow-tie
+    // (no net area) and a bent polygon (not planar).
+    let mut v = with_objects();
+    v["objects"][0]["vertices"] =
+        json!([[0, 0, 0.05], [0.12, 0, 0.05], [0.06, 0.03, 0.05], [0.12, 0.12, 0.05], [0, 0.12, 0.05]]);
+    assert!(err(&v).starts_with("objects[0].vertices[2]: the polygon turns the other way"), "{}", err(&v));
     let mut v = with_objects();
     v["objects"][0]["vertices"] = json!([[0, 0, 0.05], [0.12, 0.12, 0.05], [0.12, 0, 0.05], [0, 0.12, 0.05]]);
-    assert!(err(&v).starts_with("objects[0].vertices["), "{}", err(&v));
+    assert!(err(&v).starts_with("objects[0].vertices: the vertices enclose no area"), "{}", err(&v));
     let mut v = with_objects();
     v["objects"][0]["vertices"][2][2] = json!(0.06);
     assert!(err(&v).contains("off the polygon's plane"), "{}", err(&v));
