@@ -143,3 +143,69 @@ fn elastic_frictionless_cube_collisions_never_gain_energy() {
     assert!(touched, "the cubes never met");
     assert!(gain < 1e-2, "tilted: kinetic energy rose by {gain} of its initial value");
 }
+
+#[test]
+#[ignore = "known failure, see docs/SHAPES.md: the bed packs at 0.38 with mu = 0.5 (0.51 at mu = 0.1, \
+            0.76 frictionless, ordered), looser than the published 0.54-0.67; run with --ignored"]
+fn poured_cubes_pack_like_random_cubes() {
+    // 294 cubes of 8 mm, randomly oriented on a lattice, poured into a 6 cm box
+    // (mu = 0.5, e = 0.3, dt = t_c/16) and left to settle for 0.7 s.
+    let a = 0.008f64;
+    let r = 0.5 * a * 3f64.sqrt();
+    let l = 0.06;
+    let scene = common::scene(&format!(
+        r#"{{
+        "name": "cube_pour", "gravity": [0, 0, -9.81], "dt": 5e-5, "duration": 1.0, "integrator": "symplectic_euler",
+        "materials": [{{"name": "m", "density": 2500.0}}],
+        "particle_types": [{{"name": "cube", "shape": "polyhedron", "polyhedron": "cube", "radius": {r:e}, "material": "m"}}],
+        "interactions": [{{"materials": ["m", "m"], "stiffness": 1e4, "restitution": 0.3, "friction": 0.5}}],
+        "walls": [{{"kind": "box", "min": [0, 0, 0], "max": [{l}, {l}, 0.4], "material": "m"}}],
+        "fill": [{{"kind": "lattice", "particle_type": "cube", "count": 294, "min": [0.001, 0.001, 0.001],
+                  "max": [{l}, {l}, 0.3], "spacing": {s:e}, "jitter": 0.3, "seed": 9, "random_orientation": true}}]
+    }}"#,
+        s = 2.0 * r * 1.03
+    ));
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(14_000).unwrap();
+    let st = sim.state().unwrap();
+    let (ke, rot) = sim.world.kinetic_energy(&st);
+    // Quasi-static: below 1e-5 of the potential energy the fall released (~0.3 J), a mean
+    // speed of about 4 mm/s (measured 1.0e-6 J); the packing no longer changes.
+    assert!(ke + rot < 3e-6, "not settled: kinetic energy {} J", ke + rot);
+    // Solid fraction on a grid of sample points in the bulk: a cube edge away from the
+    // side walls and the floor, and two edges below the highest centre (the loose top).
+    let top = st.pos.iter().map(|p| p[2] as f64).fold(0.0, f64::max);
+    let (lo, hi) = ([a, a, a], [l - a, l - a, top - 2.0 * a]);
+    assert!(hi[2] > lo[2] + 2.0 * a, "bed too shallow: top centre at {top} m");
+    let cubes: Vec<(Vec3, Quat)> = st.pos.iter().zip(&st.orient).map(|(p, q)| (Vec3::from4(*p), Quat::from4(*q))).collect();
+    // The cube as the run has it: its faces in the body frame.
+    let faces: Vec<([f32; 3], f32)> = sim.world.type_shapes[0]
+        .as_ref()
+        .expect("a polyhedron")
+        .faces()
+        .iter()
+        .map(|f| (f.normal.map(|c| c as f32), f.offset as f32))
+        .collect();
+    let inside = |x: Vec3| {
+        cubes.iter().any(|(c, q)| {
+            let b = q.rotate_inv(x - *c);
+            faces.iter().all(|(n, d)| Vec3::from3(*n).dot(b) <= *d)
+        })
+    };
+    let m = 40;
+    let (mut hits, mut total) = (0usize, 0usize);
+    for i in 0..m {
+        for j in 0..m {
+            for k in 0..m {
+                let f = |d: usize, t: usize| (lo[d] + (hi[d] - lo[d]) * (t as f64 + 0.5) / m as f64) as f32;
+                total += 1;
+                hits += inside(Vec3::new(f(0, i), f(1, j), f(2, k))) as usize;
+            }
+        }
+    }
+    let phi = hits as f64 / total as f64;
+    eprintln!("packing fraction of the poured cubes: {phi:.3} ({total} sample points)");
+    // Randomly packed cubes: 0.54 to 0.67 (Baker & Kudrolli 2010); the sampling error of
+    // 64,000 points is below 0.005.
+    assert!((0.54..=0.67).contains(&phi), "packing fraction {phi}");
+}
