@@ -188,13 +188,90 @@ unsafe fn pair_contact<const POLY: bool>(
     }
 }
 
-/// A polyhedron against a plane. The normal force acts at every vertex behind the plane,
-/// each its own spring-dashpot: a face resting on the floor is held flat by four (or five)
-/// equal forces, and rocking compresses one side's dashpots, which damps it. The
-/// tangential spring (one per particle and plane: its history) acts once, at the
-/// depth-weighted centre of those vertices, capped by `mu` times the total normal force,
-/// so a cube on an incline slides exactly when tan(theta) > mu. Returns the force, the
-/// torque about the centre, and the deepest vertex's depth.
+/// The vertex contacts of a polyhedron against one wall (a plane or a boundary object).
+///
+/// The normal force acts at every vertex behind the wall, each its own spring-dashpot: a
+/// face resting on the floor is held flat by four (or five) equal forces, and rocking
+/// compresses one side's dashpots, which damps it. The tangential spring (one per
+/// particle and wall: its history) acts once, at the depth-weighted centre of those
+/// vertices, capped by `mu` times the total normal force, so a cube on an incline slides
+/// exactly when tan(theta) > mu.
+struct VertexContacts {
+    total: ContactForce,
+    arm_sum: Vec3,
+    arm_j_sum: Vec3,
+    normal_sum: Vec3,
+    depth_sum: f32,
+    deepest: f32,
+}
+
+impl VertexContacts {
+    #[inline(always)]
+    fn new() -> Self {
+        VertexContacts {
+            total: ContactForce::default(),
+            arm_sum: Vec3::ZERO,
+            arm_j_sum: Vec3::ZERO,
+            normal_sum: Vec3::ZERO,
+            depth_sum: 0.0,
+            deepest: 0.0,
+        }
+    }
+
+    /// The normal spring-dashpot of one vertex contact (`c.arm_i` is the vertex's arm).
+    #[inline(always)]
+    fn add(&mut self, c: &Contact, body: BodyMotion, wall: BodyMotion, pp: &PairParams, dt: f32) {
+        // Normal force only: the spring is not touched.
+        let mut no_spring = Vec3::ZERO;
+        let f = contact_force(c, body, wall, pp, &mut no_spring, dt, false);
+        self.total.force += f.force;
+        self.total.torque += c.arm_i.cross(f.force);
+        self.total.normal_force += f.normal_force;
+        self.arm_sum += c.arm_i * c.depth;
+        self.arm_j_sum += c.arm_j * c.depth;
+        self.normal_sum += c.normal * c.depth;
+        self.depth_sum += c.depth;
+        if c.depth > self.deepest {
+            self.deepest = c.depth;
+        }
+    }
+
+    /// Adds the one tangential spring, along `normal` (a plane's) or the contacts'
+    /// depth-weighted mean normal; returns the force, the torque about the particle's
+    /// centre, and the deepest vertex's depth.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn finish<const FRICTION: bool>(
+        mut self,
+        normal: Option<Vec3>,
+        body: BodyMotion,
+        wall: BodyMotion,
+        pp: &PairParams,
+        spring: &mut Vec3,
+        dt: f32,
+    ) -> (ContactForce, f32) {
+        let n_len2 = self.normal_sum.length_squared();
+        if FRICTION && self.depth_sum > 0.0 && n_len2 > 0.0 && pp.mu != 0.0 {
+            let n = match normal {
+                Some(n) => n,
+                None => self.normal_sum * (1.0 / sqrt(n_len2)),
+            };
+            let w = 1.0 / self.depth_sum;
+            let (arm, arm_j) = (self.arm_sum * w, self.arm_j_sum * w);
+            let v_rel = (body.v + body.w.cross(arm)) - (wall.v + wall.w.cross(arm_j));
+            let vn = v_rel.dot(n);
+            let (_, _, kt, gt) = coefficients(pp, self.deepest);
+            let gt = gt * dashpot_fraction(self.deepest, vn, dt);
+            let f_t = tangential_force(n, v_rel, vn, self.total.normal_force, kt, gt, pp.mu, spring, dt);
+            self.total.force += f_t;
+            self.total.torque += arm.cross(f_t);
+        }
+        (self.total, self.deepest)
+    }
+}
+
+/// A polyhedron against a plane ([`VertexContacts`]).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn poly_plane_force<const FRICTION: bool>(
     x: Vec3,
@@ -207,40 +284,15 @@ fn poly_plane_force<const FRICTION: bool>(
     dt: f32,
 ) -> (ContactForce, f32) {
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
-    let mut total = ContactForce::default();
-    let (mut arm_sum, mut depth_sum, mut deepest) = (Vec3::ZERO, 0.0f32, 0.0f32);
-    contact_poly_plane(x, q, poly.verts, plane, |c| {
-        let f = contact_force(&c, body, wall, pp, spring, dt, false);
-        total.force += f.force;
-        total.torque += c.arm_i.cross(f.force);
-        total.normal_force += f.normal_force;
-        arm_sum += c.arm_i * c.depth;
-        depth_sum += c.depth;
-        if c.depth > deepest {
-            deepest = c.depth;
-        }
-    });
-    if FRICTION && depth_sum > 0.0 && pp.mu != 0.0 {
-        let n = Vec3::from3(plane.normal);
-        let arm = arm_sum * (1.0 / depth_sum);
-        let v_rel = body.v + body.w.cross(arm);
-        let vn = v_rel.dot(n);
-        let (_, _, kt, gt) = coefficients(pp, deepest);
-        let gt = gt * dashpot_fraction(deepest, vn, dt);
-        let f_t = tangential_force(n, v_rel, vn, total.normal_force, kt, gt, pp.mu, spring, dt);
-        total.force += f_t;
-        total.torque += arm.cross(f_t);
-    }
-    (total, deepest)
+    let mut acc = VertexContacts::new();
+    contact_poly_plane(x, q, poly.verts, plane, |c| acc.add(&c, body, wall, pp, dt));
+    acc.finish::<FRICTION>(Some(Vec3::from3(plane.normal)), body, wall, pp, spring, dt)
 }
 
-/// A polyhedron against a boundary object, as [`poly_plane_force`] does for planes: every
-/// vertex behind the object's surface (by less than the bounding radius `r`) gets its own
-/// normal spring-dashpot, one tangential spring (`spring`) acts at the depth-weighted
-/// centre of those vertices along their depth-weighted mean normal, capped by `mu` times the
-/// total normal force. The wall moves as `wall` (its velocity and angular velocity about its
-/// rotation centre; contacts carry `arm_j` from that centre). Returns the force, the torque
-/// about the particle's centre, and the deepest vertex's depth.
+/// A polyhedron against a boundary object ([`VertexContacts`]): vertices behind the
+/// object's surface by less than the bounding radius `r`. The wall moves as `wall` (its
+/// velocity and angular velocity about its rotation centre; contacts carry `arm_j` from
+/// that centre); the spring acts along the contacts' depth-weighted mean normal.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn poly_object_force<const FRICTION: bool>(
@@ -253,41 +305,17 @@ fn poly_object_force<const FRICTION: bool>(
     spring: &mut Vec3,
     dt: f32,
 ) -> (ContactForce, f32) {
-    let mut total = ContactForce::default();
-    let (mut arm_sum, mut n_sum, mut depth_sum, mut deepest) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
-    let (mut jarm_sum, mut out) = (Vec3::ZERO, [NO_CONTACT; MAX_OBJECT_CONTACTS]);
+    let mut acc = VertexContacts::new();
+    let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
     for v in poly.verts {
         let arm = q.rotate(Vec3::from4(*v));
         let k = contact_point_object(obj, verts, tris, x + arm, r, &mut out);
         for c in out.iter_mut().take(k) {
             c.arm_i = arm;
-            let f = contact_force(c, body, wall, pp, spring, dt, false);
-            total.force += f.force;
-            total.torque += arm.cross(f.force);
-            total.normal_force += f.normal_force;
-            arm_sum += arm * c.depth;
-            jarm_sum += c.arm_j * c.depth;
-            n_sum += c.normal * c.depth;
-            depth_sum += c.depth;
-            if c.depth > deepest {
-                deepest = c.depth;
-            }
+            acc.add(c, body, wall, pp, dt);
         }
     }
-    let n_len2 = n_sum.length_squared();
-    if FRICTION && depth_sum > 0.0 && n_len2 > 0.0 && pp.mu != 0.0 {
-        let n = n_sum * (1.0 / sqrt(n_len2));
-        let w = 1.0 / depth_sum;
-        let (arm, arm_j) = (arm_sum * w, jarm_sum * w);
-        let v_rel = (body.v + body.w.cross(arm)) - (wall.v + wall.w.cross(arm_j));
-        let vn = v_rel.dot(n);
-        let (_, _, kt, gt) = coefficients(pp, deepest);
-        let gt = gt * dashpot_fraction(deepest, vn, dt);
-        let f_t = tangential_force(n, v_rel, vn, total.normal_force, kt, gt, pp.mu, spring, dt);
-        total.force += f_t;
-        total.torque += arm.cross(f_t);
-    }
-    (total, deepest)
+    acc.finish::<FRICTION>(None, body, wall, pp, spring, dt)
 }
 
 /// Forces of the boundary objects on particle `i` (see [`crate::objects`]), added to

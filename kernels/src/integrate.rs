@@ -82,7 +82,7 @@ pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometr
         let mut l = q.rotate_inv(w).mul_elem(inertia);
         free_rotation(&mut q, &mut l, inertia, dt);
         let turned = q.rotate(l.mul_elem(inv_i));
-        ws = ws + (turned - w);
+        ws += turned - w;
         w = turned;
         *a.orient.add(i) = q.to4();
     }
