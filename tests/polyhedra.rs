@@ -1,5 +1,6 @@
-//! Polyhedra through the whole pipeline on the CPU: resting, sliding on an incline,
-//! energy in elastic collisions, and a poured bed's packing fraction.
+//! Polyhedra through the whole pipeline on the CPU: resting, energy in elastic
+//! collisions, and a poured bed's packing fraction. (The cube on an incline is a case of
+//! `blaze validate`, checked by tests/validation.rs.)
 
 mod common;
 
@@ -58,37 +59,6 @@ fn cube_dropped_flat_comes_to_rest_flat() {
     assert!(speed < 3.0 * 9.81 * 2e-6 && spin < 1e-3, "still moving: v {v:?} m/s, w {w:?} rad/s");
 }
 
-
-/// Velocity along the slope of a cube resting flat on an incline of `theta` (gravity
-/// tilted by theta about y, the floor stays z = 0), over `t` seconds from rest.
-fn incline_run(theta: f64, mu: f64, t: f64) -> (f64, f64) {
-    let g = [9.81 * theta.sin(), 0.0, -9.81 * theta.cos()];
-    let p = r#"{"particle_type": "cube", "position": [0.0, 0.0, 0.00505]}"#;
-    let dt = 5e-6;
-    let scene = cube_scene(0.01, 0.3, mu, g, dt, p);
-    let mut sim = common::cpu_sim(&scene);
-    // Land and load the contact (0.02 s), then time the slide.
-    sim.run_steps((0.02 / dt) as u64).unwrap();
-    let s0 = sim.state().unwrap();
-    sim.run_steps((t / dt) as u64).unwrap();
-    let s1 = sim.state().unwrap();
-    assert!(tilt(s1.orient[0]) < 1e-3, "the cube tipped: {} rad", tilt(s1.orient[0]));
-    ((s1.vel[0][0] - s0.vel[0][0]) as f64 / t, (s1.pos[0][0] - s0.pos[0][0]) as f64)
-}
-
-#[test]
-fn cube_on_incline_sticks_below_and_slides_above_the_friction_angle() {
-    let mu = 0.5; // friction angle atan(0.5) = 26.6 degrees
-    // Below: tan(20 deg) = 0.36 < mu. Static friction holds it: the spring stretches by
-    // m g sin / k_t = 0.3 um and then it stops (1 um bound over 0.1 s).
-    let (_, dx) = incline_run(20f64.to_radians(), mu, 0.1);
-    assert!(dx.abs() < 1e-6, "stuck cube moved {dx} m");
-    // Above: tan(35 deg) = 0.70 > mu. It slides with a = g (sin - mu cos) within 2%.
-    let th = 35f64.to_radians();
-    let (a, _) = incline_run(th, mu, 0.1);
-    let exact = 9.81 * (th.sin() - mu * th.cos());
-    assert!((a - exact).abs() < 0.02 * exact, "slide acceleration {a} m/s^2, expected {exact}");
-}
 
 /// Total kinetic energy (translational + rotational) of a state.
 fn kinetic(sim: &mut blaze_dem::sim::Simulation) -> f64 {

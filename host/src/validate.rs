@@ -370,6 +370,45 @@ fn sliding_to_rolling(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> R
     Ok(())
 }
 
+/// A cube (10 mm, mu = 0.5) resting flat on an incline, gravity tilted by theta: below the
+/// friction angle it stays, above it slides with a = g (sin theta - mu cos theta).
+fn block_on_incline(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+    let (mu, g, dt) = (0.5f64, 9.81f64, 5e-6);
+    let run = |theta_deg: f64| -> Result<(f64, f64), Error> {
+        let th = theta_deg.to_radians();
+        let json = format!(
+            r#"{{"name": "incline", "gravity": [{}, 0, {}], "dt": {dt:e}, "duration": 1.0, "integrator": "velocity_verlet",
+            "materials": [{{"name": "m", "density": 2500}}],
+            "particle_types": [{{"name": "cube", "shape": "polyhedron", "polyhedron": "cube", "radius": {}, "material": "m"}}],
+            "interactions": [{{"materials": ["m", "m"], "stiffness": 1e5, "restitution": 0.3, "friction": {mu}}}],
+            "walls": [{{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "m"}}],
+            "fill": [{{"kind": "explicit", "particles": [{{"particle_type": "cube", "position": [0, 0, 0.00505]}}]}}]}}"#,
+            g * th.sin(),
+            -g * th.cos(),
+            0.005 * 3f64.sqrt()
+        );
+        let s = Scene::from_json_str(&json).expect("valid");
+        let world = World::from_scene(&s, &WorldOptions::default())?;
+        let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
+        sim.stage_timing = false;
+        // Land and load the contact for 0.02 s, then measure over 0.1 s.
+        sim.run_steps((0.02 / dt) as u64)?;
+        let s0 = sim.state()?;
+        sim.run_steps((0.1 / dt) as u64)?;
+        let s1 = sim.state()?;
+        Ok(((s1.vel[0][0] - s0.vel[0][0]) as f64 / 0.1, (s1.pos[0][0] - s0.pos[0][0]) as f64))
+    };
+    // Below the friction angle (20 < 26.6 degrees): the static spring stretches by
+    // m g sin / k_t = 0.3 um and holds; 1 um bounds the creep over 0.1 s.
+    let (_, dx) = run(20.0)?;
+    out.push(Case::new("analytic_cube_on_incline_20deg_creep", "m", dx.abs(), 0.0, 1e-6));
+    // Above it (35 degrees): 2% (the issue's tolerance).
+    let (a, _) = run(35.0)?;
+    let th = 35f64.to_radians();
+    out.push(Case::rel("analytic_cube_on_incline_35deg_acceleration", "m/s^2", a, g * (th.sin() - mu * th.cos()), 0.02));
+    Ok(())
+}
+
 /// Runs every case on `device`.
 pub fn run_validation(device: DeviceChoice, ptx: &str) -> Result<Vec<Case>, Error> {
     let mut out = Vec::new();
@@ -380,6 +419,7 @@ pub fn run_validation(device: DeviceChoice, ptx: &str) -> Result<Vec<Case>, Erro
     test7(device, ptx, &mut out)?;
     linear_closed_form(device, ptx, &mut out)?;
     sliding_to_rolling(device, ptx, &mut out)?;
+    block_on_incline(device, ptx, &mut out)?;
     Ok(out)
 }
 
