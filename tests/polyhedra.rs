@@ -60,6 +60,31 @@ fn cube_dropped_flat_comes_to_rest_flat() {
 }
 
 
+#[test]
+fn cube_on_a_cube_tips_over_exactly_when_its_centre_passes_the_edge() {
+    // A 10 mm cube set on another with its centre 0.45 or 0.55 edges to the side: the
+    // first rests (flat, where it was to 0.1 mm), the second tips off the edge and lands
+    // on the floor beside it on a side face (tilt near 90 degrees).
+    let a = 0.01;
+    for (off, falls) in [(0.45, false), (0.55, true)] {
+        let p = format!(
+            r#"{{"particle_type": "cube", "position": [0.0, 0.0, 0.00501]}},
+               {{"particle_type": "cube", "position": [{}, 0.0, 0.01502]}}"#,
+            off * a
+        );
+        let mut sim = common::cpu_sim(&cube_scene(a, 0.3, 0.5, [0.0, 0.0, -9.81], 5e-6, &p));
+        sim.run_steps(60_000).unwrap(); // 0.3 s
+        let st = sim.state().unwrap();
+        let k = st.id.iter().position(|&id| id == 1).unwrap();
+        let (x, t) = (st.pos[k], tilt(st.orient[k]));
+        if falls {
+            assert!(x[2] < 0.006 && (t - std::f64::consts::FRAC_PI_2).abs() < 0.01, "offset {off}: at {x:?}, tilt {t}");
+        } else {
+            assert!((x[2] as f64 - 0.015).abs() < 1e-4 && (x[0] as f64 - off * a).abs() < 1e-4 && t < 1e-3, "offset {off}: at {x:?}, tilt {t}");
+        }
+    }
+}
+
 /// Total kinetic energy (translational + rotational) of a state.
 fn kinetic(sim: &mut blaze_dem::sim::Simulation) -> f64 {
     let st = sim.state().unwrap();
@@ -115,7 +140,7 @@ fn elastic_frictionless_cube_collisions_never_gain_energy() {
 }
 
 #[test]
-#[ignore = "known failure, see docs/SHAPES.md: the bed packs at 0.38 with mu = 0.5 (0.51 at mu = 0.1, \
+#[ignore = "known failure, see docs/PHYSICS.md: the bed packs at 0.38 with mu = 0.5 (0.51 at mu = 0.1, \
             0.76 frictionless, ordered), looser than the published 0.54-0.67; run with --ignored"]
 fn poured_cubes_pack_like_random_cubes() {
     // 294 cubes of 8 mm, randomly oriented on a lattice, poured into a 6 cm box
