@@ -85,6 +85,13 @@ pub struct ParamsRecord {
 }
 
 impl ParamsRecord {
+    /// The scene's [`blaze_kernels::params::flags`].
+    pub fn flags(&self) -> u32 {
+        self.flags
+    }
+}
+
+impl ParamsRecord {
     /// From launch parameters.
     pub fn from_params(p: &StepParams) -> Self {
         ParamsRecord {

@@ -107,7 +107,7 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
 pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
-    let backend = Backend::open(opts.device, ptx)?;
+    let backend = Backend::open(opts.device.for_scene(world.state.len(), world.params.poly()), ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
@@ -117,7 +117,8 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
 /// Continues a checkpointed run to its end (or `opts.steps` in total) into `opts.out`.
 pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let ck = Checkpoint::read(checkpoint)?;
-    let backend = Backend::open(opts.device, ptx)?;
+    let poly = ck.header.params.flags() & blaze_kernels::params::flags::POLY != 0;
+    let backend = Backend::open(opts.device.for_scene(ck.state.id.len(), poly), ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let scene = Scene::from_json_str(&ck.header.scene)?;
     let steps = opts.steps.unwrap_or(ck.header.total_steps);

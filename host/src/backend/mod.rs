@@ -66,6 +66,33 @@ pub(crate) fn sum_object_loads(rows: &[[f32; 4]], n: usize, n_objects: usize) ->
         .collect()
 }
 
+/// Steps per second a GPU manages on a small scene whatever its size: the floor set by
+/// kernel launches and the one status read per step (7,100 measured on an H100 for the
+/// 32,768-sphere box, docs/PERFORMANCE.md).
+const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 7_100.0;
+/// Particle-steps per second one CPU core manages: spheres 5e6 (settled bed, 1e7 on this
+/// 2-core machine), polyhedra 6e4 (cube bed, 1.2e5 on 2 cores).
+const CPU_CORE_SPHERE_STEPS_PER_S: f64 = 5e6;
+const CPU_CORE_POLY_STEPS_PER_S: f64 = 6e4;
+
+impl DeviceChoice {
+    /// What `Auto` means for a scene of `n` particles (`poly`: some are polyhedra): the
+    /// CPU when it would step faster than a GPU's small-scene floor, else `Auto` (the GPU
+    /// when there is one). Both backends give the same bits, so this changes only speed.
+    pub fn for_scene(self, n: usize, poly: bool) -> DeviceChoice {
+        if self != DeviceChoice::Auto {
+            return self;
+        }
+        let per_core = if poly { CPU_CORE_POLY_STEPS_PER_S } else { CPU_CORE_SPHERE_STEPS_PER_S };
+        let cpu_steps_per_s = per_core * rayon::current_num_threads() as f64 / n.max(1) as f64;
+        if cpu_steps_per_s > GPU_SMALL_SCENE_STEPS_PER_S {
+            DeviceChoice::Cpu
+        } else {
+            DeviceChoice::Auto
+        }
+    }
+}
+
 /// Status words read back after a stage (see `blaze_kernels::status`).
 pub type Status = [u32; status::LEN];
 
