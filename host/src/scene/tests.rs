@@ -878,8 +878,8 @@ fn unusable_masses_rejected_naming_the_type() {
     v["particle_types"][0]["radius"] = json!(1e-9);
     assert_eq!(
         err(&v),
-        "particle_types[0]: type \"bead8\" has a moment of inertia of 2.681e-42 kg m^2 (mass \
-         6.702e-24 kg, radius 1e-9 m); it and its inverse must lie within the single-precision \
+        "particle_types[0]: type \"bead8\" has moment of inertia 2.681e-42 kg m^2 (2/5 m r^2 with \
+         mass 6.702e-24 kg, radius 1e-9 m); it and its inverse must lie within the single-precision \
          range 1.2e-38 to 3.4e38 the kernels compute in"
     );
     // small but usable: a 10 micron sphere
