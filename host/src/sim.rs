@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::backend::{Backend, ObjectLoad, Status};
 use crate::error::Error;
-use crate::checkpoint::Checkpoint;
+use crate::checkpoint::{Checkpoint, FullState};
 use crate::scene::Scene;
 use crate::world::{HostState, World, WorldOptions};
 
@@ -29,6 +29,15 @@ pub struct StageTimes {
     pub broad_phase: f64,
     /// Narrow phase and contact forces.
     pub force: f64,
+}
+
+/// What one sink has removed so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SinkTally {
+    /// Particles removed.
+    pub particles: u64,
+    /// Their mass (kg), summed in f64 in the order they were removed (by check, then id).
+    pub mass_kg: f64,
 }
 
 /// A running simulation: a world on a backend.
@@ -54,6 +63,10 @@ pub struct Simulation {
     /// Have every force stage write the particles' loads on the objects, for
     /// [`Simulation::object_loads`] (costs two 16-byte writes per object and particle).
     pub record_object_loads: bool,
+    /// Per sink (`world.sinks`): what it has removed.
+    pub removed: Vec<SinkTally>,
+    /// Ids of the removed particles, in the order they were removed (by check, then id).
+    pub removed_ids: Vec<u32>,
 }
 
 impl Simulation {
@@ -75,6 +88,8 @@ impl Simulation {
             stage_sample,
             objects: world.objects.rows.clone(),
             record_object_loads: false,
+            removed: vec![SinkTally::default(); world.sinks.len()],
+            removed_ids: Vec::new(),
             world,
         })
     }
@@ -99,7 +114,16 @@ impl Simulation {
         let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: ck.header.allow_large_dt })?;
         let saved = ck.header.params.to_params((0, 0));
         if world.state.len() != saved.n as usize {
-            return Err(Error::Physics("checkpoint: particle count differs from its scene".into()));
+            return Err(Error::Physics(if world.sinks.is_empty() || (saved.n as usize) > world.state.len() {
+                "checkpoint: particle count differs from its scene".into()
+            } else {
+                format!(
+                    "checkpoint: {} of the scene's {} particles are left (sinks removed the rest); resuming after \
+                     particles were removed is not supported yet: rerun the scene from the start",
+                    saved.n,
+                    world.state.len()
+                )
+            }));
         }
         let mut sim = Simulation::on_backend(world, backend, saved.slots)?;
         sim.params = ck.header.params.to_params((saved.n, 1));
@@ -164,6 +188,11 @@ impl Simulation {
     /// One time step: integrate, rebuild the lists if the skin is used up, forces,
     /// integrate. Stops with [`Error::Unstable`] on NaN or excessive overlap.
     pub fn step(&mut self) -> Result<(), Error> {
+        if self.params.n == 0 {
+            // Every particle has left through a sink: time goes on, nothing moves.
+            self.step += 1;
+            return Ok(());
+        }
         let p = self.params;
         self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
         let t = Instant::now();
@@ -221,13 +250,101 @@ impl Simulation {
     /// rotation centre in device coordinates (`world.origin` subtracted).
     pub fn object_loads(&mut self) -> Result<Vec<ObjectLoad>, Error> {
         let p = self.params;
+        if p.n == 0 {
+            return Ok(vec![ObjectLoad::default(); p.n_objects as usize]);
+        }
         self.backend.stages().object_loads(&p)
+    }
+
+    /// Particles in the simulation now (the scene's, less those removed by sinks).
+    pub fn particle_count(&self) -> usize {
+        self.params.n as usize
+    }
+
+    /// Total mass removed by all sinks so far (kg).
+    pub fn removed_mass(&self) -> f64 {
+        self.removed.iter().map(|t| t.mass_kg).sum()
+    }
+
+    /// Removes the particles whose centres are in a sink (the first sink, in scene order,
+    /// that holds a centre counts it) and returns how many went. The arrays are compacted
+    /// on the host: the full state is read back in the backend's order, the rows of the
+    /// removed particles dropped (contact history is keyed by partner id, so the rest
+    /// keeps its springs), the buffers re-made for the new count and the neighbour lists
+    /// rebuilt. The decision reads the device's f32 positions only, so every backend that
+    /// computes the same bits removes the same particles at the same step. The forces of
+    /// the last force stage stay as computed (removed particles are normally in free fall
+    /// below an orifice, touching nothing).
+    pub fn apply_sinks(&mut self) -> Result<usize, Error> {
+        let n = self.params.n as usize;
+        if self.world.sinks.is_empty() || n == 0 {
+            return Ok(0);
+        }
+        let st = self.backend.stages().download()?;
+        let o = self.world.origin;
+        let mut gone: Vec<(u32, usize, usize)> = Vec::new(); // (id, index, sink)
+        for i in 0..n {
+            let p = st.pos[i];
+            let x = [o[0] + f64::from(p[0]), o[1] + f64::from(p[1]), o[2] + f64::from(p[2])];
+            if let Some(k) = self.world.sinks.iter().position(|s| s.contains(x)) {
+                gone.push((st.id[i], i, k));
+            }
+        }
+        if gone.is_empty() {
+            return Ok(0);
+        }
+        gone.sort_unstable();
+        let mut drop = vec![false; n];
+        for &(id, i, k) in &gone {
+            drop[i] = true;
+            let t = &mut self.removed[k];
+            t.particles += 1;
+            t.mass_kg += self.world.type_mass[st.vel[i][3].to_bits() as usize];
+            self.removed_ids.push(id);
+        }
+        let keep: Vec<usize> = (0..n).filter(|&i| !drop[i]).collect();
+        let m = keep.len();
+        if m == 0 {
+            self.params.n = 0;
+            return Ok(gone.len());
+        }
+        let full = self.backend.stages().save_state(&self.params)?;
+        let kept = compact_state(&full, &keep, n, self.params.slots as usize, self.params.wall_rows());
+        // The same world, re-made for m particles: buffers are allocated for its state's
+        // length, and the geometry carries the objects' current poses.
+        let mut params = self.params;
+        params.n = m as u32;
+        if params.part_stride == 1 {
+            params.slot_stride = m as u32;
+        } else {
+            params.part_stride = params.slots;
+        }
+        let mut world = self.world.clone();
+        world.state = HostState {
+            pos: kept.vec4[0].clone(),
+            vel: kept.vec4[1].clone(),
+            omega: kept.vec4[2].clone(),
+            orient: kept.vec4[9].clone(),
+            id: kept.id.clone(),
+            force: kept.vec4[5].clone(),
+        };
+        world.params = params;
+        world.geometry.objects[..self.objects.len()].copy_from_slice(&self.objects);
+        let b = self.backend.stages();
+        b.upload(&world)?;
+        b.load_state(&params, &kept)?;
+        self.params = params;
+        self.rebuild()?;
+        Ok(gone.len())
     }
 
     /// Checks the state after the last step for NaN and deep overlaps: each step checks
     /// its integration and the force stage before it, so this adds the last force stage.
     /// Waits for the device; `blaze run` calls it before it writes anything.
     pub fn check_state(&mut self) -> Result<(), Error> {
+        if self.params.n == 0 {
+            return Ok(());
+        }
         let now = self.backend.stages().read_status()?;
         self.check_status(&now, self.step)
     }
@@ -320,6 +437,9 @@ impl Simulation {
     /// The current state with positions relative to `world.origin` (the device's f32
     /// coordinates, exact), ordered by particle id.
     pub fn state_relative(&mut self) -> Result<HostState, Error> {
+        if self.params.n == 0 {
+            return Ok(HostState { pos: vec![], vel: vec![], omega: vec![], orient: vec![], id: vec![], force: vec![] });
+        }
         Ok(self.backend.stages().download()?.sorted_by_id())
     }
 
@@ -331,6 +451,43 @@ impl Simulation {
         }
         self.check_state()?;
         Ok(t.elapsed())
+    }
+}
+
+/// The rows `keep` (ascending indices of a state of `n` particles) of a full state:
+/// per-particle arrays filtered, wall history (`row * n + i`) re-laid for the new count,
+/// contact arrays (particle-major, `slots` per particle) filtered with neighbour indices
+/// renumbered (a removed neighbour becomes index 0; the lists are rebuilt before use).
+fn compact_state(s: &FullState, keep: &[usize], n: usize, slots: usize, wall_rows: usize) -> FullState {
+    let mut new_index = vec![0u32; n];
+    for (j, &i) in keep.iter().enumerate() {
+        new_index[i] = j as u32;
+    }
+    let vec4 = s
+        .vec4
+        .iter()
+        .enumerate()
+        .map(|(a, v)| {
+            if FullState::VEC4_NAMES[a] == "wall_xi" {
+                (0..wall_rows).flat_map(|r| keep.iter().map(move |&i| v[r * n + i])).collect()
+            } else {
+                keep.iter().map(|&i| v[i]).collect()
+            }
+        })
+        .collect();
+    let rows = |v: &[u32]| -> Vec<u32> { keep.iter().flat_map(|&i| v[i * slots..(i + 1) * slots].iter().copied()).collect() };
+    let nbr = keep
+        .iter()
+        .flat_map(|&i| s.nbr[i * slots..(i + 1) * slots].iter().map(|&j| new_index.get(j as usize).copied().unwrap_or(0)))
+        .collect();
+    debug_assert_eq!(s.id.len(), n);
+    FullState {
+        vec4,
+        id: keep.iter().map(|&i| s.id[i]).collect(),
+        count: keep.iter().map(|&i| s.count[i]).collect(),
+        nbr,
+        hist_id: rows(&s.hist_id),
+        hist_xi: keep.iter().flat_map(|&i| s.hist_xi[i * slots..(i + 1) * slots].iter().copied()).collect(),
     }
 }
 

@@ -15,7 +15,7 @@ use blaze_kernels::params::{
 
 use crate::error::Error;
 use crate::objects::ObjectTable;
-use crate::scene::{pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
+use crate::scene::{Sink, pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
 use crate::shape::ConvexShape;
 
 /// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
@@ -210,6 +210,14 @@ pub struct World {
     pub steps: u64,
     /// Steps between snapshots.
     pub output_every: u64,
+    /// Steps between sink checks and object-load samples (`monitor_interval`).
+    pub monitor_every: u64,
+    /// The scene's sinks (scene coordinates).
+    pub sinks: Vec<Sink>,
+    /// Output name of each sink (`sink<i>` unless named).
+    pub sink_names: Vec<String>,
+    /// Output name of each object (`object<i>` unless named).
+    pub object_names: Vec<String>,
 }
 
 impl World {
@@ -419,6 +427,7 @@ impl World {
         let steps = scene.steps();
         let interval = scene.output_interval.unwrap_or(scene.duration / 50.0);
         let output_every = ((interval / scene.dt).round() as u64).clamp(1, steps.max(1));
+        let monitor_every = ((scene.monitor_interval_or_default() / scene.dt).round() as u64).clamp(1, steps.max(1));
         Ok(World {
             name: scene.name.clone(),
             geometry,
@@ -434,7 +443,16 @@ impl World {
             min_contact_time: min_tc,
             steps,
             output_every,
+            monitor_every,
+            sinks: scene.sinks.clone(),
+            sink_names: scene.sinks.iter().enumerate().map(|(i, k)| k.name.clone().unwrap_or_else(|| format!("sink{i}"))).collect(),
+            object_names: scene.objects.iter().enumerate().map(|(i, o)| o.output_name(i)).collect(),
         })
+    }
+
+    /// Total mass of the particles of a state (kg), summed in f64 in state order.
+    pub fn mass_of(&self, s: &HostState) -> f64 {
+        s.vel.iter().map(|v| self.type_mass[v[3].to_bits() as usize]).sum()
     }
 
     /// Cell edge: the largest interaction distance, so 27 cells hold every neighbour.

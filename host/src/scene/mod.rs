@@ -31,7 +31,9 @@ mod body;
 mod fill;
 pub mod object;
 mod parse;
+pub mod sink;
 pub use object::{Caps, Object, ObjectShape, Rotation};
+pub use sink::{Sink, SinkShape};
 pub use body::{pack_polyhedra, TypeBody};
 #[cfg(test)]
 mod tests;
@@ -163,6 +165,14 @@ pub struct Scene {
     /// on and off (optional; default none; at most [`object::MAX_OBJECTS`]).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub objects: Vec<Object>,
+    /// Sinks: regions that remove the particles entering them and count their mass
+    /// (optional; default none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sinks: Vec<Sink>,
+    /// Simulated time between sink checks and object-load samples, s, > 0 (optional;
+    /// default `output_interval / 10`, see [`Scene::monitor_interval_or_default`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub monitor_interval: Option<f64>,
     /// Particle generators, run in order (total 1 to [`MAX_PARTICLES`] particles).
     pub fill: Vec<Fill>,
 }
@@ -415,6 +425,11 @@ impl Scene {
     /// Simulated time between snapshots, s: `output_interval`, or `duration / 50` when unset.
     pub fn output_interval_or_default(&self) -> f64 {
         self.output_interval.unwrap_or(self.duration / 50.0)
+    }
+
+    /// Simulated time between sink checks and object-load samples (s).
+    pub fn monitor_interval_or_default(&self) -> f64 {
+        self.monitor_interval.unwrap_or(self.output_interval_or_default() / 10.0)
     }
 
     /// Index of the material called `name`.

@@ -104,6 +104,10 @@ pub struct Object {
     /// Shape and its parameters.
     #[serde(flatten)]
     pub shape: ObjectShape,
+    /// Name used in output columns and plots (optional; default `object<i>`); letters,
+    /// digits, `_`, `-`; unique.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
     /// Name of a material in `materials`.
     pub material: String,
     /// Rotation (optional; default none).
@@ -121,6 +125,11 @@ pub struct Object {
 }
 
 impl Object {
+    /// The name in output: `name`, or `object<index>`.
+    pub fn output_name(&self, index: usize) -> String {
+        self.name.clone().unwrap_or_else(|| format!("object{index}"))
+    }
+
     /// The material name.
     pub fn material(&self) -> &str {
         &self.material
@@ -238,6 +247,12 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
     let mut n_verts = 0usize;
     for (i, o) in objects.iter().enumerate() {
         let p = format!("objects[{i}]");
+        if let Some(name) = &o.name {
+            super::sink::check_name(&format!("{p}.name"), name)?;
+            if objects[..i].iter().enumerate().any(|(j, q)| q.name.clone().unwrap_or_else(|| format!("object{j}")) == *name) {
+                return Err(SceneError::invalid(format!("{p}.name"), format!("duplicate object name {name:?}")));
+            }
+        }
         match &o.shape {
             ObjectShape::Polygon { vertices, .. } => {
                 check_polygon(&p, vertices)?;

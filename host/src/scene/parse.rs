@@ -7,6 +7,7 @@
 //! their "expected struct XRepr" messages would name internal types.
 
 use super::object::{Caps, Object, ObjectShape, Rotation};
+use super::sink::{Sink, SinkShape};
 use super::{
     ExplicitParticle, Fill, Integrator, Interaction, Material, ParticleType, Scene, SceneError,
     Wall,
@@ -91,7 +92,34 @@ struct SceneRepr {
     walls: Vec<Obj<WallRepr>>,
     #[serde(default)]
     objects: Vec<Obj<ObjectRepr>>,
+    #[serde(default)]
+    sinks: Vec<Obj<SinkRepr>>,
+    #[serde(default)]
+    monitor_interval: Option<f64>,
     fill: Vec<Obj<FillRepr>>,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum SinkKind {
+    Box,
+    Plane,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SinkRepr {
+    kind: SinkKind,
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    min: Option<[f64; 3]>,
+    #[serde(default)]
+    max: Option<[f64; 3]>,
+    #[serde(default)]
+    point: Option<[f64; 3]>,
+    #[serde(default)]
+    normal: Option<[f64; 3]>,
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -107,6 +135,8 @@ enum ObjectKind {
 #[serde(deny_unknown_fields)]
 struct ObjectRepr {
     kind: ObjectKind,
+    #[serde(default)]
+    name: Option<String>,
     material: String,
     #[serde(default)]
     vertices: Option<Vec<[f64; 3]>>,
@@ -237,6 +267,12 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         .enumerate()
         .map(|(i, o)| object(i, o.0))
         .collect::<Result<Vec<_>, _>>()?;
+    let sinks = repr
+        .sinks
+        .into_iter()
+        .enumerate()
+        .map(|(i, k)| sink(i, k.0))
+        .collect::<Result<Vec<_>, _>>()?;
     let fill = repr
         .fill
         .into_iter()
@@ -257,8 +293,34 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         interactions: objs(repr.interactions),
         walls,
         objects,
+        sinks,
+        monitor_interval: repr.monitor_interval,
         fill,
     })
+}
+
+fn sink(i: usize, k: SinkRepr) -> Result<Sink, SceneError> {
+    let path = format!("sinks[{i}]");
+    let given = [
+        ("min", k.min.is_some()),
+        ("max", k.max.is_some()),
+        ("point", k.point.is_some()),
+        ("normal", k.normal.is_some()),
+    ];
+    let shape = match k.kind {
+        SinkKind::Box => {
+            check_fields(&path, "box", &given, &["min", "max"], &["name"])?;
+            SinkShape::Box { min: k.min.unwrap_or_default(), max: k.max.unwrap_or_default() }
+        }
+        SinkKind::Plane => {
+            check_fields(&path, "plane", &given, &["point", "normal"], &["name"])?;
+            let n = k.normal.unwrap_or_default();
+            // Left as given when zero or not finite: validation names it.
+            let normal = if n.iter().all(|x| x.is_finite()) && n.iter().any(|x| *x != 0.0) { super::unit(n) } else { n };
+            SinkShape::Plane { point: k.point.unwrap_or_default(), normal }
+        }
+    };
+    Ok(Sink { name: k.name, shape })
 }
 
 /// Checks that exactly the fields of `kind` are given: `given` lists (field, present),
@@ -388,7 +450,7 @@ fn object(i: usize, o: ObjectRepr) -> Result<Object, SceneError> {
         ("scale", o.scale.is_some()),
     ];
     // Every kind takes these.
-    let common = ["rotation", "velocity", "t_on", "t_off"];
+    let common = ["name", "rotation", "velocity", "t_on", "t_off"];
     let opt = |extra: &[&'static str]| -> Vec<&'static str> { extra.iter().chain(common.iter()).copied().collect() };
     let shape = match o.kind {
         ObjectKind::Polygon => {
@@ -433,6 +495,7 @@ fn object(i: usize, o: ObjectRepr) -> Result<Object, SceneError> {
     };
     Ok(Object {
         shape,
+        name: o.name,
         material: o.material,
         rotation: o.rotation.map(|r| r.0),
         velocity: o.velocity.unwrap_or_default(),

@@ -533,6 +533,10 @@ impl Scene {
         if let Some(x) = self.neighbor_skin {
             non_negative("neighbor_skin", x)?;
         }
+        if let Some(x) = self.monitor_interval {
+            positive("monitor_interval", x)?;
+        }
+        super::sink::validate_sinks(&self.sinks)?;
 
         // --- materials
         if self.materials.is_empty() {
