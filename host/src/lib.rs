@@ -14,6 +14,7 @@ pub mod checkpoint;
 pub mod error;
 pub mod io;
 pub mod objects;
+pub mod process;
 pub mod run;
 pub mod scene;
 pub mod shape;

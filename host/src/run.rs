@@ -12,6 +12,7 @@ use crate::error::Error;
 use crate::io::render::{self, RenderOptions};
 use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
 use crate::checkpoint::Checkpoint;
+use crate::process::{Monitor, ProcessSummary};
 use crate::scene::Scene;
 use crate::sim::{Simulation, StageTimes};
 use crate::world::{HostState, World, WorldOptions};
@@ -82,6 +83,9 @@ pub struct Summary {
     pub interrupted: bool,
     /// The last checkpoint written, if any.
     pub checkpoint: Option<PathBuf>,
+    /// Process figures: discharge (sinks), object loads, power per revolution.
+    #[serde(flatten)]
+    pub process: ProcessSummary,
 }
 
 fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Snapshot<'a> {
@@ -167,11 +171,14 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         Ok((s, t.elapsed().as_secs_f64()))
     };
     output_time += record(&mut sim, &mut ts, &mut series)?.1;
+    let monitor_every = sim.world.monitor_every;
+    let mut monitor = Monitor::new(out, scene, &sim)?;
+    monitor.push_discharge(&sim)?;
+    let mut particle_steps = 0.0;
     let mut progress = Progress::new(steps, opts.progress);
     let start = Instant::now();
     let mut last = None;
     let mut interrupted = false;
-    let first_step = sim.step;
     while sim.step < steps {
         if opts.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
             sim.checkpoint(scene, opts.allow_large_dt, steps)?.write(&ck_path)?;
@@ -179,6 +186,9 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             interrupted = true;
             break;
         }
+        let sample = (sim.step + 1).is_multiple_of(monitor_every) || sim.step + 1 == steps;
+        sim.record_object_loads = sample && monitor.wants_loads();
+        particle_steps += sim.particle_count() as f64;
         if let Err(e) = sim.step() {
             // Leave what is known on disk: the failing state next to the last good snapshot.
             if let Ok(s) = sim.state() {
@@ -186,6 +196,14 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             }
             let _ = ts.flush();
             return Err(e);
+        }
+        if sample {
+            if sim.record_object_loads {
+                let loads = sim.object_loads()?;
+                monitor.push_loads(sim.time(), sim.step, &loads)?;
+            }
+            sim.apply_sinks()?;
+            monitor.push_discharge(&sim)?;
         }
         if sim.step.is_multiple_of(every) || sim.step == steps {
             // The step's own status is read lazily (see `Simulation::step`): check it before
@@ -225,6 +243,8 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     sim.check_state()?;
     ts.flush()?;
     plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
+    sim.record_object_loads = false;
+    let process = monitor.finish(out, &mut sim)?;
     let wall = start.elapsed().as_secs_f64();
     let final_state = match last {
         Some(s) => s,
@@ -240,7 +260,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         dt: sim.params().dt as f64,
         simulated_time_s: sim.time(),
         wall_time_s: wall,
-        particle_steps_per_s: n as f64 * (sim.step - first_step) as f64 / stepping,
+        particle_steps_per_s: particle_steps / stepping,
         device: sim.device_name(),
         backend: sim.backend_kind().to_string(),
         kinetic_energy_j: ke,
@@ -253,6 +273,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         output_time_s: output_time,
         interrupted,
         checkpoint: last_ck,
+        process,
     };
     io::write_json_atomic(&out.join("summary.json"), &summary)?;
     Ok(summary)
