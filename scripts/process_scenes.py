@@ -154,7 +154,7 @@ write("ball_mill.json", {
     ),
     "gravity": [0.0, 0.0, -9.81],
     "dt": 1e-5,
-    "duration": 5.4545,
+    "duration": 5.46,
     "output_interval": 0.05,
     "monitor_interval": 0.001,
     "integrator": "symplectic_euler",
