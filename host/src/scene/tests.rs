@@ -1002,7 +1002,7 @@ fn object_errors_name_the_field() {
     assert_eq!(
         err(&v),
         "objects[0].radius: field not allowed for kind \"polygon\" (its fields: kind, vertices, material, two_sided, \
-         rotation, velocity, t_on, t_off)"
+         name, rotation, velocity, t_on, t_off)"
     );
     let mut v = with_objects();
     v["objects"][1].as_object_mut().unwrap().remove("radius");
