@@ -8,7 +8,8 @@ use anyhow::Context;
 use blaze_dem::io::animate::{animate_run, AnimateOptions};
 use blaze_dem::io::plot::plot_timeseries;
 use blaze_dem::io::render::{
-    find_walls_vtp, read_snapshot_vtu, read_walls_vtp, render_snapshot_png, ColorBy, RenderOptions,
+    find_walls_vtp, read_snapshot_vtu, read_walls_vtp, render_snapshot_png, ColorBy, Meshes,
+    RenderOptions,
 };
 use clap::{Args, ValueEnum};
 
@@ -158,10 +159,13 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
         camera: None,
     };
     let (planes, bounds) = match &walls {
-        Some(w) => (w.planes.as_slice(), Some(w.bounds)),
+        Some(w) => (w.planes.as_slice(), w.bounds),
         None => (&[][..], None),
     };
-    render_snapshot_png(&out, &snap.as_snapshot(), planes, bounds, &opts)?;
+    // Polyhedra (snapshots/polyhedra_<step>.vtp) and objects (objects.vtp or
+    // objects/objects_<step>.vtp) of the same run, when it wrote them.
+    let meshes = Meshes::for_snapshot(&vtu)?;
+    render_snapshot_png(&out, &snap.as_snapshot(), planes, bounds, &meshes, &opts)?;
     println!("{}", out.display());
     Ok(())
 }

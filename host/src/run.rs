@@ -206,7 +206,13 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
                 if let Some(dir) = frame.parent() {
                     std::fs::create_dir_all(dir).map_err(|source| io::IoError::CreateDir { path: dir.into(), source })?;
                 }
-                render::render_snapshot_png(&frame, &snapshot(&s, &s.types(), sim.time(), sim.step), &sim.world.planes, Some(bounds), &RenderOptions::default())?;
+                let types = s.types();
+                let snap = snapshot(&s, &types, sim.time(), sim.step);
+                let meshes = render::Meshes {
+                    faces: render::Meshes::polyhedra_of(&snap, &sim.world.type_shapes),
+                    objects: render::Meshes::objects_of(&sim.world.objects, sim.objects(), sim.world.origin),
+                };
+                render::render_snapshot_png(&frame, &snap, &sim.world.planes, Some(bounds), &meshes, &RenderOptions::default())?;
                 output_time += t.elapsed().as_secs_f64();
             }
         }

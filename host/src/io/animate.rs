@@ -157,7 +157,7 @@ pub fn animate_run(
         None
     };
     let (planes, wall_box) = match &walls {
-        Some(w) => (w.planes.as_slice(), Some(w.bounds)),
+        Some(w) => (w.planes.as_slice(), w.bounds),
         None => (&[][..], None),
     };
 
@@ -206,6 +206,18 @@ pub fn animate_run(
             }
         }
     }
+    // The objects' surfaces at the start frame the view too (a drum around the particles).
+    let objects_path = run_dir.join("objects.vtp");
+    if objects_path.is_file() {
+        for o in render::read_objects_vtp(&objects_path)? {
+            for v in o.verts.iter().filter(|v| v.iter().all(|x| x.is_finite())) {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(v[k]);
+                    hi[k] = hi[k].max(v[k]);
+                }
+            }
+        }
+    }
     let has_ext = (0..3).all(|k| lo[k] <= hi[k]);
     let view_box = match (wall_box, has_ext) {
         (Some((a, b)), true) => (
@@ -246,11 +258,13 @@ pub fn animate_run(
                 &owned
             }
         };
+        let meshes = render::Meshes::for_snapshot(&chosen[i].path)?;
         render_snapshot_pixmap(
             &chosen[i].path,
             &d.as_snapshot(),
             planes,
             wall_box,
+            &meshes,
             &rop,
             color_range,
         )

@@ -16,7 +16,7 @@ mod vtk;
 
 pub use progress::Progress;
 pub use timeseries::TimeSeries;
-pub use vtk::{clip_plane_to_box, write_snapshot_vtu, write_objects_vtp, write_walls_vtp, SnapshotSeries};
+pub use vtk::{clip_plane_to_box, write_objects_vtp, write_polyhedra_vtp, write_snapshot_vtu, write_walls_vtp, SnapshotSeries};
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};

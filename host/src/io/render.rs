@@ -99,15 +99,19 @@ const MAX_SIDE: u32 = 16384;
 /// `walls` are planes `(point, inward unit normal)`, drawn clipped to `bounds` (min, max
 /// corners); `bounds` also frames the default camera together with the particles' extent.
 /// With `bounds = None` the particles' extent is used (and walls are clipped to it).
+/// `meshes` are the polyhedral particles' faces (drawn instead of those particles' discs)
+/// and the boundary objects' polygons ([`Meshes::for_snapshot`] reads them for a snapshot
+/// file; `Meshes::default()` for none).
 /// Errors name `path`: mismatched snapshot arrays, a bad size or camera, a failed write.
 pub fn render_snapshot_png(
     path: &Path,
     snap: &Snapshot,
     walls: &[([f64; 3], [f64; 3])],
     bounds: Option<([f64; 3], [f64; 3])>,
+    meshes: &Meshes,
     opts: &RenderOptions,
 ) -> Result<(), IoError> {
-    let pix = render_pixmap(path, snap, walls, bounds, opts)?;
+    let pix = render_snapshot_pixmap(path, snap, walls, bounds, meshes, opts, None)?;
     write_png(path, &pix)
 }
 
@@ -435,6 +439,8 @@ struct Disc {
     x: f32,
     y: f32,
     r: f32,
+    /// Radius in scene units (the depth of the sphere's front surface is `depth - zr nz`).
+    zr: f32,
     rgb: [u8; 3],
 }
 
@@ -472,7 +478,8 @@ impl Legend {
     }
 }
 
-/// Renders to a pixmap (opaque); errors name `path`.
+/// Renders to a pixmap (opaque), without polyhedra or objects; errors name `path`.
+#[cfg(test)]
 pub(crate) fn render_pixmap(
     path: &Path,
     snap: &Snapshot,
@@ -480,7 +487,7 @@ pub(crate) fn render_pixmap(
     bounds: Option<([f64; 3], [f64; 3])>,
     opts: &RenderOptions,
 ) -> Result<Pixmap, IoError> {
-    render_snapshot_pixmap(path, snap, walls, bounds, opts, None)
+    render_snapshot_pixmap(path, snap, walls, bounds, &Meshes::default(), opts, None)
 }
 
 /// The legend and the per-particle colours of `snap` under `color`. `range` fixes the colour
@@ -595,6 +602,7 @@ pub fn render_snapshot_pixmap(
     snap: &Snapshot,
     walls: &[([f64; 3], [f64; 3])],
     bounds: Option<([f64; 3], [f64; 3])>,
+    meshes: &Meshes,
     opts: &RenderOptions,
     color_range: Option<(f64, f64)>,
 ) -> Result<Pixmap, IoError> {
@@ -644,6 +652,12 @@ pub fn render_snapshot_pixmap(
         for k in 0..3 {
             scene.0[k] = scene.0[k].min(ext.0[k]);
             scene.1[k] = scene.1[k].max(ext.1[k]);
+        }
+    }
+    for v in meshes.vertices().filter(|v| finite3(**v)) {
+        for k in 0..3 {
+            scene.0[k] = scene.0[k].min(v[k]);
+            scene.1[k] = scene.1[k].max(v[k]);
         }
     }
     let diag = norm(sub(scene.1, scene.0)).max(1e-9);
@@ -719,13 +733,42 @@ pub fn render_snapshot_pixmap(
         );
     }
 
+    // Objects behind the particles.
+    let objects = ObjectLayers::new(&meshes.objects, &view, &cam, snap);
+    objects.draw(&mut pix, false, line_w);
+
+    // Polyhedra: flat-shaded faces into a depth buffer the spheres then test against.
+    let by_id: std::collections::HashMap<u32, usize> = if meshes.faces.is_empty() {
+        Default::default()
+    } else {
+        (0..n).map(|i| (snap.ids[i], i)).collect()
+    };
+    let mut is_poly = vec![false; if meshes.faces.is_empty() { 0 } else { n }];
+    let mut poly_ids = std::collections::BTreeSet::new();
+    let mut zbuf = Vec::new();
+    if !meshes.faces.is_empty() {
+        zbuf = vec![f32::INFINITY; w as usize * h as usize];
+        let data = pix.data_mut();
+        for f in &meshes.faces {
+            poly_ids.insert(f.id);
+            let rgb = match by_id.get(&f.id) {
+                Some(&i) => {
+                    is_poly[i] = true;
+                    colors[i]
+                }
+                None => legend_color(&legend, opts.color, f),
+            };
+            draw_face(data, &mut zbuf, w as usize, h as usize, &view, &f.verts, rgb);
+        }
+    }
+
     // Spheres: project (parallel), sort far to near, draw.
     let (wf, hf) = (w as f32, h as f32);
     let mut discs: Vec<Disc> = (0..n)
         .into_par_iter()
         .filter_map(|i| {
             let p = snap.pos[i];
-            if !p.iter().all(|x| x.is_finite()) {
+            if !p.iter().all(|x| x.is_finite()) || is_poly.get(i) == Some(&true) {
                 return None;
             }
             let (x, y, z) = view.project([p[0] as f64, p[1] as f64, p[2] as f64])?;
@@ -740,6 +783,7 @@ pub fn render_snapshot_pixmap(
                 x,
                 y,
                 r,
+                zr: p[3].abs(),
                 rgb: colors[i],
             })
         })
@@ -747,10 +791,12 @@ pub fn render_snapshot_pixmap(
     discs.par_sort_by(|a, b| b.depth.total_cmp(&a.depth));
     {
         let data = pix.data_mut();
+        let zb = (!zbuf.is_empty()).then_some(zbuf.as_slice());
         for d in &discs {
-            draw_disc(data, w as usize, h as usize, d);
+            draw_disc(data, zb, w as usize, h as usize, d);
         }
     }
+    objects.draw(&mut pix, true, line_w);
 
     for path in &front {
         pix.fill_path(
@@ -774,7 +820,16 @@ pub fn render_snapshot_pixmap(
     if snap.time.is_finite() {
         title.push_str(&format!("t = {} s   ", fmt_value(snap.time)));
     }
-    title.push_str(&format!("step {}   {} spheres", snap.step, n));
+    let n_poly = poly_ids.len();
+    if n_poly == 0 {
+        title.push_str(&format!("step {}   {} spheres", snap.step, n));
+    } else {
+        let n_sph = n.saturating_sub(is_poly.iter().filter(|&&b| b).count());
+        title.push_str(&format!(
+            "step {}   {n_sph} spheres, {n_poly} polyhedra",
+            snap.step
+        ));
+    }
     fill_rect(&mut pix, 0.0, 0.0, wf, title_h as f32, [255, 255, 255], 0.6);
     draw_text(&mut pix, ch, ch, s, &title, TEXT);
     draw_legend(
@@ -819,9 +874,10 @@ pub(crate) fn particle_extent(snap: &Snapshot) -> ([f64; 3], [f64; 3]) {
 }
 
 /// Draws one shaded, anti-aliased disc into straight RGBA `data` (opaque).
-fn draw_disc(data: &mut [u8], w: usize, h: usize, d: &Disc) {
-    // Light from the upper left, towards the scene (camera coordinates: right, up, to-viewer).
-    const L: [f32; 3] = [-0.4915, 0.6554, 0.5735];
+/// With `zbuf` (per pixel, the depth of the nearest polygon), pixels where the sphere's
+/// surface lies behind a polygon are left alone.
+fn draw_disc(data: &mut [u8], zbuf: Option<&[f32]>, w: usize, h: usize, d: &Disc) {
+    const L: [f32; 3] = LIGHT;
     // Blinn half vector of L and the view direction (0, 0, 1).
     const HV: [f32; 3] = [-0.2754, 0.3672, 0.8882];
     let r = d.r.max(0.6);
@@ -850,6 +906,11 @@ fn draw_disc(data: &mut [u8], w: usize, h: usize, d: &Disc) {
             let ny = -dy * inv_r;
             let rho2 = (nx * nx + ny * ny).min(1.0);
             let nz = (1.0 - rho2).sqrt();
+            if let Some(zb) = zbuf {
+                if d.depth - d.zr * nz >= zb[row + px] {
+                    continue;
+                }
+            }
             let lam = (nx * L[0] + ny * L[1] + nz * L[2]).max(0.0);
             let nh = (nx * HV[0] + ny * HV[1] + nz * HV[2]).max(0.0);
             let nh2 = nh * nh;
@@ -864,6 +925,397 @@ fn draw_disc(data: &mut [u8], w: usize, h: usize, d: &Disc) {
                 let v = cov * c + (1.0 - cov) * px_[k] as f32;
                 px_[k] = v.round() as u8;
             }
+        }
+    }
+}
+
+/// Light from the upper left, towards the scene (camera coordinates: right, up, to-viewer).
+const LIGHT: [f32; 3] = [-0.4915, 0.6554, 0.5735];
+
+// ---------------------------------------------------------------------------------------------
+// Polygon meshes: polyhedral particles and boundary objects.
+
+/// One face of a polyhedral particle at its pose (scene coordinates).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleFace {
+    /// The particle's global id (matched against the snapshot's ids for its colour).
+    pub id: u32,
+    /// The particle's type.
+    pub ty: u32,
+    /// The particle's velocity (m/s): used for the colour when the snapshot lacks the id.
+    pub vel: [f64; 3],
+    /// The face's vertices in loop order (a convex polygon).
+    pub verts: Vec<[f64; 3]>,
+}
+
+/// One polygon of a boundary object's surface (scene coordinates).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObjectPolygon {
+    /// Index of the object in the scene's `objects`.
+    pub object: i32,
+    /// The vertices in loop order.
+    pub verts: Vec<[f64; 3]>,
+}
+
+/// What is drawn with a snapshot besides its spheres: polyhedral particles as flat-shaded
+/// faces (depth-tested against the spheres; the particle's own entry in the snapshot is not
+/// drawn as a disc) and boundary objects as translucent, outlined surfaces.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Meshes {
+    /// Faces of polyhedral particles.
+    pub faces: Vec<ParticleFace>,
+    /// Polygons of boundary objects.
+    pub objects: Vec<ObjectPolygon>,
+}
+
+impl Meshes {
+    /// The polyhedra and objects that belong to the snapshot file `snapshot`
+    /// ([`find_polyhedra_vtp`], [`find_objects_vtp`]); empty when a run wrote none.
+    /// Errors (an unreadable file) name the file.
+    pub fn for_snapshot(snapshot: &Path) -> Result<Meshes, IoError> {
+        let faces = match find_polyhedra_vtp(snapshot) {
+            Some(p) => read_polyhedra_vtp(&p)?,
+            None => Vec::new(),
+        };
+        let objects = match find_objects_vtp(snapshot) {
+            Some(p) => read_objects_vtp(&p)?,
+            None => Vec::new(),
+        };
+        Ok(Meshes { faces, objects })
+    }
+
+    /// The faces of the polyhedral particles of `snap` (`shapes[type]`, body frame, `None`
+    /// for spheres) at their poses, as [`super::write_polyhedra_vtp`] writes them.
+    pub fn polyhedra_of(snap: &Snapshot, shapes: &[Option<crate::shape::ConvexShape>]) -> Vec<ParticleFace> {
+        use blaze_kernels::math::{Quat, Vec3};
+        let mut out = Vec::new();
+        let n = snap.pos.len().min(snap.types.len()).min(snap.ids.len()).min(snap.vel.len());
+        for i in 0..n {
+            let Some(Some(shape)) = shapes.get(snap.types[i] as usize) else { continue };
+            let q = snap.orient.get(i).map(|q| Quat::from4(*q)).unwrap_or(Quat::IDENTITY);
+            let x = Vec3::from4(snap.pos[i]);
+            let verts: Vec<[f64; 3]> = shape
+                .vertices()
+                .iter()
+                .map(|p| {
+                    let v = x + q.rotate(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+                    [v.x as f64, v.y as f64, v.z as f64]
+                })
+                .collect();
+            let v = snap.vel[i];
+            for f in shape.faces() {
+                out.push(ParticleFace {
+                    id: snap.ids[i],
+                    ty: snap.types[i],
+                    vel: [v[0] as f64, v[1] as f64, v[2] as f64],
+                    verts: f.vertices.iter().map(|&k| verts[k]).collect(),
+                });
+            }
+        }
+        out
+    }
+
+    /// The active objects' surfaces in their current pose (`rows`), as
+    /// [`super::write_objects_vtp`] writes them.
+    pub fn objects_of(
+        table: &crate::objects::ObjectTable,
+        rows: &[blaze_kernels::objects::WallObject],
+        origin: [f64; 3],
+    ) -> Vec<ObjectPolygon> {
+        let mut posed = table.clone();
+        posed.rows = rows.to_vec();
+        let mut out = Vec::new();
+        for (o, row) in rows.iter().enumerate() {
+            if !row.active() {
+                continue;
+            }
+            let (pts, polys) = posed.surface(o, origin, 48);
+            for poly in polys {
+                out.push(ObjectPolygon {
+                    object: o as i32,
+                    verts: poly.iter().map(|&k| pts[k]).collect(),
+                });
+            }
+        }
+        out
+    }
+
+    pub(crate) fn vertices(&self) -> impl Iterator<Item = &[f64; 3]> {
+        self.faces
+            .iter()
+            .flat_map(|f| f.verts.iter())
+            .chain(self.objects.iter().flat_map(|o| o.verts.iter()))
+    }
+}
+
+/// The colour `legend` gives a polyhedron that is not in the snapshot (by its own velocity,
+/// type or id).
+fn legend_color(legend: &Legend, color: ColorBy, f: &ParticleFace) -> [u8; 3] {
+    let on_bar = |x: f64| match legend {
+        Legend::Bar { min, max, .. } if max > min => colormap((x - min) / (max - min)),
+        _ => colormap(0.0),
+    };
+    match color {
+        ColorBy::Type => type_color(f.ty),
+        ColorBy::Id => on_bar(f.id as f64),
+        ColorBy::Velocity => on_bar(norm(f.vel)),
+    }
+}
+
+/// Newell's normal of a polygon (not normalised; zero for a degenerate one).
+fn newell(verts: &[[f64; 3]]) -> [f64; 3] {
+    let mut acc = [0.0; 3];
+    for i in 0..verts.len() {
+        let (a, b) = (verts[i], verts[(i + 1) % verts.len()]);
+        acc[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        acc[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        acc[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    acc
+}
+
+/// Rasterises one convex polygon (scene coordinates) into straight RGBA `data` with a depth
+/// test against `zbuf` (depth along the view direction per pixel, updated): flat Lambert +
+/// ambient shading from its normal (lit from whichever side faces the camera), the pixels
+/// within 0.75 px of its edges darkened to outline it. Polygons crossing the near plane are
+/// skipped.
+fn draw_face(
+    data: &mut [u8],
+    zbuf: &mut [f32],
+    w: usize,
+    h: usize,
+    view: &View,
+    verts: &[[f64; 3]],
+    rgb: [u8; 3],
+) {
+    if verts.len() < 3 || !verts.iter().all(|v| finite3(*v)) {
+        return;
+    }
+    let cv: Vec<[f64; 3]> = verts.iter().map(|&v| view.cam(v)).collect();
+    if cv.iter().any(|c| c[2] <= view.near) {
+        return;
+    }
+    let nn = newell(&cv);
+    if norm(nn) == 0.0 {
+        return;
+    }
+    let mut nrm = normalize(nn);
+    // Face the camera (at the origin of camera coordinates).
+    if dot(nrm, cv[0]) > 0.0 {
+        nrm = [-nrm[0], -nrm[1], -nrm[2]];
+    }
+    let lam = (nrm[0] as f32 * LIGHT[0] + nrm[1] as f32 * LIGHT[1] - nrm[2] as f32 * LIGHT[2]).max(0.0);
+    let shade = 0.30 + 0.70 * lam;
+    let face = rgb.map(|c| (c as f32 * shade).round().min(255.0) as u8);
+    let edge = rgb.map(|c| (c as f32 * shade * 0.72).round().min(255.0) as u8);
+    let pts: Vec<(f64, f64)> = cv
+        .iter()
+        .map(|c| (view.cx + c[0] * view.focal / c[2], view.cy - c[1] * view.focal / c[2]))
+        .collect();
+    let m = pts.len();
+    let mut area = 0.0;
+    for i in 0..m {
+        let (a, b) = (pts[i], pts[(i + 1) % m]);
+        area += a.0 * b.1 - b.0 * a.1;
+    }
+    if area == 0.0 {
+        return;
+    }
+    let sgn = area.signum();
+    // Edge lines a x + b y + c >= 0 inside, (a, b) unit.
+    let edges: Vec<(f64, f64, f64)> = (0..m)
+        .filter_map(|i| {
+            let (p, q) = (pts[i], pts[(i + 1) % m]);
+            let (a, b) = (-(q.1 - p.1) * sgn, (q.0 - p.0) * sgn);
+            let l = (a * a + b * b).sqrt();
+            (l > 0.0).then(|| (a / l, b / l, -(a * p.0 + b * p.1) / l))
+        })
+        .collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for p in &pts {
+        x0 = x0.min(p.0);
+        y0 = y0.min(p.1);
+        x1 = x1.max(p.0);
+        y1 = y1.max(p.1);
+    }
+    let xa = x0.floor().max(0.0) as usize;
+    let ya = y0.floor().max(0.0) as usize;
+    let xb = (x1.ceil().min(w as f64 - 1.0)).max(-1.0);
+    let yb = (y1.ceil().min(h as f64 - 1.0)).max(-1.0);
+    if xb < 0.0 || yb < 0.0 || (xa as f64) > xb || (ya as f64) > yb {
+        return;
+    }
+    let (xb, yb) = (xb as usize, yb as usize);
+    // Depth along the ray through a pixel: the plane n.X = d0 met by X = t (dx, dy, 1).
+    let d0 = dot(nrm, cv[0]);
+    let mean_depth = cv.iter().map(|c| c[2]).sum::<f64>() / m as f64;
+    for py in ya..=yb {
+        let fy = py as f64 + 0.5;
+        let dy = (view.cy - fy) / view.focal;
+        for px in xa..=xb {
+            let fx = px as f64 + 0.5;
+            let mut dmin = f64::INFINITY;
+            for &(a, b, c) in &edges {
+                dmin = dmin.min(a * fx + b * fy + c);
+            }
+            if dmin < 0.0 {
+                continue;
+            }
+            let dx = (fx - view.cx) / view.focal;
+            let den = nrm[0] * dx + nrm[1] * dy + nrm[2];
+            let t = d0 / den;
+            let z = if t.is_finite() && t > 0.0 { t } else { mean_depth } as f32;
+            let k = py * w + px;
+            if z >= zbuf[k] {
+                continue;
+            }
+            zbuf[k] = z;
+            let c = if dmin < 0.75 { edge } else { face };
+            data[4 * k..4 * k + 3].copy_from_slice(&c);
+        }
+    }
+}
+
+/// Objects' polygons projected and split like the walls: those behind the particles (the
+/// camera and the particles' centre on the same side of the polygon's plane) and those in
+/// front, each as one filled path, with the outline edges (boundary, feature and silhouette
+/// edges of each object) of each kind.
+struct ObjectLayers {
+    /// (fill, outline) for behind (0) and in front (1).
+    layers: [(Option<tiny_skia::Path>, Option<tiny_skia::Path>); 2],
+}
+
+impl ObjectLayers {
+    const RGB: [u8; 3] = [96, 72, 140];
+
+    fn new(polys: &[ObjectPolygon], view: &View, cam: &Camera, snap: &Snapshot) -> ObjectLayers {
+        let mut out = ObjectLayers { layers: [(None, None), (None, None)] };
+        if polys.is_empty() {
+            return out;
+        }
+        // The particles' centre; without particles, the objects' vertex mean.
+        let mean = |it: &mut dyn Iterator<Item = [f64; 3]>| {
+            let (mut acc, mut k) = ([0.0; 3], 0usize);
+            for p in it.filter(|p| finite3(*p)) {
+                for q in 0..3 {
+                    acc[q] += p[q];
+                }
+                k += 1;
+            }
+            (k > 0).then(|| acc.map(|a| a / k as f64))
+        };
+        let reference = mean(&mut snap.pos.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]))
+            .or_else(|| mean(&mut polys.iter().flat_map(|p| p.verts.iter().copied())))
+            .unwrap_or([0.0; 3]);
+        // Per object: vertex mean (to orient normals outwards for silhouettes).
+        let mut centres = std::collections::HashMap::<i32, ([f64; 3], usize)>::new();
+        for p in polys {
+            let e = centres.entry(p.object).or_insert(([0.0; 3], 0));
+            for v in p.verts.iter().filter(|v| finite3(**v)) {
+                for q in 0..3 {
+                    e.0[q] += v[q];
+                }
+                e.1 += 1;
+            }
+        }
+        let mut pbs = [PathBuilder::new(), PathBuilder::new()];
+        let mut ebs = [PathBuilder::new(), PathBuilder::new()];
+        // Edge key (object, sorted endpoint bits) -> (faces seen, first face normal, front?, toward camera?)
+        type Key = (i32, [u64; 6]);
+        let mut edge_map = std::collections::HashMap::<Key, (usize, [f64; 3], bool, bool, [f64; 3], [f64; 3])>::new();
+        let mut order: Vec<Key> = Vec::new();
+        for p in polys {
+            if p.verts.len() < 2 || !p.verts.iter().all(|v| finite3(*v)) {
+                continue;
+            }
+            let nn = newell(&p.verts);
+            let c = p.verts.iter().fold([0.0; 3], |a, v| [a[0] + v[0], a[1] + v[1], a[2] + v[2]]);
+            let c = c.map(|x| x / p.verts.len() as f64);
+            let (nrm, front, toward) = if norm(nn) > 0.0 {
+                let mut nrm = normalize(nn);
+                let (sc, sk) = centres[&p.object];
+                let oc = sc.map(|x| x / sk.max(1) as f64);
+                if dot(nrm, sub(c, oc)) < 0.0 {
+                    nrm = nrm.map(|x| -x);
+                }
+                let s_cam = dot(nrm, sub(cam.eye, c));
+                let s_ref = dot(nrm, sub(reference, c));
+                (nrm, s_cam * s_ref < 0.0, s_cam > 0.0)
+            } else {
+                ([0.0; 3], true, true)
+            };
+            let pts: Option<Vec<(f32, f32)>> = p
+                .verts
+                .iter()
+                .map(|&q| view.project(q).map(|(x, y, _)| (x as f32, y as f32)))
+                .collect();
+            let Some(mut pts) = pts else { continue };
+            if pts.len() >= 3 {
+                let mut area = 0.0f32;
+                for i in 0..pts.len() {
+                    let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+                    area += a.0 * b.1 - b.0 * a.1;
+                }
+                if area < 0.0 {
+                    pts.reverse();
+                }
+                let pb = &mut pbs[front as usize];
+                pb.move_to(pts[0].0, pts[0].1);
+                for q in &pts[1..] {
+                    pb.line_to(q.0, q.1);
+                }
+                pb.close();
+            }
+            let m = p.verts.len();
+            for i in 0..m {
+                let (a, b) = (p.verts[i], p.verts[(i + 1) % m]);
+                let (ka, kb) = (a.map(f64::to_bits), b.map(f64::to_bits));
+                let (lo, hi) = if ka <= kb { (ka, kb) } else { (kb, ka) };
+                let key = (p.object, [lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]]);
+                match edge_map.get_mut(&key) {
+                    Some(e) => {
+                        e.0 += 1;
+                        let feature = e.1 != [0.0; 3] && nrm != [0.0; 3] && dot(e.1, nrm) < 0.94;
+                        let silhouette = e.3 != toward;
+                        // Drawn: mark it as a boundary-like edge (count 1) when it should show.
+                        if feature || silhouette {
+                            e.0 = 1;
+                        }
+                        e.2 |= front;
+                    }
+                    None => {
+                        order.push(key);
+                        edge_map.insert(key, (1, nrm, front, toward, a, b));
+                    }
+                }
+            }
+        }
+        for key in &order {
+            let (count, _, front, _, a, b) = edge_map[key];
+            if count != 1 {
+                continue;
+            }
+            let (Some(pa), Some(pb)) = (view.project(a), view.project(b)) else { continue };
+            let eb = &mut ebs[front as usize];
+            eb.move_to(pa.0 as f32, pa.1 as f32);
+            eb.line_to(pb.0 as f32, pb.1 as f32);
+        }
+        for (k, (pb, eb)) in pbs.into_iter().zip(ebs).enumerate() {
+            out.layers[k] = (pb.finish(), eb.finish());
+        }
+        out
+    }
+
+    /// Draws the layer behind the particles (`front = false`) or in front of them.
+    fn draw(&self, pix: &mut Pixmap, front: bool, line_w: f32) {
+        let (fill, edges) = &self.layers[front as usize];
+        let (fa, ea) = if front { (0.06, 0.6) } else { (0.10, 0.45) };
+        if let Some(path) = fill {
+            pix.fill_path(path, &paint(Self::RGB, fa), FillRule::Winding, Transform::identity(), None);
+        }
+        if let Some(path) = edges {
+            let stroke = Stroke { width: line_w, ..Stroke::default() };
+            pix.stroke_path(path, &paint(Self::RGB, ea), &stroke, Transform::identity(), None);
         }
     }
 }
@@ -1139,13 +1591,14 @@ pub(crate) fn xml_attr<'a>(line: &'a str, key: &str) -> Option<&'a str> {
 pub struct Walls {
     /// (point, inward unit normal) per wall.
     pub planes: Vec<([f64; 3], [f64; 3])>,
-    /// (min, max) corners of all polygon vertices.
-    pub bounds: ([f64; 3], [f64; 3]),
+    /// (min, max) corners of all polygon vertices; `None` when there are none (a run without
+    /// walls writes a `walls.vtp` without polygons).
+    pub bounds: Option<([f64; 3], [f64; 3])>,
 }
 
-/// Reads the walls' polygons back as planes (see [`Walls`]). A polygon without a usable
-/// `normal` cell value gets the normal from its vertices (right-hand order). Errors name
-/// `path`.
+/// Reads the walls' polygons back as planes (see [`Walls`]; none for a file without
+/// polygons). A polygon without a usable `normal` cell value gets the normal from its
+/// vertices (right-hand order). Errors name `path`.
 pub fn read_walls_vtp(path: &Path) -> Result<Walls, IoError> {
     let invalid = |reason: String| IoError::InvalidInput {
         path: path.to_path_buf(),
@@ -1215,13 +1668,8 @@ pub fn read_walls_vtp(path: &Path) -> Result<Walls, IoError> {
             }
         }
     }
-    if planes.is_empty() {
-        return Err(invalid("no polygons".into()));
-    }
-    Ok(Walls {
-        planes,
-        bounds: (lo, hi),
-    })
+    let bounds = (!planes.is_empty()).then_some((lo, hi));
+    Ok(Walls { planes, bounds })
 }
 
 /// The `walls.vtp` that belongs to a snapshot: in the snapshot's directory, or one up (a run
@@ -1238,6 +1686,157 @@ pub fn find_walls_vtp(snapshot: &Path) -> Option<PathBuf> {
         .flatten()
         .map(|d| d.join("walls.vtp"))
         .find(|p| p.is_file())
+}
+
+/// The points, polygons (vertex index loops) and attributes of the first piece of a VTK XML
+/// PolyData file. Errors name `path`.
+fn read_polygons(path: &Path) -> Result<(Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes), IoError> {
+    let invalid = |reason: String| IoError::InvalidInput {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let vtk = import_vtk(path)?;
+    let piece = match vtk.data {
+        DataSet::PolyData { mut pieces, .. } if !pieces.is_empty() => match pieces.remove(0) {
+            Piece::Inline(p) => *p,
+            _ => return Err(invalid("expected an inline PolyData piece".into())),
+        },
+        _ => return Err(invalid("not a VTK PolyData (.vtp) with a piece".into())),
+    };
+    let flat: Vec<f64> = piece
+        .points
+        .cast_into()
+        .ok_or_else(|| invalid("points are not numbers".into()))?;
+    let pts: Vec<[f64; 3]> = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let mut polys = Vec::new();
+    if let Some(vn) = piece.polys {
+        let (conn, offs) = vn.into_xml();
+        let mut start = 0usize;
+        for (c, &end) in offs.iter().enumerate() {
+            let end = end as usize;
+            if end < start || end > conn.len() {
+                return Err(invalid(format!("polygon {c}: offsets out of range")));
+            }
+            let loop_: Vec<usize> = conn[start..end].iter().map(|&i| i as usize).collect();
+            if loop_.iter().any(|&i| i >= pts.len()) {
+                return Err(invalid(format!("polygon {c}: vertex index out of range")));
+            }
+            polys.push(loop_);
+            start = end;
+        }
+    }
+    Ok((pts, polys, piece.data))
+}
+
+/// A cell array of one component per polygon, as numbers (`None` when missing or short).
+fn cell_values(attrs: &vtkio::model::Attributes, name: &str, cells: usize) -> Option<Vec<f64>> {
+    let (buf, nc) = find_array(&attrs.cell, name)?;
+    let v: Vec<f64> = buf.cast_into()?;
+    (nc == 1 && v.len() == cells).then_some(v)
+}
+
+/// Reads the polyhedral particles' faces from a `.vtp` written by
+/// [`super::write_polyhedra_vtp`] (cell data `id`, `type`; point data `velocity`, whose mean
+/// over a particle's vertices is its velocity). Errors name `path`.
+pub fn read_polyhedra_vtp(path: &Path) -> Result<Vec<ParticleFace>, IoError> {
+    let (pts, polys, attrs) = read_polygons(path)?;
+    let ids = cell_values(&attrs, "id", polys.len());
+    let types = cell_values(&attrs, "type", polys.len());
+    let vel: Option<Vec<f64>> = find_array(&attrs.point, "velocity")
+        .filter(|(_, nc)| *nc == 3)
+        .and_then(|(b, _)| b.cast_into())
+        .filter(|v: &Vec<f64>| v.len() == 3 * pts.len());
+    // Mean vertex velocity per id (the vertices of all its faces, each counted once).
+    let id_of = |c: usize| ids.as_ref().map_or(c as u32, |v| v[c] as u32);
+    let mut verts_of = std::collections::HashMap::<u32, std::collections::BTreeSet<usize>>::new();
+    if vel.is_some() {
+        for (c, poly) in polys.iter().enumerate() {
+            verts_of.entry(id_of(c)).or_default().extend(poly.iter().copied());
+        }
+    }
+    let mean: std::collections::HashMap<u32, [f64; 3]> = match &vel {
+        Some(vel) => verts_of
+            .into_iter()
+            .filter(|(_, set)| !set.is_empty())
+            .map(|(id, set)| {
+                let mut acc = [0.0; 3];
+                for &i in &set {
+                    for k in 0..3 {
+                        acc[k] += vel[3 * i + k];
+                    }
+                }
+                (id, acc.map(|x| x / set.len() as f64))
+            })
+            .collect(),
+        None => Default::default(),
+    };
+    Ok(polys
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.len() >= 3)
+        .map(|(c, p)| {
+            let id = id_of(c);
+            let vel = mean.get(&id).copied().unwrap_or([0.0; 3]);
+            ParticleFace {
+                id,
+                ty: types.as_ref().map_or(0, |v| v[c] as u32),
+                vel,
+                verts: p.iter().map(|&i| pts[i]).collect(),
+            }
+        })
+        .collect())
+}
+
+/// Reads boundary objects' polygons from a `.vtp` written by [`super::write_objects_vtp`]
+/// (cell data `object`). Errors name `path`.
+pub fn read_objects_vtp(path: &Path) -> Result<Vec<ObjectPolygon>, IoError> {
+    let (pts, polys, attrs) = read_polygons(path)?;
+    let objs = cell_values(&attrs, "object", polys.len());
+    Ok(polys
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.len() >= 2)
+        .map(|(c, p)| ObjectPolygon {
+            object: objs.as_ref().map_or(0, |v| v[c] as i32),
+            verts: p.iter().map(|&i| pts[i]).collect(),
+        })
+        .collect())
+}
+
+/// The `polyhedra_<step>.vtp` written with the snapshot `particles_<step>.vtu` (same
+/// directory), if there is one.
+pub fn find_polyhedra_vtp(snapshot: &Path) -> Option<PathBuf> {
+    let name = snapshot.file_name()?.to_str()?;
+    let rest = name.strip_prefix("particles_")?;
+    let step = rest.strip_suffix(".vtu")?;
+    let p = snapshot.with_file_name(format!("polyhedra_{step}.vtp"));
+    p.is_file().then_some(p)
+}
+
+/// The objects' surfaces that belong to a snapshot: `objects/objects_<step>.vtp` (written per
+/// snapshot when objects move or switch) or else `objects.vtp`, in the snapshot's directory
+/// or one up (a run writes `DIR/objects.vtp`, `DIR/objects/` and `DIR/snapshots/`).
+pub fn find_objects_vtp(snapshot: &Path) -> Option<PathBuf> {
+    let dir = snapshot.parent()?;
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let step = step_from_name(snapshot);
+    for d in [Some(dir), dir.parent()].into_iter().flatten() {
+        if let Some(step) = step {
+            let p = d.join("objects").join(format!("objects_{step:06}.vtp"));
+            if p.is_file() {
+                return Some(p);
+            }
+        }
+        let p = d.join("objects.vtp");
+        if p.is_file() {
+            return Some(p);
+        }
+    }
+    None
 }
 
 #[cfg(test)]
@@ -1308,7 +1907,7 @@ mod tests {
                 color,
                 camera: None,
             };
-            render_snapshot_png(&path, &d.as_snapshot(), &box_walls(), Some(UNIT), &opts).unwrap();
+            render_snapshot_png(&path, &d.as_snapshot(), &box_walls(), Some(UNIT), &Meshes::default(), &opts).unwrap();
             let back = Pixmap::load_png(&path).expect("decodes");
             assert_eq!((back.width(), back.height()), (640, 480));
             let var = variance(&back);
@@ -1379,7 +1978,7 @@ mod tests {
             width: 4,
             ..Default::default()
         };
-        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &opts).unwrap_err();
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts).unwrap_err();
         assert_eq!(e.path(), path);
         assert!(e.to_string().contains("image size"), "{e}");
         let cam = Camera {
@@ -1392,12 +1991,12 @@ mod tests {
             camera: Some(cam),
             ..Default::default()
         };
-        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &opts).unwrap_err();
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts).unwrap_err();
         assert!(e.to_string().contains("coincide"), "{e}");
         let mut short = d.as_snapshot();
         short.ids = &d.ids[..3];
         let e =
-            render_snapshot_png(path, &short, &[], None, &RenderOptions::default()).unwrap_err();
+            render_snapshot_png(path, &short, &[], None, &Meshes::default(), &RenderOptions::default()).unwrap_err();
         assert!(matches!(e, IoError::InvalidSnapshot { .. }), "{e}");
     }
 
@@ -1433,7 +2032,7 @@ mod tests {
         let wp = find_walls_vtp(&vtu).unwrap();
         assert_eq!(wp, dir.0.join("walls.vtp"));
         let walls = read_walls_vtp(&wp).unwrap();
-        assert_eq!(walls.bounds, UNIT);
+        assert_eq!(walls.bounds, Some(UNIT));
         assert_eq!(walls.planes.len(), 5);
         for ((p0, n0), (p, n)) in box_walls().iter().zip(&walls.planes) {
             assert_eq!(n0, n);
@@ -1451,7 +2050,7 @@ mod tests {
             &vtu,
             &back.as_snapshot(),
             &walls.planes,
-            Some(walls.bounds),
+            walls.bounds,
             &opts,
         )
         .unwrap();
@@ -1461,6 +2060,315 @@ mod tests {
         assert!(e.to_string().contains("walls.vtp"), "{e}");
         let e = read_snapshot_vtu(&dir.0.join("missing.vtu")).unwrap_err();
         assert!(e.to_string().contains("missing.vtu"), "{e}");
+    }
+
+    // ---- polyhedra and objects -----------------------------------------------------------
+
+    const ORANGE_TYPE: u32 = 1; // type_color(1) = [255, 127, 14]
+
+    /// One cube of edge 0.2 (type 1, id 7) at the centre of the unit box, seen obliquely.
+    fn one_cube() -> (SnapshotData, Vec<Option<crate::shape::ConvexShape>>, Camera) {
+        let d = SnapshotData {
+            time: 0.5,
+            step: 10,
+            pos: vec![[0.5, 0.5, 0.5, 0.1 * 3f32.sqrt()]],
+            vel: vec![[0.0, 0.0, -1.0, 0.0]],
+            omega: vec![[0.0; 4]],
+            ids: vec![7],
+            types: vec![ORANGE_TYPE],
+        };
+        let shapes = vec![None, Some(crate::shape::ConvexShape::cube(0.2).unwrap())];
+        let cam = Camera {
+            eye: [1.6, -1.4, 1.5],
+            target: [0.5, 0.5, 0.5],
+            up: [0.0, 0.0, 1.0],
+            fov_deg: 30.0,
+        };
+        (d, shapes, cam)
+    }
+
+    fn opts_for(cam: Camera) -> RenderOptions {
+        RenderOptions {
+            width: 320,
+            height: 240,
+            color: ColorBy::Type,
+            camera: Some(cam),
+        }
+    }
+
+    fn is_bg(c: tiny_skia::PremultipliedColorU8) -> bool {
+        (c.red(), c.green(), c.blue()) == (BACKGROUND[0], BACKGROUND[1], BACKGROUND[2])
+    }
+    fn orange(c: tiny_skia::PremultipliedColorU8) -> bool {
+        c.red() as i32 > c.blue() as i32 + 60 && c.red() > c.green()
+    }
+    fn blue(c: tiny_skia::PremultipliedColorU8) -> bool {
+        c.blue() as i32 > c.red() as i32 + 40
+    }
+
+    /// The picture area away from the title bar and the legend (top right).
+    fn scene_area(x: u32, y: u32) -> bool {
+        x < 190 && y > 30
+    }
+
+    /// A cube's faces cover its projection (in its colour) and nothing else: outside the box
+    /// around its projected corners every pixel is background, so its entry in the snapshot
+    /// (a sphere of its bounding radius) is not drawn as a disc as well.
+    #[test]
+    fn one_cube_renders_in_its_colour_where_it_projects_and_nowhere_else() {
+        let (d, shapes, cam) = one_cube();
+        let snap = d.as_snapshot();
+        let opts = opts_for(cam);
+        let meshes = Meshes {
+            faces: Meshes::polyhedra_of(&snap, &shapes),
+            objects: Vec::new(),
+        };
+        assert_eq!(meshes.faces.len(), 6);
+        let path = Path::new("cube.png");
+        let pix = render_snapshot_pixmap(path, &snap, &[], None, &meshes, &opts, None).unwrap();
+        if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
+            pix.save_png(Path::new(&keep).join("cube.png")).unwrap();
+        }
+        let view = View::new(&cam, 320, 240, 1e-6).unwrap();
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for f in &meshes.faces {
+            for &v in &f.verts {
+                let (x, y, _) = view.project(v).unwrap();
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+            }
+        }
+        assert!(x1 - x0 > 20.0 && y1 - y0 > 20.0, "cube projects to {x0}..{x1} x {y0}..{y1}");
+        let (mut inside, mut coloured) = (0, 0);
+        for y in 0..240 {
+            for x in 0..320 {
+                let c = pix.pixel(x, y).unwrap();
+                let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+                let in_box = fx >= x0 - 1.0 && fx <= x1 + 1.0 && fy >= y0 - 1.0 && fy <= y1 + 1.0;
+                if in_box {
+                    inside += 1;
+                    coloured += orange(c) as usize;
+                } else if scene_area(x, y) {
+                    assert!(is_bg(c), "pixel ({x}, {y}) outside the cube's box is {c:?}");
+                }
+            }
+        }
+        // A cube's outline (a hexagon here) fills well over half of its bounding box.
+        assert!(coloured * 2 > inside, "{coloured} of {inside} pixels in the cube's box are orange");
+        let c = pix.pixel(160, 120).unwrap();
+        assert!(orange(c), "centre pixel {c:?}");
+
+        // The same snapshot without the polyhedra: its disc reaches past the cube's box.
+        let disc = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None).unwrap();
+        let outside = (0..240u32)
+            .flat_map(|y| (0..320u32).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+                scene_area(x, y) && !(fx >= x0 - 1.0 && fx <= x1 + 1.0 && fy >= y0 - 1.0 && fy <= y1 + 1.0)
+            })
+            .filter(|&(x, y)| !is_bg(disc.pixel(x, y).unwrap()))
+            .count();
+        assert!(outside > 20, "the bounding-sphere disc should show outside the cube's box");
+    }
+
+    /// A small sphere between the camera and the cube hides the cube at the centre pixel; the
+    /// same sphere behind the cube is hidden entirely.
+    #[test]
+    fn sphere_in_front_of_a_cube_hides_it_and_behind_it_is_hidden() {
+        let (mut d, shapes, cam) = one_cube();
+        let dir = normalize(sub(cam.eye, cam.target));
+        for (sign, front) in [(1.0, true), (-1.0, false)] {
+            let c = [0.5 + sign * 0.4 * dir[0], 0.5 + sign * 0.4 * dir[1], 0.5 + sign * 0.4 * dir[2]];
+            d.pos.truncate(1);
+            d.vel.truncate(1);
+            d.omega.truncate(1);
+            d.ids.truncate(1);
+            d.types.truncate(1);
+            d.pos.push([c[0] as f32, c[1] as f32, c[2] as f32, 0.05]);
+            d.vel.push([0.0; 4]);
+            d.omega.push([0.0; 4]);
+            d.ids.push(3);
+            d.types.push(0); // blue
+            let snap = d.as_snapshot();
+            let meshes = Meshes {
+                faces: Meshes::polyhedra_of(&snap, &shapes),
+                objects: Vec::new(),
+            };
+            let pix = render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None)
+                .unwrap();
+            let centre = pix.pixel(160, 120).unwrap();
+            let blues = (0..240u32)
+                .flat_map(|y| (0..320u32).map(move |x| (x, y)))
+                .filter(|&(x, y)| scene_area(x, y) && blue(pix.pixel(x, y).unwrap()))
+                .count();
+            if front {
+                assert!(blue(centre), "sphere in front: centre pixel {centre:?}");
+                // Around the sphere the cube still shows.
+                assert!(orange(pix.pixel(160, 120 + 25).unwrap()) || orange(pix.pixel(160 + 25, 120).unwrap()));
+                assert!(blues > 50, "{blues} blue pixels");
+            } else {
+                assert!(orange(centre), "sphere behind: centre pixel {centre:?}");
+                assert_eq!(blues, 0, "the sphere behind the cube shows");
+            }
+        }
+    }
+
+    /// A sphere half sunk into a cube face: the depth test is per pixel, so part of the disc
+    /// shows and part is hidden.
+    #[test]
+    fn sphere_cutting_a_cube_face_is_partly_hidden() {
+        let (mut d, shapes, _) = one_cube();
+        let cam = Camera {
+            eye: [0.5, -2.0, 0.5],
+            target: [0.5, 0.5, 0.5],
+            up: [0.0, 0.0, 1.0],
+            fov_deg: 30.0,
+        };
+        // Centred on the front face (y = 0.4) towards its top edge.
+        d.pos.push([0.5, 0.4, 0.55, 0.03]);
+        d.vel.push([0.0; 4]);
+        d.omega.push([0.0; 4]);
+        d.ids.push(3);
+        d.types.push(0);
+        let snap = d.as_snapshot();
+        let meshes = Meshes {
+            faces: Meshes::polyhedra_of(&snap, &shapes),
+            objects: Vec::new(),
+        };
+        let pix = render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None).unwrap();
+        let view = View::new(&cam, 320, 240, 1e-6).unwrap();
+        let (x, y, _) = view.project([0.5, 0.4, 0.55]).unwrap();
+        // The half in front of the face shows as a disc (blue) over the cube (orange).
+        assert!(blue(pix.pixel(x as u32, y as u32).unwrap()));
+        assert!(orange(pix.pixel(x as u32 + 12, y as u32).unwrap()));
+    }
+
+    /// An object polygon (a plate under the particles) is drawn; a sphere inside a drum
+    /// (an open cylinder of object polygons) stays visible through its near side.
+    #[test]
+    fn object_polygons_are_drawn_and_see_through() {
+        let mut d = fifty();
+        d.pos.truncate(1);
+        d.vel.truncate(1);
+        d.omega.truncate(1);
+        d.ids.truncate(1);
+        d.types.truncate(1);
+        d.pos[0] = [0.5, 0.5, 0.5, 0.12];
+        d.types[0] = 0;
+        let cam = Camera {
+            eye: [1.8, -1.6, 1.6],
+            target: [0.5, 0.5, 0.4],
+            up: [0.0, 0.0, 1.0],
+            fov_deg: 35.0,
+        };
+        let plate = ObjectPolygon {
+            object: 0,
+            verts: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+        };
+        let snap = d.as_snapshot();
+        let opts = opts_for(cam);
+        let view = View::new(&cam, 320, 240, 1e-6).unwrap();
+        let path = Path::new("o.png");
+        let none = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None).unwrap();
+        let meshes = Meshes {
+            faces: Vec::new(),
+            objects: vec![plate],
+        };
+        let pix = render_snapshot_pixmap(path, &snap, &[], None, &meshes, &opts, None).unwrap();
+        if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
+            pix.save_png(Path::new(&keep).join("plate.png")).unwrap();
+        }
+        // Inside the plate's projection, away from the sphere: tinted; without it, background.
+        let (x, y, _) = view.project([0.85, 0.15, 0.0]).unwrap();
+        let (x, y) = (x as u32, y as u32);
+        assert!(is_bg(none.pixel(x, y).unwrap()));
+        let c = pix.pixel(x, y).unwrap();
+        assert!(!is_bg(c) && c.red() < BACKGROUND[0], "plate pixel {c:?}");
+        // Its outline: the projected corner is drawn dark.
+        let (cx, cy, _) = view.project([1.0, 0.0, 0.0]).unwrap();
+        let c = pix.pixel(cx as u32, cy as u32).unwrap();
+        assert!((c.red() as i32) < BACKGROUND[0] as i32 - 40, "plate corner {c:?}");
+        // Far from it: background.
+        assert!(is_bg(pix.pixel(3, 236).unwrap()));
+
+        // A drum of 32 facets (radius 0.3, axis x) around the sphere.
+        let n = 32;
+        let mut drum = Vec::new();
+        for k in 0..n {
+            let (a0, a1) = (
+                2.0 * std::f64::consts::PI * k as f64 / n as f64,
+                2.0 * std::f64::consts::PI * ((k + 1) % n) as f64 / n as f64,
+            );
+            let p = |x: f64, a: f64| [x, 0.5 + 0.3 * a.cos(), 0.5 + 0.3 * a.sin()];
+            drum.push(ObjectPolygon {
+                object: 1,
+                verts: vec![p(0.2, a0), p(0.2, a1), p(0.8, a1), p(0.8, a0)],
+            });
+        }
+        let meshes = Meshes {
+            faces: Vec::new(),
+            objects: drum,
+        };
+        let pix = render_snapshot_pixmap(path, &snap, &[], None, &meshes, &opts, None).unwrap();
+        if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
+            pix.save_png(Path::new(&keep).join("drum.png")).unwrap();
+        }
+        let (x, y, _) = view.project([0.5, 0.5, 0.5]).unwrap();
+        let c = pix.pixel(x as u32, y as u32).unwrap();
+        assert!(blue(c), "sphere inside the drum: {c:?}");
+        // The drum changes the picture beyond the sphere (its surface and outline).
+        let changed = (0..240u32)
+            .flat_map(|y| (0..320u32).map(move |x| (x, y)))
+            .filter(|&(x, y)| scene_area(x, y) && pix.pixel(x, y) != none.pixel(x, y))
+            .count();
+        assert!(changed > 2000, "{changed} pixels changed by the drum");
+    }
+
+    /// A run directory's polyhedra and objects files are found and read back; rendering what
+    /// was read gives the same picture as rendering the snapshot's shapes directly.
+    #[test]
+    fn polyhedra_and_objects_files_are_found_and_read_back() {
+        let dir = TempDir::new("renderpoly");
+        let (mut d, shapes, cam) = one_cube();
+        d.omega[0] = [0.0, 0.0, 2.0, 0.0];
+        let vtu = dir.0.join("snapshots").join("particles_000010.vtu");
+        write_snapshot_vtu(&vtu, &d.as_snapshot()).unwrap();
+        assert_eq!(find_polyhedra_vtp(&vtu), None);
+        let vtp = dir.0.join("snapshots").join("polyhedra_000010.vtp");
+        super::super::write_polyhedra_vtp(&vtp, &d.as_snapshot(), &shapes).unwrap();
+        assert_eq!(find_polyhedra_vtp(&vtu), Some(vtp.clone()));
+        let faces = read_polyhedra_vtp(&vtp).unwrap();
+        assert_eq!(faces.len(), 6);
+        for f in &faces {
+            assert_eq!((f.id, f.ty, f.verts.len()), (7, ORANGE_TYPE, 4));
+            // Mean of v + w x r over the cube's corners: v.
+            for k in 0..3 {
+                assert!((f.vel[k] - d.vel[0][k] as f64).abs() < 1e-6, "{:?}", f.vel);
+            }
+        }
+        let direct = Meshes {
+            faces: Meshes::polyhedra_of(&d.as_snapshot(), &shapes),
+            objects: Vec::new(),
+        };
+        let back = Meshes::for_snapshot(&vtu).unwrap();
+        assert_eq!(back.faces.len(), 6);
+        assert!(back.objects.is_empty());
+        let opts = opts_for(cam);
+        let a = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &direct, &opts, None).unwrap();
+        let b = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &back, &opts, None).unwrap();
+        assert!(a.data() == b.data());
+
+        // Objects: the per-step file wins over objects.vtp; other steps fall back to it.
+        assert_eq!(find_objects_vtp(&vtu), None);
+        std::fs::write(dir.0.join("objects.vtp"), "").unwrap();
+        assert_eq!(find_objects_vtp(&vtu), Some(dir.0.join("objects.vtp")));
+        std::fs::create_dir_all(dir.0.join("objects")).unwrap();
+        let per_step = dir.0.join("objects").join("objects_000010.vtp");
+        std::fs::write(&per_step, "").unwrap();
+        assert_eq!(find_objects_vtp(&vtu), Some(per_step.clone()));
+        let other = dir.0.join("snapshots").join("particles_000020.vtu");
+        assert_eq!(find_objects_vtp(&other), Some(dir.0.join("objects.vtp")));
+        let e = Meshes::for_snapshot(&vtu).unwrap_err();
+        assert!(e.to_string().contains("objects_000010.vtp"), "{e}");
     }
 
     #[test]
@@ -1490,6 +2398,7 @@ mod tests {
             &d.as_snapshot(),
             &box_walls(),
             Some(UNIT),
+            &Meshes::default(),
             &RenderOptions::default(),
         )
         .unwrap();
