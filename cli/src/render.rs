@@ -37,7 +37,8 @@ impl From<ColorArg> for ColorBy {
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// Snapshot (.vtu) written by `blaze run`, or a run directory (its latest
-    /// snapshots/particles_*.vtu is drawn).
+    /// snapshots/particles_*.vtu is drawn). Polyhedra (snapshots/polyhedra_<step>.vtp) and
+    /// objects (objects.vtp, objects/objects_<step>.vtp) of the same run are drawn too.
     pub snapshot: PathBuf,
     /// Output PNG [default: the snapshot's path with .png].
     #[arg(long)]

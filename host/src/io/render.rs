@@ -5,11 +5,15 @@
 //! written straight into the pixel buffer, so a million spheres take about a second. Walls are
 //! drawn as translucent polygons, the planes clipped to the bounding box: the walls behind the
 //! particles (the camera is on their inner side) filled lightly under the spheres, the ones in
-//! front only outlined over them. A legend (colour bar with min/max, or type swatches) and a
-//! title line (time, step, count) are drawn with the `font8x8` bitmap font.
+//! front only outlined over them. Polyhedral particles ([`Meshes::faces`]) are rasterised as
+//! flat-shaded polygons into a depth buffer that the sphere discs then test per pixel, so
+//! spheres and polyhedra occlude each other correctly. Boundary objects ([`Meshes::objects`])
+//! are drawn like the walls: translucent, with their outline, the part behind the particles
+//! under them and the part in front over them. A legend (colour bar with min/max, or type
+//! swatches) and a title line (time, step, counts) are drawn with the `font8x8` bitmap font.
 //!
-//! [`read_snapshot_vtu`] and [`read_walls_vtp`] read back the files a run writes, so
-//! `blaze render` can picture a finished run.
+//! [`read_snapshot_vtu`], [`read_walls_vtp`], [`read_polyhedra_vtp`] and [`read_objects_vtp`]
+//! read back the files a run writes, so `blaze render` can picture a finished run.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -758,7 +762,9 @@ pub fn render_snapshot_pixmap(
                 }
                 None => legend_color(&legend, opts.color, f),
             };
-            draw_face(data, &mut zbuf, w as usize, h as usize, &view, &f.verts, rgb);
+            draw_face(
+                data, &mut zbuf, w as usize, h as usize, &view, &f.verts, rgb,
+            );
         }
     }
 
@@ -986,13 +992,27 @@ impl Meshes {
 
     /// The faces of the polyhedral particles of `snap` (`shapes[type]`, body frame, `None`
     /// for spheres) at their poses, as [`super::write_polyhedra_vtp`] writes them.
-    pub fn polyhedra_of(snap: &Snapshot, shapes: &[Option<crate::shape::ConvexShape>]) -> Vec<ParticleFace> {
+    pub fn polyhedra_of(
+        snap: &Snapshot,
+        shapes: &[Option<crate::shape::ConvexShape>],
+    ) -> Vec<ParticleFace> {
         use blaze_kernels::math::{Quat, Vec3};
         let mut out = Vec::new();
-        let n = snap.pos.len().min(snap.types.len()).min(snap.ids.len()).min(snap.vel.len());
+        let n = snap
+            .pos
+            .len()
+            .min(snap.types.len())
+            .min(snap.ids.len())
+            .min(snap.vel.len());
         for i in 0..n {
-            let Some(Some(shape)) = shapes.get(snap.types[i] as usize) else { continue };
-            let q = snap.orient.get(i).map(|q| Quat::from4(*q)).unwrap_or(Quat::IDENTITY);
+            let Some(Some(shape)) = shapes.get(snap.types[i] as usize) else {
+                continue;
+            };
+            let q = snap
+                .orient
+                .get(i)
+                .map(|q| Quat::from4(*q))
+                .unwrap_or(Quat::IDENTITY);
             let x = Vec3::from4(snap.pos[i]);
             let verts: Vec<[f64; 3]> = shape
                 .vertices()
@@ -1104,13 +1124,19 @@ fn draw_face(
     if dot(nrm, cv[0]) > 0.0 {
         nrm = [-nrm[0], -nrm[1], -nrm[2]];
     }
-    let lam = (nrm[0] as f32 * LIGHT[0] + nrm[1] as f32 * LIGHT[1] - nrm[2] as f32 * LIGHT[2]).max(0.0);
+    let lam =
+        (nrm[0] as f32 * LIGHT[0] + nrm[1] as f32 * LIGHT[1] - nrm[2] as f32 * LIGHT[2]).max(0.0);
     let shade = 0.30 + 0.70 * lam;
     let face = rgb.map(|c| (c as f32 * shade).round().min(255.0) as u8);
     let edge = rgb.map(|c| (c as f32 * shade * 0.72).round().min(255.0) as u8);
     let pts: Vec<(f64, f64)> = cv
         .iter()
-        .map(|c| (view.cx + c[0] * view.focal / c[2], view.cy - c[1] * view.focal / c[2]))
+        .map(|c| {
+            (
+                view.cx + c[0] * view.focal / c[2],
+                view.cy - c[1] * view.focal / c[2],
+            )
+        })
         .collect();
     let m = pts.len();
     let mut area = 0.0;
@@ -1131,7 +1157,12 @@ fn draw_face(
             (l > 0.0).then(|| (a / l, b / l, -(a * p.0 + b * p.1) / l))
         })
         .collect();
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in &pts {
         x0 = x0.min(p.0);
         y0 = y0.min(p.1);
@@ -1164,7 +1195,11 @@ fn draw_face(
             let dx = (fx - view.cx) / view.focal;
             let den = nrm[0] * dx + nrm[1] * dy + nrm[2];
             let t = d0 / den;
-            let z = if t.is_finite() && t > 0.0 { t } else { mean_depth } as f32;
+            let z = if t.is_finite() && t > 0.0 {
+                t
+            } else {
+                mean_depth
+            } as f32;
             let k = py * w + px;
             if z >= zbuf[k] {
                 continue;
@@ -1189,7 +1224,9 @@ impl ObjectLayers {
     const RGB: [u8; 3] = [96, 72, 140];
 
     fn new(polys: &[ObjectPolygon], view: &View, cam: &Camera, snap: &Snapshot) -> ObjectLayers {
-        let mut out = ObjectLayers { layers: [(None, None), (None, None)] };
+        let mut out = ObjectLayers {
+            layers: [(None, None), (None, None)],
+        };
         if polys.is_empty() {
             return out;
         }
@@ -1204,9 +1241,14 @@ impl ObjectLayers {
             }
             (k > 0).then(|| acc.map(|a| a / k as f64))
         };
-        let reference = mean(&mut snap.pos.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]))
-            .or_else(|| mean(&mut polys.iter().flat_map(|p| p.verts.iter().copied())))
-            .unwrap_or([0.0; 3]);
+        let reference = mean(
+            &mut snap
+                .pos
+                .iter()
+                .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]),
+        )
+        .or_else(|| mean(&mut polys.iter().flat_map(|p| p.verts.iter().copied())))
+        .unwrap_or([0.0; 3]);
         // Per object: vertex mean (to orient normals outwards for silhouettes).
         let mut centres = std::collections::HashMap::<i32, ([f64; 3], usize)>::new();
         for p in polys {
@@ -1222,14 +1264,20 @@ impl ObjectLayers {
         let mut ebs = [PathBuilder::new(), PathBuilder::new()];
         // Edge key (object, sorted endpoint bits) -> (faces seen, first face normal, front?, toward camera?)
         type Key = (i32, [u64; 6]);
-        let mut edge_map = std::collections::HashMap::<Key, (usize, [f64; 3], bool, bool, [f64; 3], [f64; 3])>::new();
+        let mut edge_map = std::collections::HashMap::<
+            Key,
+            (usize, [f64; 3], bool, bool, [f64; 3], [f64; 3]),
+        >::new();
         let mut order: Vec<Key> = Vec::new();
         for p in polys {
             if p.verts.len() < 2 || !p.verts.iter().all(|v| finite3(*v)) {
                 continue;
             }
             let nn = newell(&p.verts);
-            let c = p.verts.iter().fold([0.0; 3], |a, v| [a[0] + v[0], a[1] + v[1], a[2] + v[2]]);
+            let c = p
+                .verts
+                .iter()
+                .fold([0.0; 3], |a, v| [a[0] + v[0], a[1] + v[1], a[2] + v[2]]);
             let c = c.map(|x| x / p.verts.len() as f64);
             let (nrm, front, toward) = if norm(nn) > 0.0 {
                 let mut nrm = normalize(nn);
@@ -1295,7 +1343,9 @@ impl ObjectLayers {
             if count != 1 {
                 continue;
             }
-            let (Some(pa), Some(pb)) = (view.project(a), view.project(b)) else { continue };
+            let (Some(pa), Some(pb)) = (view.project(a), view.project(b)) else {
+                continue;
+            };
             let eb = &mut ebs[front as usize];
             eb.move_to(pa.0 as f32, pa.1 as f32);
             eb.line_to(pb.0 as f32, pb.1 as f32);
@@ -1311,11 +1361,26 @@ impl ObjectLayers {
         let (fill, edges) = &self.layers[front as usize];
         let (fa, ea) = if front { (0.06, 0.6) } else { (0.10, 0.45) };
         if let Some(path) = fill {
-            pix.fill_path(path, &paint(Self::RGB, fa), FillRule::Winding, Transform::identity(), None);
+            pix.fill_path(
+                path,
+                &paint(Self::RGB, fa),
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
         }
         if let Some(path) = edges {
-            let stroke = Stroke { width: line_w, ..Stroke::default() };
-            pix.stroke_path(path, &paint(Self::RGB, ea), &stroke, Transform::identity(), None);
+            let stroke = Stroke {
+                width: line_w,
+                ..Stroke::default()
+            };
+            pix.stroke_path(
+                path,
+                &paint(Self::RGB, ea),
+                &stroke,
+                Transform::identity(),
+                None,
+            );
         }
     }
 }
@@ -1690,7 +1755,9 @@ pub fn find_walls_vtp(snapshot: &Path) -> Option<PathBuf> {
 
 /// The points, polygons (vertex index loops) and attributes of the first piece of a VTK XML
 /// PolyData file. Errors name `path`.
-fn read_polygons(path: &Path) -> Result<(Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes), IoError> {
+fn read_polygons(
+    path: &Path,
+) -> Result<(Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes), IoError> {
     let invalid = |reason: String| IoError::InvalidInput {
         path: path.to_path_buf(),
         reason,
@@ -1751,7 +1818,10 @@ pub fn read_polyhedra_vtp(path: &Path) -> Result<Vec<ParticleFace>, IoError> {
     let mut verts_of = std::collections::HashMap::<u32, std::collections::BTreeSet<usize>>::new();
     if vel.is_some() {
         for (c, poly) in polys.iter().enumerate() {
-            verts_of.entry(id_of(c)).or_default().extend(poly.iter().copied());
+            verts_of
+                .entry(id_of(c))
+                .or_default()
+                .extend(poly.iter().copied());
         }
     }
     let mean: std::collections::HashMap<u32, [f64; 3]> = match &vel {
@@ -1907,7 +1977,15 @@ mod tests {
                 color,
                 camera: None,
             };
-            render_snapshot_png(&path, &d.as_snapshot(), &box_walls(), Some(UNIT), &Meshes::default(), &opts).unwrap();
+            render_snapshot_png(
+                &path,
+                &d.as_snapshot(),
+                &box_walls(),
+                Some(UNIT),
+                &Meshes::default(),
+                &opts,
+            )
+            .unwrap();
             let back = Pixmap::load_png(&path).expect("decodes");
             assert_eq!((back.width(), back.height()), (640, 480));
             let var = variance(&back);
@@ -1978,7 +2056,8 @@ mod tests {
             width: 4,
             ..Default::default()
         };
-        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts).unwrap_err();
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts)
+            .unwrap_err();
         assert_eq!(e.path(), path);
         assert!(e.to_string().contains("image size"), "{e}");
         let cam = Camera {
@@ -1991,12 +2070,20 @@ mod tests {
             camera: Some(cam),
             ..Default::default()
         };
-        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts).unwrap_err();
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts)
+            .unwrap_err();
         assert!(e.to_string().contains("coincide"), "{e}");
         let mut short = d.as_snapshot();
         short.ids = &d.ids[..3];
-        let e =
-            render_snapshot_png(path, &short, &[], None, &Meshes::default(), &RenderOptions::default()).unwrap_err();
+        let e = render_snapshot_png(
+            path,
+            &short,
+            &[],
+            None,
+            &Meshes::default(),
+            &RenderOptions::default(),
+        )
+        .unwrap_err();
         assert!(matches!(e, IoError::InvalidSnapshot { .. }), "{e}");
     }
 
@@ -2137,7 +2224,10 @@ mod tests {
                 (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
             }
         }
-        assert!(x1 - x0 > 20.0 && y1 - y0 > 20.0, "cube projects to {x0}..{x1} x {y0}..{y1}");
+        assert!(
+            x1 - x0 > 20.0 && y1 - y0 > 20.0,
+            "cube projects to {x0}..{x1} x {y0}..{y1}"
+        );
         let (mut inside, mut coloured) = (0, 0);
         for y in 0..240 {
             for x in 0..320 {
@@ -2153,21 +2243,29 @@ mod tests {
             }
         }
         // A cube's outline (a hexagon here) fills well over half of its bounding box.
-        assert!(coloured * 2 > inside, "{coloured} of {inside} pixels in the cube's box are orange");
+        assert!(
+            coloured * 2 > inside,
+            "{coloured} of {inside} pixels in the cube's box are orange"
+        );
         let c = pix.pixel(160, 120).unwrap();
         assert!(orange(c), "centre pixel {c:?}");
 
         // The same snapshot without the polyhedra: its disc reaches past the cube's box.
-        let disc = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None).unwrap();
+        let disc = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None)
+            .unwrap();
         let outside = (0..240u32)
             .flat_map(|y| (0..320u32).map(move |x| (x, y)))
             .filter(|&(x, y)| {
                 let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
-                scene_area(x, y) && !(fx >= x0 - 1.0 && fx <= x1 + 1.0 && fy >= y0 - 1.0 && fy <= y1 + 1.0)
+                scene_area(x, y)
+                    && !(fx >= x0 - 1.0 && fx <= x1 + 1.0 && fy >= y0 - 1.0 && fy <= y1 + 1.0)
             })
             .filter(|&(x, y)| !is_bg(disc.pixel(x, y).unwrap()))
             .count();
-        assert!(outside > 20, "the bounding-sphere disc should show outside the cube's box");
+        assert!(
+            outside > 20,
+            "the bounding-sphere disc should show outside the cube's box"
+        );
     }
 
     /// A small sphere between the camera and the cube hides the cube at the centre pixel; the
@@ -2177,7 +2275,11 @@ mod tests {
         let (mut d, shapes, cam) = one_cube();
         let dir = normalize(sub(cam.eye, cam.target));
         for (sign, front) in [(1.0, true), (-1.0, false)] {
-            let c = [0.5 + sign * 0.4 * dir[0], 0.5 + sign * 0.4 * dir[1], 0.5 + sign * 0.4 * dir[2]];
+            let c = [
+                0.5 + sign * 0.4 * dir[0],
+                0.5 + sign * 0.4 * dir[1],
+                0.5 + sign * 0.4 * dir[2],
+            ];
             d.pos.truncate(1);
             d.vel.truncate(1);
             d.omega.truncate(1);
@@ -2193,8 +2295,16 @@ mod tests {
                 faces: Meshes::polyhedra_of(&snap, &shapes),
                 objects: Vec::new(),
             };
-            let pix = render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None)
-                .unwrap();
+            let pix = render_snapshot_pixmap(
+                Path::new("x.png"),
+                &snap,
+                &[],
+                None,
+                &meshes,
+                &opts_for(cam),
+                None,
+            )
+            .unwrap();
             let centre = pix.pixel(160, 120).unwrap();
             let blues = (0..240u32)
                 .flat_map(|y| (0..320u32).map(move |x| (x, y)))
@@ -2203,7 +2313,10 @@ mod tests {
             if front {
                 assert!(blue(centre), "sphere in front: centre pixel {centre:?}");
                 // Around the sphere the cube still shows.
-                assert!(orange(pix.pixel(160, 120 + 25).unwrap()) || orange(pix.pixel(160 + 25, 120).unwrap()));
+                assert!(
+                    orange(pix.pixel(160, 120 + 25).unwrap())
+                        || orange(pix.pixel(160 + 25, 120).unwrap())
+                );
                 assert!(blues > 50, "{blues} blue pixels");
             } else {
                 assert!(orange(centre), "sphere behind: centre pixel {centre:?}");
@@ -2234,7 +2347,16 @@ mod tests {
             faces: Meshes::polyhedra_of(&snap, &shapes),
             objects: Vec::new(),
         };
-        let pix = render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None).unwrap();
+        let pix = render_snapshot_pixmap(
+            Path::new("x.png"),
+            &snap,
+            &[],
+            None,
+            &meshes,
+            &opts_for(cam),
+            None,
+        )
+        .unwrap();
         let view = View::new(&cam, 320, 240, 1e-6).unwrap();
         let (x, y, _) = view.project([0.5, 0.4, 0.55]).unwrap();
         // The half in front of the face shows as a disc (blue) over the cube (orange).
@@ -2262,13 +2384,19 @@ mod tests {
         };
         let plate = ObjectPolygon {
             object: 0,
-            verts: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
+            verts: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
         };
         let snap = d.as_snapshot();
         let opts = opts_for(cam);
         let view = View::new(&cam, 320, 240, 1e-6).unwrap();
         let path = Path::new("o.png");
-        let none = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None).unwrap();
+        let none = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None)
+            .unwrap();
         let meshes = Meshes {
             faces: Vec::new(),
             objects: vec![plate],
@@ -2286,7 +2414,10 @@ mod tests {
         // Its outline: the projected corner is drawn dark.
         let (cx, cy, _) = view.project([1.0, 0.0, 0.0]).unwrap();
         let c = pix.pixel(cx as u32, cy as u32).unwrap();
-        assert!((c.red() as i32) < BACKGROUND[0] as i32 - 40, "plate corner {c:?}");
+        assert!(
+            (c.red() as i32) < BACKGROUND[0] as i32 - 40,
+            "plate corner {c:?}"
+        );
         // Far from it: background.
         assert!(is_bg(pix.pixel(3, 236).unwrap()));
 
@@ -2353,8 +2484,10 @@ mod tests {
         assert_eq!(back.faces.len(), 6);
         assert!(back.objects.is_empty());
         let opts = opts_for(cam);
-        let a = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &direct, &opts, None).unwrap();
-        let b = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &back, &opts, None).unwrap();
+        let a = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &direct, &opts, None)
+            .unwrap();
+        let b =
+            render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &back, &opts, None).unwrap();
         assert!(a.data() == b.data());
 
         // Objects: the per-step file wins over objects.vtp; other steps fall back to it.
