@@ -8,7 +8,7 @@
 # Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
-# (default: all of tests,parity,spheres,poly,stress,accuracy).
+# (default: all of tests,parity,spheres,poly,process,stress,accuracy).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--build" ]; then
@@ -32,7 +32,7 @@ fi
 BLAZE=${BLAZE:-gpu-bin/blaze}
 FINAL=${OUT:-gpu-out}
 SIZES=${SIZES:-1e5,1e6,4e6}
-STAGES=${STAGES:-tests,parity,spheres,poly,stress,accuracy}
+STAGES=${STAGES:-tests,parity,spheres,poly,process,stress,accuracy}
 OUT=$(mktemp -d)
 mkdir -p "$FINAL"
 pack() { tar czf "$FINAL/gpu-check.tgz" -C "$OUT" .; }
@@ -77,6 +77,13 @@ if want poly; then
   done
   echo "== polyhedral deposition (paper benchmark, 8192 dodecahedra, 1 s) on the GPU"
   limit 120 "$BLAZE" run scenes/box_deposition_polyhedra.json --device cuda --allow-large-dt --out "$OUT/poly" --no-snapshots -q
+fi
+if want process; then
+  echo "== silo and ball mill: CPU vs CUDA, then the full runs on the GPU (steps/s of small scenes)"
+  limit 90 "$BLAZE" compare scenes/silo_90.json --steps 5000
+  limit 90 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
+  limit 120 "$BLAZE" run scenes/silo_90.json --device cuda --out "$OUT/silo" --no-snapshots -q
+  limit 120 "$BLAZE" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill" --no-snapshots -q
 fi
 if want stress; then
   echo "== stability stress tests on the GPU"
