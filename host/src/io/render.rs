@@ -1665,72 +1665,40 @@ pub struct Walls {
 /// polygons). A polygon without a usable `normal` cell value gets the normal from its
 /// vertices (right-hand order). Errors name `path`.
 pub fn read_walls_vtp(path: &Path) -> Result<Walls, IoError> {
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let vtk = import_vtk(path)?;
-    let piece = match vtk.data {
-        DataSet::PolyData { mut pieces, .. } if !pieces.is_empty() => match pieces.remove(0) {
-            Piece::Inline(p) => *p,
-            _ => return Err(invalid("expected an inline PolyData piece".into())),
-        },
-        _ => return Err(invalid("not a VTK PolyData (.vtp) with a piece".into())),
-    };
-    let pts: Vec<f64> = piece
-        .points
-        .cast_into()
-        .ok_or_else(|| invalid("points are not numbers".into()))?;
-    let np = pts.len() / 3;
-    let point = |i: u64| -> Option<[f64; 3]> {
-        let i = i as usize;
-        (i < np).then(|| [pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]])
-    };
-    let normals: Option<Vec<f64>> =
-        find_array(&piece.data.cell, "normal").and_then(|(b, _)| b.cast_into());
+    let (pts, polys, attrs) = read_polygons(path)?;
+    let normals: Option<Vec<f64>> = find_array(&attrs.cell, "normal").and_then(|(b, _)| b.cast_into());
     let mut planes = Vec::new();
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    if let Some(polys) = piece.polys {
-        let (conn, offs) = polys.into_xml();
-        let mut start = 0usize;
-        for (c, &end) in offs.iter().enumerate() {
-            let end = end as usize;
-            if end < start || end > conn.len() {
-                return Err(invalid(format!("polygon {c}: offsets out of range")));
+    for (c, poly) in polys.iter().enumerate() {
+        let verts: Vec<[f64; 3]> = poly.iter().map(|&i| pts[i]).collect();
+        if verts.len() < 3 {
+            continue;
+        }
+        for v in &verts {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
             }
-            let verts: Option<Vec<[f64; 3]>> = conn[start..end].iter().map(|&i| point(i)).collect();
-            let verts =
-                verts.ok_or_else(|| invalid(format!("polygon {c}: vertex index out of range")))?;
-            start = end;
-            if verts.len() < 3 {
-                continue;
+        }
+        let from_cell = normals
+            .as_ref()
+            .and_then(|nv| nv.get(3 * c..3 * c + 3))
+            .map(|s| [s[0], s[1], s[2]])
+            .filter(|nn| finite3(*nn) && norm(*nn) > 0.0);
+        let nrm = from_cell.or_else(|| {
+            // Newell's method.
+            let mut acc = [0.0; 3];
+            for i in 0..verts.len() {
+                let (a, b) = (verts[i], verts[(i + 1) % verts.len()]);
+                acc[0] += (a[1] - b[1]) * (a[2] + b[2]);
+                acc[1] += (a[2] - b[2]) * (a[0] + b[0]);
+                acc[2] += (a[0] - b[0]) * (a[1] + b[1]);
             }
-            for v in &verts {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(v[k]);
-                    hi[k] = hi[k].max(v[k]);
-                }
-            }
-            let from_cell = normals
-                .as_ref()
-                .and_then(|nv| nv.get(3 * c..3 * c + 3))
-                .map(|s| [s[0], s[1], s[2]])
-                .filter(|nn| finite3(*nn) && norm(*nn) > 0.0);
-            let nrm = from_cell.or_else(|| {
-                // Newell's method.
-                let mut acc = [0.0; 3];
-                for i in 0..verts.len() {
-                    let (a, b) = (verts[i], verts[(i + 1) % verts.len()]);
-                    acc[0] += (a[1] - b[1]) * (a[2] + b[2]);
-                    acc[1] += (a[2] - b[2]) * (a[0] + b[0]);
-                    acc[2] += (a[0] - b[0]) * (a[1] + b[1]);
-                }
-                (norm(acc) > 0.0).then(|| normalize(acc))
-            });
-            if let Some(nrm) = nrm {
-                planes.push((verts[0], normalize(nrm)));
-            }
+            (norm(acc) > 0.0).then(|| normalize(acc))
+        });
+        if let Some(nrm) = nrm {
+            planes.push((verts[0], normalize(nrm)));
         }
     }
     let bounds = (!planes.is_empty()).then_some((lo, hi));
