@@ -38,4 +38,8 @@ fn quick_box_settles() {
     let top = st.pos.iter().map(|p| p[2]).fold(0.0f32, f32::max);
     assert!(top < 0.1, "bed top at {top} m");
     assert!(sim.max_overlap_ratio < 0.2, "max overlap ratio {}", sim.max_overlap_ratio);
+    // A settled frictional bed: each sphere touches between the isostatic 4 (mu -> inf)
+    // and 6 (mu = 0) others on average; walls count too, so allow 3.5 to 6.5.
+    let z = 2.0 * blaze_dem::World::contacts(&st) as f64 / st.len() as f64;
+    assert!((3.5..6.5).contains(&z), "mean coordination {z}");
 }

@@ -141,7 +141,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     let mut series = SnapshotSeries::new(out)?.with_shapes(sim.world.type_shapes.clone());
     let mut ts = TimeSeries::new(
         &out.join("timeseries.csv"),
-        &["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "rebuilds"],
+        &["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "contacts", "rebuilds"],
     )?;
     let mut output_time = 0.0;
     let bounds = bounds_of(&sim.world);
@@ -161,7 +161,8 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         let t = Instant::now();
         let s = sim.state()?;
         let (ke, rot) = sim.world.kinetic_energy(&s);
-        ts.push(&[sim.time(), sim.step as f64, ke, rot, sim.max_overlap_ratio as f64, sim.rebuilds as f64])?;
+        let contacts = World::contacts(&s) as f64;
+        ts.push(&[sim.time(), sim.step as f64, ke, rot, sim.max_overlap_ratio as f64, contacts, sim.rebuilds as f64])?;
         if opts.snapshots {
             series.write(&snapshot(&s, &s.types(), sim.time(), sim.step))?;
             if objects_change {

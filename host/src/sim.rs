@@ -327,6 +327,7 @@ impl Simulation {
             orient: kept.vec4[9].clone(),
             id: kept.id.clone(),
             force: kept.vec4[5].clone(),
+            torque: kept.vec4[6].clone(),
         };
         world.params = params;
         world.geometry.objects[..self.objects.len()].copy_from_slice(&self.objects);
@@ -438,7 +439,7 @@ impl Simulation {
     /// coordinates, exact), ordered by particle id.
     pub fn state_relative(&mut self) -> Result<HostState, Error> {
         if self.params.n == 0 {
-            return Ok(HostState { pos: vec![], vel: vec![], omega: vec![], orient: vec![], id: vec![], force: vec![] });
+            return Ok(HostState::default());
         }
         Ok(self.backend.stages().download()?.sorted_by_id())
     }

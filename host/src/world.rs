@@ -34,6 +34,9 @@ pub struct HostState {
     /// Contact force of the last force stage, w = largest overlap / radius (empty in an
     /// initial state).
     pub force: Vec<[f32; 4]>,
+    /// Contact torque of the last force stage, w = the particle's contacts with particle
+    /// pairs counted a half (empty in an initial state).
+    pub torque: Vec<[f32; 4]>,
 }
 
 impl HostState {
@@ -61,6 +64,7 @@ impl HostState {
             orient: order.iter().map(|&k| self.orient[k]).collect(),
             id: order.iter().map(|&k| self.id[k]).collect(),
             force: if self.force.is_empty() { Vec::new() } else { order.iter().map(|&k| self.force[k]).collect() },
+            torque: if self.torque.is_empty() { Vec::new() } else { order.iter().map(|&k| self.torque[k]).collect() },
         }
     }
 }
@@ -394,6 +398,7 @@ impl World {
             orient: particles.iter().map(|p| p.orientation.map(|c| c as f32)).collect(),
             id: (0..particles.len() as u32).collect(),
             force: Vec::new(),
+            torque: Vec::new(),
         };
         let integrator = match scene.integrator {
             Integrator::ForwardEuler => KIntegrator::ForwardEuler,
@@ -458,6 +463,12 @@ impl World {
     /// Cell edge: the largest interaction distance, so 27 cells hold every neighbour.
     pub fn cell_size(&self) -> f32 {
         2.0 * self.radius_range.0 + self.params.skin
+    }
+
+    /// Number of contacts (particle-particle, particle-wall and particle-object) in the
+    /// last force stage of a state.
+    pub fn contacts(s: &HostState) -> u64 {
+        s.torque.iter().map(|t| t[3] as f64).sum::<f64>().round() as u64
     }
 
     /// Kinetic energy (translational, rotational) of a state (J), summed in f64.

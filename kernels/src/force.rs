@@ -341,12 +341,12 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
     bi: BodyMotion,
     force: &mut Vec3,
     torque: &mut Vec3,
-) -> f32 {
+) -> (f32, u32) {
     let n = p.n as usize;
     let tris = core::slice::from_raw_parts(a.triangles, p.n_triangles as usize);
     let verts = &g.object_verts[..];
     let loads = p.flags & flags::OBJECT_LOADS != 0;
-    let mut max_ratio = 0.0f32;
+    let (mut max_ratio, mut contacts) = (0.0f32, 0u32);
     for o in 0..p.n_objects as usize {
         let obj = g.object(o);
         let row0 = p.n_planes as usize + o * MAX_OBJECT_CONTACTS;
@@ -407,6 +407,7 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
                 }
             }
         }
+        contacts += used as u32;
         *force += f_sum;
         *torque += t_sum;
         if loads {
@@ -417,7 +418,7 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
             *a.object_load.add((2 * o + 1) * n + i) = (-(lever.cross(f_sum) + t_sum)).to4(0.0);
         }
     }
-    max_ratio
+    (max_ratio, contacts)
 }
 
 /// Gathers all contact forces on particle `i` (neighbours, planes, then boundary objects),
@@ -452,6 +453,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     let mut force = Vec3::ZERO;
     let mut torque = Vec3::ZERO;
     let mut max_ratio = 0.0f32;
+    let mut contacts = 0.0f32;
 
     let cnt = *a.contacts.count.add(i) as usize;
     let cnt = if cnt < p.slots as usize { cnt } else { p.slots as usize };
@@ -476,6 +478,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
                 }
                 force += f.force;
                 torque += f.torque;
+                contacts += 0.5;
                 if i_poly {
                     torque += c.arm_i.cross(c.normal * f.normal_force);
                 }
@@ -529,6 +532,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             }
             force += f.force;
             torque += f.torque;
+            contacts += 1.0;
             let ratio = depth / ri;
             if ratio > max_ratio {
                 max_ratio = ratio;
@@ -539,14 +543,17 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     }
 
     if p.n_objects > 0 {
-        let ratio =
+        let (ratio, n_obj) =
             object_forces::<FRICTION, POLY>(i, a, p, g, (xi_pos, ri, ti, qi, i_poly), bi, &mut force, &mut torque);
         if ratio > max_ratio {
             max_ratio = ratio;
         }
+        contacts += n_obj as f32;
     }
 
     *a.force.add(i) = force.to4(max_ratio);
-    *a.torque.add(i) = torque.to4(0.0);
+    // w: this particle's contacts, each particle pair counted a half on either side, so
+    // the sum over all particles is the number of contacts (exact in f32 below 2^23).
+    *a.torque.add(i) = torque.to4(contacts);
     ForceReport { max_overlap_ratio: max_ratio }
 }

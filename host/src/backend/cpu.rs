@@ -470,6 +470,7 @@ impl Stages for CpuBackend {
             orient: s.orient.clone(),
             id: s.id.clone(),
             force: self.force.clone(),
+            torque: self.torque.clone(),
         })
     }
 }

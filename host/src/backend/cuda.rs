@@ -563,6 +563,7 @@ impl Stages for CudaBackend {
             orient: stream.clone_dtoh(&s.orient).map_err(d)?,
             id: stream.clone_dtoh(&s.id).map_err(d)?,
             force: stream.clone_dtoh(&b.force).map_err(d)?,
+            torque: stream.clone_dtoh(&b.torque).map_err(d)?,
         };
         stream.synchronize().map_err(d)?;
         let _ = &self.ctx;
