@@ -2,9 +2,9 @@
 //! against `time_s`, with axes, ticks, grid and labels, drawn with `tiny-skia` and the
 //! `font8x8` bitmap font (no system fonts needed).
 //!
-//! The y axis is logarithmic when the column has no negative values and its positive values
-//! span more than two decades (kinetic energy of a settling bed); zeros are then left out of
-//! the line, and the plot says so.
+//! The y axis is logarithmic when the column has no negative values, its positive values
+//! span more than two decades (kinetic energy of a settling bed) and it is not a running
+//! total; zeros are then left out of the line, and the plot says so.
 
 use std::path::{Path, PathBuf};
 
@@ -335,9 +335,19 @@ const PALETTE: [[u8; 3]; 15] = [
     [128, 0, 0], [255, 215, 0], [0, 0, 0],
 ];
 
+/// Whether the y axis is logarithmic (see [`plot_lines`]). A running total (discharged
+/// mass, rebuilds) reads best on a linear axis, even when it starts from one particle's mass.
+fn log_y(series: &[Series], x_log: bool) -> bool {
+    let all_y = || series.iter().flat_map(|s| s.2.iter().copied());
+    let (ylo, _) = finite_range(all_y());
+    let (plo, phi) = finite_range(all_y().filter(|v| *v > 0.0));
+    let cumulative = series.iter().all(|s| s.2.windows(2).all(|w| !(w[1] < w[0])));
+    (x_log && plo.is_finite()) || (!cumulative && ylo >= 0.0 && plo.is_finite() && phi > 100.0 * plo)
+}
+
 /// Draws each series `(label, x, y)` into a new pixmap; `path` names errors. The y axis is
-/// logarithmic when the values are positive and span more than two decades; the x axis
-/// when `x_log` (positive values only are shown then).
+/// logarithmic when the values are positive, span more than two decades and do not only
+/// grow; the x axis when `x_log` (positive values only are shown then).
 fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log: bool) -> Result<Pixmap, IoError> {
     let (w, h) = (PLOT_WIDTH, PLOT_HEIGHT);
     let mut pix = Pixmap::new(w, h).ok_or_else(|| IoError::InvalidInput {
@@ -359,7 +369,7 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     };
     let (ylo, yhi) = finite_range(all_y());
     let (plo, phi) = finite_range(all_y().filter(|v| *v > 0.0));
-    let log = (x_log && plo.is_finite()) || (ylo >= 0.0 && plo.is_finite() && phi > 100.0 * plo);
+    let log = log_y(series, x_log);
     let ya = if log {
         Axis::log(plo, phi)
     } else {
@@ -608,6 +618,15 @@ mod tests {
         assert!(l.lo <= 0.013 && l.hi >= 0.087);
         assert_eq!(l.major.first().unwrap().1.as_deref(), Some("0.01"));
         assert_eq!(l.major.last().unwrap().1.as_deref(), Some("0.09"));
+    }
+
+    #[test]
+    fn decays_get_a_log_axis_and_running_totals_a_linear_one() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let ke: Series = ("ke", &t, &[0.0, 1e-1, 1e-3, 1e-6]);
+        let discharged: Series = ("kg", &t, &[0.0, 2.7e-3, 0.5, 1.26]);
+        assert!(log_y(&[ke], false));
+        assert!(!log_y(&[discharged], false));
     }
 
     #[test]
