@@ -15,6 +15,7 @@
 //! [`read_snapshot_vtu`], [`read_walls_vtp`], [`read_polyhedra_vtp`] and [`read_objects_vtp`]
 //! read back the files a run writes, so `blaze render` can picture a finished run.
 
+use crate::shape::polygon_area_normal;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -1082,18 +1083,6 @@ fn legend_color(legend: &Legend, color: ColorBy, f: &ParticleFace) -> [u8; 3] {
     }
 }
 
-/// Newell's normal of a polygon (not normalised; zero for a degenerate one).
-fn newell(verts: &[[f64; 3]]) -> [f64; 3] {
-    let mut acc = [0.0; 3];
-    for i in 0..verts.len() {
-        let (a, b) = (verts[i], verts[(i + 1) % verts.len()]);
-        acc[0] += (a[1] - b[1]) * (a[2] + b[2]);
-        acc[1] += (a[2] - b[2]) * (a[0] + b[0]);
-        acc[2] += (a[0] - b[0]) * (a[1] + b[1]);
-    }
-    acc
-}
-
 /// Rasterises one convex polygon (scene coordinates) into straight RGBA `data` with a depth
 /// test against `zbuf` (depth along the view direction per pixel, updated): flat Lambert +
 /// ambient shading from its normal (lit from whichever side faces the camera), the pixels
@@ -1115,7 +1104,7 @@ fn draw_face(
     if cv.iter().any(|c| c[2] <= view.near) {
         return;
     }
-    let nn = newell(&cv);
+    let nn = polygon_area_normal(&cv);
     if norm(nn) == 0.0 {
         return;
     }
@@ -1273,7 +1262,7 @@ impl ObjectLayers {
             if p.verts.len() < 2 || !p.verts.iter().all(|v| finite3(*v)) {
                 continue;
             }
-            let nn = newell(&p.verts);
+            let nn = polygon_area_normal(&p.verts);
             let c = p
                 .verts
                 .iter()
@@ -1687,14 +1676,7 @@ pub fn read_walls_vtp(path: &Path) -> Result<Walls, IoError> {
             .map(|s| [s[0], s[1], s[2]])
             .filter(|nn| finite3(*nn) && norm(*nn) > 0.0);
         let nrm = from_cell.or_else(|| {
-            // Newell's method.
-            let mut acc = [0.0; 3];
-            for i in 0..verts.len() {
-                let (a, b) = (verts[i], verts[(i + 1) % verts.len()]);
-                acc[0] += (a[1] - b[1]) * (a[2] + b[2]);
-                acc[1] += (a[2] - b[2]) * (a[0] + b[0]);
-                acc[2] += (a[0] - b[0]) * (a[1] + b[1]);
-            }
+            let acc = polygon_area_normal(&verts);
             (norm(acc) > 0.0).then(|| normalize(acc))
         });
         if let Some(nrm) = nrm {

@@ -733,13 +733,7 @@ mod tests {
 
     /// Unit normal by Newell's method (right-hand rule over the vertex order).
     fn polygon_normal(p: &[[f64; 3]]) -> [f64; 3] {
-        let mut s = [0.0; 3];
-        for i in 0..p.len() {
-            let (a, b) = (p[i], p[(i + 1) % p.len()]);
-            s[0] += (a[1] - b[1]) * (a[2] + b[2]);
-            s[1] += (a[2] - b[2]) * (a[0] + b[0]);
-            s[2] += (a[0] - b[0]) * (a[1] + b[1]);
-        }
+        let s = crate::shape::polygon_area_normal(p);
         let l = norm(s);
         scale(s, 1.0 / l)
     }

@@ -1,5 +1,7 @@
 //! Particle generation: the seeded PRNG, lattice geometry and the walk over every fill.
 
+use crate::shape::{cross, dot};
+
 use super::{
     fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP,
 };
@@ -62,17 +64,9 @@ pub(crate) fn normalized(q: [f64; 4]) -> [f64; 4] {
 /// `v` rotated by the unit quaternion `q = [w, x, y, z]`.
 pub(crate) fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
     let u = [q[1], q[2], q[3]];
-    let t = cross3(u, v).map(|c| 2.0 * c);
-    let ut = cross3(u, t);
+    let t = cross(u, v).map(|c| 2.0 * c);
+    let ut = cross(u, t);
     std::array::from_fn(|d| v[d] + q[0] * t[d] + ut[d])
-}
-
-fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-
-fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Points of a simple cubic lattice along one axis of length `len` for spheres of radius
@@ -229,7 +223,7 @@ impl Scene {
             .collect::<Result<_, _>>()?;
         let reach = |t: usize, q: [f64; 4], n: [f64; 3]| match &verts[t] {
             None => self.particle_types[t].radius,
-            Some(vs) => vs.iter().map(|v| -dot3(rotate(q, *v), n)).fold(f64::NEG_INFINITY, f64::max),
+            Some(vs) => vs.iter().map(|v| -dot(rotate(q, *v), n)).fold(f64::NEG_INFINITY, f64::max),
         };
         for (i, f) in self.fill.iter().enumerate() {
             match f {

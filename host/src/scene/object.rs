@@ -6,6 +6,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 use super::{fv, fv3, SceneError};
+use crate::shape::{cross, dot, polygon_area_normal, sub};
 
 /// Most objects a scene may define (they live in device constant memory).
 pub use blaze_kernels::objects::MAX_OBJECTS;
@@ -180,16 +181,6 @@ fn non_negative(path: &str, x: f64) -> R {
     }
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// Checks a polygon: at least 3 corners, finite, planar and strictly convex with one
 /// winding (the kernels' closest-point test assumes all of it).
 fn check_polygon(path: &str, v: &[[f64; 3]]) -> R {
@@ -200,14 +191,7 @@ fn check_polygon(path: &str, v: &[[f64; 3]]) -> R {
     for (k, p) in v.iter().enumerate() {
         finite3(&format!("{pv}[{k}]"), *p)?;
     }
-    // Newell's normal: robust for any planar polygon.
-    let mut n = [0.0; 3];
-    for k in 0..v.len() {
-        let (a, b) = (v[k], v[(k + 1) % v.len()]);
-        n[0] += (a[1] - b[1]) * (a[2] + b[2]);
-        n[1] += (a[2] - b[2]) * (a[0] + b[0]);
-        n[2] += (a[0] - b[0]) * (a[1] + b[1]);
-    }
+    let n = polygon_area_normal(v);
     let size = v.iter().flat_map(|p| sub(*p, v[0])).fold(0.0f64, |m, x| m.max(x.abs()));
     let len = dot(n, n).sqrt();
     if !(len > 1e-12 * size * size) || size == 0.0 {

@@ -189,13 +189,24 @@ pub(crate) fn bbox(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
 
 /// Newell's normal of a polygon loop (length = twice the area; robust for non-triangles).
 fn newell(points: &[[f64; 3]], lp: &[usize]) -> [f64; 3] {
+    area_normal(lp.len(), |i| points[lp[i]])
+}
+
+/// The area vector of the polygon with corners `v` (right-hand rule over their order;
+/// length = twice the area; zero for a degenerate polygon).
+pub(crate) fn polygon_area_normal(v: &[[f64; 3]]) -> [f64; 3] {
+    area_normal(v.len(), |i| v[i])
+}
+
+fn area_normal(len: usize, corner: impl Fn(usize) -> [f64; 3]) -> [f64; 3] {
     let mut n = [0.0; 3];
+    if len == 0 {
+        return n;
+    }
     // Relative to the first vertex for accuracy far from the origin.
-    let o = points[lp[0]];
-    for i in 0..lp.len() {
-        let a = sub(points[lp[i]], o);
-        let b = sub(points[lp[(i + 1) % lp.len()]], o);
-        n = add(n, cross(a, b));
+    let o = corner(0);
+    for i in 0..len {
+        n = add(n, cross(sub(corner(i), o), sub(corner((i + 1) % len), o)));
     }
     n
 }
