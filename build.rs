@@ -32,6 +32,7 @@ fn main() {
         .arg(root.join("kernels/Cargo.toml"))
         .args(["--target", "nvptx64-nvidia-cuda", "-Zbuild-std=core", "--target-dir"])
         .arg(&target_dir)
+        .args(if env::var_os("CARGO_FEATURE_F64").is_some() { &["--features", "f64"][..] } else { &[] })
         .args(["--", "--emit=asm", "-C"])
         .arg(format!("target-cpu={ARCH}"))
         // Line tables in PTX would make the driver JIT a debug (unoptimised) kernel.

@@ -8,7 +8,8 @@
 # Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
-# (default: all of tests,parity,spheres,poly,process,stress,accuracy).
+# (default: all of tests,parity,spheres,poly,process,stress,accuracy,f64). The f64 part
+# runs the double-precision build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--build" ]; then
@@ -16,14 +17,20 @@ if [ "${1:-}" = "--build" ]; then
   cargo build --release
   rm -rf gpu-bin && mkdir -p gpu-bin
   cp "${CARGO_TARGET_DIR:-target}/release/blaze" gpu-bin/
-  for t in parity checkpoint; do
-    exe=$(cargo test --release --test "$t" --no-run --message-format=json 2>/dev/null \
-      | python3 -c 'import sys,json
+  # test_exe NAME CARGO_ARGS...: the path of an integration test binary.
+  test_exe() {
+    local t=$1; shift
+    cargo test --release --test "$t" --no-run --message-format=json "$@" 2>/dev/null | python3 -c 'import sys,json
 for l in sys.stdin:
     m=json.loads(l)
-    if m.get("reason")=="compiler-artifact" and m.get("executable"): print(m["executable"])' | tail -1)
-    cp "$exe" "gpu-bin/test-$t"
+    if m.get("reason")=="compiler-artifact" and m.get("executable"): print(m["executable"])' | tail -1
+  }
+  for t in parity checkpoint; do
+    cp "$(test_exe $t)" "gpu-bin/test-$t"
   done
+  bash scripts/blaze-f64 devices >/dev/null
+  cp target/f64/release/blaze gpu-bin/blaze-f64
+  cp "$(test_exe parity --features f64 --target-dir target/f64)" gpu-bin/test-parity-f64
   strip gpu-bin/*
   grep -qx '/gpu-bin/' .git/info/exclude 2>/dev/null || echo '/gpu-bin/' >> .git/info/exclude
   ls -la gpu-bin
@@ -32,7 +39,7 @@ fi
 BLAZE=${BLAZE:-gpu-bin/blaze}
 FINAL=${OUT:-gpu-out}
 SIZES=${SIZES:-1e5,1e6,4e6}
-STAGES=${STAGES:-tests,parity,spheres,poly,process,stress,accuracy}
+STAGES=${STAGES:-tests,parity,spheres,poly,process,stress,accuracy,f64}
 OUT=$(mktemp -d)
 mkdir -p "$FINAL"
 pack() { tar czf "$FINAL/gpu-check.tgz" -C "$OUT" .; }
@@ -92,4 +99,14 @@ fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"
   limit 90 "$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6
+fi
+if want f64; then
+  echo "== double precision (the f64 build): parity, validation, throughput against f32 on the same card"
+  limit 120 gpu-bin/test-parity-f64 --nocapture
+  limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_quick.json --steps 2000
+  limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_mixed.json --steps 300 --allow-large-dt
+  limit 60 gpu-bin/blaze-f64 validate --device cuda --out "$OUT/f64" | tail -4
+  limit 90 gpu-bin/blaze-f64 bench --device cuda --sizes "${F64_SIZES:-1e5,1e6}" --out "$OUT/bench_f64.json"
+  limit 90 "$BLAZE" bench --device cuda --sizes "${F64_SIZES:-1e5,1e6}" --out "$OUT/bench_f32.json"
+  limit 90 gpu-bin/blaze-f64 bench --device cuda --shape cube --sizes 1e5 --steps 50 --out "$OUT/bench_cube_f64.json"
 fi

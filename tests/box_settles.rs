@@ -5,6 +5,7 @@ mod common;
 
 use std::path::Path;
 
+use blaze_dem::kernels::math::Real;
 use blaze_dem::scene::Scene;
 
 #[test]
@@ -26,7 +27,7 @@ fn quick_box_settles() {
     // Three orders of magnitude below the peak of the fall.
     assert!(ke < 1e-3 * peak, "kinetic energy {ke} J, peak {peak} J");
     assert!(rot < 1e-3 * peak, "rotational energy {rot} J, peak {peak} J");
-    let (lo, hi) = ([0.0f32, 0.0, 0.0], [0.12f32, 0.12, 0.3]);
+    let (lo, hi) = ([0.0 as Real, 0.0, 0.0], [0.12 as Real, 0.12, 0.3]);
     for (k, p) in st.pos.iter().enumerate() {
         assert!(p.iter().all(|c| c.is_finite()), "particle {k} not finite");
         for d in 0..3 {
@@ -35,7 +36,7 @@ fn quick_box_settles() {
         }
     }
     // Settled on the floor: the bed's top is below where the lattice started.
-    let top = st.pos.iter().map(|p| p[2]).fold(0.0f32, f32::max);
+    let top = st.pos.iter().map(|p| p[2]).fold(0.0, Real::max);
     assert!(top < 0.1, "bed top at {top} m");
     assert!(sim.max_overlap_ratio < 0.2, "max overlap ratio {}", sim.max_overlap_ratio);
     // A settled frictional bed: each sphere touches between the isostatic 4 (mu -> inf)

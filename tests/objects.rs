@@ -5,7 +5,7 @@
 
 mod common;
 
-use blaze_dem::kernels::math::{Quat, Vec3};
+use blaze_dem::kernels::math::{Quat, Real, Vec3};
 use blaze_dem::scene::Scene;
 
 const G: f64 = 9.81;
@@ -45,7 +45,7 @@ fn square(c: [f64; 3], axis: usize, h: f64) -> String {
     format!("{corners:?}")
 }
 
-fn speed(v: [f32; 4]) -> f64 {
+fn speed(v: [Real; 4]) -> f64 {
     ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt()
 }
 

@@ -4,7 +4,7 @@
 
 mod common;
 
-use blaze_dem::kernels::math::{Quat, Vec3};
+use blaze_dem::kernels::math::{Quat, Real, Vec3};
 use blaze_dem::scene::Scene;
 
 /// A scene of cubes of edge `a` (density 2500, k = 1e5 N/m, `e`, `mu`), gravity `g`, a
@@ -24,7 +24,7 @@ fn cube_scene(a: f64, e: f64, mu: f64, g: [f64; 3], dt: f64, particles: &str) ->
 }
 
 /// Angle (rad) between the body z axis and the world z axis.
-fn tilt(q: [f32; 4]) -> f64 {
+fn tilt(q: [Real; 4]) -> f64 {
     let z = Quat::from4(q).rotate(Vec3::new(0.0, 0.0, 1.0));
     (z.z as f64).clamp(-1.0, 1.0).acos()
 }
@@ -174,12 +174,12 @@ fn poured_cubes_pack_like_random_cubes() {
     assert!(hi[2] > lo[2] + 2.0 * a, "bed too shallow: top centre at {top} m");
     let cubes: Vec<(Vec3, Quat)> = st.pos.iter().zip(&st.orient).map(|(p, q)| (Vec3::from4(*p), Quat::from4(*q))).collect();
     // The cube as the run has it: its faces in the body frame.
-    let faces: Vec<([f32; 3], f32)> = sim.world.type_shapes[0]
+    let faces: Vec<([Real; 3], Real)> = sim.world.type_shapes[0]
         .as_ref()
         .expect("a polyhedron")
         .faces()
         .iter()
-        .map(|f| (f.normal.map(|c| c as f32), f.offset as f32))
+        .map(|f| (f.normal.map(|c| c as Real), f.offset as Real))
         .collect();
     let inside = |x: Vec3| {
         cubes.iter().any(|(c, q)| {
@@ -192,7 +192,7 @@ fn poured_cubes_pack_like_random_cubes() {
     for i in 0..m {
         for j in 0..m {
             for k in 0..m {
-                let f = |d: usize, t: usize| (lo[d] + (hi[d] - lo[d]) * (t as f64 + 0.5) / m as f64) as f32;
+                let f = |d: usize, t: usize| (lo[d] + (hi[d] - lo[d]) * (t as f64 + 0.5) / m as f64) as Real;
                 total += 1;
                 hits += inside(Vec3::new(f(0, i), f(1, j), f(2, k))) as usize;
             }

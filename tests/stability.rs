@@ -3,6 +3,7 @@
 
 mod common;
 
+use blaze_dem::kernels::math::Real;
 use blaze_dem::{World, WorldOptions};
 
 fn fast_pair(dt: f64, v: f64) -> blaze_dem::scene::Scene {
@@ -32,12 +33,16 @@ fn deep_overlap_stops_the_run_naming_step_and_particle() {
 
 #[test]
 fn non_finite_state_stops_the_run() {
-    // Velocities at the edge of f32: the relative velocity overflows to infinity in the
-    // first contact, and the guard must catch the non-finite state in the next step.
+    // Velocities at the edge of the float range (f32 or f64): the relative velocity
+    // overflows to infinity in the first contact, and the guard must catch the non-finite
+    // state in the next step.
     let contact = r#""stiffness": 1.0e4, "restitution": 0.5, "friction": 0.0"#;
-    let parts = r#"{"particle_type": "s", "position": [0.0, 0.0, 0.0], "velocity": [3.0e38, 0, 0]},
-           {"particle_type": "s", "position": [0.00996, 0.0, 0.0], "velocity": [-3.0e38, 0, 0]}"#;
-    let s = common::two_body_scene(0.005, 2500.0, contact, 1e-6, [0.0; 3], "", parts, "symplectic_euler");
+    let v = 0.9 * Real::MAX as f64;
+    let parts = format!(
+        r#"{{"particle_type": "s", "position": [0.0, 0.0, 0.0], "velocity": [{v:e}, 0, 0]}},
+           {{"particle_type": "s", "position": [0.00996, 0.0, 0.0], "velocity": [-{v:e}, 0, 0]}}"#
+    );
+    let s = common::two_body_scene(0.005, 2500.0, contact, 1e-6, [0.0; 3], "", &parts, "symplectic_euler");
     let mut sim = common::cpu_sim(&s);
     let msg = (0..10).find_map(|_| sim.step().err()).expect("must stop").to_string();
     assert!(msg.starts_with("step 1: particle ") && msg.contains("non-finite"), "{msg}");

@@ -29,7 +29,9 @@ enum BenchSub {
     Throughput(BenchArgs),
     /// Error against run time over dt (t_c/5 to t_c/500) and integrator, on impacts with
     /// exact answers and a settling bed against a fine-dt reference: DIR/accuracy.csv,
-    /// orders.json, bed_reference.json, work_precision.png, convergence.png.
+    /// orders.json, bed_reference.json, work_precision_CASE.png, convergence_CASE.png.
+    /// Run the f64 build (scripts/blaze-f64) into the same DIR to add f64 (both orders
+    /// work; scripts/accuracy.sh does both).
     Accuracy {
         /// auto, cpu or cuda.
         #[arg(long, default_value = "auto")]
@@ -46,26 +48,29 @@ pub fn dispatch(cmd: BenchCommand) -> anyhow::Result<()> {
         Some(BenchSub::Throughput(a)) => run(a),
         Some(BenchSub::Accuracy { device, out }) => {
             let sweep = blaze_dem::accuracy::run_accuracy(device, blaze_dem::PTX, &blaze_dem::accuracy::Bed::FULL)?;
-            blaze_dem::accuracy::write_accuracy(&out, &sweep)?;
-            let (rows, orders, b) = (&sweep.rows, &sweep.orders, &sweep.bed_reference);
+            let merged = blaze_dem::accuracy::write_accuracy(&out, &sweep)?;
+            let (rows, orders, b) = (&merged.rows, &merged.orders, &merged.bed_reference);
             let m = &b.measure;
             println!(
-                "bed reference (velocity Verlet, f32, dt = t_c/{}, {:.1} s): at {} t_c centre of mass {:.6e} m, kinetic energy {:.4e} J; \
+                "bed reference (velocity Verlet, {}, dt = t_c/{}, {:.1} s): at {} t_c centre of mass {:.6e} m, kinetic energy {:.4e} J; \
                  at {} t_c centre of mass {:.6e} m, kinetic energy {:.3e} J ({:.2e} of the {:.4e} J released)",
-                b.bed.reference, b.wall_time_s, b.bed.compare_at, m.com_height, m.kinetic_energy, b.bed.duration, m.final_com_height,
+                b.precision, b.bed.reference, b.wall_time_s, b.bed.compare_at, m.com_height, m.kinetic_energy, b.bed.duration, m.final_com_height,
                 m.final_kinetic_energy, m.final_kinetic_energy / m.released, m.released
             );
             println!(
                 "bed divergence floor ({} runs, spheres shifted 1 um, ...): centre of mass {:.2e}, kinetic energy {:.2e}, final centre of mass {:.2e}",
                 b.bed.floor_runs, b.floor_com_height, b.floor_kinetic_energy, b.floor_final_com_height
             );
-            println!("{:<34} {:<18} {:>10} {:>12} {:>10}", "case", "integrator", "t_c/dt", "error", "wall_s");
+            println!("{:<34} {:<18} {:>4} {:>10} {:>12} {:>10}", "case", "integrator", "prec", "t_c/dt", "error", "wall_s");
             for r in rows {
-                println!("{:<34} {:<18} {:>10} {:>12.3e} {:>10.3e}", r.case, r.integrator, r.steps_per_contact, r.error, r.wall_time_s);
+                println!(
+                    "{:<34} {:<18} {:>4} {:>10} {:>12.3e} {:>10.3e}",
+                    r.case, r.integrator, r.precision, r.steps_per_contact, r.error, r.wall_time_s
+                );
             }
             println!("observed order of convergence (t_c/5 to t_c/50):");
             for o in orders {
-                println!("  {:<34} {:<18} {:.2}", o.case, o.integrator, o.order);
+                println!("  {:<34} {:<18} {} {:.2}", o.case, o.integrator, o.precision, o.order);
             }
             println!("wrote {}", out.display());
             Ok(())
@@ -114,6 +119,7 @@ struct BenchResult {
     general_kernels: bool,
     device: String,
     backend: String,
+    precision: &'static str,
     steps_per_repeat: u64,
     repeats: Vec<f64>,
     median_s: f64,
@@ -187,6 +193,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             general_kernels: args.general_kernels,
             device: sim.device_name(),
             backend: sim.backend_kind().into(),
+            precision: blaze_dem::PRECISION,
             steps_per_repeat: args.steps,
             repeats: times,
             median_s: median,
@@ -198,8 +205,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             stage_fraction,
         };
         println!(
-            "{:>10} {:>12.4e} {:>14.4e} {:>10.2} {:>8}  {} [{}]",
-            r.particles, r.median_s, r.particle_steps_per_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend
+            "{:>10} {:>12.4e} {:>14.4e} {:>10.2} {:>8}  {} [{}, {}]",
+            r.particles, r.median_s, r.particle_steps_per_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend, r.precision
         );
         results.push(r);
     }

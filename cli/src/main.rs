@@ -86,7 +86,7 @@ impl RunArgs {
 
 fn report(s: &blaze_dem::run::Summary, out: &std::path::Path) {
     println!(
-        "{}: {} particles, {} steps ({:.3} s simulated) in {:.2} s on {} [{}]: {:.3e} particle-steps/s; \
+        "{}: {} particles, {} steps ({:.3} s simulated) in {:.2} s on {} [{}, {}]: {:.3e} particle-steps/s; \
          final kinetic energy {:.3e} J, max overlap {:.3} r",
         s.scene,
         s.particles,
@@ -95,6 +95,7 @@ fn report(s: &blaze_dem::run::Summary, out: &std::path::Path) {
         s.wall_time_s,
         s.device,
         s.backend,
+        s.precision,
         s.particle_steps_per_s,
         s.kinetic_energy_j,
         s.max_overlap_ratio
@@ -239,6 +240,7 @@ fn real_main() -> anyhow::Result<()> {
             }
             let mut cpu = blaze_dem::open_backend(DeviceChoice::Cpu)?;
             println!("cpu: {}", cpu.stages().device_name());
+            println!("precision: {} (state and physics; scripts/blaze-f64 runs the f64 build)", blaze_dem::PRECISION);
             Ok(())
         }
     }

@@ -6,13 +6,15 @@
 //! the rebound ratio must equal e exactly in the continuous model), and a settling bed
 //! against a fine-dt velocity Verlet run of the same scene (no exact answer exists: the
 //! bed is compared in bulk quantities, see [`Bed`]). The time step runs from t_c/5 to
-//! t_c/500. Only f32 exists so far: the precision column says so, and the bed's
-//! reference is f32 too.
+//! t_c/500, in this build's precision ([`crate::PRECISION`]). A sweep of the other
+//! precision (the `f64` build, `scripts/blaze-f64`) written to the same folder joins it:
+//! the table and the plots then cover both, and the bed rows of both are measured against
+//! the f64 reference.
 
 use std::path::Path;
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
@@ -39,7 +41,7 @@ const LABELS: [&str; 5] = ["hertz", "linear", "bed h(t1)", "bed KE(t1)", "bed h(
 pub const INTEGRATORS: [&str; 3] = ["forward_euler", "symplectic_euler", "velocity_verlet"];
 
 /// One run.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     /// Reference problem.
     pub case: String,
@@ -51,22 +53,35 @@ pub struct Row {
     pub steps_per_contact: f64,
     /// Time step (s).
     pub dt: f64,
+    /// The measured quantity: the rebound ratio of an impact, the bed's bulk measure.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub value: f64,
     /// |measured - exact| of the case's quantity; for the bed, |measured - reference| /
     /// |reference| (NaN: the run was unstable).
+    #[serde(deserialize_with = "nan_if_null")]
     pub error: f64,
     /// Wall time of the run (s).
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_time_s: f64,
 }
 
+/// JSON writes NaN (an unstable run) as null: read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Observed order of convergence: slope of log(error) against log(dt).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Order {
     /// Reference problem.
     pub case: String,
     /// Integrator.
     pub integrator: String,
+    /// Floating-point precision of the runs.
+    pub precision: String,
     /// Least-squares slope over the runs from t_c/5 to t_c/50: finer steps reach the
     /// f32 floor (about 1e-5 here), where the slope means nothing.
+    #[serde(deserialize_with = "nan_if_null")]
     pub order: f64,
 }
 
@@ -77,7 +92,7 @@ pub struct Order {
 /// between roundoff orders): it is compared in bulk quantities only, at `compare_at`
 /// (the lattice collapsing) and at the end (settled). Times are whole contact times, so
 /// every dt of the sweep (t_c/k, k whole) lands on them exactly.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Bed {
     /// Contact times until the first comparison (t1, the bed still moving).
     pub compare_at: u32,
@@ -100,7 +115,7 @@ impl Bed {
 }
 
 /// Bulk state of one bed run.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct BedMeasure {
     /// Centre-of-mass height above the floor at `compare_at` (m): the potential energy
     /// over M g.
@@ -118,8 +133,8 @@ pub struct BedMeasure {
     pub released: f64,
 }
 
-/// The bed's reference: velocity Verlet at t_c / `bed.reference`, f32 like every run.
-#[derive(Clone, Debug, Serialize)]
+/// The bed's reference: velocity Verlet at t_c / `bed.reference`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BedReference {
     /// The bed's settings.
     pub bed: Bed,
@@ -145,7 +160,7 @@ pub struct BedReference {
 }
 
 /// Everything one sweep measures.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Sweep {
     /// One row per case, integrator and time step.
     pub rows: Vec<Row>,
@@ -175,7 +190,7 @@ fn bed_scene(dt: f64, duration: f64, integrator: &str, shift: f64) -> Scene {
 fn bulk(s: &HostState, w: &World) -> (f64, f64, f64) {
     let (mut mz, mut m_total) = (0.0, 0.0);
     for k in 0..s.len() {
-        let m = w.type_mass[s.vel[k][3].to_bits() as usize];
+        let m = w.type_mass[s.type_of(k)];
         mz += m * s.pos[k][2] as f64;
         m_total += m;
     }
@@ -274,9 +289,10 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep,
                 rows.push(Row {
                     case: case.into(),
                     integrator: integrator.into(),
-                    precision: "f32".into(),
+                    precision: crate::PRECISION.into(),
                     steps_per_contact: k,
                     dt: scene.dt,
+                    value: measured,
                     error: (measured - exact).abs(),
                     wall_time_s: t.elapsed().as_secs_f64(),
                 });
@@ -291,38 +307,24 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep,
                 }
                 Err(e) => return Err(e),
             };
-            for (case, error) in [
-                (CASES[2], rel(m.com_height, reference.com_height)),
-                (CASES[3], rel(m.kinetic_energy, reference.kinetic_energy)),
-                (CASES[4], rel(m.final_com_height, reference.final_com_height)),
-            ] {
+            for (case, value) in [(CASES[2], m.com_height), (CASES[3], m.kinetic_energy), (CASES[4], m.final_com_height)] {
                 rows.push(Row {
                     case: case.into(),
                     integrator: integrator.into(),
-                    precision: "f32".into(),
+                    precision: crate::PRECISION.into(),
                     steps_per_contact: k,
                     dt: tc_bed / k,
-                    error,
+                    value,
+                    error: rel(value, bed_value(&reference, case)),
                     wall_time_s: wall,
                 });
             }
         }
     }
-    let mut orders = Vec::new();
-    for case in CASES {
-        for integrator in INTEGRATORS {
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| r.case == case && r.integrator == integrator && r.steps_per_contact <= 50.0)
-                .filter(|r| r.error.is_finite() && r.error > 0.0)
-                .map(|r| (r.dt.ln(), r.error.ln()))
-                .collect();
-            orders.push(Order { case: case.into(), integrator: integrator.into(), order: slope(&pts) });
-        }
-    }
+    let orders = observed_orders(&rows);
     let bed_reference = BedReference {
         bed: *bed,
-        precision: "f32".into(),
+        precision: crate::PRECISION.into(),
         contact_time_s: tc_bed,
         dt_s: tc_bed / bed.reference,
         measure: reference,
@@ -332,6 +334,36 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep,
         floor_final_com_height: floor[2],
     };
     Ok(Sweep { rows, orders, bed_reference })
+}
+
+/// The bed measure a bed case compares.
+fn bed_value(m: &BedMeasure, case: &str) -> f64 {
+    match case {
+        c if c == CASES[2] => m.com_height,
+        c if c == CASES[3] => m.kinetic_energy,
+        _ => m.final_com_height,
+    }
+}
+
+/// Slopes of log(error) against log(dt) per case, integrator and precision.
+fn observed_orders(rows: &[Row]) -> Vec<Order> {
+    let mut orders = Vec::new();
+    for precision in ["f32", "f64"] {
+        for case in CASES {
+            for integrator in INTEGRATORS {
+                let pts: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.case == case && r.integrator == integrator && r.precision == precision && r.steps_per_contact <= 50.0)
+                    .filter(|r| r.error.is_finite() && r.error > 0.0)
+                    .map(|r| (r.dt.ln(), r.error.ln()))
+                    .collect();
+                if !pts.is_empty() {
+                    orders.push(Order { case: case.into(), integrator: integrator.into(), precision: precision.into(), order: slope(&pts) });
+                }
+            }
+        }
+    }
+    orders
 }
 
 fn slope(p: &[(f64, f64)]) -> f64 {
@@ -345,38 +377,73 @@ fn slope(p: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
-/// Writes `DIR/accuracy.csv`, `DIR/orders.json`, `DIR/bed_reference.json`, and the plots
-/// `DIR/work_precision.png` (error against wall time) and `DIR/convergence.png` (error
-/// against t_c/dt).
-pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<(), Error> {
-    let (rows, orders) = (&sweep.rows, &sweep.orders);
+/// Merges `sweep` with the other precision's sweep in `dir` (if an earlier run of the other
+/// build left one there) and writes, for both: `DIR/accuracy.csv`, `DIR/orders.json`,
+/// `DIR/bed_reference.json` (the f64 one when there is one: the bed rows of both
+/// precisions are measured against it) and per case the plots
+/// `DIR/work_precision_<case>.png` (error against wall time) and
+/// `DIR/convergence_<case>.png` (error against t_c/dt). The sweep itself is kept as
+/// `DIR/sweep_<precision>.json`. Returns the merged sweep.
+pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
     std::fs::create_dir_all(dir).map_err(|source| IoError::CreateDir { path: dir.into(), source })?;
-    let mut csv = String::from("case,integrator,precision,steps_per_contact,dt_s,error,wall_time_s\n");
+    let own = sweep.bed_reference.precision.clone();
+    crate::io::write_json_atomic(&dir.join(format!("sweep_{own}.json")), sweep)?;
+    let other_precision = if own == "f32" { "f64" } else { "f32" };
+    let other_path = dir.join(format!("sweep_{other_precision}.json"));
+    let other: Option<Sweep> = match std::fs::read(&other_path) {
+        Ok(bytes) => Some(serde_json::from_slice(&bytes).map_err(|e| IoError::InvalidInput {
+            path: other_path.clone(),
+            reason: format!("not a sweep of `blaze bench accuracy` ({e}); delete it or use another --out"),
+        })?),
+        Err(_) => None,
+    };
+    let mut merged = sweep.clone();
+    if let Some(o) = other {
+        merged.rows.extend(o.rows);
+        if o.bed_reference.precision == "f64" {
+            merged.bed_reference = o.bed_reference;
+        }
+    }
+    let reference = merged.bed_reference.measure;
+    for r in merged.rows.iter_mut().filter(|r| CASES[2..].contains(&r.case.as_str())) {
+        let b = bed_value(&reference, &r.case);
+        r.error = (r.value - b).abs() / b.abs();
+    }
+    merged.rows.sort_by(|a, b| (&a.precision, &a.integrator).cmp(&(&b.precision, &b.integrator)));
+    merged.orders = observed_orders(&merged.rows);
+    let rows = &merged.rows;
+    let mut csv = String::from("case,integrator,precision,steps_per_contact,dt_s,value,error,wall_time_s\n");
     for r in rows {
         csv += &format!(
-            "{},{},{},{},{:e},{:e},{:e}\n",
-            r.case, r.integrator, r.precision, r.steps_per_contact, r.dt, r.error, r.wall_time_s
+            "{},{},{},{},{:e},{:e},{:e},{:e}\n",
+            r.case, r.integrator, r.precision, r.steps_per_contact, r.dt, r.value, r.error, r.wall_time_s
         );
     }
     let path = dir.join("accuracy.csv");
     std::fs::write(&path, csv).map_err(|source| IoError::Io { path, source })?;
-    crate::io::write_json_atomic(&dir.join("orders.json"), orders)?;
-    crate::io::write_json_atomic(&dir.join("bed_reference.json"), &sweep.bed_reference)?;
-    // One line per case and integrator: (label, wall times, t_c/dt, errors).
+    crate::io::write_json_atomic(&dir.join("orders.json"), &merged.orders)?;
+    crate::io::write_json_atomic(&dir.join("bed_reference.json"), &merged.bed_reference)?;
+    // Per case, one line per integrator and precision: (label, wall times, t_c/dt, errors).
     let column = |sel: &[&Row], f: fn(&Row) -> f64| sel.iter().map(|r| f(r)).collect::<Vec<f64>>();
-    let mut lines = Vec::new();
     for (case, short) in CASES.iter().zip(LABELS) {
-        for integrator in INTEGRATORS {
-            let sel: Vec<&Row> = rows.iter().filter(|r| r.case == *case && r.integrator == integrator).collect();
-            let label = format!("{short} {integrator}");
-            lines.push((label, column(&sel, |r| r.wall_time_s), column(&sel, |r| r.steps_per_contact), column(&sel, |r| r.error)));
+        let mut lines = Vec::new();
+        for precision in ["f32", "f64"] {
+            for integrator in INTEGRATORS {
+                let sel: Vec<&Row> =
+                    rows.iter().filter(|r| r.case == *case && r.integrator == integrator && r.precision == precision).collect();
+                if !sel.is_empty() {
+                    let label = format!("{integrator} {precision}");
+                    lines.push((label, column(&sel, |r| r.wall_time_s), column(&sel, |r| r.steps_per_contact), column(&sel, |r| r.error)));
+                }
+            }
         }
+        let ylabel = format!("error ({short})");
+        let wp: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.1.as_slice(), d.3.as_slice())).collect();
+        plot::plot_loglog(&dir.join(format!("work_precision_{case}.png")), &wp, "wall time (s)", &ylabel)?;
+        let cv: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.2.as_slice(), d.3.as_slice())).collect();
+        plot::plot_loglog(&dir.join(format!("convergence_{case}.png")), &cv, "t_c / dt", &ylabel)?;
     }
-    let wp: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.1.as_slice(), d.3.as_slice())).collect();
-    plot::plot_loglog(&dir.join("work_precision.png"), &wp, "wall time (s)", "error")?;
-    let cv: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.2.as_slice(), d.3.as_slice())).collect();
-    plot::plot_loglog(&dir.join("convergence.png"), &cv, "t_c / dt", "error")?;
-    Ok(())
+    Ok(merged)
 }
 
 

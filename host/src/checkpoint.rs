@@ -4,9 +4,11 @@
 //!
 //! File layout: the magic `BLAZECKP`, the format version (u32 LE), the length of a JSON
 //! header (u64 LE), the header (scene, parameters, counters, array lengths), then the
-//! arrays as little-endian `f32`/`u32` in header order. Written to a temporary file,
+//! arrays as little-endian floats of the build's precision (`precision` in the header) and
+//! `u32`, in header order. Written to a temporary file,
 //! fsynced and renamed, so a crash mid-write never leaves a broken checkpoint.
 
+use blaze_kernels::math::Real;
 use std::fs::File;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -26,7 +28,7 @@ pub const FORMAT_VERSION: u32 = 2;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FullState {
     /// Records of 4 floats, in [`FullState::VEC4_NAMES`] order.
-    pub vec4: Vec<Vec<[f32; 4]>>,
+    pub vec4: Vec<Vec<[Real; 4]>>,
     /// Global ids.
     pub id: Vec<u32>,
     /// Neighbour counts.
@@ -36,11 +38,11 @@ pub struct FullState {
     /// Partner ids of the history slots.
     pub hist_id: Vec<u32>,
     /// Tangential springs of the slots.
-    pub hist_xi: Vec<[f32; 4]>,
+    pub hist_xi: Vec<[Real; 4]>,
 }
 
 impl FullState {
-    /// The per-particle 16-byte arrays, in storage order.
+    /// The per-particle four-lane arrays, in storage order.
     pub const VEC4_NAMES: [&'static str; 10] =
         ["pos", "vel", "omega", "vel_sync", "omega_sync", "force", "torque", "x_ref", "wall_xi", "orient"];
 }
@@ -69,13 +71,13 @@ pub struct ParamsRecord {
     slots: u32,
     n_planes: u32,
     flags: u32,
-    dt: f32,
-    skin: f32,
+    dt: Real,
+    skin: Real,
     integrator: u32,
     n_cells: u32,
-    gravity: [f32; 3],
-    inv_cell: f32,
-    grid_origin: [f32; 3],
+    gravity: [Real; 3],
+    inv_cell: Real,
+    grid_origin: [Real; 3],
     grid_dims: [u32; 3],
     /// Absent in checkpoints from before boundary objects: none.
     #[serde(default)]
@@ -151,6 +153,9 @@ pub struct Header {
     pub rebuilds: u64,
     /// Largest overlap ratio so far.
     pub max_overlap_ratio: f32,
+    /// Float type of the arrays, `f32` or `f64` (absent before the f64 build: `f32`).
+    #[serde(default = "single")]
+    pub precision: String,
     /// Lengths of the arrays that follow.
     lengths: Vec<usize>,
 }
@@ -163,6 +168,12 @@ pub struct Checkpoint {
     /// Arrays.
     pub state: FullState,
 }
+
+fn single() -> String {
+    "f32".into()
+}
+
+const R: usize = size_of::<Real>();
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |source| Error::Io(IoError::Io { path: path.to_path_buf(), source })
@@ -181,6 +192,7 @@ impl Checkpoint {
                 total_steps,
                 rebuilds,
                 max_overlap_ratio,
+                precision: crate::PRECISION.into(),
                 lengths: Vec::new(),
             },
             state,
@@ -199,7 +211,7 @@ impl Checkpoint {
         buf.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
         buf.extend_from_slice(&json);
-        let put4 = |buf: &mut Vec<u8>, v: &[[f32; 4]]| v.iter().flatten().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
+        let put4 = |buf: &mut Vec<u8>, v: &[[Real; 4]]| v.iter().flatten().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
         let putu = |buf: &mut Vec<u8>, v: &[u32]| v.iter().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
         for v in &s.vec4 {
             put4(&mut buf, v);
@@ -237,6 +249,15 @@ impl Checkpoint {
         let body = bytes.get(20..).ok_or_else(|| bad("truncated"))?;
         let header: Header = serde_json::from_slice(body.get(..hlen).ok_or_else(|| bad("truncated header"))?)
             .map_err(|e| bad(&format!("header: {e}")))?;
+        if header.precision != crate::PRECISION {
+            return Err(Error::Physics(format!(
+                "{}: checkpoint written by an {} build of blaze, this one is {}; resume it with {}",
+                path.display(),
+                header.precision,
+                crate::PRECISION,
+                if header.precision == "f64" { "a build made with `--features f64`" } else { "a default (f32) build" }
+            )));
+        }
         let mut at = hlen;
         let l = &header.lengths;
         if l.len() != FullState::VEC4_NAMES.len() + 5 {
@@ -247,22 +268,22 @@ impl Checkpoint {
             at += bytes_len;
             Ok(s)
         };
-        let f4 = |b: &[u8]| -> Vec<[f32; 4]> {
-            b.chunks_exact(16)
-                .map(|c| std::array::from_fn(|k| f32::from_le_bytes(c[4 * k..4 * k + 4].try_into().expect("4 bytes"))))
+        let f4 = |b: &[u8]| -> Vec<[Real; 4]> {
+            b.chunks_exact(4 * R)
+                .map(|c| std::array::from_fn(|k| Real::from_le_bytes(c[R * k..R * (k + 1)].try_into().expect("one float"))))
                 .collect()
         };
         let u = |b: &[u8]| -> Vec<u32> { b.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes"))).collect() };
         let mut vec4 = Vec::new();
         for &len in &l[..FullState::VEC4_NAMES.len()] {
-            vec4.push(f4(take(len * 16)?));
+            vec4.push(f4(take(len * 4 * R)?));
         }
         let k = FullState::VEC4_NAMES.len();
         let id = u(take(l[k] * 4)?);
         let count = u(take(l[k + 1] * 4)?);
         let nbr = u(take(l[k + 2] * 4)?);
         let hist_id = u(take(l[k + 3] * 4)?);
-        let hist_xi = f4(take(l[k + 4] * 16)?);
+        let hist_xi = f4(take(l[k + 4] * 4 * R)?);
         let mut header = header;
         header.lengths.clear();
         Ok(Checkpoint { header, state: FullState { vec4, id, count, nbr, hist_id, hist_xi } })

@@ -24,6 +24,10 @@ pub mod validate;
 pub mod world;
 
 pub use backend::{Backend, DeviceChoice};
+
+/// The floating-point precision of this build's state and physics, `"f32"` or `"f64"`
+/// (the `f64` feature): written into summaries, benchmarks and checkpoints.
+pub const PRECISION: &str = if size_of::<blaze_kernels::math::Real>() == 8 { "f64" } else { "f32" };
 pub use error::Error;
 pub use sim::Simulation;
 pub use world::{World, WorldOptions};

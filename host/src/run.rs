@@ -63,6 +63,8 @@ pub struct Summary {
     pub device: String,
     /// `cpu` or `cuda`.
     pub backend: String,
+    /// `f32` or `f64` (see [`crate::PRECISION`]).
+    pub precision: String,
     /// Final translational kinetic energy (J).
     pub kinetic_energy_j: f64,
     /// Final rotational kinetic energy (J).
@@ -271,6 +273,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         particle_steps_per_s: particle_steps / stepping,
         device: sim.device_name(),
         backend: sim.backend_kind().to_string(),
+        precision: crate::PRECISION.into(),
         kinetic_energy_j: ke,
         rotational_energy_j: rot,
         max_overlap_ratio: sim.max_overlap_ratio,

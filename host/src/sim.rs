@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use blaze_kernels::math::ordered_to_f32;
+use blaze_kernels::math::{ordered_to_f32, Real};
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, StepParams};
 use blaze_kernels::status;
@@ -199,7 +199,7 @@ impl Simulation {
         let st = self.backend.stages().read_status()?;
         self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
         self.check_status(&st, self.step + 1)?;
-        let disp = f32::from_bits(st[status::MAX_DISP2]);
+        let disp = f32::from_bits(st[status::MAX_DISP2]) as Real;
         let half_skin = 0.5 * p.skin;
         self.times.status += t.elapsed().as_secs_f64();
         if disp > half_skin * half_skin {
@@ -271,7 +271,7 @@ impl Simulation {
     /// on the host: the full state is read back in the backend's order, the rows of the
     /// removed particles dropped (contact history is keyed by partner id, so the rest
     /// keeps its springs), the buffers re-made for the new count and the neighbour lists
-    /// rebuilt. The decision reads the device's f32 positions only, so every backend that
+    /// rebuilt. The decision reads the device's Real positions only, so every backend that
     /// computes the same bits removes the same particles at the same step. The forces of
     /// the last force stage stay as computed (removed particles are normally in free fall
     /// below an orifice, touching nothing).
@@ -299,7 +299,7 @@ impl Simulation {
             drop[i] = true;
             let t = &mut self.removed[k];
             t.particles += 1;
-            t.mass_kg += self.world.type_mass[st.vel[i][3].to_bits() as usize];
+            t.mass_kg += self.world.type_mass[st.type_of(i)];
             self.removed_ids.push(id);
         }
         let keep: Vec<usize> = (0..n).filter(|&i| !drop[i]).collect();
@@ -388,8 +388,8 @@ impl Simulation {
         b.reset_status(&[status::BBOX_MIN, status::BBOX_MIN + 1, status::BBOX_MIN + 2, status::BBOX_MAX, status::BBOX_MAX + 1, status::BBOX_MAX + 2, status::MAX_NEIGHBOURS])?;
         b.bbox(&self.params)?;
         let st = b.read_status()?;
-        let lo: [f32; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MIN + d]));
-        let hi: [f32; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MAX + d]));
+        let lo: [Real; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MIN + d]) as Real);
+        let hi: [Real; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MAX + d]) as Real);
         if lo.iter().chain(&hi).any(|x| !x.is_finite()) {
             // Caught here rather than a step later from the status: name the particle.
             let s = self.backend.stages().download()?;
@@ -428,14 +428,14 @@ impl Simulation {
         if o != [0.0; 3] {
             for p in &mut s.pos {
                 for d in 0..3 {
-                    p[d] = (p[d] as f64 + o[d]) as f32;
+                    p[d] = (p[d] as f64 + o[d]) as Real;
                 }
             }
         }
         Ok(s)
     }
 
-    /// The current state with positions relative to `world.origin` (the device's f32
+    /// The current state with positions relative to `world.origin` (the device's Real
     /// coordinates, exact), ordered by particle id.
     pub fn state_relative(&mut self) -> Result<HostState, Error> {
         if self.params.n == 0 {
@@ -496,9 +496,9 @@ fn compact_state(s: &FullState, keep: &[usize], n: usize, slots: usize, wall_row
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Grid {
     /// Lower corner (m).
-    pub origin: [f32; 3],
+    pub origin: [Real; 3],
     /// Cell edge (m).
-    pub cell: f32,
+    pub cell: Real,
     /// Cells per axis.
     pub dims: [u32; 3],
 }
@@ -507,7 +507,7 @@ impl Grid {
     /// Grid over the box `lo..hi` with cells of at least `cell`, coarsened when the box
     /// would need more than `max(4 n, 4096)` cells (a few particles flying far away must
     /// not exhaust memory; coarser cells only lengthen the candidate lists).
-    pub fn cover(lo: [f32; 3], hi: [f32; 3], cell: f32, n: usize) -> Grid {
+    pub fn cover(lo: [Real; 3], hi: [Real; 3], cell: Real, n: usize) -> Grid {
         let cap = (4 * n).max(4096) as f64;
         // A hair over the interaction range, so rounding never puts a neighbour two cells away.
         let mut h = cell as f64 * 1.0001;
@@ -519,7 +519,7 @@ impl Grid {
             });
             let total = dims.iter().map(|&d| d as f64).product::<f64>();
             if total <= cap {
-                return Grid { origin: lo, cell: h as f32, dims };
+                return Grid { origin: lo, cell: h as Real, dims };
             }
             h *= (total / cap).cbrt() * 1.01;
         }
@@ -570,7 +570,7 @@ pub struct Comparison {
 pub fn compare_states(a: &HostState, b: &HostState, steps: u64) -> Comparison {
     let (mut dx, mut dv, mut differ) = (0.0f64, 0.0f64, 0usize);
     for k in 0..a.len().min(b.len()) {
-        let bits = |x: &[f32; 4]| x.map(f32::to_bits);
+        let bits = |x: &[Real; 4]| x.map(Real::to_bits);
         if bits(&a.pos[k]) != bits(&b.pos[k])
             || bits(&a.vel[k]) != bits(&b.vel[k])
             || bits(&a.omega[k]) != bits(&b.omega[k])

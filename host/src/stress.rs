@@ -15,6 +15,7 @@
 //! numerics, not from our own output. `quick` shortens the runs (the test suite runs it on
 //! the CPU); the full variant is `blaze stress --full`.
 
+use blaze_kernels::math::Real;
 use std::f64::consts::PI;
 
 use serde::Serialize;
@@ -217,7 +218,7 @@ struct Outcome {
     /// First step whose output state had a particle outside the box, and its id.
     first_outside: Option<(u64, u32)>,
     /// That particle's centre and radius then.
-    outside_at: [f32; 4],
+    outside_at: [Real; 4],
     /// Largest overlap ratio the run saw (the guard's measure).
     max_overlap: f32,
     /// After a guard stop: the state the guard caught (what `failed_state.vtu` shows) had a
@@ -347,7 +348,7 @@ fn sphere_mass(rho: f64, r: f64) -> f64 {
     rho * 4.0 / 3.0 * PI * r.powi(3)
 }
 
-fn v3(a: [f32; 4]) -> [f64; 3] {
+fn v3(a: [Real; 4]) -> [f64; 3] {
     [a[0] as f64, a[1] as f64, a[2] as f64]
 }
 
@@ -748,7 +749,7 @@ fn contrast(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCa
     let steps = (t_end / dt).ceil() as u64;
     let every = (steps / 200).max(1);
     let energy = |st: &HostState, ke: f64, rot: f64| -> f64 {
-        let pe: f64 = (0..st.len()).map(|k| masses[st.vel[k][3].to_bits() as usize] * 9.81 * st.pos[k][2] as f64).sum();
+        let pe: f64 = (0..st.len()).map(|k| masses[st.type_of(k)] * 9.81 * st.pos[k][2] as f64).sum();
         ke + rot + pe
     };
     let w_ref = s.world.clone();
@@ -852,7 +853,7 @@ fn gas_energy(w: &World, st: &HostState, half_kick: Option<f64>) -> f64 {
     let n = st.len();
     let mut e = 0.0;
     for i in 0..n {
-        let t = st.vel[i][3].to_bits() as usize;
+        let t = st.type_of(i);
         let m = w.type_mass[t];
         let mut v = v3(st.vel[i]);
         if let Some(dt) = half_kick {

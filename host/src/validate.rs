@@ -7,6 +7,7 @@
 //! per case and come from the physics and the discretisation (time step as a fraction of
 //! the contact time, f32 state), never from our own output.
 
+use blaze_kernels::math::Real;
 use std::f64::consts::PI;
 
 use serde::Serialize;
@@ -158,7 +159,7 @@ pub(crate) fn impact(scene: &Scene, device: DeviceChoice, ptx: &str, overlap: im
             let fm = ((f[0] as f64).powi(2) + (f[1] as f64).powi(2) + (f[2] as f64).powi(2)).sqrt();
             out.max_force = out.max_force.max(fm);
         } else if touched {
-            let v3 = |a: [f32; 4]| [a[0] as f64, a[1] as f64, a[2] as f64];
+            let v3 = |a: [Real; 4]| [a[0] as f64, a[1] as f64, a[2] as f64];
             out.v = v3(st.vel[0]);
             out.w = v3(st.omega[0]);
             if st.len() > 1 {

@@ -7,7 +7,7 @@
 
 use std::f64::consts::PI;
 
-use blaze_kernels::math::{Quat, Vec3};
+use blaze_kernels::math::{tag, untag, Quat, Real, Vec3};
 use blaze_kernels::params::{
     flags, model, shape as kshape, Geometry, Integrator as KIntegrator, PairParams, Plane as KPlane, StepParams,
     TypeParams, MAX_PLANES, MAX_TYPES,
@@ -22,21 +22,21 @@ use crate::shape::ConvexShape;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct HostState {
     /// x, y, z, radius.
-    pub pos: Vec<[f32; 4]>,
-    /// vx, vy, vz, type index (`f32::from_bits`).
-    pub vel: Vec<[f32; 4]>,
+    pub pos: Vec<[Real; 4]>,
+    /// vx, vy, vz, type index (`blaze_kernels::math::tag`).
+    pub vel: Vec<[Real; 4]>,
     /// Angular velocity.
-    pub omega: Vec<[f32; 4]>,
+    pub omega: Vec<[Real; 4]>,
     /// Orientation quaternion `[w, x, y, z]` (body -> world; identity for spheres).
-    pub orient: Vec<[f32; 4]>,
+    pub orient: Vec<[Real; 4]>,
     /// Global ids.
     pub id: Vec<u32>,
     /// Contact force of the last force stage, w = largest overlap / radius (empty in an
     /// initial state).
-    pub force: Vec<[f32; 4]>,
+    pub force: Vec<[Real; 4]>,
     /// Contact torque of the last force stage, w = the particle's contacts with particle
     /// pairs counted a half (empty in an initial state).
-    pub torque: Vec<[f32; 4]>,
+    pub torque: Vec<[Real; 4]>,
 }
 
 impl HostState {
@@ -50,7 +50,11 @@ impl HostState {
     }
     /// Type index of each particle.
     pub fn types(&self) -> Vec<u32> {
-        self.vel.iter().map(|v| v[3].to_bits()).collect()
+        (0..self.len()).map(|k| self.type_of(k) as u32).collect()
+    }
+    /// Type index of particle `k`.
+    pub fn type_of(&self, k: usize) -> usize {
+        untag(self.vel[k][3]) as usize
     }
     /// The same state ordered by particle id, so runs can be compared element by element
     /// whatever order the broad phase left the particles in.
@@ -139,7 +143,7 @@ impl HertzPair {
 /// time x 10, so that the common "dt <= t_c/10" test reads "dt <= 0.4 T_R".
 pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> ResolvedPair {
     let ln_e = it.restitution.ln();
-    let mu = it.friction as f32;
+    let mu = it.friction as Real;
     let roll_radius = hertz.map(|h| h.r_eff);
     if let (ContactModel::HertzMindlin, Some(h)) = (it.model, hertz) {
         // beta -> -1 as e -> 0 (ln e -> -inf).
@@ -147,13 +151,13 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> R
         let c = 2.0 * (5.0f64 / 6.0).sqrt() * (-beta);
         let sr = h.r_eff.sqrt();
         let params = PairParams {
-            kn: (4.0 / 3.0 * h.e_eff * sr) as f32,
-            gamma_n: (c * (2.0 * h.e_eff * sr * m_eff).sqrt()) as f32,
-            kt: (8.0 * h.g_eff * sr) as f32,
-            gamma_t: (c * (8.0 * h.g_eff * sr * m_eff).sqrt()) as f32,
+            kn: (4.0 / 3.0 * h.e_eff * sr) as Real,
+            gamma_n: (c * (2.0 * h.e_eff * sr * m_eff).sqrt()) as Real,
+            kt: (8.0 * h.g_eff * sr) as Real,
+            gamma_t: (c * (8.0 * h.g_eff * sr * m_eff).sqrt()) as Real,
             mu,
             model: model::HERTZ_MINDLIN,
-            roll: (it.rolling_friction * h.r_eff) as f32,
+            roll: (it.rolling_friction * h.r_eff) as Real,
             _pad: 0.0,
         };
         return ResolvedPair { params, contact_time: 4.0 * h.rayleigh_time };
@@ -168,12 +172,12 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> R
     let contact_time = PI / ((kn / m_eff) * (1.0 - zeta * zeta)).sqrt();
     ResolvedPair {
         params: PairParams {
-            kn: kn as f32,
-            gamma_n: gamma_n as f32,
-            kt: (it.tangential_stiffness_ratio * kn) as f32,
-            gamma_t: (it.tangential_damping_ratio * gamma_n) as f32,
+            kn: kn as Real,
+            gamma_n: gamma_n as Real,
+            kt: (it.tangential_stiffness_ratio * kn) as Real,
+            gamma_t: (it.tangential_damping_ratio * gamma_n) as Real,
             mu,
-            roll: (it.rolling_friction * roll_radius.unwrap_or(0.0)) as f32,
+            roll: (it.rolling_friction * roll_radius.unwrap_or(0.0)) as Real,
             ..PairParams::NONE
         },
         contact_time,
@@ -197,7 +201,7 @@ pub struct World {
     /// `geometry.objects`.
     pub objects: ObjectTable,
     /// Where the device coordinates are centred (m): positions on the device are
-    /// `x - origin` in f32, so a scene 1 km from the origin keeps the resolution it has
+    /// `x - origin` in Real, so a scene 1 km from the origin keeps the resolution it has
     /// at the origin. Zero for scenes near the origin.
     pub origin: [f64; 3],
     /// Mass of each particle type (kg).
@@ -207,7 +211,7 @@ pub struct World {
     /// Each polyhedral type's shape in its body frame (`None` for spheres).
     pub type_shapes: Vec<Option<ConvexShape>>,
     /// Largest and smallest radius (m).
-    pub radius_range: (f32, f32),
+    pub radius_range: (Real, Real),
     /// Shortest contact time over all pairs the scene can form (s).
     pub min_contact_time: f64,
     /// Steps to run.
@@ -247,11 +251,11 @@ impl World {
             type_mass.push(body.mass);
             type_inertia.push(body.inertia);
             geometry.types[t] = TypeParams {
-                radius: pt.radius as f32,
-                inv_mass: (1.0 / body.mass) as f32,
+                radius: pt.radius as Real,
+                inv_mass: (1.0 / body.mass) as Real,
                 shape: if body.shape.is_some() { kshape::POLYHEDRON } else { kshape::SPHERE },
                 _pad: 0.0,
-                inv_inertia: body.inertia.map(|i| (1.0 / i) as f32),
+                inv_inertia: body.inertia.map(|i| (1.0 / i) as Real),
                 _pad2: 0.0,
             };
             type_shapes.push(body.shape);
@@ -341,8 +345,8 @@ impl World {
             let n = plane.normal;
             let q: [f64; 3] = std::array::from_fn(|d| plane.point[d] - origin[d]);
             geometry.planes[w] = KPlane {
-                normal: [n[0] as f32, n[1] as f32, n[2] as f32],
-                offset: (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]) as f32,
+                normal: [n[0] as Real, n[1] as Real, n[2] as Real],
+                offset: (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]) as Real,
             };
         }
         let objects = ObjectTable::build(scene, origin)?;
@@ -365,37 +369,37 @@ impl World {
             )));
         }
 
-        let radii: Vec<f32> = scene.particle_types.iter().map(|t| t.radius as f32).collect();
-        let (mut rmax, mut rmin) = (0.0f32, f32::INFINITY);
+        let radii: Vec<Real> = scene.particle_types.iter().map(|t| t.radius as Real).collect();
+        let (mut rmax, mut rmin) = (0.0 as Real, Real::INFINITY);
         for p in &particles {
             let r = radii[p.type_index as usize];
             rmax = rmax.max(r);
             rmin = rmin.min(r);
         }
-        let skin = scene.neighbor_skin.map(|s| s as f32).unwrap_or(0.2 * rmin);
+        let skin = scene.neighbor_skin.map(|s| s as Real).unwrap_or(0.2 * rmin);
         let state = HostState {
             pos: particles
                 .iter()
                 .map(|p| {
                     let x: [f64; 3] = std::array::from_fn(|d| p.position[d] - origin[d]);
-                    [x[0] as f32, x[1] as f32, x[2] as f32, radii[p.type_index as usize]]
+                    [x[0] as Real, x[1] as Real, x[2] as Real, radii[p.type_index as usize]]
                 })
                 .collect(),
             vel: particles
                 .iter()
                 .map(|p| {
                     let v = p.velocity;
-                    [v[0] as f32, v[1] as f32, v[2] as f32, f32::from_bits(p.type_index)]
+                    [v[0] as Real, v[1] as Real, v[2] as Real, tag(p.type_index)]
                 })
                 .collect(),
             omega: particles
                 .iter()
                 .map(|p| {
                     let w = p.angular_velocity;
-                    [w[0] as f32, w[1] as f32, w[2] as f32, 0.0]
+                    [w[0] as Real, w[1] as Real, w[2] as Real, 0.0]
                 })
                 .collect(),
-            orient: particles.iter().map(|p| p.orientation.map(|c| c as f32)).collect(),
+            orient: particles.iter().map(|p| p.orientation.map(|c| c as Real)).collect(),
             id: (0..particles.len() as u32).collect(),
             force: Vec::new(),
             torque: Vec::new(),
@@ -415,11 +419,11 @@ impl World {
             flags: if friction { flags::FRICTION | flags::ROTATION } else { 0 }
                 | if poly { flags::POLY | flags::ROTATION } else { 0 }
                 | if state.omega.iter().any(|w| w[..3].iter().any(|&c| c != 0.0)) { flags::ROTATION } else { 0 },
-            dt: scene.dt as f32,
+            dt: scene.dt as Real,
             skin,
             integrator: integrator as u32,
             n_cells: 1,
-            gravity: [g[0] as f32, g[1] as f32, g[2] as f32],
+            gravity: [g[0] as Real, g[1] as Real, g[2] as Real],
             inv_cell: 1.0,
             grid_origin: [0.0; 3],
             // Slot-major on both backends (measured faster on the CPU too).
@@ -457,11 +461,11 @@ impl World {
 
     /// Total mass of the particles of a state (kg), summed in f64 in state order.
     pub fn mass_of(&self, s: &HostState) -> f64 {
-        s.vel.iter().map(|v| self.type_mass[v[3].to_bits() as usize]).sum()
+        s.vel.iter().map(|v| self.type_mass[untag(v[3]) as usize]).sum()
     }
 
     /// Cell edge: the largest interaction distance, so 27 cells hold every neighbour.
-    pub fn cell_size(&self) -> f32 {
+    pub fn cell_size(&self) -> Real {
         2.0 * self.radius_range.0 + self.params.skin
     }
 
@@ -475,7 +479,7 @@ impl World {
     pub fn kinetic_energy(&self, s: &HostState) -> (f64, f64) {
         let (mut lin, mut rot) = (0.0, 0.0);
         for k in 0..s.len() {
-            let t = s.vel[k][3].to_bits() as usize;
+            let t = s.type_of(k);
             let v2: f64 = s.vel[k][..3].iter().map(|&c| (c as f64) * (c as f64)).sum();
             // The angular velocity in the body (principal) frame.
             let w = Quat::from4(s.orient[k]).rotate_inv(Vec3::from4(s.omega[k]));
@@ -489,7 +493,7 @@ impl World {
 
 /// The device-coordinate origin: zero for a scene near the origin (within 8 of its own
 /// extents), else its centre rounded to a multiple of its extent, so that the same scene
-/// translated by a multiple of that extent gets the same f32 coordinates.
+/// translated by a multiple of that extent gets the same Real coordinates.
 fn device_origin(particles: &[crate::scene::ParticleInit], min_extent: f64) -> [f64; 3] {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in particles {
@@ -511,7 +515,7 @@ fn device_origin(particles: &[crate::scene::ParticleInit], min_extent: f64) -> [
 
 /// A first neighbour-list capacity: how many spheres of the smallest radius fit (at the
 /// densest packing) in the shell a largest sphere searches; grown at run time if exceeded.
-fn initial_slots(rmax: f32, rmin: f32, skin: f32) -> u32 {
+fn initial_slots(rmax: Real, rmin: Real, skin: Real) -> u32 {
     let (r_big, r, s) = (rmax as f64, rmin as f64, skin as f64);
     let shell = (r_big + 2.0 * r + s).powi(3) - r_big.powi(3);
     let estimate = (0.7405 * shell / r.powi(3)).ceil() as u32;

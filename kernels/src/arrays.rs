@@ -1,46 +1,48 @@
 //! Device-layout views of the particle and contact arrays (structure of arrays).
 //!
 //! Raw pointers, so the same struct describes device memory (passed by value to a
-//! kernel) and host memory (the CPU backend). Per-particle records are 16 bytes for
+//! kernel) and host memory (the CPU backend). Per-particle records are four lanes (16 bytes in f32) for
 //! vector loads; per-contact arrays are slot-major (`slot * n + i`) so that neighbouring
 //! threads touch neighbouring addresses.
+
+use crate::math::{untag, Real};
 
 /// The particle state and the contact lists, as seen by one launch.
 #[derive(Clone, Copy, Debug)]
 #[repr(C)]
 pub struct Particles {
     /// x, y, z (m), radius (m).
-    pub pos: *mut [f32; 4],
-    /// vx, vy, vz (m/s), particle type index as `f32::from_bits`.
-    pub vel: *mut [f32; 4],
+    pub pos: *mut [Real; 4],
+    /// vx, vy, vz (m/s), particle type index as `Real::from_bits`.
+    pub vel: *mut [Real; 4],
     /// Angular velocity (rad/s), w unused.
-    pub omega: *mut [f32; 4],
+    pub omega: *mut [Real; 4],
     /// Orientation (body -> world) as a unit quaternion `[w, x, y, z]`; identity for
     /// spheres, and only read or written in scenes with polyhedra.
-    pub orient: *mut [f32; 4],
+    pub orient: *mut [Real; 4],
     /// Velocity estimate at the time of the positions (see `integrate`), type in w: what
     /// velocity-dependent forces use.
-    pub vel_sync: *mut [f32; 4],
+    pub vel_sync: *mut [Real; 4],
     /// Angular velocity estimate at the time of the positions.
-    pub omega_sync: *mut [f32; 4],
+    pub omega_sync: *mut [Real; 4],
     /// Total force on the particle (N) from the last force stage, w = max overlap ratio.
-    pub force: *mut [f32; 4],
+    pub force: *mut [Real; 4],
     /// Total torque (N m) from the last force stage.
-    pub torque: *mut [f32; 4],
+    pub torque: *mut [Real; 4],
     /// Position at the last neighbour-list build (Verlet skin check).
-    pub x_ref: *mut [f32; 4],
+    pub x_ref: *mut [Real; 4],
     /// Global particle id (stable across re-sorting).
     pub id: *mut u32,
     /// Tangential spring of each particle-wall contact, `row * n + i`: row `plane` for
     /// planes, then `n_planes + object * MAX_OBJECT_CONTACTS + contact` for objects.
-    pub wall_xi: *mut [f32; 4],
+    pub wall_xi: *mut [Real; 4],
     /// Mesh triangles of all mesh objects (rest frame, read only), `StepParams::n_triangles`.
     pub triangles: *const crate::objects::MeshTriangle,
     /// Load of each particle on each object, written by force stages with
     /// `flags::OBJECT_LOADS`: row `2 * object` the force on the object (N), row
     /// `2 * object + 1` the torque on it about its current rotation centre (N m);
     /// `row * n + i`. The host sums over particles in index order (no float atomics).
-    pub object_load: *mut [f32; 4],
+    pub object_load: *mut [Real; 4],
     /// The neighbour (Verlet) list and its contact history.
     pub contacts: Contacts,
 }
@@ -56,7 +58,7 @@ pub struct Contacts {
     /// Global id of the partner whose history the slot holds.
     pub hist_id: *mut u32,
     /// Tangential spring (m) of the contact in the slot, `slot * n + i`.
-    pub hist_xi: *mut [f32; 4],
+    pub hist_xi: *mut [Real; 4],
 }
 
 // The arrays are shared by every thread, but each thread writes only its own particle's
@@ -73,6 +75,6 @@ impl Particles {
     /// `i` is below the particle count the arrays were made for.
     #[inline(always)]
     pub unsafe fn ptype(&self, i: usize) -> u32 {
-        (*self.vel.add(i))[3].to_bits()
+        untag((*self.vel.add(i))[3])
     }
 }

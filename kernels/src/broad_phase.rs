@@ -7,7 +7,7 @@
 //! (integer arithmetic only) and lets the CPU run the identical passes over a rayon range.
 
 use crate::arrays::{Contacts, Particles};
-use crate::math::Vec3;
+use crate::math::{Real, Vec3};
 use crate::params::StepParams;
 
 /// Elements owned by one thread in the radix and scan passes.
@@ -24,10 +24,10 @@ pub const fn chunks(n: usize) -> usize {
 }
 
 #[inline(always)]
-fn axis_cell(x: f32, origin: f32, inv_cell: f32, dim: u32) -> u32 {
+fn axis_cell(x: Real, origin: Real, inv_cell: Real, dim: u32) -> u32 {
     let f = (x - origin) * inv_cell;
     // Clamp in float first: identical on both backends for any input, NaN included.
-    let max = (dim - 1) as f32;
+    let max = (dim - 1) as Real;
     let f = if f > 0.0 { f } else { 0.0 };
     let f = if f < max { f } else { max };
     f as u32
@@ -245,7 +245,7 @@ pub unsafe fn build_neighbors(
                     if count < slots {
                         let k = p.slot(i, count);
                         let gid = *a.id.add(j);
-                        let mut spring = [0.0f32; 4];
+                        let mut spring = [0.0 as Real; 4];
                         for s2 in 0..prev_cnt {
                             if *prev.hist_id.add(p.slot(i, s2)) == gid {
                                 spring = *prev.hist_xi.add(p.slot(i, s2));

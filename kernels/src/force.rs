@@ -6,7 +6,7 @@
 //! neighbour-list order: no scatter, no float atomics.
 
 use crate::arrays::Particles;
-use crate::math::{sqrt, Quat, Vec3};
+use crate::math::{untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
 };
@@ -32,7 +32,7 @@ pub struct ContactForce {
     /// the normal); for a polyhedron it is `arm_i x normal * normal_force`, which the caller adds.
     pub torque: Vec3,
     /// Normal force along `Contact::normal` (N; negative when the dashpot pulls).
-    pub normal_force: f32,
+    pub normal_force: Real,
 }
 
 /// Spring-dashpot contact (linear or Hertz-Mindlin, per `p.model`) with a Coulomb-capped
@@ -50,7 +50,7 @@ pub fn contact_force(
     bj: BodyMotion,
     p: &PairParams,
     xi: &mut Vec3,
-    dt: f32,
+    dt: Real,
     friction: bool,
 ) -> ContactForce {
     let n = c.normal;
@@ -84,7 +84,7 @@ pub fn contact_force(
 
 /// The part of the step a contact's dashpot acts in (see [`contact_force`]).
 #[inline(always)]
-fn dashpot_fraction(depth: f32, vn: f32, dt: f32) -> f32 {
+fn dashpot_fraction(depth: Real, vn: Real, dt: Real) -> Real {
     let in_step = 0.5 + depth / (vn.abs() * dt);
     if in_step < 1.0 {
         in_step
@@ -96,7 +96,7 @@ fn dashpot_fraction(depth: f32, vn: f32, dt: f32) -> f32 {
 /// `(k_n, gamma_n, k_t, gamma_t)` at `depth`. Hertz: stiffness ~ sqrt(depth), damping ~
 /// depth^(1/4) (EDEM form).
 #[inline(always)]
-fn coefficients(p: &PairParams, depth: f32) -> (f32, f32, f32, f32) {
+fn coefficients(p: &PairParams, depth: Real) -> (Real, Real, Real, Real) {
     if p.model == model::HERTZ_MINDLIN {
         let s = sqrt(depth);
         let q = sqrt(s);
@@ -111,7 +111,7 @@ fn coefficients(p: &PairParams, depth: f32) -> (f32, f32, f32, f32) {
 /// the tangential relative displacement, and returns the force, at most `mu |fn_mag|`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn tangential_force(n: Vec3, v_rel: Vec3, vn: f32, fn_mag: f32, kt: f32, gt: f32, mu: f32, xi: &mut Vec3, dt: f32) -> Vec3 {
+fn tangential_force(n: Vec3, v_rel: Vec3, vn: Real, fn_mag: Real, kt: Real, gt: Real, mu: Real, xi: &mut Vec3, dt: Real) -> Vec3 {
     let v_t = v_rel - n * vn;
     // Rotate the old spring into the tangent plane, preserving its length.
     let old_len2 = xi.length_squared();
@@ -136,7 +136,7 @@ fn tangential_force(n: Vec3, v_rel: Vec3, vn: f32, fn_mag: f32, kt: f32, gt: f32
 }
 
 #[inline(always)]
-fn nonzero(h: [f32; 4]) -> bool {
+fn nonzero(h: [Real; 4]) -> bool {
     h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0
 }
 
@@ -144,7 +144,7 @@ fn nonzero(h: [f32; 4]) -> bool {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ForceReport {
     /// Largest overlap / smaller radius over this particle's contacts.
-    pub max_overlap_ratio: f32,
+    pub max_overlap_ratio: Real,
 }
 
 /// Contact geometry of listed particles i and j, whatever their shapes.
@@ -157,8 +157,8 @@ pub struct ForceReport {
 unsafe fn pair_contact<const POLY: bool>(
     i: usize,
     j: usize,
-    (xi, ri, ti): (Vec3, f32, u32),
-    (xj, rj, tj): (Vec3, f32, u32),
+    (xi, ri, ti): (Vec3, Real, u32),
+    (xj, rj, tj): (Vec3, Real, u32),
     a: &Particles,
     g: &Geometry,
 ) -> Option<Contact> {
@@ -201,8 +201,8 @@ struct VertexContacts {
     arm_sum: Vec3,
     arm_j_sum: Vec3,
     normal_sum: Vec3,
-    depth_sum: f32,
-    deepest: f32,
+    depth_sum: Real,
+    deepest: Real,
 }
 
 impl VertexContacts {
@@ -220,7 +220,7 @@ impl VertexContacts {
 
     /// The normal spring-dashpot of one vertex contact (`c.arm_i` is the vertex's arm).
     #[inline(always)]
-    fn add(&mut self, c: &Contact, body: BodyMotion, wall: BodyMotion, pp: &PairParams, dt: f32) {
+    fn add(&mut self, c: &Contact, body: BodyMotion, wall: BodyMotion, pp: &PairParams, dt: Real) {
         // Normal force only: the spring is not touched.
         let mut no_spring = Vec3::ZERO;
         let f = contact_force(c, body, wall, pp, &mut no_spring, dt, false);
@@ -248,8 +248,8 @@ impl VertexContacts {
         wall: BodyMotion,
         pp: &PairParams,
         spring: &mut Vec3,
-        dt: f32,
-    ) -> (ContactForce, f32) {
+        dt: Real,
+    ) -> (ContactForce, Real) {
         let n_len2 = self.normal_sum.length_squared();
         if FRICTION && self.depth_sum > 0.0 && n_len2 > 0.0 && pp.mu != 0.0 {
             let n = match normal {
@@ -281,8 +281,8 @@ fn poly_plane_force<const FRICTION: bool>(
     body: BodyMotion,
     pp: &PairParams,
     spring: &mut Vec3,
-    dt: f32,
-) -> (ContactForce, f32) {
+    dt: Real,
+) -> (ContactForce, Real) {
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
     let mut acc = VertexContacts::new();
     contact_poly_plane(x, q, poly.verts, plane, |c| acc.add(&c, body, wall, pp, dt));
@@ -296,15 +296,15 @@ fn poly_plane_force<const FRICTION: bool>(
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn poly_object_force<const FRICTION: bool>(
-    (x, q, r): (Vec3, Quat, f32),
+    (x, q, r): (Vec3, Quat, Real),
     poly: &PolyView,
-    (obj, verts, tris): (&WallObject, &[[f32; 4]], &[MeshTriangle]),
+    (obj, verts, tris): (&WallObject, &[[Real; 4]], &[MeshTriangle]),
     body: BodyMotion,
     wall: BodyMotion,
     pp: &PairParams,
     spring: &mut Vec3,
-    dt: f32,
-) -> (ContactForce, f32) {
+    dt: Real,
+) -> (ContactForce, Real) {
     let mut acc = VertexContacts::new();
     let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
     for v in poly.verts {
@@ -337,16 +337,16 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
     a: &Particles,
     p: &StepParams,
     g: &Geometry,
-    (xi_pos, ri, ti, qi, i_poly): (Vec3, f32, u32, Quat, bool),
+    (xi_pos, ri, ti, qi, i_poly): (Vec3, Real, u32, Quat, bool),
     bi: BodyMotion,
     force: &mut Vec3,
     torque: &mut Vec3,
-) -> (f32, u32) {
+) -> (Real, u32) {
     let n = p.n as usize;
     let tris = core::slice::from_raw_parts(a.triangles, p.n_triangles as usize);
     let verts = &g.object_verts[..];
     let loads = p.flags & flags::OBJECT_LOADS != 0;
-    let (mut max_ratio, mut contacts) = (0.0f32, 0u32);
+    let (mut max_ratio, mut contacts) = (0.0 as Real, 0u32);
     for o in 0..p.n_objects as usize {
         let obj = g.object(o);
         let row0 = p.n_planes as usize + o * MAX_OBJECT_CONTACTS;
@@ -441,7 +441,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     let n = p.n as usize;
     let pi = *a.pos.add(i);
     let vi4 = *a.vel_sync.add(i);
-    let ti = vi4[3].to_bits();
+    let ti = untag(vi4[3]);
     let xi_pos = Vec3::from4(pi);
     let ri = pi[3];
     let (friction, rotation) = (FRICTION, ROTATION);
@@ -452,8 +452,8 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     let i_poly = POLY && g.ptype(ti).shape == shape::POLYHEDRON;
     let mut force = Vec3::ZERO;
     let mut torque = Vec3::ZERO;
-    let mut max_ratio = 0.0f32;
-    let mut contacts = 0.0f32;
+    let mut max_ratio = 0.0 as Real;
+    let mut contacts = 0.0 as Real;
 
     let cnt = *a.contacts.count.add(i) as usize;
     let cnt = if cnt < p.slots as usize { cnt } else { p.slots as usize };
@@ -463,7 +463,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
         let pj = *a.pos.add(j);
         let hist = a.contacts.hist_xi.add(k);
         let vj4 = if POLY { *a.vel_sync.add(j) } else { [0.0; 4] };
-        let tj = if POLY { vj4[3].to_bits() } else { 0 };
+        let tj = if POLY { untag(vj4[3]) } else { 0 };
         match pair_contact::<POLY>(i, j, (xi_pos, ri, ti), (Vec3::from4(pj), pj[3], tj), a, g) {
             Some(c) => {
                 let vj4 = if POLY { vj4 } else { *a.vel_sync.add(j) };
@@ -472,7 +472,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
                     w: if rotation { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
                 };
                 let mut spring = Vec3::from4(*hist);
-                let f = contact_force(&c, bi, bj, g.pair(ti, vj4[3].to_bits()), &mut spring, p.dt, friction);
+                let f = contact_force(&c, bi, bj, g.pair(ti, untag(vj4[3])), &mut spring, p.dt, friction);
                 if friction {
                     *hist = spring.to4(0.0);
                 }
@@ -548,12 +548,12 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
         if ratio > max_ratio {
             max_ratio = ratio;
         }
-        contacts += n_obj as f32;
+        contacts += n_obj as Real;
     }
 
     *a.force.add(i) = force.to4(max_ratio);
     // w: this particle's contacts, each particle pair counted a half on either side, so
-    // the sum over all particles is the number of contacts (exact in f32 below 2^23).
+    // the sum over all particles is the number of contacts (exact in Real below 2^23).
     *a.torque.add(i) = torque.to4(contacts);
     ForceReport { max_overlap_ratio: max_ratio }
 }

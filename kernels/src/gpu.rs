@@ -5,7 +5,7 @@ use core::arch::asm;
 use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
 
 use crate::arrays::{Contacts, Particles};
-use crate::math::f32_to_ordered;
+use crate::math::{ordered_bounds, status_bits};
 use crate::params::{Geometry, StepParams};
 use crate::{broad_phase as bp, force, integrate, status};
 
@@ -44,7 +44,7 @@ pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st:
         return;
     }
     let r = integrate::integrate_pre(i, &a, &p, geom());
-    atomic_max(st.add(status::MAX_DISP2), r.disp2.to_bits());
+    atomic_max(st.add(status::MAX_DISP2), status_bits(r.disp2));
     if !r.finite {
         atomic_min(st.add(status::BAD_PARTICLE), *a.id.add(i));
     }
@@ -70,7 +70,7 @@ macro_rules! force_entry {
                 return;
             }
             let r = force::force_particle::<$friction, $rotation, $poly>(i, &a, &p, geom());
-            atomic_max(st.add(status::MAX_OVERLAP), r.max_overlap_ratio.to_bits());
+            atomic_max(st.add(status::MAX_OVERLAP), status_bits(r.max_overlap_ratio));
         }
     };
 }
@@ -89,9 +89,9 @@ pub unsafe extern "ptx-kernel" fn bbox(a: Particles, n: u32, st: *mut u32) {
     }
     let x = *a.pos.add(i);
     for d in 0..3 {
-        let o = f32_to_ordered(x[d]);
-        atomic_min(st.add(status::BBOX_MIN + d), o);
-        atomic_max(st.add(status::BBOX_MAX + d), o);
+        let (lo, hi) = ordered_bounds(x[d]);
+        atomic_min(st.add(status::BBOX_MIN + d), lo);
+        atomic_max(st.add(status::BBOX_MAX + d), hi);
     }
 }
 

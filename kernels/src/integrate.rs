@@ -13,14 +13,14 @@
 //! isolated collision at dt = t_c/100 comes out 1-2% more elastic than its restitution.
 
 use crate::arrays::Particles;
-use crate::math::{sqrt, Quat, Vec3};
+use crate::math::{Real, sqrt, Quat, Vec3};
 use crate::params::{shape, Geometry, Integrator, StepParams};
 
 /// What the first half of the step reports per particle.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct IntegrateReport {
     /// Squared distance from the position at the last neighbour build.
-    pub disp2: f32,
+    pub disp2: Real,
     /// `false` when position or velocity became NaN or infinite.
     pub finite: bool,
 }
@@ -128,7 +128,7 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
 /// `q`: orientation (body -> world); `l`: angular momentum in the body (principal) frame;
 /// `inertia`: principal moments; `torque`: world frame.
 #[inline(always)]
-pub fn rotate_rigid_body(q: &mut Quat, l: &mut Vec3, inertia: Vec3, torque: Vec3, dt: f32) {
+pub fn rotate_rigid_body(q: &mut Quat, l: &mut Vec3, inertia: Vec3, torque: Vec3, dt: Real) {
     let h = 0.5 * dt;
     *l += q.rotate_inv(torque) * h;
     free_rotation(q, l, inertia, dt);
@@ -137,7 +137,7 @@ pub fn rotate_rigid_body(q: &mut Quat, l: &mut Vec3, inertia: Vec3, torque: Vec3
 
 /// The torque-free part of [`rotate_rigid_body`]: `X(h/2) Y(h/2) Z(h) Y(h/2) X(h/2)`.
 #[inline(always)]
-pub fn free_rotation(q: &mut Quat, l: &mut Vec3, inertia: Vec3, dt: f32) {
+pub fn free_rotation(q: &mut Quat, l: &mut Vec3, inertia: Vec3, dt: Real) {
     let h = 0.5 * dt;
     axis_rotation(q, l, 0, inertia.x, h);
     axis_rotation(q, l, 1, inertia.y, h);
@@ -150,7 +150,7 @@ pub fn free_rotation(q: &mut Quat, l: &mut Vec3, inertia: Vec3, dt: f32) {
 /// Free rotation about principal axis `k` for time `t`: the body turns by `+phi` about
 /// the axis, so `l` (constant in the world) turns by `-phi` in the body frame.
 #[inline(always)]
-fn axis_rotation(q: &mut Quat, l: &mut Vec3, k: usize, inertia_k: f32, t: f32) {
+fn axis_rotation(q: &mut Quat, l: &mut Vec3, k: usize, inertia_k: Real, t: Real) {
     let lk = if k == 0 { l.x } else if k == 1 { l.y } else { l.z };
     let s = 0.5 * lk / inertia_k * t; // tan(phi / 2)
     let d = 1.0 + s * s;
@@ -183,15 +183,15 @@ mod tests {
     /// Largest relative energy and world angular-momentum errors over 100 turns of a
     /// torque-free asymmetric body (moments 1, 2, 3, spun mostly about the unstable middle
     /// axis, so it tumbles), at `steps_per_turn`.
-    fn free_body_errors(steps_per_turn: f32) -> (f32, f32) {
+    fn free_body_errors(steps_per_turn: Real) -> (Real, Real) {
         let inertia = Vec3::new(1.0, 2.0, 3.0);
         let w0 = Vec3::new(1.0, 0.4, 0.3);
         let mut l = w0.mul_elem(inertia);
         let mut q = Quat::IDENTITY;
         let energy = |l: Vec3| 0.5 * (l.x * l.x / inertia.x + l.y * l.y / inertia.y + l.z * l.z / inertia.z);
         let (e0, lw0) = (energy(l), q.rotate(l));
-        let dt = 2.0 * core::f32::consts::PI / steps_per_turn;
-        let (mut worst_e, mut worst_l) = (0.0f32, 0.0f32);
+        let dt = 2.0 * crate::math::consts::PI / steps_per_turn;
+        let (mut worst_e, mut worst_l) = (0.0 as Real, 0.0 as Real);
         for _ in 0..(100.0 * steps_per_turn) as usize {
             rotate_rigid_body(&mut q, &mut l, inertia, Vec3::ZERO, dt);
             worst_e = worst_e.max(((energy(l) - e0) / e0).abs());
@@ -206,7 +206,7 @@ mod tests {
             let (e, l) = free_body_errors(steps_per_turn);
             // The splitting's own energy error is bounded (symplectic) at O((w dt)^2), at
             // most 1.6e-2 at 50 steps a turn but far smaller on this orbit; world angular
-            // momentum is conserved by every substep. What the f32 state adds is rounding
+            // momentum is conserved by every substep. What the Real state adds is rounding
             // of about 1e-8 a step: 2e-4 over the 2e4 steps of 100 turns at 200 a turn, as
             // measured (2.6e-4 energy, 1.8e-4 momentum). 1e-3 bounds both for up to 4e4 steps.
             assert!(e < 1e-3, "{steps_per_turn} steps a turn: energy error {e}");
@@ -222,7 +222,7 @@ mod tests {
         for _ in 0..1000 {
             rotate_rigid_body(&mut q, &mut l, inertia, Vec3::new(0.0, 0.0, 1.0), 1e-3);
         }
-        // 2000 half kicks of 5e-4 summed in f32: ~1e-5 of rounding expected, 1e-4 allowed.
+        // 2000 half kicks of 5e-4 summed in Real: ~1e-5 of rounding expected, 1e-4 allowed.
         assert!((l.z - 1.0).abs() < 1e-4, "L_z {}", l.z);
         // Angle turned: integral of t / I = t^2 / (2 I) = 0.25 rad; q.z = sin(angle/2).
         let angle = 2.0 * q.z.atan2(q.w);

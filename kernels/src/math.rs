@@ -6,38 +6,78 @@
 
 use core::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
 
-/// Correctly rounded square root: `sqrt.rn.f32` on the GPU, the hardware one on the CPU.
+/// The floating-point type of the particle state and of every physics computation:
+/// `f32` by default, `f64` with the `f64` feature (the same source, built twice).
+#[cfg(not(feature = "f64"))]
+pub type Real = f32;
+/// The floating-point type of the particle state and of every physics computation:
+/// `f32` by default, `f64` with the `f64` feature (the same source, built twice).
+#[cfg(feature = "f64")]
+pub type Real = f64;
+
+/// The mathematical constants in [`Real`] precision.
+#[cfg(not(feature = "f64"))]
+pub use core::f32::consts;
+/// The mathematical constants in [`Real`] precision.
+#[cfg(feature = "f64")]
+pub use core::f64::consts;
+
+/// Correctly rounded square root: `sqrt.rn` on the GPU, the hardware one on the CPU.
 #[inline(always)]
-pub fn sqrt(x: f32) -> f32 {
-    #[cfg(target_arch = "nvptx64")]
+pub fn sqrt(x: Real) -> Real {
+    #[cfg(all(target_arch = "nvptx64", not(feature = "f64")))]
     {
         core::intrinsics::sqrtf32(x)
     }
+    #[cfg(all(target_arch = "nvptx64", feature = "f64"))]
+    {
+        core::intrinsics::sqrtf64(x)
+    }
     #[cfg(not(target_arch = "nvptx64"))]
     {
-        std::primitive::f32::sqrt(x)
+        x.sqrt()
     }
+}
+
+/// An integer (a particle's type index) carried bit-exactly in a float lane of a record.
+#[inline(always)]
+pub fn tag(i: u32) -> Real {
+    Real::from_bits(i.into())
+}
+
+/// The integer stored by [`tag`].
+#[inline(always)]
+pub fn untag(x: Real) -> u32 {
+    x.to_bits() as u32
+}
+
+/// A non-negative value as `f32` bits for a status max-reduction, rounded up so that a
+/// threshold test on the host never sees less than the value.
+#[inline(always)]
+pub fn status_bits(x: Real) -> u32 {
+    let f = x as f32;
+    (if (f as Real) < x { f.next_up() } else { f }).to_bits()
 }
 
 /// `true` unless `x` is NaN or infinite.
 #[inline(always)]
 #[allow(clippy::eq_op)]
-pub fn finite(x: f32) -> bool {
+pub fn finite(x: Real) -> bool {
     // (x - x) is NaN for inf and NaN, 0 otherwise; comparison with itself fails on NaN.
     let d = x - x;
     d == d
 }
 
-/// A 3-vector of `f32`, laid out as three consecutive floats.
+/// A 3-vector of [`Real`], laid out as three consecutive floats.
 #[derive(Clone, Copy, Default, Debug, PartialEq)]
 #[repr(C)]
 pub struct Vec3 {
     /// x component
-    pub x: f32,
+    pub x: Real,
     /// y component
-    pub y: f32,
+    pub y: Real,
     /// z component
-    pub z: f32,
+    pub z: Real,
 }
 
 impl Vec3 {
@@ -46,27 +86,27 @@ impl Vec3 {
 
     /// Builds a vector from components.
     #[inline(always)]
-    pub const fn new(x: f32, y: f32, z: f32) -> Self {
+    pub const fn new(x: Real, y: Real, z: Real) -> Self {
         Vec3 { x, y, z }
     }
     /// The first three lanes of a 16-byte record.
     #[inline(always)]
-    pub fn from4(a: [f32; 4]) -> Self {
+    pub fn from4(a: [Real; 4]) -> Self {
         Vec3 { x: a[0], y: a[1], z: a[2] }
     }
     /// A 16-byte record with `w` in the fourth lane.
     #[inline(always)]
-    pub fn to4(self, w: f32) -> [f32; 4] {
+    pub fn to4(self, w: Real) -> [Real; 4] {
         [self.x, self.y, self.z, w]
     }
     /// From an array.
     #[inline(always)]
-    pub fn from3(a: [f32; 3]) -> Self {
+    pub fn from3(a: [Real; 3]) -> Self {
         Vec3 { x: a[0], y: a[1], z: a[2] }
     }
     /// Dot product.
     #[inline(always)]
-    pub fn dot(self, o: Vec3) -> f32 {
+    pub fn dot(self, o: Vec3) -> Real {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
     /// Cross product.
@@ -80,12 +120,12 @@ impl Vec3 {
     }
     /// Squared length.
     #[inline(always)]
-    pub fn length_squared(self) -> f32 {
+    pub fn length_squared(self) -> Real {
         self.dot(self)
     }
     /// Length.
     #[inline(always)]
-    pub fn length(self) -> f32 {
+    pub fn length(self) -> Real {
         sqrt(self.length_squared())
     }
     /// Component-wise product.
@@ -121,10 +161,10 @@ impl Neg for Vec3 {
         Vec3::new(-self.x, -self.y, -self.z)
     }
 }
-impl Mul<f32> for Vec3 {
+impl Mul<Real> for Vec3 {
     type Output = Vec3;
     #[inline(always)]
-    fn mul(self, s: f32) -> Vec3 {
+    fn mul(self, s: Real) -> Vec3 {
         Vec3::new(self.x * s, self.y * s, self.z * s)
     }
 }
@@ -163,18 +203,28 @@ pub fn ordered_to_f32(u: u32) -> f32 {
     }
 }
 
+/// The ordered keys ([`f32_to_ordered`]) of the nearest `f32` at or below and at or above
+/// `x`, so that a bounding box reduced in `f32` still holds every `f64` position.
+#[inline(always)]
+pub fn ordered_bounds(x: Real) -> (u32, u32) {
+    let f = x as f32;
+    let lo = if (f as Real) > x { f.next_down() } else { f };
+    let hi = if (f as Real) < x { f.next_up() } else { f };
+    (f32_to_ordered(lo), f32_to_ordered(hi))
+}
+
 /// A unit quaternion `w + x i + y j + z k`: the orientation of a body (body -> world).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct Quat {
     /// Scalar part.
-    pub w: f32,
+    pub w: Real,
     /// Vector part, x.
-    pub x: f32,
+    pub x: Real,
     /// Vector part, y.
-    pub y: f32,
+    pub y: Real,
     /// Vector part, z.
-    pub z: f32,
+    pub z: Real,
 }
 
 impl Quat {
@@ -183,13 +233,13 @@ impl Quat {
 
     /// From a stored `[w, x, y, z]` record.
     #[inline(always)]
-    pub fn from4(a: [f32; 4]) -> Quat {
+    pub fn from4(a: [Real; 4]) -> Quat {
         Quat { w: a[0], x: a[1], y: a[2], z: a[3] }
     }
 
     /// As a stored `[w, x, y, z]` record.
     #[inline(always)]
-    pub fn to4(self) -> [f32; 4] {
+    pub fn to4(self) -> [Real; 4] {
         [self.w, self.x, self.y, self.z]
     }
 

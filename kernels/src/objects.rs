@@ -12,7 +12,7 @@
 //! # No trigonometry on the GPU
 //! `R(t)` needs cos and sin of half the angle, which PTX has no correctly rounded instruction
 //! for. The host writes the current pose into the table once per step
-//! ([`WallObject::set_time`], f64 trig, then rounded to f32); kernels only read it
+//! ([`WallObject::set_time`], f64 trig, then rounded to Real); kernels only read it
 //! ([`WallObject::pose`]) and use `+ - * / sqrt`.
 //!
 //! # Contacts
@@ -23,11 +23,11 @@
 //! so the wall's velocity at the contact is `omega x arm_j + velocity`
 //! ([`WallObject::wall_velocity`]).
 //!
-//! Memory: [`WallObject`] is 128 bytes; [`MAX_OBJECTS`] of them and the polygon vertex table
-//! ([`MAX_OBJECT_VERTS`]) are 3 KiB, small enough for constant memory next to `Geometry`.
+//! Memory: [`WallObject`] is 128 bytes (240 in f64); [`MAX_OBJECTS`] of them and the polygon
+//! vertex table ([`MAX_OBJECT_VERTS`]) are 3 KiB (6 KiB in f64), small enough for constant memory next to `Geometry`.
 //! Mesh triangles ([`MeshTriangle`]) are many, so they live in a global-memory array.
 
-use crate::math::{Quat, Vec3};
+use crate::math::{Real, Quat, Vec3};
 use crate::narrow_phase::{
     contact_point_cone, contact_point_cylinder, contact_point_polygon, contact_point_triangle, contact_sphere_cone,
     contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, Contact,
@@ -65,7 +65,7 @@ pub mod flags {
     /// (counter-clockwise winding) acts, and a centre just behind is pushed back to the front.
     pub const TWO_SIDED: u32 = 4;
     /// Host-written before every force stage: the object exists now (`t_on <= t < t_off`,
-    /// decided in f64 on the host; an f32 time would blur the window after long runs).
+    /// decided in f64 on the host; an Real time would blur the window after long runs).
     /// Kernels skip objects without it.
     pub const ACTIVE: u32 = 8;
 }
@@ -87,36 +87,36 @@ pub struct WallObject {
     pub count: u32,
     /// Rotation centre at `t_on` (m): a point of the rotation axis, and the reference point
     /// of `arm_j`.
-    pub origin: [f32; 3],
+    pub origin: [Real; 3],
     /// Angular speed about `axis` (rad/s), right-handed.
-    pub omega: f32,
+    pub omega: Real,
     /// Unit rotation axis.
-    pub axis: [f32; 3],
+    pub axis: [Real; 3],
     /// Time the object appears (s).
-    pub t_on: f32,
+    pub t_on: Real,
     /// Translation velocity (m/s).
-    pub velocity: [f32; 3],
+    pub velocity: [Real; 3],
     /// Time the object disappears (s); active while `t_on <= t < t_off`.
-    pub t_off: f32,
+    pub t_off: Real,
     /// Cylinder/cone: centre of the end at s = 0 (rest frame, m).
-    pub base: [f32; 3],
+    pub base: [Real; 3],
     /// Cylinder/cone: length along `dir` (m).
-    pub length: f32,
+    pub length: Real,
     /// Cylinder/cone: unit shape axis (rest frame), from `base` towards the other end.
-    pub dir: [f32; 3],
+    pub dir: [Real; 3],
     /// Cylinder radius; cone radius at s = 0 (m).
-    pub radius0: f32,
+    pub radius0: Real,
     /// Current rotation `R(t)` as a unit quaternion `[w, x, y, z]` (host-written each step).
-    pub rotation: [f32; 4],
+    pub rotation: [Real; 4],
     /// Current rotation centre `centre(t)` (host-written each step).
-    pub centre: [f32; 3],
+    pub centre: [Real; 3],
     /// Cone radius at s = `length` (m); unused otherwise.
-    pub radius1: f32,
+    pub radius1: Real,
 }
 
 /// A mesh triangle (rest frame): corners a, b, c in lanes x, y, z (w unused), the front side
 /// is the one its counter-clockwise winding faces. 48 bytes, global memory.
-pub type MeshTriangle = [[f32; 4]; 3];
+pub type MeshTriangle = [[Real; 4]; 3];
 
 /// The current rigid motion of an object: `world = centre + rotation (rest - origin)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -150,9 +150,9 @@ pub struct Cylinder {
     /// Unit axis.
     pub dir: Vec3,
     /// Axial length.
-    pub length: f32,
+    pub length: Real,
     /// Radius.
-    pub radius: f32,
+    pub radius: Real,
     /// [`flags::CAP_START`] / [`flags::CAP_END`] bits.
     pub caps: u32,
 }
@@ -166,11 +166,11 @@ pub struct Frustum {
     /// Unit axis.
     pub dir: Vec3,
     /// Axial length.
-    pub length: f32,
+    pub length: Real,
     /// Radius at s = 0.
-    pub radius0: f32,
+    pub radius0: Real,
     /// Radius at s = length.
-    pub radius1: f32,
+    pub radius1: Real,
     /// [`flags::CAP_START`] / [`flags::CAP_END`] bits.
     pub caps: u32,
 }
@@ -189,7 +189,7 @@ impl WallObject {
             axis: [0.0, 0.0, 1.0],
             t_on: 0.0,
             velocity: [0.0; 3],
-            t_off: f32::INFINITY,
+            t_off: Real::INFINITY,
             base: [0.0; 3],
             length: 0.0,
             dir: [0.0, 0.0, 1.0],
@@ -202,7 +202,7 @@ impl WallObject {
 
     /// `true` while the object exists: `t_on <= t < t_off`.
     #[inline(always)]
-    pub fn is_active(&self, t: f32) -> bool {
+    pub fn is_active(&self, t: Real) -> bool {
         t >= self.t_on && t < self.t_off
     }
 
@@ -285,9 +285,9 @@ impl WallObject {
         let a = self.axis.map(f64::from);
         let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
         let k = if n > 0.0 { s / n } else { 0.0 };
-        self.rotation = [c as f32, (a[0] * k) as f32, (a[1] * k) as f32, (a[2] * k) as f32];
+        self.rotation = [c as Real, (a[0] * k) as Real, (a[1] * k) as Real, (a[2] * k) as Real];
         for i in 0..3 {
-            self.centre[i] = (f64::from(self.origin[i]) + f64::from(self.velocity[i]) * tau) as f32;
+            self.centre[i] = (f64::from(self.origin[i]) + f64::from(self.velocity[i]) * tau) as Real;
         }
     }
 
@@ -319,10 +319,10 @@ pub const NO_CONTACT: Contact = Contact { normal: Vec3::ZERO, depth: 0.0, arm_i:
 #[inline(always)]
 pub fn contact_sphere_object(
     obj: &WallObject,
-    polygon_verts: &[[f32; 4]],
+    polygon_verts: &[[Real; 4]],
     triangles: &[MeshTriangle],
     x: Vec3,
-    r: f32,
+    r: Real,
     out: &mut [Contact],
 ) -> usize {
     let pose = obj.pose();
@@ -366,10 +366,10 @@ pub fn contact_sphere_object(
 #[inline(always)]
 pub fn contact_point_object(
     obj: &WallObject,
-    polygon_verts: &[[f32; 4]],
+    polygon_verts: &[[Real; 4]],
     triangles: &[MeshTriangle],
     p: Vec3,
-    max_depth: f32,
+    max_depth: Real,
     out: &mut [Contact],
 ) -> usize {
     let pose = obj.pose();
@@ -419,7 +419,7 @@ pub fn contact_point_object(
 mod tests {
     use super::*;
 
-    fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
+    fn close(a: Vec3, b: Vec3, tol: Real) -> bool {
         (a - b).length() <= tol
     }
 
@@ -438,8 +438,9 @@ mod tests {
 
     #[test]
     fn table_rows_have_the_documented_sizes() {
-        assert_eq!(core::mem::size_of::<WallObject>(), 128);
-        assert_eq!(core::mem::size_of::<MeshTriangle>(), 48);
+        // Four u32 and 28 floats: 128 bytes in f32, 240 in f64.
+        assert_eq!(core::mem::size_of::<WallObject>(), 16 + 28 * core::mem::size_of::<Real>());
+        assert_eq!(core::mem::size_of::<MeshTriangle>(), 12 * core::mem::size_of::<Real>());
     }
 
     #[test]
@@ -463,12 +464,12 @@ mod tests {
         // the centre; a quarter turn about z takes it to +y: (1, 3, 1).
         let mut o = WallObject::still(kind::POLYGON, 0);
         o.origin = [1.0, 2.0, 0.0];
-        o.omega = core::f32::consts::FRAC_PI_2;
+        o.omega = crate::math::consts::FRAC_PI_2;
         o.velocity = [0.0, 0.0, 1.0];
         o.t_on = 1.0;
         o.set_time(2.0);
         let pose = o.pose();
-        // Tolerance 1e-6 m: f32 rounding of cos/sin(pi/4) and two quaternion rotations.
+        // Tolerance 1e-6 m: Real rounding of cos/sin(pi/4) and two quaternion rotations.
         assert!(close(pose.to_world(Vec3::new(2.0, 2.0, 0.0)), Vec3::new(1.0, 3.0, 1.0), 1e-6));
         assert!(close(pose.to_rest(Vec3::new(1.0, 3.0, 1.0)), Vec3::new(2.0, 2.0, 0.0), 1e-6));
         // At t_on the pose is the rest pose, exactly.
@@ -487,14 +488,14 @@ mod tests {
         let mut o = WallObject::still(kind::POLYGON, 0);
         o.count = 4;
         o.axis = [1.0, 0.0, 0.0];
-        o.omega = core::f32::consts::FRAC_PI_2;
+        o.omega = crate::math::consts::FRAC_PI_2;
         o.set_time(1.0);
         // R = quarter turn about x: (x, y, z) -> (x, -z, y); the front normal +z -> -y.
         let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
         let n = contact_sphere_object(&o, &verts, &[], Vec3::new(0.5, -0.25, 0.3), 0.5, &mut out);
         assert_eq!(n, 1);
         let c = out[0];
-        // Tolerance 1e-6: f32 rotation rounding.
+        // Tolerance 1e-6: Real rotation rounding.
         assert!(close(c.normal, Vec3::new(0.0, -1.0, 0.0), 1e-6), "{c:?}");
         assert!((c.depth - 0.25).abs() < 1e-6);
         assert!(close(c.arm_i, Vec3::new(0.0, 0.5, 0.0), 1e-6));
@@ -502,7 +503,7 @@ mod tests {
         assert!(close(c.arm_j, Vec3::new(0.5, 0.0, 0.3), 1e-6), "{c:?}");
         // Wall velocity there: omega x arm_j = (pi/2, 0, 0) x (0.5, 0, 0.3) = (0, -0.3 pi/2, 0).
         let v = o.wall_velocity_at_arm(c.arm_j);
-        assert!(close(v, Vec3::new(0.0, -0.3 * core::f32::consts::FRAC_PI_2, 0.0), 1e-6), "{v:?}");
+        assert!(close(v, Vec3::new(0.0, -0.3 * crate::math::consts::FRAC_PI_2, 0.0), 1e-6), "{v:?}");
     }
 
     #[test]

@@ -5,16 +5,18 @@
 //! keeps in constant memory, as the paper does; [`StepParams`] travels by value with every
 //! launch (it changes when the grid is rebuilt).
 
+use crate::math::Real;
 use crate::objects::{WallObject, MAX_OBJECTS, MAX_OBJECT_CONTACTS, MAX_OBJECT_VERTS};
 
 /// Largest number of particle types in one scene.
 pub const MAX_TYPES: usize = 8;
 /// Largest number of planes (a box counts six).
 pub const MAX_PLANES: usize = 32;
-/// Polyhedron vertices over all types of a scene (constant memory holds them all).
-pub const MAX_POLY_VERTS: usize = 512;
-/// Polyhedron faces over all types.
-pub const MAX_POLY_FACES: usize = 512;
+/// Polyhedron vertices over all types of a scene (constant memory holds them all): 512
+/// in f32, 256 in f64, where each takes twice the bytes of the 64 KiB bank.
+pub const MAX_POLY_VERTS: usize = 2048 / core::mem::size_of::<Real>();
+/// Polyhedron faces over all types (512 in f32, 256 in f64).
+pub const MAX_POLY_FACES: usize = 2048 / core::mem::size_of::<Real>();
 /// Polyhedron edges over all types.
 pub const MAX_POLY_EDGES: usize = 1024;
 /// Entries of all face vertex loops over all types (the sum of the faces' vertex counts).
@@ -34,17 +36,17 @@ pub mod shape {
 pub struct TypeParams {
     /// Sphere radius, or a polyhedron's bounding radius about its centre of mass (m): what
     /// the broad phase sees.
-    pub radius: f32,
+    pub radius: Real,
     /// 1 / mass (1/kg).
-    pub inv_mass: f32,
+    pub inv_mass: Real,
     /// [`shape`] constant.
     pub shape: u32,
     /// Padding to 16 bytes.
-    pub _pad: f32,
+    pub _pad: Real,
     /// 1 / principal moments of inertia, body frame (sphere: all 1 / (2/5 m r^2)).
-    pub inv_inertia: [f32; 3],
+    pub inv_inertia: [Real; 3],
     /// Padding to 32 bytes.
-    pub _pad2: f32,
+    pub _pad2: Real,
 }
 
 /// Where one polyhedral type's tables sit in [`Geometry`]'s shared arrays. Vertices are
@@ -75,9 +77,9 @@ pub struct PolyShape {
 #[derive(Clone, Copy, Debug)]
 pub struct PolyView<'a> {
     /// Vertices x, y, z (w unused).
-    pub verts: &'a [[f32; 4]],
+    pub verts: &'a [[Real; 4]],
     /// Face planes: outward unit normal x, y, z and offset w; inside is `n . x <= w`.
-    pub faces: &'a [[f32; 4]],
+    pub faces: &'a [[Real; 4]],
     /// Each face's vertex loop (counter-clockwise seen from outside) in `loops`.
     pub face_loops: &'a [[u16; 2]],
     /// Vertex indices of all faces' loops.
@@ -101,23 +103,23 @@ pub mod model {
 #[repr(C)]
 pub struct PairParams {
     /// Normal stiffness: k_n (N/m) for the linear model, 4/3 E* sqrt(R*) for Hertz.
-    pub kn: f32,
+    pub kn: Real,
     /// Normal damping: gamma_n (N s/m) for the linear model, its depth^(1/4) coefficient
     /// 2 sqrt(5/6) (-beta) sqrt(2 E* sqrt(R*) m*) for Hertz.
-    pub gamma_n: f32,
+    pub gamma_n: Real,
     /// Tangential stiffness: k_t (N/m) linear, 8 G* sqrt(R*) Hertz; 0 disables the spring.
-    pub kt: f32,
+    pub kt: Real,
     /// Tangential damping (as `gamma_n`).
-    pub gamma_t: f32,
+    pub gamma_t: Real,
     /// Coulomb friction coefficient mu; 0 disables the tangential force.
-    pub mu: f32,
+    pub mu: Real,
     /// [`model`] constant.
     pub model: u32,
     /// Rolling resistance: mu_r R* (m); the torque is this times |F_n| against the
     /// relative rotation. 0 disables it.
-    pub roll: f32,
+    pub roll: Real,
     /// Padding to 32 bytes.
-    pub _pad: f32,
+    pub _pad: Real,
 }
 
 impl PairParams {
@@ -131,9 +133,9 @@ impl PairParams {
 #[repr(C)]
 pub struct Plane {
     /// Unit normal pointing into the domain.
-    pub normal: [f32; 3],
+    pub normal: [Real; 3],
     /// `normal . p` for any point p on the plane.
-    pub offset: f32,
+    pub offset: Real,
 }
 
 /// Per-scene tables; the GPU holds one copy in constant memory (`GEOM`).
@@ -151,9 +153,9 @@ pub struct Geometry {
     /// Polyhedral shape of each type (unused for spheres).
     pub polys: [PolyShape; MAX_TYPES],
     /// Vertices of all polyhedral types.
-    pub poly_verts: [[f32; 4]; MAX_POLY_VERTS],
+    pub poly_verts: [[Real; 4]; MAX_POLY_VERTS],
     /// Face planes of all polyhedral types.
-    pub poly_faces: [[f32; 4]; MAX_POLY_FACES],
+    pub poly_faces: [[Real; 4]; MAX_POLY_FACES],
     /// Face loops of all polyhedral types.
     pub poly_face_loops: [[u16; 2]; MAX_POLY_FACES],
     /// Loop entries of all polyhedral types.
@@ -164,7 +166,7 @@ pub struct Geometry {
     /// objects (pose) and of objects switching on or off before a force stage.
     pub objects: [WallObject; MAX_OBJECTS],
     /// Polygon vertices of all polygon objects (rest frame).
-    pub object_verts: [[f32; 4]; MAX_OBJECT_VERTS],
+    pub object_verts: [[Real; 4]; MAX_OBJECT_VERTS],
     /// Type-object contact constants, `object_pairs[object * MAX_TYPES + type]`.
     pub object_pairs: [PairParams; MAX_TYPES * MAX_OBJECTS],
 }
@@ -295,19 +297,19 @@ pub struct StepParams {
     /// [`flags`] bits.
     pub flags: u32,
     /// Time step (s).
-    pub dt: f32,
+    pub dt: Real,
     /// Verlet skin (m): pairs closer than r_i + r_j + skin are listed.
-    pub skin: f32,
+    pub skin: Real,
     /// [`Integrator`] as u32.
     pub integrator: u32,
     /// Number of grid cells (nx * ny * nz).
     pub n_cells: u32,
     /// Gravity (m/s^2).
-    pub gravity: [f32; 3],
+    pub gravity: [Real; 3],
     /// 1 / cell size (1/m).
-    pub inv_cell: f32,
+    pub inv_cell: Real,
     /// Lower corner of the grid (m).
-    pub grid_origin: [f32; 3],
+    pub grid_origin: [Real; 3],
     /// Distance between consecutive slots of one particle in the contact arrays.
     pub slot_stride: u32,
     /// Cells per axis.
@@ -350,3 +352,6 @@ impl StepParams {
         self.flags & flags::ROTATION != 0
     }
 }
+
+// The GPU keeps the whole table in one 64 KiB constant bank, in either precision.
+const _: () = assert!(core::mem::size_of::<Geometry>() <= 64 * 1024, "Geometry outgrew constant memory");

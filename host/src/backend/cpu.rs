@@ -2,7 +2,7 @@
 
 use blaze_kernels::arrays::{Contacts, Particles};
 use blaze_kernels::broad_phase::{self as bp, chunks, RADIX, RADIX_BITS, SORT_CHUNK};
-use blaze_kernels::math::f32_to_ordered;
+use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{Geometry, StepParams};
 use blaze_kernels::{force, integrate, status};
@@ -33,15 +33,15 @@ fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
 /// Per-particle arrays that the broad phase reorders (double-buffered).
 #[derive(Default)]
 struct StateSet {
-    pos: Vec<[f32; 4]>,
-    vel: Vec<[f32; 4]>,
-    omega: Vec<[f32; 4]>,
-    vel_sync: Vec<[f32; 4]>,
-    omega_sync: Vec<[f32; 4]>,
-    orient: Vec<[f32; 4]>,
-    x_ref: Vec<[f32; 4]>,
+    pos: Vec<[Real; 4]>,
+    vel: Vec<[Real; 4]>,
+    omega: Vec<[Real; 4]>,
+    vel_sync: Vec<[Real; 4]>,
+    omega_sync: Vec<[Real; 4]>,
+    orient: Vec<[Real; 4]>,
+    x_ref: Vec<[Real; 4]>,
     id: Vec<u32>,
-    wall_xi: Vec<[f32; 4]>,
+    wall_xi: Vec<[Real; 4]>,
 }
 
 #[derive(Default)]
@@ -49,7 +49,7 @@ struct ContactSet {
     count: Vec<u32>,
     nbr: Vec<u32>,
     hist_id: Vec<u32>,
-    hist_xi: Vec<[f32; 4]>,
+    hist_xi: Vec<[Real; 4]>,
 }
 
 impl ContactSet {
@@ -91,8 +91,8 @@ pub struct CpuBackend {
     geometry: Box<Geometry>,
     sets: [StateSet; 2],
     cur: usize,
-    force: Vec<[f32; 4]>,
-    torque: Vec<[f32; 4]>,
+    force: Vec<[Real; 4]>,
+    torque: Vec<[Real; 4]>,
     contacts: ContactSet,
     prev: ContactSet,
     keys: [Vec<u32>; 2],
@@ -103,7 +103,7 @@ pub struct CpuBackend {
     cell_end: Vec<u32>,
     status: Status,
     triangles: Vec<MeshTriangle>,
-    object_load: Vec<[f32; 4]>,
+    object_load: Vec<[Real; 4]>,
 }
 
 impl Default for CpuBackend {
@@ -301,7 +301,7 @@ impl Stages for CpuBackend {
             .with_min_len(64)
             .map(|i| {
                 let r = unsafe { integrate::integrate_pre(i, &a, p, g) };
-                (r.disp2.to_bits(), if r.finite { u32::MAX } else { unsafe { *a.id.add(i) } })
+                (status_bits(r.disp2), if r.finite { u32::MAX } else { unsafe { *a.id.add(i) } })
             })
             .reduce(|| (0, u32::MAX), |x, y| (x.0.max(y.0), x.1.min(y.1)));
         let st = &mut self.status;
@@ -315,8 +315,8 @@ impl Stages for CpuBackend {
         let (lo, hi) = pos
             .par_iter()
             .map(|x| {
-                let o = [f32_to_ordered(x[0]), f32_to_ordered(x[1]), f32_to_ordered(x[2])];
-                (o, o)
+                let b = [ordered_bounds(x[0]), ordered_bounds(x[1]), ordered_bounds(x[2])];
+                ([b[0].0, b[1].0, b[2].0], [b[0].1, b[1].1, b[2].1])
             })
             .reduce(
                 || ([u32::MAX; 3], [0; 3]),
@@ -390,7 +390,7 @@ impl Stages for CpuBackend {
         let max = (0..p.n as usize)
             .into_par_iter()
             .with_min_len(64)
-            .map(|i| unsafe { f(i, &a, p, g) }.max_overlap_ratio.to_bits())
+            .map(|i| status_bits(unsafe { f(i, &a, p, g) }.max_overlap_ratio))
             .max()
             .unwrap_or(0);
         self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);

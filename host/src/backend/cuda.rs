@@ -6,6 +6,7 @@
 //! no allocation. The only synchronisation per step is the status read after the first
 //! integration half (it decides whether the neighbour lists must be rebuilt).
 
+use blaze_kernels::math::Real;
 use std::sync::Arc;
 
 use blaze_kernels::arrays::{Contacts, Particles};
@@ -60,28 +61,28 @@ struct Kernels {
 }
 
 struct StateSet {
-    pos: CudaSlice<[f32; 4]>,
-    vel: CudaSlice<[f32; 4]>,
-    omega: CudaSlice<[f32; 4]>,
-    vel_sync: CudaSlice<[f32; 4]>,
-    omega_sync: CudaSlice<[f32; 4]>,
-    orient: CudaSlice<[f32; 4]>,
-    x_ref: CudaSlice<[f32; 4]>,
+    pos: CudaSlice<[Real; 4]>,
+    vel: CudaSlice<[Real; 4]>,
+    omega: CudaSlice<[Real; 4]>,
+    vel_sync: CudaSlice<[Real; 4]>,
+    omega_sync: CudaSlice<[Real; 4]>,
+    orient: CudaSlice<[Real; 4]>,
+    x_ref: CudaSlice<[Real; 4]>,
     id: CudaSlice<u32>,
-    wall_xi: CudaSlice<[f32; 4]>,
+    wall_xi: CudaSlice<[Real; 4]>,
 }
 
 struct ContactSet {
     count: CudaSlice<u32>,
     nbr: CudaSlice<u32>,
     hist_id: CudaSlice<u32>,
-    hist_xi: CudaSlice<[f32; 4]>,
+    hist_xi: CudaSlice<[Real; 4]>,
 }
 
 struct Buffers {
     sets: [StateSet; 2],
-    force: CudaSlice<[f32; 4]>,
-    torque: CudaSlice<[f32; 4]>,
+    force: CudaSlice<[Real; 4]>,
+    torque: CudaSlice<[Real; 4]>,
     contacts: ContactSet,
     prev: ContactSet,
     keys: [CudaSlice<u32>; 2],
@@ -91,9 +92,9 @@ struct Buffers {
     cell_start: CudaSlice<u32>,
     cell_end: CudaSlice<u32>,
     status: CudaSlice<u32>,
-    /// Mesh triangles, three `[f32; 4]` corners each.
-    triangles: CudaSlice<[f32; 4]>,
-    object_load: CudaSlice<[f32; 4]>,
+    /// Mesh triangles, three `[Real; 4]` corners each.
+    triangles: CudaSlice<[Real; 4]>,
+    object_load: CudaSlice<[Real; 4]>,
 }
 
 /// The CUDA backend.
@@ -157,7 +158,7 @@ impl CudaBackend {
             count: self.ptr(&c.count) as *mut u32,
             nbr: self.ptr(&c.nbr) as *mut u32,
             hist_id: self.ptr(&c.hist_id) as *mut u32,
-            hist_xi: self.ptr(&c.hist_xi) as *mut [f32; 4],
+            hist_xi: self.ptr(&c.hist_xi) as *mut [Real; 4],
         }
     }
 
@@ -263,13 +264,19 @@ impl Stages for CudaBackend {
             if sym.len() != bytes.len() {
                 return Err(Error::Cuda {
                     stage: "uploading geometry",
-                    message: format!("GEOM is {} bytes on the device, {} on the host", sym.len(), bytes.len()),
+                    message: format!(
+                        "GEOM is {} bytes on the device, {} on the host: the PTX was built from other kernels \
+                         or for the other precision (this host is {})",
+                        sym.len(),
+                        bytes.len(),
+                        crate::PRECISION
+                    ),
                 });
             }
             self.stream.memcpy_htod(bytes, &mut sym).map_err(err("uploading geometry"))?;
         }
         let planes = w.params.wall_rows();
-        let tri_corners: Vec<[f32; 4]> = w.objects.triangles.iter().flatten().copied().collect();
+        let tri_corners: Vec<[Real; 4]> = w.objects.triangles.iter().flatten().copied().collect();
         let set = |this: &Self| -> Result<StateSet, Error> {
             Ok(StateSet {
                 pos: this.upload_vec(&w.state.pos)?,
@@ -452,7 +459,7 @@ impl Stages for CudaBackend {
     }
 
     fn update_objects(&mut self, first: usize, rows: &[WallObject]) -> Result<(), Error> {
-        // Only the changed rows of GEOM: 128 bytes per object, one copy on the stream, so
+        // Only the changed rows of GEOM: one `WallObject` per object, one copy on the stream, so
         // it lands between the previous and the next launch.
         let bytes: &[u8] =
             unsafe { std::slice::from_raw_parts(rows.as_ptr().cast::<u8>(), std::mem::size_of_val(rows)) };

@@ -7,6 +7,7 @@ pub mod cpu;
 #[cfg(feature = "cuda")]
 pub mod cuda;
 
+use blaze_kernels::math::Real;
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::StepParams;
 use blaze_kernels::status;
@@ -50,7 +51,7 @@ pub struct ObjectLoad {
 
 /// Sums the per-(object, particle) load rows (`2 * object` force, `2 * object + 1` torque,
 /// `row * n + i`) over particles in index order, in f64.
-pub(crate) fn sum_object_loads(rows: &[[f32; 4]], n: usize, n_objects: usize) -> Vec<ObjectLoad> {
+pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -> Vec<ObjectLoad> {
     (0..n_objects)
         .map(|o| {
             let mut l = ObjectLoad::default();

@@ -464,6 +464,7 @@ mod tests {
     use super::super::test_util::TempDir;
     use super::super::{write_walls_vtp, Snapshot, SnapshotSeries};
     use super::*;
+    use blaze_kernels::math::Real;
 
     const LO: [f64; 3] = [0.0; 3];
     const HI: [f64; 3] = [1.0; 3];
@@ -487,16 +488,16 @@ mod tests {
             let mut vel = Vec::new();
             for i in 0..30u32 {
                 let (a, b, c) = (i % 5, (i / 5) % 3, i / 15);
-                let fall = 0.12 * s as f32;
+                let fall = 0.12 * s as Real;
                 pos.push([
-                    0.15 + 0.17 * a as f32,
-                    0.2 + 0.25 * b as f32,
-                    0.95 + 0.12 * c as f32 - fall,
+                    0.15 + 0.17 * a as Real,
+                    0.2 + 0.25 * b as Real,
+                    0.95 + 0.12 * c as Real - fall,
                     0.06,
                 ]);
-                vel.push([0.0, 0.0, -0.5 * s as f32 - 0.01 * i as f32, 0.0]);
+                vel.push([0.0, 0.0, -0.5 * s as Real - 0.01 * i as Real, 0.0]);
             }
-            let omega = vec![[0.0f32; 4]; 30];
+            let omega = vec![[0.0 as Real; 4]; 30];
             let ids: Vec<u32> = (0..30).collect();
             let types: Vec<u32> = (0..30).map(|i| i % 2).collect();
             series
@@ -704,17 +705,17 @@ mod tests {
         let mut series = SnapshotSeries::new(&dir.0).unwrap();
         let n = 512usize;
         for s in 0..100u64 {
-            let pos: Vec<[f32; 4]> = (0..n)
+            let pos: Vec<[Real; 4]> = (0..n)
                 .map(|i| {
                     let (a, b, c) = (i % 8, (i / 8) % 8, i / 64);
-                    let z = (0.05 + 0.11 * c as f32 - 0.004 * s as f32).max(0.05);
-                    [0.06 + 0.125 * a as f32, 0.06 + 0.125 * b as f32, z, 0.05]
+                    let z = (0.05 + 0.11 * c as Real - 0.004 * s as Real).max(0.05);
+                    [0.06 + 0.125 * a as Real, 0.06 + 0.125 * b as Real, z, 0.05]
                 })
                 .collect();
-            let vel: Vec<[f32; 4]> = (0..n)
-                .map(|i| [0.0, 0.0, -0.01 * (i % 50) as f32, 0.0])
+            let vel: Vec<[Real; 4]> = (0..n)
+                .map(|i| [0.0, 0.0, -0.01 * (i % 50) as Real, 0.0])
                 .collect();
-            let omega = vec![[0.0f32; 4]; n];
+            let omega = vec![[0.0 as Real; 4]; n];
             let ids: Vec<u32> = (0..n as u32).collect();
             let types = vec![0u32; n];
             series

@@ -18,12 +18,13 @@ pub use progress::Progress;
 pub use timeseries::TimeSeries;
 pub use vtk::{clip_plane_to_box, write_objects_vtp, write_polyhedra_vtp, write_snapshot_vtu, write_walls_vtp, SnapshotSeries};
 
+use blaze_kernels::math::Real;
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// One particle snapshot, structure of arrays, in the host's f32 device layout.
+/// One particle snapshot, structure of arrays, in the host's Real device layout.
 ///
 /// All slices must have the same length (one entry per particle); they may be in any order
 /// (device order), writers sort by `ids`.
@@ -34,13 +35,13 @@ pub struct Snapshot<'a> {
     /// Step index.
     pub step: u64,
     /// x, y, z, radius (m).
-    pub pos: &'a [[f32; 4]],
+    pub pos: &'a [[Real; 4]],
     /// vx, vy, vz, (w unused) (m/s).
-    pub vel: &'a [[f32; 4]],
+    pub vel: &'a [[Real; 4]],
     /// Angular velocity (rad/s), w unused.
-    pub omega: &'a [[f32; 4]],
+    pub omega: &'a [[Real; 4]],
     /// Orientation quaternions `[w, x, y, z]`, or empty (all unrotated).
-    pub orient: &'a [[f32; 4]],
+    pub orient: &'a [[Real; 4]],
     /// Global particle id.
     pub ids: &'a [u32],
     /// Particle type index.

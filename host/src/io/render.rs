@@ -15,6 +15,7 @@
 //! [`read_snapshot_vtu`], [`read_walls_vtp`], [`read_polyhedra_vtp`] and [`read_objects_vtp`]
 //! read back the files a run writes, so `blaze render` can picture a finished run.
 
+use blaze_kernels::math::Real;
 use crate::shape::polygon_area_normal;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -304,7 +305,7 @@ fn type_color(t: u32) -> [u8; 3] {
     TYPE_PALETTE[t as usize % TYPE_PALETTE.len()]
 }
 
-fn speed(v: [f32; 4]) -> f64 {
+fn speed(v: [Real; 4]) -> f64 {
     let (x, y, z) = (v[0] as f64, v[1] as f64, v[2] as f64);
     (x * x + y * y + z * z).sqrt()
 }
@@ -790,7 +791,7 @@ pub fn render_snapshot_pixmap(
                 x,
                 y,
                 r,
-                zr: p[3].abs(),
+                zr: p[3].abs() as f32,
                 rgb: colors[i],
             })
         })
@@ -1019,7 +1020,7 @@ impl Meshes {
                 .vertices()
                 .iter()
                 .map(|p| {
-                    let v = x + q.rotate(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+                    let v = x + q.rotate(Vec3::new(p[0] as Real, p[1] as Real, p[2] as Real));
                     [v.x as f64, v.y as f64, v.z as f64]
                 })
                 .collect();
@@ -1458,11 +1459,11 @@ pub struct SnapshotData {
     /// Step (from the `particles_NNNNNN.vtu` name; 0 when the name has none).
     pub step: u64,
     /// x, y, z, radius (m).
-    pub pos: Vec<[f32; 4]>,
+    pub pos: Vec<[Real; 4]>,
     /// Velocity (m/s), w = 0.
-    pub vel: Vec<[f32; 4]>,
+    pub vel: Vec<[Real; 4]>,
     /// Angular velocity (rad/s), w = 0.
-    pub omega: Vec<[f32; 4]>,
+    pub omega: Vec<[Real; 4]>,
     /// Global ids.
     pub ids: Vec<u32>,
     /// Type indices.
@@ -1525,7 +1526,7 @@ pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
             ))
         }
     };
-    let points: Vec<f32> = piece
+    let points: Vec<Real> = piece
         .points
         .cast_into()
         .ok_or_else(|| invalid("points are not numbers".into()))?;
@@ -1561,11 +1562,11 @@ pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
     let omega = get("angular_velocity", 3, false)?;
     let types = get("type", 1, false)?;
     let ids = get("id", 1, false)?;
-    let vec4 = |v: &Option<Vec<f64>>| -> Vec<[f32; 4]> {
+    let vec4 = |v: &Option<Vec<f64>>| -> Vec<[Real; 4]> {
         match v {
             Some(v) => v
                 .chunks_exact(3)
-                .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32, 0.0])
+                .map(|c| [c[0] as Real, c[1] as Real, c[2] as Real, 0.0])
                 .collect(),
             None => vec![[0.0; 4]; n],
         }
@@ -1573,7 +1574,7 @@ pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
     let pos = points
         .chunks_exact(3)
         .zip(&radius)
-        .map(|(c, &r)| [c[0], c[1], c[2], r as f32])
+        .map(|(c, &r)| [c[0], c[1], c[2], r as Real])
         .collect();
     let step = step_from_name(path).unwrap_or(0);
     Ok(SnapshotData {
@@ -1874,14 +1875,14 @@ mod tests {
         };
         for i in 0..50u32 {
             let (a, b, c) = (i % 5, (i / 5) % 5, i / 25);
-            let r = 0.05 + 0.01 * (i % 3) as f32;
+            let r = 0.05 + 0.01 * (i % 3) as Real;
             d.pos.push([
-                0.15 + 0.17 * a as f32,
-                0.15 + 0.17 * b as f32,
-                0.1 + 0.12 * c as f32,
+                0.15 + 0.17 * a as Real,
+                0.15 + 0.17 * b as Real,
+                0.1 + 0.12 * c as Real,
                 r,
             ]);
-            d.vel.push([0.01 * (i % 7) as f32, 0.0, -0.02, 0.0]);
+            d.vel.push([0.01 * (i % 7) as Real, 0.0, -0.02, 0.0]);
             d.omega.push([0.0; 4]);
             d.ids.push(i);
             d.types.push(i % 2);
@@ -2108,7 +2109,7 @@ mod tests {
         let d = SnapshotData {
             time: 0.5,
             step: 10,
-            pos: vec![[0.5, 0.5, 0.5, 0.1 * 3f32.sqrt()]],
+            pos: vec![[0.5, 0.5, 0.5, 0.1 * (3 as Real).sqrt()]],
             vel: vec![[0.0, 0.0, -1.0, 0.0]],
             omega: vec![[0.0; 4]],
             ids: vec![7],
@@ -2235,7 +2236,7 @@ mod tests {
             d.omega.truncate(1);
             d.ids.truncate(1);
             d.types.truncate(1);
-            d.pos.push([c[0] as f32, c[1] as f32, c[2] as f32, 0.05]);
+            d.pos.push([c[0] as Real, c[1] as Real, c[2] as Real, 0.05]);
             d.vel.push([0.0; 4]);
             d.omega.push([0.0; 4]);
             d.ids.push(3);
@@ -2463,12 +2464,12 @@ mod tests {
         for i in 0..n {
             let (a, b, c) = (i % side, (i / side) % side, i / (side * side));
             d.pos.push([
-                0.01 * a as f32 + 0.005,
-                0.01 * b as f32 + 0.005,
-                0.01 * c as f32 + 0.005,
+                0.01 * a as Real + 0.005,
+                0.01 * b as Real + 0.005,
+                0.01 * c as Real + 0.005,
                 0.005,
             ]);
-            d.vel.push([0.0, 0.0, -(c as f32) * 0.01, 0.0]);
+            d.vel.push([0.0, 0.0, -(c as Real) * 0.01, 0.0]);
             d.omega.push([0.0; 4]);
             d.ids.push(i as u32);
             d.types.push((i % 3) as u32);

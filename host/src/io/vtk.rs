@@ -10,7 +10,7 @@ use vtkio::model::{
     UnstructuredGridPiece, Version, VertexNumbers, Vtk,
 };
 
-use blaze_kernels::math::{Quat, Vec3};
+use blaze_kernels::math::{Real, Quat, Vec3};
 
 use super::{fmt_f64, write_atomic, IoError, Snapshot};
 use crate::shape::ConvexShape;
@@ -68,14 +68,14 @@ pub fn write_snapshot_vtu(path: &Path, s: &Snapshot) -> Result<(), IoError> {
         radius.push(p[3]);
         velocity.extend_from_slice(&v[..3]);
         let (vx, vy, vz) = (v[0] as f64, v[1] as f64, v[2] as f64);
-        speed.push((vx * vx + vy * vy + vz * vz).sqrt() as f32);
+        speed.push((vx * vx + vy * vy + vz * vz).sqrt() as Real);
         omega.extend_from_slice(&w[..3]);
         types.push(s.types[i]);
         ids.push(s.ids[i]);
     }
 
     let piece = UnstructuredGridPiece {
-        points: IOBuffer::F32(points),
+        points: points.into(),
         cells: Cells {
             cell_verts: VertexNumbers::XML {
                 connectivity: (0..n as u64).collect(),
@@ -115,7 +115,7 @@ pub fn write_polyhedra_vtp(path: &Path, s: &Snapshot, shapes: &[Option<ConvexSha
         let (x, v, w) = (Vec3::from4(s.pos[i]), Vec3::from4(s.vel[i]), Vec3::from4(s.omega[i]));
         let base = (points.len() / 3) as u64;
         for p in shape.vertices() {
-            let r = q.rotate(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+            let r = q.rotate(Vec3::new(p[0] as Real, p[1] as Real, p[2] as Real));
             let (xp, vp) = (x + r, v + w.cross(r));
             points.extend_from_slice(&[xp.x, xp.y, xp.z]);
             velocity.extend_from_slice(&[vp.x, vp.y, vp.z]);
@@ -128,7 +128,7 @@ pub fn write_polyhedra_vtp(path: &Path, s: &Snapshot, shapes: &[Option<ConvexSha
         }
     }
     let piece = PolyDataPiece {
-        points: IOBuffer::F32(points),
+        points: points.into(),
         polys: if offsets.is_empty() { None } else { Some(VertexNumbers::XML { connectivity, offsets }) },
         data: Attributes {
             point: vec![Attribute::vectors("velocity").with_data(velocity)],
@@ -515,9 +515,9 @@ mod tests {
     }
 
     struct Owned {
-        pos: Vec<[f32; 4]>,
-        vel: Vec<[f32; 4]>,
-        omega: Vec<[f32; 4]>,
+        pos: Vec<[Real; 4]>,
+        vel: Vec<[Real; 4]>,
+        omega: Vec<[Real; 4]>,
         ids: Vec<u32>,
         types: Vec<u32>,
     }
@@ -529,18 +529,18 @@ mod tests {
             .iter()
             .map(|&i| {
                 [
-                    i as f32,
-                    10.0 + i as f32,
-                    -0.5 * i as f32,
-                    0.01 * (i + 1) as f32,
+                    i as Real,
+                    10.0 + i as Real,
+                    -0.5 * i as Real,
+                    0.01 * (i + 1) as Real,
                 ]
             })
             .collect();
         let vel = ids
             .iter()
-            .map(|&i| [3.0, 4.0 * i as f32, 0.0, 0.0])
+            .map(|&i| [3.0, 4.0 * i as Real, 0.0, 0.0])
             .collect();
-        let omega = ids.iter().map(|&i| [0.0, 0.0, i as f32, 0.0]).collect();
+        let omega = ids.iter().map(|&i| [0.0, 0.0, i as Real, 0.0]).collect();
         let types = ids.iter().map(|&i| i % 2).collect();
         Owned {
             pos,
@@ -577,9 +577,9 @@ mod tests {
         assert!(text.contains("header_type=\"UInt64\""));
 
         let piece = read_ugrid(&path);
-        let pts = piece.points.clone().cast_into::<f32>().unwrap();
-        let want: Vec<f32> = (0..5)
-            .flat_map(|i| [i as f32, 10.0 + i as f32, -0.5 * i as f32])
+        let pts = piece.points.clone().cast_into::<Real>().unwrap();
+        let want: Vec<Real> = (0..5)
+            .flat_map(|i| [i as Real, 10.0 + i as Real, -0.5 * i as Real])
             .collect();
         assert_eq!(pts, want);
         assert_eq!(piece.cells.types, vec![CellType::Vertex; 5]);
@@ -588,19 +588,19 @@ mod tests {
         assert_eq!(offs, vec![1, 2, 3, 4, 5]);
 
         let p = &piece.data.point;
-        let radius = array(p, "radius").clone().cast_into::<f32>().unwrap();
-        let want_r: Vec<f32> = (0..5).map(|i| 0.01 * (i + 1) as f32).collect();
+        let radius = array(p, "radius").clone().cast_into::<Real>().unwrap();
+        let want_r: Vec<Real> = (0..5).map(|i| 0.01 * (i + 1) as Real).collect();
         assert_eq!(radius, want_r);
         assert_eq!(array(p, "id"), &IOBuffer::U32(vec![0, 1, 2, 3, 4]));
         assert_eq!(array(p, "type"), &IOBuffer::U32(vec![0, 1, 0, 1, 0]));
-        let speed = array(p, "speed").clone().cast_into::<f32>().unwrap();
+        let speed = array(p, "speed").clone().cast_into::<Real>().unwrap();
         assert_eq!(speed[1], 5.0); // |(3, 4, 0)|
-        let v = array(p, "velocity").clone().cast_into::<f32>().unwrap();
+        let v = array(p, "velocity").clone().cast_into::<Real>().unwrap();
         assert_eq!(v.len(), 15);
         assert_eq!(&v[3..6], &[3.0, 4.0, 0.0]);
         let w = array(p, "angular_velocity")
             .clone()
-            .cast_into::<f32>()
+            .cast_into::<Real>()
             .unwrap();
         assert_eq!(&w[6..9], &[0.0, 0.0, 2.0]);
 

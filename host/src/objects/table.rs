@@ -2,6 +2,7 @@
 //! mesh triangle table, in device coordinates (scene coordinates minus the world origin),
 //! and their surfaces for output.
 
+use blaze_kernels::math::Real;
 use std::f64::consts::PI;
 
 use blaze_kernels::objects::{flags, kind, MeshTriangle, WallObject};
@@ -16,13 +17,13 @@ pub struct ObjectTable {
     /// One row per scene object, in scene order, posed and flagged for t = 0.
     pub rows: Vec<WallObject>,
     /// Polygon vertices of all polygons (rest frame, device coordinates).
-    pub verts: Vec<[f32; 4]>,
+    pub verts: Vec<[Real; 4]>,
     /// Triangles of all meshes (rest frame, device coordinates).
     pub triangles: Vec<MeshTriangle>,
 }
 
-fn f32x3(a: [f64; 3]) -> [f32; 3] {
-    a.map(|x| x as f32)
+fn real3(a: [f64; 3]) -> [Real; 3] {
+    a.map(|x| x as Real)
 }
 
 fn rel(p: [f64; 3], o: [f64; 3]) -> [f64; 3] {
@@ -52,7 +53,7 @@ impl ObjectTable {
                     let mut c = [0.0; 3];
                     for v in vertices {
                         let q = rel(*v, origin);
-                        t.verts.push([q[0] as f32, q[1] as f32, q[2] as f32, 0.0]);
+                        t.verts.push([q[0] as Real, q[1] as Real, q[2] as Real, 0.0]);
                         for d in 0..3 {
                             c[d] += q[d] / vertices.len() as f64;
                         }
@@ -61,19 +62,19 @@ impl ObjectTable {
                 }
                 ObjectShape::Cylinder { base, axis, length, radius, caps } => {
                     let mut row = WallObject::still(kind::CYLINDER, caps_bits(*caps));
-                    row.base = f32x3(rel(*base, origin));
-                    row.dir = f32x3(unit(*axis));
-                    row.length = *length as f32;
-                    row.radius0 = *radius as f32;
+                    row.base = real3(rel(*base, origin));
+                    row.dir = real3(unit(*axis));
+                    row.length = *length as Real;
+                    row.radius0 = *radius as Real;
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
                     let mut row = WallObject::still(kind::CONE, caps_bits(*caps));
-                    row.base = f32x3(rel(*base, origin));
-                    row.dir = f32x3(unit(*axis));
-                    row.length = *length as f32;
-                    row.radius0 = *radius_start as f32;
-                    row.radius1 = *radius_end as f32;
+                    row.base = real3(rel(*base, origin));
+                    row.dir = real3(unit(*axis));
+                    row.length = *length as Real;
+                    row.radius0 = *radius_start as Real;
+                    row.radius1 = *radius_end as Real;
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Mesh { file, scale, two_sided } => {
@@ -94,10 +95,10 @@ impl ObjectTable {
                     row.count = tris.len() as u32;
                     let mut c = [0.0; 3];
                     for tri in &tris {
-                        let mut m = [[0.0f32; 4]; 3];
+                        let mut m = [[0.0 as Real; 4]; 3];
                         for (k, corner) in tri.iter().enumerate() {
                             let q = rel(*corner, origin);
-                            m[k] = [q[0] as f32, q[1] as f32, q[2] as f32, 0.0];
+                            m[k] = [q[0] as Real, q[1] as Real, q[2] as Real, 0.0];
                             for d in 0..3 {
                                 c[d] += q[d] / (3 * tris.len()) as f64;
                             }
@@ -109,17 +110,17 @@ impl ObjectTable {
             };
             match &o.rotation {
                 Some(r) => {
-                    row.origin = f32x3(rel(r.axis_point, origin));
-                    row.axis = f32x3(unit(r.axis));
-                    row.omega = (r.rpm * 2.0 * PI / 60.0) as f32;
+                    row.origin = real3(rel(r.axis_point, origin));
+                    row.axis = real3(unit(r.axis));
+                    row.omega = (r.rpm * 2.0 * PI / 60.0) as Real;
                 }
                 // No rotation: the reference point for lever arms and loads is the shape's
                 // base or centroid.
-                None => row.origin = f32x3(reference),
+                None => row.origin = real3(reference),
             }
-            row.velocity = f32x3(o.velocity);
-            row.t_on = o.t_on as f32;
-            row.t_off = o.t_off.map_or(f32::INFINITY, |t| t as f32);
+            row.velocity = real3(o.velocity);
+            row.t_on = o.t_on as Real;
+            row.t_off = o.t_off.map_or(Real::INFINITY, |t| t as Real);
             row.set_time(0.0);
             row.update(0.0);
             t.rows.push(row);
@@ -139,7 +140,7 @@ impl ObjectTable {
         let row = &self.rows[o];
         let pose = row.pose();
         let world = |p: [f64; 3]| -> [f64; 3] {
-            let w = pose.to_world(blaze_kernels::math::Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
+            let w = pose.to_world(blaze_kernels::math::Vec3::new(p[0] as Real, p[1] as Real, p[2] as Real));
             [w.x as f64 + origin[0], w.y as f64 + origin[1], w.z as f64 + origin[2]]
         };
         let (mut pts, mut polys) = (Vec::new(), Vec::new());

@@ -2,6 +2,7 @@
 //! polyhedron, its shape in the body frame (centre of mass at the origin, principal axes
 //! along x, y, z), which is what the kernels store.
 
+use blaze_kernels::math::Real;
 use blaze_kernels::params::{
     shape as kshape, Geometry, PolyShape, MAX_POLY_EDGES, MAX_POLY_FACES, MAX_POLY_LOOP, MAX_POLY_VERTS,
 };
@@ -37,7 +38,7 @@ impl Scene {
         let mut g = Box::new(Geometry::EMPTY);
         pack_polyhedra(&mut g, &bodies)?;
         for (t, (pt, b)) in self.particle_types.iter().zip(&bodies).enumerate() {
-            g.types[t].radius = pt.radius as f32;
+            g.types[t].radius = pt.radius as Real;
             g.types[t].shape = if b.shape.is_some() { kshape::POLYHEDRON } else { kshape::SPHERE };
         }
         Ok(Some(g))
@@ -91,7 +92,7 @@ impl Scene {
 }
 
 /// Why a type's mass or inertia cannot be used by the kernels, which store `1/m` and `1/I`
-/// in single precision: each of `m`, `1/m`, `I_k`, `1/I_k` must be a normal `f32` number
+/// in single precision: each of `m`, `1/m`, `I_k`, `1/I_k` must be a normal `Real` number
 /// (about 1.2e-38 to 3.4e38; computed in f64, then rounded).
 pub(super) fn mass_check(i: usize, t: &ParticleType, body: &TypeBody, density: f64) -> Result<(), SceneError> {
     let m = body.mass;
@@ -179,12 +180,12 @@ impl PolyTables {
             n_loop: l as u32,
         };
         for (k, p) in v.iter().enumerate() {
-            g.poly_verts[self.verts + k] = [p[0] as f32, p[1] as f32, p[2] as f32, 0.0];
+            g.poly_verts[self.verts + k] = [p[0] as Real, p[1] as Real, p[2] as Real, 0.0];
         }
         let mut at = 0;
         for (k, face) in f.iter().enumerate() {
             let n = face.normal;
-            g.poly_faces[self.faces + k] = [n[0] as f32, n[1] as f32, n[2] as f32, face.offset as f32];
+            g.poly_faces[self.faces + k] = [n[0] as Real, n[1] as Real, n[2] as Real, face.offset as Real];
             g.poly_face_loops[self.faces + k] = [at as u16, face.vertices.len() as u16];
             for &vi in &face.vertices {
                 g.poly_loops[self.loops + at] = vi as u16;

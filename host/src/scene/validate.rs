@@ -1,6 +1,6 @@
 //! Range and reference checks. Every error names the field path, the rule and the bad value.
 
-use blaze_kernels::math::{Quat, Vec3};
+use blaze_kernels::math::{Real, Quat, Vec3};
 use blaze_kernels::narrow_phase::{contact_poly_poly, contact_sphere_poly};
 use blaze_kernels::params::{shape as kshape, Geometry};
 
@@ -913,10 +913,10 @@ fn quaternion_ok(q: [f64; 4]) -> bool {
 }
 
 /// Penetration depth (m, 0 when apart) of two particles of which at least one is a
-/// polyhedron, by the kernels' own narrow phase, in f32 about the first centre.
+/// polyhedron, by the kernels' own narrow phase, in `Real` about the first centre.
 fn shape_overlap(g: &Geometry, (xa, ta, qa): ([f64; 3], u32, [f64; 4]), (xb, tb, qb): ([f64; 3], u32, [f64; 4])) -> f64 {
-    let d = Vec3::new((xb[0] - xa[0]) as f32, (xb[1] - xa[1]) as f32, (xb[2] - xa[2]) as f32);
-    let q = |q: [f64; 4]| Quat::from4(q.map(|c| c as f32));
+    let d = Vec3::new((xb[0] - xa[0]) as Real, (xb[1] - xa[1]) as Real, (xb[2] - xa[2]) as Real);
+    let q = |q: [f64; 4]| Quat::from4(q.map(|c| c as Real));
     let (sa, sb) = (g.ptype(ta), g.ptype(tb));
     let c = match (sa.shape == kshape::SPHERE, sb.shape == kshape::SPHERE) {
         (true, _) => contact_sphere_poly(Vec3::ZERO, sa.radius, d, q(qb), &g.poly(tb)),

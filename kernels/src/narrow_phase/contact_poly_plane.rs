@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{Quat, Vec3};
+use crate::math::{Real, Quat, Vec3};
 use crate::params::Plane;
 
 /// Contacts of a convex polyhedron (vertices in its body frame, about its centre of mass;
@@ -11,7 +11,7 @@ use crate::params::Plane;
 /// Each point gets the plane's normal, its own depth and its own lever arm, so the force
 /// model treats it like any other contact.
 #[inline(always)]
-pub fn contact_poly_plane(x: Vec3, q: Quat, vertices: &[[f32; 4]], plane: &Plane, mut visit: impl FnMut(Contact)) {
+pub fn contact_poly_plane(x: Vec3, q: Quat, vertices: &[[Real; 4]], plane: &Plane, mut visit: impl FnMut(Contact)) {
     let n = Vec3::from3(plane.normal);
     for v in vertices {
         let arm = q.rotate(Vec3::from4(*v));
@@ -26,7 +26,7 @@ pub fn contact_poly_plane(x: Vec3, q: Quat, vertices: &[[f32; 4]], plane: &Plane
 mod tests {
     use super::*;
 
-    fn cube(h: f32) -> [[f32; 4]; 8] {
+    fn cube(h: Real) -> [[Real; 4]; 8] {
         let mut v = [[0.0; 4]; 8];
         for (i, c) in v.iter_mut().enumerate() {
             *c = [
@@ -41,7 +41,7 @@ mod tests {
 
     const FLOOR: Plane = Plane { normal: [0.0, 0.0, 1.0], offset: 0.0 };
 
-    fn contacts(x: Vec3, q: Quat, v: &[[f32; 4]]) -> std::vec::Vec<Contact> {
+    fn contacts(x: Vec3, q: Quat, v: &[[Real; 4]]) -> std::vec::Vec<Contact> {
         let mut out = std::vec::Vec::new();
         contact_poly_plane(x, q, v, &FLOOR, |c| out.push(c));
         out
@@ -65,11 +65,11 @@ mod tests {
     fn tilted_cube_touches_with_its_lowest_corner_only() {
         // 45 degrees about x, then the lowest edge is two corners; a further tilt about y
         // leaves one corner below the floor.
-        let s = core::f32::consts::FRAC_PI_8.sin();
-        let c = core::f32::consts::FRAC_PI_8.cos();
+        let s = crate::math::consts::FRAC_PI_8.sin();
+        let c = crate::math::consts::FRAC_PI_8.cos();
         let q = Quat { w: c, x: s, y: 0.0, z: 0.0 } * Quat { w: 0.99, x: 0.0, y: 0.141, z: 0.0 }.normalized();
         let v = cube(1.0);
-        let lowest = v.iter().map(|p| q.rotate(Vec3::from4(*p)).z).fold(f32::INFINITY, f32::min);
+        let lowest = v.iter().map(|p| q.rotate(Vec3::from4(*p)).z).fold(Real::INFINITY, Real::min);
         let out = contacts(Vec3::new(0.0, 0.0, -lowest - 0.01), q, &v);
         assert_eq!(out.len(), 1);
         assert!((out[0].depth - 0.01).abs() < 1e-5);

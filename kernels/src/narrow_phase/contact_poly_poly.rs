@@ -2,16 +2,16 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::Contact;
-use crate::math::{sqrt, Quat, Vec3};
+use crate::math::{Real, sqrt, Quat, Vec3};
 use crate::params::PolyView;
 
 /// Face axes win over an edge-edge axis unless the edge axis is shallower by more than
 /// this factor (0.1 %): resting face contacts keep a face normal through rounding.
-const FACE_BIAS: f32 = 0.999;
+const FACE_BIAS: Real = 0.999;
 /// Edge pairs with sin^2(angle) below this are skipped as parallel (sin < 1e-5).
-const PARALLEL_SIN2: f32 = 1e-10;
+const PARALLEL_SIN2: Real = 1e-10;
 /// Distance tolerance for "a face lies on a plane", relative to the bodies' size.
-const PLANE_TOL: f32 = 1e-5;
+const PLANE_TOL: Real = 1e-5;
 /// Capacity of a clipped polygon: a face loop plus one vertex per clipping plane.
 const CLIP_MAX: usize = 24;
 /// Edges of body b whose adjacent faces are looked up once per call.
@@ -36,7 +36,7 @@ const EDGE_CACHE: usize = 64;
 /// its boundary: each face of a clipped to b's half-spaces and each face of b clipped to
 /// a's (Sutherland-Hodgman), summed as tetrahedra from a point of the region. Faces of
 /// the two bodies that lie on one plane with the same orientation are counted once. When
-/// the region is too thin for its volume to be resolved in f32 (volume below about 1e-5
+/// the region is too thin for its volume to be resolved in Real (volume below about 1e-5
 /// of `size * diameter^2`), the point blends continuously into the mean of the region's
 /// boundary points.
 ///
@@ -69,7 +69,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     let tol = PLANE_TOL * (max_offset(a) + max_offset(b));
 
     // Face axes of a: overlap = w - min_b(n . x). Normal candidates point from b to a.
-    let mut face_depth = f32::INFINITY;
+    let mut face_depth = Real::INFINITY;
     let mut face_n = Vec3::ZERO;
     let mut straddle_a = 0u64;
     for (f, pl) in a.faces.iter().enumerate() {
@@ -112,7 +112,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     for (c, e) in cache.iter_mut().zip(b.edges.iter()) {
         *c = edge_faces(b, e[0], e[1]);
     }
-    let mut edge_depth = f32::INFINITY;
+    let mut edge_depth = Real::INFINITY;
     let mut edge_n = Vec3::ZERO;
     for e in a.edges {
         let [fl, fr] = edge_faces(a, e[0], e[1]);
@@ -174,7 +174,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
 
 /// Volume centroid of a ∩ b in a's frame (see [`contact_poly_poly`]).
 #[inline(always)]
-fn intersection_centroid(a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: f32, sa: u64, sb: u64) -> Vec3 {
+fn intersection_centroid(a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: Real, sa: u64, sb: u64) -> Vec3 {
     let mut acc = Centroid::new();
     let mut p0 = [Vec3::ZERO; CLIP_MAX];
     let mut p1 = [Vec3::ZERO; CLIP_MAX];
@@ -229,10 +229,10 @@ fn intersection_centroid(a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: f
 struct Centroid {
     r: Vec3,
     started: bool,
-    vol6: f32,
+    vol6: Real,
     mom: Vec3,
     sum: Vec3,
-    count: f32,
+    count: Real,
     lo: Vec3,
     hi: Vec3,
 }
@@ -314,7 +314,7 @@ fn load_loop(p: &PolyView, f: usize, out: &mut [Vec3; CLIP_MAX], map: impl Fn(Ve
 
 /// Clips polygon `p0[..n]` to `m . x <= w` (result back in `p0`, `p1` is scratch).
 #[inline(always)]
-fn clip(p0: &mut [Vec3; CLIP_MAX], p1: &mut [Vec3; CLIP_MAX], n: usize, m: Vec3, w: f32) -> usize {
+fn clip(p0: &mut [Vec3; CLIP_MAX], p1: &mut [Vec3; CLIP_MAX], n: usize, m: Vec3, w: Real) -> usize {
     let n = n.min(CLIP_MAX);
     if n == 0 || p0.iter().take(n).all(|q| m.dot(*q) <= w) {
         return n;
@@ -353,7 +353,7 @@ fn push(buf: &mut [Vec3; CLIP_MAX], k: &mut usize, p: Vec3) {
 /// same orientation. Called with the same arguments from both clipping passes, so both
 /// agree bit for bit.
 #[inline(always)]
-fn coplanar(a: &PolyView, f: usize, b: &PolyView, g: usize, rot: &Mat3, t: Vec3, tol: f32) -> bool {
+fn coplanar(a: &PolyView, f: usize, b: &PolyView, g: usize, rot: &Mat3, t: Vec3, tol: Real) -> bool {
     let (Some(pa), Some(pb)) = (a.faces.get(f), b.faces.get(g)) else {
         return false;
     };
@@ -406,15 +406,15 @@ fn face_normal(p: &PolyView, f: u16) -> Vec3 {
 
 /// Largest face offset: the body's size scale.
 #[inline(always)]
-fn max_offset(p: &PolyView) -> f32 {
-    p.faces.iter().fold(0.0f32, |m, f| m.max(f[3].abs()))
+fn max_offset(p: &PolyView) -> Real {
+    p.faces.iter().fold(0.0 as Real, |m, f| m.max(f[3].abs()))
 }
 
 /// (min, max) of `d . v` over the vertices.
 #[inline(always)]
-fn extent(verts: &[[f32; 4]], d: Vec3) -> (f32, f32) {
-    let mut lo = f32::INFINITY;
-    let mut hi = f32::NEG_INFINITY;
+fn extent(verts: &[[Real; 4]], d: Vec3) -> (Real, Real) {
+    let mut lo = Real::INFINITY;
+    let mut hi = Real::NEG_INFINITY;
     for v in verts {
         let s = d.dot(Vec3::from4(*v));
         lo = lo.min(s);
@@ -473,7 +473,7 @@ impl Mat3 {
 mod tests {
     use super::*;
     use crate::narrow_phase::test_shapes::{axis_angle, dist, reference_centroid, reference_depth, Rng, Shape};
-    use core::f32::consts::{FRAC_PI_4, SQRT_2};
+    use crate::math::consts::{FRAC_PI_4, SQRT_2};
 
     const I: Quat = Quat::IDENTITY;
 
@@ -481,13 +481,13 @@ mod tests {
         contact_poly_poly(xa, qa, &a.view(), xb, qb, &b.view())
     }
 
-    fn near(a: Vec3, b: Vec3, tol: f32) -> bool {
+    fn near(a: Vec3, b: Vec3, tol: Real) -> bool {
         (a - b).length() <= tol
     }
 
     /// Asserts normal, depth and contact point (world) within `tol`.
     #[track_caller]
-    fn check(c: Option<Contact>, xa: Vec3, xb: Vec3, normal: Vec3, depth: f32, point: Vec3, tol: f32) {
+    fn check(c: Option<Contact>, xa: Vec3, xb: Vec3, normal: Vec3, depth: Real, point: Vec3, tol: Real) {
         let c = c.expect("contact expected");
         assert!(near(c.normal, normal, tol), "normal {:?} expected {normal:?}", c.normal);
         assert!((c.depth - depth).abs() <= tol, "depth {} expected {depth}", c.depth);
@@ -496,8 +496,8 @@ mod tests {
     }
 
     /// Rotation taking cube corner (-1, -1, -1) straight down, then `phi` about z.
-    fn corner_down(phi: f32) -> Quat {
-        let align = axis_angle([1.0, -1.0, 0.0], (1.0f32 / 3.0f32.sqrt()).acos());
+    fn corner_down(phi: Real) -> Quat {
+        let align = axis_angle([1.0, -1.0, 0.0], (1.0 as Real / (3.0 as Real).sqrt()).acos());
         axis_angle([0.0, 0.0, 1.0], phi) * align
     }
 
@@ -580,16 +580,16 @@ mod tests {
         let cube = Shape::cube(1.0);
         let q0 = corner_down(0.0);
         let e = q0.rotate(Vec3::new(2.0, 0.0, 0.0));
-        let qa = corner_down(core::f32::consts::PI - e.y.atan2(e.x));
+        let qa = corner_down(crate::math::consts::PI - e.y.atan2(e.x));
         let e = qa.rotate(Vec3::new(2.0, 0.0, 0.0));
         assert!(e.y.abs() < 1e-6 && e.x < 0.0);
         let d = 0.01;
         let corner = qa.rotate(Vec3::new(-1.0, -1.0, -1.0));
         let xa = Vec3::new(1.0, 0.0, 1.0 - d) - corner;
         let p = Vec3::new(1.0 - SQRT_2 * d / 4.0, 0.0, 1.0 - d / 4.0);
-        let n = Vec3::new(1.0 / 3.0f32.sqrt(), 0.0, (2.0f32 / 3.0).sqrt());
+        let n = Vec3::new(1.0 / (3.0 as Real).sqrt(), 0.0, (2.0 as Real / 3.0).sqrt());
         let c = contact(xa, qa, &cube, Vec3::ZERO, I, &cube);
-        check(c, xa, Vec3::ZERO, n, (2.0f32 / 3.0).sqrt() * d, p, 1e-4);
+        check(c, xa, Vec3::ZERO, n, (2.0 as Real / 3.0).sqrt() * d, p, 1e-4);
         let r = reference_depth(xa, qa, &cube, Vec3::ZERO, I, &cube).expect("reference contact");
         assert!((c.expect("contact").depth as f64 - r).abs() < 1e-5);
     }
@@ -606,7 +606,7 @@ mod tests {
         assert!(reference_depth(Vec3::new(1.9, 1.9, 1.9), q, &cube, Vec3::ZERO, I, &tet).is_none());
     }
 
-    fn random_pair(rng: &mut Rng, reach: f32) -> (Vec3, Quat, Vec3, Quat) {
+    fn random_pair(rng: &mut Rng, reach: Real) -> (Vec3, Quat, Vec3, Quat) {
         let xa = Vec3::new(rng.range(-reach, reach), rng.range(-reach, reach), rng.range(-reach, reach));
         (xa, rng.quat(), Vec3::new(0.1, -0.2, 0.05), rng.quat())
     }
@@ -658,11 +658,11 @@ mod tests {
     /// steps that both touch, |change of depth| <= `dd` + 0.1 % of the depth (face bias) +
     /// 1e-5. Returns (max depth change, max point change where both depths are >= 0.01,
     /// max point change anywhere, number of steps compared).
-    fn sweep(a: &Shape, b: &Shape, steps: usize, pose: impl Fn(f32) -> (Vec3, Quat), dd: f32) -> (f32, f32, f32, usize) {
+    fn sweep(a: &Shape, b: &Shape, steps: usize, pose: impl Fn(Real) -> (Vec3, Quat), dd: Real) -> (Real, Real, Real, usize) {
         let mut prev: Option<(Contact, Vec3)> = None;
-        let (mut md, mut mp, mut mp_all, mut n) = (0.0f32, 0.0f32, 0.0f32, 0);
+        let (mut md, mut mp, mut mp_all, mut n) = (0.0 as Real, 0.0 as Real, 0.0 as Real, 0);
         for s in 0..=steps {
-            let (xa, qa) = pose(s as f32 / steps as f32);
+            let (xa, qa) = pose(s as Real / steps as Real);
             let c = contact(xa, qa, a, Vec3::ZERO, I, b);
             if let (Some(c), Some((p, pp))) = (c, prev) {
                 let d = (c.depth - p.depth).abs();
@@ -696,31 +696,31 @@ mod tests {
         let q = axis_angle([0.3, 0.5, 0.8], 0.4);
         let n = 5000;
         // Slide a tilted cube across b's top face and off both edges.
-        let low = cube.verts.iter().map(|v| q.rotate(Vec3::from4(*v)).z).fold(f32::INFINITY, f32::min);
+        let low = cube.verts.iter().map(|v| q.rotate(Vec3::from4(*v)).z).fold(Real::INFINITY, Real::min);
         let z = 1.0 - low - 0.05;
-        let dd = 6.4 / n as f32;
+        let dd = 6.4 / n as Real;
         let (md, mp, ma, k) = sweep(&cube, &cube, n, |s| (Vec3::new(-3.2 + 6.4 * s, 0.4, z), q), dd);
         std::println!("slide: {k} steps, max depth step {md:.2e}, max point step {mp:.2e} (anywhere {ma:.2e})");
         assert!(k > 1000 && mp < 15.0 * dd, "{mp}");
         // Rotate a cube resting 0.05 deep on b's face by 90 deg: face-face, edge, face-face.
-        let dd = 3.0f32.sqrt() * core::f32::consts::FRAC_PI_2 / n as f32 + 0.414 * 2.0 / n as f32;
+        let dd = (3.0 as Real).sqrt() * crate::math::consts::FRAC_PI_2 / n as Real + 0.414 * 2.0 / n as Real;
         let (md, mp, ma, k) = sweep(
             &cube,
             &cube,
             n,
-            |s| (Vec3::new(0.3, 0.2, 1.95 + 0.414 * (1.0 - (2.0 * s - 1.0).abs())), axis_angle([0.0, 1.0, 0.0], s * core::f32::consts::FRAC_PI_2)),
+            |s| (Vec3::new(0.3, 0.2, 1.95 + 0.414 * (1.0 - (2.0 * s - 1.0).abs())), axis_angle([0.0, 1.0, 0.0], s * crate::math::consts::FRAC_PI_2)),
             dd,
         );
         std::println!("rock: {k} steps, max depth step {md:.2e}, max point step {mp:.2e} (anywhere {ma:.2e})");
         assert!(k == n && mp < 15.0 * dd, "{k} {mp}");
         // Orbit a tumbling tetrahedron around the cube (every feature pair on the way).
-        let dd = (2.0 + 3.0 * 3.0f32.sqrt()) * core::f32::consts::TAU / (4 * n) as f32;
+        let dd = (2.0 + 3.0 * (3.0 as Real).sqrt()) * crate::math::consts::TAU / (4 * n) as Real;
         let (md, mp, ma, k) = sweep(
             &tet,
             &cube,
             4 * n,
             |s| {
-                let a = core::f32::consts::TAU * s;
+                let a = crate::math::consts::TAU * s;
                 (Vec3::new(2.0 * a.cos(), 0.3 * a.sin(), 2.0 * a.sin()), axis_angle([0.2, 0.9, 0.4], 3.0 * a))
             },
             dd,

@@ -1,14 +1,14 @@
 use super::contact_sphere_cylinder::{axial_coords, push};
 use super::Contact;
-use crate::math::{sqrt, Vec3};
+use crate::math::{Real, sqrt, Vec3};
 use crate::objects::{flags, Frustum};
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn cone_contacts(x: Vec3, r: f32, back: f32, rims: bool, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
+fn cone_contacts(x: Vec3, r: Real, back: Real, rims: bool, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
     let (s, rho, radial) = axial_coords(x, f.base, f.dir);
     let mut k = 0;
-    let contact = |normal: Vec3, depth: f32, point: Vec3| Contact { normal, depth, arm_i: normal * -r, arm_j: point - reference };
+    let contact = |normal: Vec3, depth: Real, point: Vec3| Contact { normal, depth, arm_i: normal * -r, arm_j: point - reference };
     // The wall's generator in the (s, rho) half-plane: from (0, r0) to (L, r1).
     let dr = f.radius1 - f.radius0;
     let l2 = f.length * f.length + dr * dr;
@@ -75,7 +75,7 @@ fn cone_contacts(x: Vec3, r: f32, back: f32, rims: bool, f: &Frustum, reference:
 ///
 /// `arm_i = normal * -r`; `arm_j` = contact point on the wall - `reference`.
 #[inline(always)]
-pub fn contact_sphere_cone(x: Vec3, r: f32, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
+pub fn contact_sphere_cone(x: Vec3, r: Real, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
     cone_contacts(x, r, r, true, f, reference, out)
 }
 
@@ -83,7 +83,7 @@ pub fn contact_sphere_cone(x: Vec3, r: f32, f: &Frustum, reference: Vec3, out: &
 /// `max_depth`: sloped wall and caps, no rims. `arm_i` is zero; `arm_j` = wall point -
 /// `reference`.
 #[inline(always)]
-pub fn contact_point_cone(p: Vec3, max_depth: f32, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
+pub fn contact_point_cone(p: Vec3, max_depth: Real, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
     cone_contacts(p, 0.0, max_depth, false, f, reference, out)
 }
 
@@ -93,8 +93,8 @@ mod tests {
     use crate::narrow_phase::contact_sphere_cylinder;
     use crate::objects::{Cylinder, NO_CONTACT};
 
-    // Tolerance for hand-computed values: 1e-6 (f32 rounding of O(1) quantities).
-    const TOL: f32 = 1e-6;
+    // Tolerance for hand-computed values: 1e-6 (Real rounding of O(1) quantities).
+    const TOL: Real = 1e-6;
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (a - b).length() <= TOL
@@ -105,7 +105,7 @@ mod tests {
         Frustum { base: Vec3::ZERO, dir: Vec3::new(0.0, 0.0, -1.0), length: 1.0, radius0: 1.0, radius1: 0.2, caps }
     }
 
-    fn run(x: Vec3, r: f32, f: &Frustum) -> ([Contact; 4], usize) {
+    fn run(x: Vec3, r: Real, f: &Frustum) -> ([Contact; 4], usize) {
         let mut out = [NO_CONTACT; 4];
         let n = contact_sphere_cone(x, r, f, Vec3::ZERO, &mut out);
         (out, n)
@@ -116,7 +116,7 @@ mod tests {
         // Generator from (s, rho) = (0, 1) to (1, 0.2): length sqrt(1.64); inward normal in
         // the x-z plane (-1, 0, 0.8) / sqrt(1.64) (inwards and up). The wall point half way
         // down is (0.6, 0, -0.5); put the centre 0.05 from it along the normal, r = 0.1.
-        let l = 1.64f32.sqrt();
+        let l = (1.64 as Real).sqrt();
         let n = Vec3::new(-1.0 / l, 0.0, 0.8 / l);
         let q = Vec3::new(0.6, 0.0, -0.5);
         let (out, k) = run(q + n * 0.05, 0.1, &hopper(0));
@@ -175,7 +175,7 @@ mod tests {
 
     #[test]
     fn point_outside_the_hopper_wall() {
-        let l = 1.64f32.sqrt();
+        let l = (1.64 as Real).sqrt();
         let n = Vec3::new(-1.0 / l, 0.0, 0.8 / l);
         let q = Vec3::new(0.6, 0.0, -0.5);
         let mut out = [NO_CONTACT; 4];

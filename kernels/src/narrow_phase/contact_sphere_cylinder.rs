@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{sqrt, Vec3};
+use crate::math::{Real, sqrt, Vec3};
 use crate::objects::{flags, Cylinder};
 
 /// A unit vector perpendicular to the unit vector `u` (deterministic choice).
@@ -21,7 +21,7 @@ pub(crate) fn any_perpendicular(u: Vec3) -> Vec3 {
 /// Axial coordinate `s`, distance `rho` from the axis and the unit radial direction of `x`
 /// about the axis `base + dir * s` (any perpendicular on the axis itself).
 #[inline(always)]
-pub(crate) fn axial_coords(x: Vec3, base: Vec3, dir: Vec3) -> (f32, f32, Vec3) {
+pub(crate) fn axial_coords(x: Vec3, base: Vec3, dir: Vec3) -> (Real, Real, Vec3) {
     let rel = x - base;
     let s = dir.dot(rel);
     let w = rel - dir * s;
@@ -43,8 +43,8 @@ pub(crate) fn push(out: &mut [Contact], k: &mut usize, c: Contact) {
 #[inline(always)]
 fn cylinder_contacts(
     x: Vec3,
-    r: f32,
-    back: f32,
+    r: Real,
+    back: Real,
     rims: bool,
     cyl: &Cylinder,
     reference: Vec3,
@@ -53,7 +53,7 @@ fn cylinder_contacts(
     let (s, rho, radial) = axial_coords(x, cyl.base, cyl.dir);
     let big_r = cyl.radius;
     let mut k = 0;
-    let contact = |normal: Vec3, depth: f32, point: Vec3| Contact { normal, depth, arm_i: normal * -r, arm_j: point - reference };
+    let contact = |normal: Vec3, depth: Real, point: Vec3| Contact { normal, depth, arm_i: normal * -r, arm_j: point - reference };
     // Side: inward distance of the centre from the wall, sd = R - rho.
     if s >= 0.0 && s <= cyl.length {
         let sd = big_r - rho;
@@ -104,7 +104,7 @@ fn cylinder_contacts(
 ///
 /// `arm_i = normal * -r`; `arm_j` = contact point on the wall - `reference`.
 #[inline(always)]
-pub fn contact_sphere_cylinder(x: Vec3, r: f32, cyl: &Cylinder, reference: Vec3, out: &mut [Contact]) -> usize {
+pub fn contact_sphere_cylinder(x: Vec3, r: Real, cyl: &Cylinder, reference: Vec3, out: &mut [Contact]) -> usize {
     cylinder_contacts(x, r, r, true, cyl, reference, out)
 }
 
@@ -112,7 +112,7 @@ pub fn contact_sphere_cylinder(x: Vec3, r: f32, cyl: &Cylinder, reference: Vec3,
 /// `max_depth`: side (radial depth `rho - R`) and caps, as [`contact_sphere_cylinder`] with
 /// `r = 0` and no rims. `arm_i` is zero; `arm_j` = wall point - `reference`.
 #[inline(always)]
-pub fn contact_point_cylinder(p: Vec3, max_depth: f32, cyl: &Cylinder, reference: Vec3, out: &mut [Contact]) -> usize {
+pub fn contact_point_cylinder(p: Vec3, max_depth: Real, cyl: &Cylinder, reference: Vec3, out: &mut [Contact]) -> usize {
     cylinder_contacts(p, 0.0, max_depth, false, cyl, reference, out)
 }
 
@@ -121,8 +121,8 @@ mod tests {
     use super::*;
     use crate::objects::NO_CONTACT;
 
-    // Tolerance for hand-computed values: 1e-6 (f32 rounding of O(1) quantities).
-    const TOL: f32 = 1e-6;
+    // Tolerance for hand-computed values: 1e-6 (Real rounding of O(1) quantities).
+    const TOL: Real = 1e-6;
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (a - b).length() <= TOL
@@ -135,7 +135,7 @@ mod tests {
     const CAPS: u32 = flags::CAP_START | flags::CAP_END;
     const REF: Vec3 = Vec3::new(0.0, 0.0, 1.0);
 
-    fn run(x: Vec3, r: f32, cyl: &Cylinder) -> ([Contact; 4], usize) {
+    fn run(x: Vec3, r: Real, cyl: &Cylinder) -> ([Contact; 4], usize) {
         let mut out = [NO_CONTACT; 4];
         let n = contact_sphere_cylinder(x, r, cyl, REF, &mut out);
         (out, n)
@@ -181,9 +181,9 @@ mod tests {
         // d = (-0.05, 0, -0.05).
         let (out, n) = run(Vec3::new(0.95, 0.0, -0.05), 0.1, &drum(0));
         assert_eq!(n, 1);
-        let h = core::f32::consts::FRAC_1_SQRT_2;
+        let h = crate::math::consts::FRAC_1_SQRT_2;
         assert!(close(out[0].normal, Vec3::new(-h, 0.0, -h)), "{:?}", out[0]);
-        assert!((out[0].depth - (0.1 - 0.05 * 2.0f32.sqrt())).abs() <= TOL);
+        assert!((out[0].depth - (0.1 - 0.05 * (2.0 as Real).sqrt())).abs() <= TOL);
         // Leaving through the middle of the open end: nothing.
         assert_eq!(run(Vec3::new(0.0, 0.0, -0.05), 0.1, &drum(0)).1, 0);
         // Centre 0.05 outside the wall: pushed back in with depth 0.15; 0.2 outside: none.

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::Vec3;
+use crate::math::{Real, Vec3};
 use crate::params::Plane;
 
 /// Contact between sphere i and an infinite plane (the plane is body j, fixed).
@@ -8,7 +8,7 @@ use crate::params::Plane;
 /// box's far walls never act on it; a centre pushed just behind the plane is still pushed
 /// back (deep overlap, caught by the overlap guard) rather than let through.
 #[inline(always)]
-pub fn contact_sphere_plane(x: Vec3, r: f32, plane: &Plane) -> Option<Contact> {
+pub fn contact_sphere_plane(x: Vec3, r: Real, plane: &Plane) -> Option<Contact> {
     let n = Vec3::from3(plane.normal);
     let dist = n.dot(x) - plane.offset;
     if dist >= r || dist <= -r {

@@ -4,7 +4,7 @@
 
 use super::contact_poly_poly::{face_loop, vert};
 use super::Contact;
-use crate::math::{sqrt, Quat, Vec3};
+use crate::math::{Real, sqrt, Quat, Vec3};
 use crate::params::PolyView;
 
 /// Contact between sphere i (centre `xs`, radius `r`) and convex polyhedron j (centre of
@@ -26,9 +26,9 @@ use crate::params::PolyView;
 /// normal jumps where the centre crosses at an edge or vertex. Inside, the face of least
 /// penetration switches between faces at equal distance, and q and the normal jump there.
 #[inline(always)]
-pub fn contact_sphere_poly(xs: Vec3, r: f32, xp: Vec3, qp: Quat, p: &PolyView) -> Option<Contact> {
+pub fn contact_sphere_poly(xs: Vec3, r: Real, xp: Vec3, qp: Quat, p: &PolyView) -> Option<Contact> {
     let c = qp.rotate_inv(xs - xp);
-    let mut smax = f32::NEG_INFINITY;
+    let mut smax = Real::NEG_INFINITY;
     let mut nmax = Vec3::ZERO;
     for f in p.faces {
         let n = Vec3::from4(*f);
@@ -41,14 +41,14 @@ pub fn contact_sphere_poly(xs: Vec3, r: f32, xp: Vec3, qp: Quat, p: &PolyView) -
             nmax = n;
         }
     }
-    if !(smax > f32::NEG_INFINITY) {
+    if !(smax > Real::NEG_INFINITY) {
         return None;
     }
     let (q, n, depth) = if smax <= 0.0 {
         (c - nmax * smax, nmax, r - smax)
     } else {
         // Closest point over the faces the centre is in front of.
-        let mut best_d2 = f32::INFINITY;
+        let mut best_d2 = Real::INFINITY;
         let mut best_q = c;
         let mut interior = false;
         let mut interior_n = nmax;
@@ -62,7 +62,7 @@ pub fn contact_sphere_poly(xs: Vec3, r: f32, xp: Vec3, qp: Quat, p: &PolyView) -
             let Some(&last) = lp.last() else { continue };
             let proj = c - n * s;
             let mut inside = true;
-            let mut edge_d2 = f32::INFINITY;
+            let mut edge_d2 = Real::INFINITY;
             let mut edge_q = proj;
             let mut v0 = vert(p, last);
             for &i in lp {
@@ -116,7 +116,7 @@ mod tests {
 
     /// Asserts normal, depth, arms (arm_i = -normal r, xp + arm_j = point) within `tol`.
     #[track_caller]
-    fn check(c: Option<Contact>, r: f32, xp: Vec3, normal: Vec3, depth: f32, point: Vec3, tol: f32) {
+    fn check(c: Option<Contact>, r: Real, xp: Vec3, normal: Vec3, depth: Real, point: Vec3, tol: Real) {
         let c = c.expect("contact expected");
         assert!((c.normal - normal).length() <= tol, "normal {:?} expected {normal:?}", c.normal);
         assert!((c.depth - depth).abs() <= tol, "depth {} expected {depth}", c.depth);
@@ -129,16 +129,16 @@ mod tests {
         // Unit-half-edge cube at the origin; tolerances 1e-6.
         let cube = Shape::cube(1.0);
         let p = cube.view();
-        let s = 0.3 / 2.0f32.sqrt();
-        let t = 0.3 / 3.0f32.sqrt();
+        let s = 0.3 / (2.0 as Real).sqrt();
+        let t = 0.3 / (3.0 as Real).sqrt();
         let o = Vec3::ZERO;
         // Face: 0.4 above the top face.
         check(contact_sphere_poly(Vec3::new(0.2, 0.3, 1.4), 0.5, o, I, &p), 0.5, o, Vec3::new(0.0, 0.0, 1.0), 0.1, Vec3::new(0.2, 0.3, 1.0), 1e-6);
         // Edge (x = 1, z = 1): 0.3 away along (1, 0, 1) / sqrt 2.
-        let n = Vec3::new(1.0, 0.0, 1.0) * (1.0 / 2.0f32.sqrt());
+        let n = Vec3::new(1.0, 0.0, 1.0) * (1.0 / (2.0 as Real).sqrt());
         check(contact_sphere_poly(Vec3::new(1.0 + s, 0.1, 1.0 + s), 0.5, o, I, &p), 0.5, o, n, 0.2, Vec3::new(1.0, 0.1, 1.0), 1e-6);
         // Vertex (1, 1, 1): 0.3 away along the diagonal.
-        let n = Vec3::new(1.0, 1.0, 1.0) * (1.0 / 3.0f32.sqrt());
+        let n = Vec3::new(1.0, 1.0, 1.0) * (1.0 / (3.0 as Real).sqrt());
         check(contact_sphere_poly(Vec3::new(1.0 + t, 1.0 + t, 1.0 + t), 0.5, o, I, &p), 0.5, o, n, 0.2, Vec3::new(1.0, 1.0, 1.0), 1e-6);
         // Centre inside, 0.1 from the +x face: depth r + 0.1.
         check(contact_sphere_poly(Vec3::new(0.9, 0.2, 0.1), 0.5, o, I, &p), 0.5, o, Vec3::new(1.0, 0.0, 0.0), 0.6, Vec3::new(1.0, 0.2, 0.1), 1e-6);
@@ -168,14 +168,14 @@ mod tests {
         let p = cube.view();
         let q = axis_angle([0.3, -0.5, 0.8], 1.1);
         let xp = Vec3::new(3.0, -1.0, 2.0);
-        let s = 0.3 / 2.0f32.sqrt();
+        let s = 0.3 / (2.0 as Real).sqrt();
         let xs = xp + q.rotate(Vec3::new(1.0 + s, 0.1, 1.0 + s));
-        let n = q.rotate(Vec3::new(1.0, 0.0, 1.0) * (1.0 / 2.0f32.sqrt()));
+        let n = q.rotate(Vec3::new(1.0, 0.0, 1.0) * (1.0 / (2.0 as Real).sqrt()));
         check(contact_sphere_poly(xs, 0.5, xp, q, &p), 0.5, xp, n, 0.2, xp + q.rotate(Vec3::new(1.0, 0.1, 1.0)), 1e-5);
         // A tetrahedron: the sphere over the centre of a face (normal (1, 1, 1) / sqrt 3 for
         // the face opposite (-1, -1, -1) ... here the face through the other three).
         let tet = Shape::tetra(1.0);
-        let n = Vec3::new(-1.0, -1.0, -1.0) * (1.0 / 3.0f32.sqrt());
+        let n = Vec3::new(-1.0, -1.0, -1.0) * (1.0 / (3.0 as Real).sqrt());
         let foot = Vec3::new(-1.0, -1.0, -1.0) * (1.0 / 3.0);
         let c = contact_sphere_poly(foot + n * 0.2, 0.25, Vec3::ZERO, I, &tet.view());
         check(c, 0.25, Vec3::ZERO, n, 0.05, foot, 1e-6);
@@ -193,9 +193,9 @@ mod tests {
         let n = 10000;
         let mut prev: Option<(Contact, Vec3)> = None;
         for k in 0..=n {
-            let a = core::f32::consts::TAU * k as f32 / n as f32;
+            let a = crate::math::consts::TAU * k as Real / n as Real;
             let xs = Vec3::new(1.3 * a.cos(), 1.3 * a.sin(), 0.9 * (2.0 * a).sin());
-            let step = 1.3 * core::f32::consts::TAU / n as f32 * 2.0;
+            let step = 1.3 * crate::math::consts::TAU / n as Real * 2.0;
             let c = contact_sphere_poly(xs, 0.6, Vec3::ZERO, q, &p);
             if let (Some(c), Some((pc, pp))) = (c, prev) {
                 assert!((c.depth - pc.depth).abs() <= step, "step {k}: {pc:?} -> {c:?}");

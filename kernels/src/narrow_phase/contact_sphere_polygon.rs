@@ -1,12 +1,12 @@
 use super::contact_sphere_triangle::{planar_contact, Region};
 use super::Contact;
-use crate::math::Vec3;
+use crate::math::{Real, Vec3};
 
 /// Unit normal of a planar polygon by Newell's method (sum of the edges' cross products
 /// about the first vertex): exact for planar polygons and robust when three consecutive
 /// vertices are collinear. Counter-clockwise vertices give the front normal.
 #[inline(always)]
-pub fn polygon_normal(verts: &[[f32; 4]]) -> Vec3 {
+pub fn polygon_normal(verts: &[[Real; 4]]) -> Vec3 {
     let Some(first) = verts.first() else { return Vec3::ZERO };
     let o = Vec3::from4(*first);
     let mut n = Vec3::ZERO;
@@ -29,7 +29,7 @@ pub fn polygon_normal(verts: &[[f32; 4]]) -> Vec3 {
 /// otherwise the nearest point over the edges (first edge wins ties). Edge `i` runs from
 /// vertex `i` to vertex `i + 1`.
 #[inline(always)]
-pub fn closest_point_polygon(p: Vec3, verts: &[[f32; 4]], n: Vec3) -> (Vec3, Region) {
+pub fn closest_point_polygon(p: Vec3, verts: &[[Real; 4]], n: Vec3) -> (Vec3, Region) {
     let Some(last) = verts.last() else { return (p, Region::Face) };
     let count = verts.len() as u32;
     // First pass: inside test against every edge.
@@ -47,7 +47,7 @@ pub fn closest_point_polygon(p: Vec3, verts: &[[f32; 4]], n: Vec3) -> (Vec3, Reg
     }
     // Outside: the closest boundary point of a convex polygon is the nearest edge point.
     let mut best = (a, Region::Vertex(0));
-    let mut best_d2 = f32::INFINITY;
+    let mut best_d2 = Real::INFINITY;
     let mut a = Vec3::from4(*last);
     for (k, v) in verts.iter().enumerate() {
         let b = Vec3::from4(*v);
@@ -78,7 +78,7 @@ pub fn closest_point_polygon(p: Vec3, verts: &[[f32; 4]], n: Vec3) -> (Vec3, Reg
 /// One- or two-sided exactly as [`super::contact_sphere_triangle`]. `arm_i = normal * -r`,
 /// `arm_j` = closest point - `reference`.
 #[inline(always)]
-pub fn contact_sphere_polygon(x: Vec3, r: f32, verts: &[[f32; 4]], two_sided: bool, reference: Vec3) -> Option<Contact> {
+pub fn contact_sphere_polygon(x: Vec3, r: Real, verts: &[[Real; 4]], two_sided: bool, reference: Vec3) -> Option<Contact> {
     if verts.len() < 3 {
         return None;
     }
@@ -91,7 +91,7 @@ pub fn contact_sphere_polygon(x: Vec3, r: f32, verts: &[[f32; 4]], two_sided: bo
 /// `-max_depth < s < 0` with the projection inside, normal the front normal; `arm_i` zero,
 /// `arm_j` = projection - `reference`.
 #[inline(always)]
-pub fn contact_point_polygon(p: Vec3, verts: &[[f32; 4]], max_depth: f32, reference: Vec3) -> Option<Contact> {
+pub fn contact_point_polygon(p: Vec3, verts: &[[Real; 4]], max_depth: Real, reference: Vec3) -> Option<Contact> {
     if verts.len() < 3 {
         return None;
     }
@@ -105,7 +105,7 @@ mod tests {
     use super::*;
 
     // Tolerance for hand-computed values: 1e-6.
-    const TOL: f32 = 1e-6;
+    const TOL: Real = 1e-6;
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (a - b).length() <= TOL
@@ -113,7 +113,7 @@ mod tests {
 
     /// A 2 x 2 square in z = 1 with an extra collinear vertex on its first edge (Newell's
     /// normal must not care), front +z.
-    const SQ: [[f32; 4]; 5] =
+    const SQ: [[Real; 4]; 5] =
         [[0.0, 0.0, 1.0, 0.0], [1.0, 0.0, 1.0, 0.0], [2.0, 0.0, 1.0, 0.0], [2.0, 2.0, 1.0, 0.0], [0.0, 2.0, 1.0, 0.0]];
 
     #[test]
@@ -158,7 +158,7 @@ mod tests {
     fn tilted_hexagon_face_contact() {
         // Regular hexagon of circumradius 1 in the plane x + z = 0 (front (1, 0, 1)/sqrt 2),
         // centred on the origin: spanned by u = (1, 0, -1)/sqrt 2 and v = (0, 1, 0).
-        let h = core::f32::consts::FRAC_1_SQRT_2;
+        let h = crate::math::consts::FRAC_1_SQRT_2;
         let u = Vec3::new(h, 0.0, -h);
         let v = Vec3::new(0.0, 1.0, 0.0);
         let mut verts = [[0.0; 4]; 6];

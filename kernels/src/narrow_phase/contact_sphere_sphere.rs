@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{sqrt, Vec3};
+use crate::math::{Real, sqrt, Vec3};
 
 /// Contact between sphere i (centre `xi`, radius `ri`) and sphere j.
 ///
@@ -8,7 +8,7 @@ use crate::math::{sqrt, Vec3};
 /// touching, the overlap only sets the force. Returns `None` when the spheres do not touch,
 /// or are concentric (no defined normal).
 #[inline(always)]
-pub fn contact_sphere_sphere(xi: Vec3, ri: f32, xj: Vec3, rj: f32) -> Option<Contact> {
+pub fn contact_sphere_sphere(xi: Vec3, ri: Real, xj: Vec3, rj: Real) -> Option<Contact> {
     let d = xi - xj;
     let dist2 = d.length_squared();
     let rsum = ri + rj;

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{sqrt, Vec3};
+use crate::math::{Real, sqrt, Vec3};
 use crate::objects::MeshTriangle;
 
 /// Which feature of a triangle or polygon holds the closest point to a query point.
@@ -70,8 +70,8 @@ pub fn closest_point_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Regi
 #[inline(always)]
 pub(crate) fn planar_contact(
     x: Vec3,
-    r: f32,
-    back: f32,
+    r: Real,
+    back: Real,
     q: Vec3,
     face: bool,
     n: Vec3,
@@ -124,8 +124,8 @@ fn triangle_normal(a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
 #[allow(clippy::too_many_arguments)]
 fn sphere_triangle(
     x: Vec3,
-    r: f32,
-    back: f32,
+    r: Real,
+    back: Real,
     a: Vec3,
     b: Vec3,
     c: Vec3,
@@ -157,7 +157,7 @@ fn sphere_triangle(
 #[inline(always)]
 pub fn contact_sphere_triangle(
     x: Vec3,
-    r: f32,
+    r: Real,
     a: Vec3,
     b: Vec3,
     c: Vec3,
@@ -172,7 +172,7 @@ pub fn contact_sphere_triangle(
 /// front normal. Edges and vertices of the triangle do not act on points. `arm_i` is zero
 /// (the caller sets the vertex's lever arm); `arm_j` = projection - `reference`.
 #[inline(always)]
-pub fn contact_point_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3, max_depth: f32, reference: Vec3) -> Option<Contact> {
+pub fn contact_point_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3, max_depth: Real, reference: Vec3) -> Option<Contact> {
     sphere_triangle(p, 0.0, max_depth, a, b, c, false, false, reference)
 }
 
@@ -201,7 +201,7 @@ fn corners(t: &MeshTriangle) -> (Vec3, Vec3, Vec3) {
 #[inline(always)]
 pub fn contact_sphere_mesh(
     x: Vec3,
-    r: f32,
+    r: Real,
     tris: &[MeshTriangle],
     two_sided: bool,
     reference: Vec3,
@@ -271,8 +271,8 @@ pub fn contact_sphere_mesh(
 mod tests {
     use super::*;
 
-    // Tolerance for hand-computed values: 1e-6 (f32 rounding of O(1) quantities).
-    const TOL: f32 = 1e-6;
+    // Tolerance for hand-computed values: 1e-6 (Real rounding of O(1) quantities).
+    const TOL: Real = 1e-6;
     const A: Vec3 = Vec3::new(0.0, 0.0, 0.0);
     const B: Vec3 = Vec3::new(1.0, 0.0, 0.0);
     const C: Vec3 = Vec3::new(0.0, 1.0, 0.0);
@@ -282,7 +282,7 @@ mod tests {
         (a - b).length() <= TOL
     }
 
-    fn check(x: Vec3, r: f32, two: bool, region: Region, q: Vec3, normal: Vec3, depth: f32) {
+    fn check(x: Vec3, r: Real, two: bool, region: Region, q: Vec3, normal: Vec3, depth: Real) {
         let (cq, creg) = closest_point_triangle(x, A, B, C);
         assert_eq!(creg, region, "{x:?}");
         assert!(close(cq, q), "{cq:?} vs {q:?}");
@@ -301,7 +301,7 @@ mod tests {
             check(Vec3::new(0.5, -0.3, 0.4), 0.6, two, Region::Edge(0), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.0, -0.6, 0.8), 0.1);
             // Edge bc (hypotenuse): foot (0.5, 0.5, 0), d = (0.25, 0.25, 0.1).
             let d = Vec3::new(0.25, 0.25, 0.1);
-            let dl = 0.135f32.sqrt();
+            let dl = (0.135 as Real).sqrt();
             check(Vec3::new(0.75, 0.75, 0.1), 0.5, two, Region::Edge(1), Vec3::new(0.5, 0.5, 0.0), d * (1.0 / dl), 0.5 - dl);
             // Edge ca.
             check(Vec3::new(-0.3, 0.5, 0.4), 0.6, two, Region::Edge(2), Vec3::new(0.0, 0.5, 0.0), Vec3::new(-0.6, 0.0, 0.8), 0.1);
@@ -342,11 +342,11 @@ mod tests {
         assert!(contact_point_triangle(Vec3::new(-0.1, 0.25, -0.01), A, B, C, 0.1, REF).is_none());
     }
 
-    fn tri(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> MeshTriangle {
+    fn tri(a: [Real; 3], b: [Real; 3], c: [Real; 3]) -> MeshTriangle {
         [[a[0], a[1], a[2], 0.0], [b[0], b[1], b[2], 0.0], [c[0], c[1], c[2], 0.0]]
     }
 
-    fn mesh(tris: &[MeshTriangle], x: Vec3, r: f32, two: bool) -> ([Contact; 4], usize) {
+    fn mesh(tris: &[MeshTriangle], x: Vec3, r: Real, two: bool) -> ([Contact; 4], usize) {
         let mut out = [Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO }; 4];
         let n = contact_sphere_mesh(x, r, tris, two, Vec3::ZERO, &mut out);
         (out, n)
@@ -387,7 +387,7 @@ mod tests {
         let valley = [tri([0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]), tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 1.0])];
         let (out, n) = mesh(&valley, Vec3::new(0.0, 0.5, 0.5), 0.4, false);
         assert_eq!(n, 2);
-        let h = core::f32::consts::FRAC_1_SQRT_2;
+        let h = crate::math::consts::FRAC_1_SQRT_2;
         assert!(close(out[0].normal, Vec3::new(-h, 0.0, h)) && close(out[1].normal, Vec3::new(h, 0.0, h)), "{out:?}");
         for c in &out[..2] {
             assert!((c.depth - (0.4 - 0.5 * h)).abs() <= TOL);

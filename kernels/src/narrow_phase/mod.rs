@@ -24,7 +24,7 @@ pub use contact_sphere_triangle::{
     closest_point_triangle, contact_point_triangle, contact_sphere_mesh, contact_sphere_triangle, Region,
 };
 
-use crate::math::Vec3;
+use crate::math::{Real, Vec3};
 
 /// Contact geometry seen from body i.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,7 +33,7 @@ pub struct Contact {
     /// repulsive force on i).
     pub normal: Vec3,
     /// Penetration depth (m), > 0.
-    pub depth: f32,
+    pub depth: Real,
     /// Lever arm from the centre of i to the contact point.
     pub arm_i: Vec3,
     /// Lever arm from the centre of the other body to the contact point.

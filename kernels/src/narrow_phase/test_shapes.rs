@@ -4,13 +4,13 @@
 
 use std::vec::Vec;
 
-use crate::math::{Quat, Vec3};
+use crate::math::{Real, Quat, Vec3};
 use crate::params::PolyView;
 
 /// Owned polyhedron tables.
 pub(crate) struct Shape {
-    pub verts: Vec<[f32; 4]>,
-    pub faces: Vec<[f32; 4]>,
+    pub verts: Vec<[Real; 4]>,
+    pub faces: Vec<[Real; 4]>,
     pub face_loops: Vec<[u16; 2]>,
     pub loops: Vec<u16>,
     pub edges: Vec<[u16; 2]>,
@@ -61,7 +61,7 @@ impl Shape {
         }
         let mut s = Shape { verts: Vec::new(), faces: Vec::new(), face_loops: Vec::new(), loops: Vec::new(), edges: Vec::new() };
         for p in pts {
-            s.verts.push([p[0] as f32, p[1] as f32, p[2] as f32, 0.0]);
+            s.verts.push([p[0] as Real, p[1] as Real, p[2] as Real, 0.0]);
         }
         for (n, w) in &planes {
             let mut on: Vec<usize> = (0..np).filter(|&i| (dot(*n, pts[i]) - w).abs() < 1e-9).collect();
@@ -79,7 +79,7 @@ impl Shape {
             };
             on.sort_by(|&a, &b| ang(a).partial_cmp(&ang(b)).unwrap());
             s.face_loops.push([s.loops.len() as u16, on.len() as u16]);
-            s.faces.push([n[0] as f32, n[1] as f32, n[2] as f32, *w as f32]);
+            s.faces.push([n[0] as Real, n[1] as Real, n[2] as Real, *w as Real]);
             for (k, &i) in on.iter().enumerate() {
                 s.loops.push(i as u16);
                 let j = on[(k + 1) % on.len()];
@@ -145,7 +145,7 @@ impl Shape {
 }
 
 /// Rotation by `angle` (rad) about the unit `axis`.
-pub(crate) fn axis_angle(axis: [f32; 3], angle: f32) -> Quat {
+pub(crate) fn axis_angle(axis: [Real; 3], angle: Real) -> Quat {
     let (s, c) = (0.5 * angle).sin_cos();
     let l = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
     Quat { w: c, x: s * axis[0] / l, y: s * axis[1] / l, z: s * axis[2] / l }
@@ -154,14 +154,14 @@ pub(crate) fn axis_angle(axis: [f32; 3], angle: f32) -> Quat {
 /// xorshift64*: a fixed, seedable sequence for the randomised tests.
 pub(crate) struct Rng(pub u64);
 impl Rng {
-    pub fn uniform(&mut self) -> f32 {
+    pub fn uniform(&mut self) -> Real {
         self.0 ^= self.0 >> 12;
         self.0 ^= self.0 << 25;
         self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as f32) / (1u64 << 24) as f32
+        ((self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 40) as Real) / (1u64 << 24) as Real
     }
     /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
+    pub fn range(&mut self, lo: Real, hi: Real) -> Real {
         lo + (hi - lo) * self.uniform()
     }
     /// A random unit quaternion.
