@@ -139,52 +139,136 @@ fn elastic_frictionless_cube_collisions_never_gain_energy() {
     assert!(gain < 1e-2, "tilted: kinetic energy rose by {gain} of its initial value");
 }
 
-#[test]
-#[ignore = "known failure, see docs/PHYSICS.md: the bed packs at 0.38 with mu = 0.5 (0.51 at mu = 0.1, \
-            0.76 frictionless, ordered), looser than the published 0.54-0.67; run with --ignored"]
-fn poured_cubes_pack_like_random_cubes() {
-    // 294 cubes of 8 mm, randomly oriented on a lattice, poured into a 6 cm box
-    // (mu = 0.5, e = 0.3, dt = t_c/16) and left to settle for 0.7 s.
-    let a = 0.008f64;
-    let r = 0.5 * a * 3f64.sqrt();
-    let l = 0.06;
+/// A cube (10 mm) on a cube resting on a floor, gravity tilted by `theta_deg`; cube-cube
+/// friction `mu`, cube-floor friction 1 (so the lower cube holds). Returns the upper cube's
+/// mean acceleration along the slope and the lower cube's displacement over 0.03 s.
+fn cube_on_cube(theta_deg: f64, mu: f64) -> (f64, f64, f64) {
+    let (th, g, dt) = (theta_deg.to_radians(), 9.81, 5e-6);
     let scene = common::scene(&format!(
-        r#"{{
-        "name": "cube_pour", "gravity": [0, 0, -9.81], "dt": 5e-5, "duration": 1.0, "integrator": "symplectic_euler",
-        "materials": [{{"name": "m", "density": 2500.0}}],
-        "particle_types": [{{"name": "cube", "shape": "polyhedron", "polyhedron": "cube", "radius": {r:e}, "material": "m"}}],
-        "interactions": [{{"materials": ["m", "m"], "stiffness": 1e4, "restitution": 0.3, "friction": 0.5}}],
-        "walls": [{{"kind": "box", "min": [0, 0, 0], "max": [{l}, {l}, 0.4], "material": "m"}}],
-        "fill": [{{"kind": "lattice", "particle_type": "cube", "count": 294, "min": [0.001, 0.001, 0.001],
-                  "max": [{l}, {l}, 0.3], "spacing": {s:e}, "jitter": 0.3, "seed": 9, "random_orientation": true}}]
-    }}"#,
-        s = 2.0 * r * 1.03
+        r#"{{"name": "slide", "gravity": [{}, 0, {}], "dt": {dt:e}, "duration": 1.0, "integrator": "symplectic_euler",
+        "materials": [{{"name": "m", "density": 2500}}, {{"name": "w", "density": 2500}}],
+        "particle_types": [{{"name": "cube", "shape": "polyhedron", "polyhedron": "cube", "radius": {}, "material": "m"}}],
+        "interactions": [{{"materials": ["m", "m"], "stiffness": 1e5, "restitution": 0.3, "friction": {mu}}},
+                         {{"materials": ["m", "w"], "stiffness": 1e5, "restitution": 0.3, "friction": 1.0}}],
+        "walls": [{{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}}],
+        "fill": [{{"kind": "explicit", "particles": [{{"particle_type": "cube", "position": [0, 0, 0.005]}},
+                 {{"particle_type": "cube", "position": [-0.003, 0.001, 0.015]}}]}}]}}"#,
+        g * th.sin(),
+        -g * th.cos(),
+        0.005 * 3f64.sqrt()
     ));
     let mut sim = common::cpu_sim(&scene);
-    sim.run_steps(14_000).unwrap();
+    sim.run_steps(1_000).unwrap(); // 5 ms: the contacts load
+    let s0 = sim.state().unwrap();
+    sim.run_steps(6_000).unwrap(); // 30 ms: the upper cube stays on the lower one's face
+    let s1 = sim.state().unwrap();
+    let at = |s: &blaze_dem::world::HostState, id: u32| s.id.iter().position(|&i| i == id).unwrap();
+    let a = (s1.vel[at(&s1, 1)][0] - s0.vel[at(&s0, 1)][0]) as f64 / 0.03;
+    let top = (s1.pos[at(&s1, 1)][0] - s0.pos[at(&s0, 1)][0]) as f64;
+    let bottom = (s1.pos[at(&s1, 0)][0] - s0.pos[at(&s0, 0)][0]) as f64;
+    (a, top, bottom)
+}
+
+#[test]
+fn cube_slides_on_a_cube_face_as_on_an_incline() {
+    // The poly-poly contact (one spring-dashpot at the overlap's centroid) must give the
+    // same Coulomb friction as the plane: below the friction angle (tan 10 < 0.3) the upper
+    // cube holds (the spring stretches by m g sin / k_t ~ 0.2 um; 5 um bounds the creep),
+    // above it (25 and 35 degrees) it slides with a = g (sin - mu cos) (2%, as the plane
+    // case; measured 0.02% and 0.4%). The lower cube stays put (5 um; its floor spring takes up
+    // the change of load as the upper cube slides, measured 1.1 um).
+    let mu = 0.3;
+    let (_, creep, _) = cube_on_cube(10.0, mu);
+    assert!(creep.abs() < 5e-6, "10 degrees: the upper cube crept by {creep} m");
+    for th in [25.0f64, 35.0] {
+        let (a, _, bottom) = cube_on_cube(th, mu);
+        let r = th.to_radians();
+        let expect = 9.81 * (r.sin() - mu * r.cos());
+        assert!((a / expect - 1.0).abs() < 0.02, "{th} degrees: a = {a} m/s^2, expected {expect}");
+        assert!(bottom.abs() < 5e-6, "{th} degrees: the lower cube moved by {bottom} m");
+    }
+}
+
+/// What a pour is made of.
+#[derive(Clone, Copy, PartialEq)]
+enum Grain {
+    /// 8 mm cubes, randomly oriented.
+    Cube,
+    /// Spheres of the cube's volume (radius 0.620 a): same mass, same contact time.
+    Sphere,
+}
+
+/// 294 grains poured into a 6 cm box (7.5 cube edges) from a jittered lattice column 30 cm
+/// tall (mu = 0.5, e = 0.3, k = 1e4 N/m, dt = 5e-5 s = t_c/16, symplectic Euler), left
+/// 0.7 s to settle. Returns how far the grains of the bulk (centre below the sampled
+/// region's top plus an edge) that moved by more than 1% of an edge over the last 0.1 s, and
+/// the solid fraction of the bulk:
+/// a 40^3 grid of sample points one cube edge a away from the side walls and the floor,
+/// up to the median height of the centres (half the bed; the free surface and the heap of
+/// grains along the walls stay out: bounding the region by the highest centre, as before,
+/// took in a surface 2-3 edges deep of cubes held up by the walls).
+fn pour(grain: Grain) -> (f64, f64) {
+    let a = 0.008f64;
+    let r = 0.5 * a * 3f64.sqrt();
+    let rs = a * (3.0 / (4.0 * std::f64::consts::PI)).powf(1.0 / 3.0);
+    let l = 0.06;
+    let shape = match grain {
+        Grain::Cube => format!(r#""shape": "polyhedron", "polyhedron": "cube", "radius": {r:e}"#),
+        Grain::Sphere => format!(r#""shape": "sphere", "radius": {rs:e}"#),
+    };
+    let scene = common::scene(&format!(
+        r#"{{
+        "name": "pour", "gravity": [0, 0, -9.81], "dt": 5e-5, "duration": 1.0, "integrator": "symplectic_euler",
+        "materials": [{{"name": "m", "density": 2500.0}}],
+        "particle_types": [{{"name": "g", {shape}, "material": "m"}}],
+        "interactions": [{{"materials": ["m", "m"], "stiffness": 1e4, "restitution": 0.3, "friction": 0.5}}],
+        "walls": [{{"kind": "box", "min": [0, 0, 0], "max": [{l}, {l}, 0.4], "material": "m"}}],
+        "fill": [{{"kind": "lattice", "particle_type": "g", "count": 294, "min": [0.001, 0.001, 0.001],
+                  "max": [{l}, {l}, 0.3], "spacing": {s:e}, "jitter": 0.3, "seed": 9, "random_orientation": {ro}}}]
+    }}"#,
+        s = 2.0 * r * 1.03,
+        ro = grain == Grain::Cube
+    ));
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(12_000).unwrap();
+    let before = sim.state().unwrap();
+    sim.run_steps(2_000).unwrap();
     let st = sim.state().unwrap();
-    let (ke, rot) = sim.world.kinetic_energy(&st);
-    // Quasi-static: below 1e-5 of the potential energy the fall released (~0.3 J), a mean
-    // speed of about 4 mm/s (measured 1.0e-6 J); the packing no longer changes.
-    assert!(ke + rot < 3e-6, "not settled: kinetic energy {} J", ke + rot);
-    // Solid fraction on a grid of sample points in the bulk: a cube edge away from the
-    // side walls and the floor, and two edges below the highest centre (the loose top).
-    let top = st.pos.iter().map(|p| p[2] as f64).fold(0.0, f64::max);
-    let (lo, hi) = ([a, a, a], [l - a, l - a, top - 2.0 * a]);
-    assert!(hi[2] > lo[2] + 2.0 * a, "bed too shallow: top centre at {top} m");
-    let cubes: Vec<(Vec3, Quat)> = st.pos.iter().zip(&st.orient).map(|(p, q)| (Vec3::from4(*p), Quat::from4(*q))).collect();
+    let mut z: Vec<f32> = st.pos.iter().map(|p| p[2]).collect();
+    z.sort_by(f32::total_cmp);
+    let half = z[z.len() / 2] as f64;
+    let (lo, hi) = ([a, a, a], [l - a, l - a, half]);
+    assert!(hi[2] > lo[2] + 2.0 * a, "bed too shallow: median centre at {half} m");
+    let (mut moved, mut bulk) = (0usize, 0usize);
+    for (k, p) in st.pos.iter().enumerate() {
+        let j = before.id.iter().position(|&id| id == st.id[k]).expect("same grains");
+        let q = before.pos[j];
+        if (p[2] as f64) < half + a {
+            bulk += 1;
+            moved += ((0..3).map(|d| ((p[d] - q[d]) as f64).powi(2)).sum::<f64>().sqrt() > 0.01 * a) as usize;
+        }
+    }
+    let moved = moved as f64 / bulk as f64;
+    let bodies: Vec<(Vec3, Quat)> = st.pos.iter().zip(&st.orient).map(|(p, q)| (Vec3::from4(*p), Quat::from4(*q))).collect();
     // The cube as the run has it: its faces in the body frame.
-    let faces: Vec<([f32; 3], f32)> = sim.world.type_shapes[0]
-        .as_ref()
-        .expect("a polyhedron")
-        .faces()
-        .iter()
-        .map(|f| (f.normal.map(|c| c as f32), f.offset as f32))
-        .collect();
+    let faces: Vec<([f32; 3], f32)> = match grain {
+        Grain::Cube => sim.world.type_shapes[0]
+            .as_ref()
+            .expect("a polyhedron")
+            .faces()
+            .iter()
+            .map(|f| (f.normal.map(|c| c as f32), f.offset as f32))
+            .collect(),
+        Grain::Sphere => Vec::new(),
+    };
+    let rs2 = (rs * rs) as f32;
     let inside = |x: Vec3| {
-        cubes.iter().any(|(c, q)| {
-            let b = q.rotate_inv(x - *c);
-            faces.iter().all(|(n, d)| Vec3::from3(*n).dot(b) <= *d)
+        bodies.iter().any(|(c, q)| match grain {
+            Grain::Cube => {
+                let b = q.rotate_inv(x - *c);
+                faces.iter().all(|(n, d)| Vec3::from3(*n).dot(b) <= *d)
+            }
+            Grain::Sphere => (x - *c).length_squared() <= rs2,
         })
     };
     let m = 40;
@@ -198,8 +282,31 @@ fn poured_cubes_pack_like_random_cubes() {
             }
         }
     }
-    let phi = hits as f64 / total as f64;
-    eprintln!("packing fraction of the poured cubes: {phi:.3} ({total} sample points)");
+    (moved, hits as f64 / total as f64)
+}
+
+#[test]
+fn poured_spheres_pack_like_random_frictional_spheres() {
+    // The control for the cube pour below: the same box, count, mass, contact, steps and
+    // sampling with spheres (2.6 s). Poured frictional spheres (mu = 0.5) sit between
+    // random loose packing (0.55, Onoda & Liniger 1990; 0.54 at infinite friction, Song,
+    // Wang & Makse 2008) and what packings of spheres reach at mu = 0.5 (about 0.57-0.60),
+    // well below random close packing (0.64). Measured 0.556.
+    let (moved, phi) = pour(Grain::Sphere);
+    eprintln!("packing fraction of the poured spheres: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
+    // The bulk is static: at most 5% of its grains (rattlers, loose in their cages) moved
+    // by 1% of an edge over the last 0.1 s; a few grains on the surface still roll.
+    assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
+    assert!((0.55..=0.60).contains(&phi), "packing fraction {phi}");
+}
+
+#[test]
+#[ignore = "known discrepancy, see docs/PHYSICS.md: the bulk of the poured frictional cubes packs at 0.45 \
+            (0.50 in a box twice as wide), looser than the published 0.54-0.67; 55 s; run with --ignored"]
+fn poured_cubes_pack_like_random_cubes() {
+    let (moved, phi) = pour(Grain::Cube);
+    eprintln!("packing fraction of the poured cubes: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
+    assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
     // Randomly packed cubes: 0.54 to 0.67 (Baker & Kudrolli 2010); the sampling error of
     // 64,000 points is below 0.005.
     assert!((0.54..=0.67).contains(&phi), "packing fraction {phi}");
