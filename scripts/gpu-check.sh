@@ -8,7 +8,7 @@
 # Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
-# (default: all of tests,parity,spheres,poly,process,stress,accuracy,f64). The f64 part
+# (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy). The f64 part
 # runs the double-precision build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64).
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -39,15 +39,24 @@ fi
 BLAZE=${BLAZE:-gpu-bin/blaze}
 FINAL=${OUT:-gpu-out}
 SIZES=${SIZES:-1e5,1e6,4e6}
-STAGES=${STAGES:-tests,parity,spheres,poly,process,stress,accuracy,f64}
+STAGES=${STAGES:-tests,f64,parity,spheres,poly,process,stress,accuracy}
 OUT=$(mktemp -d)
 mkdir -p "$FINAL"
 pack() { tar czf "$FINAL/gpu-check.tgz" -C "$OUT" .; }
 trap pack EXIT
 exec > >(tee "$FINAL/gpu-check.log") 2>&1
 want() { [[ ",$STAGES," == *",$1,"* ]]; }
-# limit SECONDS COMMAND...: runs the command, stopped after SECONDS.
-limit() { local t=$1; shift; timeout --signal=INT --kill-after=10 "$t" "$@" || echo "(exit $? after at most $t s: $*)"; }
+# BUDGET (seconds, default 570) bounds the whole check, so it ends inside one device call
+# with its results packed; a part that would start too late is skipped and says so.
+deadline=$(( $(date +%s) + ${BUDGET:-570} ))
+# limit SECONDS COMMAND...: runs the command, stopped after SECONDS or at the deadline.
+limit() {
+  local t=$1; shift
+  local left=$(( deadline - $(date +%s) - 10 ))
+  if [ "$left" -lt 5 ]; then echo "(skipped, out of time: $*)"; return; fi
+  [ "$t" -gt "$left" ] && t=$left
+  timeout --signal=INT --kill-after=5 "$t" "$@" || echo "(exit $? after at most $t s: $*)"
+}
 # The test binaries look for the repository where they were built.
 here=$(pwd)
 for d in /work/main /tmp/gpuwt; do
@@ -59,6 +68,16 @@ if want tests; then
   echo "== tests that need a GPU"
   limit 120 gpu-bin/test-parity --nocapture
   limit 60 gpu-bin/test-checkpoint --nocapture
+fi
+if want f64; then
+  echo "== double precision (the f64 build): parity, validation, throughput against f32 on the same card"
+  limit 120 gpu-bin/test-parity-f64 --nocapture
+  limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_quick.json --steps 2000
+  limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_mixed.json --steps 300 --allow-large-dt
+  limit 60 gpu-bin/blaze-f64 validate --device cuda --out "$OUT/f64" | tail -4
+  limit 90 gpu-bin/blaze-f64 bench --device cuda --sizes "${F64_SIZES:-1e5,1e6}" --out "$OUT/bench_f64.json"
+  limit 90 "$BLAZE" bench --device cuda --sizes "${F64_SIZES:-1e5,1e6}" --out "$OUT/bench_f32.json"
+  limit 90 gpu-bin/blaze-f64 bench --device cuda --shape cube --sizes 1e5 --steps 50 --out "$OUT/bench_cube_f64.json"
 fi
 if want parity; then
   echo "== CPU vs CUDA on scenes"
@@ -99,14 +118,4 @@ fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"
   limit 90 "$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6
-fi
-if want f64; then
-  echo "== double precision (the f64 build): parity, validation, throughput against f32 on the same card"
-  limit 120 gpu-bin/test-parity-f64 --nocapture
-  limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_quick.json --steps 2000
-  limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_mixed.json --steps 300 --allow-large-dt
-  limit 60 gpu-bin/blaze-f64 validate --device cuda --out "$OUT/f64" | tail -4
-  limit 90 gpu-bin/blaze-f64 bench --device cuda --sizes "${F64_SIZES:-1e5,1e6}" --out "$OUT/bench_f64.json"
-  limit 90 "$BLAZE" bench --device cuda --sizes "${F64_SIZES:-1e5,1e6}" --out "$OUT/bench_f32.json"
-  limit 90 gpu-bin/blaze-f64 bench --device cuda --shape cube --sizes 1e5 --steps 50 --out "$OUT/bench_cube_f64.json"
 fi
