@@ -126,7 +126,11 @@ impl Simulation {
             }));
         }
         let mut sim = Simulation::on_backend(world, backend, saved.slots)?;
+        // The mesh table is rebuilt from the scene: its row count (triangles and edge
+        // rows) is this build's, whatever the checkpoint's build counted.
+        let mesh_rows = sim.params.n_triangles;
         sim.params = ck.header.params.to_params((saved.n, 1));
+        sim.params.n_triangles = mesh_rows;
         sim.backend.stages().load_state(&sim.params, &ck.state)?;
         sim.step = ck.header.step;
         sim.rebuilds = ck.header.rebuilds;

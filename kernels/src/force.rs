@@ -10,7 +10,7 @@ use crate::math::{untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
 };
-use crate::objects::{contact_point_object, contact_sphere_object, MeshTriangle, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT};
+use crate::objects::{contact_point_object, contact_sphere_object, poly_edge_contacts_object, MeshTriangle, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT};
 use crate::params::{flags, model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.
@@ -290,7 +290,10 @@ fn poly_plane_force<const FRICTION: bool>(
 }
 
 /// A polyhedron against a boundary object ([`VertexContacts`]): vertices behind the
-/// object's surface by less than the bounding radius `r`. The wall moves as `wall` (its
+/// object's surface by less than the bounding radius `r`, then the object's edges and
+/// vertices inside the particle ([`poly_edge_contacts_object`]: polygon sides, mesh edge
+/// rows; up to two points per edge, normal from the particle face they are least deep
+/// behind), all into the same accumulator. The wall moves as `wall` (its
 /// velocity and angular velocity about its rotation centre; contacts carry `arm_j` from
 /// that centre); the spring acts along the contacts' depth-weighted mean normal.
 #[allow(clippy::too_many_arguments)]
@@ -315,6 +318,8 @@ fn poly_object_force<const FRICTION: bool>(
             acc.add(c, body, wall, pp, dt);
         }
     }
+    // Object edges and vertices inside the particle (polygons and meshes).
+    poly_edge_contacts_object(obj, verts, tris, (x, q, r), poly.faces, |c| acc.add(&c, body, wall, pp, dt));
     acc.finish::<FRICTION>(None, body, wall, pp, spring, dt)
 }
 

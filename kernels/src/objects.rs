@@ -23,14 +23,14 @@
 //! so the wall's velocity at the contact is `omega x arm_j + velocity`
 //! ([`WallObject::wall_velocity`]).
 //!
-//! Memory: [`WallObject`] is 128 bytes (240 in f64); [`MAX_OBJECTS`] of them and the polygon
+//! Memory: [`WallObject`] is 136 bytes (248 in f64); [`MAX_OBJECTS`] of them and the polygon
 //! vertex table ([`MAX_OBJECT_VERTS`]) are 3 KiB (6 KiB in f64), small enough for constant memory next to `Geometry`.
 //! Mesh triangles ([`MeshTriangle`]) are many, so they live in a global-memory array.
 
 use crate::math::{Real, Quat, Vec3};
 use crate::narrow_phase::{
     contact_point_cone, contact_point_cylinder, contact_point_polygon, contact_point_triangle, contact_sphere_cone,
-    contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, Contact,
+    contact_segment_poly, contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, polygon_normal, Contact,
 };
 
 /// Largest number of boundary objects in a scene.
@@ -70,7 +70,8 @@ pub mod flags {
     pub const ACTIVE: u32 = 8;
 }
 
-/// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 128 bytes.
+/// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 136 bytes
+/// (248 in f64).
 ///
 /// The host fills the description once and rewrites `rotation` and `centre` every step
 /// ([`WallObject::set_time`]).
@@ -85,6 +86,11 @@ pub struct WallObject {
     pub first: u32,
     /// Number of polygon vertices or mesh triangles.
     pub count: u32,
+    /// Mesh: number of edge rows ([`MeshEdge`]) right after the triangles, at
+    /// `first + count ..` of the mesh table; 0 otherwise.
+    pub edges: u32,
+    /// Unused (keeps the row free of implicit padding in both precisions).
+    pub reserved: u32,
     /// Rotation centre at `t_on` (m): a point of the rotation axis, and the reference point
     /// of `arm_j`.
     pub origin: [Real; 3],
@@ -117,6 +123,19 @@ pub struct WallObject {
 /// A mesh triangle (rest frame): corners a, b, c in lanes x, y, z (w unused), the front side
 /// is the one its counter-clockwise winding faces. 48 bytes, global memory.
 pub type MeshTriangle = [[Real; 4]; 3];
+
+/// A mesh edge row (rest frame), stored in the mesh table after the mesh's triangles
+/// (`WallObject::edges` of them), built once on the host: one row per edge that can touch
+/// a polyhedron from outside, i.e. every edge except those between coplanar triangles
+/// and (one-sided meshes) concave ones. Lanes: `[a.x, a.y, a.z, owns_a]`,
+/// `[b.x, b.y, b.z, owns_b]`, `[m.x, m.y, m.z, 0]`: the end points `a`, `b`; `owns_a`
+/// (`owns_b`) is 1 when this row counts its end vertex as a contact, 0 when another row
+/// does (each mesh vertex on a kept edge is owned by exactly one row); `m` is the side
+/// normal (the sum of the adjacent triangles' normals, oriented so the edge is convex
+/// towards it): a polyhedron whose centre is behind it (`m . (x - a) < 0`) is not touched,
+/// as a sphere is not pulled through a one-sided face. `m = 0`: no side (a two-sided
+/// mesh's border). Same type as [`MeshTriangle`], so both live in one table.
+pub type MeshEdge = MeshTriangle;
 
 /// The current rigid motion of an object: `world = centre + rotation (rest - origin)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -184,6 +203,8 @@ impl WallObject {
             flags,
             first: 0,
             count: 0,
+            edges: 0,
+            reserved: 0,
             origin: [0.0; 3],
             omega: 0.0,
             axis: [0.0, 0.0, 1.0],
@@ -415,6 +436,105 @@ pub fn contact_point_object(
     n
 }
 
+/// Squared distance from `p` to the segment `a b`.
+#[inline(always)]
+fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
+    let d = b - a;
+    let l2 = d.length_squared();
+    let t = if l2 > 0.0 { d.dot(p - a) / l2 } else { 0.0 };
+    let t = if t < 0.0 {
+        0.0
+    } else if t > 1.0 {
+        1.0
+    } else {
+        t
+    };
+    (p - (a + d * t)).length_squared()
+}
+
+/// Contacts of the object's *edges* with a convex polyhedron (centre of mass `x`,
+/// orientation `q`, bounding radius `r`, body-frame face planes `faces`), passed to
+/// `emit` one by one in the world frame (`normal` from the object towards the particle,
+/// `arm_i` from the centre to the point, `arm_j` from the object's rotation centre):
+/// what [`contact_point_object`] (particle vertices behind object faces) does not see.
+///
+/// * Polygons: every side, vertex `i` counted by the side that starts there; one-sided
+///   polygons act only on a centre in front of their plane.
+/// * Meshes: the edge rows ([`MeshEdge`]) after the triangles, each edge once, vertices
+///   by their owning row, the row's side test.
+/// * Cylinders and cones: nothing (their rims are not tested against polyhedra).
+///
+/// Each edge within `r` of the centre is clipped against the faces
+/// ([`contact_segment_poly`]): up to two points per edge. Bounded by the polygon's vertex
+/// count or the mesh's edge count; nothing is stored.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn poly_edge_contacts_object(
+    obj: &WallObject,
+    polygon_verts: &[[Real; 4]],
+    mesh_rows: &[MeshTriangle],
+    (x, q, r): (Vec3, Quat, Real),
+    faces: &[[Real; 4]],
+    mut emit: impl FnMut(Contact),
+) {
+    let pose = obj.pose();
+    let xr = pose.to_rest(x);
+    // Rest frame -> body frame: p_b = q^-1 (centre + R (p - origin) - x).
+    let qi = Quat { w: q.w, x: -q.x, y: -q.y, z: -q.z };
+    let to_body = qi * pose.rotation;
+    let offset = qi.rotate(pose.centre - x);
+    // Generous against rounding: an object vertex inside the polyhedron is within r of
+    // the centre, so every edge through it passes this test.
+    let reach = r * 1.001;
+    let reach2 = reach * reach;
+    let mut edge = |a: Vec3, b: Vec3, keep_a: bool, keep_b: bool| {
+        if segment_dist2(xr, a, b) > reach2 {
+            return;
+        }
+        let ab = to_body.rotate(a - pose.origin) + offset;
+        let bb = to_body.rotate(b - pose.origin) + offset;
+        if let Some(s) = contact_segment_poly(ab, bb, faces, keep_a, keep_b) {
+            let normal = q.rotate(s.normal);
+            for (p, depth) in s.points.iter().zip(s.depths.iter()).take(s.count) {
+                let arm = q.rotate(*p);
+                emit(Contact { normal, depth: *depth, arm_i: arm, arm_j: x + arm - pose.centre });
+            }
+        }
+    };
+    let start = obj.first as usize;
+    let end = start.saturating_add(obj.count as usize);
+    match obj.kind {
+        kind::POLYGON => {
+            let verts = polygon_verts.get(start..end).unwrap_or(&[]);
+            let (Some(first), Some(last)) = (verts.first(), verts.last()) else { return };
+            if verts.len() < 3 {
+                return;
+            }
+            if !obj.two_sided() && polygon_normal(verts).dot(xr - Vec3::from4(*first)) < 0.0 {
+                return;
+            }
+            let mut a = Vec3::from4(*last);
+            for v in verts {
+                let b = Vec3::from4(*v);
+                // The side ending at vertex k counts vertex k - 1 (its start).
+                edge(a, b, true, false);
+                a = b;
+            }
+        }
+        kind::MESH => {
+            let rows = mesh_rows.get(end..end.saturating_add(obj.edges as usize)).unwrap_or(&[]);
+            for row in rows {
+                let (a, b, m) = (Vec3::from4(row[0]), Vec3::from4(row[1]), Vec3::from4(row[2]));
+                if m.dot(xr - a) < 0.0 {
+                    continue;
+                }
+                edge(a, b, row[0][3] != 0.0, row[1][3] != 0.0);
+            }
+        }
+        _ => {}
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -438,8 +558,8 @@ mod tests {
 
     #[test]
     fn table_rows_have_the_documented_sizes() {
-        // Four u32 and 28 floats: 128 bytes in f32, 240 in f64.
-        assert_eq!(core::mem::size_of::<WallObject>(), 16 + 28 * core::mem::size_of::<Real>());
+        // Six u32 and 28 floats: 136 bytes in f32, 248 in f64.
+        assert_eq!(core::mem::size_of::<WallObject>(), 24 + 28 * core::mem::size_of::<Real>());
         assert_eq!(core::mem::size_of::<MeshTriangle>(), 12 * core::mem::size_of::<Real>());
     }
 

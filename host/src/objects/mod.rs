@@ -2,6 +2,7 @@
 //! geometry and contact functions are in `blaze_kernels::objects` and
 //! `blaze_kernels::narrow_phase`; see docs/OBJECTS.md.
 
+pub mod edges;
 pub mod stl;
 pub mod table;
 pub use table::ObjectTable;

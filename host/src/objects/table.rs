@@ -18,8 +18,12 @@ pub struct ObjectTable {
     pub rows: Vec<WallObject>,
     /// Polygon vertices of all polygons (rest frame, device coordinates).
     pub verts: Vec<[Real; 4]>,
-    /// Triangles of all meshes (rest frame, device coordinates).
+    /// The mesh table (rest frame, device coordinates): per mesh, its triangles
+    /// (`first .. first + count`) followed by its edge rows (`edges` of them,
+    /// [`super::edges::mesh_edges`]).
     pub triangles: Vec<MeshTriangle>,
+    /// Mesh triangles in the table (without the edge rows).
+    pub n_mesh_triangles: usize,
 }
 
 fn real3(a: [f64; 3]) -> [Real; 3] {
@@ -80,13 +84,13 @@ impl ObjectTable {
                 ObjectShape::Mesh { file, scale, two_sided } => {
                     let path = format!("objects[{i}].file");
                     let tris = load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?;
-                    if t.triangles.len() + tris.len() > MAX_MESH_TRIANGLES {
+                    if t.n_mesh_triangles + tris.len() > MAX_MESH_TRIANGLES {
                         return Err(SceneError::invalid(
                             path,
                             format!(
                                 "the meshes have {} triangles in all, more than {MAX_MESH_TRIANGLES} (every triangle is \
                                  tested against every particle; simplify the mesh)",
-                                t.triangles.len() + tris.len()
+                                t.n_mesh_triangles + tris.len()
                             ),
                         ));
                     }
@@ -105,6 +109,10 @@ impl ObjectTable {
                         }
                         t.triangles.push(m);
                     }
+                    t.n_mesh_triangles += tris.len();
+                    let edges = super::edges::mesh_edges(&t.triangles[row.first as usize..], *two_sided);
+                    row.edges = edges.len() as u32;
+                    t.triangles.extend(edges);
                     (row, c)
                 }
             };

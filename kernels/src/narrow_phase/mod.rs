@@ -1,5 +1,6 @@
 //! Narrow phase: exact contact geometry of a candidate pair, one file per shape pair.
 
+mod contact_poly_edge;
 mod contact_poly_plane;
 mod contact_poly_poly;
 mod contact_sphere_cone;
@@ -12,6 +13,7 @@ mod contact_sphere_triangle;
 #[cfg(test)]
 pub(crate) mod test_shapes;
 
+pub use contact_poly_edge::{contact_segment_poly, SegmentContacts};
 pub use contact_poly_plane::contact_poly_plane;
 pub use contact_poly_poly::contact_poly_poly;
 pub use contact_sphere_cone::{contact_point_cone, contact_sphere_cone};
