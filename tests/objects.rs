@@ -244,3 +244,141 @@ fn object_loads_balance_the_weight_of_a_resting_sphere() {
     // Torque of -w z at x = 0.02 about the centroid: (0.02, 0, 0) x (0, 0, -w) = (0, 0.02 w, 0).
     assert!((l[0].torque[1] - 0.02 * w).abs() < 1e-3 * 0.02 * w, "{:?}", l[0]);
 }
+
+/// Edge `a` cube resting across the edge x = 0 of a horizontal polygon shelf (z = 0,
+/// -5 cm < x < 0) with its centre at `x`; returns the final centre, the tilt, and the
+/// summed loads on the shelf.
+fn cube_on_a_shelf(x: f64, steps: u64) -> ([Real; 4], f64, blaze_dem::backend::ObjectLoad) {
+    let objects = r#"{"kind": "polygon", "vertices": [[-0.05, -0.05, 0], [0, -0.05, 0], [0, 0.05, 0], [-0.05, 0.05, 0]], "material": "w"}"#;
+    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
+    let p = format!(r#"{{"particle_type": "c", "position": [{x}, 0.0, 0.00501]}}"#);
+    let scene = object_scene(&cube(0.01), contact, 5e-6, [0.0, 0.0, -G], objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.record_object_loads = true;
+    sim.run_steps(steps).unwrap();
+    let st = sim.state().unwrap();
+    let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
+    let load = sim.object_loads().unwrap()[0];
+    (st.pos[0], (z.z as f64).clamp(-1.0, 1.0).acos(), load)
+}
+
+#[test]
+fn cube_across_a_shelf_edge_rests_until_its_centre_passes_the_edge() {
+    // As the cube on a cube in polyhedra.rs, on a polygon's edge: with the centre 0.05
+    // edges over the shelf, the shelf's edge (inside the cube's bottom face) and the two
+    // vertices over the shelf hold it; 0.05 edges beyond, it tips off. With only its own
+    // vertices against the polygon's face it would tip off in both cases.
+    let a = 0.01;
+    let w = 2500.0 * a * a * a * G;
+    let (x, t, load) = cube_on_a_shelf(-0.05 * a, 60_000); // 0.3 s
+    assert!((x[2] as f64 - 0.005).abs() < 1e-5 && (x[0] as f64 + 0.05 * a).abs() < 1e-5 && t < 1e-3, "rests: at {x:?}, tilt {t}");
+    // The shelf carries the weight, and its torque about the shelf's centroid
+    // (-0.025, 0, 0) is that of the weight at the cube's centre: (x + 0.025) w about y
+    // (the edge contacts are in the loads, equal and opposite).
+    assert!((load.force[2] + w).abs() < 1e-3 * w && load.force[0].abs() < 1e-3 * w, "{load:?}");
+    let ty = (x[0] as f64 + 0.025) * w;
+    assert!((load.torque[1] - ty).abs() < 1e-3 * ty, "{load:?} vs {ty}");
+    let (x, t, _) = cube_on_a_shelf(0.05 * a, 60_000);
+    assert!(x[2] < -0.005 && t > 0.3, "tips off: at {x:?}, tilt {t}");
+}
+
+#[test]
+fn cube_rests_flat_on_a_pad_smaller_than_its_face() {
+    // A 6 mm square pad under a 10 mm cube: no cube vertex is over it, so only the pad's
+    // corners (object vertices inside the cube's bottom face) hold the cube.
+    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w"}}"#, square([0.0; 3], 2, 0.003));
+    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
+    let p = r#"{"particle_type": "c", "position": [0.0005, 0.0, 0.00501]}"#;
+    let scene = object_scene(&cube(0.01), contact, 5e-6, [0.0, 0.0, -G], &objects, p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(40_000).unwrap(); // 0.2 s
+    let st = sim.state().unwrap();
+    let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
+    let tilt = (z.z as f64).clamp(-1.0, 1.0).acos();
+    // Static overlap m g / (4 k) = 6e-8 m.
+    assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-6 && tilt < 1e-3, "at {:?}, tilt {tilt}", st.pos[0]);
+    assert!(speed(st.vel[0]) < 3.0 * G * 5e-6, "still moving: {:?}", st.vel[0]);
+}
+
+/// Writes an ASCII STL of the prism over the counter-clockwise polygon `xy` from z0 to z1
+/// (outward winding) to a fresh temporary file, and returns its path.
+fn prism_stl(name: &str, xy: &[(f64, f64)], z0: f64, z1: f64) -> std::path::PathBuf {
+    let mut s = String::from("solid p\n");
+    let mut facet = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
+        s += "facet normal 0 0 0\nouter loop\n";
+        for v in [a, b, c] {
+            s += &format!("vertex {:e} {:e} {:e}\n", v[0], v[1], v[2]);
+        }
+        s += "endloop\nendfacet\n";
+    };
+    let n = xy.len();
+    for i in 0..n {
+        let (p, q) = (xy[i], xy[(i + 1) % n]);
+        let (a0, b0, b1, a1) = ([p.0, p.1, z0], [q.0, q.1, z0], [q.0, q.1, z1], [p.0, p.1, z1]);
+        facet(a0, b0, b1);
+        facet(a0, b1, a1);
+    }
+    for i in 1..n - 1 {
+        let (p0, p, q) = (xy[0], xy[i], xy[i + 1]);
+        facet([p0.0, p0.1, z1], [p.0, p.1, z1], [q.0, q.1, z1]);
+        facet([p0.0, p0.1, z0], [q.0, q.1, z0], [p.0, p.1, z0]);
+    }
+    s += "endsolid p\n";
+    let path = std::env::temp_dir().join(format!("blaze-{}-{name}.stl", std::process::id()));
+    std::fs::write(&path, s).unwrap();
+    path
+}
+
+#[test]
+fn moving_mesh_edge_pushes_a_cube_face_at_its_own_velocity() {
+    // A square bar (mesh) turned 45 degrees about z, so that its leading vertical edge at
+    // x = 0 points into the -x face of a 10 mm cube; the bar moves at +0.5 m/s and gravity
+    // along -x holds the cube against it (frictionless, no cube vertex is behind a bar
+    // face). As the sphere against a moving wall: once the impact has died out the cube
+    // moves with the edge, at a constant overlap m g / (2 k) (two contact points, where
+    // the edge crosses the cube's top and bottom faces), without turning.
+    let (a, v, k) = (0.01, 0.5, 1e4);
+    let h = 0.02;
+    let file = prism_stl("bar", &[(0.0, 0.0), (-h, -h), (-2.0 * h, 0.0), (-h, h)].iter().rev().copied().collect::<Vec<_>>(), -0.02, 0.02);
+    let objects = format!(r#"{{"kind": "mesh", "file": {:?}, "material": "w", "velocity": [{v}, 0, 0]}}"#, file.to_str().unwrap());
+    let contact = format!(r#""stiffness": {k:e}, "restitution": 0.3, "friction": 0.0"#);
+    let p = format!(r#"{{"particle_type": "c", "position": [{}, 0, 0]}}"#, 0.5 * a);
+    let scene = object_scene(&cube(a), &contact, 2e-5, [-G, 0.0, 0.0], &objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(10_000).unwrap(); // 0.2 s
+    let _ = std::fs::remove_file(&file);
+    let st = sim.state().unwrap();
+    let (x, vx) = (st.pos[0][0] as f64, st.vel[0][0] as f64);
+    assert!((vx - v).abs() < 1e-3 * v, "vx {vx} m/s, edge {v} m/s");
+    let m = 2500.0 * a * a * a;
+    let expect = v * sim.time() + 0.5 * a - m * G / (2.0 * k);
+    // 1e-6 m: the f32 resolution of x ~ 0.1 m and the pose rounding (as for the sphere).
+    assert!((x - expect).abs() < 1e-6, "x {x} m, expected {expect} m");
+    let zb = Quat::from4(st.orient[0]).rotate(Vec3::new(1.0, 0.0, 0.0));
+    assert!((zb.x as f64) > 1.0 - 1e-6 && (st.pos[0][1] as f64).abs() < 1e-6, "turned or drifted: {:?} {:?}", st.orient[0], st.pos[0]);
+}
+
+#[test]
+fn cube_rests_flat_on_a_mesh_floor() {
+    // The polygon-floor test on a floor of two triangles whose shared diagonal runs under
+    // the cube: coplanar triangles' edges are no feature, so it rests exactly as on a
+    // polygon (tilt < 1e-3 rad, height within 1e-6 m, at rest).
+    let file = std::env::temp_dir().join(format!("blaze-{}-floor.stl", std::process::id()));
+    let tri = "facet normal 0 0 1\nouter loop\nvertex -0.05 -0.05 0\nvertex 0.05 -0.05 0\nvertex 0.05 0.05 0\nendloop\nendfacet\n\
+               facet normal 0 0 1\nouter loop\nvertex -0.05 -0.05 0\nvertex 0.05 0.05 0\nvertex -0.05 0.05 0\nendloop\nendfacet\n";
+    std::fs::write(&file, format!("solid f\n{tri}endsolid f\n")).unwrap();
+    let objects = format!(r#"{{"kind": "mesh", "file": {:?}, "material": "w"}}"#, file.to_str().unwrap());
+    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
+    let (s, c) = (0.01f64.sin(), 0.01f64.cos());
+    let p = format!(r#"{{"particle_type": "c", "position": [0.0, 0.0, 0.0065], "orientation": [{c}, {s}, 0, 0]}}"#);
+    let scene = object_scene(&cube(0.01), contact, 2e-6, [0.0, 0.0, -G], &objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(100_000).unwrap();
+    let _ = std::fs::remove_file(&file);
+    let st = sim.state().unwrap();
+    let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
+    let tilt = (z.z as f64).clamp(-1.0, 1.0).acos();
+    assert!(tilt < 1e-3, "tilt {tilt} rad");
+    assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-6, "height {}", st.pos[0][2]);
+    assert!(speed(st.vel[0]) < 3.0 * G * 2e-6, "still moving: {:?}", st.vel[0]);
+}
