@@ -437,6 +437,8 @@ pub fn contact_point_object(
 }
 
 /// Squared distance from `p` to the segment `a b`.
+// No `clamp`: it carries a panic path.
+#[allow(clippy::manual_clamp)]
 #[inline(always)]
 fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
     let d = b - a;

@@ -27,6 +27,10 @@ const COPLANAR_SIN: f64 = 1e-3;
 
 type Key = [u64; 3];
 
+/// An undirected edge's end points as first met, and its triangles with the index of the
+/// corner opposite the edge.
+type EdgeUse = ([Real; 3], [Real; 3], Vec<(usize, usize)>);
+
 fn key(p: [Real; 3]) -> Key {
     p.map(|x| (x as f64).to_bits())
 }
@@ -67,9 +71,8 @@ pub fn mesh_edges(tris: &[[[Real; 4]; 3]], two_sided: bool) -> Vec<MeshEdge> {
             unit(cross(sub(b, a), sub(c, a)))
         })
         .collect();
-    // Undirected edge -> (first end, second end, triangles with their far corner).
     let mut order: Vec<(Key, Key)> = Vec::new();
-    let mut edges: HashMap<(Key, Key), ([Real; 3], [Real; 3], Vec<(usize, usize)>)> = HashMap::new();
+    let mut edges: HashMap<(Key, Key), EdgeUse> = HashMap::new();
     for t in 0..tris.len() {
         for k in 0..3 {
             let (p, q, far) = (corner(t, k), corner(t, (k + 1) % 3), (k + 2) % 3);
@@ -198,5 +201,31 @@ mod tests {
         let on_line = |p: &[Real]| p[0] == 0.0 && p[2] == 0.0;
         let line = two.iter().find(|r| on_line(&r[0][..3]) && on_line(&r[1][..3])).unwrap();
         assert!(line[2][2] < 0.0 && line[2][0].abs() < 1e-6, "{line:?}");
+    }
+}
+
+#[cfg(test)]
+mod lifters {
+    use super::*;
+
+    #[test]
+    fn ball_mill_lifters_keep_their_ridges_once() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/ball_mill_lifters.stl");
+        let tris: Vec<[[Real; 4]; 3]> = crate::objects::stl::load_stl(&path, 1.0)
+            .unwrap()
+            .iter()
+            .map(|t| t.map(|c| [c[0] as Real, c[1] as Real, c[2] as Real, 0.0]))
+            .collect();
+        // 8 bars, each three faces (two sides and the top, open against the drum and at
+        // the ends): 8 corners, two 90-degree ridges and 8 border edges per bar; the three
+        // face diagonals go.
+        assert_eq!(tris.len(), 48);
+        let rows = mesh_edges(&tris, false);
+        assert_eq!(rows.len(), 80);
+        let owners: f64 = rows.iter().map(|r| (r[0][3] + r[1][3]) as f64).sum();
+        assert_eq!(owners, 64.0);
+        let m2 = |r: &MeshEdge| (r[2][0] * r[2][0] + r[2][1] * r[2][1] + r[2][2] * r[2][2]) as f64;
+        assert_eq!(rows.iter().filter(|r| (m2(r) - 2.0).abs() < 1e-4).count(), 16);
+        assert_eq!(rows.iter().filter(|r| (m2(r) - 1.0).abs() < 1e-4).count(), 64);
     }
 }
