@@ -100,6 +100,19 @@ fn report(s: &blaze_dem::run::Summary, out: &std::path::Path) {
         s.kinetic_energy_j,
         s.max_overlap_ratio
     );
+    if let Some(f) = &s.process.inflow {
+        println!(
+            "sources inserted {} particles ({:.4e} kg); {} at the end{}",
+            f.inserted_particles,
+            f.inserted_mass_kg,
+            s.particles_final,
+            if f.shortfall_particles > 0 {
+                format!("; {} scheduled particles found no room (regions full)", f.shortfall_particles)
+            } else {
+                String::new()
+            }
+        );
+    }
     println!("results in {} (open particles.pvd and walls.vtp in ParaView)", out.display());
     if let Some(ck) = &s.checkpoint {
         println!("checkpoint: {} (continue with `blaze resume {}`)", ck.display(), ck.display());

@@ -79,6 +79,7 @@ fn lattice_bed(n: usize, mu: f64, r: f64, d: f64, k: f64, density: f64, dt: f64,
         walls: vec![Wall::Box { min: [0.0; 3], max: [width + pad, width + pad, height * 1.5], material: "wall".into() }],
         objects: Vec::new(),
         sinks: Vec::new(),
+        sources: Vec::new(),
         monitor_interval: None,
         fill: vec![Fill::Lattice {
             particle_type: "bead".into(),

@@ -2,10 +2,15 @@
 //! reference positions, plane springs, neighbour lists with contact history, grid, counters)
 //! so that a resumed run continues with the same bits as one that was never stopped.
 //!
+//! The particle count may differ from the scene's (sinks removed some, sources inserted
+//! some): the header carries the current count, the sinks' tallies and the sources'
+//! progress and random state, and the ids of the removed particles follow the arrays.
+//!
 //! File layout: the magic `BLAZECKP`, the format version (u32 LE), the length of a JSON
-//! header (u64 LE), the header (scene, parameters, counters, array lengths), then the
-//! arrays as little-endian floats of the build's precision (`precision` in the header) and
-//! `u32`, in header order. Written to a temporary file,
+//! header (u64 LE), the header (scene, parameters, counters, sink and source records,
+//! array lengths), then the arrays as little-endian floats of the build's precision
+//! (`precision` in the header) and `u32`, in header order, then the removed ids (`u32`).
+//! Written to a temporary file,
 //! fsynced and renamed, so a crash mid-write never leaves a broken checkpoint.
 
 use blaze_kernels::math::Real;
@@ -21,7 +26,7 @@ use crate::io::IoError;
 
 const MAGIC: &[u8; 8] = b"BLAZECKP";
 /// Bumped whenever the layout or the meaning of a field changes; other versions are refused.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Particle and contact arrays in the current particle order. Contact arrays are
 /// particle-major (`i * slots + s`) whatever layout the backend uses.
@@ -136,6 +141,26 @@ impl ParamsRecord {
     }
 }
 
+/// What one sink has removed (f64 masses as their bits: JSON need not round-trip them).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct SinkRecord {
+    /// Particles removed.
+    pub particles: u64,
+    /// `f64::to_bits` of their mass (kg).
+    pub mass_kg_bits: u64,
+}
+
+/// How far one source has got.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct SourceRecord {
+    /// Particles inserted.
+    pub inserted: u64,
+    /// `f64::to_bits` of their mass (kg).
+    pub mass_kg_bits: u64,
+    /// State of its random stream.
+    pub rng: u64,
+}
+
 /// Everything a checkpoint holds besides the arrays.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Header {
@@ -156,6 +181,12 @@ pub struct Header {
     /// Float type of the arrays, `f32` or `f64` (absent before the f64 build: `f32`).
     #[serde(default = "single")]
     pub precision: String,
+    /// Id the next inserted particle gets (one more than the largest so far).
+    pub next_id: u32,
+    /// Per sink of the scene, what it has removed.
+    pub sinks: Vec<SinkRecord>,
+    /// Per source of the scene, its progress.
+    pub sources: Vec<SourceRecord>,
     /// Lengths of the arrays that follow.
     lengths: Vec<usize>,
 }
@@ -167,6 +198,8 @@ pub struct Checkpoint {
     pub header: Header,
     /// Arrays.
     pub state: FullState,
+    /// Ids of the particles the sinks removed, in the order they went.
+    pub removed_ids: Vec<u32>,
 }
 
 fn single() -> String {
@@ -193,9 +226,13 @@ impl Checkpoint {
                 rebuilds,
                 max_overlap_ratio,
                 precision: crate::PRECISION.into(),
+                next_id: state.id.iter().max().map_or(0, |m| m + 1),
+                sinks: Vec::new(),
+                sources: Vec::new(),
                 lengths: Vec::new(),
             },
             state,
+            removed_ids: Vec::new(),
         }
     }
 
@@ -204,7 +241,7 @@ impl Checkpoint {
         let s = &self.state;
         let mut header = self.header.clone();
         header.lengths = s.vec4.iter().map(Vec::len).collect();
-        header.lengths.extend([s.id.len(), s.count.len(), s.nbr.len(), s.hist_id.len(), s.hist_xi.len()]);
+        header.lengths.extend([s.id.len(), s.count.len(), s.nbr.len(), s.hist_id.len(), s.hist_xi.len(), self.removed_ids.len()]);
         let json = serde_json::to_vec(&header).map_err(|e| Error::Physics(format!("checkpoint header: {e}")))?;
         let mut buf = Vec::with_capacity(json.len() + 64);
         buf.extend_from_slice(MAGIC);
@@ -220,6 +257,7 @@ impl Checkpoint {
             putu(&mut buf, v);
         }
         put4(&mut buf, &s.hist_xi);
+        putu(&mut buf, &self.removed_ids);
         let tmp: PathBuf = path.with_extension("tmp");
         let mut f = File::create(&tmp).map_err(io_err(&tmp))?;
         f.write_all(&buf).map_err(io_err(&tmp))?;
@@ -260,7 +298,7 @@ impl Checkpoint {
         }
         let mut at = hlen;
         let l = &header.lengths;
-        if l.len() != FullState::VEC4_NAMES.len() + 5 {
+        if l.len() != FullState::VEC4_NAMES.len() + 6 {
             return Err(bad("array table"));
         }
         let mut take = |bytes_len: usize| -> Result<&[u8], Error> {
@@ -284,8 +322,9 @@ impl Checkpoint {
         let nbr = u(take(l[k + 2] * 4)?);
         let hist_id = u(take(l[k + 3] * 4)?);
         let hist_xi = f4(take(l[k + 4] * 4 * R)?);
+        let removed_ids = u(take(l[k + 5] * 4)?);
         let mut header = header;
         header.lengths.clear();
-        Ok(Checkpoint { header, state: FullState { vec4, id, count, nbr, hist_id, hist_xi } })
+        Ok(Checkpoint { header, state: FullState { vec4, id, count, nbr, hist_id, hist_xi }, removed_ids })
     }
 }

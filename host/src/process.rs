@@ -15,7 +15,7 @@ use crate::backend::ObjectLoad;
 use crate::error::Error;
 use crate::io::{plot, TimeSeries};
 use crate::scene::Scene;
-use crate::sim::{Simulation, SinkTally};
+use crate::sim::{Simulation, SinkTally, SourceTally};
 
 /// Least-squares straight line of discharged mass against time over the steady part.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -72,7 +72,8 @@ pub struct DischargeSummary {
     pub discharged_particles: u64,
     /// Particles left in the simulation.
     pub particles_left: usize,
-    /// Mass left (kg); plus `discharged_mass_kg` it is the initial mass.
+    /// Mass left (kg); plus `discharged_mass_kg` it is the initial mass plus the mass the
+    /// sources inserted.
     pub mass_left_kg: f64,
     /// Per sink: name and tally.
     pub sinks: Vec<(String, SinkTally)>,
@@ -81,6 +82,31 @@ pub struct DischargeSummary {
     pub mass_flow_rate_kg_s: Option<f64>,
     /// The fit behind `mass_flow_rate_kg_s`.
     pub flow_fit: Option<FlowFit>,
+}
+
+/// What the sources inserted.
+#[derive(Clone, Debug, Serialize)]
+pub struct InflowSummary {
+    /// Particles inserted by all sources.
+    pub inserted_particles: u64,
+    /// Their mass (kg).
+    pub inserted_mass_kg: f64,
+    /// Particles scheduled by the end but not inserted (their regions were full).
+    pub shortfall_particles: u64,
+    /// Per source: name, tally (`pending` is its shortfall) and the particles scheduled.
+    pub sources: Vec<SourceSummary>,
+}
+
+/// One source over the run.
+#[derive(Clone, Debug, Serialize)]
+pub struct SourceSummary {
+    /// Output name.
+    pub name: String,
+    /// Particles scheduled by the end of the run.
+    pub scheduled: u64,
+    /// What went in; `pending` is the shortfall.
+    #[serde(flatten)]
+    pub tally: SourceTally,
 }
 
 /// One object's loads over the run.
@@ -131,6 +157,9 @@ pub struct ProcessSummary {
     /// Scenes with sinks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub discharge: Option<DischargeSummary>,
+    /// Scenes with sources.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inflow: Option<InflowSummary>,
     /// Scenes with objects.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub objects: Vec<ObjectSummary>,
@@ -259,6 +288,26 @@ impl Monitor {
                 sinks: sim.world.sink_names.iter().cloned().zip(sim.removed.iter().copied()).collect(),
                 mass_flow_rate_kg_s: fit.map(|f| f.rate_kg_s),
                 flow_fit: fit,
+            });
+        }
+        if !sim.world.sources.is_empty() {
+            let t = sim.step as f64 * sim.world.dt;
+            let sources: Vec<SourceSummary> = sim
+                .world
+                .sources
+                .iter()
+                .zip(&sim.inserted)
+                .zip(&sim.world.source_names)
+                .map(|((s, k), name)| {
+                    let scheduled = s.scheduled(t);
+                    SourceSummary { name: name.clone(), scheduled, tally: SourceTally { pending: scheduled.saturating_sub(k.inserted), ..*k } }
+                })
+                .collect();
+            summary.inflow = Some(InflowSummary {
+                inserted_particles: sim.inserted_count(),
+                inserted_mass_kg: sim.inserted_mass(),
+                shortfall_particles: sources.iter().map(|s| s.tally.pending).sum(),
+                sources,
             });
         }
         if let Some(mut ts) = self.objects.take() {

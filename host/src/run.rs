@@ -47,8 +47,10 @@ pub struct RunOptions {
 pub struct Summary {
     /// Scene name.
     pub scene: String,
-    /// Number of particles.
+    /// Number of particles at the start.
     pub particles: usize,
+    /// Number of particles at the end (sinks and sources change it).
+    pub particles_final: usize,
     /// Steps run.
     pub steps: u64,
     /// Time step (s).
@@ -113,7 +115,7 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
 pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
-    let backend = Backend::open(opts.device.for_scene(world.state.len(), world.params.poly()), ptx)?;
+    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly()), ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
@@ -124,9 +126,17 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
 pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let ck = Checkpoint::read(checkpoint)?;
     let poly = ck.header.params.flags() & blaze_kernels::params::flags::POLY != 0;
-    let backend = Backend::open(opts.device.for_scene(ck.state.id.len(), poly), ptx)?;
-    prepare_out_dir(&opts.out, opts.force)?;
     let scene = Scene::from_json_str(&ck.header.scene)?;
+    // What the sources have still to insert counts for the device.
+    let t_end = ck.header.total_steps as f64 * scene.dt;
+    let to_come: u64 = scene
+        .sources
+        .iter()
+        .zip(&ck.header.sources)
+        .map(|(s, r)| s.scheduled(t_end).saturating_sub(r.inserted))
+        .fold(0, u64::saturating_add);
+    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly), ptx)?;
+    prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(ck.header.total_steps);
     let sim = Simulation::resume(&ck, backend)?;
     let opts = RunOptions { allow_large_dt: ck.header.allow_large_dt, ..opts.clone() };
@@ -207,6 +217,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
                 monitor.push_loads(sim.time(), sim.step, &loads)?;
             }
             sim.apply_sinks()?;
+            sim.apply_sources()?;
             monitor.push_discharge(&sim)?;
         }
         if sim.step.is_multiple_of(every) || sim.step == steps {
@@ -266,6 +277,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     let summary = Summary {
         scene: sim.world.name.clone(),
         particles: n,
+        particles_final: sim.particle_count(),
         steps: sim.step,
         dt: sim.params().dt as f64,
         simulated_time_s: sim.time(),

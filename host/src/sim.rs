@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use blaze_kernels::math::{ordered_to_f32, Real};
+use blaze_kernels::math::{ordered_to_f32, tag, Real};
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, StepParams};
 use blaze_kernels::status;
@@ -10,8 +10,8 @@ use serde::Serialize;
 
 use crate::backend::{Backend, ObjectLoad, Status};
 use crate::error::Error;
-use crate::checkpoint::{Checkpoint, FullState};
-use crate::scene::Scene;
+use crate::checkpoint::{Checkpoint, FullState, SinkRecord, SourceRecord};
+use crate::scene::{Packer, Scene, SplitMix64};
 use crate::world::{HostState, World, WorldOptions};
 
 /// Overlap (relative to the smaller radius) beyond which a run is declared unstable.
@@ -40,6 +40,24 @@ pub struct SinkTally {
     pub mass_kg: f64,
 }
 
+/// What one source has inserted so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SourceTally {
+    /// Particles inserted.
+    pub inserted: u64,
+    /// Their mass (kg), summed in f64 in the order they were inserted.
+    pub mass_kg: f64,
+    /// Particles due by the last check that found no room yet: carried over to the next.
+    pub pending: u64,
+    /// State of the source's random stream (positions, then orientations).
+    #[serde(skip)]
+    pub rng: u64,
+}
+
+/// Random tries for one particle of a source before the rest of its batch waits for the
+/// next check (the region is full for now).
+pub const SOURCE_TRIES: u32 = 200;
+
 /// A running simulation: a world on a backend.
 pub struct Simulation {
     backend: Backend,
@@ -67,12 +85,20 @@ pub struct Simulation {
     pub removed: Vec<SinkTally>,
     /// Ids of the removed particles, in the order they were removed (by check, then id).
     pub removed_ids: Vec<u32>,
+    /// Per source (`world.sources`): what it has inserted.
+    pub inserted: Vec<SourceTally>,
+    /// Id of the next inserted particle: one more than the largest id so far (ids are
+    /// never reused, so removed and inserted particles stay apart).
+    pub next_id: u32,
 }
 
 impl Simulation {
-    /// Uploads the world to the backend, with `slots` neighbour slots per particle.
-    fn on_backend(world: World, mut backend: Backend, slots: u32) -> Result<Simulation, Error> {
-        backend.stages().upload(&world)?;
+    /// The world on the backend, with `slots` neighbour slots per particle; its particles
+    /// are uploaded when `upload` (an empty world uploads nothing: a pour may start empty).
+    fn on_backend(world: World, mut backend: Backend, slots: u32, upload: bool) -> Result<Simulation, Error> {
+        if upload && !world.state.is_empty() {
+            backend.stages().upload(&world)?;
+        }
         let mut params = world.params;
         params.slots = slots;
         // A GPU stage is timed with a synchronisation: only every 32nd step.
@@ -90,6 +116,8 @@ impl Simulation {
             record_object_loads: false,
             removed: vec![SinkTally::default(); world.sinks.len()],
             removed_ids: Vec::new(),
+            inserted: world.sources.iter().enumerate().map(|(i, s)| SourceTally { rng: s.rng_start(i), ..SourceTally::default() }).collect(),
+            next_id: world.state.len() as u32,
             world,
         })
     }
@@ -97,7 +125,10 @@ impl Simulation {
     /// Uploads the world, builds the first neighbour lists and computes the first forces.
     pub fn new(world: World, backend: Backend) -> Result<Simulation, Error> {
         let slots = world.params.slots;
-        let mut sim = Simulation::on_backend(world, backend, slots)?;
+        let mut sim = Simulation::on_backend(world, backend, slots, true)?;
+        if sim.params.n == 0 {
+            return Ok(sim); // the sources will bring the particles
+        }
         sim.rebuild()?;
         let p = sim.force_params();
         let b = sim.backend.stages();
@@ -108,37 +139,74 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Continues a checkpointed run on `backend`: the same bits as if it had never stopped.
+    /// Continues a checkpointed run on `backend`: the same bits as if it had never stopped,
+    /// whatever the sinks and sources did to the particle count before the checkpoint.
     pub fn resume(ck: &Checkpoint, backend: Backend) -> Result<Simulation, Error> {
         let scene = Scene::from_json_str(&ck.header.scene)?;
         let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: ck.header.allow_large_dt })?;
-        let saved = ck.header.params.to_params((0, 0));
-        if world.state.len() != saved.n as usize {
-            return Err(Error::Physics(if world.sinks.is_empty() || (saved.n as usize) > world.state.len() {
-                "checkpoint: particle count differs from its scene".into()
-            } else {
-                format!(
-                    "checkpoint: {} of the scene's {} particles are left (sinks removed the rest); resuming after \
-                     particles were removed is not supported yet: rerun the scene from the start",
-                    saved.n,
-                    world.state.len()
-                )
-            }));
+        let h = &ck.header;
+        let saved = h.params.to_params((0, 0));
+        let n = saved.n as usize;
+        if ck.state.id.len() != n {
+            return Err(Error::Physics(format!(
+                "checkpoint: its header says {n} particles, its arrays hold {}",
+                ck.state.id.len()
+            )));
         }
-        let mut sim = Simulation::on_backend(world, backend, saved.slots)?;
-        sim.params = ck.header.params.to_params((saved.n, 1));
-        sim.backend.stages().load_state(&sim.params, &ck.state)?;
-        sim.step = ck.header.step;
-        sim.rebuilds = ck.header.rebuilds;
-        sim.max_overlap_ratio = ck.header.max_overlap_ratio;
+        if n != world.state.len() && world.sinks.is_empty() && world.sources.is_empty() {
+            return Err(Error::Physics("checkpoint: particle count differs from its scene".into()));
+        }
+        if h.sinks.len() != world.sinks.len() || h.sources.len() != world.sources.len() {
+            return Err(Error::Physics(format!(
+                "checkpoint: it records {} sinks and {} sources, its scene has {} and {}",
+                h.sinks.len(),
+                h.sources.len(),
+                world.sinks.len(),
+                world.sources.len()
+            )));
+        }
+        let mut sim = Simulation::on_backend(world, backend, saved.slots, false)?;
+        let params = h.params.to_params((saved.n, 1));
+        if n > 0 {
+            sim.load_full(params, &ck.state)?;
+        } else {
+            sim.params = params;
+        }
+        sim.step = h.step;
+        sim.rebuilds = h.rebuilds;
+        sim.max_overlap_ratio = h.max_overlap_ratio;
+        sim.next_id = h.next_id;
+        sim.removed = h.sinks.iter().map(|r| SinkTally { particles: r.particles, mass_kg: f64::from_bits(r.mass_kg_bits) }).collect();
+        sim.removed_ids = ck.removed_ids.clone();
+        let t = sim.step as f64 * sim.world.dt;
+        sim.inserted = h
+            .sources
+            .iter()
+            .zip(&sim.world.sources)
+            .map(|(r, s)| SourceTally {
+                inserted: r.inserted,
+                mass_kg: f64::from_bits(r.mass_kg_bits),
+                pending: s.scheduled(t).saturating_sub(r.inserted),
+                rng: r.rng,
+            })
+            .collect();
         Ok(sim)
     }
 
     /// The full state, for a checkpoint of `scene` (the scene this world came from).
     pub fn checkpoint(&mut self, scene: &Scene, allow_large_dt: bool, total_steps: u64) -> Result<Checkpoint, Error> {
-        let state = self.backend.stages().save_state(&self.params)?;
+        let state = if self.params.n == 0 { empty_state() } else { self.backend.stages().save_state(&self.params)? };
         let json = serde_json::to_string(scene).map_err(|e| Error::Physics(format!("checkpoint: scene: {e}")))?;
-        Ok(Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state))
+        let mut ck = Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state);
+        ck.header.next_id = self.next_id;
+        ck.header.sinks = self.removed.iter().map(|t| SinkRecord { particles: t.particles, mass_kg_bits: t.mass_kg.to_bits() }).collect();
+        ck.header.sources = self
+            .inserted
+            .iter()
+            .map(|t| SourceRecord { inserted: t.inserted, mass_kg_bits: t.mass_kg.to_bits(), rng: t.rng })
+            .collect();
+        ck.removed_ids = self.removed_ids.clone();
+        Ok(ck)
     }
 
     /// The backend's kind (`cpu` or `cuda`).
@@ -256,7 +324,8 @@ impl Simulation {
         self.backend.stages().object_loads(&p)
     }
 
-    /// Particles in the simulation now (the scene's, less those removed by sinks).
+    /// Particles in the simulation now (the scene's, less those removed by sinks, plus
+    /// those inserted by sources).
     pub fn particle_count(&self) -> usize {
         self.params.n as usize
     }
@@ -264,6 +333,17 @@ impl Simulation {
     /// Total mass removed by all sinks so far (kg).
     pub fn removed_mass(&self) -> f64 {
         self.removed.iter().map(|t| t.mass_kg).sum()
+    }
+
+    /// Total mass inserted by all sources so far (kg).
+    pub fn inserted_mass(&self) -> f64 {
+        self.inserted.iter().map(|t| t.mass_kg).sum()
+    }
+
+    /// Particles inserted by all sources so far; their ids are `world.state.len() ..
+    /// next_id`.
+    pub fn inserted_count(&self) -> u64 {
+        self.inserted.iter().map(|t| t.inserted).sum()
     }
 
     /// Removes the particles whose centres are in a sink (the first sink, in scene order,
@@ -310,8 +390,104 @@ impl Simulation {
         }
         let full = self.backend.stages().save_state(&self.params)?;
         let kept = compact_state(&full, &keep, n, self.params.slots as usize, self.params.wall_rows());
-        // The same world, re-made for m particles: buffers are allocated for its state's
-        // length, and the geometry carries the objects' current poses.
+        self.load_full(self.params_for(m), &kept)?;
+        self.rebuild()?;
+        Ok(gone.len())
+    }
+
+    /// Inserts the particles the sources owe by now (see [`crate::scene::Source::scheduled`])
+    /// and returns how many went in. Like [`Simulation::apply_sinks`], on the host: the
+    /// state is read back in the backend's order, each new particle is placed at a random
+    /// centre of its source's region where its bounding sphere overlaps no particle there
+    /// (judged from the device's Real positions) nor one placed before it, the rows are
+    /// appended (no contact history; velocity the source's, at rest in rotation; a random
+    /// orientation for polyhedra), the buffers re-made for the larger count and the
+    /// neighbour lists rebuilt. Every backend that computes the same bits inserts the same
+    /// particles at the same step. A particle that finds no place in [`SOURCE_TRIES`]
+    /// tries ends its source's batch for this check; the rest stays due (`pending`).
+    /// Sources are served in scene order; ids continue from [`Simulation::next_id`].
+    pub fn apply_sources(&mut self) -> Result<usize, Error> {
+        if self.world.sources.is_empty() {
+            return Ok(0);
+        }
+        let t = self.step as f64 * self.world.dt;
+        let due: Vec<u64> =
+            self.world.sources.iter().zip(&self.inserted).map(|(s, k)| s.scheduled(t).saturating_sub(k.inserted)).collect();
+        if due.iter().all(|&d| d == 0) {
+            return Ok(0);
+        }
+        let n = self.params.n as usize;
+        let o = self.world.origin;
+        let rmax = self.world.type_radius.iter().copied().fold(0.0, f64::max);
+        let scene_x = |p: &[Real; 4]| -> [f64; 3] { std::array::from_fn(|d| o[d] + f64::from(p[d])) };
+        // Particles that can reach into a region with something due.
+        let mut packer = Packer::new(rmax);
+        if n > 0 {
+            let st = self.backend.stages().download()?;
+            for p in &st.pos {
+                let x = scene_x(p);
+                let r = f64::from(p[3]);
+                if self.world.sources.iter().zip(&due).any(|(s, &d)| d > 0 && crate::scene::near_box(x, s.min, s.max, r)) {
+                    packer.add(x, r);
+                }
+            }
+        }
+        let mut rows: Vec<Fresh> = Vec::new();
+        for (k, s) in self.world.sources.iter().enumerate() {
+            let ti = self.world.source_types[k];
+            let r = self.world.type_radius[ti];
+            let lo: [f64; 3] = std::array::from_fn(|d| s.min[d] + r);
+            let hi: [f64; 3] = std::array::from_fn(|d| (s.max[d] - r).max(lo[d]));
+            let poly = self.world.type_shapes[ti].is_some();
+            let tally = &mut self.inserted[k];
+            let mut rng = SplitMix64::new(tally.rng);
+            for _ in 0..due[k] {
+                let mut found = None;
+                for _ in 0..SOURCE_TRIES {
+                    let x = crate::scene::uniform_in(&mut rng, lo, hi);
+                    // The device's Real coordinates, and the scene position they stand for.
+                    let xr: [Real; 3] = std::array::from_fn(|d| (x[d] - o[d]) as Real);
+                    let xs: [f64; 3] = std::array::from_fn(|d| o[d] + f64::from(xr[d]));
+                    if packer.fits(xs, r) {
+                        found = Some((xr, xs));
+                        break;
+                    }
+                }
+                let Some((xr, xs)) = found else { break };
+                packer.add(xs, r);
+                let q = if poly {
+                    let u: [f64; 3] = std::array::from_fn(|_| crate::scene::unit_interval(&mut rng));
+                    crate::scene::rotation_from(u[0], u[1], u[2])
+                } else {
+                    [1.0, 0.0, 0.0, 0.0]
+                };
+                let id = self.next_id;
+                self.next_id = id.checked_add(1).ok_or_else(|| Error::Physics("sources: particle ids exhausted (2^32)".into()))?;
+                let v = s.velocity;
+                rows.push(Fresh {
+                    pos: [xr[0], xr[1], xr[2], r as Real],
+                    vel: [v[0] as Real, v[1] as Real, v[2] as Real, tag(ti as u32)],
+                    orient: q.map(|c| c as Real),
+                    id,
+                });
+                tally.inserted += 1;
+                tally.mass_kg += self.world.type_mass[ti];
+            }
+            tally.rng = rng.state();
+            tally.pending = s.scheduled(t).saturating_sub(tally.inserted);
+        }
+        if rows.is_empty() {
+            return Ok(0);
+        }
+        let full = if n > 0 { self.backend.stages().save_state(&self.params)? } else { empty_state() };
+        let grown = append_state(&full, &rows, n, self.params.slots as usize, self.params.wall_rows());
+        self.load_full(self.params_for(n + rows.len()), &grown)?;
+        self.rebuild()?;
+        Ok(rows.len())
+    }
+
+    /// The launch parameters in force, for `m` particles.
+    fn params_for(&self, m: usize) -> StepParams {
         let mut params = self.params;
         params.n = m as u32;
         if params.part_stride == 1 {
@@ -319,24 +495,33 @@ impl Simulation {
         } else {
             params.part_stride = params.slots;
         }
+        params
+    }
+
+    /// Makes `full` (`params.n` particles, in the backend's order) the whole state: the
+    /// world re-made for this count (buffers are allocated for its state's length; the
+    /// geometry carries the objects' current poses) and the state loaded into it.
+    fn load_full(&mut self, params: StepParams, full: &FullState) -> Result<(), Error> {
+        // A copy of the world without its initial particles, which stay as they are.
+        let initial = std::mem::take(&mut self.world.state);
         let mut world = self.world.clone();
+        self.world.state = initial;
         world.state = HostState {
-            pos: kept.vec4[0].clone(),
-            vel: kept.vec4[1].clone(),
-            omega: kept.vec4[2].clone(),
-            orient: kept.vec4[9].clone(),
-            id: kept.id.clone(),
-            force: kept.vec4[5].clone(),
-            torque: kept.vec4[6].clone(),
+            pos: full.vec4[0].clone(),
+            vel: full.vec4[1].clone(),
+            omega: full.vec4[2].clone(),
+            orient: full.vec4[9].clone(),
+            id: full.id.clone(),
+            force: full.vec4[5].clone(),
+            torque: full.vec4[6].clone(),
         };
         world.params = params;
         world.geometry.objects[..self.objects.len()].copy_from_slice(&self.objects);
         let b = self.backend.stages();
         b.upload(&world)?;
-        b.load_state(&params, &kept)?;
+        b.load_state(&params, full)?;
         self.params = params;
-        self.rebuild()?;
-        Ok(gone.len())
+        Ok(())
     }
 
     /// Checks the state after the last step for NaN and deep overlaps: each step checks
@@ -489,6 +674,49 @@ fn compact_state(s: &FullState, keep: &[usize], n: usize, slots: usize, wall_row
         nbr,
         hist_id: rows(&s.hist_id),
         hist_xi: keep.iter().flat_map(|&i| s.hist_xi[i * slots..(i + 1) * slots].iter().copied()).collect(),
+    }
+}
+
+/// A state of no particles (every array present and empty).
+fn empty_state() -> FullState {
+    FullState { vec4: vec![Vec::new(); FullState::VEC4_NAMES.len()], ..FullState::default() }
+}
+
+/// One particle a source inserts: its rows of the state arrays.
+struct Fresh {
+    pos: [Real; 4],
+    vel: [Real; 4],
+    orient: [Real; 4],
+    id: u32,
+}
+
+/// A full state of `n` particles with `rows` appended after them: at rest in rotation,
+/// no force of their own yet, the Verlet reference at the centre, no wall springs
+/// (`row * n + i` re-laid for the new count), empty contact slots.
+fn append_state(s: &FullState, rows: &[Fresh], n: usize, slots: usize, wall_rows: usize) -> FullState {
+    let zero = [0.0 as Real; 4];
+    let vec4 = s
+        .vec4
+        .iter()
+        .enumerate()
+        .map(|(a, v)| match FullState::VEC4_NAMES[a] {
+            "wall_xi" => (0..wall_rows).flat_map(|r| v[r * n..(r + 1) * n].iter().copied().chain(rows.iter().map(move |_| zero))).collect(),
+            name => v.iter().copied().chain(rows.iter().map(|f| match name {
+                "pos" | "x_ref" => f.pos,
+                "vel" | "vel_sync" => f.vel,
+                "orient" => f.orient,
+                _ => zero, // omega, omega_sync, force, torque
+            })).collect(),
+        })
+        .collect();
+    let extra = rows.len() * slots;
+    FullState {
+        vec4,
+        id: s.id.iter().copied().chain(rows.iter().map(|f| f.id)).collect(),
+        count: s.count.iter().copied().chain(rows.iter().map(|_| 0)).collect(),
+        nbr: s.nbr.iter().copied().chain(std::iter::repeat_n(0, extra)).collect(),
+        hist_id: s.hist_id.iter().copied().chain(std::iter::repeat_n(u32::MAX, extra)).collect(),
+        hist_xi: s.hist_xi.iter().copied().chain(std::iter::repeat_n(zero, extra)).collect(),
     }
 }
 

@@ -15,7 +15,7 @@ use blaze_kernels::params::{
 
 use crate::error::Error;
 use crate::objects::ObjectTable;
-use crate::scene::{Sink, pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
+use crate::scene::{Sink, Source, pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
 use crate::shape::ConvexShape;
 
 /// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
@@ -224,6 +224,16 @@ pub struct World {
     pub sinks: Vec<Sink>,
     /// Output name of each sink (`sink<i>` unless named).
     pub sink_names: Vec<String>,
+    /// The scene's sources (scene coordinates).
+    pub sources: Vec<Source>,
+    /// Particle type index of each source.
+    pub source_types: Vec<usize>,
+    /// Output name of each source (`source<i>` unless named).
+    pub source_names: Vec<String>,
+    /// Radius of each particle type (m; a polyhedron's bounding radius).
+    pub type_radius: Vec<f64>,
+    /// The scene's time step in f64 (s): the sources' schedule is computed from it.
+    pub dt: f64,
     /// Output name of each object (`object<i>` unless named).
     pub object_names: Vec<String>,
 }
@@ -265,6 +275,15 @@ impl World {
         let mut present = vec![false; scene.particle_types.len()];
         for p in &particles {
             present[p.type_index as usize] = true;
+        }
+        // Sources bring their types in later: they count from the start.
+        let source_types: Vec<usize> = scene
+            .sources
+            .iter()
+            .map(|s| scene.type_index(&s.particle_type).ok_or_else(|| Error::Physics(format!("sources: unknown particle type {:?}", s.particle_type))))
+            .collect::<Result<_, _>>()?;
+        for &t in &source_types {
+            present[t] = true;
         }
         let mut min_tc = f64::INFINITY;
         let mut stiffest = String::new();
@@ -340,7 +359,9 @@ impl World {
                 }
             }
         }
-        let origin = device_origin(&particles, 2.0 * scene.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max));
+        // Source regions count for the origin (a pour may start empty).
+        let region_corners: Vec<[f64; 3]> = scene.sources.iter().flat_map(|s| [s.min, s.max]).collect();
+        let origin = device_origin(particles.iter().map(|p| p.position).chain(region_corners), 2.0 * scene.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max));
         for (w, plane) in planes.iter().enumerate() {
             let n = plane.normal;
             let q: [f64; 3] = std::array::from_fn(|d| plane.point[d] - origin[d]);
@@ -371,10 +392,9 @@ impl World {
 
         let radii: Vec<Real> = scene.particle_types.iter().map(|t| t.radius as Real).collect();
         let (mut rmax, mut rmin) = (0.0 as Real, Real::INFINITY);
-        for p in &particles {
-            let r = radii[p.type_index as usize];
-            rmax = rmax.max(r);
-            rmin = rmin.min(r);
+        for t in (0..radii.len()).filter(|&t| present[t]) {
+            rmax = rmax.max(radii[t]);
+            rmin = rmin.min(radii[t]);
         }
         let skin = scene.neighbor_skin.map(|s| s as Real).unwrap_or(0.2 * rmin);
         let state = HostState {
@@ -455,8 +475,21 @@ impl World {
             monitor_every,
             sinks: scene.sinks.clone(),
             sink_names: scene.sinks.iter().enumerate().map(|(i, k)| k.name.clone().unwrap_or_else(|| format!("sink{i}"))).collect(),
+            sources: scene.sources.clone(),
+            source_types,
+            source_names: scene.sources.iter().enumerate().map(|(i, s)| s.output_name(i)).collect(),
+            type_radius: scene.particle_types.iter().map(|t| t.radius).collect(),
+            dt: scene.dt,
             object_names: scene.objects.iter().enumerate().map(|(i, o)| o.output_name(i)).collect(),
         })
+    }
+
+    /// Most particles the run may hold at once: the initial ones plus every one the
+    /// sources are scheduled to insert over `steps` (for choosing a device).
+    pub fn peak_particles(&self) -> usize {
+        let t = self.steps as f64 * self.dt;
+        let inserted: u64 = self.sources.iter().map(|s| s.scheduled(t)).fold(0, u64::saturating_add);
+        self.state.len().saturating_add(inserted as usize)
     }
 
     /// Total mass of the particles of a state (kg), summed in f64 in state order.
@@ -494,12 +527,12 @@ impl World {
 /// The device-coordinate origin: zero for a scene near the origin (within 8 of its own
 /// extents), else its centre rounded to a multiple of its extent, so that the same scene
 /// translated by a multiple of that extent gets the same Real coordinates.
-fn device_origin(particles: &[crate::scene::ParticleInit], min_extent: f64) -> [f64; 3] {
+fn device_origin(points: impl Iterator<Item = [f64; 3]>, min_extent: f64) -> [f64; 3] {
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in particles {
+    for p in points {
         for d in 0..3 {
-            lo[d] = lo[d].min(p.position[d]);
-            hi[d] = hi[d].max(p.position[d]);
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
         }
     }
     let extent = (0..3).map(|d| hi[d] - lo[d]).fold(min_extent, f64::max).max(f64::MIN_POSITIVE);

@@ -1,10 +1,23 @@
 //! Particle generation: the seeded PRNG, lattice geometry and the walk over every fill.
 
+use std::collections::HashMap;
+use std::hash::BuildHasherDefault;
+
 use crate::shape::{cross, dot};
 
+use super::validate::CellHasher;
 use super::{
     fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP,
 };
+
+/// Most random tries for one particle of a random fill before the fill gives up.
+pub(crate) const MAX_FILL_TRIES: u64 = 10_000;
+/// Most random tries a random fill may spend per particle on average.
+pub(crate) const MAX_FILL_TRIES_PER_PARTICLE: u64 = 1_000;
+/// Largest solid fraction (bounding spheres over the region's volume) a random fill is
+/// attempted at: random sequential addition of spheres jams near 0.38 (0.39 in a tube
+/// one particle wide), so beyond this it cannot succeed.
+pub(crate) const MAX_RANDOM_FRACTION: f64 = 0.40;
 
 const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 
@@ -17,12 +30,15 @@ pub(crate) struct SplitMix64 {
 }
 
 impl SplitMix64 {
-    #[allow(dead_code)]
     pub(crate) fn new(seed: u64) -> Self {
         SplitMix64 { state: seed }
     }
 
-    #[allow(dead_code)]
+    /// The state: the next output is that of `SplitMix64::new(state)`.
+    pub(crate) fn state(&self) -> u64 {
+        self.state
+    }
+
     pub(crate) fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(GOLDEN);
         mix(self.state)
@@ -49,10 +65,85 @@ pub(crate) fn symmetric_unit(bits: u64) -> f64 {
 pub(crate) fn random_rotation(seed: u64, k: u64) -> [f64; 4] {
     let stream = seed ^ 0x0071_7A7E_D0C0_FFEE;
     let u = |j: u64| 0.5 * (symmetric_unit(SplitMix64::at(stream, 3 * k + j)) + 1.0);
-    let (u1, u2, u3) = (u(0), u(1), u(2));
+    rotation_from(u(0), u(1), u(2))
+}
+
+/// The rotation of three uniform numbers in [0, 1) (Shoemake 1992), `[w, x, y, z]`.
+pub(crate) fn rotation_from(u1: f64, u2: f64, u3: f64) -> [f64; 4] {
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
     let tau = 2.0 * std::f64::consts::PI;
     [b * (tau * u3).cos(), a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin()]
+}
+
+/// A uniform value in [0, 1) from the next output of `rng` (53-bit grid, exact).
+pub(crate) fn unit_interval(rng: &mut SplitMix64) -> f64 {
+    ((rng.next_u64() >> 11) as f64) * (1.0 / 9_007_199_254_740_992.0)
+}
+
+/// A uniform point of the box `lo..hi` (three draws of `rng`, x first).
+pub(crate) fn uniform_in(rng: &mut SplitMix64, lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for a in 0..3 {
+        p[a] = lo[a] + unit_interval(rng) * (hi[a] - lo[a]);
+    }
+    p
+}
+
+/// Random sequential addition: spheres placed one at a time, each kept only if it overlaps
+/// none before it (`|x_a - x_b| >= r_a + r_b`). A hash grid of cells at least a largest
+/// diameter wide makes a test look at 27 cells, so placing N spheres is O(N). Used by the
+/// random fill (against the earlier fills) and by sources (against the particles present).
+pub(crate) struct Packer {
+    h: f64,
+    cells: HashMap<[i64; 3], Vec<u32>, BuildHasherDefault<CellHasher>>,
+    pts: Vec<[f64; 4]>,
+}
+
+impl Packer {
+    /// A packer for spheres of radius at most `max_radius` (> 0).
+    pub(crate) fn new(max_radius: f64) -> Packer {
+        Packer { h: 2.0 * max_radius, cells: HashMap::default(), pts: Vec::new() }
+    }
+
+    fn key(&self, x: [f64; 3]) -> [i64; 3] {
+        // `as` saturates: far-away points share a cell, which is slower, never wrong.
+        x.map(|c| (c / self.h).floor() as i64)
+    }
+
+    /// Records a sphere (placed or already there).
+    pub(crate) fn add(&mut self, x: [f64; 3], r: f64) {
+        let k = self.key(x);
+        self.cells.entry(k).or_default().push(self.pts.len() as u32);
+        self.pts.push([x[0], x[1], x[2], r]);
+    }
+
+    /// `true` when a sphere of radius `r` at `x` overlaps none recorded.
+    pub(crate) fn fits(&self, x: [f64; 3], r: f64) -> bool {
+        let k = self.key(x);
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    let c = [k[0].wrapping_add(dx), k[1].wrapping_add(dy), k[2].wrapping_add(dz)];
+                    let Some(v) = self.cells.get(&c) else { continue };
+                    for &j in v {
+                        let p = &self.pts[j as usize];
+                        let d2 = (x[0] - p[0]) * (x[0] - p[0]) + (x[1] - p[1]) * (x[1] - p[1]) + (x[2] - p[2]) * (x[2] - p[2]);
+                        let s = r + p[3];
+                        if d2 < s * s {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+}
+
+/// `true` when a sphere of radius `r` at `x` can reach into the box `lo..hi` (so it must
+/// be known to a packer placing spheres of radius at most `reach - r` there).
+pub(crate) fn near_box(x: [f64; 3], lo: [f64; 3], hi: [f64; 3], reach: f64) -> bool {
+    (0..3).all(|a| x[a] >= lo[a] - reach && x[a] <= hi[a] + reach)
 }
 
 /// `q` scaled to unit length (validation has checked it is finite and nonzero).
@@ -144,7 +235,7 @@ fn dot_rel(p: [f64; 3], plane: &Plane) -> f64 {
 
 impl Scene {
     /// Names the wall a plane came from, for error messages: `walls[1] (box [..] .. [..])`.
-    fn wall_desc(&self, plane: &Plane) -> String {
+    pub(super) fn wall_desc(&self, plane: &Plane) -> String {
         match self.walls.get(plane.wall_index) {
             Some(Wall::Plane { point, .. }) => format!(
                 "walls[{}] (plane through {} with inward normal {})",
@@ -225,6 +316,18 @@ impl Scene {
             None => self.particle_types[t].radius,
             Some(vs) => vs.iter().map(|v| -dot(rotate(q, *v), n)).fold(f64::NEG_INFINITY, f64::max),
         };
+        // A random fill avoids the particles of the fills before it: keep them (centre,
+        // bounding radius) only when one follows.
+        let last_random = self.fill.iter().rposition(|f| matches!(f, Fill::Random { .. }));
+        let mut earlier: Vec<[f64; 4]> = Vec::new();
+        let rmax = self.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max);
+        let mut emit = |earlier: &mut Vec<[f64; 4]>, p: ParticleInit, fill_index: usize| {
+            if last_random.is_some_and(|l| fill_index < l) {
+                let x = p.position;
+                earlier.push([x[0], x[1], x[2], self.particle_types[p.type_index as usize].radius]);
+            }
+            emit(p);
+        };
         for (i, f) in self.fill.iter().enumerate() {
             match f {
                 Fill::Lattice {
@@ -255,13 +358,72 @@ impl Scene {
                                 format!("lattice particle {k} (centre {}) {why}", fv3(p)),
                             ));
                         }
-                        emit(ParticleInit {
+                        emit(&mut earlier, ParticleInit {
                             type_index: ti as u32,
                             position: p,
                             velocity: *velocity,
                             angular_velocity: [0.0; 3],
                             orientation: q,
-                        });
+                        }, i);
+                    }
+                }
+                Fill::Random { particle_type, count, min, max, seed, velocity, random_orientation } => {
+                    let ti = self.type_index(particle_type).ok_or_else(|| {
+                        SceneError::invalid(format!("fill[{i}].particle_type"), "unknown particle type")
+                    })?;
+                    let r = self.particle_types[ti].radius;
+                    let lo = [0, 1, 2].map(|a| min[a] + r);
+                    let hi = [0, 1, 2].map(|a| (max[a] - r).max(lo[a]));
+                    let mut packer = Packer::new(rmax);
+                    for e in &earlier {
+                        if near_box([e[0], e[1], e[2]], lo, hi, r + e[3]) {
+                            packer.add([e[0], e[1], e[2]], e[3]);
+                        }
+                    }
+                    let mut rng = SplitMix64::new(*seed);
+                    let budget = MAX_FILL_TRIES_PER_PARTICLE.saturating_mul(*count).max(MAX_FILL_TRIES);
+                    let mut spent = 0u64;
+                    for k in 0..*count {
+                        let mut found = None;
+                        let mut tries = 0u64;
+                        while tries < MAX_FILL_TRIES && spent < budget {
+                            tries += 1;
+                            spent += 1;
+                            let x = uniform_in(&mut rng, lo, hi);
+                            if packer.fits(x, r) {
+                                found = Some(x);
+                                break;
+                            }
+                        }
+                        let Some(p) = found else {
+                            let volume: f64 = (0..3).map(|a| max[a] - min[a]).product();
+                            let fraction = k as f64 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / volume;
+                            return Err(SceneError::invalid(
+                                format!("fill[{i}].count"),
+                                format!(
+                                    "placed {k} of {count} particles in the region, then found no free place in {} \
+                                     random tries; random packing jams near 38% solid fraction (the {k} placed \
+                                     bounding spheres fill {}% of the region): enlarge the region or lower count",
+                                    if spent >= budget { spent } else { tries },
+                                    fv(sig(100.0 * fraction))
+                                ),
+                            ));
+                        };
+                        packer.add(p, r);
+                        let q = if *random_orientation { random_rotation(*seed, k) } else { [1.0, 0.0, 0.0, 0.0] };
+                        if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
+                            return Err(SceneError::invalid(
+                                format!("fill[{i}]"),
+                                format!("random particle {k} (centre {}) {why}", fv3(p)),
+                            ));
+                        }
+                        emit(&mut earlier, ParticleInit {
+                            type_index: ti as u32,
+                            position: p,
+                            velocity: *velocity,
+                            angular_velocity: [0.0; 3],
+                            orientation: q,
+                        }, i);
                     }
                 }
                 Fill::Explicit { particles } => {
@@ -280,13 +442,13 @@ impl Scene {
                                 format!("centre {} {why}", fv3(q.position)),
                             ));
                         }
-                        emit(ParticleInit {
+                        emit(&mut earlier, ParticleInit {
                             type_index: ti as u32,
                             position: q.position,
                             velocity: q.velocity,
                             angular_velocity: q.angular_velocity,
                             orientation: o,
-                        });
+                        }, i);
                     }
                 }
             }

@@ -32,9 +32,12 @@ mod fill;
 pub mod object;
 mod parse;
 pub mod sink;
+pub mod source;
 pub use object::{Caps, Object, ObjectShape, Rotation};
 pub use sink::{Sink, SinkShape};
+pub use source::Source;
 pub use body::{pack_polyhedra, TypeBody};
+pub(crate) use fill::{near_box, rotation_from, uniform_in, unit_interval, Packer, SplitMix64};
 #[cfg(test)]
 mod tests;
 mod validate;
@@ -169,11 +172,16 @@ pub struct Scene {
     /// (optional; default none).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub sinks: Vec<Sink>,
+    /// Sources: regions that insert particles at a rate during the run (optional; default
+    /// none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sources: Vec<Source>,
     /// Simulated time between sink checks and object-load samples, s, > 0 (optional;
     /// default `output_interval / 10`, see [`Scene::monitor_interval_or_default`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub monitor_interval: Option<f64>,
-    /// Particle generators, run in order (total 1 to [`MAX_PARTICLES`] particles).
+    /// Particle generators, run in order (total 1 to [`MAX_PARTICLES`] particles; 0 when
+    /// the scene has sources).
     pub fill: Vec<Fill>,
 }
 
@@ -301,7 +309,7 @@ pub enum Wall {
     },
 }
 
-/// A particle generator. JSON: an object with `"kind": "lattice"` or `"kind": "explicit"`.
+/// A particle generator. JSON: an object with `"kind": "lattice"`, `"random"` or `"explicit"`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Fill {
@@ -329,6 +337,26 @@ pub enum Fill {
         velocity: [f64; 3],
         /// Polyhedra only: give each particle a random orientation (uniform over
         /// rotations, from `seed`) instead of none (optional; default false).
+        random_orientation: bool,
+    },
+    /// `count` particles at uniformly random centres in the box `min..max` (wholly inside
+    /// it), none overlapping another or a particle of an earlier fill: random sequential
+    /// addition, reproducible bit for bit from `seed`. Polyhedra are placed by their
+    /// bounding spheres, so no overlap is possible whatever their orientation.
+    Random {
+        /// Name of a particle type in `particle_types`.
+        particle_type: String,
+        /// Number of particles, >= 1.
+        count: u64,
+        /// Lower corner of the region, m, finite.
+        min: [f64; 3],
+        /// Upper corner of the region, m, finite, >= `min + 2 r` on every axis.
+        max: [f64; 3],
+        /// PRNG seed (optional; default 0).
+        seed: u64,
+        /// Initial velocity of every particle, m/s, finite (optional; default zero).
+        velocity: [f64; 3],
+        /// Polyhedra only: a random orientation per particle (optional; default false).
         random_orientation: bool,
     },
     /// Particles listed one by one.
@@ -469,7 +497,7 @@ impl Scene {
     pub fn particle_count(&self) -> u64 {
         self.fill.iter().fold(0u64, |acc, f| {
             acc.saturating_add(match f {
-                Fill::Lattice { count, .. } => *count,
+                Fill::Lattice { count, .. } | Fill::Random { count, .. } => *count,
                 Fill::Explicit { particles } => particles.len() as u64,
             })
         })

@@ -8,6 +8,7 @@
 
 use super::object::{Caps, Object, ObjectShape, Rotation};
 use super::sink::{Sink, SinkShape};
+use super::source::Source;
 use super::{
     ExplicitParticle, Fill, Integrator, Interaction, Material, ParticleType, Scene, SceneError,
     Wall,
@@ -94,6 +95,8 @@ struct SceneRepr {
     objects: Vec<Obj<ObjectRepr>>,
     #[serde(default)]
     sinks: Vec<Obj<SinkRepr>>,
+    #[serde(default)]
+    sources: Vec<Obj<Source>>,
     #[serde(default)]
     monitor_interval: Option<f64>,
     fill: Vec<Obj<FillRepr>>,
@@ -196,6 +199,7 @@ struct WallRepr {
 #[serde(rename_all = "snake_case")]
 enum FillKind {
     Lattice,
+    Random,
     Explicit,
 }
 
@@ -294,6 +298,7 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
         walls,
         objects,
         sinks,
+        sources: objs(repr.sources),
         monitor_interval: repr.monitor_interval,
         fill,
     })
@@ -420,6 +425,24 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
                 max: f.max.unwrap_or_default(),
                 spacing: f.spacing,
                 jitter: f.jitter.unwrap_or(0.1),
+                seed: f.seed.unwrap_or(0),
+                velocity: f.velocity.unwrap_or_default(),
+                random_orientation: f.random_orientation.unwrap_or(false),
+            }
+        }
+        FillKind::Random => {
+            check_fields(
+                &path,
+                "random",
+                &given,
+                &["particle_type", "count", "min", "max"],
+                &["seed", "velocity", "random_orientation"],
+            )?;
+            Fill::Random {
+                particle_type: f.particle_type.unwrap_or_default(),
+                count: f.count.unwrap_or_default(),
+                min: f.min.unwrap_or_default(),
+                max: f.max.unwrap_or_default(),
                 seed: f.seed.unwrap_or(0),
                 velocity: f.velocity.unwrap_or_default(),
                 random_orientation: f.random_orientation.unwrap_or(false),

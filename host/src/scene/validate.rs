@@ -5,7 +5,7 @@ use blaze_kernels::narrow_phase::{contact_poly_poly, contact_sphere_poly};
 use blaze_kernels::params::{shape as kshape, Geometry};
 
 use super::body::mass_check;
-use super::fill::Lattice;
+use super::fill::{Lattice, MAX_RANDOM_FRACTION};
 use super::{
     ContactModel,
     fv, fv3, sig, Fill, Scene, Shape, SceneError, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
@@ -108,7 +108,7 @@ pub(super) fn normal_f32(x: f64) -> bool {
 /// FxHash-style hasher for the overlap check's cell map (the keys are not attacker-chosen
 /// in any way that matters: the worst case is a slower check, never a wrong one).
 #[derive(Default)]
-struct CellHasher(u64);
+pub(super) struct CellHasher(u64);
 
 impl Hasher for CellHasher {
     fn finish(&self) -> u64 {
@@ -250,7 +250,7 @@ impl Scene {
         let mut start = 0usize;
         for (i, f) in self.fill.iter().enumerate() {
             let len = match f {
-                Fill::Lattice { count, .. } => *count as usize,
+                Fill::Lattice { count, .. } | Fill::Random { count, .. } => *count as usize,
                 Fill::Explicit { particles } => particles.len(),
             };
             if g < start + len {
@@ -260,6 +260,11 @@ impl Scene {
                         format!("fill[{i}]"),
                         format!("lattice particle {k}"),
                         format!("fill[{i}] lattice particle {k}"),
+                    ),
+                    Fill::Random { .. } => (
+                        format!("fill[{i}]"),
+                        format!("random particle {k}"),
+                        format!("fill[{i}] random particle {k}"),
                     ),
                     Fill::Explicit { .. } => (
                         format!("fill[{i}].particles[{k}].position"),
@@ -847,6 +852,44 @@ impl Scene {
                         ));
                     }
                 }
+                Fill::Random { particle_type, count, min, max, seed: _, velocity, random_orientation } => {
+                    let ti = self.type_ref(&format!("{p}.particle_type"), particle_type)?;
+                    let r = self.particle_types[ti].radius;
+                    if *random_orientation && self.particle_types[ti].shape != Shape::Polyhedron {
+                        return Err(SceneError::invalid(
+                            format!("{p}.random_orientation"),
+                            format!("applies to polyhedra only; {particle_type:?} is a sphere"),
+                        ));
+                    }
+                    if *count == 0 {
+                        return Err(SceneError::invalid(format!("{p}.count"), "must be >= 1, got 0"));
+                    }
+                    if *count > MAX_PARTICLES {
+                        return Err(SceneError::invalid(
+                            format!("{p}.count"),
+                            format!("must be <= {MAX_PARTICLES} (the particle limit), got {count}"),
+                        ));
+                    }
+                    finite3(&format!("{p}.min"), *min)?;
+                    finite3(&format!("{p}.max"), *max)?;
+                    box_fits(&p, *min, *max, r, particle_type)?;
+                    finite3(&format!("{p}.velocity"), *velocity)?;
+                    let volume: f64 = (0..3).map(|a| max[a] - min[a]).product();
+                    let fraction = *count as f64 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / volume;
+                    if !(fraction <= MAX_RANDOM_FRACTION) {
+                        return Err(SceneError::invalid(
+                            format!("{p}.count"),
+                            format!(
+                                "{count} bounding spheres of radius {} m would fill {}% of the region's volume; \
+                                 random packing jams near 38%, so at most {}% is attempted: enlarge the region \
+                                 or lower count (a lattice fill packs denser)",
+                                fv(r),
+                                fv(sig(100.0 * fraction)),
+                                fv(100.0 * MAX_RANDOM_FRACTION)
+                            ),
+                        ));
+                    }
+                }
                 Fill::Explicit { particles } => {
                     if particles.is_empty() {
                         return Err(SceneError::invalid(
@@ -891,10 +934,10 @@ impl Scene {
             }
         }
         let total = self.particle_count();
-        if total == 0 {
+        if total == 0 && self.sources.is_empty() {
             return Err(SceneError::invalid(
                 "fill",
-                "total particle count must be > 0, got 0",
+                "total particle count must be > 0, got 0 (an empty start needs sources)",
             ));
         }
         if total > MAX_PARTICLES {
@@ -903,8 +946,106 @@ impl Scene {
                 format!("total particle count must be <= {MAX_PARTICLES}, got {total}"),
             ));
         }
+        self.validate_sources(total)
+    }
+
+    /// Range and reference checks of the sources; `initial`: the particles of the fills.
+    fn validate_sources(&self, initial: u64) -> R {
+        let planes = self.planes();
+        let mut names: Vec<String> = Vec::new();
+        let mut total = initial;
+        for (i, s) in self.sources.iter().enumerate() {
+            let p = format!("sources[{i}]");
+            if let Some(name) = &s.name {
+                super::sink::check_name(&format!("{p}.name"), name)?;
+            }
+            let name = s.output_name(i);
+            if names.contains(&name) {
+                return Err(SceneError::invalid(format!("{p}.name"), format!("duplicate source name {name:?}")));
+            }
+            names.push(name);
+            let ti = self.type_ref(&format!("{p}.particle_type"), &s.particle_type)?;
+            let r = self.particle_types[ti].radius;
+            positive(&format!("{p}.rate"), s.rate)?;
+            finite3(&format!("{p}.min"), s.min)?;
+            finite3(&format!("{p}.max"), s.max)?;
+            box_fits(&p, s.min, s.max, r, &s.particle_type)?;
+            non_negative(&format!("{p}.t_start"), s.t_start)?;
+            if s.t_start >= self.duration {
+                return Err(SceneError::invalid(
+                    format!("{p}.t_start"),
+                    format!("must be < duration = {} s (the source would never insert), got {}", fv(self.duration), fv(s.t_start)),
+                ));
+            }
+            if let Some(te) = s.t_end {
+                finite(&format!("{p}.t_end"), te)?;
+                if te <= s.t_start {
+                    return Err(SceneError::invalid(
+                        format!("{p}.t_end"),
+                        format!("must be > t_start = {} s, got {}", fv(s.t_start), fv(te)),
+                    ));
+                }
+            }
+            if let Some(c) = s.count {
+                if c == 0 {
+                    return Err(SceneError::invalid(format!("{p}.count"), "must be >= 1, got 0"));
+                }
+            }
+            finite3(&format!("{p}.velocity"), s.velocity)?;
+            // The region, and so every particle inserted, inside every wall: a box is inside
+            // a half-space when its 8 corners are.
+            for pl in &planes {
+                for c in 0..8 {
+                    let x = [0, 1, 2].map(|a| if c >> a & 1 == 0 { s.min[a] } else { s.max[a] });
+                    let d: f64 = (0..3).map(|a| (x[a] - pl.point[a]) * pl.normal[a]).sum();
+                    if !(d >= 0.0) {
+                        return Err(SceneError::invalid(
+                            p,
+                            format!(
+                                "the region {} .. {} must lie inside the walls' domain; its corner {} is outside {}",
+                                fv3(s.min),
+                                fv3(s.max),
+                                fv3(x),
+                                self.wall_desc(pl)
+                            ),
+                        ));
+                    }
+                }
+            }
+            let due = s.scheduled(self.duration);
+            total = total.saturating_add(due);
+            if total > MAX_PARTICLES {
+                return Err(SceneError::invalid(
+                    format!("{p}.rate"),
+                    format!(
+                        "the fills and sources would make {total} particles over the run (this source {due}), \
+                         more than the particle limit {MAX_PARTICLES}: lower the rate or set t_end or count"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
+}
+
+/// A box region that must hold a particle of radius `r` wholly: `max >= min + 2 r` per axis
+/// (and `max > min`).
+fn box_fits(p: &str, min: [f64; 3], max: [f64; 3], r: f64, type_name: &str) -> R {
+    box_order(&format!("{p}.max"), min, max)?;
+    for a in 0..3 {
+        if max[a] - min[a] < 2.0 * r {
+            return Err(SceneError::invalid(
+                format!("{p}.max[{a}]"),
+                format!(
+                    "the region must be at least 2 * radius of particle type {type_name:?} = {} m wide to hold one, \
+                     got max[{a}] - min[{a}] = {} m",
+                    fv(2.0 * r),
+                    fv(sig(max[a] - min[a]))
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A quaternion that can be normalised.
