@@ -302,8 +302,8 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     Ok(summary)
 }
 
-/// A box that holds the walls' useful part: the particles' initial extent, grown to the
-/// walls that bound it.
+/// A box that holds the walls' useful part: the particles' initial extent and the sources'
+/// regions, grown to the walls that bound it.
 fn bounds_of(w: &World) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
@@ -311,6 +311,12 @@ fn bounds_of(w: &World) -> ([f64; 3], [f64; 3]) {
         for d in 0..3 {
             lo[d] = lo[d].min(w.origin[d] + p[d] as f64 - p[3] as f64);
             hi[d] = hi[d].max(w.origin[d] + p[d] as f64 + p[3] as f64);
+        }
+    }
+    for s in &w.sources {
+        for d in 0..3 {
+            lo[d] = lo[d].min(s.min[d]);
+            hi[d] = hi[d].max(s.max[d]);
         }
     }
     // Axis-aligned planes extend the box to where they are.

@@ -43,10 +43,13 @@ pub struct Source {
 impl Source {
     /// Particles due by time `t` (s): `floor(rate * (min(t, t_end) - t_start))`, none
     /// before `t_start`, at most `count`. Computed in f64 from the step count, so every
-    /// backend and a resumed run see the same numbers at the same steps.
+    /// backend and a resumed run see the same numbers at the same steps; a product a
+    /// rounding error below a whole number (1e-9 relative) counts as that number, so 2000/s
+    /// checked every 5 ms gives 10 at every check.
     pub fn scheduled(&self, t: f64) -> u64 {
         let end = self.t_end.map_or(t, |e| e.min(t));
-        let x = (self.rate * (end - self.t_start)).floor();
+        let x = self.rate * (end - self.t_start);
+        let x = (x + 1e-9 * x.abs().max(1.0)).floor();
         // `as` saturates (and maps NaN to 0).
         let k = if x > 0.0 { x as u64 } else { 0 };
         self.count.map_or(k, |c| k.min(c))

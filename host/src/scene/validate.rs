@@ -1029,11 +1029,12 @@ impl Scene {
 }
 
 /// A box region that must hold a particle of radius `r` wholly: `max >= min + 2 r` per axis
-/// (and `max > min`).
+/// (to a 1e-9 relative tolerance, so an exactly fitting region is not lost to rounding;
+/// and `max > min`).
 fn box_fits(p: &str, min: [f64; 3], max: [f64; 3], r: f64, type_name: &str) -> R {
     box_order(&format!("{p}.max"), min, max)?;
     for a in 0..3 {
-        if max[a] - min[a] < 2.0 * r {
+        if max[a] - min[a] < 2.0 * r * (1.0 - 1e-9) {
             return Err(SceneError::invalid(
                 format!("{p}.max[{a}]"),
                 format!(
