@@ -89,7 +89,7 @@ fn report(s: &blaze_dem::run::Summary, out: &std::path::Path) {
         "{}: {} particles, {} steps ({:.3} s simulated) in {:.2} s on {} [{}, {}]: {:.3e} particle-steps/s; \
          final kinetic energy {:.3e} J, max overlap {:.3} r",
         s.scene,
-        s.particles,
+        if s.particles_final == s.particles { s.particles.to_string() } else { format!("{} -> {}", s.particles, s.particles_final) },
         s.steps,
         s.simulated_time_s,
         s.wall_time_s,
