@@ -116,12 +116,14 @@ fn flows_resume_on(device: DeviceChoice) {
     run_with_flows(&mut b, 1410);
     assert!(!b.removed_ids.is_empty() && b.inserted_count() > 0, "{device:?}: the sink and the source must both have acted");
     assert_ne!(b.particle_count(), 200);
+    let (removed, inserted, next_id) = (b.removed.clone(), b.inserted.clone(), b.next_id);
     let path = std::env::temp_dir().join(format!("blaze-ck-flows-{}-{device:?}.blz", std::process::id()));
     b.checkpoint(&scene, true, 2400).unwrap().write(&path).unwrap();
     drop(b);
     let ck = Checkpoint::read(&path).unwrap();
     let _ = std::fs::remove_file(&path);
     let mut c = Simulation::resume(&ck, blaze_dem::open_backend(device).unwrap()).unwrap();
+    assert_eq!((&c.removed, &c.inserted, c.next_id), (&removed, &inserted, next_id));
     run_with_flows(&mut c, 2400);
     let cmp = compare_states(&a.state().unwrap(), &c.state().unwrap(), 2400);
     assert!(cmp.bitwise_equal, "{device:?}: {cmp:?}");

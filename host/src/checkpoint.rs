@@ -157,6 +157,8 @@ pub struct SourceRecord {
     pub inserted: u64,
     /// `f64::to_bits` of their mass (kg).
     pub mass_kg_bits: u64,
+    /// Particles due at its last check that found no room (carried over).
+    pub pending: u64,
     /// State of its random stream.
     pub rng: u64,
 }

@@ -178,17 +178,10 @@ impl Simulation {
         sim.next_id = h.next_id;
         sim.removed = h.sinks.iter().map(|r| SinkTally { particles: r.particles, mass_kg: f64::from_bits(r.mass_kg_bits) }).collect();
         sim.removed_ids = ck.removed_ids.clone();
-        let t = sim.step as f64 * sim.world.dt;
         sim.inserted = h
             .sources
             .iter()
-            .zip(&sim.world.sources)
-            .map(|(r, s)| SourceTally {
-                inserted: r.inserted,
-                mass_kg: f64::from_bits(r.mass_kg_bits),
-                pending: s.scheduled(t).saturating_sub(r.inserted),
-                rng: r.rng,
-            })
+            .map(|r| SourceTally { inserted: r.inserted, mass_kg: f64::from_bits(r.mass_kg_bits), pending: r.pending, rng: r.rng })
             .collect();
         Ok(sim)
     }
@@ -203,7 +196,7 @@ impl Simulation {
         ck.header.sources = self
             .inserted
             .iter()
-            .map(|t| SourceRecord { inserted: t.inserted, mass_kg_bits: t.mass_kg.to_bits(), rng: t.rng })
+            .map(|t| SourceRecord { inserted: t.inserted, mass_kg_bits: t.mass_kg.to_bits(), pending: t.pending, rng: t.rng })
             .collect();
         ck.removed_ids = self.removed_ids.clone();
         Ok(ck)
