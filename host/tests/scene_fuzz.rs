@@ -178,7 +178,8 @@ fn check_input(text: &str) -> Result<(), TestCaseError> {
             let v = guarded("Scene::validate", text, || scene.validate())?;
             prop_assert!(v.is_ok(), "accepted scene fails validate(): {:?}", v);
             let n = scene.particle_count();
-            prop_assert!(n > 0);
+            // An empty start is valid only with sources to fill it.
+            prop_assert!(n > 0 || !scene.sources.is_empty());
             if n < BUILD_LIMIT {
                 let ps = guarded("Scene::build_particles", text, || scene.build_particles())?;
                 match ps {

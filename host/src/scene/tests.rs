@@ -633,7 +633,8 @@ fn shipped_scenes_validate() {
             .build_particles()
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert_eq!(ps.len() as u64, scene.particle_count());
-        assert!(!ps.is_empty());
+        // A pour starts empty: its sources bring the particles.
+        assert!(!ps.is_empty() || !scene.sources.is_empty());
         n += 1;
     }
     assert!(n >= 4, "expected the shipped scenes in {}", dir.display());

@@ -937,7 +937,7 @@ impl Scene {
         if total == 0 && self.sources.is_empty() {
             return Err(SceneError::invalid(
                 "fill",
-                "total particle count must be > 0, got 0 (an empty start needs sources)",
+                "total particle count must be > 0, got 0",
             ));
         }
         if total > MAX_PARTICLES {
