@@ -47,8 +47,10 @@ pub struct RunOptions {
 pub struct Summary {
     /// Scene name.
     pub scene: String,
-    /// Number of particles.
+    /// Number of particles at the start.
     pub particles: usize,
+    /// Number of particles at the end (sinks and sources change it).
+    pub particles_final: usize,
     /// Steps run.
     pub steps: u64,
     /// Time step (s).
@@ -113,7 +115,7 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
 pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
-    let backend = Backend::open(opts.device.for_scene(world.state.len(), world.params.poly()), ptx)?;
+    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly()), ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
@@ -124,9 +126,17 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
 pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let ck = Checkpoint::read(checkpoint)?;
     let poly = ck.header.params.flags() & blaze_kernels::params::flags::POLY != 0;
-    let backend = Backend::open(opts.device.for_scene(ck.state.id.len(), poly), ptx)?;
-    prepare_out_dir(&opts.out, opts.force)?;
     let scene = Scene::from_json_str(&ck.header.scene)?;
+    // What the sources have still to insert counts for the device.
+    let t_end = ck.header.total_steps as f64 * scene.dt;
+    let to_come: u64 = scene
+        .sources
+        .iter()
+        .zip(&ck.header.sources)
+        .map(|(s, r)| s.scheduled(t_end).saturating_sub(r.inserted))
+        .fold(0, u64::saturating_add);
+    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly), ptx)?;
+    prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(ck.header.total_steps);
     let sim = Simulation::resume(&ck, backend)?;
     let opts = RunOptions { allow_large_dt: ck.header.allow_large_dt, ..opts.clone() };
@@ -207,6 +217,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
                 monitor.push_loads(sim.time(), sim.step, &loads)?;
             }
             sim.apply_sinks()?;
+            sim.apply_sources()?;
             monitor.push_discharge(&sim)?;
         }
         if sim.step.is_multiple_of(every) || sim.step == steps {
@@ -266,6 +277,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     let summary = Summary {
         scene: sim.world.name.clone(),
         particles: n,
+        particles_final: sim.particle_count(),
         steps: sim.step,
         dt: sim.params().dt as f64,
         simulated_time_s: sim.time(),
@@ -290,8 +302,8 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     Ok(summary)
 }
 
-/// A box that holds the walls' useful part: the particles' initial extent, grown to the
-/// walls that bound it.
+/// A box that holds the walls' useful part: the particles' initial extent and the sources'
+/// regions, grown to the walls that bound it.
 fn bounds_of(w: &World) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
@@ -299,6 +311,12 @@ fn bounds_of(w: &World) -> ([f64; 3], [f64; 3]) {
         for d in 0..3 {
             lo[d] = lo[d].min(w.origin[d] + p[d] as f64 - p[3] as f64);
             hi[d] = hi[d].max(w.origin[d] + p[d] as f64 + p[3] as f64);
+        }
+    }
+    for s in &w.sources {
+        for d in 0..3 {
+            lo[d] = lo[d].min(s.min[d]);
+            hi[d] = hi[d].max(s.max[d]);
         }
     }
     // Axis-aligned planes extend the box to where they are.
