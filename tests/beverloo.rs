@@ -37,37 +37,47 @@ use blaze_dem::world::HostState;
 /// Bead diameter (m) and density (kg/m^3).
 const D_BEAD: f64 = 0.008;
 const RHO: f64 = 2500.0;
-/// Silo radius (m): 8.75 bead diameters; the widest orifice (7 d) leaves 5.25 d to the wall.
-const R_SILO: f64 = 0.07;
+/// Silo radius (m): 10 bead diameters, 2.5 times the widest orifice (8 d; Beverloo's law
+/// holds in silos wider than about 2.5 orifice diameters). `BEVERLOO_SILO_R` overrides it.
+fn r_silo() -> f64 {
+    env_f64("BEVERLOO_SILO_R", 0.08)
+}
 /// Height of the floor's cone (m): 10 um over 3-5 cm of radius.
 const FLOOR_RISE: f64 = 1e-5;
-/// Beads poured.
-const N: usize = 5400;
+/// Beads poured: a settled bed about 24 d tall, so that the widest orifice's window ends
+/// at 2.5 D. `BEVERLOO_N` overrides it.
+fn n_beads() -> usize {
+    env_f64("BEVERLOO_N", 8700.0) as usize
+}
 const G: f64 = 9.81;
 /// The flow rate is fitted while the bed (mass left / (rho_b pi R^2)) is at least this many
 /// orifice diameters tall.
 const BED_MIN: f64 = 2.5;
 /// The window's time limits (s after opening).
-const T_START: f64 = 0.15;
-const T_MAX: f64 = 0.75;
+const T_START: f64 = 0.2;
+const T_MAX: f64 = 0.8;
 /// Sinks are checked every this many steps.
 const SINK_EVERY: u64 = 50;
 
+fn env_f64(name: &str, default: f64) -> f64 {
+    std::env::var(name).ok().map(|s| s.parse().unwrap_or_else(|_| panic!("{name}: a number, got {s}"))).unwrap_or(default)
+}
+
 fn dt() -> f64 {
-    std::env::var("BEVERLOO_DT").ok().map(|s| s.parse().expect("BEVERLOO_DT: a number")).unwrap_or(4e-5)
+    env_f64("BEVERLOO_DT", 4e-5)
 }
 
 fn ratios() -> Vec<f64> {
     std::env::var("BEVERLOO_RATIOS")
         .ok()
         .map(|s| s.split(',').map(|x| x.trim().parse().expect("BEVERLOO_RATIOS: numbers")).collect())
-        .unwrap_or_else(|| vec![4.0, 5.0, 6.0, 7.0])
+        .unwrap_or_else(|| vec![5.0, 6.0, 7.0, 8.0])
 }
 
 /// The scene's common part: materials, contact laws (k = 2e4 N/m, e = 0.45, mu = 0.3), the
 /// silo's cylinder, plus `floor` (walls and objects JSON) and the particles.
 fn scene(name: &str, duration: f64, walls: &str, floor: &str, sinks: &str, particles: &str) -> blaze_dem::scene::Scene {
-    let h = 0.50;
+    let h = 0.60;
     common::scene(&format!(
         r#"{{
         "name": "{name}", "gravity": [0, 0, -{G}], "dt": {dt:e}, "duration": {duration},
@@ -78,35 +88,37 @@ fn scene(name: &str, duration: f64, walls: &str, floor: &str, sinks: &str, parti
             {{"materials": ["glass", "steel"], "stiffness": 2e4, "restitution": 0.45, "friction": 0.3}}],
         "walls": [{walls}],
         "objects": [
-            {{"kind": "cylinder", "name": "silo", "base": [0, 0, 0], "axis": [0, 0, 1], "length": {h}, "radius": {R_SILO},
+            {{"kind": "cylinder", "name": "silo", "base": [0, 0, 0], "axis": [0, 0, 1], "length": {h}, "radius": {rs},
               "material": "steel"}}{floor}],
         "sinks": [{sinks}],
         "fill": [{{"kind": "explicit", "particles": [{particles}]}}]
     }}"#,
         dt = dt(),
-        r = 0.5 * D_BEAD
+        r = 0.5 * D_BEAD,
+        rs = r_silo()
     ))
 }
 
 /// `N` centres placed at random, without overlap, in the cylinder at a solid fraction of
-/// 0.3 (random sequential addition, seeded): a lattice would pour into a partly ordered
+/// 0.35 (random sequential addition, seeded): a lattice would pour into a partly ordered
 /// packing (a staggered square lattice gave a solid fraction of 0.70, above random close
 /// packing).
 fn pour_positions() -> Vec<[f64; 3]> {
     let r = 0.5 * D_BEAD;
-    let rc = R_SILO - r - 0.001;
+    let rc = r_silo() - r - 0.001;
+    let n = n_beads();
     let v_bead = PI / 6.0 * D_BEAD.powi(3);
-    let height = N as f64 * v_bead / (0.3 * PI * rc * rc);
+    let height = n_beads() as f64 * v_bead / (0.35 * PI * rc * rc);
     let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
     let mut rnd = || {
         seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     // A hash grid of cell d: overlap candidates are in the 27 cells around.
-    let cell = |p: [f64; 3]| [((p[0] + R_SILO) / D_BEAD) as i64, ((p[1] + R_SILO) / D_BEAD) as i64, (p[2] / D_BEAD) as i64];
+    let cell = |p: [f64; 3]| [((p[0] + r_silo()) / D_BEAD) as i64, ((p[1] + r_silo()) / D_BEAD) as i64, (p[2] / D_BEAD) as i64];
     let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> = std::collections::HashMap::new();
-    let mut out: Vec<[f64; 3]> = Vec::with_capacity(N);
-    while out.len() < N {
+    let mut out: Vec<[f64; 3]> = Vec::with_capacity(n_beads());
+    while out.len() < n {
         let p = [rc * (2.0 * rnd() - 1.0), rc * (2.0 * rnd() - 1.0), r + 0.001 + height * rnd()];
         if p[0] * p[0] + p[1] * p[1] > rc * rc {
             continue;
@@ -159,8 +171,8 @@ struct Bed {
 }
 
 /// Pours the beads onto a closed floor (a plane at z = 0) and lets them settle: at least
-/// 0.6 s and until the mean speed is below 1 mm/s (at most 1.5 s). The bulk density is
-/// the solid fraction of the region 2 d from the wall, 2 d above the floor and 3 d below
+/// 0.7 s and until the mean speed is below 1 mm/s (at most 1.5 s). The bulk density is
+/// the solid fraction of the region 2 d from the wall, 4 d above the floor (the layered base) and 3 d below
 /// the highest bead (centres counted: unbiased for a region inside the bed).
 fn settle() -> Bed {
     let t0 = Instant::now();
@@ -171,14 +183,14 @@ fn settle() -> Bed {
         sim.run_steps(every).unwrap();
         let st = sim.state().unwrap();
         let v = mean_speed(&st);
-        if sim.time() >= 0.6 && v < 1e-3 {
+        if sim.time() >= 0.7 && v < 1e-3 {
             break st;
         }
         assert!(sim.time() < 1.5, "the bed did not settle in 1.5 s (mean speed {v} m/s)");
     };
     let pos: Vec<[f64; 3]> = st.pos.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
     let z_top = pos.iter().map(|p| p[2]).fold(0.0, f64::max);
-    let (z0, z1, rr) = (2.0 * D_BEAD, z_top - 3.0 * D_BEAD, R_SILO - 2.0 * D_BEAD);
+    let (z0, z1, rr) = (4.0 * D_BEAD, z_top - 3.0 * D_BEAD, r_silo() - 2.0 * D_BEAD);
     let inside = pos.iter().filter(|p| p[2] > z0 && p[2] < z1 && (p[0] * p[0] + p[1] * p[1]).sqrt() < rr).count() as f64;
     let v_bead = PI / 6.0 * D_BEAD.powi(3);
     let rho_b = RHO * inside * v_bead / (PI * rr * rr * (z1 - z0));
@@ -192,8 +204,8 @@ fn settle() -> Bed {
         })
         .collect();
     println!("solid fraction in 2 d slabs from the floor up (r < R - 2 d): {}; top bead at {z_top:.3} m", profile.join(" "));
-    let mass = N as f64 * RHO * v_bead;
-    Bed { height: mass / (rho_b * PI * R_SILO * R_SILO), pos, rho_b, settle_s: sim.time(), wall_s: t0.elapsed().as_secs_f64() }
+    let mass = n_beads() as f64 * RHO * v_bead;
+    Bed { height: mass / (rho_b * PI * r_silo() * r_silo()), pos, rho_b, settle_s: sim.time(), wall_s: t0.elapsed().as_secs_f64() }
 }
 
 /// One orifice's discharge.
@@ -216,13 +228,14 @@ fn discharge(bed: &Bed, d: f64) -> Run {
     let t_wall = Instant::now();
     let floor = format!(
         r#", {{"kind": "cone", "name": "floor", "base": [0, 0, 0], "axis": [0, 0, 1], "length": {FLOOR_RISE},
-              "radius_start": {}, "radius_end": {R_SILO}, "material": "steel"}}"#,
-        0.5 * d
+              "radius_start": {}, "radius_end": {}, "material": "steel"}}"#,
+        0.5 * d,
+        r_silo()
     );
     let sink = format!(r#"{{"kind": "plane", "name": "out", "point": [0, 0, {}], "normal": [0, 0, 1]}}"#, -2.5 * D_BEAD);
     let mut sim = common::cpu_sim(&scene("beverloo", T_MAX + 0.05, "", &floor, &sink, &particles_json(&bed.pos)));
     let m0 = sim.world.mass_of(&sim.world.state);
-    let area = PI * R_SILO * R_SILO;
+    let area = PI * r_silo() * r_silo();
     let mut pts = Vec::new();
     let mut bed_end = bed.height;
     loop {
@@ -271,7 +284,8 @@ fn beverloo_circular_orifices() {
     let t_all = Instant::now();
     let bed = settle();
     println!(
-        "settled: {N} beads, rho_b = {:.0} kg/m^3 (solid fraction {:.3}), bed {:.3} m = {:.1} d tall, after {:.2} s simulated, {:.0} s wall",
+        "settled: {} beads, rho_b = {:.0} kg/m^3 (solid fraction {:.3}), bed {:.3} m = {:.1} d tall, after {:.2} s simulated, {:.0} s wall",
+        n_beads(),
         bed.rho_b,
         bed.rho_b / RHO,
         bed.height,
