@@ -4,26 +4,30 @@
 //! gives C = 0.58 +- 0.05 and k about 1.4, "between 1 and 2" for spheres, up to about 3 in
 //! later work).
 //!
-//! Geometry: a cylinder of 0.14 m diameter (17.5 bead diameters), open at both ends, on a
-//! flat floor with a circular hole of diameter D in its centre. The floor is a cone object
-//! from radius D/2 to the cylinder's radius over 10 um of height (a slope of 1e-4: flat for
-//! the beads), so the orifice is a true circle whose rim acts as an edge
-//! (docs/OBJECTS.md). 5,400 glass beads of d = 8 mm are poured once onto a closed floor (a
-//! plane) and settle; the bulk density rho_b is measured in that settled bed, away from
-//! the walls, the floor and the free surface. Each orifice run starts from the settled
-//! positions at rest with the floor opened, and the beads leave through a plane sink 2.5 d
-//! below the floor.
+//! Geometry: a cylinder of 0.16 m diameter (20 bead diameters, 2.5 times the widest
+//! orifice), open at both ends, on a flat floor with a circular hole of diameter D in its
+//! centre. The floor is a cone object from radius D/2 to the cylinder's radius over 10 um of
+//! height (a slope of about 2e-4: flat for the beads), so the orifice is a true circle whose
+//! rim acts as an edge (docs/OBJECTS.md). 8,700 glass beads of d = 8 mm (k = 2e4 N/m, e =
+//! 0.45, mu = 0.3, dt = 4e-5 s = t_c/10) are placed at random (solid fraction 0.35) and
+//! poured once onto a closed floor (a plane); the bulk density rho_b is measured in the
+//! settled bed, away from the wall, the floor and the free surface. Each orifice run starts
+//! from the settled positions at rest with the floor opened; the beads leave through a
+//! plane sink 2.5 d below the floor.
 //!
 //! The mass flow rate is a least-squares line through the discharged mass, sampled every
-//! 2 ms, from t = 0.15 s (the first beads reach the sink after about 0.07 s) until the
-//! bed, as a flat bed of the same mass at rho_b, is `BED_MIN` orifice diameters tall (or
-//! t = 0.75 s): the rate is measured only while the bed is well above the orifice (a
-//! shallower bed slows the flow). Then C and k come from W^(2/5), which is linear in D.
+//! 2 ms, from t = 0.2 s (the first beads reach the sink after about 0.07 s) until the bed,
+//! taken as a flat bed of the same mass at rho_b, is `BED_MIN` = 2.5 orifice diameters tall
+//! (or t = 0.8 s): the rate is measured only while the bed is well above the orifice.
+//! Then C and k come from W^(2/5), which is linear in D. Orifices 5, 6, 7 and 8 d: at 4 d
+//! the flow stops and restarts (transient arches; R^2 of the discharge line 0.988).
 //!
-//! Ignored by default (minutes of CPU): `scripts/beverloo.sh` runs it and prints the table;
-//! or `RAYON_NUM_THREADS=1 cargo test --release --no-default-features --test beverloo --
-//! --ignored --nocapture`. `BEVERLOO_RATIOS=4,5,6,7` picks the orifices (in bead diameters),
-//! `BEVERLOO_DT` the time step. Lines starting `BEVERLOO|` are the machine-readable table.
+//! Ignored by default (about 6 minutes on one core): `scripts/beverloo.sh` runs it and
+//! prints the table; or `RAYON_NUM_THREADS=1 cargo test --release --no-default-features
+//! --test beverloo -- --ignored --nocapture`. `BEVERLOO_RATIOS=5,6,7,8` picks the orifices
+//! (in bead diameters), `BEVERLOO_DT` the time step, `BEVERLOO_SILO_R` the silo radius (m),
+//! `BEVERLOO_N` the bead count (for sensitivity runs; the bounds below are for the
+//! defaults). Lines starting `BEVERLOO|` are the machine-readable table.
 
 mod common;
 
@@ -279,7 +283,7 @@ fn line(pts: &[(f64, f64)]) -> (f64, f64, f64) {
 }
 
 #[test]
-#[ignore = "minutes of CPU; scripts/beverloo.sh runs it and prints the table"]
+#[ignore = "about 6 min on one core (scripts/beverloo.sh); measured 2026-12-13: C = 0.50, k = 1.35, R^2 = 0.999"]
 fn beverloo_circular_orifices() {
     let t_all = Instant::now();
     let bed = settle();
