@@ -12,7 +12,7 @@
 //! 0.45, mu = 0.3, dt = 4e-5 s = t_c/10) are placed at random (solid fraction 0.35) and
 //! poured once onto a closed floor (a plane); the bulk density rho_b is measured in the
 //! settled bed, away from the wall, the floor and the free surface. Each orifice run starts
-//! from the settled positions at rest with the floor opened; the beads leave through a
+//! from the settled positions (bit for bit) at rest with the floor opened; the beads leave through a
 //! plane sink 2.5 d below the floor.
 //!
 //! The mass flow rate is a least-squares line through the discharged mass, sampled every
@@ -36,7 +36,10 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use blaze_dem::process::fit_line;
+use blaze_dem::kernels::math::Real;
+use blaze_dem::sim::Simulation;
 use blaze_dem::world::HostState;
+use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
 
 /// Bead diameter (m) and density (kg/m^3).
 const D_BEAD: f64 = 0.008;
@@ -167,7 +170,10 @@ fn mean_speed(st: &HostState) -> f64 {
 
 /// The settled bed: positions, the bulk density (kg/m^3) and the bed height (m).
 struct Bed {
-    pos: Vec<[f64; 3]>,
+    /// The poured (random, non-overlapping) positions, which make a valid scene.
+    pour: Vec<[f64; 3]>,
+    /// The settled positions, by particle id, as the device holds them.
+    settled: Vec<[Real; 4]>,
     rho_b: f64,
     height: f64,
     settle_s: f64,
@@ -181,7 +187,8 @@ struct Bed {
 fn settle() -> Bed {
     let t0 = Instant::now();
     let floor = r#"{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "steel"}"#;
-    let mut sim = common::cpu_sim(&scene("beverloo_pour", 1.5, floor, "", "", &particles_json(&pour_positions())));
+    let pour = pour_positions();
+    let mut sim = common::cpu_sim(&scene("beverloo_pour", 1.5, floor, "", "", &particles_json(&pour)));
     let every = (0.05 / dt()).round() as u64;
     let st = loop {
         sim.run_steps(every).unwrap();
@@ -209,7 +216,11 @@ fn settle() -> Bed {
         .collect();
     println!("solid fraction in 2 d slabs from the floor up (r < R - 2 d): {}; top bead at {z_top:.3} m", profile.join(" "));
     let mass = n_beads() as f64 * RHO * v_bead;
-    Bed { height: mass / (rho_b * PI * r_silo() * r_silo()), pos, rho_b, settle_s: sim.time(), wall_s: t0.elapsed().as_secs_f64() }
+    let mut settled = vec![[0.0; 4]; st.pos.len()];
+    for (p, &id) in st.pos.iter().zip(&st.id) {
+        settled[id as usize] = *p;
+    }
+    Bed { height: mass / (rho_b * PI * r_silo() * r_silo()), pour, settled, rho_b, settle_s: sim.time(), wall_s: t0.elapsed().as_secs_f64() }
 }
 
 /// One orifice's discharge.
@@ -237,7 +248,14 @@ fn discharge(bed: &Bed, d: f64) -> Run {
         r_silo()
     );
     let sink = format!(r#"{{"kind": "plane", "name": "out", "point": [0, 0, {}], "normal": [0, 0, 1]}}"#, -2.5 * D_BEAD);
-    let mut sim = common::cpu_sim(&scene("beverloo", T_MAX + 0.05, "", &floor, &sink, &particles_json(&bed.pos)));
+    // The scene is made with the poured positions; the world then takes the settled ones
+    // (settled beads overlap by up to about 1% of r under the bed's weight, more than a
+    // scene's initial particles may).
+    let sc = scene("beverloo", T_MAX + 0.05, "", &floor, &sink, &particles_json(&bed.pour));
+    let mut world = World::from_scene(&sc, &WorldOptions { allow_large_dt: true }).expect("world");
+    assert_eq!(world.origin, [0.0; 3]);
+    world.state.pos.copy_from_slice(&bed.settled);
+    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
     let m0 = sim.world.mass_of(&sim.world.state);
     let area = PI * r_silo() * r_silo();
     let mut pts = Vec::new();
