@@ -202,6 +202,7 @@ fn settle() -> Bed {
     let pos: Vec<[f64; 3]> = st.pos.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]).collect();
     let z_top = pos.iter().map(|p| p[2]).fold(0.0, f64::max);
     let (z0, z1, rr) = (4.0 * D_BEAD, z_top - 3.0 * D_BEAD, r_silo() - 2.0 * D_BEAD);
+    assert!(z1 - z0 >= 2.0 * D_BEAD, "the bed (top bead at {z_top} m) is too shallow to measure rho_b in");
     let inside = pos.iter().filter(|p| p[2] > z0 && p[2] < z1 && (p[0] * p[0] + p[1] * p[1]).sqrt() < rr).count() as f64;
     let v_bead = PI / 6.0 * D_BEAD.powi(3);
     let rho_b = RHO * inside * v_bead / (PI * rr * rr * (z1 - z0));
