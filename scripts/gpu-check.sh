@@ -109,6 +109,7 @@ fi
 if want process; then
   echo "== silo and ball mill: CPU vs CUDA, then the full runs on the GPU (steps/s of small scenes)"
   limit 90 "$BLAZE" compare scenes/silo_90.json --steps 5000
+  limit 60 "$BLAZE" compare scenes/pour_into_box.json --steps 3000
   limit 90 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
   limit 120 "$BLAZE" run scenes/silo_90.json --device cuda --out "$OUT/silo" --no-snapshots -q
   limit 120 "$BLAZE" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill" --no-snapshots -q
