@@ -511,6 +511,41 @@ impl Scene {
         })
     }
 
+    /// The checks a lattice and a random fill share (`p` names the fill): the type, the
+    /// count, the region's corners and the velocity. Returns the type index and radius.
+    #[allow(clippy::too_many_arguments)]
+    fn region_fill(
+        &self,
+        p: &str,
+        particle_type: &str,
+        count: u64,
+        min: [f64; 3],
+        max: [f64; 3],
+        velocity: [f64; 3],
+        random_orientation: bool,
+    ) -> Result<(usize, f64), SceneError> {
+        let ti = self.type_ref(&format!("{p}.particle_type"), particle_type)?;
+        if random_orientation && self.particle_types[ti].shape != Shape::Polyhedron {
+            return Err(SceneError::invalid(
+                format!("{p}.random_orientation"),
+                format!("applies to polyhedra only; {particle_type:?} is a sphere"),
+            ));
+        }
+        if count == 0 {
+            return Err(SceneError::invalid(format!("{p}.count"), "must be >= 1, got 0"));
+        }
+        if count > MAX_PARTICLES {
+            return Err(SceneError::invalid(
+                format!("{p}.count"),
+                format!("must be <= {MAX_PARTICLES} (the particle limit), got {count}"),
+            ));
+        }
+        finite3(&format!("{p}.min"), min)?;
+        finite3(&format!("{p}.max"), max)?;
+        finite3(&format!("{p}.velocity"), velocity)?;
+        Ok((ti, self.particle_types[ti].radius))
+    }
+
     /// Everything but the per-particle wall check.
     pub(crate) fn validate_structure(&self) -> R {
         // --- global settings
@@ -790,28 +825,7 @@ impl Scene {
                     velocity,
                     random_orientation,
                 } => {
-                    let ti = self.type_ref(&format!("{p}.particle_type"), particle_type)?;
-                    let r = self.particle_types[ti].radius;
-                    if *random_orientation && self.particle_types[ti].shape != Shape::Polyhedron {
-                        return Err(SceneError::invalid(
-                            format!("{p}.random_orientation"),
-                            format!("applies to polyhedra only; {particle_type:?} is a sphere"),
-                        ));
-                    }
-                    if *count == 0 {
-                        return Err(SceneError::invalid(
-                            format!("{p}.count"),
-                            "must be >= 1, got 0",
-                        ));
-                    }
-                    if *count > MAX_PARTICLES {
-                        return Err(SceneError::invalid(
-                            format!("{p}.count"),
-                            format!("must be <= {MAX_PARTICLES} (the particle limit), got {count}"),
-                        ));
-                    }
-                    finite3(&format!("{p}.min"), *min)?;
-                    finite3(&format!("{p}.max"), *max)?;
+                    let (ti, r) = self.region_fill(&p, particle_type, *count, *min, *max, *velocity, *random_orientation)?;
                     box_order(&format!("{p}.max"), *min, *max)?;
                     if let Some(s) = spacing {
                         positive(&format!("{p}.spacing"), *s)?;
@@ -836,7 +850,6 @@ impl Scene {
                             format!("must be in [0, 1], got {}", fv(*jitter)),
                         ));
                     }
-                    finite3(&format!("{p}.velocity"), *velocity)?;
                     let lat = Lattice::new(*min, *max, r, *spacing, *jitter, *seed);
                     let cap = lat.capacity();
                     if *count > cap {
@@ -853,27 +866,8 @@ impl Scene {
                     }
                 }
                 Fill::Random { particle_type, count, min, max, seed: _, velocity, random_orientation } => {
-                    let ti = self.type_ref(&format!("{p}.particle_type"), particle_type)?;
-                    let r = self.particle_types[ti].radius;
-                    if *random_orientation && self.particle_types[ti].shape != Shape::Polyhedron {
-                        return Err(SceneError::invalid(
-                            format!("{p}.random_orientation"),
-                            format!("applies to polyhedra only; {particle_type:?} is a sphere"),
-                        ));
-                    }
-                    if *count == 0 {
-                        return Err(SceneError::invalid(format!("{p}.count"), "must be >= 1, got 0"));
-                    }
-                    if *count > MAX_PARTICLES {
-                        return Err(SceneError::invalid(
-                            format!("{p}.count"),
-                            format!("must be <= {MAX_PARTICLES} (the particle limit), got {count}"),
-                        ));
-                    }
-                    finite3(&format!("{p}.min"), *min)?;
-                    finite3(&format!("{p}.max"), *max)?;
+                    let (_, r) = self.region_fill(&p, particle_type, *count, *min, *max, *velocity, *random_orientation)?;
                     box_fits(&p, *min, *max, r, particle_type)?;
-                    finite3(&format!("{p}.velocity"), *velocity)?;
                     let volume: f64 = (0..3).map(|a| max[a] - min[a]).product();
                     let fraction = *count as f64 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / volume;
                     if !(fraction <= MAX_RANDOM_FRACTION) {
