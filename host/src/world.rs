@@ -131,6 +131,16 @@ impl HertzPair {
     }
 }
 
+/// Records a pair a scene can form: any friction turns the friction stage on, and the
+/// shortest contact time (with the pair's `label`) sets the time-step guard.
+fn note(r: &ResolvedPair, label: impl FnOnce() -> String, friction: &mut bool, min_tc: &mut f64, stiffest: &mut String) {
+    *friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
+    if r.contact_time < *min_tc {
+        *min_tc = r.contact_time;
+        *stiffest = label();
+    }
+}
+
 /// Resolves an interaction for a pair of effective mass `m_eff` (and, for Hertz-Mindlin,
 /// its elastic constants).
 ///
@@ -308,11 +318,7 @@ impl World {
                 let r = resolve_pair(it, m_eff, Some(h));
                 geometry.pairs[a * MAX_TYPES + b] = r.params;
                 if present[a] && present[b] {
-                    friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
-                    if r.contact_time < min_tc {
-                        min_tc = r.contact_time;
-                        stiffest = format!("{} - {}", scene.particle_types[a].name, scene.particle_types[b].name);
-                    }
+                    note(&r, || format!("{} - {}", scene.particle_types[a].name, scene.particle_types[b].name), &mut friction, &mut min_tc, &mut stiffest);
                 }
             }
             for (w, plane) in planes.iter().enumerate() {
@@ -331,11 +337,7 @@ impl World {
                 let r = resolve_pair(it, type_mass[a], Some(h));
                 geometry.wall_pairs[w * MAX_TYPES + a] = r.params;
                 if present[a] {
-                    friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
-                    if r.contact_time < min_tc {
-                        min_tc = r.contact_time;
-                        stiffest = format!("{} - wall {}", scene.particle_types[a].name, plane.wall_index);
-                    }
+                    note(&r, || format!("{} - wall {}", scene.particle_types[a].name, plane.wall_index), &mut friction, &mut min_tc, &mut stiffest);
                 }
             }
             for (o, obj) in scene.objects.iter().enumerate() {
@@ -351,11 +353,7 @@ impl World {
                 let r = resolve_pair(it, type_mass[a], Some(h));
                 geometry.object_pairs[o * MAX_TYPES + a] = r.params;
                 if present[a] {
-                    friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
-                    if r.contact_time < min_tc {
-                        min_tc = r.contact_time;
-                        stiffest = format!("{} - object {o}", scene.particle_types[a].name);
-                    }
+                    note(&r, || format!("{} - object {o}", scene.particle_types[a].name), &mut friction, &mut min_tc, &mut stiffest);
                 }
             }
         }

@@ -328,6 +328,16 @@ impl Scene {
             }
             emit(p);
         };
+        // The k-th particle of a lattice or random fill (`what`) at `p`: oriented (at random
+        // from `orient_seed` when given) and checked against the walls.
+        let region_particle = |i: usize, what: &str, k: u64, ti: usize, p: [f64; 3], velocity: [f64; 3], orient_seed: Option<u64>| {
+            let q = orient_seed.map_or([1.0, 0.0, 0.0, 0.0], |seed| random_rotation(seed, k));
+            let r = self.particle_types[ti].radius;
+            if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
+                return Err(SceneError::invalid(format!("fill[{i}]"), format!("{what} particle {k} (centre {}) {why}", fv3(p))));
+            }
+            Ok(ParticleInit { type_index: ti as u32, position: p, velocity, angular_velocity: [0.0; 3], orientation: q })
+        };
         for (i, f) in self.fill.iter().enumerate() {
             match f {
                 Fill::Lattice {
@@ -350,21 +360,8 @@ impl Scene {
                     let r = self.particle_types[ti].radius;
                     let lat = Lattice::new(*min, *max, r, *spacing, *jitter, *seed);
                     for k in 0..*count {
-                        let p = lat.point(k);
-                        let q = if *random_orientation { random_rotation(*seed, k) } else { [1.0, 0.0, 0.0, 0.0] };
-                        if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
-                            return Err(SceneError::invalid(
-                                format!("fill[{i}]"),
-                                format!("lattice particle {k} (centre {}) {why}", fv3(p)),
-                            ));
-                        }
-                        emit(&mut earlier, ParticleInit {
-                            type_index: ti as u32,
-                            position: p,
-                            velocity: *velocity,
-                            angular_velocity: [0.0; 3],
-                            orientation: q,
-                        }, i);
+                        let init = region_particle(i, "lattice", k, ti, lat.point(k), *velocity, random_orientation.then_some(*seed))?;
+                        emit(&mut earlier, init, i);
                     }
                 }
                 Fill::Random { particle_type, count, min, max, seed, velocity, random_orientation } => {
@@ -410,20 +407,8 @@ impl Scene {
                             ));
                         };
                         packer.add(p, r);
-                        let q = if *random_orientation { random_rotation(*seed, k) } else { [1.0, 0.0, 0.0, 0.0] };
-                        if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
-                            return Err(SceneError::invalid(
-                                format!("fill[{i}]"),
-                                format!("random particle {k} (centre {}) {why}", fv3(p)),
-                            ));
-                        }
-                        emit(&mut earlier, ParticleInit {
-                            type_index: ti as u32,
-                            position: p,
-                            velocity: *velocity,
-                            angular_velocity: [0.0; 3],
-                            orientation: q,
-                        }, i);
+                        let init = region_particle(i, "random", k, ti, p, *velocity, random_orientation.then_some(*seed))?;
+                        emit(&mut earlier, init, i);
                     }
                 }
                 Fill::Explicit { particles } => {
