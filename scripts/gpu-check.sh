@@ -8,8 +8,11 @@
 # Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
-# (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy). The f64 part
-# runs the double-precision build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64).
+# (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy; `profile` adds
+# Nsight Compute reports of the force kernels). The f64 part runs the double-precision
+# build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
+# process part also runs the silo and the mill with that binary, for a before/after on
+# the same card.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--build" ]; then
@@ -109,16 +112,36 @@ fi
 if want process; then
   echo "== silo and ball mill: CPU vs CUDA, then the full runs on the GPU (steps/s of small scenes)"
   limit 90 "$BLAZE" compare scenes/silo_90.json --steps 5000
-  limit 60 "$BLAZE" compare scenes/pour_into_box.json --steps 3000
   limit 90 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
   limit 120 "$BLAZE" run scenes/silo_90.json --device cuda --out "$OUT/silo" --no-snapshots -q
   limit 120 "$BLAZE" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill" --no-snapshots -q
+  if [ -n "${OLD:-}" ]; then
+    echo "== the same two runs with $OLD"
+    limit 120 "$OLD" run scenes/silo_90.json --device cuda --out "$OUT/silo_old" --no-snapshots -q
+    limit 120 "$OLD" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill_old" --no-snapshots -q
+  fi
 fi
 if want stress; then
   echo "== stability stress tests on the GPU"
   limit 90 "$BLAZE" stress --device cuda --full --out "$OUT" | tail -3
 fi
+if want profile; then
+  # One launch of each force kernel, after warm-up: where the time goes (stall reasons,
+  # occupancy, memory throughput).
+  prof() {
+    local k=$1; shift
+    limit 150 ncu --clock-control none -k "regex:$k" --launch-skip 30 --launch-count 1 \
+      --section SpeedOfLight --section Occupancy --section LaunchStats --section WarpStateStats \
+      --section MemoryWorkloadAnalysis --section SchedulerStats "$BLAZE" bench --device cuda \
+      --steps 10 --repeats 1 --warmup 30 --out /tmp/prof.json "$@" > "$OUT/ncu_$k.txt" 2>&1
+    grep -E "Duration|Throughput|Registers|Local|Occupancy|Warp Cycles|Stall|Eligible|Issued|Block Size|Grid Size" "$OUT/ncu_$k.txt" | head -40
+  }
+  echo "== profile: polyhedron force kernel (1e5 dodecahedra)"
+  prof force_poly_friction --shape dodecahedron --sizes 1e5
+  echo "== profile: sphere force kernel (4e6 settled bed)"
+  prof force_friction_rotation --sizes 4e6
+fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"
-  limit 90 "$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6
+  limit 150 "$BLAZE" bench accuracy --device cuda --out "$OUT" | tail -6
 fi

@@ -1,7 +1,6 @@
-//! CPU/GPU parity: the same scene on both backends. Runs when a GPU is present and says
-//! it was skipped otherwise. The goal is bitwise equality; the tolerances below are what
-//! the tests enforce meanwhile (1e-5 m after 1000 steps of the quick box, and after 300
-//! steps of the mixed spheres-and-cubes box).
+//! CPU/GPU parity: the same scene on both backends, bit for bit (the GPU runs its steps in
+//! batches, the CPU one by one). Runs when a GPU is present and says it was skipped
+//! otherwise.
 
 use std::path::Path;
 
@@ -22,7 +21,7 @@ fn parity(scene: &str, steps: u64) {
     let cpu = blaze_dem::open_backend(DeviceChoice::Cpu).unwrap();
     let c = blaze_dem::sim::compare_backends(&world, cpu, gpu, steps).unwrap();
     eprintln!("parity of {} after {steps} steps: {c:?}", scene.name);
-    assert!(c.max_position_diff < 1e-5, "{c:?}");
+    assert!(c.bitwise_equal, "{c:?}");
 }
 
 #[test]

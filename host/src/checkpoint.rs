@@ -137,6 +137,7 @@ impl ParamsRecord {
             part_stride: layout.1,
             n_objects: self.n_objects,
             n_triangles: self.n_triangles,
+            batch_step: 0,
         }
     }
 }

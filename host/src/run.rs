@@ -115,7 +115,7 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
 pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
-    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly()), ptx)?;
+    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly(), !world.objects.rows.is_empty()), ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
@@ -135,7 +135,7 @@ pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Sum
         .zip(&ck.header.sources)
         .map(|(s, r)| s.scheduled(t_end).saturating_sub(r.inserted))
         .fold(0, u64::saturating_add);
-    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly), ptx)?;
+    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly, !scene.objects.is_empty()), ptx)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(ck.header.total_steps);
     let sim = Simulation::resume(&ck, backend)?;
@@ -200,10 +200,19 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             interrupted = true;
             break;
         }
-        let sample = (sim.step + 1).is_multiple_of(monitor_every) || sim.step + 1 == steps;
+        // Up to the next step that has something to do (a sample, an output, a frame, a
+        // checkpoint): on a GPU those steps run as one batch.
+        let until = |k: Option<u64>| k.filter(|&k| k > 0).map_or(u64::MAX, |k| k - sim.step % k);
+        let n = (steps - sim.step)
+            .min(until(Some(monitor_every)))
+            .min(until(Some(every)))
+            .min(until(opts.render_every))
+            .min(until(ck_every))
+            .min(if sim.batching { 256 } else { 16 }); // how often Ctrl-C and progress are looked at
+        let sample = (sim.step + n).is_multiple_of(monitor_every) || sim.step + n == steps;
         sim.record_object_loads = sample && monitor.wants_loads();
-        particle_steps += sim.particle_count() as f64;
-        if let Err(e) = sim.step() {
+        particle_steps += (sim.particle_count() as u64 * n) as f64;
+        if let Err(e) = sim.advance(n) {
             // Leave what is known on disk: the failing state next to the last good snapshot.
             if let Ok(s) = sim.state() {
                 let _ = io::write_snapshot_vtu(&out.join("failed_state.vtu"), &snapshot(&s, &s.types(), sim.time(), sim.step));
@@ -255,9 +264,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
             last_ck = Some(ck_path.clone());
             output_time += t.elapsed().as_secs_f64();
         }
-        if sim.step.is_multiple_of(16) || sim.step == steps {
-            progress.set(sim.step, sim.time());
-        }
+        progress.set(sim.step, sim.time());
     }
     progress.finish();
     // The last step's status has not been looked at yet.

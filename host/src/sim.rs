@@ -14,8 +14,10 @@ use crate::checkpoint::{Checkpoint, FullState, SinkRecord, SourceRecord};
 use crate::scene::{Packer, Scene, SplitMix64};
 use crate::world::{HostState, World, WorldOptions};
 
-/// Overlap (relative to the smaller radius) beyond which a run is declared unstable.
-pub const MAX_OVERLAP_RATIO: f32 = 0.5;
+pub use blaze_kernels::status::MAX_OVERLAP_RATIO;
+
+/// The longest batch of steps run between two status reads (`Simulation::advance`).
+const MAX_BATCH: u64 = 256;
 
 /// Wall time spent in each stage (s); on the GPU measured on every 32nd step (with a
 /// synchronisation after each stage) and scaled by 32.
@@ -66,6 +68,9 @@ pub struct Simulation {
     params: StepParams,
     /// Steps done.
     pub step: u64,
+    /// Run [`Simulation::advance`] in batches without status reads in between (on by
+    /// default on a GPU, where each read waits for the device; the CPU gains nothing).
+    pub batching: bool,
     /// Neighbour-list rebuilds done (including the initial one).
     pub rebuilds: u64,
     /// Largest overlap ratio seen in any force stage so far.
@@ -102,11 +107,13 @@ impl Simulation {
         let mut params = world.params;
         params.slots = slots;
         // A GPU stage is timed with a synchronisation: only every 32nd step.
-        let stage_sample = if backend.stages().kind() == "cpu" { 1 } else { 32 };
+        let gpu = backend.stages().kind() != "cpu";
+        let stage_sample = if gpu { 32 } else { 1 };
         Ok(Simulation {
             backend,
             params,
             step: 0,
+            batching: gpu,
             rebuilds: 0,
             max_overlap_ratio: 0.0,
             times: StageTimes::default(),
@@ -261,12 +268,18 @@ impl Simulation {
         self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
         let t = Instant::now();
         let st = self.backend.stages().read_status()?;
-        self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
-        self.check_status(&st, self.step + 1)?;
-        let disp = f32::from_bits(st[status::MAX_DISP2]) as Real;
-        let half_skin = 0.5 * p.skin;
         self.times.status += t.elapsed().as_secs_f64();
-        if disp > half_skin * half_skin {
+        self.finish_step(&st)
+    }
+
+    /// The rest of a step after its first integration half, whose status is `st`: the
+    /// checks, the rebuild if the skin is used up, forces, the second half.
+    fn finish_step(&mut self, st: &Status) -> Result<(), Error> {
+        let t = Instant::now();
+        self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+        self.check_status(st, self.step + 1)?;
+        self.times.status += t.elapsed().as_secs_f64();
+        if status::rebuild_due(st[status::MAX_DISP2], self.params.skin) {
             self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
         }
         // The force stage sees the positions at the end of this step.
@@ -276,6 +289,95 @@ impl Simulation {
         self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
         self.step += 1;
         Ok(())
+    }
+
+    /// Runs `n` steps, the same bits as `n` calls of [`Simulation::step`]; with
+    /// [`Simulation::batching`] in batches that read the status once. With
+    /// `record_object_loads`, the last step's loads are recorded.
+    pub fn advance(&mut self, n: u64) -> Result<(), Error> {
+        let end = self.step + n;
+        let loads = std::mem::replace(&mut self.record_object_loads, false);
+        let r = (|| {
+            while self.step < end {
+                let k = self.batch_len(end - self.step);
+                if k <= 1 {
+                    self.record_object_loads = loads && self.step + 1 == end;
+                    self.step()?;
+                    self.record_object_loads = false;
+                } else {
+                    self.batch(k, loads && self.step + k == end)?;
+                }
+            }
+            Ok(())
+        })();
+        self.record_object_loads = loads;
+        r
+    }
+
+    /// How many of the next `left` steps to run as one batch (1: step by step).
+    fn batch_len(&self, left: u64) -> u64 {
+        if !self.batching || self.params.n == 0 {
+            return 1;
+        }
+        let mut k = left.min(MAX_BATCH);
+        if self.stage_timing {
+            // A timed step runs alone: its stages are synchronised one by one.
+            k = k.min((self.stage_sample - self.step % self.stage_sample) % self.stage_sample);
+        }
+        // The launches after a stop run for nothing: batches about as long as lists last.
+        k.min((self.step / self.rebuilds.max(1)).max(8))
+    }
+
+    /// `k` steps with no status read in between: the launches queue up on a GPU. The first
+    /// event the host acts on (a used-up skin, a non-finite state, an overlap beyond the
+    /// guard) stops the batch's later kernels (`blaze_kernels::status`), and the host goes
+    /// on from that point as [`Simulation::step`] would have.
+    fn batch(&mut self, k: u64, loads_last: bool) -> Result<(), Error> {
+        let first = self.step;
+        let dt = f64::from(self.params.dt);
+        for j in 0..k {
+            let mut p = self.params;
+            p.flags |= flags::BATCH;
+            p.batch_step = j as u32;
+            self.backend.stages().integrate_pre(&p)?;
+            self.update_objects((first + j + 1) as f64 * dt)?;
+            if loads_last && j + 1 == k && p.n_objects > 0 {
+                p.flags |= flags::OBJECT_LOADS;
+            }
+            let b = self.backend.stages();
+            b.force(&p)?;
+            b.integrate_post(&p)?;
+        }
+        let t = Instant::now();
+        let b = self.backend.stages();
+        let st = b.read_status()?;
+        b.reset_status(&[status::STOP])?;
+        self.times.status += t.elapsed().as_secs_f64();
+        let stop = st[status::STOP];
+        if stop == status::INIT[status::STOP] {
+            // No event: every check the steps would have made passed.
+            self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+            self.max_overlap_ratio = self.max_overlap_ratio.max(f32::from_bits(st[status::MAX_OVERLAP]));
+            self.step = first + k;
+            return Ok(());
+        }
+        // Steps before the event are done; the object rows are those of the batch's last
+        // step and `update_objects` sends what differs.
+        let j = u64::from(stop / 4);
+        self.step = first + j;
+        self.record_object_loads = loads_last && j + 1 == k;
+        let r = if stop % 4 == status::phase::PRE {
+            self.finish_step(&st)
+        } else {
+            // The overlap guard fired in the force stage: finish the step, and the next
+            // one's status check reports it, as step by step.
+            let p = self.force_params();
+            self.backend.stages().integrate_post(&p)?;
+            self.step += 1;
+            self.step()
+        };
+        self.record_object_loads = false;
+        r
     }
 
     /// Launch parameters of a force stage: the stored ones, plus the load output when asked.
@@ -547,7 +649,7 @@ impl Simulation {
     fn check_overlap(&mut self, st: &Status) -> Result<(), Error> {
         let ratio = f32::from_bits(st[status::MAX_OVERLAP]);
         self.max_overlap_ratio = self.max_overlap_ratio.max(ratio);
-        if ratio > MAX_OVERLAP_RATIO {
+        if status::overlap_too_deep(st[status::MAX_OVERLAP]) {
             let state = self.backend.stages().download()?;
             let k = (0..state.len())
                 .max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3]))
@@ -628,9 +730,7 @@ impl Simulation {
     /// Runs `n` steps.
     pub fn run_steps(&mut self, n: u64) -> Result<Duration, Error> {
         let t = Instant::now();
-        for _ in 0..n {
-            self.step()?;
-        }
+        self.advance(n)?;
         self.check_state()?;
         Ok(t.elapsed())
     }

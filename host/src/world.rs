@@ -450,6 +450,7 @@ impl World {
             part_stride: 1,
             n_objects: objects.rows.len() as u32,
             n_triangles: objects.triangles.len() as u32,
+            batch_step: 0,
         };
         let steps = scene.steps();
         let interval = scene.output_interval.unwrap_or(scene.duration / 50.0);

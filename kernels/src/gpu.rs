@@ -36,25 +36,39 @@ unsafe fn atomic_min(addr: *mut u32, v: u32) {
     asm!("red.min.u32 [{a}], {v};", a = in(reg64) addr, v = in(reg32) v);
 }
 
+/// Records a batch event (`status::event`): the first one wins.
+#[inline(always)]
+unsafe fn stop(st: *mut u32, code: Option<u32>) {
+    if let Some(c) = code {
+        atomic_min(st.add(status::STOP), c);
+    }
+}
+
 /// First half of the step.
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st: *mut u32) {
     let i = tid();
-    if i >= p.n as usize {
+    if i >= p.n as usize || status::stopped(*st.add(status::STOP), &p, status::phase::PRE) {
         return;
     }
+    if i == 0 && p.batch_step == 0 {
+        // The force stage before the batch ran outside it: its overlap is still unchecked.
+        stop(st, status::event(&p, status::phase::PRE, status::overlap_too_deep(*st.add(status::MAX_OVERLAP))));
+    }
     let r = integrate::integrate_pre(i, &a, &p, geom());
-    atomic_max(st.add(status::MAX_DISP2), status_bits(r.disp2));
+    let disp = status_bits(r.disp2);
+    atomic_max(st.add(status::MAX_DISP2), disp);
     if !r.finite {
         atomic_min(st.add(status::BAD_PARTICLE), *a.id.add(i));
     }
+    stop(st, status::event(&p, status::phase::PRE, !r.finite || status::rebuild_due(disp, p.skin)));
 }
 
 /// Second half of the step.
 #[no_mangle]
-pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams) {
+pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams, st: *const u32) {
     let i = tid();
-    if i < p.n as usize {
+    if i < p.n as usize && !status::stopped(*st.add(status::STOP), &p, status::phase::POST) {
         integrate::integrate_post(i, &a, &p, geom());
     }
 }
@@ -66,11 +80,13 @@ macro_rules! force_entry {
         #[no_mangle]
         pub unsafe extern "ptx-kernel" fn $name(a: Particles, p: StepParams, st: *mut u32) {
             let i = tid();
-            if i >= p.n as usize {
+            if i >= p.n as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
                 return;
             }
             let r = force::force_particle::<$friction, $rotation, $poly>(i, &a, &p, geom());
-            atomic_max(st.add(status::MAX_OVERLAP), status_bits(r.max_overlap_ratio));
+            let ratio = status_bits(r.max_overlap_ratio);
+            atomic_max(st.add(status::MAX_OVERLAP), ratio);
+            stop(st, status::event(&p, status::phase::FORCE, status::overlap_too_deep(ratio)));
         }
     };
 }

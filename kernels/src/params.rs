@@ -282,6 +282,9 @@ pub mod flags {
     /// The force stage writes each particle's load on each object (`Particles::object_load`),
     /// for the host to sum: set only on steps whose object loads are read.
     pub const OBJECT_LOADS: u32 = 8;
+    /// One step of a batch run without host round trips: the kernels record the events
+    /// the host acts on and stop (`crate::status`).
+    pub const BATCH: u32 = 16;
 }
 
 /// Everything a launch needs besides the arrays; passed by value.
@@ -322,6 +325,8 @@ pub struct StepParams {
     pub n_objects: u32,
     /// Number of mesh triangles (`Particles::triangles`).
     pub n_triangles: u32,
+    /// Index of this step in its batch (`flags::BATCH`; 0 otherwise).
+    pub batch_step: u32,
 }
 
 impl StepParams {

@@ -5,6 +5,7 @@ use blaze_kernels::broad_phase::{self as bp, chunks, RADIX, RADIX_BITS, SORT_CHU
 use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{Geometry, StepParams};
+use blaze_kernels::status::phase;
 use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
 
@@ -132,6 +133,13 @@ impl CpuBackend {
             status: status::INIT,
             triangles: Vec::new(),
             object_load: Vec::new(),
+        }
+    }
+
+    /// Records a batch event as the GPU's `red.min` does.
+    fn stop(&mut self, code: Option<u32>) {
+        if let Some(c) = code {
+            self.status[status::STOP] = self.status[status::STOP].min(c);
         }
     }
 
@@ -294,6 +302,10 @@ impl Stages for CpuBackend {
     }
 
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {
+        if status::stopped(self.status[status::STOP], p, phase::PRE) {
+            return Ok(());
+        }
+        let pending = p.batch_step == 0 && status::overlap_too_deep(self.status[status::MAX_OVERLAP]);
         let a = self.particles(self.cur);
         let g = &*self.geometry;
         let (disp, bad) = (0..p.n as usize)
@@ -307,6 +319,7 @@ impl Stages for CpuBackend {
         let st = &mut self.status;
         st[status::MAX_DISP2] = st[status::MAX_DISP2].max(disp);
         st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
+        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || status::rebuild_due(disp, p.skin)));
         Ok(())
     }
 
@@ -378,6 +391,9 @@ impl Stages for CpuBackend {
     }
 
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
+        if status::stopped(self.status[status::STOP], p, phase::FORCE) {
+            return Ok(());
+        }
         let a = self.particles(self.cur);
         let g = &*self.geometry;
         let f = match (p.poly(), p.friction(), p.rotation()) {
@@ -394,6 +410,7 @@ impl Stages for CpuBackend {
             .max()
             .unwrap_or(0);
         self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);
+        self.stop(status::event(p, phase::FORCE, status::overlap_too_deep(max)));
         Ok(())
     }
 
@@ -407,7 +424,9 @@ impl Stages for CpuBackend {
     }
 
     fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error> {
-        if p.integrator != blaze_kernels::params::Integrator::VelocityVerlet as u32 {
+        if p.integrator != blaze_kernels::params::Integrator::VelocityVerlet as u32
+            || status::stopped(self.status[status::STOP], p, phase::POST)
+        {
             return Ok(());
         }
         let a = self.particles(self.cur);

@@ -97,6 +97,37 @@ struct Buffers {
     object_load: CudaSlice<[Real; 4]>,
 }
 
+/// `BLAZE_FORCE_MAXNREG`: registers per thread the force kernels may use (a tuning knob:
+/// fewer registers let more warps share a multiprocessor, which hides the latency of the
+/// neighbour loads, at the price of spills). Unset: the compiler's choice.
+fn force_register_cap() -> Result<Option<u32>, Error> {
+    match std::env::var("BLAZE_FORCE_MAXNREG") {
+        Err(_) => Ok(None),
+        Ok(v) => match v.parse::<u32>() {
+            Ok(n) if (16..=255).contains(&n) => Ok(Some(n)),
+            _ => Err(Error::NoGpu(format!("BLAZE_FORCE_MAXNREG = {v:?}: expected a register count from 16 to 255"))),
+        },
+    }
+}
+
+/// The PTX with a `.maxnreg` directive on every force kernel's entry.
+fn cap_registers(ptx: &str, cap: Option<u32>) -> String {
+    let Some(n) = cap else { return ptx.to_owned() };
+    let mut out = String::with_capacity(ptx.len() + 256);
+    let mut in_force_entry = false;
+    for line in ptx.lines() {
+        if line.starts_with(".visible .entry force_") {
+            in_force_entry = true;
+        } else if in_force_entry && line == "{" {
+            out.push_str(&format!(".maxnreg {n}\n"));
+            in_force_entry = false;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}
+
 /// The CUDA backend.
 pub struct CudaBackend {
     ctx: Arc<CudaContext>,
@@ -121,6 +152,7 @@ impl CudaBackend {
         // add overhead.
         unsafe { ctx.disable_event_tracking() };
         let stream = ctx.default_stream();
+        let ptx = cap_registers(ptx, force_register_cap()?);
         let module = ctx.load_module(Ptx::from_src(ptx)).map_err(err("loading the PTX module"))?;
         let f = |name: &str| module.load_function(name).map_err(err("loading a kernel"));
         let k = Kernels {
@@ -482,9 +514,9 @@ impl Stages for CudaBackend {
         if p.integrator != Integrator::VelocityVerlet as u32 {
             return Ok(());
         }
-        let (a, pp) = (Arg(self.particles(self.cur)), Arg(*p));
+        let (a, pp, st) = (Arg(self.particles(self.cur)), Arg(*p), self.status_ptr());
         let mut l = self.stream.launch_builder(&self.k.integrate_post);
-        l.arg(&a).arg(&pp);
+        l.arg(&a).arg(&pp).arg(&st);
         unsafe { l.launch(cfg(self.n)) }.map_err(err("integrate (second half)"))?;
         Ok(())
     }
@@ -575,5 +607,17 @@ impl Stages for CudaBackend {
         stream.synchronize().map_err(d)?;
         let _ = &self.ctx;
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn register_cap_goes_on_force_entries_only() {
+        let ptx = ".visible .entry integrate_pre(\n\t.param .u64 a\n)\n{\n\tret;\n}\n.visible .entry force_plain(\n\t.param .u64 a\n)\n{\n\tret;\n}\n";
+        let capped = super::cap_registers(ptx, Some(64));
+        assert_eq!(capped.matches(".maxnreg 64").count(), 1);
+        assert!(capped.contains("force_plain(\n\t.param .u64 a\n)\n.maxnreg 64\n{"), "{capped}");
+        assert_eq!(super::cap_registers(ptx, None), ptx);
     }
 }

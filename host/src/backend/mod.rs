@@ -68,23 +68,32 @@ pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -
 }
 
 /// Steps per second a GPU manages on a small scene whatever its size: the floor set by
-/// kernel launches and the one status read per step (7,100 measured on an H100 for the
-/// 32,768-sphere box, docs/PERFORMANCE.md).
-const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 7_100.0;
+/// kernel launches (steps run in batches, one status read per batch): 21,300 for the silo
+/// (1,950 beads) and 22,100 for the mill (242 balls) on an H200 (docs/PERFORMANCE.md).
+const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 20_000.0;
 /// Particle-steps per second one CPU core manages: spheres 5e6 (settled bed, 1e7 on this
-/// 2-core machine), polyhedra 6e4 (cube bed, 1.2e5 on 2 cores).
+/// 2-core machine), polyhedra 6e4 (cube bed, 1.2e5 on 2 cores), and spheres among boundary
+/// objects 7e5 (the mill: 1.4e6 on 2 cores; its lifter mesh dominates).
 const CPU_CORE_SPHERE_STEPS_PER_S: f64 = 5e6;
 const CPU_CORE_POLY_STEPS_PER_S: f64 = 6e4;
+const CPU_CORE_OBJECT_STEPS_PER_S: f64 = 7e5;
 
 impl DeviceChoice {
-    /// What `Auto` means for a scene of `n` particles (`poly`: some are polyhedra): the
-    /// CPU when it would step faster than a GPU's small-scene floor, else `Auto` (the GPU
-    /// when there is one). Both backends give the same bits, so this changes only speed.
-    pub fn for_scene(self, n: usize, poly: bool) -> DeviceChoice {
+    /// What `Auto` means for a scene of `n` particles (`poly`: some are polyhedra;
+    /// `objects`: it has boundary objects): the CPU when it would step faster than a GPU's
+    /// small-scene floor, else `Auto` (the GPU when there is one). Both backends give the
+    /// same bits, so this changes only speed.
+    pub fn for_scene(self, n: usize, poly: bool, objects: bool) -> DeviceChoice {
         if self != DeviceChoice::Auto {
             return self;
         }
-        let per_core = if poly { CPU_CORE_POLY_STEPS_PER_S } else { CPU_CORE_SPHERE_STEPS_PER_S };
+        let per_core = if poly {
+            CPU_CORE_POLY_STEPS_PER_S
+        } else if objects {
+            CPU_CORE_OBJECT_STEPS_PER_S
+        } else {
+            CPU_CORE_SPHERE_STEPS_PER_S
+        };
         let cpu_steps_per_s = per_core * rayon::current_num_threads() as f64 / n.max(1) as f64;
         if cpu_steps_per_s > GPU_SMALL_SCENE_STEPS_PER_S {
             DeviceChoice::Cpu
