@@ -17,8 +17,9 @@ pub const MAX_PLANES: usize = 32;
 pub const MAX_POLY_VERTS: usize = 2048 / core::mem::size_of::<Real>();
 /// Polyhedron faces over all types (512 in f32, 256 in f64).
 pub const MAX_POLY_FACES: usize = 2048 / core::mem::size_of::<Real>();
-/// Polyhedron edges over all types.
-pub const MAX_POLY_EDGES: usize = 1024;
+/// Polyhedron edges over all types (1024 in f32, 512 in f64: with Euler's E = V + F - 2,
+/// as many as the vertex and face tables allow).
+pub const MAX_POLY_EDGES: usize = 4096 / core::mem::size_of::<Real>();
 /// Entries of all face vertex loops over all types (the sum of the faces' vertex counts).
 pub const MAX_POLY_LOOP: usize = 2048;
 
@@ -84,8 +85,9 @@ pub struct PolyView<'a> {
     pub face_loops: &'a [[u16; 2]],
     /// Vertex indices of all faces' loops.
     pub loops: &'a [u16],
-    /// Edges as pairs of vertex indices.
-    pub edges: &'a [[u16; 2]],
+    /// Edges: vertex indices i and j, then the faces whose loops run i -> j and j -> i
+    /// (see [`crate::narrow_phase::edge_faces`]), so the contact test never searches.
+    pub edges: &'a [[u16; 4]],
 }
 
 /// Contact models.
@@ -161,7 +163,7 @@ pub struct Geometry {
     /// Loop entries of all polyhedral types.
     pub poly_loops: [u16; MAX_POLY_LOOP],
     /// Edges of all polyhedral types.
-    pub poly_edges: [[u16; 2]; MAX_POLY_EDGES],
+    pub poly_edges: [[u16; 4]; MAX_POLY_EDGES],
     /// Boundary objects (see [`crate::objects`]); the host rewrites the rows of moving
     /// objects (pose) and of objects switching on or off before a force stage.
     pub objects: [WallObject; MAX_OBJECTS],
@@ -195,7 +197,7 @@ impl Geometry {
         poly_faces: [[0.0; 4]; MAX_POLY_FACES],
         poly_face_loops: [[0; 2]; MAX_POLY_FACES],
         poly_loops: [0; MAX_POLY_LOOP],
-        poly_edges: [[0; 2]; MAX_POLY_EDGES],
+        poly_edges: [[0; 4]; MAX_POLY_EDGES],
         objects: [WallObject::still(0, 0); MAX_OBJECTS],
         object_verts: [[0.0; 4]; MAX_OBJECT_VERTS],
         object_pairs: [PairParams::NONE; MAX_TYPES * MAX_OBJECTS],

@@ -192,8 +192,12 @@ impl PolyTables {
                 at += 1;
             }
         }
+        let face_loops = &g.poly_face_loops[self.faces..self.faces + f.len()];
+        let loops = &g.poly_loops[self.loops..self.loops + l];
         for (k, ed) in e.iter().enumerate() {
-            g.poly_edges[self.edges + k] = [ed[0] as u16, ed[1] as u16];
+            let (i, j) = (ed[0] as u16, ed[1] as u16);
+            let [fl, fr] = blaze_kernels::narrow_phase::edge_faces(face_loops, loops, i, j);
+            g.poly_edges[self.edges + k] = [i, j, fl, fr];
         }
         (self.verts, self.faces, self.edges, self.loops) =
             (self.verts + v.len(), self.faces + f.len(), self.edges + e.len(), self.loops + l);

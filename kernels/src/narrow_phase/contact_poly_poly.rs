@@ -14,8 +14,6 @@ const PARALLEL_SIN2: Real = 1e-10;
 const PLANE_TOL: Real = 1e-5;
 /// Capacity of a clipped polygon: a face loop plus one vertex per clipping plane.
 const CLIP_MAX: usize = 24;
-/// Edges of body b whose adjacent faces are looked up once per call.
-const EDGE_CACHE: usize = 64;
 
 /// Contact between convex polyhedra a (centre of mass `xa`, orientation `qa`, tables `a`)
 /// and b, seen from a: `normal` points from b towards a.
@@ -55,9 +53,9 @@ const EDGE_CACHE: usize = 64;
 ///
 /// **Limits.** Clipped polygons hold at most 24 vertices (a face's loop plus one per
 /// clipping plane; dodecahedra need 17); further vertices are dropped. Face straddling is
-/// cached for the first 64 faces and edge adjacency for the first 64 edges of b (beyond
-/// that it is recomputed). Table indices are expected in range (validated on the host);
-/// an out-of-range index reads as vertex/face 0, never panics.
+/// cached for the first 64 faces (beyond that it is recomputed). Table indices are
+/// expected in range (validated on the host); an out-of-range index reads as vertex/face
+/// 0, never panics.
 #[inline(always)]
 pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> Option<Contact> {
     let qai = Quat { w: qa.w, x: -qa.x, y: -qa.y, z: -qa.z };
@@ -108,27 +106,19 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     }
 
     // Edge-edge axes, in b's frame (a's edge data is rotated once per edge of a).
-    let mut cache = [[0u16; 2]; EDGE_CACHE];
-    for (c, e) in cache.iter_mut().zip(b.edges.iter()) {
-        *c = edge_faces(b, e[0], e[1]);
-    }
     let mut edge_depth = Real::INFINITY;
     let mut edge_n = Vec3::ZERO;
     for e in a.edges {
-        let [fl, fr] = edge_faces(a, e[0], e[1]);
         let (va, vb) = (vert(a, e[0]), vert(a, e[1]));
         let dir = rot.mul_t(vb - va);
         let mid = rot.mul_t((va + vb) * 0.5 - t);
-        let u1 = rot.mul_t(face_normal(a, fl));
-        let u2 = rot.mul_t(face_normal(a, fr));
+        let u1 = rot.mul_t(face_normal(a, e[2]));
+        let u2 = rot.mul_t(face_normal(a, e[3]));
         // u2 x u1 is parallel to -dir for a convex body with CCW loops; only signs matter.
         let bxa = -dir;
         let dir2 = dir.length_squared();
-        for (k, eb) in b.edges.iter().enumerate() {
-            let [gl, gr] = match cache.get(k) {
-                Some(c) => *c,
-                None => edge_faces(b, eb[0], eb[1]),
-            };
+        for eb in b.edges {
+            let (gl, gr) = (eb[2], eb[3]);
             let (wa, wb) = (vert(b, eb[0]), vert(b, eb[1]));
             let edir = wb - wa;
             // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map; (-m_r) x (-m_l) ~ -edir.
@@ -364,12 +354,13 @@ fn coplanar(a: &PolyView, f: usize, b: &PolyView, g: usize, rot: &Mat3, t: Vec3,
         && face_loop(b, g).iter().all(|&v| (n.dot(rot.mul(vert(b, v)) + t) - pa[3]).abs() <= tol)
 }
 
-/// The faces on either side of edge (i, j): `[face whose loop runs i -> j, face j -> i]`.
-#[inline(always)]
-fn edge_faces(p: &PolyView, i: u16, j: u16) -> [u16; 2] {
+/// The faces on either side of edge (i, j) of a shape's tables (`face_loops` index
+/// `loops`): `[face whose loop runs i -> j, face j -> i]`. Built once per shape into the
+/// edge table ([`PolyView::edges`]).
+pub fn edge_faces(face_loops: &[[u16; 2]], loops: &[u16], i: u16, j: u16) -> [u16; 2] {
     let mut out = [0u16; 2];
-    for f in 0..p.faces.len() {
-        let lp = face_loop(p, f);
+    for (f, &[s, n]) in face_loops.iter().enumerate() {
+        let lp = loops.get(s as usize..s as usize + n as usize).unwrap_or(&[]);
         let Some(&last) = lp.last() else { continue };
         let mut prev = last;
         for &cur in lp {

@@ -13,7 +13,7 @@ pub(crate) struct Shape {
     pub faces: Vec<[Real; 4]>,
     pub face_loops: Vec<[u16; 2]>,
     pub loops: Vec<u16>,
-    pub edges: Vec<[u16; 2]>,
+    pub edges: Vec<[u16; 4]>,
 }
 
 type V = [f64; 3];
@@ -84,9 +84,14 @@ impl Shape {
                 s.loops.push(i as u16);
                 let j = on[(k + 1) % on.len()];
                 if i < j {
-                    s.edges.push([i as u16, j as u16]);
+                    s.edges.push([i as u16, j as u16, 0, 0]);
                 }
             }
+        }
+        for k in 0..s.edges.len() {
+            let [i, j, ..] = s.edges[k];
+            let [fl, fr] = super::edge_faces(&s.face_loops, &s.loops, i, j);
+            s.edges[k] = [i, j, fl, fr];
         }
         s
     }
