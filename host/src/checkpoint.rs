@@ -137,6 +137,8 @@ impl ParamsRecord {
             part_stride: layout.1,
             n_objects: self.n_objects,
             n_triangles: self.n_triangles,
+            // Rebuilt from the scene with the mesh table: the caller sets it.
+            n_mesh_cells: 0,
         }
     }
 }

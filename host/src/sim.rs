@@ -167,9 +167,10 @@ impl Simulation {
         }
         let mut sim = Simulation::on_backend(world, backend, saved.slots, false)?;
         let mut params = h.params.to_params((saved.n, 1));
-        // The mesh table is rebuilt from the scene: its row count (triangles and edge
-        // rows) is this build's, whatever the checkpoint's build counted.
+        // The mesh table and grids are rebuilt from the scene: their sizes are this
+        // build's, whatever the checkpoint's build counted.
         params.n_triangles = sim.params.n_triangles;
+        params.n_mesh_cells = sim.params.n_mesh_cells;
         if n > 0 {
             sim.load_full(params, &ck.state)?;
         } else {

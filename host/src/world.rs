@@ -368,7 +368,17 @@ impl World {
                 offset: (n[0] * q[0] + n[1] * q[1] + n[2] * q[2]) as Real,
             };
         }
-        let objects = ObjectTable::build(scene, origin)?;
+        // The mesh grids list what a particle of any type the run can hold may touch: a
+        // sphere reaches its radius, a polyhedron twice its bounding radius (a vertex up to
+        // r from the centre is tested up to r behind a face).
+        let reach = (0..scene.particle_types.len())
+            .filter(|&t| present[t])
+            .map(|t| {
+                let pt = &scene.particle_types[t];
+                if pt.shape == Shape::Polyhedron { 2.0 * pt.radius } else { pt.radius }
+            })
+            .fold(0.0, f64::max);
+        let objects = ObjectTable::build(scene, origin, reach)?;
         geometry.objects[..objects.rows.len()].copy_from_slice(&objects.rows);
         geometry.object_verts[..objects.verts.len()].copy_from_slice(&objects.verts);
         if min_tc.is_finite() && scene.dt > min_tc / 10.0 && !opts.allow_large_dt {
@@ -450,6 +460,7 @@ impl World {
             part_stride: 1,
             n_objects: objects.rows.len() as u32,
             n_triangles: objects.triangles.len() as u32,
+            n_mesh_cells: objects.cells.len() as u32,
         };
         let steps = scene.steps();
         let interval = scene.output_interval.unwrap_or(scene.duration / 50.0);
@@ -488,6 +499,16 @@ impl World {
         let t = self.steps as f64 * self.dt;
         let inserted: u64 = self.sources.iter().map(|s| s.scheduled(t)).fold(0, u64::saturating_add);
         self.state.len().saturating_add(inserted as usize)
+    }
+
+    /// Rebuilds the mesh grids with at most `max_cells` cells each
+    /// ([`ObjectTable::build_grids`]; 1: every particle tests every triangle, the full loop,
+    /// for comparing and measuring the mesh broad phase).
+    pub fn set_mesh_grid_cells(&mut self, max_cells: usize) -> Result<(), Error> {
+        self.objects.build_grids(max_cells)?;
+        self.geometry.objects[..self.objects.rows.len()].copy_from_slice(&self.objects.rows);
+        self.params.n_mesh_cells = self.objects.cells.len() as u32;
+        Ok(())
     }
 
     /// Total mass of the particles of a state (kg), summed in f64 in state order.

@@ -38,6 +38,8 @@ pub struct Particles {
     pub wall_xi: *mut [Real; 4],
     /// Mesh triangles of all mesh objects (rest frame, read only), `StepParams::n_triangles`.
     pub triangles: *const crate::objects::MeshTriangle,
+    /// The mesh grids (`crate::objects::mesh_cell`; read only), `StepParams::n_mesh_cells`.
+    pub mesh_cells: *const u32,
     /// Load of each particle on each object, written by force stages with
     /// `flags::OBJECT_LOADS`: row `2 * object` the force on the object (N), row
     /// `2 * object + 1` the torque on it about its current rotation centre (N m);

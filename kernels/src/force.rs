@@ -10,7 +10,10 @@ use crate::math::{untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
 };
-use crate::objects::{contact_point_object, contact_sphere_object, poly_edge_contacts_object, MeshTriangle, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT};
+use crate::objects::{
+    contact_point_object, contact_sphere_object, object_cell, poly_edge_contacts_object, ObjectTables, WallObject,
+    MAX_OBJECT_CONTACTS, NO_CONTACT,
+};
 use crate::params::{flags, model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.
@@ -293,7 +296,8 @@ fn poly_plane_force<const FRICTION: bool>(
 /// object's surface by less than the bounding radius `r`, then the object's edges and
 /// vertices inside the particle ([`poly_edge_contacts_object`]: polygon sides, mesh edge
 /// rows; up to two points per edge, normal from the particle face they are least deep
-/// behind), all into the same accumulator. The wall moves as `wall` (its
+/// behind), all into the same accumulator. Of a mesh both see only what the grid cell of
+/// the particle's centre lists (its reach covers the vertices). The wall moves as `wall` (its
 /// velocity and angular velocity about its rotation centre; contacts carry `arm_j` from
 /// that centre); the spring acts along the contacts' depth-weighted mean normal.
 #[allow(clippy::too_many_arguments)]
@@ -301,7 +305,8 @@ fn poly_plane_force<const FRICTION: bool>(
 fn poly_object_force<const FRICTION: bool>(
     (x, q, r): (Vec3, Quat, Real),
     poly: &PolyView,
-    (obj, verts, tris): (&WallObject, &[[Real; 4]], &[MeshTriangle]),
+    obj: &WallObject,
+    tables: &ObjectTables,
     body: BodyMotion,
     wall: BodyMotion,
     pp: &PairParams,
@@ -310,16 +315,17 @@ fn poly_object_force<const FRICTION: bool>(
 ) -> (ContactForce, Real) {
     let mut acc = VertexContacts::new();
     let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
+    let cell = object_cell(obj, tables.cells, x);
     for v in poly.verts {
         let arm = q.rotate(Vec3::from4(*v));
-        let k = contact_point_object(obj, verts, tris, x + arm, r, &mut out);
+        let k = contact_point_object(obj, tables, cell, x + arm, r, &mut out);
         for c in out.iter_mut().take(k) {
             c.arm_i = arm;
             acc.add(c, body, wall, pp, dt);
         }
     }
     // Object edges and vertices inside the particle (polygons and meshes).
-    poly_edge_contacts_object(obj, verts, tris, (x, q, r), poly.faces, |c| acc.add(&c, body, wall, pp, dt));
+    poly_edge_contacts_object(obj, tables, cell, (x, q, r), poly.faces, |c| acc.add(&c, body, wall, pp, dt));
     acc.finish::<FRICTION>(None, body, wall, pp, spring, dt)
 }
 
@@ -348,8 +354,11 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
     torque: &mut Vec3,
 ) -> (Real, u32) {
     let n = p.n as usize;
-    let tris = core::slice::from_raw_parts(a.triangles, p.n_triangles as usize);
-    let verts = &g.object_verts[..];
+    let tables = ObjectTables {
+        verts: &g.object_verts[..],
+        mesh: core::slice::from_raw_parts(a.triangles, p.n_triangles as usize),
+        cells: core::slice::from_raw_parts(a.mesh_cells, p.n_mesh_cells as usize),
+    };
     let loads = p.flags & flags::OBJECT_LOADS != 0;
     let (mut max_ratio, mut contacts) = (0.0 as Real, 0u32);
     for o in 0..p.n_objects as usize {
@@ -366,7 +375,8 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
                 let (f, depth) = poly_object_force::<FRICTION>(
                     (xi_pos, qi, ri),
                     &g.poly(ti),
-                    (obj, verts, tris),
+                    obj,
+                    &tables,
                     bi,
                     wall,
                     pp,
@@ -386,7 +396,7 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
                 }
             } else {
                 let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
-                used = contact_sphere_object(obj, verts, tris, xi_pos, ri, &mut out);
+                used = contact_sphere_object(obj, &tables, xi_pos, ri, &mut out);
                 for (k, c) in out.iter().take(used).enumerate() {
                     let hist = a.wall_xi.add((row0 + k) * n + i);
                     let mut spring = Vec3::from4(*hist);

@@ -23,9 +23,11 @@
 //! so the wall's velocity at the contact is `omega x arm_j + velocity`
 //! ([`WallObject::wall_velocity`]).
 //!
-//! Memory: [`WallObject`] is 136 bytes (248 in f64); [`MAX_OBJECTS`] of them and the polygon
-//! vertex table ([`MAX_OBJECT_VERTS`]) are 3 KiB (6 KiB in f64), small enough for constant memory next to `Geometry`.
-//! Mesh triangles ([`MeshTriangle`]) are many, so they live in a global-memory array.
+//! Memory: [`WallObject`] is 168 bytes (296 in f64); [`MAX_OBJECTS`] of them and the polygon
+//! vertex table ([`MAX_OBJECT_VERTS`]) are 3.6 KiB (6.6 KiB in f64), small enough for constant memory next to `Geometry`.
+//! Mesh triangles ([`MeshTriangle`]) are many, so they live in a global-memory array, and so
+//! does each mesh's broad-phase grid ([`mesh_cell`]), which lets a particle test only the
+//! triangles near it.
 
 use crate::math::{Real, Quat, Vec3};
 use crate::narrow_phase::{
@@ -70,8 +72,8 @@ pub mod flags {
     pub const ACTIVE: u32 = 8;
 }
 
-/// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 136 bytes
-/// (248 in f64).
+/// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 168 bytes
+/// (296 in f64).
 ///
 /// The host fills the description once and rewrites `rotation` and `centre` every step
 /// ([`WallObject::set_time`]).
@@ -89,6 +91,10 @@ pub struct WallObject {
     /// Mesh: number of edge rows ([`MeshEdge`]) right after the triangles, at
     /// `first + count ..` of the mesh table; 0 otherwise.
     pub edges: u32,
+    /// Mesh: where its grid starts in the mesh cell table ([`mesh_cell`]).
+    pub cells: u32,
+    /// Mesh: grid cells along x, y, z (rest frame); 0 for other kinds.
+    pub grid_dims: [u32; 3],
     /// Unused (keeps the row free of implicit padding in both precisions).
     pub reserved: u32,
     /// Rotation centre at `t_on` (m): a point of the rotation axis, and the reference point
@@ -118,6 +124,10 @@ pub struct WallObject {
     pub centre: [Real; 3],
     /// Cone radius at s = `length` (m); unused otherwise.
     pub radius1: Real,
+    /// Mesh: lower corner of its grid (rest frame, m).
+    pub grid_origin: [Real; 3],
+    /// Mesh: 1 / grid cell size (1/m).
+    pub grid_inv_cell: Real,
 }
 
 /// A mesh triangle (rest frame): corners a, b, c in lanes x, y, z (w unused), the front side
@@ -204,6 +214,8 @@ impl WallObject {
             first: 0,
             count: 0,
             edges: 0,
+            cells: 0,
+            grid_dims: [0; 3],
             reserved: 0,
             origin: [0.0; 3],
             omega: 0.0,
@@ -218,6 +230,8 @@ impl WallObject {
             rotation: [1.0, 0.0, 0.0, 0.0],
             centre: [0.0; 3],
             radius1: 0.0,
+            grid_origin: [0.0; 3],
+            grid_inv_cell: 0.0,
         }
     }
 
@@ -329,30 +343,94 @@ impl WallObject {
 /// The empty contact, for initialising output buffers.
 pub const NO_CONTACT: Contact = Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO };
 
+/// The object tables besides the rows: the polygon vertex table (constant memory), the mesh
+/// table (triangles and edge rows, global memory) and the mesh cell table (global memory).
+/// Bad ranges into them read as empty, never panic.
+#[derive(Clone, Copy, Debug)]
+pub struct ObjectTables<'a> {
+    /// Polygon vertices.
+    pub verts: &'a [[Real; 4]],
+    /// Per mesh its triangles, then its edge rows.
+    pub mesh: &'a [MeshTriangle],
+    /// Per mesh its grid ([`mesh_cell`]).
+    pub cells: &'a [u32],
+}
+
+/// What one cell of a mesh's grid lists: the triangles (indices into the mesh's `count`
+/// triangles) and edge rows (into its `edges` rows) that a particle whose centre is in the
+/// cell can touch, each list ascending, so that testing them gives the same contacts in
+/// the same order as testing every triangle and edge.
+#[derive(Clone, Copy, Debug)]
+pub struct MeshCell<'a> {
+    /// Triangle indices, ascending.
+    pub tris: &'a [u32],
+    /// Edge row indices, ascending.
+    pub edges: &'a [u32],
+}
+
+impl MeshCell<'_> {
+    /// Nothing listed (a centre outside the grid, or an object that is no mesh).
+    pub const EMPTY: MeshCell<'static> = MeshCell { tris: &[], edges: &[] };
+}
+
+/// The cell of mesh `obj`'s grid that holds the rest-frame point `xr` (a particle centre),
+/// [`MeshCell::EMPTY`] outside the grid.
+///
+/// The grid (built on the host, `host/src/objects/grid.rs`) covers the mesh's bounding box
+/// grown by the farthest a particle can reach; cell `c` (x fastest) lists every triangle and
+/// edge row within that reach of the cell's box. Its entries in `cells`, from `obj.cells`:
+/// `cells[obj.cells + 2c]` is where its triangle list starts, `cells[obj.cells + 2c + 1]`
+/// where its edge list starts (the triangle list's end), `cells[obj.cells + 2c + 2]` where
+/// its edge list ends; the lists themselves are elsewhere in `cells`.
+#[inline(always)]
+pub fn mesh_cell<'a>(obj: &WallObject, cells: &'a [u32], xr: Vec3) -> MeshCell<'a> {
+    let [nx, ny, nz] = obj.grid_dims;
+    let f = (xr - Vec3::from3(obj.grid_origin)) * obj.grid_inv_cell;
+    // Written so that NaN falls outside too.
+    let inside = f.x >= 0.0 && f.y >= 0.0 && f.z >= 0.0 && f.x < nx as Real && f.y < ny as Real && f.z < nz as Real;
+    if !inside {
+        return MeshCell::EMPTY;
+    }
+    // 0 <= f < dims: truncation is the floor, below dims.
+    let c = f.x as usize + nx as usize * (f.y as usize + ny as usize * f.z as usize);
+    let k = (obj.cells as usize).saturating_add(2 * c);
+    let (Some(&t0), Some(&e0), Some(&e1)) = (cells.get(k), cells.get(k + 1), cells.get(k + 2)) else {
+        return MeshCell::EMPTY;
+    };
+    MeshCell {
+        tris: cells.get(t0 as usize..e0 as usize).unwrap_or(&[]),
+        edges: cells.get(e0 as usize..e1 as usize).unwrap_or(&[]),
+    }
+}
+
+/// The grid cell of a particle centre `x` (world) for object `obj` in its current pose:
+/// [`mesh_cell`] for meshes, [`MeshCell::EMPTY`] for other kinds (they need none).
+#[inline(always)]
+pub fn object_cell<'a>(obj: &WallObject, cells: &'a [u32], x: Vec3) -> MeshCell<'a> {
+    if obj.kind == kind::MESH {
+        mesh_cell(obj, cells, obj.pose().to_rest(x))
+    } else {
+        MeshCell::EMPTY
+    }
+}
+
 /// Contacts of sphere (world centre `x`, radius `r`) with object `obj` in its current pose,
 /// written to `out` (at most `out.len()`, [`MAX_OBJECT_CONTACTS`] is enough for every kind),
-/// their number returned. `polygon_verts` is the polygon vertex table, `triangles` the mesh
-/// triangle table; bad ranges read as empty, never panic. Inactive objects are not tested
-/// here: the caller checks [`WallObject::is_active`].
+/// their number returned. A mesh tests the triangles of the centre's grid cell
+/// ([`mesh_cell`]). Inactive objects are not tested here: the caller checks
+/// [`WallObject::is_active`].
 ///
 /// Returned contacts are in the world frame: `normal` and `arm_i` rotated, `arm_j` =
 /// contact point - `centre(t)`.
 #[inline(always)]
-pub fn contact_sphere_object(
-    obj: &WallObject,
-    polygon_verts: &[[Real; 4]],
-    triangles: &[MeshTriangle],
-    x: Vec3,
-    r: Real,
-    out: &mut [Contact],
-) -> usize {
+pub fn contact_sphere_object(obj: &WallObject, tables: &ObjectTables, x: Vec3, r: Real, out: &mut [Contact]) -> usize {
     let pose = obj.pose();
     let xr = pose.to_rest(x);
     let start = obj.first as usize;
     let end = start.saturating_add(obj.count as usize);
     let n = match obj.kind {
         kind::POLYGON => {
-            let verts = polygon_verts.get(start..end).unwrap_or(&[]);
+            let verts = tables.verts.get(start..end).unwrap_or(&[]);
             match (contact_sphere_polygon(xr, r, verts, obj.two_sided(), pose.origin), out.first_mut()) {
                 (Some(c), Some(o)) => {
                     *o = c;
@@ -364,8 +442,8 @@ pub fn contact_sphere_object(
         kind::CYLINDER => contact_sphere_cylinder(xr, r, &obj.cylinder(), pose.origin, out),
         kind::CONE => contact_sphere_cone(xr, r, &obj.frustum(), pose.origin, out),
         kind::MESH => {
-            let tris = triangles.get(start..end).unwrap_or(&[]);
-            contact_sphere_mesh(xr, r, tris, obj.two_sided(), pose.origin, out)
+            let tris = tables.mesh.get(start..end).unwrap_or(&[]);
+            contact_sphere_mesh(xr, r, tris, mesh_cell(obj, tables.cells, xr).tris, obj.two_sided(), pose.origin, out)
         }
         _ => 0,
     };
@@ -382,13 +460,14 @@ pub fn contact_sphere_object(
 /// by less than `max_depth`, written to `out`, their number returned: the `contact_point_*`
 /// function of the kind in the rest frame, mapped back as in [`contact_sphere_object`].
 /// Faces and caps only, no edges (see the point functions). `arm_i` is zero: the caller
-/// sets the vertex's lever arm. A mesh gives one contact per triangle the point is behind,
-/// at most `out.len()`.
+/// sets the vertex's lever arm. A mesh gives one contact per triangle of `cell` (the grid
+/// cell of the particle's centre, [`object_cell`]) the point is behind, at most `out.len()`
+/// (the first in triangle order).
 #[inline(always)]
 pub fn contact_point_object(
     obj: &WallObject,
-    polygon_verts: &[[Real; 4]],
-    triangles: &[MeshTriangle],
+    tables: &ObjectTables,
+    cell: MeshCell,
     p: Vec3,
     max_depth: Real,
     out: &mut [Contact],
@@ -406,18 +485,19 @@ pub fn contact_point_object(
     };
     let n = match obj.kind {
         kind::POLYGON => {
-            let verts = polygon_verts.get(start..end).unwrap_or(&[]);
+            let verts = tables.verts.get(start..end).unwrap_or(&[]);
             one(contact_point_polygon(pr, verts, max_depth, pose.origin), out)
         }
         kind::CYLINDER => contact_point_cylinder(pr, max_depth, &obj.cylinder(), pose.origin, out),
         kind::CONE => contact_point_cone(pr, max_depth, &obj.frustum(), pose.origin, out),
         kind::MESH => {
-            let tris = triangles.get(start..end).unwrap_or(&[]);
+            let tris = tables.mesh.get(start..end).unwrap_or(&[]);
             let mut k = 0;
-            for t in tris {
+            for &i in cell.tris {
                 if k >= out.len() {
                     break;
                 }
+                let Some(t) = tris.get(i as usize) else { continue };
                 let (a, b, c) = (Vec3::from4(t[0]), Vec3::from4(t[1]), Vec3::from4(t[2]));
                 if let (Some(c), Some(o)) = (contact_point_triangle(pr, a, b, c, max_depth, pose.origin), out.get_mut(k)) {
                     *o = c;
@@ -462,8 +542,9 @@ fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
 ///
 /// * Polygons: every side, vertex `i` counted by the side that starts there; one-sided
 ///   polygons act only on a centre in front of their plane.
-/// * Meshes: the edge rows ([`MeshEdge`]) after the triangles, each edge once, vertices
-///   by their owning row, the row's side test.
+/// * Meshes: the edge rows ([`MeshEdge`]) of `cell` (the grid cell of the particle's
+///   centre, [`object_cell`]), each edge once, vertices by their owning row, the row's side
+///   test.
 /// * Cylinders and cones: nothing (their rims are not tested against polyhedra).
 ///
 /// Each edge within `r` of the centre is clipped against the faces
@@ -473,8 +554,8 @@ fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
 #[inline(always)]
 pub fn poly_edge_contacts_object(
     obj: &WallObject,
-    polygon_verts: &[[Real; 4]],
-    mesh_rows: &[MeshTriangle],
+    tables: &ObjectTables,
+    cell: MeshCell,
     (x, q, r): (Vec3, Quat, Real),
     faces: &[[Real; 4]],
     mut emit: impl FnMut(Contact),
@@ -507,7 +588,7 @@ pub fn poly_edge_contacts_object(
     let end = start.saturating_add(obj.count as usize);
     match obj.kind {
         kind::POLYGON => {
-            let verts = polygon_verts.get(start..end).unwrap_or(&[]);
+            let verts = tables.verts.get(start..end).unwrap_or(&[]);
             let (Some(first), Some(last)) = (verts.first(), verts.last()) else { return };
             if verts.len() < 3 {
                 return;
@@ -524,8 +605,9 @@ pub fn poly_edge_contacts_object(
             }
         }
         kind::MESH => {
-            let rows = mesh_rows.get(end..end.saturating_add(obj.edges as usize)).unwrap_or(&[]);
-            for row in rows {
+            let rows = tables.mesh.get(end..end.saturating_add(obj.edges as usize)).unwrap_or(&[]);
+            for &e in cell.edges {
+                let Some(row) = rows.get(e as usize) else { continue };
                 let (a, b, m) = (Vec3::from4(row[0]), Vec3::from4(row[1]), Vec3::from4(row[2]));
                 if m.dot(xr - a) < 0.0 {
                     continue;
@@ -560,8 +642,8 @@ mod tests {
 
     #[test]
     fn table_rows_have_the_documented_sizes() {
-        // Six u32 and 28 floats: 136 bytes in f32, 248 in f64.
-        assert_eq!(core::mem::size_of::<WallObject>(), 24 + 28 * core::mem::size_of::<Real>());
+        // Ten u32 and 32 floats: 168 bytes in f32, 296 in f64.
+        assert_eq!(core::mem::size_of::<WallObject>(), 40 + 32 * core::mem::size_of::<Real>());
         assert_eq!(core::mem::size_of::<MeshTriangle>(), 12 * core::mem::size_of::<Real>());
     }
 
@@ -614,7 +696,7 @@ mod tests {
         o.set_time(1.0);
         // R = quarter turn about x: (x, y, z) -> (x, -z, y); the front normal +z -> -y.
         let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
-        let n = contact_sphere_object(&o, &verts, &[], Vec3::new(0.5, -0.25, 0.3), 0.5, &mut out);
+        let n = contact_sphere_object(&o, &ObjectTables { verts: &verts, mesh: &[], cells: &[] }, Vec3::new(0.5, -0.25, 0.3), 0.5, &mut out);
         assert_eq!(n, 1);
         let c = out[0];
         // Tolerance 1e-6: Real rotation rounding.
@@ -634,7 +716,7 @@ mod tests {
         d.set_time(0.7);
         let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
         // Sphere r = 0.1 at (0, 0.95, 0): side overlap 0.05, normal towards the axis -y.
-        let n = contact_sphere_object(&d, &[], &[], Vec3::new(0.0, 0.95, 0.0), 0.1, &mut out);
+        let n = contact_sphere_object(&d, &ObjectTables { verts: &[], mesh: &[], cells: &[] }, Vec3::new(0.0, 0.95, 0.0), 0.1, &mut out);
         assert_eq!(n, 1);
         // Tolerance 1e-6: the point is rotated into the rest frame and back.
         assert!(close(out[0].normal, Vec3::new(0.0, -1.0, 0.0), 1e-6), "{:?}", out[0]);

@@ -322,6 +322,8 @@ pub struct StepParams {
     pub n_objects: u32,
     /// Number of mesh triangles (`Particles::triangles`).
     pub n_triangles: u32,
+    /// Entries of the mesh cell table (`Particles::mesh_cells`).
+    pub n_mesh_cells: u32,
 }
 
 impl StepParams {

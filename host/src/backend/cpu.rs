@@ -103,6 +103,7 @@ pub struct CpuBackend {
     cell_end: Vec<u32>,
     status: Status,
     triangles: Vec<MeshTriangle>,
+    mesh_cells: Vec<u32>,
     object_load: Vec<[Real; 4]>,
 }
 
@@ -131,6 +132,7 @@ impl CpuBackend {
             cell_end: Vec::new(),
             status: status::INIT,
             triangles: Vec::new(),
+            mesh_cells: Vec::new(),
             object_load: Vec::new(),
         }
     }
@@ -150,6 +152,7 @@ impl CpuBackend {
             id: s.id.as_mut_ptr(),
             wall_xi: s.wall_xi.as_mut_ptr(),
             triangles: self.triangles.as_ptr(),
+            mesh_cells: self.mesh_cells.as_ptr(),
             object_load: self.object_load.as_mut_ptr(),
             contacts: self.contacts.view(),
         }
@@ -254,6 +257,7 @@ impl Stages for CpuBackend {
         let planes = w.params.wall_rows();
         *self.geometry = w.geometry;
         self.triangles = w.objects.triangles.clone();
+        self.mesh_cells = w.objects.cells.clone();
         self.object_load = vec![[0.0; 4]; 2 * w.params.n_objects as usize * n];
         for set in &mut self.sets {
             *set = StateSet {

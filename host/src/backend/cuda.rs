@@ -94,6 +94,8 @@ struct Buffers {
     status: CudaSlice<u32>,
     /// Mesh triangles, three `[Real; 4]` corners each.
     triangles: CudaSlice<[Real; 4]>,
+    /// Mesh grids (`ObjectTable::cells`).
+    mesh_cells: CudaSlice<u32>,
     object_load: CudaSlice<[Real; 4]>,
 }
 
@@ -178,6 +180,7 @@ impl CudaBackend {
             id: self.ptr(&s.id) as *mut _,
             wall_xi: self.ptr(&s.wall_xi) as *mut _,
             triangles: self.ptr(&b.triangles) as *const _,
+            mesh_cells: self.ptr(&b.mesh_cells) as *const _,
             object_load: self.ptr(&b.object_load) as *mut _,
             contacts: self.contacts_view(&b.contacts),
         }
@@ -306,6 +309,7 @@ impl Stages for CudaBackend {
             cell_end: self.alloc(1024)?,
             status: self.upload_vec(&status::INIT)?,
             triangles: self.upload_vec(&tri_corners)?,
+            mesh_cells: self.upload_vec(&w.objects.cells)?,
             object_load: self.alloc(2 * w.params.n_objects as usize * n)?,
         };
         self.buf = Some(buf);

@@ -1,12 +1,13 @@
-//! Scene objects -> the kernels' object rows ([`WallObject`]), polygon vertex table and
-//! mesh triangle table, in device coordinates (scene coordinates minus the world origin),
-//! and their surfaces for output.
+//! Scene objects -> the kernels' object rows ([`WallObject`]), polygon vertex table, mesh
+//! triangle table and mesh grids, in device coordinates (scene coordinates minus the world
+//! origin), and their surfaces for output.
 
 use blaze_kernels::math::Real;
 use std::f64::consts::PI;
 
 use blaze_kernels::objects::{flags, kind, MeshTriangle, WallObject};
 
+use super::grid::{build_grid, MAX_GRID_CELLS};
 use super::stl::load_stl;
 use crate::scene::object::MAX_MESH_TRIANGLES;
 use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError};
@@ -24,6 +25,12 @@ pub struct ObjectTable {
     pub triangles: Vec<MeshTriangle>,
     /// Mesh triangles in the table (without the edge rows).
     pub n_mesh_triangles: usize,
+    /// The mesh cell table: per mesh its broad-phase grid ([`super::grid`]), at its row's
+    /// `cells`.
+    pub cells: Vec<u32>,
+    /// The reach the grids are built for (m): the farthest a particle centre can be from a
+    /// mesh triangle or edge it touches.
+    pub reach: f64,
 }
 
 fn real3(a: [f64; 3]) -> [Real; 3] {
@@ -44,10 +51,11 @@ fn caps_bits(c: Caps) -> u32 {
 }
 
 impl ObjectTable {
-    /// The tables of a validated scene, device coordinates `x - origin`. Loads mesh files
-    /// (an unreadable or bad file is an error naming `objects[i].file`).
-    pub fn build(scene: &Scene, origin: [f64; 3]) -> Result<ObjectTable, SceneError> {
-        let mut t = ObjectTable::default();
+    /// The tables of a validated scene, device coordinates `x - origin`, mesh grids for
+    /// particles reaching `reach` ([`ObjectTable::reach`]). Loads mesh files (an
+    /// unreadable or bad file is an error naming `objects[i].file`).
+    pub fn build(scene: &Scene, origin: [f64; 3], reach: f64) -> Result<ObjectTable, SceneError> {
+        let mut t = ObjectTable { reach, ..ObjectTable::default() };
         for (i, o) in scene.objects.iter().enumerate() {
             let (mut row, reference) = match &o.shape {
                 ObjectShape::Polygon { vertices, two_sided } => {
@@ -88,8 +96,7 @@ impl ObjectTable {
                         return Err(SceneError::invalid(
                             path,
                             format!(
-                                "the meshes have {} triangles in all, more than {MAX_MESH_TRIANGLES} (every triangle is \
-                                 tested against every particle; simplify the mesh)",
+                                "the meshes have {} triangles in all, more than {MAX_MESH_TRIANGLES} (simplify the mesh)",
                                 t.n_mesh_triangles + tris.len()
                             ),
                         ));
@@ -133,7 +140,22 @@ impl ObjectTable {
             row.update(0.0);
             t.rows.push(row);
         }
+        t.build_grids(MAX_GRID_CELLS)?;
         Ok(t)
+    }
+
+    /// (Re)builds every mesh's grid with at most `max_cells` cells. [`ObjectTable::build`]
+    /// uses [`MAX_GRID_CELLS`]; 1 gives one cell listing every triangle and edge, which is
+    /// the full loop (every particle tests everything: for comparing and measuring).
+    pub fn build_grids(&mut self, max_cells: usize) -> Result<(), SceneError> {
+        self.cells.clear();
+        for (i, row) in self.rows.iter_mut().enumerate().filter(|(_, r)| r.kind == kind::MESH) {
+            let (s, m) = (row.first as usize, (row.first + row.count) as usize);
+            let e = m + row.edges as usize;
+            build_grid(row, &self.triangles[s..m], &self.triangles[m..e], self.reach, max_cells, &mut self.cells)
+                .map_err(|err| SceneError::invalid(format!("objects[{i}].file"), err.to_string()))?;
+        }
+        Ok(())
     }
 
     /// `true` when some object turns or translates (its pose must be rewritten every step).

@@ -12,9 +12,9 @@ use crate::shape::{cross, dot, polygon_area_normal, sub};
 pub use blaze_kernels::objects::MAX_OBJECTS;
 /// Most polygon vertices over all polygon objects.
 pub use blaze_kernels::objects::MAX_OBJECT_VERTS;
-/// Most mesh triangles over all mesh objects. Every triangle is tested against every
-/// particle near nothing in particular (there is no mesh broad phase yet), so the force
-/// stage costs O(n x triangles): larger meshes would be unusably slow, not wrong.
+/// Most mesh triangles over all mesh objects. A particle tests only the triangles of its
+/// mesh grid cell (`objects::grid`), but the grid is built on the host at load time and
+/// its table grows with the triangles: this keeps both small (seconds, megabytes).
 pub const MAX_MESH_TRIANGLES: usize = 65_536;
 
 /// Which ends of a cylinder or cone are closed by a flat disc.

@@ -184,8 +184,8 @@ fn corners(t: &MeshTriangle) -> (Vec3, Vec3, Vec3) {
     (Vec3::from4(t[0]), Vec3::from4(t[1]), Vec3::from4(t[2]))
 }
 
-/// Contacts of a sphere with a triangle mesh (all `tris`, in order), written to `out`,
-/// their number returned.
+/// Contacts of a sphere with the triangles `ids` (ascending indices into `tris`: a mesh
+/// grid cell's list, or every triangle), written to `out`, their number returned.
 ///
 /// Adjacent triangles see the same edge or vertex: a sphere over a ridge would get one
 /// contact from each triangle sharing it, and a sphere on a face next to an edge would get a
@@ -196,13 +196,14 @@ fn corners(t: &MeshTriangle) -> (Vec3, Vec3, Vec3) {
 /// sphere in a concave corner keeps one contact per face. At most [`MESH_CANDIDATES`] (8)
 /// candidates are kept before the merge (the deepest ones).
 ///
-/// Every triangle is tested: meshes of more than a few hundred triangles need a broad phase
-/// (not here).
+/// Skipping triangles that cannot touch the sphere changes nothing: the candidates and the
+/// merge depend only on the contacts found, in index order (ties go to the lower index).
 #[inline(always)]
 pub fn contact_sphere_mesh(
     x: Vec3,
     r: Real,
     tris: &[MeshTriangle],
+    ids: &[u32],
     two_sided: bool,
     reference: Vec3,
     out: &mut [Contact],
@@ -210,14 +211,15 @@ pub fn contact_sphere_mesh(
     let mut cand = [Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO }; MESH_CANDIDATES];
     let mut idx = [0u32; MESH_CANDIDATES];
     let mut k = 0usize;
-    for (i, t) in tris.iter().enumerate() {
+    for &i in ids {
+        let Some(t) = tris.get(i as usize) else { continue };
         let (a, b, c) = corners(t);
         let Some(found) = contact_sphere_triangle(x, r, a, b, c, two_sided, reference) else { continue };
         if k < MESH_CANDIDATES {
             // k < MESH_CANDIDATES: in bounds.
             unsafe {
                 *cand.get_unchecked_mut(k) = found;
-                *idx.get_unchecked_mut(k) = i as u32;
+                *idx.get_unchecked_mut(k) = i;
             }
             k += 1;
         } else {
@@ -231,7 +233,7 @@ pub fn contact_sphere_mesh(
             unsafe {
                 if found.depth > cand.get_unchecked(low).depth {
                     *cand.get_unchecked_mut(low) = found;
-                    *idx.get_unchecked_mut(low) = i as u32;
+                    *idx.get_unchecked_mut(low) = i;
                 }
             }
         }
@@ -348,7 +350,8 @@ mod tests {
 
     fn mesh(tris: &[MeshTriangle], x: Vec3, r: Real, two: bool) -> ([Contact; 4], usize) {
         let mut out = [Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO }; 4];
-        let n = contact_sphere_mesh(x, r, tris, two, Vec3::ZERO, &mut out);
+        let ids: [u32; 16] = core::array::from_fn(|i| i as u32);
+        let n = contact_sphere_mesh(x, r, tris, &ids[..tris.len()], two, Vec3::ZERO, &mut out);
         (out, n)
     }
 
