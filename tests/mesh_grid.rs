@@ -204,3 +204,48 @@ fn broad_phase_gives_the_bits_of_the_full_loop() {
         let _ = std::fs::remove_file(file);
     }
 }
+
+/// Time per step of 1024 spheres on a bumpy floor of 10,082 triangles, with the grid and
+/// with the full loop (docs/OBJECTS.md#mesh-broad-phase has the numbers). Ignored by default
+/// (the full loop takes a while); run with
+/// `cargo test --release --test mesh_grid -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn speed_up_on_a_ten_thousand_triangle_mesh() {
+    let floor = write_stl("grid-speed", &bumpy_floor(0.12, 71, 0.0005, 0.02));
+    let mesh = format!(r#""file": {:?}"#, floor.to_str().unwrap());
+    // One layer on the bumps (centres 3.2 mm up, the tops 0.5 mm high: those over a top
+    // touch it), moving down onto them.
+    let fill = r#"{"kind": "lattice", "particle_type": "s", "count": 1024, "min": [-0.12, -0.12, 0.0002],
+        "max": [0.12, 0.12, 0.0064], "spacing": 0.0075, "jitter": 0.0, "velocity": [0, 0, -0.1]}"#;
+    let scene = mesh_scene(SPHERE, &mesh, fill);
+    let time = |full: bool, steps: u64| {
+        let mut world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true }).expect("world");
+        if full {
+            world.set_mesh_grid_cells(1).unwrap();
+        }
+        let (dims, bytes) = (world.objects.rows[0].grid_dims, 4 * world.objects.cells.len());
+        let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
+        sim.stage_timing = false;
+        let t = std::time::Instant::now();
+        sim.run_steps(steps).unwrap();
+        let per_step = t.elapsed().as_secs_f64() / steps as f64;
+        sim.record_object_loads = true;
+        sim.run_steps(1).unwrap();
+        let load = sim.object_loads().unwrap()[0].force[2];
+        println!(
+            "{}: {:.3} ms per step ({steps} steps; grid {dims:?}, table {:.2} MB; mesh load {load:.3} N)",
+            if full { "full loop" } else { "grid" },
+            1e3 * per_step,
+            bytes as f64 / 1e6
+        );
+        (per_step, sim.state().unwrap().sorted_by_id())
+    };
+    let steps = 50;
+    let (t_grid, s_grid) = time(false, steps);
+    let (t_full, s_full) = time(true, steps);
+    let _ = std::fs::remove_file(&floor);
+    println!("speed-up {:.1}x", t_full / t_grid);
+    assert!(compare_states(&s_grid, &s_full, steps + 1).bitwise_equal);
+    assert!(t_full > 5.0 * t_grid, "grid {t_grid} s, full loop {t_full} s per step");
+}

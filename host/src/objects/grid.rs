@@ -244,7 +244,7 @@ mod tests {
             let cell = mesh_cell(&row, &table, x);
             assert!(cell.tris.windows(2).all(|w| w[0] < w[1]));
             for (i, t) in tris.iter().enumerate() {
-                if dist2(x, t) < reach * reach {
+                if (dist2(x, t) as f64) < reach * reach {
                     assert!(cell.tris.contains(&(i as u32)), "triangle {i} missing at {x:?}");
                 }
             }
