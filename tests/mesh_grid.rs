@@ -220,11 +220,19 @@ fn speed_up_on_a_ten_thousand_triangle_mesh() {
         "max": [0.12, 0.12, 0.0064], "spacing": 0.0075, "jitter": 0.0, "velocity": [0, 0, -0.1]}"#;
     let scene = mesh_scene(SPHERE, &mesh, fill);
     let time = |full: bool, steps: u64| {
+        let t = std::time::Instant::now();
         let mut world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true }).expect("world");
         if full {
             world.set_mesh_grid_cells(1).unwrap();
         }
-        let (dims, bytes) = (world.objects.rows[0].grid_dims, 4 * world.objects.cells.len());
+        let row = world.objects.rows[0];
+        println!(
+            "world (mesh of {} triangles and {} edge rows) built in {:.2} s",
+            row.count,
+            row.edges,
+            t.elapsed().as_secs_f64()
+        );
+        let (dims, bytes) = (row.grid_dims, 4 * world.objects.cells.len());
         let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
         sim.stage_timing = false;
         let t = std::time::Instant::now();
@@ -241,7 +249,7 @@ fn speed_up_on_a_ten_thousand_triangle_mesh() {
         );
         (per_step, sim.state().unwrap().sorted_by_id())
     };
-    let steps = 50;
+    let steps = 200;
     let (t_grid, s_grid) = time(false, steps);
     let (t_full, s_full) = time(true, steps);
     let _ = std::fs::remove_file(&floor);
