@@ -87,7 +87,7 @@ pub fn build_grid(
     let dims_for = |h: f64| ext.map(|e| ((e / h).ceil() as usize).max(1));
     let mut h = dist.max((ext[0] * ext[1] * ext[2] / max_cells.max(1) as f64).cbrt());
     let mut dims = dims_for(h);
-    while dims[0] * dims[1] * dims[2] > max_cells.max(1) {
+    while dims[0].saturating_mul(dims[1]).saturating_mul(dims[2]) > max_cells.max(1) {
         h *= 1.05;
         dims = dims_for(h);
     }
