@@ -19,8 +19,8 @@ use blaze_kernels::objects::{MeshTriangle, WallObject};
 
 /// Most cells of one mesh's grid. The cell is the reach (below); a mesh that would need
 /// more cells than this gets larger ones. 2^18 cells are 2 MiB of offsets, and cover a
-/// box 64 reaches wide on every side (a 0.9 m drum for 7 mm beads), past which a cell
-/// lists more triangles but the table stays bounded.
+/// box 64 reaches wide on every side (a 0.45 m drum for beads of 7 mm radius), past which
+/// a cell lists more triangles but the table stays bounded.
 pub const MAX_GRID_CELLS: usize = 1 << 18;
 
 /// Grid entries above this (over all meshes) are refused: the table is indexed by u32,
@@ -56,8 +56,8 @@ pub struct GridTooLarge {
 /// Cell size: `reach` (with margins), the smallest size at which a cell's list is not
 /// dominated by the reach around it: a particle tests the triangles within `reach` of a box
 /// of side `h`, about `(h + 2 reach)^2` of surface, 9 reach^2 at `h = reach`; halving `h`
-/// would save under half of that for 8 times the cells, doubling it would cost 1.8 times
-/// the tests. Larger when the mesh would need more than `max_cells` cells.
+/// would save under a third of that for 8 times the cells, doubling it would cost 1.8
+/// times the tests. Larger when the mesh would need more than `max_cells` cells.
 pub fn build_grid(
     row: &mut WallObject,
     tris: &[MeshTriangle],
