@@ -153,10 +153,11 @@ fn digest(s: &HostState) -> u64 {
     h
 }
 
-/// The three cases: (name, scene, steps).
-fn cases() -> Vec<(&'static str, Scene, u64, PathBuf)> {
-    let drum = write_stl("grid-drum", &drum_mesh(0.06, 0.04, 96, 8));
-    let floor = write_stl("grid-floor", &bumpy_floor(0.05, 40, 0.001, 0.02));
+/// The three cases: (name, scene, steps, mesh file to remove). `tag` keeps the files of
+/// tests running at once apart.
+fn cases(tag: &str) -> Vec<(&'static str, Scene, u64, PathBuf)> {
+    let drum = write_stl(&format!("{tag}-drum"), &drum_mesh(0.06, 0.04, 96, 8));
+    let floor = write_stl(&format!("{tag}-floor"), &bumpy_floor(0.05, 40, 0.001, 0.02));
     let turning = |f: &PathBuf| format!(r#""file": {:?}, "rotation": {{"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": 60}}"#, f.to_str().unwrap());
     let sliding = format!(r#""file": {:?}, "two_sided": true, "velocity": [0.05, 0, 0]"#, floor.to_str().unwrap());
     vec![
@@ -181,7 +182,7 @@ fn cases() -> Vec<(&'static str, Scene, u64, PathBuf)> {
 
 #[test]
 fn broad_phase_gives_the_bits_of_the_full_loop() {
-    let cases = cases();
+    let cases = cases("bits");
     for (name, scene, steps, _) in &cases {
         let (name, steps) = (*name, *steps);
         let t = std::time::Instant::now();
@@ -256,4 +257,29 @@ fn speed_up_on_a_ten_thousand_triangle_mesh() {
     println!("speed-up {:.1}x", t_full / t_grid);
     assert!(compare_states(&s_grid, &s_full, steps + 1).bitwise_equal);
     assert!(t_full > 5.0 * t_grid, "grid {t_grid} s, full loop {t_full} s per step");
+}
+
+/// The three cases on the CPU and the GPU (when one is present; skipped otherwise): the
+/// grid lookup and lists run in the same kernels on both, so the backends agree as on
+/// scenes without meshes (within 1e-5 m, the parity tests' bound, after 500 steps).
+#[test]
+fn cpu_and_gpu_agree_on_the_mesh_cases() {
+    let cases = cases("parity");
+    for (name, scene, _, _) in &cases {
+        let gpu = match blaze_dem::open_backend(DeviceChoice::Cuda) {
+            Ok(b) => b,
+            Err(e) => {
+                eprintln!("skipped: no GPU ({e})");
+                break;
+            }
+        };
+        let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true }).expect("world");
+        let cpu = blaze_dem::open_backend(DeviceChoice::Cpu).unwrap();
+        let c = blaze_dem::sim::compare_backends(&world, cpu, gpu, 500).unwrap();
+        eprintln!("{name}: CPU/GPU after 500 steps: {c:?}");
+        assert!(c.max_position_diff < 1e-5, "{name}: {c:?}");
+    }
+    for (_, _, _, file) in &cases {
+        let _ = std::fs::remove_file(file);
+    }
 }
