@@ -9,7 +9,8 @@
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
 # (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy; `profile` adds
-# Nsight Compute reports of the force kernels). The f64 part runs the double-precision
+# Nsight Compute reports of the force kernels, `tune` the register-cap and vertex-count
+# sweeps). The f64 part runs the double-precision
 # build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
 # process part also runs the silo and the mill with that binary, for a before/after on
 # the same card.
@@ -140,6 +141,26 @@ if want profile; then
   prof force_poly_friction --shape dodecahedron --sizes 1e5
   echo "== profile: sphere force kernel (4e6 settled bed)"
   prof force_friction_rotation --sizes 4e6
+fi
+if want tune; then
+  echo "== force kernels under register caps (BLAZE_FORCE_MAXNREG; none = the compiler's choice)"
+  for cap in none 64 80 96; do
+    if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
+    echo "-- spheres, cap $cap"
+    limit 60 "$BLAZE" bench --device cuda --sizes 4e6 --steps 50 --repeats 3 --warmup 100 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -1
+  done
+  for cap in none 96 128; do
+    if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
+    echo "-- dodecahedra, cap $cap"
+    limit 60 "$BLAZE" bench --device cuda --shape dodecahedron --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/tune_dodeca_$cap.json" | grep -v "^wrote" | tail -1
+  done
+  unset BLAZE_FORCE_MAXNREG
+  echo "== cost against vertex count (8, 12, 20, 32 vertices), 1e5 particles"
+  for sh in cube icosahedron dodecahedron prism:16:1:1; do
+    limit 60 "$BLAZE" bench --device cuda --shape $sh --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/vertices_${sh%%:*}.json" | grep -v "^wrote" | tail -1
+  done
+  echo "== the cube bed past step 460 (1e5)"
+  limit 60 "$BLAZE" bench --device cuda --shape cube --sizes 1e5 --steps 50 --repeats 3 --warmup 400 --out "$OUT/cube_long.json" | grep -v "^wrote" | tail -2
 fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"

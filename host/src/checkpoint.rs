@@ -138,6 +138,8 @@ impl ParamsRecord {
             n_objects: self.n_objects,
             n_triangles: self.n_triangles,
             batch_step: 0,
+            // Rebuilt from the scene with the mesh table: the caller sets it.
+            n_mesh_cells: 0,
         }
     }
 }

@@ -329,6 +329,8 @@ pub struct StepParams {
     pub n_triangles: u32,
     /// Index of this step in its batch (`flags::BATCH`; 0 otherwise).
     pub batch_step: u32,
+    /// Entries of the mesh cell table (`Particles::mesh_cells`).
+    pub n_mesh_cells: u32,
 }
 
 impl StepParams {
