@@ -29,7 +29,7 @@ for l in sys.stdin:
     m=json.loads(l)
     if m.get("reason")=="compiler-artifact" and m.get("executable"): print(m["executable"])' | tail -1
   }
-  for t in parity checkpoint; do
+  for t in parity checkpoint mesh_grid; do
     cp "$(test_exe $t)" "gpu-bin/test-$t"
   done
   bash scripts/blaze-f64 devices >/dev/null
@@ -72,6 +72,7 @@ if want tests; then
   echo "== tests that need a GPU"
   limit 120 gpu-bin/test-parity --nocapture
   limit 60 gpu-bin/test-checkpoint --nocapture
+  limit 90 gpu-bin/test-mesh_grid cpu_and_gpu --nocapture
 fi
 if want f64; then
   echo "== double precision (the f64 build): parity, validation, throughput against f32 on the same card"
@@ -143,24 +144,24 @@ if want profile; then
   prof force_friction_rotation --sizes 4e6
 fi
 if want tune; then
-  echo "== force kernels under register caps (BLAZE_FORCE_MAXNREG; none = the compiler's choice)"
-  for cap in none 64 80 96; do
-    if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
-    echo "-- spheres, cap $cap"
-    limit 60 "$BLAZE" bench --device cuda --sizes 4e6 --steps 50 --repeats 3 --warmup 100 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -1
-  done
-  for cap in none 96 128; do
-    if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
-    echo "-- dodecahedra, cap $cap"
-    limit 60 "$BLAZE" bench --device cuda --shape dodecahedron --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/tune_dodeca_$cap.json" | grep -v "^wrote" | tail -1
-  done
-  unset BLAZE_FORCE_MAXNREG
   echo "== cost against vertex count (8, 12, 20, 32 vertices), 1e5 particles"
   for sh in cube icosahedron dodecahedron prism:16:1:1; do
-    limit 60 "$BLAZE" bench --device cuda --shape $sh --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/vertices_${sh%%:*}.json" | grep -v "^wrote" | tail -1
+    limit 40 "$BLAZE" bench --device cuda --shape $sh --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/vertices_${sh%%:*}.json" | grep -v "^wrote" | tail -1
   done
   echo "== the cube bed past step 460 (1e5)"
-  limit 60 "$BLAZE" bench --device cuda --shape cube --sizes 1e5 --steps 50 --repeats 3 --warmup 400 --out "$OUT/cube_long.json" | grep -v "^wrote" | tail -2
+  limit 40 "$BLAZE" bench --device cuda --shape cube --sizes 1e5 --steps 50 --repeats 3 --warmup 400 --out "$OUT/cube_long.json" | grep -v "^wrote" | tail -2
+  echo "== force kernels under register caps (BLAZE_FORCE_MAXNREG; none = the compiler's choice)"
+  for cap in none 64 96; do
+    if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
+    echo "-- spheres 4e6, cap $cap"
+    limit 40 "$BLAZE" bench --device cuda --sizes 4e6 --steps 50 --repeats 3 --warmup 100 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -1
+  done
+  for cap in none 128; do
+    if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
+    echo "-- dodecahedra 1e5, cap $cap"
+    limit 40 "$BLAZE" bench --device cuda --shape dodecahedron --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/tune_dodeca_$cap.json" | grep -v "^wrote" | tail -1
+  done
+  unset BLAZE_FORCE_MAXNREG
 fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"
