@@ -1,6 +1,8 @@
 #!/usr/bin/env python3
 """Writes the process scenes of docs/SCENES.md#process-scenes: scenes/silo_{30,60,90}.json,
-scenes/ball_mill.json (+ scenes/ball_mill_lifters.stl) and scenes/hopper_discharge.json.
+scenes/ball_mill.json, scenes/hopper_discharge.json, and scenes/ball_mill_lifters.stl (the
+mill's lifter bars as a mesh: no longer used by the mill, whose lifters are prism objects
+attached to the drum, but by scenes/cubes_on_edges.json and the mesh-edge tests).
 
 Rerun after changing a parameter here: `python3 scripts/process_scenes.py`. The files it
 writes are committed; this script is how they were made (geometry is computed, not typed).
@@ -120,6 +122,27 @@ def lifter_triangles():
     return tris
 
 
+def lifter_prisms():
+    """The same 8 bars as closed prisms attached to the drum: the bar's cross-section at
+    y = 0 (the corners of lifter_triangles) extruded along the drum's length. The bottom
+    face (5 mm outside the shell) and the end faces (on the caps) face out of the drum,
+    where no ball comes."""
+    out = []
+    for k in range(8):
+        phi = math.radians(22.5 + 45.0 * k)
+        er = (math.cos(phi), math.sin(phi))
+        et = (-math.sin(phi), math.cos(phi))
+        h = 0.5 * LIFTER
+
+        def p(r, t):
+            return [r * er[0] + t * et[0], 0.0, r * er[1] + t * et[1]]
+
+        r_in, r_out = R - LIFTER, R + 0.005
+        out.append({"kind": "prism", "name": f"lifter{k}", "vertices": [p(r_in, -h), p(r_in, h), p(r_out, h), p(r_out, -h)],
+                    "extrude": [0.0, L, 0.0], "material": "liner", "attach_to": "drum"})
+    return out
+
+
 with open(os.path.join(SCENES, "ball_mill_lifters.stl"), "w") as f:
     f.write("solid lifters\n")
     for n, tri in lifter_triangles():
@@ -147,10 +170,10 @@ write("ball_mill.json", {
     "description": (
         "Ball mill: 242 steel balls of 5 cm (8000 kg/m^3; linear spring k = 4e7 N/m; e = 0.725 and mu = 0.25 "
         "ball-ball, e = 0.80 and mu = 0.30 ball-wall) in a drum of 0.90 m diameter and 0.151 m length (axis y, "
-        "both ends closed) with 8 square lifter bars of 4 x 4 cm along its length, turning at 22 rpm. The lifters "
-        "are one STL mesh object (ball_mill_lifters.stl: the two sides and the top of each bar) rotating with the "
-        "drum. dt = 1e-5 s; two revolutions. objects.csv and summary.json give the drive power of drum and "
-        "lifters per revolution. Made by scripts/process_scenes.py."
+        "both ends closed) with 8 square lifter bars of 4 x 4 cm along its length, turning at 22 rpm. Each "
+        "lifter is a prism object (its cross-section extruded along the drum, 4 cm high, sunk 5 mm into the shell) "
+        "attached to the drum, so it turns with it. dt = 1e-5 s; two revolutions. objects.csv and summary.json give "
+        "the drive power of the drum and each lifter per revolution. Made by scripts/process_scenes.py."
     ),
     "gravity": [0.0, 0.0, -9.81],
     "dt": 1e-5,
@@ -168,9 +191,7 @@ write("ball_mill.json", {
         {"kind": "cylinder", "name": "drum", "base": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0], "length": L,
          "radius": R, "caps": "both", "material": "liner",
          "rotation": {"axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0], "rpm": RPM}},
-        {"kind": "mesh", "name": "lifters", "file": "ball_mill_lifters.stl", "material": "liner",
-         "rotation": {"axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0], "rpm": RPM}},
-    ],
+    ] + lifter_prisms(),
     "fill": [{"kind": "explicit", "particles": balls}],
 })
 

@@ -382,3 +382,237 @@ fn cube_rests_flat_on_a_mesh_floor() {
     assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-6, "height {}", st.pos[0][2]);
     assert!(speed(st.vel[0]) < 3.0 * G * 2e-6, "still moving: {:?}", st.vel[0]);
 }
+
+/// A unit vector.
+fn unit3(v: [f64; 3]) -> [f64; 3] {
+    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    v.map(|x| x / l)
+}
+
+fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[test]
+fn convex_solids_push_a_sphere_out_of_every_face() {
+    // A hexagonal prism (clockwise corners, extruded obliquely) and a turned box, with a
+    // sphere (r = 5 mm) 1 mm outside the middle of each face moving into it at 0.2 m/s,
+    // no gravity, no friction. A closed outward surface bounces every one back out along
+    // the face normal (e = 0.5: at about 0.1 m/s); a face wound inwards would hold the
+    // sphere inside, a missing face let it through.
+    let (r, v) = (0.005, 0.2);
+    let hex: Vec<[f64; 3]> = (0..6)
+        .rev()
+        .map(|k| {
+            let a = std::f64::consts::PI / 3.0 * k as f64;
+            [0.03 * a.cos(), 0.03 * a.sin(), 0.0]
+        })
+        .collect();
+    let e = [0.01, 0.005, 0.05];
+    let top: Vec<[f64; 3]> = hex.iter().map(|p| [p[0] + e[0], p[1] + e[1], p[2] + e[2]]).collect();
+    // Faces as (centre, outward normal).
+    let mut faces: Vec<([f64; 3], [f64; 3])> = Vec::new();
+    let mean = |ps: &[[f64; 3]]| -> [f64; 3] { std::array::from_fn(|d| ps.iter().map(|p| p[d]).sum::<f64>() / ps.len() as f64) };
+    let solid_centre = mean(&[mean(&hex), mean(&top)]);
+    for k in 0..6 {
+        let (a, b) = (hex[k], hex[(k + 1) % 6]);
+        let quad = [a, b, top[(k + 1) % 6], top[k]];
+        let c = mean(&quad);
+        let mut n = unit3(cross3([b[0] - a[0], b[1] - a[1], b[2] - a[2]], e));
+        if dot3(n, [c[0] - solid_centre[0], c[1] - solid_centre[1], c[2] - solid_centre[2]]) < 0.0 {
+            n = n.map(|x| -x);
+        }
+        faces.push((c, n));
+    }
+    let nz = unit3(cross3([hex[1][0] - hex[0][0], hex[1][1] - hex[0][1], 0.0], [hex[2][0] - hex[1][0], hex[2][1] - hex[1][1], 0.0]));
+    let nz = if nz[2] > 0.0 { nz } else { nz.map(|x| -x) };
+    faces.push((mean(&top), nz));
+    faces.push((mean(&hex), nz.map(|x| -x)));
+    // The box: centre (0.2, 0, 0), 0.04 x 0.06 x 0.08 along u = (1, 1, 0) / sqrt 2, v = z,
+    // w = u x v.
+    let (bc, size) = ([0.2, 0.0, 0.0], [0.04, 0.06, 0.08]);
+    let u = unit3([1.0, 1.0, 0.0]);
+    let vv = [0.0, 0.0, 1.0];
+    let w = cross3(u, vv);
+    for (axis, s) in [(u, size[0]), (vv, size[1]), (w, size[2])] {
+        for sign in [1.0, -1.0] {
+            let n = axis.map(|x| x * sign);
+            faces.push((std::array::from_fn(|d| bc[d] + n[d] * 0.5 * s), n));
+        }
+    }
+    let particles: Vec<String> = faces
+        .iter()
+        .map(|(c, n)| {
+            let x: [f64; 3] = std::array::from_fn(|d| c[d] + n[d] * (r + 0.001));
+            format!(r#"{{"particle_type": "s", "position": {x:?}, "velocity": {:?}}}"#, n.map(|c| -v * c))
+        })
+        .collect();
+    let objects = format!(
+        r#"{{"kind": "prism", "vertices": {hex:?}, "extrude": {e:?}, "material": "w"}},
+           {{"kind": "box", "centre": {bc:?}, "size": {size:?}, "axes": [{u:?}, {vv:?}], "material": "w"}}"#
+    );
+    let contact = r#""stiffness": 1e4, "restitution": 0.5, "friction": 0.0"#;
+    let scene = object_scene(SPHERE, contact, 2e-5, [0.0; 3], &objects, &particles.join(", "));
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(2_500).unwrap(); // 50 ms: contact (t_c = 1.1 ms) made and left
+    let st = sim.state().unwrap();
+    for (k, (_, n)) in faces.iter().enumerate() {
+        let vel = [st.vel[k][0] as f64, st.vel[k][1] as f64, st.vel[k][2] as f64];
+        let out = dot3(vel, *n);
+        // e = 0.5 gives 0.1 m/s; 0.08 .. 0.12 allows for the dashpot's step-phase effect
+        // (see restitution.rs). Tangential speed: none (frictionless, head-on).
+        let tang = (dot3(vel, vel) - out * out).max(0.0).sqrt();
+        assert!(out > 0.4 * v && out < 0.6 * v && tang < 1e-3 * v, "face {k}: velocity {vel:?}, normal {n:?}");
+    }
+}
+
+/// A drum of radius 0.1 m along y (capped), turning at `rpm` from `t_on`, with a box lifter
+/// (radial 25 mm from 5 mm outside the shell, 10 mm thick, the drum's length) attached to
+/// it at angle `lifter_deg` from the bottom (negative: behind the bottom in the wall's
+/// motion), and the `particles`.
+fn drum_with_lifter(rpm: f64, t_on: f64, lifter_deg: Option<f64>, contact: &str, particles: &str) -> Scene {
+    let big_r = 0.1;
+    let mut objects = format!(
+        r#"{{"kind": "cylinder", "name": "drum", "base": [0, -0.05, 0], "axis": [0, 1, 0], "length": 0.1, "radius": {big_r},
+            "caps": "both", "material": "w", "t_on": {t_on},
+            "rotation": {{"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": {rpm}}}}}"#
+    );
+    if let Some(deg) = lifter_deg {
+        // Radial direction at angle a (from the bottom, towards -x): (-sin a, 0, -cos a).
+        let a = deg.to_radians();
+        let er = [-a.sin(), 0.0, -a.cos()];
+        let c = er.map(|x| x * (big_r - 0.0075));
+        objects += &format!(
+            r#", {{"kind": "box", "name": "lifter", "centre": {c:?}, "size": [0.025, 0.1, 0.01], "axes": [{er:?}, [0, 1, 0]],
+                  "material": "w", "attach_to": "drum"}}"#
+        );
+    }
+    object_scene(SPHERE, contact, 2e-5, [0.0, 0.0, -G], &objects, particles)
+}
+
+#[test]
+fn attached_lifter_turns_with_the_drum() {
+    // A lifter attached to a drum that appears at t_on = 0.1 s and turns at 30 rpm: it
+    // inherits the drum's motion and window, so at any time its pose is the drum's: each
+    // of its corners is where the drum's rotation by omega (t - t_on) about the axis
+    // takes it.
+    let p = r#"{"particle_type": "s", "position": [0, 0, -0.09]}"#;
+    let scene = drum_with_lifter(30.0, 0.1, Some(-30.0), r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.3"#, p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(20_000).unwrap(); // 0.4 s: 0.3 s after t_on, 0.15 of a turn
+    let (drum, lifter) = (sim.objects()[0], sim.objects()[1]);
+    assert_eq!((lifter.omega, lifter.axis, lifter.velocity, lifter.t_on, lifter.t_off), (drum.omega, drum.axis, drum.velocity, drum.t_on, drum.t_off));
+    assert_eq!((lifter.origin, lifter.rotation, lifter.centre), (drum.origin, drum.rotation, drum.centre));
+    assert!(lifter.active() && drum.active());
+    // The lifter's inner top edge at t_on: centre radius 0.0925 m, top at 0.08 m from the
+    // axis, at -30 degrees (x = +0.04 m, z = -0.0693 m). Rotating about +y by
+    // omega tau = pi (0.4 - 0.1) rad: x' = x cos + z sin, z' = -x sin + z cos.
+    let (a, o) = ((-30f64).to_radians(), sim.world.origin);
+    let p0 = [-a.sin() * 0.08, 0.0, -a.cos() * 0.08];
+    let ang = std::f64::consts::PI * (sim.time() - 0.1);
+    let expect = [p0[0] * ang.cos() + p0[2] * ang.sin(), 0.0, -p0[0] * ang.sin() + p0[2] * ang.cos()];
+    let pose = lifter.pose();
+    let rest = Vec3::new((p0[0] - o[0]) as Real, (p0[1] - o[1]) as Real, (p0[2] - o[2]) as Real);
+    let now = pose.to_world(rest);
+    let got = [now.x as f64 + o[0], now.y as f64 + o[1], now.z as f64 + o[2]];
+    // 1e-6 m: f32 pose and coordinates of ~0.1 m.
+    assert!((0..3).all(|d| (got[d] - expect[d]).abs() < 1e-6), "corner at {got:?}, expected {expect:?}");
+    // Before the drum's t_on neither exists.
+    let mut early = common::cpu_sim(&scene);
+    early.run_steps(1_000).unwrap();
+    assert!(!early.objects()[0].active() && !early.objects()[1].active());
+}
+
+/// The angle (rad from the bottom, towards -x) of particle 0 about the y axis, every 5 ms.
+fn carried(scene: &Scene, seconds: f64) -> Vec<(f64, f64)> {
+    let mut sim = common::cpu_sim(scene);
+    let mut out = Vec::new();
+    for _ in 0..(seconds / 5e-3).round() as usize {
+        sim.run_steps(250).unwrap();
+        let x = sim.state().unwrap().pos[0];
+        out.push((sim.time(), (-(x[0] as f64)).atan2(-(x[2] as f64))));
+    }
+    out
+}
+
+#[test]
+fn sphere_resting_on_a_lifter_is_carried_up() {
+    // A frictionless sphere at the bottom of a drum turning at 10 rpm: the wall alone
+    // cannot lift it (it stays at the bottom), but the lifter attached to the drum 10
+    // degrees behind it catches it and carries it up in the corner between its face and
+    // the wall, 4 degrees ahead of the lifter's angle ((5 mm half-thickness + r) / (R - r)
+    // = 6 degrees ahead of its centre line), until the face tips past the horizontal at
+    // 90 degrees and the sphere slides off.
+    let p = r#"{"particle_type": "s", "position": [0, 0, -0.09499]}"#;
+    let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.0"#;
+    let omega = 10.0 * 2.0 * std::f64::consts::PI / 60.0;
+    let deg = 180.0 / std::f64::consts::PI;
+    let run = carried(&drum_with_lifter(10.0, 0.0, Some(-10.0), contact, p), 2.0);
+    // At t = 1 s the drum has turned 60 degrees: the sphere is at 60 - 10 + 6 = 56.
+    let (t, at1) = run[199];
+    let expect = omega * t - 4.0 / deg;
+    assert!((at1 - expect).abs() < 1.0 / deg, "at {t} s: {} deg, expected {} deg", at1 * deg, expect * deg);
+    let peak = run.iter().map(|r| r.1).fold(f64::MIN, f64::max);
+    assert!(peak > 80.0 / deg, "carried only to {} deg", peak * deg);
+    // Without the lifter the frictionless sphere stays at the bottom.
+    let run = carried(&drum_with_lifter(10.0, 0.0, None, contact, p), 1.0);
+    let peak = run.iter().map(|r| r.1.abs()).fold(f64::MIN, f64::max);
+    assert!(peak < 1.0 / deg, "moved to {} deg without a lifter", peak * deg);
+}
+
+/// `scenes/ball_mill.json`, or (with `mesh_lifters`) the same mill with its lifters as the
+/// one STL mesh object it had before prisms could be attached to the drum
+/// (`scenes/ball_mill_lifters.stl`: the same bars, open at the bottom and ends).
+fn ball_mill(mesh_lifters: bool) -> Scene {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let text = std::fs::read_to_string(dir.join("ball_mill.json")).unwrap();
+    if !mesh_lifters {
+        return common::scene(&text);
+    }
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let objects = v["objects"].as_array_mut().unwrap();
+    assert_eq!(objects.len(), 9);
+    objects.truncate(1);
+    objects.push(serde_json::json!({
+        "kind": "mesh", "name": "lifters", "file": dir.join("ball_mill_lifters.stl"), "material": "liner",
+        "rotation": {"axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0], "rpm": 22.0}
+    }));
+    common::scene(&v.to_string())
+}
+
+/// Drive power (W) of the drum and of all lifters together, averaged over samples every
+/// 100 steps of `steps`, and the final state.
+fn mill_power(scene: &Scene, steps: u64) -> (f64, f64, blaze_dem::world::HostState) {
+    let mut sim = common::cpu_sim(scene);
+    sim.record_object_loads = true;
+    let w = 22.0 * 2.0 * std::f64::consts::PI / 60.0;
+    let (mut drum, mut lifters) = (0.0, 0.0);
+    for _ in 0..steps / 100 {
+        sim.run_steps(100).unwrap();
+        let loads = sim.object_loads().unwrap();
+        drum -= loads[0].torque[1] * w;
+        lifters -= loads[1..].iter().map(|l| l.torque[1]).sum::<f64>() * w;
+    }
+    let k = (steps / 100) as f64;
+    (drum / k, lifters / k, sim.state().unwrap())
+}
+
+#[test]
+fn ball_mill_with_attached_prism_lifters_matches_the_mesh_lifters() {
+    // The mill's 8 lifters as prisms attached to the drum (the shipped scene) against the
+    // same bars as one rotating mesh (how the scene was before): the same corners in single
+    // precision, and the faces the prisms add (bottom outside the shell, ends on the caps)
+    // face out of the drum, so the balls see the same surfaces. Over the first 0.3 s (the
+    // charge dropping onto the shell and the first lifter reaching it) the drive powers
+    // agree.
+    let steps = 30_000;
+    let (d0, l0, s0) = mill_power(&ball_mill(true), steps);
+    let (d1, l1, s1) = mill_power(&ball_mill(false), steps);
+    let dx = s0.pos.iter().zip(&s1.pos).map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).abs()).fold(0.0, f32::max)).fold(0.0, f32::max);
+    println!("mesh lifters: drum {d0} W, lifters {l0} W; prisms: drum {d1} W, lifters {l1} W; largest position difference {dx} m");
+    assert!((d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
+}

@@ -170,10 +170,10 @@ pub struct ProcessSummary {
 
 /// An object's prescribed motion in f64 from the scene: (velocity, angular velocity).
 fn motions(scene: &Scene) -> Vec<([f64; 3], [f64; 3])> {
-    scene
-        .objects
-        .iter()
-        .map(|o| {
+    (0..scene.objects.len())
+        .map(|i| {
+            // Attached objects move as their target.
+            let o = crate::scene::object_motion(&scene.objects, i);
             let w = o.rotation.map_or([0.0; 3], |r| {
                 let a = crate::scene::unit(r.axis);
                 let s = r.rpm * 2.0 * PI / 60.0;

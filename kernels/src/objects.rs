@@ -82,12 +82,14 @@ pub struct WallObject {
     pub kind: u32,
     /// [`flags`] bits.
     pub flags: u32,
-    /// First polygon vertex or mesh triangle in its table.
+    /// First polygon vertex or mesh triangle (cylinder / cone: rim row) in its table.
     pub first: u32,
     /// Number of polygon vertices or mesh triangles.
     pub count: u32,
     /// Mesh: number of edge rows ([`MeshEdge`]) right after the triangles, at
-    /// `first + count ..` of the mesh table; 0 otherwise.
+    /// `first + count ..` of the mesh table. Cylinder / cone (`count` 0): number of rim rows
+    /// at `first ..` (chords of its open ends' circles, for polyhedra; 0 in scenes without
+    /// them). 0 otherwise.
     pub edges: u32,
     /// Unused (keeps the row free of implicit padding in both precisions).
     pub reserved: u32,
@@ -454,6 +456,29 @@ fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
     (p - (a + d * t)).length_squared()
 }
 
+/// Cylinder / cone `obj`: `true` when the rest-frame point `xr` is within `reach` of the
+/// circle of an open end of nonzero radius (those the host wrote rim rows for), allowing
+/// for the chords (`rows`: vertices on the circle, so a chord is inside it by less than
+/// half its length, taken from the first row).
+#[inline(always)]
+fn near_open_rim(obj: &WallObject, rows: &[MeshEdge], xr: Vec3, reach: Real) -> bool {
+    let Some(row) = rows.first() else { return false };
+    let slack = (Vec3::from4(row[1]) - Vec3::from4(row[0])).length() * 0.5;
+    let lim = reach + slack;
+    let (base, dir) = (Vec3::from3(obj.base), Vec3::from3(obj.dir));
+    let s = dir.dot(xr - base);
+    let rho = (xr - base - dir * s).length();
+    let r_end = if obj.kind == kind::CONE { obj.radius1 } else { obj.radius0 };
+    let ends = [(0.0, obj.radius0, flags::CAP_START), (obj.length, r_end, flags::CAP_END)];
+    for (s_end, radius, cap) in ends {
+        let (ds, dr) = (s - s_end, rho - radius);
+        if obj.flags & cap == 0 && radius > 0.0 && ds * ds + dr * dr <= lim * lim {
+            return true;
+        }
+    }
+    false
+}
+
 /// Contacts of the object's *edges* with a convex polyhedron (centre of mass `x`,
 /// orientation `q`, bounding radius `r`, body-frame face planes `faces`), passed to
 /// `emit` one by one in the world frame (`normal` from the object towards the particle,
@@ -464,7 +489,9 @@ fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
 ///   polygons act only on a centre in front of their plane.
 /// * Meshes: the edge rows ([`MeshEdge`]) after the triangles, each edge once, vertices
 ///   by their owning row, the row's side test.
-/// * Cylinders and cones: nothing (their rims are not tested against polyhedra).
+/// * Cylinders and cones: the rims of open ends, as chords (rows after `first`, written by
+///   the host like mesh edge rows: each vertex owned by one row, the side normal the
+///   wall's inward normal), only for a centre within `r` of a rim circle.
 ///
 /// Each edge within `r` of the centre is clipped against the faces
 /// ([`contact_segment_poly`]): up to two points per edge. Bounded by the polygon's vertex
@@ -523,8 +550,13 @@ pub fn poly_edge_contacts_object(
                 a = b;
             }
         }
-        kind::MESH => {
+        kind::MESH | kind::CYLINDER | kind::CONE => {
+            // Mesh: its edge rows after the triangles. Cylinder / cone: the rim rows of
+            // its open ends (count = 0), looked at only near a rim circle.
             let rows = mesh_rows.get(end..end.saturating_add(obj.edges as usize)).unwrap_or(&[]);
+            if obj.kind != kind::MESH && !near_open_rim(obj, rows, xr, reach) {
+                return;
+            }
             for row in rows {
                 let (a, b, m) = (Vec3::from4(row[0]), Vec3::from4(row[1]), Vec3::from4(row[2]));
                 if m.dot(xr - a) < 0.0 {

@@ -3,6 +3,7 @@
 //! `blaze_kernels::narrow_phase`; see docs/OBJECTS.md.
 
 pub mod edges;
+pub mod solid;
 pub mod stl;
 pub mod table;
 pub use table::ObjectTable;

@@ -9,7 +9,8 @@ use blaze_kernels::objects::{flags, kind, MeshTriangle, WallObject};
 
 use super::stl::load_stl;
 use crate::scene::object::MAX_MESH_TRIANGLES;
-use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError};
+use crate::scene::object::object_motion;
+use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError, Shape};
 
 /// The object tables of a scene.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -48,6 +49,14 @@ impl ObjectTable {
     /// (an unreadable or bad file is an error naming `objects[i].file`).
     pub fn build(scene: &Scene, origin: [f64; 3]) -> Result<ObjectTable, SceneError> {
         let mut t = ObjectTable::default();
+        // Rims of open cylinder and cone ends are edges for polyhedra only (spheres see the
+        // exact circle): chords within 1% of the smallest polyhedron's bounding radius.
+        let rim_tolerance = scene
+            .particle_types
+            .iter()
+            .filter(|p| p.shape == Shape::Polyhedron)
+            .map(|p| 0.01 * p.radius)
+            .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.min(r))));
         for (i, o) in scene.objects.iter().enumerate() {
             let (mut row, reference) = match &o.shape {
                 ObjectShape::Polygon { vertices, two_sided } => {
@@ -70,6 +79,7 @@ impl ObjectTable {
                     row.dir = real3(unit(*axis));
                     row.length = *length as Real;
                     row.radius0 = *radius as Real;
+                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius, *radius), rim_tolerance);
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
@@ -79,11 +89,24 @@ impl ObjectTable {
                     row.length = *length as Real;
                     row.radius0 = *radius_start as Real;
                     row.radius1 = *radius_end as Real;
+                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius_start, *radius_end), rim_tolerance);
                     (row, rel(*base, origin))
                 }
-                ObjectShape::Mesh { file, scale, two_sided } => {
-                    let path = format!("objects[{i}].file");
-                    let tris = load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?;
+                ObjectShape::Mesh { .. } | ObjectShape::Prism { .. } | ObjectShape::Box { .. } => {
+                    // Prisms and boxes are closed one-sided meshes (super::solid).
+                    let (tris, two_sided, path) = match &o.shape {
+                        ObjectShape::Mesh { file, scale, two_sided } => {
+                            let path = format!("objects[{i}].file");
+                            (load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?, two_sided, path)
+                        }
+                        ObjectShape::Prism { vertices, extrude } => {
+                            (super::solid::prism_triangles(vertices, *extrude), &false, format!("objects[{i}].vertices"))
+                        }
+                        ObjectShape::Box { centre, size, axes } => {
+                            (super::solid::box_triangles(*centre, *size, *axes), &false, format!("objects[{i}].size"))
+                        }
+                        _ => unreachable!("matched above"),
+                    };
                     if t.n_mesh_triangles + tris.len() > MAX_MESH_TRIANGLES {
                         return Err(SceneError::invalid(
                             path,
@@ -116,7 +139,8 @@ impl ObjectTable {
                     (row, c)
                 }
             };
-            match &o.rotation {
+            let motion = object_motion(&scene.objects, i);
+            match &motion.rotation {
                 Some(r) => {
                     row.origin = real3(rel(r.axis_point, origin));
                     row.axis = real3(unit(r.axis));
@@ -126,14 +150,32 @@ impl ObjectTable {
                 // base or centroid.
                 None => row.origin = real3(reference),
             }
-            row.velocity = real3(o.velocity);
-            row.t_on = o.t_on as Real;
-            row.t_off = o.t_off.map_or(Real::INFINITY, |t| t as Real);
+            row.velocity = real3(motion.velocity);
+            row.t_on = motion.t_on as Real;
+            row.t_off = motion.t_off.map_or(Real::INFINITY, |t| t as Real);
             row.set_time(0.0);
             row.update(0.0);
             t.rows.push(row);
         }
         Ok(t)
+    }
+
+    /// Cylinder or cone `row` (device coordinates): with `tolerance` (scenes with polyhedra),
+    /// appends the rim rows of its open ends of nonzero radius to the mesh table, the start
+    /// end's first ([`super::solid::rim_rows`]), and points `first` / `edges` at them.
+    fn push_rims(&mut self, row: &mut WallObject, base: [f64; 3], dir: [f64; 3], length: f64, (r0, r1): (f64, f64), tolerance: Option<f64>) {
+        let Some(tol) = tolerance else { return };
+        row.first = self.triangles.len() as u32;
+        let slope = (r1 - r0) / length;
+        let ends = [(0.0, r0, flags::CAP_START), (length, r1, flags::CAP_END)];
+        for (s, r, cap) in ends {
+            if row.flags & cap == 0 && r > 0.0 {
+                let c = std::array::from_fn(|d| base[d] + dir[d] * s);
+                let rows = super::solid::rim_rows(c, dir, r, slope, super::solid::rim_segments(r, tol));
+                self.triangles.extend(rows);
+            }
+        }
+        row.edges = self.triangles.len() as u32 - row.first;
     }
 
     /// `true` when some object turns or translates (its pose must be rewritten every step).

@@ -33,7 +33,7 @@ pub mod object;
 mod parse;
 pub mod sink;
 pub mod source;
-pub use object::{Caps, Object, ObjectShape, Rotation};
+pub use object::{object_motion, Caps, Object, ObjectMotion, ObjectShape, Rotation};
 pub use sink::{Sink, SinkShape};
 pub use source::Source;
 pub use body::{pack_polyhedra, TypeBody};

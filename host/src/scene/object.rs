@@ -1,6 +1,8 @@
 //! Boundary objects of a scene (`"objects"`): finite polygons, cylinders (drums), cone
-//! frustums (hoppers) and STL meshes, each with a material, an optional rotation, a
-//! translation velocity and an active window. Turned into kernel rows by `world.rs`.
+//! frustums (hoppers), STL meshes and convex solids (prisms and boxes, closed meshes on the
+//! kernel side), each with a material, an optional rotation, a translation velocity and an
+//! active window, or attached to another object (`attach_to`: its motion). Turned into
+//! kernel rows by `world.rs`.
 
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -85,6 +87,26 @@ pub enum ObjectShape {
         #[serde(skip_serializing_if = "std::ops::Not::not")]
         two_sided: bool,
     },
+    /// A convex prism: the convex planar polygon `vertices` (either winding) extruded by
+    /// the vector `extrude`; a closed solid with particles outside (a lifter bar).
+    Prism {
+        /// Corners of one end face (m), at least 3, planar and convex.
+        vertices: Vec<[f64; 3]>,
+        /// The other end face is `vertices` moved by this vector (m); not parallel to the
+        /// polygon's plane.
+        extrude: [f64; 3],
+    },
+    /// A box (cuboid): a closed solid with particles outside.
+    Box {
+        /// Centre (m).
+        centre: [f64; 3],
+        /// Edge lengths along the box's axes (m), each > 0.
+        size: [f64; 3],
+        /// Directions of the box's first and second axes (optional; default x and y; the
+        /// third is their cross product). Nonzero and perpendicular.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        axes: Option<[[f64; 3]; 2]>,
+    },
 }
 
 /// Rotation of an object about a fixed axis at a constant speed.
@@ -111,18 +133,67 @@ pub struct Object {
     pub name: Option<String>,
     /// Name of a material in `materials`.
     pub material: String,
+    /// Name of another object whose motion (rotation, velocity, `t_on`, `t_off`) this one
+    /// shares, e.g. lifters turning with their drum (optional). The object then gives none
+    /// of those itself; its shape is given as it is at the target's `t_on`. Chains are
+    /// followed ([`object_motion`]); cycles are refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attach_to: Option<String>,
     /// Rotation (optional; default none).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rotation: Option<Rotation>,
     /// Translation velocity (m/s; optional; default zero).
+    #[serde(skip_serializing_if = "is_zero3")]
     pub velocity: [f64; 3],
     /// Time the object appears (s, >= 0; optional; default 0). The shape is given as it is
     /// at this time.
+    #[serde(skip_serializing_if = "is_zero")]
     pub t_on: f64,
     /// Time the object disappears (s, > `t_on`; optional; default never), e.g. a hatch
     /// that opens.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub t_off: Option<f64>,
+}
+
+fn is_zero3(v: &[f64; 3]) -> bool {
+    *v == [0.0; 3]
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// The motion an object follows: its own, or that of the object it is attached to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectMotion {
+    /// Rotation, if any.
+    pub rotation: Option<Rotation>,
+    /// Translation velocity (m/s).
+    pub velocity: [f64; 3],
+    /// Time the object appears (s).
+    pub t_on: f64,
+    /// Time it disappears (s), if ever.
+    pub t_off: Option<f64>,
+}
+
+/// Index of the object that `name` names: an explicit name, or the default `object<i>`.
+fn find_object(objects: &[Object], name: &str) -> Option<usize> {
+    objects.iter().enumerate().position(|(j, q)| q.output_name(j) == name)
+}
+
+/// The motion of `objects[i]`, following `attach_to` to the object that gives its own.
+/// On a validated scene the chain ends; on an unvalidated one a missing target or a cycle
+/// ends it at the last object reached (never a panic).
+pub fn object_motion(objects: &[Object], i: usize) -> ObjectMotion {
+    let mut k = i;
+    for _ in 0..objects.len() {
+        match objects[k].attach_to.as_deref().and_then(|n| find_object(objects, n)) {
+            Some(j) => k = j,
+            None => break,
+        }
+    }
+    let o = &objects[k];
+    ObjectMotion { rotation: o.rotation, velocity: o.velocity, t_on: o.t_on, t_off: o.t_off }
 }
 
 impl Object {
@@ -220,6 +291,53 @@ fn check_polygon(path: &str, v: &[[f64; 3]]) -> R {
     Ok(())
 }
 
+/// `objects[i].attach_to = target`: the target exists and is not `i`, following the chain
+/// does not come back to `i`, and `i` gives no motion of its own.
+fn check_attachment(objects: &[Object], i: usize, target: &str) -> R {
+    let p = format!("objects[{i}]");
+    let names: Vec<String> = (0..objects.len()).filter(|&j| j != i).map(|j| format!("{:?}", objects[j].output_name(j))).collect();
+    let Some(mut k) = find_object(objects, target) else {
+        return Err(SceneError::invalid(
+            format!("{p}.attach_to"),
+            format!("no object is named {target:?} (the other objects: {})", if names.is_empty() { "none".into() } else { names.join(", ") }),
+        ));
+    };
+    let mut chain = vec![objects[i].output_name(i)];
+    for _ in 0..=objects.len() {
+        chain.push(objects[k].output_name(k));
+        if k == i {
+            return Err(SceneError::invalid(
+                format!("{p}.attach_to"),
+                format!("attachments form a cycle ({}): one object of it must give its own motion", chain.join(" -> ")),
+            ));
+        }
+        match objects[k].attach_to.as_deref().and_then(|n| find_object(objects, n)) {
+            Some(j) => k = j,
+            None => break,
+        }
+    }
+    let o = &objects[i];
+    let own = [
+        ("rotation", o.rotation.is_some()),
+        ("velocity", o.velocity != [0.0; 3]),
+        ("t_on", o.t_on != 0.0),
+        ("t_off", o.t_off.is_some()),
+    ];
+    if let Some((field, _)) = own.iter().find(|f| f.1) {
+        return Err(SceneError::invalid(format!("{p}.{field}"), own_motion_message(target)));
+    }
+    Ok(())
+}
+
+/// Why an attached object may not give `rotation`, `velocity`, `t_on` or `t_off`.
+pub(super) fn own_motion_message(target: &str) -> String {
+    format!(
+        "not allowed together with attach_to ({target:?}): an attached object moves and exists exactly as its \
+         target; give the motion on {target:?}, or remove attach_to (an attached object's fields: kind, its shape, \
+         material, name, attach_to)"
+    )
+}
+
 /// Range checks of objects (references to materials are checked by the caller).
 pub(super) fn validate_objects(objects: &[Object]) -> R {
     if objects.len() > MAX_OBJECTS {
@@ -264,6 +382,38 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
                     return Err(SceneError::invalid(format!("{p}.file"), "must not be empty"));
                 }
             }
+            ObjectShape::Prism { vertices, extrude } => {
+                check_polygon(&p, vertices)?;
+                nonzero3(&format!("{p}.extrude"), *extrude)?;
+                let n = polygon_area_normal(vertices);
+                let (nl, el) = (dot(n, n).sqrt(), dot(*extrude, *extrude).sqrt());
+                if !(dot(n, *extrude).abs() >= 1e-3 * nl * el) {
+                    return Err(SceneError::invalid(
+                        format!("{p}.extrude"),
+                        format!("{} lies in the plane of the vertices: it must leave it (the prism would be flat)", fv3(*extrude)),
+                    ));
+                }
+            }
+            ObjectShape::Box { centre, size, axes } => {
+                finite3(&format!("{p}.centre"), *centre)?;
+                for (k, x) in size.iter().enumerate() {
+                    positive(&format!("{p}.size[{k}]"), *x)?;
+                }
+                if let Some([u, v]) = axes {
+                    nonzero3(&format!("{p}.axes[0]"), *u)?;
+                    nonzero3(&format!("{p}.axes[1]"), *v)?;
+                    let c = dot(*u, *v) / (dot(*u, *u).sqrt() * dot(*v, *v).sqrt());
+                    if !(c.abs() <= 1e-6) {
+                        return Err(SceneError::invalid(
+                            format!("{p}.axes[1]"),
+                            format!("must be perpendicular to axes[0] (cosine of the angle {}, at most 1e-6)", fv(c)),
+                        ));
+                    }
+                }
+            }
+        }
+        if let Some(target) = &o.attach_to {
+            check_attachment(objects, i, target)?;
         }
         if let Some(r) = &o.rotation {
             finite3(&format!("{p}.rotation.axis_point"), r.axis_point)?;

@@ -132,6 +132,8 @@ enum ObjectKind {
     Cylinder,
     Cone,
     Mesh,
+    Prism,
+    Box,
 }
 
 #[derive(Deserialize)]
@@ -163,6 +165,16 @@ struct ObjectRepr {
     file: Option<std::path::PathBuf>,
     #[serde(default)]
     scale: Option<f64>,
+    #[serde(default)]
+    extrude: Option<[f64; 3]>,
+    #[serde(default)]
+    centre: Option<[f64; 3]>,
+    #[serde(default)]
+    size: Option<[f64; 3]>,
+    #[serde(default)]
+    axes: Option<[[f64; 3]; 2]>,
+    #[serde(default)]
+    attach_to: Option<String>,
     #[serde(default)]
     rotation: Option<Obj<Rotation>>,
     #[serde(default)]
@@ -471,9 +483,28 @@ fn object(i: usize, o: ObjectRepr) -> Result<Object, SceneError> {
         ("caps", o.caps.is_some()),
         ("file", o.file.is_some()),
         ("scale", o.scale.is_some()),
+        ("extrude", o.extrude.is_some()),
+        ("centre", o.centre.is_some()),
+        ("size", o.size.is_some()),
+        ("axes", o.axes.is_some()),
     ];
+    // An attached object moves as its target: none of its own motion.
+    if let Some(target) = &o.attach_to {
+        let own = [
+            ("rotation", o.rotation.is_some()),
+            ("velocity", o.velocity.is_some()),
+            ("t_on", o.t_on.is_some()),
+            ("t_off", o.t_off.is_some()),
+        ];
+        if let Some((field, _)) = own.iter().find(|f| f.1) {
+            return Err(SceneError::Parse {
+                path: format!("{path}.{field}"),
+                message: super::object::own_motion_message(target),
+            });
+        }
+    }
     // Every kind takes these.
-    let common = ["name", "rotation", "velocity", "t_on", "t_off"];
+    let common = ["name", "attach_to", "rotation", "velocity", "t_on", "t_off"];
     let opt = |extra: &[&'static str]| -> Vec<&'static str> { extra.iter().chain(common.iter()).copied().collect() };
     let shape = match o.kind {
         ObjectKind::Polygon => {
@@ -515,10 +546,19 @@ fn object(i: usize, o: ObjectRepr) -> Result<Object, SceneError> {
                 two_sided: o.two_sided.unwrap_or(false),
             }
         }
+        ObjectKind::Prism => {
+            check_fields(&path, "prism", &given, &["vertices", "extrude", "material"], &common)?;
+            ObjectShape::Prism { vertices: o.vertices.unwrap_or_default(), extrude: o.extrude.unwrap_or_default() }
+        }
+        ObjectKind::Box => {
+            check_fields(&path, "box", &given, &["centre", "size", "material"], &opt(&["axes"]))?;
+            ObjectShape::Box { centre: o.centre.unwrap_or_default(), size: o.size.unwrap_or_default(), axes: o.axes }
+        }
     };
     Ok(Object {
         shape,
         name: o.name,
+        attach_to: o.attach_to,
         material: o.material,
         rotation: o.rotation.map(|r| r.0),
         velocity: o.velocity.unwrap_or_default(),
