@@ -616,3 +616,57 @@ fn ball_mill_with_attached_prism_lifters_matches_the_mesh_lifters() {
     println!("mesh lifters: drum {d0} W, lifters {l0} W; prisms: drum {d1} W, lifters {l1} W; largest position difference {dx} m");
     assert!((d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
 }
+
+/// Edge `a` = 1 cm cube resting across a rim: `cone` false, the open end x = 0 of a
+/// horizontal cylinder (axis +x, radius 5 cm, closed at x = -0.1), the cube on its bottom
+/// with its centre at x = `x`; `cone` true, the orifice (radius 0.1 m at z = 0) of a nearly
+/// flat cone (radius 0.3 m at z = 2 mm: a floor sloping 0.57 degrees up from the hole),
+/// the cube's centre at `x` from the axis. Returns the final centre (relative to where it
+/// started) and tilt.
+fn cube_on_a_rim(cone: bool, x: f64, steps: u64) -> ([f64; 3], f64) {
+    let a = 0.01;
+    let (objects, start) = if cone {
+        let obj = r#"{"kind": "cone", "base": [0, 0, 0], "axis": [0, 0, 1], "length": 0.002, "radius_start": 0.1, "radius_end": 0.3, "material": "w"}"#;
+        (obj, [x, 0.0, 0.01 * (x + 0.5 * a - 0.1) + 0.5 * a + 1e-5])
+    } else {
+        let obj = r#"{"kind": "cylinder", "base": [-0.1, 0, 0], "axis": [1, 0, 0], "length": 0.1, "radius": 0.05, "caps": "start", "material": "w"}"#;
+        (obj, [x, 0.0, -(0.05f64 * 0.05 - 0.25 * a * a).sqrt() + 0.5 * a + 1e-5])
+    };
+    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
+    let p = format!(r#"{{"particle_type": "c", "position": {start:?}}}"#);
+    let scene = object_scene(&cube(a), contact, 5e-6, [0.0, 0.0, -G], objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    sim.run_steps(steps).unwrap();
+    let st = sim.state().unwrap();
+    let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
+    (std::array::from_fn(|d| st.pos[0][d] as f64 - start[d]), (z.z as f64).clamp(-1.0, 1.0).acos())
+}
+
+#[test]
+fn cube_across_an_open_cylinder_end_rests_until_its_centre_passes_the_rim() {
+    // As the shelf edge, on a drum's open end: with the centre 0.05 edges inside the end,
+    // the two vertices on the wall and the rim (crossing the cube's side faces under its
+    // bottom face) hold it; 0.05 edges outside, it tips off the end. The particle's
+    // vertices against the wall alone would let it tip in both cases.
+    let a = 0.01;
+    let (d, t) = cube_on_a_rim(false, -0.05 * a, 60_000); // 0.3 s
+    // The rim is a polygon with vertices on the circle (chords up to r / 2 = 4.3 mm,
+    // 40 um inside the circle at most): the cube settles within 0.1 mm and 0.01 rad.
+    assert!(d.iter().all(|c| c.abs() < 1e-4) && t < 0.01, "rests: moved {d:?}, tilt {t}");
+    let (d, t) = cube_on_a_rim(false, 0.05 * a, 60_000);
+    assert!(d[2] < -0.005 && t > 0.3, "tips off: moved {d:?}, tilt {t}");
+}
+
+#[test]
+fn cube_across_a_cone_orifice_rests_until_its_centre_passes_the_rim() {
+    // The same over a hopper's orifice (a round hole in a floor): the rim's arc under the
+    // cube holds it with its centre 0.05 edges outside the hole, and lets it tip into the
+    // hole 0.05 edges inside (the arc's curvature moves the tipping line 0.0125 edges
+    // towards the axis at the cube's sides; the polygon's chords, 2e-5 m).
+    let a = 0.01;
+    let (d, t) = cube_on_a_rim(true, 0.1 + 0.05 * a, 60_000);
+    // Tilt: the floor's slope, 0.01 rad, plus settling.
+    assert!(d.iter().all(|c| c.abs() < 1e-4) && t < 0.02, "rests: moved {d:?}, tilt {t}");
+    let (d, t) = cube_on_a_rim(true, 0.1 - 0.05 * a, 60_000);
+    assert!(d[2] < -0.005 && t > 0.3, "tips into the hole: moved {d:?}, tilt {t}");
+}

@@ -68,6 +68,11 @@ pub mod flags {
     /// decided in f64 on the host; an Real time would blur the window after long runs).
     /// Kernels skip objects without it.
     pub const ACTIVE: u32 = 8;
+    /// Cylinder/cone: the mesh table holds rim rows for the end at s = 0 (an open end of
+    /// nonzero radius, in a scene with polyhedra, not joined to another object's rim).
+    pub const RIM_START: u32 = 16;
+    /// Cylinder/cone: the same for the end at s = `length` (its rows after the start's).
+    pub const RIM_END: u32 = 32;
 }
 
 /// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 136 bytes
@@ -456,10 +461,14 @@ fn segment_dist2(p: Vec3, a: Vec3, b: Vec3) -> Real {
     (p - (a + d * t)).length_squared()
 }
 
+/// Rim rows per block of the cylinder / cone rim cull ([`poly_edge_contacts_object`]);
+/// the host writes a multiple of it per rim, at least 2 blocks.
+pub const RIM_BLOCK: usize = 8;
+
 /// Cylinder / cone `obj`: `true` when the rest-frame point `xr` is within `reach` of the
-/// circle of an open end of nonzero radius (those the host wrote rim rows for), allowing
-/// for the chords (`rows`: vertices on the circle, so a chord is inside it by less than
-/// half its length, taken from the first row).
+/// circle of an end the host wrote rim rows for ([`flags::RIM_START`], [`flags::RIM_END`]),
+/// allowing for the chords (`rows`: vertices on the circle, so a chord is inside it by
+/// less than half its length, taken from the first row).
 #[inline(always)]
 fn near_open_rim(obj: &WallObject, rows: &[MeshEdge], xr: Vec3, reach: Real) -> bool {
     let Some(row) = rows.first() else { return false };
@@ -469,10 +478,10 @@ fn near_open_rim(obj: &WallObject, rows: &[MeshEdge], xr: Vec3, reach: Real) -> 
     let s = dir.dot(xr - base);
     let rho = (xr - base - dir * s).length();
     let r_end = if obj.kind == kind::CONE { obj.radius1 } else { obj.radius0 };
-    let ends = [(0.0, obj.radius0, flags::CAP_START), (obj.length, r_end, flags::CAP_END)];
-    for (s_end, radius, cap) in ends {
+    let ends = [(0.0, obj.radius0, flags::RIM_START), (obj.length, r_end, flags::RIM_END)];
+    for (s_end, radius, rim) in ends {
         let (ds, dr) = (s - s_end, rho - radius);
-        if obj.flags & cap == 0 && radius > 0.0 && ds * ds + dr * dr <= lim * lim {
+        if obj.flags & rim != 0 && ds * ds + dr * dr <= lim * lim {
             return true;
         }
     }
@@ -489,9 +498,10 @@ fn near_open_rim(obj: &WallObject, rows: &[MeshEdge], xr: Vec3, reach: Real) -> 
 ///   polygons act only on a centre in front of their plane.
 /// * Meshes: the edge rows ([`MeshEdge`]) after the triangles, each edge once, vertices
 ///   by their owning row, the row's side test.
-/// * Cylinders and cones: the rims of open ends, as chords (rows after `first`, written by
-///   the host like mesh edge rows: each vertex owned by one row, the side normal the
-///   wall's inward normal), only for a centre within `r` of a rim circle.
+/// * Cylinders and cones: the rims of open ends, as chords (rows from `first`, written by
+///   the host like mesh edge rows: each vertex owned by one row, `m` the wall's inward
+///   normal), for a centre within `r` of a rim circle, in front of the wall or beyond the
+///   end plane (where spheres meet the rim too).
 ///
 /// Each edge within `r` of the centre is clipped against the faces
 /// ([`contact_segment_poly`]): up to two points per edge. Bounded by the polygon's vertex
@@ -550,19 +560,48 @@ pub fn poly_edge_contacts_object(
                 a = b;
             }
         }
-        kind::MESH | kind::CYLINDER | kind::CONE => {
-            // Mesh: its edge rows after the triangles. Cylinder / cone: the rim rows of
-            // its open ends (count = 0), looked at only near a rim circle.
+        kind::MESH => {
             let rows = mesh_rows.get(end..end.saturating_add(obj.edges as usize)).unwrap_or(&[]);
-            if obj.kind != kind::MESH && !near_open_rim(obj, rows, xr, reach) {
-                return;
-            }
             for row in rows {
                 let (a, b, m) = (Vec3::from4(row[0]), Vec3::from4(row[1]), Vec3::from4(row[2]));
                 if m.dot(xr - a) < 0.0 {
                     continue;
                 }
                 edge(a, b, row[0][3] != 0.0, row[1][3] != 0.0);
+            }
+        }
+        kind::CYLINDER | kind::CONE => {
+            // Rim rows of the open ends (count = 0, so they start at `first`), looked at
+            // only near a rim circle, in blocks of RIM_BLOCK chords (host: a multiple per rim).
+            let rows = mesh_rows.get(end..end.saturating_add(obj.edges as usize)).unwrap_or(&[]);
+            if !near_open_rim(obj, rows, xr, reach) {
+                return;
+            }
+            let dir = Vec3::from3(obj.dir);
+            let mut k = 0;
+            while k < rows.len() {
+                let e = if k + RIM_BLOCK < rows.len() { k + RIM_BLOCK } else { rows.len() };
+                let block = rows.get(k..e).unwrap_or(&[]);
+                k = e;
+                // The block's arc (at most half the circle) lies within |a b| of the middle
+                // of its end points a, b.
+                if let (Some(f), Some(l)) = (block.first(), block.last()) {
+                    let (a, b) = (Vec3::from4(f[0]), Vec3::from4(l[1]));
+                    let lim = reach + (b - a).length();
+                    if ((a + b) * 0.5 - xr).length_squared() > lim * lim {
+                        continue;
+                    }
+                }
+                for row in block {
+                    let (a, b, m) = (Vec3::from4(row[0]), Vec3::from4(row[1]), Vec3::from4(row[2]));
+                    // As for spheres: the rim acts on a centre beyond its end plane (lane
+                    // w of m: the end's outward sign along `dir`) or in front of the wall.
+                    let beyond = row[2][3] * dir.dot(xr - a) > 0.0;
+                    if !beyond && m.dot(xr - a) < 0.0 {
+                        continue;
+                    }
+                    edge(a, b, row[0][3] != 0.0, row[1][3] != 0.0);
+                }
             }
         }
         _ => {}

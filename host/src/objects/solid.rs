@@ -5,7 +5,7 @@
 use std::f64::consts::PI;
 
 use blaze_kernels::math::Real;
-use blaze_kernels::objects::MeshEdge;
+use blaze_kernels::objects::{MeshEdge, RIM_BLOCK};
 
 use super::stl::Triangle;
 use crate::scene::unit;
@@ -54,24 +54,22 @@ pub fn box_triangles(c: [f64; 3], size: [f64; 3], axes: Option<[[f64; 3]; 2]>) -
     prism_triangles(&base, scale(w, size[2]))
 }
 
-/// Rim segments per open end: vertices on the circle, so a chord lies inside it by the
-/// sagitta `R (1 - cos(pi / n))`; `n` is the smallest with a sagitta of at most
-/// `tolerance`, within `[MIN_RIM_SEGMENTS, MAX_RIM_SEGMENTS]`.
-pub const MIN_RIM_SEGMENTS: usize = 16;
-/// See [`MIN_RIM_SEGMENTS`].
+/// Fewest rim segments per open end (two cull blocks: a block spans at most half the
+/// circle).
+pub const MIN_RIM_SEGMENTS: usize = 2 * RIM_BLOCK;
+/// Most rim segments per open end.
 pub const MAX_RIM_SEGMENTS: usize = 1024;
 
-/// Number of rim segments for a circle of radius `radius` at chord sagitta `tolerance`.
-pub fn rim_segments(radius: f64, tolerance: f64) -> usize {
-    if !(radius > 0.0 && tolerance > 0.0) {
+/// Number of rim segments for a circle of radius `radius`: chords at most `side` long
+/// (the smallest polyhedron's bounding radius), rounded up to a multiple of the kernel's
+/// cull block, within `[MIN_RIM_SEGMENTS, MAX_RIM_SEGMENTS]`.
+pub fn rim_segments(radius: f64, side: f64) -> usize {
+    if !(radius > 0.0 && side > 0.0) {
         return MIN_RIM_SEGMENTS;
     }
-    let c = 1.0 - tolerance / radius;
-    if c <= -1.0 {
-        return MIN_RIM_SEGMENTS;
-    }
-    let n = (PI / c.acos()).ceil();
-    (n as usize).clamp(MIN_RIM_SEGMENTS, MAX_RIM_SEGMENTS)
+    // Chord of n segments: 2 R sin(pi / n) <= 2 pi R / n.
+    let n = (2.0 * PI * radius / side).ceil().min(MAX_RIM_SEGMENTS as f64) as usize;
+    n.div_ceil(RIM_BLOCK).saturating_mul(RIM_BLOCK).clamp(MIN_RIM_SEGMENTS, MAX_RIM_SEGMENTS)
 }
 
 /// The rim rows of one open end (kernel [`MeshEdge`] rows, device coordinates, rest frame):
@@ -80,9 +78,10 @@ pub fn rim_segments(radius: f64, tolerance: f64) -> usize {
 /// corner 0, with the same coordinates), owning its start corner. The side normal is the
 /// wall's inward normal at the chord's middle: `-radial + dir * slope` normalised, with
 /// `slope` = d(radius)/ds of the wall (0 for a cylinder; a cone's `(r_end - r_start) /
-/// length`), so a particle whose centre is behind the wall (outside the object) is not
-/// touched, as for one-sided mesh edges.
-pub fn rim_rows(centre: [f64; 3], dir: [f64; 3], radius: f64, slope: f64, n: usize) -> Vec<MeshEdge> {
+/// length`), its `w` lane `outward` (-1 at the start end, +1 at the far end: the direction
+/// along `dir` out of the object), so the kernel lets the rim act on a centre in front of
+/// the wall or beyond the end plane.
+pub fn rim_rows(centre: [f64; 3], dir: [f64; 3], radius: f64, slope: f64, outward: f64, n: usize) -> Vec<MeshEdge> {
     let d = unit(dir);
     let a = if d[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
     let e1 = unit(cross(d, a));
@@ -96,9 +95,84 @@ pub fn rim_rows(centre: [f64; 3], dir: [f64; 3], radius: f64, slope: f64, n: usi
             let (p, q) = (corners[k], corners[(k + 1) % n]);
             let radial = at(2.0 * PI * (k as f64 + 0.5) / n as f64);
             let m = unit(add(scale(radial, -1.0), scale(d, slope))).map(|x| x as Real);
-            [[p[0], p[1], p[2], 1.0], [q[0], q[1], q[2], 0.0], [m[0], m[1], m[2], 0.0]]
+            [[p[0], p[1], p[2], 1.0], [q[0], q[1], q[2], 0.0], [m[0], m[1], m[2], outward as Real]]
         })
         .collect()
+}
+
+/// One end of a cylinder or cone, in scene coordinates.
+struct Rim {
+    object: usize,
+    centre: [f64; 3],
+    dir: [f64; 3],
+    radius: f64,
+    /// Unit direction along the wall from the rim into the object (meridian plane at the
+    /// radial direction `radial`).
+    along: [f64; 3],
+    /// Inward unit normal of the wall there.
+    inward: [f64; 3],
+}
+
+/// Which ends of each object get rim rows (`[start, end]`; false for other kinds): the
+/// open ends of nonzero radius of cylinders and cones, except where two objects moving
+/// alike meet at the same circle (a hopper's cone under its bin): a joint that is flat or
+/// concave from inside is no edge (the walls touch a particle first, as concave mesh
+/// edges), and a convex one is one edge, kept by the first object.
+pub fn rims(scene: &crate::scene::Scene) -> Vec<[bool; 2]> {
+    use crate::scene::{object_motion, Caps, ObjectShape};
+    let mut keep = vec![[false; 2]; scene.objects.len()];
+    let mut all: Vec<(Rim, usize)> = Vec::new();
+    let radial = [1.0, 0.0, 0.0];
+    for (i, o) in scene.objects.iter().enumerate() {
+        let (base, axis, length, r0, r1, caps) = match &o.shape {
+            ObjectShape::Cylinder { base, axis, length, radius, caps } => (*base, *axis, *length, *radius, *radius, *caps),
+            ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
+                (*base, *axis, *length, *radius_start, *radius_end, *caps)
+            }
+            _ => continue,
+        };
+        let d = unit(axis);
+        // A radial direction across the axis, the same for parallel and opposite axes (so
+        // two rims' walls are compared in one meridian half-plane; any will do, the test
+        // is the same all round).
+        let c = if d[0].abs() > 1e-12 { d[0] } else if d[1].abs() > 1e-12 { d[1] } else { d[2] };
+        let dc = scale(d, c.signum());
+        let u = unit(cross(dc, if dc[0].abs() < 0.9 { radial } else { [0.0, 1.0, 0.0] }));
+        let slope = (r1 - r0) / length;
+        let inward = unit(add(scale(u, -1.0), scale(d, slope)));
+        let gen = unit(add(scale(d, length), scale(u, r1 - r0)));
+        let open = [!matches!(caps, Caps::Start | Caps::Both), !matches!(caps, Caps::End | Caps::Both)];
+        for (e, (s, r, along)) in [(0.0, r0, gen), (length, r1, scale(gen, -1.0))].into_iter().enumerate() {
+            if open[e] && r > 0.0 {
+                keep[i][e] = true;
+                all.push((Rim { object: i, centre: add(base, scale(d, s)), dir: d, radius: r, along, inward }, e));
+            }
+        }
+    }
+    for (a, (ra, ea)) in all.iter().enumerate() {
+        for (rb, eb) in all.iter().skip(a + 1) {
+            let size = ra.radius.max(rb.radius);
+            let same = ra.object != rb.object
+                && object_motion(&scene.objects, ra.object) == object_motion(&scene.objects, rb.object)
+                && norm3(sub(ra.centre, rb.centre)) <= 1e-9 * size
+                && (ra.radius - rb.radius).abs() <= 1e-9 * size
+                && norm3(cross(ra.dir, rb.dir)) <= 1e-9;
+            if !same {
+                continue;
+            }
+            // Concave or flat from inside: b's wall leaves the rim in front of (or along)
+            // a's wall. Convex: one edge, a's.
+            if dot(ra.inward, rb.along) >= -1e-9 {
+                keep[ra.object][*ea] = false;
+            }
+            keep[rb.object][*eb] = false;
+        }
+    }
+    keep
+}
+
+fn norm3(v: [f64; 3]) -> f64 {
+    dot(v, v).sqrt()
 }
 
 #[cfg(test)]
@@ -167,10 +241,11 @@ mod tests {
 
     #[test]
     fn rim_rows_close_the_circle_and_face_inwards() {
-        assert_eq!(rim_segments(1.0, 1.0 - (PI / 64.0).cos()), 64);
-        assert_eq!(rim_segments(1.0, 0.5), MIN_RIM_SEGMENTS);
+        // Chords at most `side`: 2 pi / 0.1 = 62.8 -> 63 -> 64 (a multiple of the block).
+        assert_eq!(rim_segments(1.0, 0.1), 64);
+        assert_eq!(rim_segments(1.0, 2.0), MIN_RIM_SEGMENTS);
         assert_eq!(rim_segments(1.0, 1e-12), MAX_RIM_SEGMENTS);
-        let rows = rim_rows([0.0, 0.0, 2.0], [0.0, 0.0, 1.0], 0.5, 0.0, 32);
+        let rows = rim_rows([0.0, 0.0, 2.0], [0.0, 0.0, 1.0], 0.5, 0.0, 1.0, 32);
         assert_eq!(rows.len(), 32);
         for (k, r) in rows.iter().enumerate() {
             let next = &rows[(k + 1) % 32];
@@ -180,10 +255,43 @@ mod tests {
             assert!((rho - 0.5).abs() < 1e-6 && r[0][2] == 2.0);
             // Inward: m . (mid - axis) < 0.
             let mid = [(r[0][0] + r[1][0]) * 0.5, (r[0][1] + r[1][1]) * 0.5];
-            assert!(r[2][0] * mid[0] + r[2][1] * mid[1] < 0.0 && r[2][2] == 0.0);
+            assert!(r[2][0] * mid[0] + r[2][1] * mid[1] < 0.0 && r[2][2] == 0.0 && r[2][3] == 1.0);
         }
         // A cone widening along +z: the inward normal also points up the axis.
-        let rows = rim_rows([0.0; 3], [0.0, 0.0, 1.0], 0.5, 1.0, 16);
+        let rows = rim_rows([0.0; 3], [0.0, 0.0, 1.0], 0.5, 1.0, -1.0, 16);
         assert!(rows.iter().all(|r| (r[2][2] - 0.5f64.sqrt() as Real).abs() < 1e-6));
+    }
+
+    fn scene_with(objects: &str) -> crate::scene::Scene {
+        crate::scene::Scene::from_json_str(&format!(
+            r#"{{"name": "rims", "gravity": [0, 0, -9.81], "dt": 1e-5, "duration": 0.1,
+                "materials": [{{"name": "m", "density": 2500}}],
+                "particle_types": [{{"name": "c", "shape": "polyhedron", "polyhedron": "cube", "radius": 0.005, "material": "m"}}],
+                "interactions": [{{"materials": ["m", "m"], "stiffness": 1e4, "restitution": 0.5, "friction": 0.3}}],
+                "objects": [{objects}],
+                "fill": [{{"kind": "explicit", "particles": [{{"particle_type": "c", "position": [0, 0, 0.3]}}]}}]}}"#
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn joined_rims_are_one_edge_or_none() {
+        let cone = r#"{"kind": "cone", "base": [0, 0, 0], "axis": [0, 0, 1], "length": 0.14, "radius_start": 0.025, "radius_end": 0.1, "material": "m"}"#;
+        // A hopper's bin on its cone: the joint is concave from inside, no edge; the
+        // orifice and the bin's top are rims.
+        let bin = r#"{"kind": "cylinder", "base": [0, 0, 0.14], "axis": [0, 0, 1], "length": 0.4, "radius": 0.1, "material": "m"}"#;
+        assert_eq!(rims(&scene_with(&format!("{cone}, {bin}"))), vec![[true, false], [false, true]]);
+        // The same bin given from its top down: the same joint.
+        let bin_down = r#"{"kind": "cylinder", "base": [0, 0, 0.54], "axis": [0, 0, -1], "length": 0.4, "radius": 0.1, "material": "m"}"#;
+        assert_eq!(rims(&scene_with(&format!("{cone}, {bin_down}"))), vec![[true, false], [true, false]]);
+        // Capped ends and different motions are no joints.
+        let turning = bin.replace(r#""material": "m""#, r#""material": "m", "rotation": {"axis_point": [0, 0, 0], "axis": [0, 0, 1], "rpm": 10}"#);
+        assert_eq!(rims(&scene_with(&format!("{cone}, {turning}"))), vec![[true, true], [true, true]]);
+        let capped = bin.replace(r#""material": "m""#, r#""material": "m", "caps": "start""#);
+        assert_eq!(rims(&scene_with(&format!("{cone}, {capped}"))), vec![[true, true], [false, true]]);
+        // A tube widening below its joint (a diverging outlet): convex from inside, one edge.
+        let tube = r#"{"kind": "cylinder", "base": [0, 0, 0], "axis": [0, 0, 1], "length": 0.2, "radius": 0.1, "material": "m"}"#;
+        let outlet = r#"{"kind": "cone", "base": [0, 0, -0.1], "axis": [0, 0, 1], "length": 0.1, "radius_start": 0.15, "radius_end": 0.1, "material": "m"}"#;
+        assert_eq!(rims(&scene_with(&format!("{tube}, {outlet}"))), vec![[true, true], [true, false]]);
     }
 }

@@ -50,13 +50,14 @@ impl ObjectTable {
     pub fn build(scene: &Scene, origin: [f64; 3]) -> Result<ObjectTable, SceneError> {
         let mut t = ObjectTable::default();
         // Rims of open cylinder and cone ends are edges for polyhedra only (spheres see the
-        // exact circle): chords within 1% of the smallest polyhedron's bounding radius.
-        let rim_tolerance = scene
+        // exact circle): chords at most half the smallest polyhedron's bounding radius long.
+        let rim_side = scene
             .particle_types
             .iter()
             .filter(|p| p.shape == Shape::Polyhedron)
-            .map(|p| 0.01 * p.radius)
+            .map(|p| 0.5 * p.radius)
             .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.min(r))));
+        let rims = super::solid::rims(scene);
         for (i, o) in scene.objects.iter().enumerate() {
             let (mut row, reference) = match &o.shape {
                 ObjectShape::Polygon { vertices, two_sided } => {
@@ -79,7 +80,7 @@ impl ObjectTable {
                     row.dir = real3(unit(*axis));
                     row.length = *length as Real;
                     row.radius0 = *radius as Real;
-                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius, *radius), rim_tolerance);
+                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius, *radius), rims[i], rim_side);
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
@@ -89,7 +90,7 @@ impl ObjectTable {
                     row.length = *length as Real;
                     row.radius0 = *radius_start as Real;
                     row.radius1 = *radius_end as Real;
-                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius_start, *radius_end), rim_tolerance);
+                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius_start, *radius_end), rims[i], rim_side);
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Mesh { .. } | ObjectShape::Prism { .. } | ObjectShape::Box { .. } => {
@@ -160,19 +161,22 @@ impl ObjectTable {
         Ok(t)
     }
 
-    /// Cylinder or cone `row` (device coordinates): with `tolerance` (scenes with polyhedra),
-    /// appends the rim rows of its open ends of nonzero radius to the mesh table, the start
-    /// end's first ([`super::solid::rim_rows`]), and points `first` / `edges` at them.
-    fn push_rims(&mut self, row: &mut WallObject, base: [f64; 3], dir: [f64; 3], length: f64, (r0, r1): (f64, f64), tolerance: Option<f64>) {
-        let Some(tol) = tolerance else { return };
+    /// Cylinder or cone `row` (device coordinates): in a scene with polyhedra (`side`: the
+    /// longest chord), appends the rim rows of the ends `keep` selects
+    /// ([`super::solid::rims`]) to the mesh table, the start end's first
+    /// ([`super::solid::rim_rows`]), flags them and points `first` / `edges` at them.
+    #[allow(clippy::too_many_arguments)]
+    fn push_rims(&mut self, row: &mut WallObject, base: [f64; 3], dir: [f64; 3], length: f64, (r0, r1): (f64, f64), keep: [bool; 2], side: Option<f64>) {
+        let Some(side) = side else { return };
         row.first = self.triangles.len() as u32;
         let slope = (r1 - r0) / length;
-        let ends = [(0.0, r0, flags::CAP_START), (length, r1, flags::CAP_END)];
-        for (s, r, cap) in ends {
-            if row.flags & cap == 0 && r > 0.0 {
+        let ends = [(0.0, r0, -1.0, flags::RIM_START), (length, r1, 1.0, flags::RIM_END)];
+        for ((s, r, outward, bit), keep) in ends.into_iter().zip(keep) {
+            if keep {
                 let c = std::array::from_fn(|d| base[d] + dir[d] * s);
-                let rows = super::solid::rim_rows(c, dir, r, slope, super::solid::rim_segments(r, tol));
+                let rows = super::solid::rim_rows(c, dir, r, slope, outward, super::solid::rim_segments(r, side));
                 self.triangles.extend(rows);
+                row.flags |= bit;
             }
         }
         row.edges = self.triangles.len() as u32 - row.first;
