@@ -285,6 +285,16 @@ const WORDS: &[&str] = &[
     "bead16",
     "steel_wall",
     "wall",
+    "objects",
+    "cylinder",
+    "prism",
+    "vertices",
+    "extrude",
+    "centre",
+    "size",
+    "axes",
+    "attach_to",
+    "object0",
     "",
 ];
 

@@ -1003,7 +1003,7 @@ fn object_errors_name_the_field() {
     assert_eq!(
         err(&v),
         "objects[0].radius: field not allowed for kind \"polygon\" (its fields: kind, vertices, material, two_sided, \
-         name, rotation, velocity, t_on, t_off)"
+         name, attach_to, rotation, velocity, t_on, t_off)"
     );
     let mut v = with_objects();
     v["objects"][1].as_object_mut().unwrap().remove("radius");
@@ -1035,4 +1035,72 @@ fn object_errors_name_the_field() {
     let mut v = with_objects();
     v["objects"][1]["rotation"]["axis"] = json!([0, 0, 0]);
     assert_eq!(err(&v), "objects[1].rotation.axis: must be nonzero, got [0, 0, 0]");
+}
+
+/// `with_objects` plus a box and a prism attached to the cylinder (default name "object1").
+fn with_attached() -> Value {
+    let mut v = with_objects();
+    let objects = v["objects"].as_array_mut().unwrap();
+    objects.push(json!({"kind": "box", "name": "lifter", "centre": [0.06, 0.06, -0.03], "size": [0.02, 0.12, 0.02],
+                        "material": "steel_wall", "attach_to": "object1"}));
+    objects.push(json!({"kind": "prism", "vertices": [[0, 0, 0], [0.02, 0, 0], [0, 0, 0.02]], "extrude": [0, 0.1, 0],
+                        "material": "steel_wall", "attach_to": "lifter"}));
+    v
+}
+
+#[test]
+fn attached_objects_move_as_their_target() {
+    let s = load(&with_attached()).unwrap();
+    assert!(matches!(s.objects[3].shape, ObjectShape::Box { axes: None, .. }));
+    assert_eq!(s.objects[4].attach_to.as_deref(), Some("lifter"));
+    // Their own fields stay empty; the motion is the cylinder's, through the chain.
+    assert!(s.objects[4].rotation.is_none());
+    let drum = object_motion(&s.objects, 1);
+    assert_eq!(drum.rotation.unwrap().rpm, 30.0);
+    assert_eq!(object_motion(&s.objects, 3), drum);
+    assert_eq!(object_motion(&s.objects, 4), drum);
+    // Round trip (checkpoints): an attached object is written without motion fields.
+    let text = serde_json::to_string(&s).unwrap();
+    assert_eq!(Scene::from_json_str(&text).unwrap(), s);
+}
+
+#[test]
+fn attachment_and_solid_errors_name_the_field() {
+    let mut v = with_attached();
+    v["objects"][3]["attach_to"] = json!("drum");
+    assert_eq!(
+        err(&v),
+        "objects[3].attach_to: no object is named \"drum\" (the other objects: \"object0\", \"object1\", \"object2\", \"object4\")"
+    );
+    let mut v = with_attached();
+    v["objects"][3]["attach_to"] = json!("lifter");
+    assert!(err(&v).starts_with("objects[3].attach_to: attachments form a cycle (lifter -> lifter)"), "{}", err(&v));
+    let mut v = with_attached();
+    v["objects"][3]["attach_to"] = json!("object4");
+    assert!(err(&v).starts_with("objects[3].attach_to: attachments form a cycle (lifter -> object4 -> lifter)"), "{}", err(&v));
+    // Own motion next to attach_to: named, with what is allowed instead.
+    let mut v = with_attached();
+    v["objects"][3]["velocity"] = json!([0, 0, 0]);
+    assert!(err(&v).starts_with("objects[3].velocity: not allowed together with attach_to (\"object1\")"), "{}", err(&v));
+    assert!(err(&v).contains("give the motion on \"object1\", or remove attach_to"), "{}", err(&v));
+    let mut v = with_attached();
+    v["objects"][4]["rotation"] = json!({"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": 3});
+    assert!(err(&v).starts_with("objects[4].rotation: not allowed together with attach_to"), "{}", err(&v));
+    // The same for a scene built in code.
+    let mut s = load(&with_attached()).unwrap();
+    s.objects[3].t_on = 0.2;
+    assert!(s.validate().unwrap_err().to_string().starts_with("objects[3].t_on: not allowed together with attach_to"));
+    // Solids.
+    let mut v = with_attached();
+    v["objects"][3]["axes"] = json!([[1, 0, 0], [1, 1, 0]]);
+    assert!(err(&v).starts_with("objects[3].axes[1]: must be perpendicular to axes[0]"), "{}", err(&v));
+    let mut v = with_attached();
+    v["objects"][3]["size"][1] = json!(0);
+    assert_eq!(err(&v), "objects[3].size[1]: must be finite and > 0, got 0");
+    let mut v = with_attached();
+    v["objects"][4]["extrude"] = json!([0.1, 0, 0.1]);
+    assert!(err(&v).starts_with("objects[4].extrude: [0.1, 0, 0.1] lies in the plane of the vertices"), "{}", err(&v));
+    let mut v = with_attached();
+    v["objects"][4]["two_sided"] = json!(true);
+    assert!(err(&v).starts_with("objects[4].two_sided: field not allowed for kind \"prism\""), "{}", err(&v));
 }
