@@ -99,6 +99,8 @@ fi
 if want poly; then
   echo "== polyhedra against object edges (shelf, floor, turning lifters): CPU vs CUDA"
   limit 90 "$BLAZE" compare scenes/cubes_on_edges.json --steps 2000
+  echo "== polyhedra against cylinder/cone rims and an attached box lifter: CPU vs CUDA"
+  limit 90 "$BLAZE" compare scenes/cubes_on_rims.json --steps 5000
   echo "== polyhedron throughput"
   for sh in cube dodecahedron; do
     limit 90 "$BLAZE" bench --device cuda --shape $sh --sizes "${POLY_SIZES:-1e5,1e6}" --steps 50 --out "$OUT/bench_$sh.json"

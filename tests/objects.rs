@@ -612,7 +612,7 @@ fn ball_mill_with_attached_prism_lifters_matches_the_mesh_lifters() {
     let steps = 30_000;
     let (d0, l0, s0) = mill_power(&ball_mill(true), steps);
     let (d1, l1, s1) = mill_power(&ball_mill(false), steps);
-    let dx = s0.pos.iter().zip(&s1.pos).map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).abs()).fold(0.0, f32::max)).fold(0.0, f32::max);
+    let dx = s0.pos.iter().zip(&s1.pos).map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).abs() as f64).fold(0.0, f64::max)).fold(0.0, f64::max);
     println!("mesh lifters: drum {d0} W, lifters {l0} W; prisms: drum {d1} W, lifters {l1} W; largest position difference {dx} m");
     assert!((d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
 }
@@ -669,4 +669,47 @@ fn cube_across_a_cone_orifice_rests_until_its_centre_passes_the_rim() {
     assert!(d.iter().all(|c| c.abs() < 1e-4) && t < 0.02, "rests: moved {d:?}, tilt {t}");
     let (d, t) = cube_on_a_rim(true, 0.1 - 0.05 * a, 60_000);
     assert!(d[2] < -0.005 && t > 0.3, "tips into the hole: moved {d:?}, tilt {t}");
+}
+
+#[test]
+fn cube_is_carried_by_a_lifter_lower_than_its_bounding_radius_above_it() {
+    // A 1 cm cube at the bottom of a 10 rpm drum, frictionless, caught by a box lifter
+    // only 2 mm higher than the cube (its top 12 mm from the wall). The cube's vertices
+    // that touch the lifter's side are also behind the lifter's top face, by less than the
+    // bounding radius: a closed convex solid pushes each vertex out through the nearest
+    // face only (flags::CONVEX), so the cube is carried on the wall, neither lifted off it
+    // nor thrown (it would be, by up to 2 mm deep contacts on the top face, if every face a
+    // vertex is behind pushed).
+    let (a, big_r) = (0.01, 0.1);
+    let objects = format!(
+        r#"{{"kind": "cylinder", "name": "drum", "base": [0, -0.05, 0], "axis": [0, 1, 0], "length": 0.1, "radius": {big_r},
+            "caps": "both", "material": "w", "rotation": {{"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": 10}}}},
+           {{"kind": "box", "centre": [{:e}, 0, {:e}], "size": [0.017, 0.1, 0.01], "axes": [[{:e}, 0, {:e}], [0, 1, 0]],
+            "material": "w", "attach_to": "drum"}}"#,
+        // 15 degrees behind the bottom (towards +x), radially from 5 mm outside the shell
+        // to 12 mm inside it: centre at R - 0.0035.
+        (15f64).to_radians().sin() * (big_r - 0.0035),
+        -(15f64).to_radians().cos() * (big_r - 0.0035),
+        (15f64).to_radians().sin(),
+        -(15f64).to_radians().cos()
+    );
+    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.0"#;
+    let p = format!(r#"{{"particle_type": "c", "position": [0, 0, {:e}]}}"#, -big_r + 0.5 * a + 1.3e-4 + 1e-5);
+    let scene = object_scene(&cube(a), contact, 5e-6, [0.0, 0.0, -G], &objects, &p);
+    let mut sim = common::cpu_sim(&scene);
+    let deg = 180.0 / std::f64::consts::PI;
+    let mut peak = 0.0f64;
+    for _ in 0..100 {
+        sim.run_steps(2_000).unwrap(); // 10 ms each, 1 s in all: the drum turns 60 degrees
+        let x = sim.state().unwrap().pos[0];
+        let rho = ((x[0] * x[0] + x[2] * x[2]) as f64).sqrt();
+        // On the wall: the centre a / 2 from it (the corners on the curved wall add 0.13
+        // mm), within 0.5 mm.
+        assert!((rho - (big_r - 0.5 * a)).abs() < 5e-4, "off the wall at {x:?} (t = {} s)", sim.time());
+        peak = peak.max((-(x[0] as f64)).atan2(-(x[2] as f64)));
+    }
+    // Carried: after 60 degrees of the drum the cube is near 60 - 15 + 9 degrees (its half
+    // width and the lifter's, over R - a / 2).
+    assert!(peak > 45.0 / deg, "carried only to {} deg", peak * deg);
+    assert!(sim.max_overlap_ratio < 0.05, "overlap ratio {}", sim.max_overlap_ratio);
 }

@@ -10,7 +10,7 @@ use crate::math::{untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
 };
-use crate::objects::{contact_point_object, contact_sphere_object, poly_edge_contacts_object, MeshTriangle, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT};
+use crate::objects::{flags as object_flags, contact_point_object, contact_sphere_object, poly_edge_contacts_object, MeshTriangle, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT};
 use crate::params::{flags, model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.
@@ -310,10 +310,25 @@ fn poly_object_force<const FRICTION: bool>(
 ) -> (ContactForce, Real) {
     let mut acc = VertexContacts::new();
     let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
+    let convex = obj.flags & object_flags::CONVEX != 0;
     for v in poly.verts {
         let arm = q.rotate(Vec3::from4(*v));
         let k = contact_point_object(obj, verts, tris, x + arm, r, &mut out);
-        for c in out.iter_mut().take(k) {
+        // A closed convex solid: only the face the vertex is least deep behind (its way
+        // out), not also the faces it is further behind (a lifter's top, for a vertex
+        // just inside its side).
+        let (first, k) = if convex && k > 1 {
+            let (mut best, mut least) = (0, Real::INFINITY);
+            for (j, c) in out.iter().enumerate().take(k) {
+                if c.depth < least {
+                    (best, least) = (j, c.depth);
+                }
+            }
+            (best, 1)
+        } else {
+            (0, k)
+        };
+        for c in out.iter_mut().skip(first).take(k) {
             c.arm_i = arm;
             acc.add(c, body, wall, pp, dt);
         }

@@ -73,6 +73,10 @@ pub mod flags {
     pub const RIM_START: u32 = 16;
     /// Cylinder/cone: the same for the end at s = `length` (its rows after the start's).
     pub const RIM_END: u32 = 32;
+    /// Mesh: a closed convex solid (a scene's prism or box). A polyhedron vertex inside it
+    /// is pushed out through the nearest face only (the least-depth contact of
+    /// [`contact_point_object`]), not through every face it is behind.
+    pub const CONVEX: u32 = 64;
 }
 
 /// One boundary object as the GPU reads it (constant memory), `#[repr(C)]`, 136 bytes

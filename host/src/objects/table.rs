@@ -119,6 +119,9 @@ impl ObjectTable {
                         ));
                     }
                     let mut row = WallObject::still(kind::MESH, if *two_sided { flags::TWO_SIDED } else { 0 });
+                    if !matches!(o.shape, ObjectShape::Mesh { .. }) {
+                        row.flags |= flags::CONVEX;
+                    }
                     row.first = t.triangles.len() as u32;
                     row.count = tris.len() as u32;
                     let mut c = [0.0; 3];
