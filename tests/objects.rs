@@ -564,23 +564,79 @@ fn sphere_resting_on_a_lifter_is_carried_up() {
     assert!(peak < 1.0 / deg, "moved to {} deg without a lifter", peak * deg);
 }
 
-/// `scenes/ball_mill.json`, or (with `mesh_lifters`) the same mill with its lifters as the
-/// one STL mesh object it had before prisms could be attached to the drum
-/// (`scenes/ball_mill_lifters.stl`: the same bars, open at the bottom and ends).
+/// The corners of an ASCII STL file, in file order.
+fn stl_corners(path: &std::path::Path) -> Vec<[f64; 3]> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("vertex "))
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+/// `scenes/ball_mill.json` with its lifters' corners rounded to single precision, or (with
+/// `mesh_lifters`) the same mill with the lifters as one mesh object turning with the drum,
+/// as the scene was before prisms could be attached to it: the top and both sides of each
+/// bar, as `scenes/ball_mill_lifters.stl` has them, in its triangle order, written from the
+/// same corners (STL files are single precision: `stl_io` reads f32).
 fn ball_mill(mesh_lifters: bool) -> Scene {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let text = std::fs::read_to_string(dir.join("ball_mill.json")).unwrap();
-    if !mesh_lifters {
-        return common::scene(&text);
-    }
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let objects = v["objects"].as_array_mut().unwrap();
     assert_eq!(objects.len(), 9);
+    for o in &mut objects[1..] {
+        assert_eq!((o["kind"].as_str(), o["attach_to"].as_str()), (Some("prism"), Some("drum")));
+        let p: Vec<[f64; 3]> = serde_json::from_value(o["vertices"].clone()).unwrap();
+        let e: [f64; 3] = serde_json::from_value(o["extrude"].clone()).unwrap();
+        o["vertices"] = serde_json::json!(p.iter().map(|q| q.map(|x| x as f32 as f64)).collect::<Vec<_>>());
+        // The far corners are vertices + extrude: exact in single precision too (y = 0 at
+        // the near end).
+        o["extrude"] = serde_json::json!(e.map(|x| x as f32 as f64));
+    }
+    if !mesh_lifters {
+        return common::scene(&v.to_string());
+    }
+    let mut stl = String::from("solid lifters\n");
+    let mut corners = Vec::new();
+    for o in &objects[1..] {
+        let p: Vec<[f64; 3]> = serde_json::from_value(o["vertices"].clone()).unwrap();
+        let e: [f64; 3] = serde_json::from_value(o["extrude"].clone()).unwrap();
+        let up = |q: [f64; 3]| [q[0] + e[0], q[1] + e[1], q[2] + e[2]];
+        let c: [f64; 3] = std::array::from_fn(|d| (p[0][d] + p[2][d]) * 0.5 + e[d] * 0.5);
+        // Corners: inner -h, inner +h, outer +h, outer -h. Faces: top, side +h, side -h.
+        for quad in [[p[0], p[1], up(p[1]), up(p[0])], [p[1], p[2], up(p[2]), up(p[1])], [p[3], p[0], up(p[0]), up(p[3])]] {
+            for [a, b, t] in [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]] {
+                let n = cross3(std::array::from_fn(|d| b[d] - a[d]), std::array::from_fn(|d| t[d] - a[d]));
+                let out = dot3(n, std::array::from_fn(|d| a[d] - c[d])) >= 0.0;
+                let tri = if out { [a, b, t] } else { [a, t, b] };
+                stl += "facet normal 0 0 0\nouter loop\n";
+                for q in tri {
+                    stl += &format!("vertex {:e} {:e} {:e}\n", q[0], q[1], q[2]);
+                    corners.push(q);
+                }
+                stl += "endloop\nendfacet\n";
+            }
+        }
+    }
+    stl += "endsolid lifters\n";
+    // The shipped STL is these triangles (to single precision: 1.5e-8 m at 0.45 m).
+    let shipped = stl_corners(&dir.join("ball_mill_lifters.stl"));
+    assert_eq!(shipped.len(), corners.len());
+    for (a, b) in shipped.iter().zip(&corners) {
+        assert!((0..3).all(|d| (a[d] - b[d]).abs() < 3e-8), "{a:?} vs {b:?}");
+    }
+    let file = std::env::temp_dir().join(format!("blaze-{}-mill-lifters.stl", std::process::id()));
+    std::fs::write(&file, stl).unwrap();
     objects.truncate(1);
     objects.push(serde_json::json!({
-        "kind": "mesh", "name": "lifters", "file": dir.join("ball_mill_lifters.stl"), "material": "liner",
+        "kind": "mesh", "name": "lifters", "file": file, "material": "liner",
         "rotation": {"axis_point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0], "rpm": 22.0}
     }));
+    // The file is read when the world is built; the test removes it after its run.
     common::scene(&v.to_string())
 }
 
@@ -604,17 +660,28 @@ fn mill_power(scene: &Scene, steps: u64) -> (f64, f64, blaze_dem::world::HostSta
 #[test]
 fn ball_mill_with_attached_prism_lifters_matches_the_mesh_lifters() {
     // The mill's 8 lifters as prisms attached to the drum (the shipped scene) against the
-    // same bars as one rotating mesh (how the scene was before): the same corners in single
-    // precision, and the faces the prisms add (bottom outside the shell, ends on the caps)
-    // face out of the drum, so the balls see the same surfaces. Over the first 0.3 s (the
-    // charge dropping onto the shell and the first lifter reaching it) the drive powers
-    // agree.
+    // same bars as one rotating mesh (how the scene was before; the same corners), and the
+    // faces the prisms add (bottom outside the shell, ends on the caps) face out of the
+    // drum, so the balls see the same surfaces. Over the first 0.3 s (the charge dropping
+    // onto the shell and the first lifters reaching it) the drive powers agree within 2%
+    // in single precision (measured: the same bits; the full two-revolution run too).
     let steps = 30_000;
     let (d0, l0, s0) = mill_power(&ball_mill(true), steps);
+    let _ = std::fs::remove_file(std::env::temp_dir().join(format!("blaze-{}-mill-lifters.stl", std::process::id())));
     let (d1, l1, s1) = mill_power(&ball_mill(false), steps);
     let dx = s0.pos.iter().zip(&s1.pos).map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).abs() as f64).fold(0.0, f64::max)).fold(0.0, f64::max);
     println!("mesh lifters: drum {d0} W, lifters {l0} W; prisms: drum {d1} W, lifters {l1} W; largest position difference {dx} m");
-    assert!((d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
+    if cfg!(feature = "f64") {
+        // In double precision the two cannot be the same bits: serde_json's default parser
+        // reads a scene number to within an ulp (0.17537780106067657 as ...655), the STL
+        // reader exactly, so corners differ by 1e-17 m and the chaotic charge diverges
+        // (measured over these 0.3 s: drum 24 W against 34 W, lifters 246 W against 244 W).
+        // The total (what the drive delivers) agrees within 10% (measured 2.5%).
+        let (t0, t1) = (d0 + l0, d1 + l1);
+        assert!((t1 - t0).abs() < 0.1 * t0.abs(), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
+    } else {
+        assert!((d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
+    }
 }
 
 /// Edge `a` = 1 cm cube resting across a rim: `cone` false, the open end x = 0 of a
@@ -713,3 +780,4 @@ fn cube_is_carried_by_a_lifter_lower_than_its_bounding_radius_above_it() {
     assert!(peak > 45.0 / deg, "carried only to {} deg", peak * deg);
     assert!(sim.max_overlap_ratio < 0.05, "overlap ratio {}", sim.max_overlap_ratio);
 }
+
