@@ -4,6 +4,7 @@
 
 pub mod edges;
 pub mod grid;
+pub mod solid;
 pub mod stl;
 pub mod table;
 pub use table::ObjectTable;

@@ -10,7 +10,8 @@ use blaze_kernels::objects::{flags, kind, MeshTriangle, WallObject};
 use super::grid::{build_grid, MAX_GRID_CELLS};
 use super::stl::load_stl;
 use crate::scene::object::MAX_MESH_TRIANGLES;
-use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError};
+use crate::scene::object::object_motion;
+use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError, Shape};
 
 /// The object tables of a scene.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -56,6 +57,15 @@ impl ObjectTable {
     /// unreadable or bad file is an error naming `objects[i].file`).
     pub fn build(scene: &Scene, origin: [f64; 3], reach: f64) -> Result<ObjectTable, SceneError> {
         let mut t = ObjectTable { reach, ..ObjectTable::default() };
+        // Rims of open cylinder and cone ends are edges for polyhedra only (spheres see the
+        // exact circle): chords at most half the smallest polyhedron's bounding radius long.
+        let rim_side = scene
+            .particle_types
+            .iter()
+            .filter(|p| p.shape == Shape::Polyhedron)
+            .map(|p| 0.5 * p.radius)
+            .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.min(r))));
+        let rims = super::solid::rims(scene);
         for (i, o) in scene.objects.iter().enumerate() {
             let (mut row, reference) = match &o.shape {
                 ObjectShape::Polygon { vertices, two_sided } => {
@@ -78,6 +88,7 @@ impl ObjectTable {
                     row.dir = real3(unit(*axis));
                     row.length = *length as Real;
                     row.radius0 = *radius as Real;
+                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius, *radius), rims[i], rim_side);
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
@@ -87,11 +98,24 @@ impl ObjectTable {
                     row.length = *length as Real;
                     row.radius0 = *radius_start as Real;
                     row.radius1 = *radius_end as Real;
+                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius_start, *radius_end), rims[i], rim_side);
                     (row, rel(*base, origin))
                 }
-                ObjectShape::Mesh { file, scale, two_sided } => {
-                    let path = format!("objects[{i}].file");
-                    let tris = load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?;
+                ObjectShape::Mesh { .. } | ObjectShape::Prism { .. } | ObjectShape::Box { .. } => {
+                    // Prisms and boxes are closed one-sided meshes (super::solid).
+                    let (tris, two_sided, path) = match &o.shape {
+                        ObjectShape::Mesh { file, scale, two_sided } => {
+                            let path = format!("objects[{i}].file");
+                            (load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?, two_sided, path)
+                        }
+                        ObjectShape::Prism { vertices, extrude } => {
+                            (super::solid::prism_triangles(vertices, *extrude), &false, format!("objects[{i}].vertices"))
+                        }
+                        ObjectShape::Box { centre, size, axes } => {
+                            (super::solid::box_triangles(*centre, *size, *axes), &false, format!("objects[{i}].size"))
+                        }
+                        _ => unreachable!("matched above"),
+                    };
                     if t.n_mesh_triangles + tris.len() > MAX_MESH_TRIANGLES {
                         return Err(SceneError::invalid(
                             path,
@@ -102,6 +126,9 @@ impl ObjectTable {
                         ));
                     }
                     let mut row = WallObject::still(kind::MESH, if *two_sided { flags::TWO_SIDED } else { 0 });
+                    if !matches!(o.shape, ObjectShape::Mesh { .. }) {
+                        row.flags |= flags::CONVEX;
+                    }
                     row.first = t.triangles.len() as u32;
                     row.count = tris.len() as u32;
                     let mut c = [0.0; 3];
@@ -123,7 +150,8 @@ impl ObjectTable {
                     (row, c)
                 }
             };
-            match &o.rotation {
+            let motion = object_motion(&scene.objects, i);
+            match &motion.rotation {
                 Some(r) => {
                     row.origin = real3(rel(r.axis_point, origin));
                     row.axis = real3(unit(r.axis));
@@ -133,9 +161,9 @@ impl ObjectTable {
                 // base or centroid.
                 None => row.origin = real3(reference),
             }
-            row.velocity = real3(o.velocity);
-            row.t_on = o.t_on as Real;
-            row.t_off = o.t_off.map_or(Real::INFINITY, |t| t as Real);
+            row.velocity = real3(motion.velocity);
+            row.t_on = motion.t_on as Real;
+            row.t_off = motion.t_off.map_or(Real::INFINITY, |t| t as Real);
             row.set_time(0.0);
             row.update(0.0);
             t.rows.push(row);
@@ -153,9 +181,30 @@ impl ObjectTable {
             let (s, m) = (row.first as usize, (row.first + row.count) as usize);
             let e = m + row.edges as usize;
             build_grid(row, &self.triangles[s..m], &self.triangles[m..e], self.reach, max_cells, &mut self.cells)
-                .map_err(|err| SceneError::invalid(format!("objects[{i}].file"), err.to_string()))?;
+                .map_err(|err| SceneError::invalid(format!("objects[{i}]"), err.to_string()))?;
         }
         Ok(())
+    }
+
+    /// Cylinder or cone `row` (device coordinates): in a scene with polyhedra (`side`: the
+    /// longest chord), appends the rim rows of the ends `keep` selects
+    /// ([`super::solid::rims`]) to the mesh table, the start end's first
+    /// ([`super::solid::rim_rows`]), flags them and points `first` / `edges` at them.
+    #[allow(clippy::too_many_arguments)]
+    fn push_rims(&mut self, row: &mut WallObject, base: [f64; 3], dir: [f64; 3], length: f64, (r0, r1): (f64, f64), keep: [bool; 2], side: Option<f64>) {
+        let Some(side) = side else { return };
+        row.first = self.triangles.len() as u32;
+        let slope = (r1 - r0) / length;
+        let ends = [(0.0, r0, -1.0, flags::RIM_START), (length, r1, 1.0, flags::RIM_END)];
+        for ((s, r, outward, bit), keep) in ends.into_iter().zip(keep) {
+            if keep {
+                let c = std::array::from_fn(|d| base[d] + dir[d] * s);
+                let rows = super::solid::rim_rows(c, dir, r, slope, outward, super::solid::rim_segments(r, side));
+                self.triangles.extend(rows);
+                row.flags |= bit;
+            }
+        }
+        row.edges = self.triangles.len() as u32 - row.first;
     }
 
     /// `true` when some object turns or translates (its pose must be rewritten every step).
