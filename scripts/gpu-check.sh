@@ -153,7 +153,7 @@ if want tune; then
   echo "== the cube bed past step 460 (1e5)"
   limit 40 "$BLAZE" bench --device cuda --shape cube --sizes 1e5 --steps 50 --repeats 3 --warmup 400 --out "$OUT/cube_long.json" | grep -v "^wrote" | tail -2
   echo "== force kernels under register caps (BLAZE_FORCE_MAXNREG; none = the compiler's choice)"
-  for cap in none 64 96; do
+  for cap in none 64; do
     if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
     echo "-- spheres 4e6, cap $cap"
     limit 40 "$BLAZE" bench --device cuda --sizes 4e6 --steps 50 --repeats 3 --warmup 100 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -1
