@@ -155,8 +155,8 @@ if want tune; then
   echo "== force kernels under register caps (BLAZE_FORCE_MAXNREG; none = the compiler's choice)"
   for cap in none 64; do
     if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
-    echo "-- spheres 4e6, cap $cap"
-    limit 40 "$BLAZE" bench --device cuda --sizes 4e6 --steps 50 --repeats 3 --warmup 100 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -1
+    echo "-- spheres, cap $cap"
+    limit 60 "$BLAZE" bench --device cuda --sizes "$([ $cap = none ] && echo 1e5,1e6,4e6 || echo 4e6)" --steps 50 --repeats 3 --warmup 100 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -3
   done
   for cap in none 128; do
     if [ $cap = none ]; then unset BLAZE_FORCE_MAXNREG; else export BLAZE_FORCE_MAXNREG=$cap; fi
