@@ -19,9 +19,11 @@ pub fn settled_bed_with_friction(n: usize, mu: f64) -> Scene {
 
 /// A bed of `n` polyhedra (`shape`: a name `blaze shape` takes, e.g. `cube`,
 /// `dodecahedron`) of the paper's polyhedral benchmark material (bounding radius
-/// 4.95 mm, 1250 kg/m^3, k = 3.2e5 N/m, e = 0.4, dt = 1e-5 s), unrotated in a
-/// simple-cubic lattice at the spacing of their bounding boxes: cubes stand face on
-/// face in contact at once, other shapes settle onto each other in the warm-up.
+/// 4.95 mm, 1250 kg/m^3, k = 3.2e5 N/m, e = 0.4), unrotated in a simple-cubic lattice at
+/// the spacing of their bounding boxes: cubes stand face on face in contact at once, other
+/// shapes settle onto each other in the warm-up. dt = 5e-6 s, not the paper's 1e-5 s: that
+/// is above the guard's t_c/10 (7.9e-6 s for cubes), and a cube stack 60 or more layers
+/// tall (8 or more wide) goes unstable at it after about 480 steps (docs/PHYSICS.md).
 pub fn polyhedron_bed(n: usize, mu: f64, shape: &str) -> Result<Scene, crate::shape::ShapeError> {
     let r = 0.00495;
     let s = crate::shape::named(shape, None)?.scaled_to_bounding_radius(r)?.centred().0;
@@ -31,7 +33,7 @@ pub fn polyhedron_bed(n: usize, mu: f64, shape: &str) -> Result<Scene, crate::sh
             hi - lo
         })
         .fold(0.0, f64::max);
-    Ok(lattice_bed(n, mu, r, extent * (1.0 + 1e-4), 3.2e5, 1250.0, 1e-5, Some(shape)))
+    Ok(lattice_bed(n, mu, r, extent * (1.0 + 1e-4), 3.2e5, 1250.0, 5e-6, Some(shape)))
 }
 
 #[allow(clippy::too_many_arguments)]
