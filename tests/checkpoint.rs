@@ -2,6 +2,8 @@
 //! never stopped, also after sinks removed and sources inserted particles; checkpoints of
 //! another format version are refused.
 
+mod common;
+
 use std::path::Path;
 
 use blaze_dem::checkpoint::Checkpoint;
@@ -58,45 +60,6 @@ fn resume_on(device: DeviceChoice) {
     let _ = std::fs::remove_file(&path);
 }
 
-/// 200 beads on a floor (a polygon that goes at 20 ms) over a plane sink, and a source
-/// above pouring 3000 beads/s for 0.1 s: by 70 ms both the sink and the source have acted.
-fn pour_and_drain() -> Scene {
-    Scene::from_json_str(
-        r#"{
-        "name": "pour_and_drain", "gravity": [0, 0, -9.81], "dt": 5e-5, "duration": 0.12, "monitor_interval": 0.0025,
-        "materials": [{"name": "glass", "density": 2500.0}, {"name": "steel", "density": 7800.0}],
-        "particle_types": [{"name": "bead", "shape": "sphere", "radius": 0.004, "material": "glass"}],
-        "interactions": [
-            {"materials": ["glass", "glass"], "stiffness": 1e4, "restitution": 0.45, "friction": 0.3},
-            {"materials": ["glass", "steel"], "stiffness": 1e4, "restitution": 0.45, "friction": 0.3}],
-        "walls": [
-            {"kind": "plane", "point": [0, 0, 0], "normal": [1, 0, 0], "material": "steel"},
-            {"kind": "plane", "point": [0.1, 0, 0], "normal": [-1, 0, 0], "material": "steel"},
-            {"kind": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "steel"},
-            {"kind": "plane", "point": [0, 0.1, 0], "normal": [0, -1, 0], "material": "steel"}],
-        "objects": [{"kind": "polygon", "name": "floor", "vertices": [[0, 0, 0.1], [0.1, 0, 0.1], [0.1, 0.1, 0.1], [0, 0.1, 0.1]],
-                     "material": "steel", "t_off": 0.02}],
-        "sinks": [{"kind": "plane", "name": "below", "point": [0, 0, 0.095], "normal": [0, 0, 1]}],
-        "sources": [{"particle_type": "bead", "rate": 3000, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.09, 0.26], "t_end": 0.1, "seed": 2}],
-        "fill": [{"kind": "random", "particle_type": "bead", "count": 200, "min": [0, 0, 0.1], "max": [0.1, 0.1, 0.16], "seed": 4}]
-    }"#,
-    )
-    .unwrap()
-}
-
-/// Steps to `until`, with the sinks and then the sources applied every `monitor_every` steps.
-fn run_with_flows(sim: &mut Simulation, until: u64) {
-    let every = sim.world.monitor_every;
-    while sim.step < until {
-        sim.step().unwrap();
-        if sim.step.is_multiple_of(every) {
-            sim.apply_sinks().unwrap();
-            sim.apply_sources().unwrap();
-        }
-    }
-    sim.check_state().unwrap();
-}
-
 #[test]
 fn resumed_run_after_removals_and_insertions_is_bitwise_identical() {
     flows_resume_on(DeviceChoice::Cpu);
@@ -108,12 +71,12 @@ fn resumed_run_after_removals_and_insertions_is_bitwise_identical() {
 }
 
 fn flows_resume_on(device: DeviceChoice) {
-    let scene = pour_and_drain();
+    let scene = common::pour_and_drain();
     let mut a = sim_on(device, &scene);
-    run_with_flows(&mut a, 2400);
+    common::run_with_flows(&mut a, 2400);
     // Interrupted off a check (1410 is not a multiple of 50), written, read, resumed.
     let mut b = sim_on(device, &scene);
-    run_with_flows(&mut b, 1410);
+    common::run_with_flows(&mut b, 1410);
     assert!(!b.removed_ids.is_empty() && b.inserted_count() > 0, "{device:?}: the sink and the source must both have acted");
     assert_ne!(b.particle_count(), 200);
     let (removed, inserted, next_id) = (b.removed.clone(), b.inserted.clone(), b.next_id);
@@ -124,7 +87,7 @@ fn flows_resume_on(device: DeviceChoice) {
     let _ = std::fs::remove_file(&path);
     let mut c = Simulation::resume(&ck, blaze_dem::open_backend(device).unwrap()).unwrap();
     assert_eq!((&c.removed, &c.inserted, c.next_id), (&removed, &inserted, next_id));
-    run_with_flows(&mut c, 2400);
+    common::run_with_flows(&mut c, 2400);
     let cmp = compare_states(&a.state().unwrap(), &c.state().unwrap(), 2400);
     assert!(cmp.bitwise_equal, "{device:?}: {cmp:?}");
     assert_eq!(a.state().unwrap().id, c.state().unwrap().id);

@@ -26,7 +26,7 @@ use crate::io::IoError;
 
 const MAGIC: &[u8; 8] = b"BLAZECKP";
 /// Bumped whenever the layout or the meaning of a field changes; other versions are refused.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 
 /// Particle and contact arrays in the current particle order. Contact arrays are
 /// particle-major (`i * slots + s`) whatever layout the backend uses.
@@ -42,7 +42,8 @@ pub struct FullState {
     pub nbr: Vec<u32>,
     /// Partner ids of the history slots.
     pub hist_id: Vec<u32>,
-    /// Tangential springs of the slots.
+    /// Tangential springs of the slots: each pair's as its lower-id partner sees it, the
+    /// same in both partners' slots (format 4; before, each slot held its own side's).
     pub hist_xi: Vec<[Real; 4]>,
 }
 

@@ -264,3 +264,40 @@ pub unsafe fn build_neighbors(
     *a.contacts.count.add(i) = count as u32;
     count as u32
 }
+
+/// The reverse-slot table of particle `i` for the CPU's half force evaluation: for each
+/// slot whose partner `j` has the higher id, the slot of `j` that lists `i`. A list built
+/// by [`build_neighbors`] is in ascending neighbour index, so a binary search finds it.
+/// Returns `false` when some partner does not list `i` (an unsorted or one-sided list):
+/// the caller then evaluates every pair from both sides.
+///
+/// # Safety
+/// `i < p.n`; `rev` holds an entry for every slot of `p`.
+#[inline(always)]
+pub unsafe fn reverse_slots(i: usize, a: &Particles, p: &StepParams, rev: *mut u32) -> bool {
+    let c = &a.contacts;
+    let slots = p.slots as usize;
+    let listed = |j: usize| (*c.count.add(j) as usize).min(slots);
+    let key = *a.id.add(i);
+    for s in 0..listed(i) {
+        let k = p.slot(i, s);
+        if key > *c.hist_id.add(k) {
+            continue;
+        }
+        let j = *c.nbr.add(k) as usize;
+        let (mut lo, mut hi) = (0, listed(j));
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if (*c.nbr.add(p.slot(j, mid)) as usize) < i {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        if lo == listed(j) || *c.nbr.add(p.slot(j, lo)) as usize != i {
+            return false;
+        }
+        *rev.add(k) = p.slot(j, lo) as u32;
+    }
+    true
+}

@@ -31,6 +31,9 @@ pub struct ContactForce {
     /// (N m). The normal force's own torque is zero for a sphere (its lever arm lies along
     /// the normal); for a polyhedron it is `arm_i x normal * normal_force`, which the caller adds.
     pub torque: Vec3,
+    /// The same torque on the other body (about its centre, from `-force` at `arm_j`), so
+    /// that one evaluation serves both partners of a particle pair.
+    pub torque_j: Vec3,
     /// Normal force along `Contact::normal` (N; negative when the dashpot pulls).
     pub normal_force: Real,
 }
@@ -67,19 +70,22 @@ pub fn contact_force(
     let fn_mag = kn * c.depth - gn * damp * vn;
     let f_normal = n * fn_mag;
     if !friction || p.mu == 0.0 {
-        return ContactForce { force: f_normal, torque: Vec3::ZERO, normal_force: fn_mag };
+        return ContactForce { force: f_normal, torque: Vec3::ZERO, torque_j: Vec3::ZERO, normal_force: fn_mag };
     }
     let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu, xi, dt);
     let mut torque = c.arm_i.cross(f_t);
+    let mut torque_j = c.arm_j.cross(-f_t);
     if p.roll > 0.0 {
         // Constant directional torque against the relative rotation.
         let w_rel = bi.w - bj.w;
         let w2 = w_rel.length_squared();
         if w2 > 0.0 {
-            torque -= w_rel * (p.roll * fn_mag.abs() / sqrt(w2));
+            let roll = w_rel * (p.roll * fn_mag.abs() / sqrt(w2));
+            torque -= roll;
+            torque_j += roll;
         }
     }
-    ContactForce { force: f_normal + f_t, torque, normal_force: fn_mag }
+    ContactForce { force: f_normal + f_t, torque, torque_j, normal_force: fn_mag }
 }
 
 /// The part of the step a contact's dashpot acts in (see [`contact_force`]).
@@ -147,16 +153,16 @@ pub struct ForceReport {
     pub max_overlap_ratio: Real,
 }
 
-/// Contact geometry of listed particles i and j, whatever their shapes.
+/// Contact geometry of a listed pair, seen from `lo` (the partner with the lower id; see
+/// [`pair_force`]), whatever their shapes.
 ///
 /// Most listed pairs are apart: a polyhedron pair whose bounding spheres do not touch is
-/// rejected before any shape test. A polyhedron pair is always computed with the lower
-/// index first and flipped for the other partner, so the two forces are exactly opposite.
+/// rejected before any shape test.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 unsafe fn pair_contact<const POLY: bool>(
-    i: usize,
-    j: usize,
+    lo: usize,
+    hi: usize,
     (xi, ri, ti): (Vec3, Real, u32),
     (xj, rj, tj): (Vec3, Real, u32),
     a: &Particles,
@@ -174,18 +180,96 @@ unsafe fn pair_contact<const POLY: bool>(
         return None;
     }
     if si == shape::SPHERE {
-        return contact_sphere_poly(xi, ri, xj, Quat::from4(*a.orient.add(j)), &g.poly(tj));
+        return contact_sphere_poly(xi, ri, xj, Quat::from4(*a.orient.add(hi)), &g.poly(tj));
     }
-    let qi = Quat::from4(*a.orient.add(i));
+    let qi = Quat::from4(*a.orient.add(lo));
     if sj == shape::SPHERE {
         return contact_sphere_poly(xj, rj, xi, qi, &g.poly(ti)).map(Contact::flipped);
     }
-    let qj = Quat::from4(*a.orient.add(j));
-    if i < j {
-        contact_poly_poly(xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
-    } else {
-        contact_poly_poly(xj, qj, &g.poly(tj), xi, qi, &g.poly(ti)).map(Contact::flipped)
+    let qj = Quat::from4(*a.orient.add(hi));
+    contact_poly_poly(xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
+}
+
+/// A particle as one partner of a listed pair.
+#[derive(Clone, Copy)]
+struct Side {
+    idx: usize,
+    x: Vec3,
+    r: Real,
+    t: u32,
+    motion: BodyMotion,
+}
+
+/// The contact of a particle pair, evaluated once for both partners (see [`pair_force`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairForce {
+    /// Force on `lo`; `hi` gets exactly its negation.
+    pub force: Vec3,
+    /// Torque on `lo` about its centre (tangential force, rolling resistance, and the
+    /// normal force of a polyhedron).
+    pub torque_lo: Vec3,
+    /// Torque on `hi` about its centre.
+    pub torque_hi: Vec3,
+    /// Overlap / smaller radius.
+    pub ratio: Real,
+}
+
+impl PairForce {
+    /// Force and torque on the `lo` partner, or on `hi`.
+    #[inline(always)]
+    pub fn on(&self, lo: bool) -> (Vec3, Vec3) {
+        if lo {
+            (self.force, self.torque_lo)
+        } else {
+            (-self.force, self.torque_hi)
+        }
     }
+}
+
+/// Contact force of `own` and its listed partner `j`, always evaluated as f(lo, hi) with
+/// `lo` the partner of lower particle id (`own_lo` says whether that is `own`), so that
+/// both partners, and the CPU's half evaluation, get the same bits. The id, unlike the
+/// index, survives re-sorting: `spring` is the pair's canonical tangential spring (as
+/// `lo` sees it), the same in both partners' slots, and never needs flipping.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+    own: &Side,
+    j: usize,
+    own_lo: bool,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    spring: &mut Vec3,
+) -> Option<PairForce> {
+    let pj = *a.pos.add(j);
+    let vj4 = if POLY { *a.vel_sync.add(j) } else { [0.0; 4] };
+    let tj = if POLY { untag(vj4[3]) } else { 0 };
+    let oj = (j, Vec3::from4(pj), pj[3], tj);
+    let oi = (own.idx, own.x, own.r, own.t);
+    let (lo, hi) = if own_lo { (oi, oj) } else { (oj, oi) };
+    let c = pair_contact::<POLY>(lo.0, hi.0, (lo.1, lo.2, lo.3), (hi.1, hi.2, hi.3), a, g)?;
+    // Most listed pairs are apart: only a contact reads the partner's motion.
+    let vj4 = if POLY { vj4 } else { *a.vel_sync.add(j) };
+    let mj = BodyMotion {
+        v: Vec3::from4(vj4),
+        w: if ROTATION { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
+    };
+    let tj = untag(vj4[3]);
+    let ((m_lo, t_lo), (m_hi, t_hi)) = if own_lo { ((own.motion, own.t), (mj, tj)) } else { ((mj, tj), (own.motion, own.t)) };
+    let f = contact_force(&c, m_lo, m_hi, g.pair(t_lo, t_hi), spring, p.dt, FRICTION);
+    let (mut torque_lo, mut torque_hi) = (f.torque, f.torque_j);
+    if POLY {
+        let f_n = c.normal * f.normal_force;
+        if g.ptype(t_lo).shape == shape::POLYHEDRON {
+            torque_lo += c.arm_i.cross(f_n);
+        }
+        if g.ptype(t_hi).shape == shape::POLYHEDRON {
+            torque_hi -= c.arm_j.cross(f_n);
+        }
+    }
+    let rmin = if lo.2 < hi.2 { lo.2 } else { hi.2 };
+    Some(PairForce { force: f.force, torque_lo, torque_hi, ratio: c.depth / rmin })
 }
 
 /// The vertex contacts of a polyhedron against one wall (a plane or a boundary object).
@@ -426,9 +510,64 @@ unsafe fn object_forces<const FRICTION: bool, const POLY: bool>(
     (max_ratio, contacts)
 }
 
+/// Particle `i` as a pair partner.
+#[inline(always)]
+unsafe fn own_side<const ROTATION: bool>(i: usize, a: &Particles) -> Side {
+    let pi = *a.pos.add(i);
+    let vi4 = *a.vel_sync.add(i);
+    Side {
+        idx: i,
+        x: Vec3::from4(pi),
+        r: pi[3],
+        t: untag(vi4[3]),
+        motion: BodyMotion {
+            v: Vec3::from4(vi4),
+            w: if ROTATION { Vec3::from4(*a.omega_sync.add(i)) } else { Vec3::ZERO },
+        },
+    }
+}
+
+/// The listed neighbours of `i` (at most `p.slots`).
+#[inline(always)]
+unsafe fn listed(i: usize, a: &Particles, p: &StepParams) -> usize {
+    let cnt = *a.contacts.count.add(i) as usize;
+    if cnt < p.slots as usize {
+        cnt
+    } else {
+        p.slots as usize
+    }
+}
+
+/// The sums of one particle's pair contacts, in slot order.
+#[derive(Clone, Copy)]
+struct PairSums {
+    force: Vec3,
+    torque: Vec3,
+    max_ratio: Real,
+    contacts: Real,
+}
+
+impl PairSums {
+    #[inline(always)]
+    fn new() -> Self {
+        PairSums { force: Vec3::ZERO, torque: Vec3::ZERO, max_ratio: 0.0, contacts: 0.0 }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, force: Vec3, torque: Vec3, ratio: Real) {
+        self.force += force;
+        self.torque += torque;
+        self.contacts += 0.5;
+        if ratio > self.max_ratio {
+            self.max_ratio = ratio;
+        }
+    }
+}
+
 /// Gathers all contact forces on particle `i` (neighbours, planes, then boundary objects),
 /// stores force and torque, and updates the particle's own contact history. Body forces (gravity) are
-/// added by the integrator, not here.
+/// added by the integrator, not here. Every pair is evaluated by both partners (the GPU
+/// path; [`pair_forces_lo`] and [`gather_pair_forces`] are the CPU's half evaluation).
 ///
 /// `FRICTION`, `ROTATION` and `POLY` select a specialised variant (the scene's
 /// [`crate::params::flags`]): a frictionless scene reads no angular velocities and no
@@ -443,65 +582,139 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     p: &StepParams,
     g: &Geometry,
 ) -> ForceReport {
-    let n = p.n as usize;
-    let pi = *a.pos.add(i);
-    let vi4 = *a.vel_sync.add(i);
-    let ti = untag(vi4[3]);
-    let xi_pos = Vec3::from4(pi);
-    let ri = pi[3];
-    let (friction, rotation) = (FRICTION, ROTATION);
-    let bi = BodyMotion {
-        v: Vec3::from4(vi4),
-        w: if rotation { Vec3::from4(*a.omega_sync.add(i)) } else { Vec3::ZERO },
-    };
-    let i_poly = POLY && g.ptype(ti).shape == shape::POLYHEDRON;
-    let mut force = Vec3::ZERO;
-    let mut torque = Vec3::ZERO;
-    let mut max_ratio = 0.0 as Real;
-    let mut contacts = 0.0 as Real;
-
-    let cnt = *a.contacts.count.add(i) as usize;
-    let cnt = if cnt < p.slots as usize { cnt } else { p.slots as usize };
-    for s in 0..cnt {
+    let own = own_side::<ROTATION>(i, a);
+    let key = *a.id.add(i);
+    let mut sums = PairSums::new();
+    for s in 0..listed(i, a, p) {
         let k = p.slot(i, s);
-        let j = *a.contacts.nbr.add(k) as usize;
-        let pj = *a.pos.add(j);
+        let lo = key < *a.contacts.hist_id.add(k);
         let hist = a.contacts.hist_xi.add(k);
-        let vj4 = if POLY { *a.vel_sync.add(j) } else { [0.0; 4] };
-        let tj = if POLY { untag(vj4[3]) } else { 0 };
-        match pair_contact::<POLY>(i, j, (xi_pos, ri, ti), (Vec3::from4(pj), pj[3], tj), a, g) {
-            Some(c) => {
-                let vj4 = if POLY { vj4 } else { *a.vel_sync.add(j) };
-                let bj = BodyMotion {
-                    v: Vec3::from4(vj4),
-                    w: if rotation { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
-                };
-                let mut spring = Vec3::from4(*hist);
-                let f = contact_force(&c, bi, bj, g.pair(ti, untag(vj4[3])), &mut spring, p.dt, friction);
-                if friction {
+        let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
+        match pair_force::<FRICTION, ROTATION, POLY>(&own, *a.contacts.nbr.add(k) as usize, lo, a, p, g, &mut spring) {
+            Some(pf) => {
+                if FRICTION {
                     *hist = spring.to4(0.0);
                 }
-                force += f.force;
-                torque += f.torque;
-                contacts += 0.5;
-                if i_poly {
-                    torque += c.arm_i.cross(c.normal * f.normal_force);
-                }
-                let rmin = if ri < pj[3] { ri } else { pj[3] };
-                let ratio = c.depth / rmin;
-                if ratio > max_ratio {
-                    max_ratio = ratio;
-                }
+                let (f, t) = pf.on(lo);
+                sums.add(f, t, pf.ratio);
             }
             None => {
                 // Contact broken (or not yet made): its history starts again from zero.
                 // Most listed pairs are apart: write only when there is something to clear.
-                if friction && nonzero(*hist) {
+                if FRICTION && nonzero(*hist) {
                     *hist = [0.0; 4];
                 }
             }
         }
     }
+    wall_forces_and_store::<FRICTION, POLY>(&own, a, p, g, sums)
+}
+
+/// Results of the CPU's half evaluation, per neighbour slot (`StepParams::slot`).
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+pub struct PairResults {
+    /// Force on the slot's particle from its partner, w = overlap ratio, or
+    /// [`NO_PAIR_CONTACT`] when the pair does not touch.
+    pub force: *mut [Real; 4],
+    /// Torque on the slot's particle.
+    pub torque: *mut [Real; 4],
+    /// For a slot of particle i with partner j of higher id: the slot of j that lists i.
+    pub rev: *const u32,
+}
+
+unsafe impl Send for PairResults {}
+unsafe impl Sync for PairResults {}
+
+/// `PairResults::force` w of a listed pair that does not touch.
+pub const NO_PAIR_CONTACT: Real = -1.0;
+
+/// Half evaluation, pass 1: each contact of `i` with a partner of higher id, evaluated
+/// once and stored for both (`r.rev` gives the partner's slot), with the canonical spring
+/// written to both slots. Writes only slots of pairs `i` leads: no other thread touches
+/// them.
+///
+/// # Safety
+/// As [`force_particle`]; `r` holds a slot table of the current lists.
+#[inline(always)]
+pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    r: &PairResults,
+) {
+    let own = own_side::<ROTATION>(i, a);
+    let key = *a.id.add(i);
+    for s in 0..listed(i, a, p) {
+        let k = p.slot(i, s);
+        if key > *a.contacts.hist_id.add(k) {
+            continue;
+        }
+        let kj = *r.rev.add(k) as usize;
+        let (hist, hist_j) = (a.contacts.hist_xi.add(k), a.contacts.hist_xi.add(kj));
+        let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
+        match pair_force::<FRICTION, ROTATION, POLY>(&own, *a.contacts.nbr.add(k) as usize, true, a, p, g, &mut spring) {
+            Some(pf) => {
+                if FRICTION {
+                    (*hist, *hist_j) = (spring.to4(0.0), spring.to4(0.0));
+                }
+                let (f, t) = pf.on(true);
+                (*r.force.add(k), *r.torque.add(k)) = (f.to4(pf.ratio), t.to4(0.0));
+                let (f, t) = pf.on(false);
+                (*r.force.add(kj), *r.torque.add(kj)) = (f.to4(pf.ratio), t.to4(0.0));
+            }
+            None => {
+                if FRICTION && nonzero(*hist) {
+                    (*hist, *hist_j) = ([0.0; 4], [0.0; 4]);
+                }
+                (*r.force.add(k))[3] = NO_PAIR_CONTACT;
+                (*r.force.add(kj))[3] = NO_PAIR_CONTACT;
+            }
+        }
+    }
+}
+
+/// Half evaluation, pass 2: what [`force_particle`] does with the pair results of pass 1
+/// instead of evaluating them, summed in the same slot order, so the bits are the same.
+///
+/// # Safety
+/// As [`force_particle`]; pass 1 has run over all particles.
+#[inline(always)]
+pub unsafe fn gather_pair_forces<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    r: &PairResults,
+) -> ForceReport {
+    let own = own_side::<ROTATION>(i, a);
+    let mut sums = PairSums::new();
+    for s in 0..listed(i, a, p) {
+        let k = p.slot(i, s);
+        let f = *r.force.add(k);
+        if f[3] != NO_PAIR_CONTACT {
+            let t = if ROTATION { Vec3::from4(*r.torque.add(k)) } else { Vec3::ZERO };
+            sums.add(Vec3::from4(f), t, f[3]);
+        }
+    }
+    wall_forces_and_store::<FRICTION, POLY>(&own, a, p, g, sums)
+}
+
+/// Adds the planes' and boundary objects' forces on `own` to its pair sums and stores
+/// force and torque.
+#[inline(always)]
+unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
+    own: &Side,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    sums: PairSums,
+) -> ForceReport {
+    let n = p.n as usize;
+    let (i, xi_pos, ri, ti, bi) = (own.idx, own.x, own.r, own.t, own.motion);
+    let i_poly = POLY && g.ptype(ti).shape == shape::POLYHEDRON;
+    let PairSums { mut force, mut torque, mut max_ratio, mut contacts } = sums;
 
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
     let qi = if i_poly { Quat::from4(*a.orient.add(i)) } else { Quat::IDENTITY };
@@ -527,12 +740,12 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             }
         } else {
             match contact_sphere_plane(xi_pos, ri, plane) {
-                Some(c) => (contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, friction), c.depth),
+                Some(c) => (contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, FRICTION), c.depth),
                 None => (ContactForce::default(), 0.0),
             }
         };
         if depth > 0.0 {
-            if friction {
+            if FRICTION {
                 *hist = spring.to4(0.0);
             }
             force += f.force;
@@ -542,7 +755,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             if ratio > max_ratio {
                 max_ratio = ratio;
             }
-        } else if friction && nonzero(*hist) {
+        } else if FRICTION && nonzero(*hist) {
             *hist = [0.0; 4];
         }
     }

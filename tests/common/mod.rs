@@ -38,3 +38,42 @@ pub fn two_body_scene(
     }}"#
     ))
 }
+
+/// 200 beads on a floor (a polygon that goes at 20 ms) over a plane sink, and a source
+/// above pouring 3000 beads/s for 0.1 s: by 70 ms both the sink and the source have acted.
+pub fn pour_and_drain() -> Scene {
+    Scene::from_json_str(
+        r#"{
+        "name": "pour_and_drain", "gravity": [0, 0, -9.81], "dt": 5e-5, "duration": 0.12, "monitor_interval": 0.0025,
+        "materials": [{"name": "glass", "density": 2500.0}, {"name": "steel", "density": 7800.0}],
+        "particle_types": [{"name": "bead", "shape": "sphere", "radius": 0.004, "material": "glass"}],
+        "interactions": [
+            {"materials": ["glass", "glass"], "stiffness": 1e4, "restitution": 0.45, "friction": 0.3},
+            {"materials": ["glass", "steel"], "stiffness": 1e4, "restitution": 0.45, "friction": 0.3}],
+        "walls": [
+            {"kind": "plane", "point": [0, 0, 0], "normal": [1, 0, 0], "material": "steel"},
+            {"kind": "plane", "point": [0.1, 0, 0], "normal": [-1, 0, 0], "material": "steel"},
+            {"kind": "plane", "point": [0, 0, 0], "normal": [0, 1, 0], "material": "steel"},
+            {"kind": "plane", "point": [0, 0.1, 0], "normal": [0, -1, 0], "material": "steel"}],
+        "objects": [{"kind": "polygon", "name": "floor", "vertices": [[0, 0, 0.1], [0.1, 0, 0.1], [0.1, 0.1, 0.1], [0, 0.1, 0.1]],
+                     "material": "steel", "t_off": 0.02}],
+        "sinks": [{"kind": "plane", "name": "below", "point": [0, 0, 0.095], "normal": [0, 0, 1]}],
+        "sources": [{"particle_type": "bead", "rate": 3000, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.09, 0.26], "t_end": 0.1, "seed": 2}],
+        "fill": [{"kind": "random", "particle_type": "bead", "count": 200, "min": [0, 0, 0.1], "max": [0.1, 0.1, 0.16], "seed": 4}]
+    }"#,
+    )
+    .unwrap()
+}
+
+/// Steps to `until`, with the sinks and then the sources applied every `monitor_every` steps.
+pub fn run_with_flows(sim: &mut Simulation, until: u64) {
+    let every = sim.world.monitor_every;
+    while sim.step < until {
+        sim.step().unwrap();
+        if sim.step.is_multiple_of(every) {
+            sim.apply_sinks().unwrap();
+            sim.apply_sources().unwrap();
+        }
+    }
+    sim.check_state().unwrap();
+}

@@ -5,6 +5,7 @@ use blaze_kernels::broad_phase::{self as bp, chunks, RADIX, RADIX_BITS, SORT_CHU
 use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{Geometry, StepParams};
+use blaze_kernels::force::{ForceReport, PairResults};
 use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
 
@@ -28,6 +29,11 @@ impl<T> P<T> {
 /// Runs `f(i)` for `i in 0..n` on the rayon pool.
 fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
     (0..n).into_par_iter().with_min_len(64).for_each(f);
+}
+
+/// Runs a force stage `f(i)` for `i in 0..n`; the largest overlap ratio as status bits.
+fn max_overlap(n: usize, f: impl Fn(usize) -> ForceReport + Sync + Send) -> u32 {
+    (0..n).into_par_iter().with_min_len(64).map(|i| status_bits(f(i).max_overlap_ratio)).max().unwrap_or(0)
 }
 
 /// Per-particle arrays that the broad phase reorders (double-buffered).
@@ -104,6 +110,16 @@ pub struct CpuBackend {
     status: Status,
     triangles: Vec<MeshTriangle>,
     object_load: Vec<[Real; 4]>,
+    /// Each particle pair evaluated once (the default), or by both partners as on the GPU.
+    half_pairs: bool,
+    /// Per-slot pair results and the reverse-slot table of the half evaluation.
+    pair_force: Vec<[Real; 4]>,
+    pair_torque: Vec<[Real; 4]>,
+    rev: Vec<u32>,
+    /// `None` until the table is built for the current lists, then whether it is complete
+    /// (if not, those lists take the full evaluation).
+    rev_complete: Option<bool>,
+    half_stages: u64,
 }
 
 impl Default for CpuBackend {
@@ -132,7 +148,24 @@ impl CpuBackend {
             status: status::INIT,
             triangles: Vec::new(),
             object_load: Vec::new(),
+            half_pairs: true,
+            pair_force: Vec::new(),
+            pair_torque: Vec::new(),
+            rev: Vec::new(),
+            rev_complete: None,
+            half_stages: 0,
         }
+    }
+
+    /// A backend that evaluates every particle pair from both partners, as the GPU does:
+    /// the reference that the half evaluation must match bit for bit.
+    pub fn full_pairs() -> Self {
+        CpuBackend { half_pairs: false, ..Self::new() }
+    }
+
+    /// Force stages run with the half evaluation so far (tests check that it ran).
+    pub fn half_stages(&self) -> u64 {
+        self.half_stages
     }
 
     fn particles(&mut self, set: usize) -> Particles {
@@ -196,6 +229,38 @@ impl CpuBackend {
             .max()
             .unwrap_or(0);
         self.status[status::MAX_NEIGHBOURS] = self.status[status::MAX_NEIGHBOURS].max(max);
+        self.rev_complete = None;
+    }
+
+    /// Builds the reverse-slot table once per list; whether the half evaluation may run.
+    fn reverse_table(&mut self, p: &StepParams) -> bool {
+        if let Some(ok) = self.rev_complete {
+            return ok;
+        }
+        let len = p.n as usize * p.slots as usize;
+        if self.rev.len() != len {
+            self.rev = vec![0; len];
+            self.pair_force = vec![[0.0; 4]; len];
+            self.pair_torque = vec![[0.0; 4]; len];
+        }
+        let a = self.particles(self.cur);
+        let rev = P(self.rev.as_mut_ptr());
+        let ok = (0..p.n as usize).into_par_iter().with_min_len(64).all(|i| unsafe { bp::reverse_slots(i, &a, p, rev.get()) });
+        self.rev_complete = Some(ok);
+        ok
+    }
+
+    /// One force-stage variant: pairs once each (two passes) when `half`, else from both sides.
+    fn force_variant<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(&mut self, p: &StepParams, half: bool) -> u32 {
+        let a = self.particles(self.cur);
+        let g = &*self.geometry;
+        let n = p.n as usize;
+        if !half {
+            return max_overlap(n, |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) });
+        }
+        let r = PairResults { force: self.pair_force.as_mut_ptr(), torque: self.pair_torque.as_mut_ptr(), rev: self.rev.as_ptr() };
+        par(n, |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
+        max_overlap(n, |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) })
     }
 }
 
@@ -279,6 +344,7 @@ impl Stages for CpuBackend {
         self.counts = vec![0; RADIX * chunks(n)];
         self.levels = scan_level_sizes(self.counts.len()).into_iter().map(|m| vec![0; m]).collect();
         self.status = status::INIT;
+        self.rev_complete = None;
         Ok(())
     }
 
@@ -378,21 +444,15 @@ impl Stages for CpuBackend {
     }
 
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
-        let a = self.particles(self.cur);
-        let g = &*self.geometry;
-        let f = match (p.poly(), p.friction(), p.rotation()) {
-            (true, true, _) => force::force_particle::<true, true, true>,
-            (true, false, _) => force::force_particle::<false, true, true>,
-            (false, true, _) => force::force_particle::<true, true, false>,
-            (false, false, true) => force::force_particle::<false, true, false>,
-            (false, false, false) => force::force_particle::<false, false, false>,
+        let half = self.half_pairs && self.reverse_table(p);
+        self.half_stages += half as u64;
+        let max = match (p.poly(), p.friction(), p.rotation()) {
+            (true, true, _) => self.force_variant::<true, true, true>(p, half),
+            (true, false, _) => self.force_variant::<false, true, true>(p, half),
+            (false, true, _) => self.force_variant::<true, true, false>(p, half),
+            (false, false, true) => self.force_variant::<false, true, false>(p, half),
+            (false, false, false) => self.force_variant::<false, false, false>(p, half),
         };
-        let max = (0..p.n as usize)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| status_bits(unsafe { f(i, &a, p, g) }.max_overlap_ratio))
-            .max()
-            .unwrap_or(0);
         self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);
         Ok(())
     }
@@ -458,6 +518,7 @@ impl Stages for CpuBackend {
             hist_xi: relayout(&st.hist_xi, p, false),
         };
         self.prev = ContactSet::new(n, p.slots as usize);
+        self.rev_complete = None;
         Ok(())
     }
 
