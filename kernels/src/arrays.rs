@@ -62,7 +62,9 @@ pub struct Contacts {
 }
 
 // The arrays are shared by every thread, but each thread writes only its own particle's
-// entries (gather, never scatter), so concurrent use is race-free by construction.
+// entries (gather, never scatter), so concurrent use is race-free by construction. The one
+// exception, the CPU's half force evaluation, also writes the partner's slot of each pair
+// its particle leads: every slot still has exactly one writer.
 unsafe impl Send for Particles {}
 unsafe impl Sync for Particles {}
 unsafe impl Send for Contacts {}

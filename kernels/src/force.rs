@@ -3,7 +3,10 @@
 //! Linear spring-dashpot or Hertz-Mindlin normal force (damping from the restitution
 //! coefficient, resolved on the host), a Coulomb-capped tangential spring with history, and
 //! optional rolling resistance. Each particle sums the forces of its own contacts in
-//! neighbour-list order: no scatter, no float atomics.
+//! neighbour-list order: no scatter, no float atomics. A particle pair is always evaluated
+//! as f(lo, hi), lo the lower particle id, and the other partner takes the flipped result,
+//! so the GPU (every pair from both sides) and the CPU (every pair once, then a gather)
+//! give the same bits.
 
 use crate::arrays::Particles;
 use crate::math::{untag, Real, sqrt, Quat, Vec3};
@@ -226,38 +229,35 @@ impl PairForce {
     }
 }
 
-/// Contact force of `own` and its listed partner `j`, always evaluated as f(lo, hi) with
-/// `lo` the partner of lower particle id (`own_lo` says whether that is `own`), so that
-/// both partners, and the CPU's half evaluation, get the same bits. The id, unlike the
-/// index, survives re-sorting: `spring` is the pair's canonical tangential spring (as
-/// `lo` sees it), the same in both partners' slots, and never needs flipping.
-#[allow(clippy::too_many_arguments)]
+/// Contact force of the listed pair `lo`, `hi`: always evaluated as f(lo, hi) with `lo`
+/// the partner of lower particle id, so that both partners, and the CPU's half
+/// evaluation, get the same bits. The id, unlike the index, survives re-sorting: `spring`
+/// is the pair's canonical tangential spring (as `lo` sees it), the same in both
+/// partners' slots, and never needs flipping. Only the indices depend on which partner
+/// asks: everything is loaded through them, so a caller that is sometimes `lo` and
+/// sometimes `hi` does not branch on it.
 #[inline(always)]
 unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
-    own: &Side,
-    j: usize,
-    own_lo: bool,
+    lo: usize,
+    hi: usize,
     a: &Particles,
     p: &StepParams,
     g: &Geometry,
     spring: &mut Vec3,
 ) -> Option<PairForce> {
-    let pj = *a.pos.add(j);
-    let vj4 = if POLY { *a.vel_sync.add(j) } else { [0.0; 4] };
-    let tj = if POLY { untag(vj4[3]) } else { 0 };
-    let oj = (j, Vec3::from4(pj), pj[3], tj);
-    let oi = (own.idx, own.x, own.r, own.t);
-    let (lo, hi) = if own_lo { (oi, oj) } else { (oj, oi) };
-    let c = pair_contact::<POLY>(lo.0, hi.0, (lo.1, lo.2, lo.3), (hi.1, hi.2, hi.3), a, g)?;
-    // Most listed pairs are apart: only a contact reads the partner's motion.
-    let vj4 = if POLY { vj4 } else { *a.vel_sync.add(j) };
-    let mj = BodyMotion {
-        v: Vec3::from4(vj4),
-        w: if ROTATION { Vec3::from4(*a.omega_sync.add(j)) } else { Vec3::ZERO },
+    let (p_lo, p_hi) = (*a.pos.add(lo), *a.pos.add(hi));
+    let (r_lo, r_hi) = (p_lo[3], p_hi[3]);
+    let vel = |k: usize| *a.vel_sync.add(k);
+    let (t_lo, t_hi) = if POLY { (untag(vel(lo)[3]), untag(vel(hi)[3])) } else { (0, 0) };
+    let c = pair_contact::<POLY>(lo, hi, (Vec3::from4(p_lo), r_lo, t_lo), (Vec3::from4(p_hi), r_hi, t_hi), a, g)?;
+    // Most listed pairs are apart: only a contact reads the motions.
+    let (v_lo, v_hi) = (vel(lo), vel(hi));
+    let motion = |k: usize, v4: [Real; 4]| BodyMotion {
+        v: Vec3::from4(v4),
+        w: if ROTATION { Vec3::from4(*a.omega_sync.add(k)) } else { Vec3::ZERO },
     };
-    let tj = untag(vj4[3]);
-    let ((m_lo, t_lo), (m_hi, t_hi)) = if own_lo { ((own.motion, own.t), (mj, tj)) } else { ((mj, tj), (own.motion, own.t)) };
-    let f = contact_force(&c, m_lo, m_hi, g.pair(t_lo, t_hi), spring, p.dt, FRICTION);
+    let (t_lo, t_hi) = (untag(v_lo[3]), untag(v_hi[3]));
+    let f = contact_force(&c, motion(lo, v_lo), motion(hi, v_hi), g.pair(t_lo, t_hi), spring, p.dt, FRICTION);
     let (mut torque_lo, mut torque_hi) = (f.torque, f.torque_j);
     if POLY {
         let f_n = c.normal * f.normal_force;
@@ -268,7 +268,7 @@ unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: boo
             torque_hi -= c.arm_j.cross(f_n);
         }
     }
-    let rmin = if lo.2 < hi.2 { lo.2 } else { hi.2 };
+    let rmin = if r_lo < r_hi { r_lo } else { r_hi };
     Some(PairForce { force: f.force, torque_lo, torque_hi, ratio: c.depth / rmin })
 }
 
@@ -582,7 +582,6 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     p: &StepParams,
     g: &Geometry,
 ) -> ForceReport {
-    let own = own_side::<ROTATION>(i, a);
     let key = *a.id.add(i);
     let mut sums = PairSums::new();
     for s in 0..listed(i, a, p) {
@@ -590,7 +589,9 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
         let lo = key < *a.contacts.hist_id.add(k);
         let hist = a.contacts.hist_xi.add(k);
         let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
-        match pair_force::<FRICTION, ROTATION, POLY>(&own, *a.contacts.nbr.add(k) as usize, lo, a, p, g, &mut spring) {
+        let j = *a.contacts.nbr.add(k) as usize;
+        let (l, h) = if lo { (i, j) } else { (j, i) };
+        match pair_force::<FRICTION, ROTATION, POLY>(l, h, a, p, g, &mut spring) {
             Some(pf) => {
                 if FRICTION {
                     *hist = spring.to4(0.0);
@@ -607,17 +608,19 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             }
         }
     }
-    wall_forces_and_store::<FRICTION, POLY>(&own, a, p, g, sums)
+    wall_forces_and_store::<FRICTION, POLY>(&own_side::<ROTATION>(i, a), a, p, g, sums)
 }
 
 /// Results of the CPU's half evaluation, per neighbour slot (`StepParams::slot`).
 #[derive(Clone, Copy, Debug)]
 #[repr(C)]
 pub struct PairResults {
-    /// Force on the slot's particle from its partner, w = overlap ratio, or
-    /// [`NO_PAIR_CONTACT`] when the pair does not touch.
+    /// 1 when the slot's pair touches, else 0: most listed pairs do not, and a byte per
+    /// slot keeps the gather from reading their (much larger) force records.
+    pub touch: *mut u8,
+    /// Force on the slot's particle from its partner, w = overlap ratio (touching pairs).
     pub force: *mut [Real; 4],
-    /// Torque on the slot's particle.
+    /// Torque on the slot's particle (touching pairs).
     pub torque: *mut [Real; 4],
     /// For a slot of particle i with partner j of higher id: the slot of j that lists i.
     pub rev: *const u32,
@@ -625,9 +628,6 @@ pub struct PairResults {
 
 unsafe impl Send for PairResults {}
 unsafe impl Sync for PairResults {}
-
-/// `PairResults::force` w of a listed pair that does not touch.
-pub const NO_PAIR_CONTACT: Real = -1.0;
 
 /// Half evaluation, pass 1: each contact of `i` with a partner of higher id, evaluated
 /// once and stored for both (`r.rev` gives the partner's slot), with the canonical spring
@@ -644,7 +644,6 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
     g: &Geometry,
     r: &PairResults,
 ) {
-    let own = own_side::<ROTATION>(i, a);
     let key = *a.id.add(i);
     for s in 0..listed(i, a, p) {
         let k = p.slot(i, s);
@@ -654,7 +653,7 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
         let kj = *r.rev.add(k) as usize;
         let (hist, hist_j) = (a.contacts.hist_xi.add(k), a.contacts.hist_xi.add(kj));
         let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
-        match pair_force::<FRICTION, ROTATION, POLY>(&own, *a.contacts.nbr.add(k) as usize, true, a, p, g, &mut spring) {
+        match pair_force::<FRICTION, ROTATION, POLY>(i, *a.contacts.nbr.add(k) as usize, a, p, g, &mut spring) {
             Some(pf) => {
                 if FRICTION {
                     (*hist, *hist_j) = (spring.to4(0.0), spring.to4(0.0));
@@ -663,13 +662,13 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
                 (*r.force.add(k), *r.torque.add(k)) = (f.to4(pf.ratio), t.to4(0.0));
                 let (f, t) = pf.on(false);
                 (*r.force.add(kj), *r.torque.add(kj)) = (f.to4(pf.ratio), t.to4(0.0));
+                (*r.touch.add(k), *r.touch.add(kj)) = (1, 1);
             }
             None => {
                 if FRICTION && nonzero(*hist) {
                     (*hist, *hist_j) = ([0.0; 4], [0.0; 4]);
                 }
-                (*r.force.add(k))[3] = NO_PAIR_CONTACT;
-                (*r.force.add(kj))[3] = NO_PAIR_CONTACT;
+                (*r.touch.add(k), *r.touch.add(kj)) = (0, 0);
             }
         }
     }
@@ -688,17 +687,16 @@ pub unsafe fn gather_pair_forces<const FRICTION: bool, const ROTATION: bool, con
     g: &Geometry,
     r: &PairResults,
 ) -> ForceReport {
-    let own = own_side::<ROTATION>(i, a);
     let mut sums = PairSums::new();
     for s in 0..listed(i, a, p) {
         let k = p.slot(i, s);
-        let f = *r.force.add(k);
-        if f[3] != NO_PAIR_CONTACT {
+        if *r.touch.add(k) != 0 {
+            let f = *r.force.add(k);
             let t = if ROTATION { Vec3::from4(*r.torque.add(k)) } else { Vec3::ZERO };
             sums.add(Vec3::from4(f), t, f[3]);
         }
     }
-    wall_forces_and_store::<FRICTION, POLY>(&own, a, p, g, sums)
+    wall_forces_and_store::<FRICTION, POLY>(&own_side::<ROTATION>(i, a), a, p, g, sums)
 }
 
 /// Adds the planes' and boundary objects' forces on `own` to its pair sums and stores

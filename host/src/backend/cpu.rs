@@ -113,6 +113,7 @@ pub struct CpuBackend {
     /// Each particle pair evaluated once (the default), or by both partners as on the GPU.
     half_pairs: bool,
     /// Per-slot pair results and the reverse-slot table of the half evaluation.
+    pair_touch: Vec<u8>,
     pair_force: Vec<[Real; 4]>,
     pair_torque: Vec<[Real; 4]>,
     rev: Vec<u32>,
@@ -149,6 +150,7 @@ impl CpuBackend {
             triangles: Vec::new(),
             object_load: Vec::new(),
             half_pairs: true,
+            pair_touch: Vec::new(),
             pair_force: Vec::new(),
             pair_torque: Vec::new(),
             rev: Vec::new(),
@@ -240,6 +242,7 @@ impl CpuBackend {
         let len = p.n as usize * p.slots as usize;
         if self.rev.len() != len {
             self.rev = vec![0; len];
+            self.pair_touch = vec![0; len];
             self.pair_force = vec![[0.0; 4]; len];
             self.pair_torque = vec![[0.0; 4]; len];
         }
@@ -258,7 +261,12 @@ impl CpuBackend {
         if !half {
             return max_overlap(n, |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) });
         }
-        let r = PairResults { force: self.pair_force.as_mut_ptr(), torque: self.pair_torque.as_mut_ptr(), rev: self.rev.as_ptr() };
+        let r = PairResults {
+            touch: self.pair_touch.as_mut_ptr(),
+            force: self.pair_force.as_mut_ptr(),
+            torque: self.pair_torque.as_mut_ptr(),
+            rev: self.rev.as_ptr(),
+        };
         par(n, |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
         max_overlap(n, |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) })
     }
