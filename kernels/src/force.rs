@@ -615,8 +615,9 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
 #[derive(Clone, Copy, Debug)]
 #[repr(C)]
 pub struct PairResults {
-    /// 1 when the slot's pair touches, else 0: most listed pairs do not, and a byte per
-    /// slot keeps the gather from reading their (much larger) force records.
+    /// 1 when the slot's pair touches: set by pass 1, cleared by the gather that reads it,
+    /// so pass 1 writes nothing for the many listed pairs that do not touch, and the
+    /// gather reads no force record for them.
     pub touch: *mut u8,
     /// Force on the slot's particle from its partner, w = overlap ratio (touching pairs).
     pub force: *mut [Real; 4],
@@ -650,13 +651,13 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
         if key > *a.contacts.hist_id.add(k) {
             continue;
         }
-        let kj = *r.rev.add(k) as usize;
-        let (hist, hist_j) = (a.contacts.hist_xi.add(k), a.contacts.hist_xi.add(kj));
+        let hist = a.contacts.hist_xi.add(k);
         let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
         match pair_force::<FRICTION, ROTATION, POLY>(i, *a.contacts.nbr.add(k) as usize, a, p, g, &mut spring) {
             Some(pf) => {
+                let kj = *r.rev.add(k) as usize;
                 if FRICTION {
-                    (*hist, *hist_j) = (spring.to4(0.0), spring.to4(0.0));
+                    (*hist, *a.contacts.hist_xi.add(kj)) = (spring.to4(0.0), spring.to4(0.0));
                 }
                 let (f, t) = pf.on(true);
                 (*r.force.add(k), *r.torque.add(k)) = (f.to4(pf.ratio), t.to4(0.0));
@@ -666,16 +667,16 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
             }
             None => {
                 if FRICTION && nonzero(*hist) {
-                    (*hist, *hist_j) = ([0.0; 4], [0.0; 4]);
+                    (*hist, *a.contacts.hist_xi.add(*r.rev.add(k) as usize)) = ([0.0; 4], [0.0; 4]);
                 }
-                (*r.touch.add(k), *r.touch.add(kj)) = (0, 0);
             }
         }
     }
 }
 
 /// Half evaluation, pass 2: what [`force_particle`] does with the pair results of pass 1
-/// instead of evaluating them, summed in the same slot order, so the bits are the same.
+/// instead of evaluating them, summed in the same slot order, so the bits are the same;
+/// clears the touch bytes it reads, for the next pass 1.
 ///
 /// # Safety
 /// As [`force_particle`]; pass 1 has run over all particles.
@@ -691,6 +692,7 @@ pub unsafe fn gather_pair_forces<const FRICTION: bool, const ROTATION: bool, con
     for s in 0..listed(i, a, p) {
         let k = p.slot(i, s);
         if *r.touch.add(k) != 0 {
+            *r.touch.add(k) = 0;
             let f = *r.force.add(k);
             let t = if ROTATION { Vec3::from4(*r.torque.add(k)) } else { Vec3::ZERO };
             sums.add(Vec3::from4(f), t, f[3]);
