@@ -72,9 +72,10 @@ pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -
 /// 32,768-sphere box, docs/PERFORMANCE.md).
 const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 7_100.0;
 /// Particle-steps per second one CPU core manages: spheres 5e6 (settled bed, 1e7 on this
-/// 2-core machine), polyhedra 6e4 (cube bed, 1.2e5 on 2 cores).
+/// 2-core machine), polyhedra 1.2e5 (cube bed, 2.5e5 to 4.6e5 on 2 cores since each pair
+/// is evaluated once).
 const CPU_CORE_SPHERE_STEPS_PER_S: f64 = 5e6;
-const CPU_CORE_POLY_STEPS_PER_S: f64 = 6e4;
+const CPU_CORE_POLY_STEPS_PER_S: f64 = 1.2e5;
 
 impl DeviceChoice {
     /// What `Auto` means for a scene of `n` particles (`poly`: some are polyhedra): the
