@@ -72,10 +72,11 @@ pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -
 /// (1,950 beads) and 22,100 for the mill (242 balls) on an H200 (docs/PERFORMANCE.md).
 const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 20_000.0;
 /// Particle-steps per second one CPU core manages: spheres 5e6 (settled bed, 1e7 on this
-/// 2-core machine), polyhedra 6e4 (cube bed, 1.2e5 on 2 cores), and spheres among boundary
-/// objects 7e5 (the mill: 1.4e6 on 2 cores; its lifter mesh dominates).
+/// 2-core machine), polyhedra 1.2e5 (cube bed, 2.5e5 to 4.6e5 on 2 cores since each pair
+/// is evaluated once), and spheres among boundary objects 7e5 (the mill: 1.4e6 on 2 cores;
+/// its lifter mesh dominates).
 const CPU_CORE_SPHERE_STEPS_PER_S: f64 = 5e6;
-const CPU_CORE_POLY_STEPS_PER_S: f64 = 6e4;
+const CPU_CORE_POLY_STEPS_PER_S: f64 = 1.2e5;
 const CPU_CORE_OBJECT_STEPS_PER_S: f64 = 7e5;
 
 impl DeviceChoice {
