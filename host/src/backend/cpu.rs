@@ -152,7 +152,9 @@ impl CpuBackend {
             triangles: Vec::new(),
             mesh_cells: Vec::new(),
             object_load: Vec::new(),
-            half_pairs: true,
+            // BLAZE_FULL_PAIRS (set to anything): evaluate every pair from both partners, as
+            // the GPU does; for measuring what the half evaluation gains on a scene.
+            half_pairs: std::env::var_os("BLAZE_FULL_PAIRS").is_none(),
             pair_touch: Vec::new(),
             pair_force: Vec::new(),
             pair_torque: Vec::new(),
