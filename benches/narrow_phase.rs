@@ -9,6 +9,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use blaze_dem::bench_scenes::polyhedron_bed;
+use blaze_dem::scene::{random_rotation, unit_interval, SplitMix64};
 use blaze_dem::{World, WorldOptions};
 use blaze_kernels::math::{Quat, Real, Vec3};
 use blaze_kernels::narrow_phase::contact_poly_poly;
@@ -17,37 +18,24 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 
 type Pair = (Vec3, Quat, Vec3, Quat);
 
-/// A fixed stream of pseudo-random numbers in [0, 1) (SplitMix64), so every run tests the
-/// same pairs.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> Real {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as Real / (1u64 << 53) as Real
-    }
-
-    fn quat(&mut self) -> Quat {
-        let mut v = || 2.0 * self.next() - 1.0;
-        Quat { w: v(), x: v(), y: v(), z: v() }.normalized()
-    }
-}
-
 /// 256 touching pairs and 256 pairs whose bounding spheres (radius `r`) overlap but whose
 /// shapes are apart, centres 1 to 2 r apart in random directions, random orientations.
 fn pairs(p: &PolyView, r: Real) -> (Vec<Pair>, Vec<Pair>) {
-    let mut rng = Rng(7);
+    // A fixed stream, so every run tests the same pairs.
+    let mut rng = SplitMix64::new(7);
+    let mut u = || unit_interval(&mut rng) as Real;
     let (mut touching, mut apart) = (Vec::new(), Vec::new());
-    while touching.len() < 256 || apart.len() < 256 {
-        let d = Vec3::new(2.0 * rng.next() - 1.0, 2.0 * rng.next() - 1.0, 2.0 * rng.next() - 1.0);
+    for k in 0.. {
+        if touching.len() >= 256 && apart.len() >= 256 {
+            break;
+        }
+        let d = Vec3::new(2.0 * u() - 1.0, 2.0 * u() - 1.0, 2.0 * u() - 1.0);
         if d.length_squared() < 1e-6 {
             continue;
         }
-        let xb = d * ((1.0 + rng.next()) * r / d.length());
-        let pair = (Vec3::ZERO, rng.quat(), xb, rng.quat());
+        let xb = d * ((1.0 + u()) * r / d.length());
+        let q = |j: u64| Quat::from4(random_rotation(11, 2 * k + j).map(|c| c as Real));
+        let pair = (Vec3::ZERO, q(0), xb, q(1));
         let bucket = if contact_poly_poly(pair.0, pair.1, p, pair.2, pair.3, p).is_some() { &mut touching } else { &mut apart };
         if bucket.len() < 256 {
             bucket.push(pair);

@@ -22,7 +22,7 @@ use serde::Serialize;
 
 use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
-use crate::scene::Scene;
+use crate::scene::{unit_interval, Scene, SplitMix64};
 use crate::sim::{Simulation, MAX_OVERLAP_RATIO};
 use crate::world::{HostState, World, WorldOptions};
 
@@ -806,17 +806,6 @@ fn contrast(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCa
 // ---------------------------------------------------------------------------------------
 // 4. Elastic gas.
 
-struct SplitMix(u64);
-impl SplitMix {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 const GAS_K: f64 = 1.0e4;
 const GAS_R: f64 = 0.005;
@@ -825,12 +814,12 @@ const GAS_L: f64 = 0.1;
 /// 125 spheres (r = 5 mm, 2500 kg/m^3, 6.5% solids) on a 5^3 lattice in a 0.1 m box, random
 /// velocity components in [-1, 1] m/s, e = 1, mu = 0, no gravity, k = 1e4 N/m everywhere.
 fn gas_json(integrator: &str, dt: f64) -> String {
-    let mut rng = SplitMix(2024);
+    let mut rng = SplitMix64::new(2024);
     let mut ps = Vec::new();
     let h = GAS_L / 5.0;
     for i in 0..125 {
         let x = [(i % 5) as f64, ((i / 5) % 5) as f64, (i / 25) as f64].map(|c| (c + 0.5) * h);
-        let v = [0; 3].map(|_| 2.0 * rng.next() - 1.0);
+        let v = [0; 3].map(|_| 2.0 * unit_interval(&mut rng) - 1.0);
         ps.push(("s", x, v));
     }
     scene_json(

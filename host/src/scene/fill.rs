@@ -25,12 +25,12 @@ const GOLDEN: u64 = 0x9E37_79B9_7F4A_7C15;
 /// bits on every platform. `at(seed, n)` is the `n`-th output (0-based) of the stream
 /// started from state `seed`, so fills can be generated in any order or in parallel.
 #[derive(Debug, Clone)]
-pub(crate) struct SplitMix64 {
+pub struct SplitMix64 {
     state: u64,
 }
 
 impl SplitMix64 {
-    pub(crate) fn new(seed: u64) -> Self {
+    pub fn new(seed: u64) -> Self {
         SplitMix64 { state: seed }
     }
 
@@ -39,7 +39,7 @@ impl SplitMix64 {
         self.state
     }
 
-    pub(crate) fn next_u64(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(GOLDEN);
         mix(self.state)
     }
@@ -62,7 +62,7 @@ pub(crate) fn symmetric_unit(bits: u64) -> f64 {
 
 /// The `k`-th of a seeded stream of rotations, uniform over all rotations (Shoemake 1992),
 /// as a unit quaternion `[w, x, y, z]`. Its own stream: the jitter's is not disturbed.
-pub(crate) fn random_rotation(seed: u64, k: u64) -> [f64; 4] {
+pub fn random_rotation(seed: u64, k: u64) -> [f64; 4] {
     let stream = seed ^ 0x0071_7A7E_D0C0_FFEE;
     let u = |j: u64| 0.5 * (symmetric_unit(SplitMix64::at(stream, 3 * k + j)) + 1.0);
     rotation_from(u(0), u(1), u(2))
@@ -76,7 +76,7 @@ pub(crate) fn rotation_from(u1: f64, u2: f64, u3: f64) -> [f64; 4] {
 }
 
 /// A uniform value in [0, 1) from the next output of `rng` (53-bit grid, exact).
-pub(crate) fn unit_interval(rng: &mut SplitMix64) -> f64 {
+pub fn unit_interval(rng: &mut SplitMix64) -> f64 {
     ((rng.next_u64() >> 11) as f64) * (1.0 / 9_007_199_254_740_992.0)
 }
 

@@ -37,7 +37,8 @@ pub use object::{object_motion, Caps, Object, ObjectMotion, ObjectShape, Rotatio
 pub use sink::{Sink, SinkShape};
 pub use source::Source;
 pub use body::{pack_polyhedra, TypeBody};
-pub(crate) use fill::{near_box, rotation_from, uniform_in, unit_interval, Packer, SplitMix64};
+pub use fill::{random_rotation, unit_interval, SplitMix64};
+pub(crate) use fill::{near_box, rotation_from, uniform_in, Packer};
 #[cfg(test)]
 mod tests;
 mod validate;
