@@ -6,18 +6,9 @@
 
 mod common;
 
-use std::path::Path;
 
 use blaze_dem::scene::Scene;
 use blaze_dem::sim::{compare_states, Simulation};
-
-fn scene(name: &str, edit: impl Fn(&mut serde_json::Value)) -> Scene {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("scenes").join(name)).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    edit(&mut v);
-    Scene::from_json_str(&v.to_string()).unwrap()
-}
 
 /// A CPU simulation, batched or not; `sample`: time every this many steps (0: no timing).
 fn sim(s: &Scene, batching: bool, sample: u64) -> Simulation {
@@ -55,7 +46,7 @@ fn same_bits(s: &Scene, chunks: u64, chunk: u64, sample: u64, loads: bool, min_r
 
 #[test]
 fn falling_box_batched_equals_step_by_step() {
-    let s = scene("box_deposition_quick.json", |_| {});
+    let s = common::edited_scene("box_deposition_quick.json", |_| {});
     same_bits(&s, 6, 250, 0, false, 10);
     // Timed steps (every 7th) run alone between batches.
     same_bits(&s, 3, 200, 7, false, 5);
@@ -63,20 +54,20 @@ fn falling_box_batched_equals_step_by_step() {
 
 #[test]
 fn velocity_verlet_batched_equals_step_by_step() {
-    let s = scene("box_deposition_quick.json", |v| v["integrator"] = "velocity_verlet".into());
+    let s = common::edited_scene("box_deposition_quick.json", |v| v["integrator"] = "velocity_verlet".into());
     same_bits(&s, 4, 250, 0, false, 5);
 }
 
 #[test]
 fn turning_mill_loads_batched_equal_step_by_step() {
-    let s = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/ball_mill.json")).unwrap();
+    let s = common::scene_file("ball_mill.json");
     same_bits(&s, 4, 300, 0, true, 0);
 }
 
 #[test]
 fn overlap_guard_stops_a_batch_at_the_same_step_with_the_same_message() {
     // Ten times the time step: the beads hit the floor far too hard.
-    let s = scene("box_deposition_quick.json", |v| v["dt"] = 2e-3.into());
+    let s = common::edited_scene("box_deposition_quick.json", |v| v["dt"] = 2e-3.into());
     let err = |batching| sim(&s, batching, 0).run_steps(2000).map(|_| ()).unwrap_err().to_string();
     let (a, b) = (err(false), err(true));
     assert!(a.contains("overlaps"), "{a}");

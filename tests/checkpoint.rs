@@ -22,9 +22,14 @@ fn sim_on(device: DeviceChoice, scene: &Scene) -> Simulation {
 
 #[test]
 fn resumed_run_is_bitwise_identical() {
-    resume_on(DeviceChoice::Cpu);
+    on_cpu_then_gpu(resume_on);
+}
+
+/// Runs `check` on the CPU, then on the GPU when there is one.
+fn on_cpu_then_gpu(check: fn(DeviceChoice)) {
+    check(DeviceChoice::Cpu);
     if blaze_dem::open_backend(DeviceChoice::Cuda).is_ok() {
-        resume_on(DeviceChoice::Cuda);
+        check(DeviceChoice::Cuda);
     } else {
         eprintln!("GPU part skipped: no GPU");
     }
@@ -62,12 +67,7 @@ fn resume_on(device: DeviceChoice) {
 
 #[test]
 fn resumed_run_after_removals_and_insertions_is_bitwise_identical() {
-    flows_resume_on(DeviceChoice::Cpu);
-    if blaze_dem::open_backend(DeviceChoice::Cuda).is_ok() {
-        flows_resume_on(DeviceChoice::Cuda);
-    } else {
-        eprintln!("GPU part skipped: no GPU");
-    }
+    on_cpu_then_gpu(flows_resume_on);
 }
 
 fn flows_resume_on(device: DeviceChoice) {

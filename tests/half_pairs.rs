@@ -4,25 +4,12 @@
 
 mod common;
 
-use std::path::Path;
 
 use blaze_dem::backend::cpu::CpuBackend;
 use blaze_dem::checkpoint::Checkpoint;
 use blaze_dem::scene::Scene;
 use blaze_dem::sim::Simulation;
 use blaze_dem::{Backend, World, WorldOptions};
-
-fn scene_file(name: &str) -> Scene {
-    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)).unwrap()
-}
-
-/// `name` with `edit` applied to its JSON.
-fn edited(name: &str, edit: impl Fn(&mut serde_json::Value)) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
-    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    edit(&mut v);
-    Scene::from_json_str(&v.to_string()).unwrap()
-}
 
 fn sim(scene: &Scene, cpu: CpuBackend) -> Simulation {
     let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true }).unwrap();
@@ -70,12 +57,12 @@ fn half_matches_full(scene: &Scene, steps: u64, min_contacts: f64) {
 /// The quick box after its beads have landed and piled (0.25 s).
 #[test]
 fn frictional_box_with_history_and_rebuilds() {
-    half_matches_full(&scene_file("box_deposition_quick.json"), 5000, 400.0);
+    half_matches_full(&common::scene_file("box_deposition_quick.json"), 5000, 400.0);
 }
 
 #[test]
 fn frictionless_box() {
-    let s = edited("box_deposition_quick.json", |v| {
+    let s = common::edited_scene("box_deposition_quick.json", |v| {
         for i in v["interactions"].as_array_mut().unwrap() {
             i["friction"] = 0.0.into();
         }
@@ -85,21 +72,21 @@ fn frictionless_box() {
 
 #[test]
 fn rolling_resistance() {
-    let s = edited("box_deposition_quick.json", |v| v["interactions"][0]["rolling_friction"] = 0.02.into());
+    let s = common::edited_scene("box_deposition_quick.json", |v| v["interactions"][0]["rolling_friction"] = 0.02.into());
     half_matches_full(&s, 5000, 400.0);
 }
 
 /// 8 mm beads landing on 16 mm ones (0.2 s).
 #[test]
 fn polydisperse_box() {
-    half_matches_full(&scene_file("box_deposition_polydisperse.json"), 2000, 2000.0);
+    half_matches_full(&common::scene_file("box_deposition_polydisperse.json"), 2000, 2000.0);
 }
 
 /// Cubes and spheres from interleaved lattices, thrown onto the floor under strong gravity:
 /// a pile with lasting sphere-cube and cube-cube contacts.
 #[test]
 fn spheres_and_cubes_in_contact() {
-    let s = edited("box_deposition_mixed.json", |v| {
+    let s = common::edited_scene("box_deposition_mixed.json", |v| {
         v["gravity"] = serde_json::json!([0.0, 0.0, -100.0]);
         v["walls"][0]["max"] = serde_json::json!([0.08, 0.08, 0.2]);
         let fill = v["fill"].as_array_mut().unwrap();
@@ -130,7 +117,7 @@ fn with_sinks_and_sources() {
 /// A half run checkpointed and resumed ends where a full run that never stopped does.
 #[test]
 fn resumed_half_run_matches_the_full_run() {
-    let s = scene_file("box_deposition_quick.json");
+    let s = common::scene_file("box_deposition_quick.json");
     let mut full = sim(&s, CpuBackend::full_pairs());
     full.run_steps(5000).unwrap();
     let mut half = sim(&s, CpuBackend::new());

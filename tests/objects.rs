@@ -209,17 +209,22 @@ fn cube_in_a_drum_above_critical_speed_goes_round_with_the_wall() {
 fn cube_rests_flat_on_a_polygon_floor() {
     // As the plane test in polyhedra.rs, on a finite polygon object instead.
     let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w"}}"#, square([0.0; 3], 2, 0.05));
+    assert_cube_comes_to_rest_flat(&objects);
+}
+
+/// A 10 mm cube dropped slightly tilted onto the floor `objects` (its top at z = 0) comes
+/// to rest flat within 1e-3 rad, its centre at a / 2 within 1e-6 m (static overlap
+/// 6e-8 m), still (3 g dt, as in polyhedra.rs).
+fn assert_cube_comes_to_rest_flat(objects: &str) {
     let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
     let (s, c) = (0.01f64.sin(), 0.01f64.cos());
     let p = format!(r#"{{"particle_type": "c", "position": [0.0, 0.0, 0.0065], "orientation": [{c}, {s}, 0, 0]}}"#);
-    let scene = object_scene(&cube(0.01), contact, 2e-6, [0.0, 0.0, -G], &objects, &p);
+    let scene = object_scene(&cube(0.01), contact, 2e-6, [0.0, 0.0, -G], objects, &p);
     let mut sim = common::cpu_sim(&scene);
     sim.run_steps(100_000).unwrap(); // 0.2 s: landed, righted, settled
     let st = sim.state().unwrap();
     let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
     let tilt = (z.z as f64).clamp(-1.0, 1.0).acos();
-    // Flat within 1e-3 rad, centre at a / 2 within 1e-6 m (static overlap 6e-8 m), at rest
-    // (3 g dt, as in polyhedra.rs).
     assert!(tilt < 1e-3, "tilt {tilt} rad");
     assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-6, "height {}", st.pos[0][2]);
     assert!(speed(st.vel[0]) < 3.0 * G * 2e-6, "still moving: {:?}", st.vel[0]);
@@ -368,19 +373,8 @@ fn cube_rests_flat_on_a_mesh_floor() {
                facet normal 0 0 1\nouter loop\nvertex -0.05 -0.05 0\nvertex 0.05 0.05 0\nvertex -0.05 0.05 0\nendloop\nendfacet\n";
     std::fs::write(&file, format!("solid f\n{tri}endsolid f\n")).unwrap();
     let objects = format!(r#"{{"kind": "mesh", "file": {:?}, "material": "w"}}"#, file.to_str().unwrap());
-    let contact = r#""stiffness": 1e5, "restitution": 0.3, "friction": 0.5"#;
-    let (s, c) = (0.01f64.sin(), 0.01f64.cos());
-    let p = format!(r#"{{"particle_type": "c", "position": [0.0, 0.0, 0.0065], "orientation": [{c}, {s}, 0, 0]}}"#);
-    let scene = object_scene(&cube(0.01), contact, 2e-6, [0.0, 0.0, -G], &objects, &p);
-    let mut sim = common::cpu_sim(&scene);
-    sim.run_steps(100_000).unwrap();
+    assert_cube_comes_to_rest_flat(&objects);
     let _ = std::fs::remove_file(&file);
-    let st = sim.state().unwrap();
-    let z = Quat::from4(st.orient[0]).rotate(Vec3::new(0.0, 0.0, 1.0));
-    let tilt = (z.z as f64).clamp(-1.0, 1.0).acos();
-    assert!(tilt < 1e-3, "tilt {tilt} rad");
-    assert!((st.pos[0][2] as f64 - 0.005).abs() < 1e-6, "height {}", st.pos[0][2]);
-    assert!(speed(st.vel[0]) < 3.0 * G * 2e-6, "still moving: {:?}", st.vel[0]);
 }
 
 /// A unit vector.

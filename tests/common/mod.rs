@@ -10,6 +10,20 @@ pub fn scene(json: &str) -> Scene {
     Scene::from_json_str(json).unwrap_or_else(|e| panic!("test scene invalid: {e}"))
 }
 
+/// A scene of `scenes/` (mesh files resolved next to it).
+pub fn scene_file(name: &str) -> Scene {
+    Scene::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)).unwrap()
+}
+
+/// A scene of `scenes/` with its JSON edited first (for scenes without mesh files: the
+/// text has no directory to resolve them from).
+pub fn edited_scene(name: &str, edit: impl Fn(&mut serde_json::Value)) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    edit(&mut v);
+    Scene::from_json_str(&v.to_string()).unwrap()
+}
+
 /// A CPU simulation of a scene.
 pub fn cpu_sim(s: &Scene) -> Simulation {
     let world = World::from_scene(s, &WorldOptions { allow_large_dt: true }).expect("world");

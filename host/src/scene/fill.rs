@@ -30,6 +30,7 @@ pub struct SplitMix64 {
 }
 
 impl SplitMix64 {
+    /// The stream started from state `seed`.
     pub fn new(seed: u64) -> Self {
         SplitMix64 { state: seed }
     }
@@ -39,6 +40,7 @@ impl SplitMix64 {
         self.state
     }
 
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.state = self.state.wrapping_add(GOLDEN);
         mix(self.state)
