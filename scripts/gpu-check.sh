@@ -12,7 +12,7 @@
 # Nsight Compute reports of the force kernels, `tune` the register-cap and vertex-count
 # sweeps, `half` the pair evaluation modes, `small` where a small scene's step goes,
 # `capacity` the settled bed at 1.5e8 spheres with the card's memory in use sampled beside
-# it). The f64 part runs the double-precision
+# it, `rebuild` the phases of a neighbour-list rebuild, each synchronised). The f64 part runs the double-precision
 # build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
 # process part also runs the silo and the mill with that binary, for a before/after on
 # the same card.
@@ -202,6 +202,22 @@ if want capacity; then
   limit 480 "$BLAZE" bench --device cuda --sizes "${CAPACITY_SIZES:-1.5e8}" --steps 50 --repeats 3 --warmup 100 --out "$OUT/bench_capacity.json"
   kill $smi
   echo "largest memory.used (MiB), memory.total (MiB): $(sort -t, -k1 -n "$OUT/capacity_memory.csv" | tail -1)"
+fi
+if want rebuild; then
+  # Each phase of a neighbour-list rebuild, synchronised (BLAZE_TRACE_REBUILD): the forced
+  # rebuilds after the timed repeats, at each size.
+  echo "== rebuild phases (settled sphere bed)"
+  BLAZE_TRACE_REBUILD=1 limit 90 "$BLAZE" bench --device cuda --sizes "${REBUILD_SIZES:-1e5,1e6,4e6}" --steps 50 --repeats 3 --out "$OUT/bench_rebuild.json" 2> "$OUT/rebuild_trace.txt" | grep -v "^wrote"
+  python3 - "$OUT/rebuild_trace.txt" <<'PY'
+import re, statistics, sys
+t = {}
+for l in open(sys.argv[1]):
+    m = re.match(r"rebuild trace, n = (\d+): (.*) ([\d.]+) us", l)
+    if m:
+        t.setdefault((int(m[1]), m[2]), []).append(float(m[3]))
+for (n, what), v in sorted(t.items()):
+    print(f"n = {n:>9}  {what:<28} median {statistics.median(v):>9.1f} us over {len(v)}")
+PY
 fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"

@@ -123,12 +123,19 @@ struct BenchResult {
     steps_per_repeat: u64,
     repeats: Vec<f64>,
     median_s: f64,
+    /// From the median repeat.
     particle_steps_per_s: f64,
+    /// From all timed steps together: the steady rate, rebuilds included in proportion.
+    mean_particle_steps_per_s: f64,
     /// Particles touching at least one neighbour or wall at the end.
     fraction_in_contact: f64,
     neighbour_slots: u32,
     bytes_per_particle: usize,
     rebuilds_during_timing: u64,
+    /// Rebuilds in each timed repeat (a repeat with one costs `rebuild_s` more).
+    rebuilds_per_repeat: Vec<u64>,
+    /// Median wall time of a neighbour-list rebuild, synchronised (five forced rebuilds).
+    rebuild_s: f64,
     stage_fraction: serde_json::Value,
 }
 
@@ -142,7 +149,7 @@ fn parse_size(s: &str) -> anyhow::Result<usize> {
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mut results = Vec::new();
-    println!("{:>10} {:>12} {:>14} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "touching", "B/part");
+    println!("{:>10} {:>12} {:>14} {:>14} {:>10} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "mean p-st/s", "rebuild_s", "touching", "B/part");
     for s in &args.sizes {
         let n = parse_size(s)?;
         let mu = if args.frictionless { 0.0 } else { 0.4 };
@@ -160,14 +167,19 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         sim.stage_timing = false;
         sim.run_steps(args.warmup)?;
         let before = sim.rebuilds;
-        let mut times = Vec::new();
+        let (mut times, mut rebuilds_per_repeat) = (Vec::new(), Vec::new());
         for _ in 0..args.repeats.max(1) {
+            let r0 = sim.rebuilds;
             times.push(sim.run_steps(args.steps)?.as_secs_f64());
+            rebuilds_per_repeat.push(sim.rebuilds - r0);
         }
         let rebuilds = sim.rebuilds - before;
         let mut sorted = times.clone();
         sorted.sort_by(f64::total_cmp);
         let median = sorted[sorted.len() / 2];
+        let mean_rate = (n as u64 * args.steps * times.len() as u64) as f64 / times.iter().sum::<f64>();
+        let mut rebuild_times = (0..5).map(|_| sim.time_rebuild().map(|t| t.as_secs_f64())).collect::<Result<Vec<_>, _>>()?;
+        rebuild_times.sort_by(f64::total_cmp);
         // Stage split from a separate, synchronised run (it costs a sync per stage).
         sim.stage_timing = true;
         sim.stage_sample = 1;
@@ -198,15 +210,18 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             repeats: times,
             median_s: median,
             particle_steps_per_s: n as f64 * args.steps as f64 / median,
+            mean_particle_steps_per_s: mean_rate,
             fraction_in_contact: touching as f64 / n.max(1) as f64,
             neighbour_slots: sim.params().slots,
             bytes_per_particle: blaze_dem::sim::bytes_per_particle(sim.params()),
             rebuilds_during_timing: rebuilds,
+            rebuilds_per_repeat,
+            rebuild_s: rebuild_times[2],
             stage_fraction,
         };
         println!(
-            "{:>10} {:>12.4e} {:>14.4e} {:>10.2} {:>8}  {} [{}, {}]",
-            r.particles, r.median_s, r.particle_steps_per_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend, r.precision
+            "{:>10} {:>12.4e} {:>14.4e} {:>14.4e} {:>10.3e} {:>10.2} {:>8}  {} [{}, {}]",
+            r.particles, r.median_s, r.particle_steps_per_s, r.mean_particle_steps_per_s, r.rebuild_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend, r.precision
         );
         results.push(r);
     }

@@ -705,6 +705,17 @@ impl Simulation {
         Ok(())
     }
 
+    /// The wall time of one neighbour-list rebuild, done now with the device
+    /// synchronised before and after (a rebuild is valid at any step: the lists only need
+    /// to cover the skin). For benchmarks: what each rebuild costs a run.
+    pub fn time_rebuild(&mut self) -> Result<Duration, Error> {
+        self.check_state()?;
+        let t = Instant::now();
+        self.rebuild()?;
+        self.backend.stages().read_status()?;
+        Ok(t.elapsed())
+    }
+
     /// The current particle state, ordered by particle id, in scene coordinates.
     pub fn state(&mut self) -> Result<HostState, Error> {
         let mut s = self.state_relative()?;

@@ -255,6 +255,9 @@ pub struct CudaBackend {
     /// The pair table of the current lists: `None` until built, then the number of pairs,
     /// or `Some(None)` when the lists are one-sided (every pair from both sides then).
     pair_table: Option<Option<u32>>,
+    /// `BLAZE_TRACE_REBUILD`: the time since the last mark, synchronised, at each phase
+    /// of a rebuild, on stderr (Nsight Systems does not run on the lent machines).
+    trace: Option<std::cell::Cell<std::time::Instant>>,
 }
 
 impl CudaBackend {
@@ -284,7 +287,19 @@ impl CudaBackend {
             half_pairs: half_pairs_from_env(),
             half: None,
             pair_table: None,
+            trace: std::env::var_os("BLAZE_TRACE_REBUILD").map(|_| std::cell::Cell::new(std::time::Instant::now())),
         })
+    }
+
+    /// With [`CudaBackend::trace`]: waits for the device and prints the time since the
+    /// last mark under `what`.
+    fn mark(&self, what: &str) {
+        if let Some(t) = &self.trace {
+            let _ = self.stream.synchronize();
+            let now = std::time::Instant::now();
+            eprintln!("rebuild trace, n = {}: {what} {:.1} us", self.n, (now - t.get()).as_secs_f64() * 1e6);
+            t.set(now);
+        }
     }
 
     fn buf(&mut self) -> &mut Buffers {
@@ -591,6 +606,7 @@ impl Stages for CudaBackend {
     }
 
     fn bbox(&mut self, p: &StepParams) -> Result<(), Error> {
+        self.mark("since the last mark");
         let (a, st) = (Arg(self.particles()), self.status_ptr());
         let mut l = self.stream.launch_builder(&self.k.bbox);
         l.arg(&a).arg(&p.n).arg(&st);
@@ -599,6 +615,7 @@ impl Stages for CudaBackend {
     }
 
     fn sort_and_list(&mut self, p: &StepParams) -> Result<(), Error> {
+        self.mark("before the sort");
         let n = self.n;
         let n32 = n as u32;
         let pp = Arg(*p);
@@ -626,6 +643,7 @@ impl Stages for CudaBackend {
             unsafe { l.launch(cfg(chunks(n))) }.map_err(err("broad phase: radix scatter"))?;
             src = 1 - src;
         }
+        self.mark("cell keys and radix sort");
         // Reorder into sorted order, array by array into the free block (`StateLayout`),
         // the ids into the sort's free key buffer; the old history rows go to `prev`.
         let stage = "broad phase: reorder";
@@ -651,6 +669,7 @@ impl Stages for CudaBackend {
         b.layout = layout;
         let b = &mut *b;
         std::mem::swap(&mut b.id, &mut b.keys[1 - src]);
+        self.mark("reorder");
         // Cell ranges.
         let cells = p.n_cells as usize;
         if self.buf.as_ref().expect("uploaded").cell_start.len() < cells {
@@ -673,7 +692,10 @@ impl Stages for CudaBackend {
             l.arg(&keys).arg(&n32).arg(&s).arg(&e);
             unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: cell ranges"))?;
         }
-        self.build(p)
+        self.mark("cell ranges");
+        self.build(p)?;
+        self.mark("neighbour lists");
+        Ok(())
     }
 
     fn list_again(&mut self, p: &StepParams) -> Result<(), Error> {
