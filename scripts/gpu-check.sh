@@ -10,7 +10,8 @@
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
 # (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy; `profile` adds
 # Nsight Compute reports of the force kernels, `tune` the register-cap and vertex-count
-# sweeps, `half` the pair evaluation modes, `small` where a small scene's step goes,
+# sweeps, `quick` a short check of a change (GPU tests, object and polyhedron scenes,
+# throughput), `half` the pair evaluation modes, `small` where a small scene's step goes,
 # `capacity` the settled bed at 1.5e8 spheres with the card's memory in use sampled beside
 # it, `rebuild` the phases of a neighbour-list rebuild, each synchronised). The f64 part runs the double-precision
 # build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
@@ -75,6 +76,23 @@ if want tests; then
   limit 120 gpu-bin/test-parity --nocapture
   limit 60 gpu-bin/test-checkpoint --nocapture
   limit 90 gpu-bin/test-mesh_grid cpu_and_gpu --nocapture
+fi
+if want quick; then
+  # The short check after a change, for when device time is scarce: the GPU tests, the
+  # double-precision parity test, CPU vs CUDA on the scenes with boundary objects and
+  # polyhedra, and the sphere throughput (with OLD, alternating with that binary).
+  echo "== quick check: tests, f64 parity, object and polyhedron scenes, throughput"
+  limit 120 gpu-bin/test-parity
+  limit 60 gpu-bin/test-checkpoint
+  limit 90 gpu-bin/test-mesh_grid cpu_and_gpu
+  limit 120 gpu-bin/test-parity-f64
+  limit 60 "$BLAZE" compare scenes/silo_90.json --steps 5000
+  limit 60 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
+  limit 60 "$BLAZE" compare scenes/cubes_on_rims.json --steps 5000
+  for b in ${OLD:-} "$BLAZE"; do
+    echo "-- $b"
+    limit 45 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$b").json" | grep -v "^wrote"
+  done
 fi
 if want f64; then
   echo "== double precision (the f64 build): parity, validation, throughput against f32 on the same card"
@@ -195,14 +213,6 @@ PY
     limit 60 "$BLAZE" run "$s" --device cuda --allow-large-dt --steps 50000 --out "$OUT/small_$b" --no-snapshots -q | grep -o "^.*steps/s" | head -1
   done
 fi
-if want capacity; then
-  echo "== capacity: settled bed of ${CAPACITY_SIZES:-1.5e8} spheres (B/part is the model, sim::bytes_per_particle)"
-  nvidia-smi --query-gpu=memory.used,memory.total --format=csv,noheader,nounits --loop-ms=1000 > "$OUT/capacity_memory.csv" &
-  smi=$!
-  limit 480 "$BLAZE" bench --device cuda --sizes "${CAPACITY_SIZES:-1.5e8}" --steps 50 --repeats 3 --warmup 100 --out "$OUT/bench_capacity.json"
-  kill $smi
-  echo "largest memory.used (MiB), memory.total (MiB): $(sort -t, -k1 -n "$OUT/capacity_memory.csv" | tail -1)"
-fi
 if want rebuild; then
   # Each phase of a neighbour-list rebuild, synchronised (BLAZE_TRACE_REBUILD): the forced
   # rebuilds after the timed repeats, at each size.
@@ -218,6 +228,14 @@ for l in open(sys.argv[1]):
 for (n, what), v in sorted(t.items()):
     print(f"n = {n:>9}  {what:<28} median {statistics.median(v):>9.1f} us over {len(v)}")
 PY
+fi
+if want capacity; then
+  echo "== capacity: settled bed of ${CAPACITY_SIZES:-1.5e8} spheres (B/part is the model, sim::bytes_per_particle)"
+  nvidia-smi --query-gpu=memory.used,memory.total --format=csv,noheader,nounits --loop-ms=1000 > "$OUT/capacity_memory.csv" &
+  smi=$!
+  limit ${CAPACITY_LIMIT:-480} "$BLAZE" bench --device cuda --sizes "${CAPACITY_SIZES:-1.5e8}" --steps 50 --repeats 3 --warmup 100 --out "$OUT/bench_capacity.json"
+  kill $smi
+  echo "largest memory.used (MiB), memory.total (MiB): $(sort -t, -k1 -n "$OUT/capacity_memory.csv" | tail -1)"
 fi
 if want accuracy; then
   echo "== work-precision sweep on the GPU"
