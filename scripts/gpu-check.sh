@@ -82,16 +82,16 @@ if want quick; then
   # double-precision parity test, CPU vs CUDA on the scenes with boundary objects and
   # polyhedra, and the sphere throughput (with OLD, alternating with that binary).
   echo "== quick check: tests, f64 parity, object and polyhedron scenes, throughput"
-  limit 120 gpu-bin/test-parity
-  limit 60 gpu-bin/test-checkpoint
-  limit 90 gpu-bin/test-mesh_grid cpu_and_gpu
-  limit 120 gpu-bin/test-parity-f64
-  limit 60 "$BLAZE" compare scenes/silo_90.json --steps 5000
-  limit 60 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
-  limit 60 "$BLAZE" compare scenes/cubes_on_rims.json --steps 5000
+  limit 100 gpu-bin/test-parity
+  limit 45 gpu-bin/test-checkpoint
+  limit 60 gpu-bin/test-mesh_grid cpu_and_gpu
+  limit 80 gpu-bin/test-parity-f64
+  limit 45 "$BLAZE" compare scenes/silo_90.json --steps 5000
+  limit 45 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
+  limit 45 "$BLAZE" compare scenes/cubes_on_rims.json --steps 5000
   for b in ${OLD:-} "$BLAZE"; do
     echo "-- $b"
-    limit 45 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$b").json" | grep -v "^wrote"
+    limit 40 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$b").json" | grep -v "^wrote"
   done
 fi
 if want f64; then
