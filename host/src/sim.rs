@@ -62,10 +62,10 @@ pub const SOURCE_TRIES: u32 = 200;
 
 /// A running simulation: a world on a backend.
 pub struct Simulation {
-    backend: Backend,
+    pub(crate) backend: Backend,
     /// The scene's world (tables, initial state, masses).
     pub world: World,
-    params: StepParams,
+    pub(crate) params: StepParams,
     /// Steps done.
     pub step: u64,
     /// Run [`Simulation::advance`] in batches without status reads in between (on by
@@ -82,7 +82,7 @@ pub struct Simulation {
     /// ends with a device synchronisation, too costly to pay every step.
     pub stage_sample: u64,
     /// The object rows as the backend has them (pose and activity of the last force stage).
-    objects: Vec<WallObject>,
+    pub(crate) objects: Vec<WallObject>,
     /// Have every force stage write the particles' loads on the objects, for
     /// [`Simulation::object_loads`] (costs two 16-byte writes per object and particle).
     pub record_object_loads: bool,
@@ -100,7 +100,7 @@ pub struct Simulation {
 impl Simulation {
     /// The world on the backend, with `slots` neighbour slots per particle; its particles
     /// are uploaded when `upload` (an empty world uploads nothing: a pour may start empty).
-    fn on_backend(world: World, mut backend: Backend, slots: u32, upload: bool) -> Result<Simulation, Error> {
+    pub(crate) fn on_backend(world: World, mut backend: Backend, slots: u32, upload: bool) -> Result<Simulation, Error> {
         if upload && !world.state.is_empty() {
             backend.stages().upload(&world)?;
         }
@@ -382,7 +382,7 @@ impl Simulation {
     }
 
     /// Launch parameters of a force stage: the stored ones, plus the load output when asked.
-    fn force_params(&self) -> StepParams {
+    pub(crate) fn force_params(&self) -> StepParams {
         let mut p = self.params;
         if self.record_object_loads && p.n_objects > 0 {
             p.flags |= flags::OBJECT_LOADS;
@@ -392,7 +392,7 @@ impl Simulation {
 
     /// Poses and activity of the objects at time `t` (s); only changed rows go to the
     /// backend, so still objects cost nothing per step.
-    fn update_objects(&mut self, t: f64) -> Result<(), Error> {
+    pub(crate) fn update_objects(&mut self, t: f64) -> Result<(), Error> {
         let (mut lo, mut hi) = (usize::MAX, 0);
         for (k, row) in self.objects.iter_mut().enumerate() {
             if row.update(t) {
@@ -586,7 +586,7 @@ impl Simulation {
     }
 
     /// The launch parameters in force, for `m` particles.
-    fn params_for(&self, m: usize) -> StepParams {
+    pub(crate) fn params_for(&self, m: usize) -> StepParams {
         let mut params = self.params;
         params.n = m as u32;
         if params.part_stride == 1 {
@@ -600,7 +600,7 @@ impl Simulation {
     /// Makes `full` (`params.n` particles, in the backend's order) the whole state: the
     /// world re-made for this count (buffers are allocated for its state's length; the
     /// geometry carries the objects' current poses) and the state loaded into it.
-    fn load_full(&mut self, params: StepParams, full: &FullState) -> Result<(), Error> {
+    pub(crate) fn load_full(&mut self, params: StepParams, full: &FullState) -> Result<(), Error> {
         // A copy of the world without its initial particles, which stay as they are.
         let initial = std::mem::take(&mut self.world.state);
         let mut world = self.world.clone();
@@ -686,6 +686,14 @@ impl Simulation {
             )));
         }
         let grid = Grid::cover(lo, hi, self.world.cell_size(), self.params.n as usize);
+        self.rebuild_on(grid)
+    }
+
+    /// The broad phase on a given grid: sort, reorder, neighbour lists (grown if full).
+    /// A decomposed run ([`crate::decomp`]) passes the grid of all subdomains' particles,
+    /// so every subdomain sorts by the cells the single-domain run would use.
+    pub(crate) fn rebuild_on(&mut self, grid: Grid) -> Result<(), Error> {
+        self.backend.stages().reset_status(&[status::MAX_NEIGHBOURS])?;
         self.params.grid_origin = grid.origin;
         self.params.inv_cell = 1.0 / grid.cell;
         self.params.grid_dims = grid.dims;

@@ -155,6 +155,18 @@ pub unsafe fn gather<T: Copy>(k: usize, perm: *const u32, src: *const T, dst: *m
     *dst.add(k) = *src.add(*perm.add(k) as usize);
 }
 
+/// Moves entry `k` of `src` to entry `idx[k]` of `dst`: the inverse of [`gather`], which
+/// writes the rows of a decomposed run's halo refresh into a subdomain's ghost particles
+/// (`blaze_host::decomp`).
+///
+/// # Safety
+/// `k` below the length of `idx` and `src`; every `idx` entry below the length of `dst`
+/// and distinct (each destination has one writer).
+#[inline(always)]
+pub unsafe fn scatter<T: Copy>(k: usize, idx: *const u32, src: *const T, dst: *mut T) {
+    *dst.add(*idx.add(k) as usize) = *src.add(k);
+}
+
 /// Moves the neighbour history rows of particle `perm[k]` of `src` to particle `k` of
 /// `dst`, which the neighbour build then reads as the previous list. Without friction
 /// there are no springs to carry over: the count only, `dst` holds no rows.

@@ -267,6 +267,15 @@ pub unsafe extern "ptx-kernel" fn gather4(perm: *const u32, src: *const [Real; 4
     }
 }
 
+/// Halo refresh of a decomposed run: rows into the ghosts' entries of one four-lane array.
+#[no_mangle]
+pub unsafe extern "ptx-kernel" fn scatter4(idx: *const u32, src: *const [Real; 4], dst: *mut [Real; 4], n: u32) {
+    let k = tid();
+    if k < n as usize {
+        bp::scatter(k, idx, src, dst);
+    }
+}
+
 /// Reorder into sorted order: one `u32` particle array.
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn gather1(perm: *const u32, src: *const u32, dst: *mut u32, n: u32) {

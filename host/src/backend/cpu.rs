@@ -10,7 +10,7 @@ use blaze_kernels::force::{ForceReport, PairResults};
 use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
 
-use super::{cell_capacity, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
+use super::{cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
 use crate::checkpoint::{merge_history, relayout, split_history, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
@@ -213,6 +213,20 @@ impl CpuBackend {
                 contacts: self.contacts.view(),
             }
         }
+    }
+
+    /// Halo array `a` ([`halo_arrays`] order: pos, vel, omega, force, torque, orient).
+    fn halo_array(&mut self, a: usize) -> &mut [[Real; 4]] {
+        let (l, n) = (self.layout, self.id.len());
+        let first = match a {
+            3 => return &mut self.force[..],
+            4 => return &mut self.torque[..],
+            0 => l.pos(),
+            1 => l.vel(),
+            2 => l.omega(),
+            _ => l.orient().expect("orient is a halo array only in scenes with polyhedra"),
+        };
+        &mut self.state[first..first + n]
     }
 
     /// Bytes of the arrays that the GPU backend holds too (not the half evaluation's
@@ -602,6 +616,29 @@ impl Stages for CpuBackend {
             hist: relayout(&merge_history(&st.hist_id, &st.hist_xi), p, false),
         };
         self.rev_complete = None;
+        Ok(())
+    }
+
+    fn halo_pack(&mut self, p: &StepParams, idx: &[u32]) -> Result<Vec<[Real; 4]>, Error> {
+        let mut out = Vec::with_capacity(halo_arrays(p) * idx.len());
+        for a in 0..halo_arrays(p) {
+            let src = self.halo_array(a);
+            out.extend(idx.iter().map(|&i| src[i as usize]));
+        }
+        Ok(out)
+    }
+
+    fn halo_unpack(&mut self, p: &StepParams, idx: &[u32], rows: &[[Real; 4]]) -> Result<(), Error> {
+        let m = idx.len();
+        if rows.len() != halo_arrays(p) * m {
+            return Err(Error::Physics(format!("halo: {} records for {m} ghosts, expected {}", rows.len(), halo_arrays(p) * m)));
+        }
+        for a in 0..halo_arrays(p) {
+            let dst = self.halo_array(a);
+            for (k, &i) in idx.iter().enumerate() {
+                dst[i as usize] = rows[a * m + k];
+            }
+        }
         Ok(())
     }
 

@@ -22,7 +22,7 @@ use cudarc::driver::{
 use cudarc::nvrtc::Ptx;
 
 use super::cpu::{radix_passes, scan_level_sizes};
-use super::{cell_capacity, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
+use super::{cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
 use crate::checkpoint::{merge_history, relayout, split_history, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
@@ -78,6 +78,7 @@ kernels!(
     scan_chunk_sum,
     scan_chunk_apply,
     gather4,
+    scatter4,
     gather1,
     reorder_history,
     cell_range,
@@ -255,16 +256,38 @@ pub struct CudaBackend {
     /// The pair table of the current lists: `None` until built, then the number of pairs,
     /// or `Some(None)` when the lists are one-sided (every pair from both sides then).
     pair_table: Option<Option<u32>>,
+    /// Scratch of the halo refresh of a decomposed run (indices, records), grown by
+    /// powers of two: allocated at the first refresh, not per step.
+    halo: Option<(CudaSlice<u32>, CudaSlice<[Real; 4]>)>,
+}
+
+/// GPUs the driver sees (0 without a driver): how many subdomains one process can drive.
+pub fn device_count() -> usize {
+    if !unsafe { cudarc::driver::sys::is_culib_present() } {
+        return 0;
+    }
+    CudaContext::device_count().map_or(0, |n| n.max(0) as usize)
 }
 
 impl CudaBackend {
     /// Loads the driver, opens GPU 0 and loads the kernels.
     pub fn new(ptx: &str) -> Result<Self, Error> {
+        Self::on_device(ptx, 0)
+    }
+
+    /// The stream every stage of this backend runs on (a decomposed run makes its NCCL
+    /// communicator on it, so halo messages queue behind the stages that fill them).
+    pub fn stream(&self) -> Arc<CudaStream> {
+        self.stream.clone()
+    }
+
+    /// As [`CudaBackend::new`] on GPU `ordinal` (one backend per GPU of a decomposed run).
+    pub fn on_device(ptx: &str, ordinal: usize) -> Result<Self, Error> {
         // CudaContext::new panics when libcuda is missing: ask first.
         if !unsafe { cudarc::driver::sys::is_culib_present() } {
             return Err(Error::NoGpu("no CUDA driver (libcuda.so) found".into()));
         }
-        let ctx = CudaContext::new(0).map_err(|e| Error::NoGpu(format!("no usable GPU: {e}")))?;
+        let ctx = CudaContext::new(ordinal).map_err(|e| Error::NoGpu(format!("no usable GPU {ordinal}: {e}")))?;
         // One stream, raw pointers in kernel structs: cudarc's per-buffer events would only
         // add overhead.
         unsafe { ctx.disable_event_tracking() };
@@ -284,7 +307,29 @@ impl CudaBackend {
             half_pairs: half_pairs_from_env(),
             half: None,
             pair_table: None,
+            halo: None,
         })
+    }
+
+    /// Uploads `idx` into the halo scratch (grown to fit it and its records) and returns
+    /// the device address of each halo array ([`halo_arrays`] order).
+    fn halo_scratch(&mut self, p: &StepParams, idx: &[u32]) -> Result<Vec<u64>, Error> {
+        let (m, rows) = (idx.len(), halo_arrays(p) * idx.len());
+        if self.halo.as_ref().is_none_or(|(i, r)| i.len() < m || r.len() < rows) {
+            let (i, r) = (self.alloc::<u32>(m.next_power_of_two())?, self.alloc::<[Real; 4]>(rows.next_power_of_two())?);
+            self.halo = Some((i, r));
+        }
+        if m > 0 {
+            let stream = self.stream.clone();
+            let (i, _) = self.halo.as_mut().expect("scratch made");
+            stream.memcpy_htod(idx, &mut i.slice_mut(0..m)).map_err(err("halo: indices"))?;
+        }
+        let b = self.buf.as_ref().expect("uploaded");
+        let l = b.layout;
+        let mut a = vec![self.state_ptr(l.pos()), self.state_ptr(l.vel()), self.state_ptr(l.omega()), self.ptr(&b.force), self.ptr(&b.torque)];
+        a.extend(l.orient().map(|o| self.state_ptr(o)));
+        debug_assert_eq!(a.len(), halo_arrays(p));
+        Ok(a)
     }
 
     fn buf(&mut self) -> &mut Buffers {
@@ -811,6 +856,43 @@ impl Stages for CudaBackend {
         htod(&stream, "hist", &hist, &mut b.contacts.hist, 0..n * k)?;
         stream.synchronize().map_err(err("loading a checkpoint"))?;
         self.pair_table = None;
+        Ok(())
+    }
+
+    fn halo_pack(&mut self, p: &StepParams, idx: &[u32]) -> Result<Vec<[Real; 4]>, Error> {
+        let m = idx.len();
+        let arrays = self.halo_scratch(p, idx)?;
+        let (hi, hr) = self.halo.as_ref().map(|(i, r)| (self.ptr(i), self.ptr(r))).expect("scratch made");
+        let n32 = m as u32;
+        for (a, &src) in arrays.iter().enumerate() {
+            let dst = hr + (a * m * size_of::<[Real; 4]>()) as u64;
+            let mut l = self.stream.launch_builder(&self.k.gather4);
+            l.arg(&hi).arg(&src).arg(&dst).arg(&n32);
+            unsafe { l.launch(cfg(m)) }.map_err(err("halo: pack"))?;
+        }
+        let (_, rows) = self.halo.as_ref().expect("scratch made");
+        self.read(rows, 0..arrays.len() * m).map_err(err("halo: pack"))
+    }
+
+    fn halo_unpack(&mut self, p: &StepParams, idx: &[u32], rows: &[[Real; 4]]) -> Result<(), Error> {
+        let m = idx.len();
+        if rows.len() != halo_arrays(p) * m {
+            return Err(Error::Physics(format!("halo: {} records for {m} ghosts, expected {}", rows.len(), halo_arrays(p) * m)));
+        }
+        let arrays = self.halo_scratch(p, idx)?;
+        if !rows.is_empty() {
+            let stream = self.stream.clone();
+            let (_, r) = self.halo.as_mut().expect("scratch made");
+            stream.memcpy_htod(rows, &mut r.slice_mut(0..rows.len())).map_err(err("halo: unpack"))?;
+        }
+        let (hi, hr) = self.halo.as_ref().map(|(i, r)| (self.ptr(i), self.ptr(r))).expect("scratch made");
+        let n32 = m as u32;
+        for (a, &dst) in arrays.iter().enumerate() {
+            let src = hr + (a * m * size_of::<[Real; 4]>()) as u64;
+            let mut l = self.stream.launch_builder(&self.k.scatter4);
+            l.arg(&hi).arg(&src).arg(&dst).arg(&n32);
+            unsafe { l.launch(cfg(m)) }.map_err(err("halo: unpack"))?;
+        }
         Ok(())
     }
 

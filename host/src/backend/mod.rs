@@ -287,6 +287,14 @@ impl ArraySizes {
     }
 }
 
+/// Four-lane arrays a halo refresh copies per ghost ([`Stages::halo_pack`]): position,
+/// velocity, angular velocity, force, torque and, in scenes with polyhedra, orientation.
+/// These are everything the first integration half reads, so a ghost that holds its
+/// owner's copy integrates to the owner's bits (`crate::decomp::halo`).
+pub fn halo_arrays(p: &StepParams) -> usize {
+    5 + p.poly() as usize
+}
+
 /// Status words read back after a stage (see `blaze_kernels::status`).
 pub type Status = [u32; status::LEN];
 
@@ -331,6 +339,12 @@ pub trait Stages {
     fn save_state(&mut self, p: &StepParams) -> Result<FullState, Error>;
     /// Replaces the whole state (after [`Stages::upload`] of the same world).
     fn load_state(&mut self, p: &StepParams, s: &FullState) -> Result<(), Error>;
+    /// The [`halo_arrays`] records of particles `idx` (current order), array-major
+    /// (`array * idx.len() + k`): what a decomposed run sends to the subdomains that hold
+    /// these particles as ghosts.
+    fn halo_pack(&mut self, p: &StepParams, idx: &[u32]) -> Result<Vec<[Real; 4]>, Error>;
+    /// Writes records made by [`Stages::halo_pack`] into particles `idx` (distinct).
+    fn halo_unpack(&mut self, p: &StepParams, idx: &[u32], rows: &[[Real; 4]]) -> Result<(), Error>;
 }
 
 /// A backend chosen at run time.
