@@ -130,6 +130,11 @@ enum Command {
         /// Accept a time step above a tenth of the shortest contact time.
         #[arg(long)]
         allow_large_dt: bool,
+        /// Split the scene into K slabs along its longest axis: K CPU threads (--device
+        /// cpu), K GPUs of this machine, or one per process under `mpirun -np K`. The bits
+        /// of a one-domain run; writes the final state and summary.json.
+        #[arg(long, value_name = "K", default_value_t = 1)]
+        domains: usize,
     },
     /// Continue a run from its checkpoint (same bits as a run that never stopped).
     Resume {
@@ -177,6 +182,47 @@ enum Command {
     Devices,
 }
 
+/// `blaze run SCENE --domains K`.
+fn run_decomposed(scene: &std::path::Path, run: &RunArgs, allow_large_dt: bool, domains: usize) -> anyhow::Result<()> {
+    for (flag, given) in [("--render-every", run.render_every.is_some()), ("--checkpoint-every", run.checkpoint_every.is_some())] {
+        if given {
+            anyhow::bail!("{flag}: not available with --domains {domains} (a decomposed run writes its final state and summary.json); use --domains 1");
+        }
+    }
+    let opts = RunOptions {
+        out: run.out.clone(),
+        steps: run.steps,
+        device: run.device,
+        allow_large_dt,
+        progress: false,
+        force: run.force,
+        snapshots: !run.no_snapshots,
+        render_every: None,
+        checkpoint_every: None,
+        stop: None,
+    };
+    let Some(s) = blaze_dem::decomp::run::run_scene(scene, &opts, domains, blaze_dem::PTX)
+        .with_context(|| format!("running {} as {domains} subdomains", scene.display()))?
+    else {
+        return Ok(()); // a rank other than 0 of a launched run: rank 0 reports
+    };
+    println!(
+        "{}: {} particles, {} steps in {:.2} s as {} subdomains [{}]: {:.3e} particle-steps/s; final kinetic energy {:.3e} J, max overlap {:.3} r",
+        s.scene, s.particles, s.steps, s.step_time_s, s.domains, s.backend, s.particle_steps_per_s, s.kinetic_energy_j, s.max_overlap_ratio
+    );
+    let axis = ["x", "y", "z"][s.subdomains.first().map_or(0, |d| d.axis)];
+    let moves = s.subdomains.first().map_or(0, |d| d.boundary_moves);
+    println!("slabs along {axis}; boundary moves (load balancing): {moves}; final boundaries {:?} m", s.subdomains.first().map(|d| &d.cuts).unwrap_or(&Vec::new()));
+    for d in &s.subdomains {
+        println!(
+            "  subdomain {}: {} owned, {} ghosts, {} migrated in, {} rebuilds; repartition {:.2} s, halo {:.2} s",
+            d.rank, d.owned, d.ghosts, d.migrated_in, d.rebuilds, d.repartition_s, d.halo_s
+        );
+    }
+    println!("results in {} (final state: {})", opts.out.display(), s.snapshot.display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     match real_main() {
         Ok(()) => ExitCode::SUCCESS,
@@ -190,7 +236,11 @@ fn main() -> ExitCode {
 fn real_main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { scene, run, allow_large_dt } => {
+        Command::Run { scene, run, allow_large_dt, domains } => {
+            let launched = blaze_dem::decomp::launcher_rank()?.is_some_and(|(_, size)| size > 1);
+            if domains != 1 || launched {
+                return run_decomposed(&scene, &run, allow_large_dt, domains);
+            }
             let opts = run.options(allow_large_dt)?;
             let s = run_scene(&scene, &opts, blaze_dem::PTX).with_context(|| format!("running {}", scene.display()))?;
             report(&s, &opts.out);

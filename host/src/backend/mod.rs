@@ -371,6 +371,21 @@ impl Backend {
         }
     }
 
+    /// The CUDA backend on GPU `ordinal` (one per subdomain of a decomposed run).
+    #[cfg(feature = "cuda")]
+    pub fn open_gpu(ptx: &str, ordinal: usize) -> Result<Backend, Error> {
+        if ptx.is_empty() {
+            return Err(Error::NoGpu("this build has no GPU kernels (built without the `cuda` feature)".into()));
+        }
+        Ok(Backend::Cuda(Box::new(cuda::CudaBackend::on_device(ptx, ordinal)?)))
+    }
+
+    /// Without the `cuda` feature there is no GPU backend.
+    #[cfg(not(feature = "cuda"))]
+    pub fn open_gpu(_ptx: &str, _ordinal: usize) -> Result<Backend, Error> {
+        Err(Error::NoGpu("this build has no CUDA backend (built without the `cuda` feature)".into()))
+    }
+
     #[cfg(feature = "cuda")]
     fn open_cuda(ptx: &str) -> Result<Backend, Error> {
         if ptx.is_empty() {

@@ -32,10 +32,11 @@ pub mod halo;
 pub mod migrate;
 #[cfg(feature = "nccl")]
 pub mod nccl;
+pub mod run;
 mod subdomain;
 
 pub use exchange::{launcher_rank, Exchange, InProcess};
-pub use subdomain::{contacts_by_id, run_in_process, DecompStats, DecomposedRun, Subdomain};
+pub use subdomain::{contacts_by_id, run_in_process, run_with, DecompStats, DecomposedRun, Subdomain};
 
 use crate::error::Error;
 use crate::sim::Grid;
@@ -175,8 +176,8 @@ mod tests {
     fn balanced_layers_split_counts_at_quantiles() {
         let hist = [10, 0, 30, 20, 20, 10, 10];
         let b = balanced_layers(&hist, 2);
-        assert_eq!(b, [0, 3, 7]); // 40 | 60: the first layer where 50 is reached is after 3
-        assert_eq!(slab_counts(&hist, &b), [40, 60]);
+        assert_eq!(b, [0, 4, 7]); // 50 is first reached with layer 3 (10 + 0 + 30 + 20)
+        assert_eq!(slab_counts(&hist, &b), [60, 40]);
         let b = balanced_layers(&hist, 4);
         assert_eq!(b.len(), 5);
         assert!(b.windows(2).all(|w| w[0] <= w[1]));

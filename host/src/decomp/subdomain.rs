@@ -22,7 +22,7 @@ use crate::sim::{Grid, Simulation};
 use crate::world::{HostState, World};
 
 /// What one rank has done so far (the counters the CLI prints).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct DecompStats {
     /// This rank.
     pub rank: usize,
@@ -415,6 +415,58 @@ impl<E: Exchange> Subdomain<E> {
         Ok(())
     }
 
+    /// All particles' state on rank 0 (ordered by id; `None` on the others), every rank's
+    /// counters, and the largest overlap ratio of the run: the end of a run of one
+    /// subdomain per process.
+    pub fn gather_to_root(&mut self) -> Result<(Option<HostState>, Vec<DecompStats>, f32), Error> {
+        let (h, _) = self.owned_state()?;
+        let k = self.ex.size();
+        let mut msg = Vec::new();
+        let stats = serde_json::to_vec(&self.stats).map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?;
+        msg.extend_from_slice(&(stats.len() as u64).to_le_bytes());
+        msg.extend_from_slice(&stats);
+        for i in 0..h.len() {
+            msg.extend_from_slice(&h.id[i].to_le_bytes());
+            for r in [&h.pos[i], &h.vel[i], &h.omega[i], &h.orient[i], &h.force[i], &h.torque[i]] {
+                r.iter().for_each(|c| msg.extend_from_slice(&c.to_le_bytes()));
+            }
+        }
+        let mut out = vec![Vec::new(); k];
+        out[0] = msg;
+        let got = self.ex.all_to_all(out)?;
+        let mut ratio = [u64::from(self.sim.max_overlap_ratio.to_bits())];
+        self.ex.max_u64(&mut ratio)?;
+        let ratio = f32::from_bits(ratio[0] as u32);
+        if self.ex.rank() != 0 {
+            return Ok((None, vec![self.stats.clone()], ratio));
+        }
+        let bad = || Error::Physics("decomposition: a final-state message is truncated".into());
+        const R: usize = size_of::<Real>();
+        let mut all = HostState::default();
+        let mut stats = Vec::new();
+        for m in &got {
+            let len = u64::from_le_bytes(m.get(..8).ok_or_else(bad)?.try_into().expect("8 bytes")) as usize;
+            let js = m.get(8..8 + len).ok_or_else(bad)?;
+            stats.push(serde_json::from_slice::<DecompStats>(js).map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?);
+            let rec = 4 + 24 * R;
+            let body = &m[8 + len..];
+            if body.len() % rec != 0 {
+                return Err(bad());
+            }
+            for c in body.chunks_exact(rec) {
+                all.id.push(u32::from_le_bytes(c[..4].try_into().expect("4 bytes")));
+                let r4 = |j: usize| -> [Real; 4] { std::array::from_fn(|x| Real::from_le_bytes(c[4 + (4 * j + x) * R..4 + (4 * j + x + 1) * R].try_into().expect("one float"))) };
+                all.pos.push(r4(0));
+                all.vel.push(r4(1));
+                all.omega.push(r4(2));
+                all.orient.push(r4(3));
+                all.force.push(r4(4));
+                all.torque.push(r4(5));
+            }
+        }
+        Ok((Some(all.sorted_by_id()), stats, ratio))
+    }
+
     /// This rank's owned particles: their state (current order) and full state rows.
     pub fn owned_state(&mut self) -> Result<(HostState, FullState), Error> {
         let p = self.sim.params;
@@ -511,13 +563,20 @@ pub struct DecomposedRun {
 /// Runs `world` for `steps` steps as `backends.len()` subdomains of one process, a thread
 /// each connected by [`InProcess`]; the first error of any rank (by rank) is returned.
 pub fn run_in_process(world: &World, opts: &DecompOptions, steps: u64, backends: Vec<Backend>) -> Result<DecomposedRun, Error> {
-    if backends.len() != opts.domains {
+    opts.validate()?;
+    run_with(world, opts, steps, backends, InProcess::group(opts.domains))
+}
+
+/// As [`run_in_process`] with the given transport, rank `k` on `backends[k]` with
+/// `exchanges[k]`.
+pub fn run_with<E: Exchange>(world: &World, opts: &DecompOptions, steps: u64, backends: Vec<Backend>, exchanges: Vec<E>) -> Result<DecomposedRun, Error> {
+    opts.validate()?;
+    if backends.len() != opts.domains || exchanges.len() != opts.domains {
         return Err(Error::Physics(format!("--domains: {} subdomains need as many backends, got {}", opts.domains, backends.len())));
     }
-    opts.validate()?;
     type Out = (HostState, FullState, DecompStats, f32, f64);
     let results: Vec<Result<Out, Error>> = std::thread::scope(|s| {
-        let handles: Vec<_> = InProcess::group(opts.domains)
+        let handles: Vec<_> = exchanges
             .into_iter()
             .zip(backends)
             .map(|(ex, backend)| {
