@@ -54,6 +54,11 @@ fn rows_by_id(s: &FullState) -> BTreeMap<u32, Vec<[u64; 4]>> {
         .collect()
 }
 
+/// Contact slots whose tangential spring is not zero: contacts with history.
+fn loaded_springs(s: &FullState) -> usize {
+    contacts_by_id(s, true).values().flatten().filter(|(_, _, x)| x[..3].iter().any(|&b| b != 0)).count()
+}
+
 /// The single-domain run: its state by id and its full state.
 fn single(w: &World, steps: u64) -> (blaze_dem::world::HostState, FullState, u64) {
     let mut sim = Simulation::new(w.clone(), Backend::open(DeviceChoice::Cpu, "").unwrap()).unwrap();
@@ -93,8 +98,9 @@ fn column_of_spheres_decomposed_in_2_and_3_slabs_has_the_single_domain_bits() {
     let t = std::time::Instant::now();
     let one = single(&w, steps);
     eprintln!("single domain: {steps} steps in {:.2} s, {} rebuilds", t.elapsed().as_secs_f64(), one.2);
-    let contacts: usize = contacts_by_id(&one.1, true).values().map(Vec::len).sum();
-    assert!(contacts > 500, "the bed has formed contacts with history: {contacts} list entries");
+    let springs = loaded_springs(&one.1);
+    eprintln!("{springs} loaded springs");
+    assert!(springs > 100, "the bed has formed contacts with history: {springs} loaded springs");
     for k in [2, 3] {
         let t = std::time::Instant::now();
         let d = decomposed(&w, &DecompOptions::new(k), steps);
@@ -172,6 +178,47 @@ fn ball_mill_with_drum_and_lifters_decomposed_has_the_single_domain_bits() {
     eprintln!("mill, 3 slabs: {:.2} s, stats {:#?}", t.elapsed().as_secs_f64(), d.stats);
     same_bits(&one, &d).unwrap();
     assert!(d.stats.iter().all(|s| s.owned > 0));
+}
+
+/// Cubes (random orientations) under spheres, thrown down a narrow box at 2 m/s, velocity
+/// Verlet: orientations travel in the halo, and the second integration half runs before
+/// the refresh.
+fn cubes_and_spheres() -> Scene {
+    common::scene(
+        r#"{
+        "name": "mixed_column", "gravity": [0, 0, -9.81], "dt": 1e-5, "duration": 0.05, "integrator": "velocity_verlet",
+        "materials": [{"name": "grain", "density": 1250.0}, {"name": "steel", "density": 7800.0}],
+        "particle_types": [
+            {"name": "sphere", "shape": "sphere", "radius": 0.004, "material": "grain"},
+            {"name": "cube", "shape": "polyhedron", "polyhedron": "cube", "radius": 0.00495, "material": "grain"}],
+        "interactions": [
+            {"materials": ["grain", "grain"], "stiffness": 3.2e5, "restitution": 0.4, "friction": 0.4},
+            {"materials": ["grain", "steel"], "stiffness": 3.2e5, "restitution": 0.4, "friction": 0.4}],
+        "walls": [{"kind": "box", "min": [0, 0, 0], "max": [0.06, 0.06, 0.3], "material": "steel"}],
+        "fill": [
+            {"kind": "lattice", "particle_type": "cube", "count": 99, "min": [0.008, 0.008, 0.008], "max": [0.052, 0.052, 0.14],
+             "spacing": 0.012, "jitter": 0.05, "seed": 4, "random_orientation": true, "velocity": [0.0, 0.0, -2.0]},
+            {"kind": "lattice", "particle_type": "sphere", "count": 99, "min": [0.008, 0.008, 0.15], "max": [0.052, 0.052, 0.29],
+             "spacing": 0.012, "jitter": 0.0, "seed": 5, "velocity": [0.0, 0.0, -2.0]}]
+    }"#,
+    )
+}
+
+#[test]
+fn cubes_and_spheres_with_velocity_verlet_decomposed_have_the_single_domain_bits() {
+    let w = world(&cubes_and_spheres());
+    let steps = 4000;
+    let t = std::time::Instant::now();
+    let one = single(&w, steps);
+    let springs = loaded_springs(&one.1);
+    eprintln!("mixed column, one domain: {:.2} s, {} rebuilds, {springs} loaded springs", t.elapsed().as_secs_f64(), one.2);
+    assert!(springs > 20, "the pile has formed contacts with history: {springs}");
+    let t = std::time::Instant::now();
+    let d = decomposed(&w, &DecompOptions::new(3), steps);
+    eprintln!("mixed column, 3 slabs: {:.2} s, stats {:#?}", t.elapsed().as_secs_f64(), d.stats);
+    same_bits(&one, &d).unwrap();
+    assert_eq!(d.stats[0].axis, 2);
+    assert!(d.stats.iter().map(|s| s.migrated_in).sum::<u64>() > 0 || d.stats[0].boundary_moves > 0);
 }
 
 #[test]
