@@ -221,6 +221,27 @@ fn cubes_and_spheres_with_velocity_verlet_decomposed_have_the_single_domain_bits
     assert!(d.stats.iter().map(|s| s.migrated_in).sum::<u64>() > 0 || d.stats[0].boundary_moves > 0);
 }
 
+/// The CUDA halo pack and unpack (`gather4`/`scatter4` over ghost indices) and the
+/// re-partitioning through a GPU backend's state: three subdomains sharing GPU 0 against
+/// the CPU's single domain (CPU and GPU give the same bits). Skipped without a GPU; not
+/// run on the machine where it was written (no GPU there).
+#[test]
+fn on_a_gpu_three_subdomains_sharing_it_have_the_single_domain_bits() {
+    if Backend::open_gpu(blaze_dem::PTX, 0).is_err() {
+        eprintln!("skipped: no GPU");
+        return;
+    }
+    let w = world(&column());
+    let steps = 3000;
+    let one = single(&w, steps);
+    let mut opts = DecompOptions::new(3);
+    opts.initial_cuts = Some(vec![0.1, 0.2]);
+    let backends = (0..3).map(|_| Backend::open_gpu(blaze_dem::PTX, 0).unwrap()).collect();
+    let d = run_in_process(&w, &opts, steps, backends).unwrap();
+    same_bits(&one, &d).unwrap();
+    assert!(d.stats[0].boundary_moves > 0);
+}
+
 #[test]
 fn bad_domain_counts_are_refused_with_the_flag_named() {
     let w = world(&column());
