@@ -248,12 +248,13 @@ impl<E: Exchange> Subdomain<E> {
         Ok(v)
     }
 
-    /// (ratio bits << 32 | !id) of this rank's owned particle with the deepest overlap.
+    /// (ratio as f32 bits << 32 | !id) of this rank's owned particle with the deepest
+    /// overlap (a non-negative f32's bits order as the value).
     fn deepest_owned(&mut self) -> Result<u64, Error> {
         let s = self.sim.backend.stages().download()?;
         Ok((0..s.len())
             .filter(|&k| self.owned[k])
-            .map(|k| u64::from(s.force[k][3].to_bits() as u32) << 32 | u64::from(u32::MAX - s.id[k]))
+            .map(|k| u64::from((s.force[k][3] as f32).to_bits()) << 32 | u64::from(u32::MAX - s.id[k]))
             .max()
             .unwrap_or(0))
     }
