@@ -45,7 +45,7 @@ impl Record {
     /// The record of particle `i` of `s` (`n` particles, `slots` history slots each).
     pub fn from_state(s: &FullState, i: usize, n: usize, slots: usize) -> Record {
         let w = wall_array();
-        let rows = if n == 0 { 0 } else { s.vec4[w].len() / n };
+        let rows = s.vec4[w].len().checked_div(n).unwrap_or(0);
         let c = (s.count.get(i).copied().unwrap_or(0) as usize).min(slots);
         Record {
             id: s.id[i],

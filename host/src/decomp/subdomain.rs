@@ -254,7 +254,7 @@ impl<E: Exchange> Subdomain<E> {
         let s = self.sim.backend.stages().download()?;
         Ok((0..s.len())
             .filter(|&k| self.owned[k])
-            .map(|k| u64::from((s.force[k][3] as f32).to_bits()) << 32 | u64::from(u32::MAX - s.id[k]))
+            .map(|k| u64::from(ratio_f32(s.force[k][3]).to_bits()) << 32 | u64::from(u32::MAX - s.id[k]))
             .max()
             .unwrap_or(0))
     }
@@ -514,6 +514,12 @@ impl<E: Exchange> Subdomain<E> {
     }
 }
 
+/// An overlap ratio as f32 (the status words' precision in either build).
+#[allow(clippy::unnecessary_cast)] // Real is f32 or f64 by feature
+fn ratio_f32(x: Real) -> f32 {
+    x as f32
+}
+
 /// The grid of a rebuild from the reduced bounding-box bits, as `Simulation::rebuild`.
 fn global_grid(lo: [u32; 3], hi: [u32; 3], world: &World, total: usize) -> Result<Grid, Error> {
     let lo: [Real; 3] = lo.map(|b| ordered_to_f32(b) as Real);
@@ -531,7 +537,7 @@ fn global_grid(lo: [u32; 3], hi: [u32; 3], world: &World, total: usize) -> Resul
 /// gives) or indices (`by_index`, as a single-domain backend's `save_state` gives).
 pub fn contacts_by_id(s: &FullState, by_index: bool) -> BTreeMap<u32, Vec<(u32, u32, [u64; 4])>> {
     let n = s.id.len();
-    let slots = if n == 0 { 0 } else { s.nbr.len() / n };
+    let slots = s.nbr.len().checked_div(n).unwrap_or(0);
     (0..n)
         .map(|i| {
             let c = (s.count[i] as usize).min(slots);
