@@ -32,7 +32,7 @@ for l in sys.stdin:
     m=json.loads(l)
     if m.get("reason")=="compiler-artifact" and m.get("executable"): print(m["executable"])' | tail -1
   }
-  for t in parity checkpoint mesh_grid; do
+  for t in parity checkpoint mesh_grid decomposition; do
     cp "$(test_exe $t)" "gpu-bin/test-$t"
   done
   bash scripts/blaze-f64 devices >/dev/null
@@ -85,6 +85,7 @@ if want quick; then
   limit 100 gpu-bin/test-parity
   limit 45 gpu-bin/test-checkpoint
   limit 60 gpu-bin/test-mesh_grid cpu_and_gpu
+  limit 60 gpu-bin/test-decomposition on_a_gpu --nocapture
   limit 80 gpu-bin/test-parity-f64
   limit 45 "$BLAZE" compare scenes/silo_90.json --steps 5000
   limit 45 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
