@@ -7,6 +7,7 @@ mod common;
 use blaze_dem::backend::cpu::CpuBackend;
 use blaze_dem::backend::ArraySizes;
 use blaze_dem::bench_scenes::{polyhedron_bed, settled_bed, settled_bed_with_friction};
+use blaze_dem::kernels::broad_phase::{CPU_SORT, GPU_SORT};
 use blaze_dem::kernels::math::Real;
 use blaze_dem::scene::Scene;
 use blaze_dem::sim::{bytes_per_particle, Grid, Simulation};
@@ -39,7 +40,7 @@ fn model_is_what_the_cpu_backend_allocates() {
     for (what, scene) in scenes {
         let mut sim = run(&scene, 200);
         let p = *sim.params();
-        assert_eq!(allocated(&mut sim), ArraySizes::new(&p).bytes(), "{what}");
+        assert_eq!(allocated(&mut sim), ArraySizes::new(&p, CPU_SORT).bytes(), "{what}");
         assert!(p.slots > 0, "{what}: the first build sized the lists");
     }
 }
@@ -67,7 +68,7 @@ fn bed_of_150_million(mu: f64) -> usize {
     p.n = n;
     p.slot_stride = n;
     p.n_cells = grid.dims.iter().product();
-    bytes_per_particle(&p)
+    bytes_per_particle(&p, GPU_SORT)
 }
 
 #[test]

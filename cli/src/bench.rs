@@ -213,7 +213,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             mean_particle_steps_per_s: mean_rate,
             fraction_in_contact: touching as f64 / n.max(1) as f64,
             neighbour_slots: sim.params().slots,
-            bytes_per_particle: blaze_dem::sim::bytes_per_particle(sim.params()),
+            bytes_per_particle: sim.bytes_per_particle(),
             rebuilds_during_timing: rebuilds,
             rebuilds_per_repeat,
             rebuild_s: rebuild_times[2],

@@ -2,6 +2,7 @@
 
 use std::time::{Duration, Instant};
 
+use blaze_kernels::broad_phase::SortShape;
 use blaze_kernels::math::{ordered_to_f32, tag, Real};
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, StepParams};
@@ -226,6 +227,12 @@ impl Simulation {
     /// The backend (for inspection in tests and tools).
     pub fn backend_mut(&mut self) -> &mut Backend {
         &mut self.backend
+    }
+
+    /// Device bytes per particle of this run's arrays ([`bytes_per_particle`]).
+    pub fn bytes_per_particle(&mut self) -> usize {
+        let sort = self.backend.stages().sort_shape();
+        bytes_per_particle(&self.params, sort)
     }
 
     /// Launch parameters in force (grid of the last rebuild, list capacity).
@@ -896,10 +903,11 @@ pub fn slots_for(needed: u32) -> u32 {
 }
 
 /// Device bytes per particle of all the arrays of the pipeline for the launch parameters
-/// `p` (particle count, neighbour slots, grid of the last rebuild): the sizes both
-/// backends allocate ([`ArraySizes`]), for capacity planning and `blaze bench`.
-pub fn bytes_per_particle(p: &StepParams) -> usize {
-    ArraySizes::new(p).bytes().div_ceil((p.n as usize).max(1))
+/// `p` (particle count, neighbour slots, grid of the last rebuild) on a backend that
+/// sorts in the shape `sort`: the sizes the backends allocate ([`ArraySizes`]), for
+/// capacity planning and `blaze bench`.
+pub fn bytes_per_particle(p: &StepParams, sort: SortShape) -> usize {
+    ArraySizes::new(p, sort).bytes().div_ceil((p.n as usize).max(1))
 }
 
 /// How far two runs of the same world ended up apart.

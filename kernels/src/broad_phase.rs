@@ -2,7 +2,7 @@
 //! cell keys, reorder, cell ranges, and a Verlet neighbour list built from the 27
 //! surrounding cells.
 //!
-//! The sort and the scan are written as chunk functions: one thread owns `SORT_CHUNK`
+//! The sort and the scan are written as chunk functions: one thread owns `CHUNK`
 //! consecutive elements and walks them in order, which makes every pass stable and exact
 //! (integer arithmetic only) and lets the CPU run the identical passes over a rayon range.
 
@@ -11,17 +11,59 @@ use crate::math::{tag, untag};
 use crate::math::{Real, Vec3};
 use crate::params::StepParams;
 
-/// Elements owned by one thread in the radix and scan passes.
-pub const SORT_CHUNK: usize = 256;
-/// Bits per radix digit.
-pub const RADIX_BITS: u32 = 8;
-/// Buckets per radix digit.
-pub const RADIX: usize = 1 << RADIX_BITS;
+/// How a backend splits the radix sort and the scans: elements per thread (`chunk`) and
+/// buckets per digit (`radix`, a power of two). A stable sort has one result, so the
+/// backends choose apart and still give the same bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SortShape {
+    /// Elements one thread walks in order.
+    pub chunk: usize,
+    /// Buckets per digit.
+    pub radix: usize,
+}
 
-/// Number of chunks covering `n` elements.
+/// Long chunks and 8-bit digits: few passes over cache-resident chunks.
+pub const CPU_SORT: SortShape = SortShape { chunk: 256, radix: 256 };
+/// The GPU's shape: the CPU's for now. A GPU thread walks its chunk serially and waits on
+/// each load, so with 256 per thread the sort took 1.6-1.7 ms of every rebuild at any size
+/// from 1e5 to 1e6 spheres on an H100 (one wave of threads at either size; 5,000 steps/s
+/// of rebuilds at most, the main cost of a small bed). Short chunks with 4-bit digits
+/// ([`SHORT_SORT`]) should cut that several times and keep the histogram at half an entry
+/// per key; they pass the CPU tests but have not run on a GPU yet.
+pub const GPU_SORT: SortShape = CPU_SORT;
+/// Chunks of 32 and 4-bit digits (see [`GPU_SORT`]).
+pub const SHORT_SORT: SortShape = SortShape { chunk: 32, radix: 16 };
+
+impl SortShape {
+    /// Chunks covering `n` elements.
+    #[inline(always)]
+    pub const fn chunks(self, n: usize) -> usize {
+        n.div_ceil(self.chunk)
+    }
+
+    /// Entries of the digit histogram of `n` keys.
+    pub const fn histogram(self, n: usize) -> usize {
+        self.radix * self.chunks(n)
+    }
+
+    /// Bits per digit.
+    pub const fn bits(self) -> u32 {
+        self.radix.trailing_zeros()
+    }
+
+    /// Passes needed for keys below `n_cells`.
+    pub const fn passes(self, n_cells: u32) -> u32 {
+        let bits = 32 - n_cells.saturating_sub(1).leading_zeros();
+        let p = bits.div_ceil(self.bits());
+        if p > 1 { p } else { 1 }
+    }
+}
+
+/// Chunk `chunk` of `n` elements in chunks of `CHUNK`.
 #[inline(always)]
-pub const fn chunks(n: usize) -> usize {
-    n.div_ceil(SORT_CHUNK)
+fn chunk_range<const CHUNK: usize>(chunk: usize, n: usize) -> core::ops::Range<usize> {
+    let end = if (chunk + 1) * CHUNK < n { (chunk + 1) * CHUNK } else { n };
+    chunk * CHUNK..end
 }
 
 #[inline(always)]
@@ -67,13 +109,12 @@ pub unsafe fn cell_key(i: usize, a: &Particles, p: &StepParams, keys: *mut u32, 
 /// (digit, chunk) its first output slot, in stable order.
 ///
 /// # Safety
-/// `chunk < chunks(n)`; `counts` holds `RADIX * chunks(n)` entries.
+/// `chunk < n.div_ceil(CHUNK)`; `counts` holds `RADIX * n.div_ceil(CHUNK)` entries.
 #[inline(always)]
-pub unsafe fn radix_histogram(chunk: usize, keys: *const u32, n: usize, shift: u32, counts: *mut u32) {
-    let n_chunks = chunks(n);
+pub unsafe fn radix_histogram<const CHUNK: usize, const RADIX: usize>(chunk: usize, keys: *const u32, n: usize, shift: u32, counts: *mut u32) {
+    let n_chunks = n.div_ceil(CHUNK);
     let mut local = [0u32; RADIX];
-    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
-    for k in chunk * SORT_CHUNK..end {
+    for k in chunk_range::<CHUNK>(chunk, n) {
         let d = ((*keys.add(k) >> shift) as usize) & (RADIX - 1);
         local[d] += 1;
     }
@@ -88,7 +129,7 @@ pub unsafe fn radix_histogram(chunk: usize, keys: *const u32, n: usize, shift: u
 /// `offsets` is the exclusive scan of the histogram of `keys_in`; outputs hold `n` entries.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub unsafe fn radix_scatter(
+pub unsafe fn radix_scatter<const CHUNK: usize, const RADIX: usize>(
     chunk: usize,
     keys_in: *const u32,
     vals_in: *const u32,
@@ -98,13 +139,12 @@ pub unsafe fn radix_scatter(
     shift: u32,
     offsets: *const u32,
 ) {
-    let n_chunks = chunks(n);
+    let n_chunks = n.div_ceil(CHUNK);
     let mut next = [0u32; RADIX];
     for (d, o) in next.iter_mut().enumerate() {
         *o = *offsets.add(d * n_chunks + chunk);
     }
-    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
-    for k in chunk * SORT_CHUNK..end {
+    for k in chunk_range::<CHUNK>(chunk, n) {
         let key = *keys_in.add(k);
         let d = ((key >> shift) as usize) & (RADIX - 1);
         let o = next[d] as usize;
@@ -117,12 +157,11 @@ pub unsafe fn radix_scatter(
 /// Scan pass 1: the sum of one chunk.
 ///
 /// # Safety
-/// `chunk < chunks(n)`; `sums` holds `chunks(n)` entries.
+/// `chunk < n.div_ceil(CHUNK)`; `sums` holds `n.div_ceil(CHUNK)` entries.
 #[inline(always)]
-pub unsafe fn scan_chunk_sum(chunk: usize, data: *const u32, n: usize, sums: *mut u32) {
-    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
+pub unsafe fn scan_chunk_sum<const CHUNK: usize>(chunk: usize, data: *const u32, n: usize, sums: *mut u32) {
     let mut s = 0u32;
-    for k in chunk * SORT_CHUNK..end {
+    for k in chunk_range::<CHUNK>(chunk, n) {
         s += *data.add(k);
     }
     *sums.add(chunk) = s;
@@ -132,12 +171,11 @@ pub unsafe fn scan_chunk_sum(chunk: usize, data: *const u32, n: usize, sums: *mu
 /// scanned sum of the chunks before it).
 ///
 /// # Safety
-/// `chunk < chunks(n)`.
+/// `chunk < n.div_ceil(CHUNK)`.
 #[inline(always)]
-pub unsafe fn scan_chunk_apply(chunk: usize, data: *mut u32, n: usize, base: u32) {
-    let end = if (chunk + 1) * SORT_CHUNK < n { (chunk + 1) * SORT_CHUNK } else { n };
+pub unsafe fn scan_chunk_apply<const CHUNK: usize>(chunk: usize, data: *mut u32, n: usize, base: u32) {
     let mut run = base;
-    for k in chunk * SORT_CHUNK..end {
+    for k in chunk_range::<CHUNK>(chunk, n) {
         let v = *data.add(k);
         *data.add(k) = run;
         run += v;

@@ -7,6 +7,7 @@ use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
 use crate::arrays::{Contacts, History, Particles};
 use crate::math::{ordered_bounds, status_bits, Real};
 use crate::params::{Geometry, StepParams};
+use crate::broad_phase::GPU_SORT;
 use crate::{broad_phase as bp, force, integrate, status};
 
 // The per-scene tables live in constant memory; the host writes them once per scene.
@@ -216,8 +217,8 @@ pub unsafe extern "ptx-kernel" fn cell_key(a: Particles, p: StepParams, keys: *m
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn radix_histogram(keys: *const u32, n: u32, shift: u32, counts: *mut u32) {
     let c = tid();
-    if c < bp::chunks(n as usize) {
-        bp::radix_histogram(c, keys, n as usize, shift, counts);
+    if c < GPU_SORT.chunks(n as usize) {
+        bp::radix_histogram::<{ GPU_SORT.chunk }, { GPU_SORT.radix }>(c, keys, n as usize, shift, counts);
     }
 }
 
@@ -233,8 +234,8 @@ pub unsafe extern "ptx-kernel" fn radix_scatter(
     offsets: *const u32,
 ) {
     let c = tid();
-    if c < bp::chunks(n as usize) {
-        bp::radix_scatter(c, keys_in, vals_in, keys_out, vals_out, n as usize, shift, offsets);
+    if c < GPU_SORT.chunks(n as usize) {
+        bp::radix_scatter::<{ GPU_SORT.chunk }, { GPU_SORT.radix }>(c, keys_in, vals_in, keys_out, vals_out, n as usize, shift, offsets);
     }
 }
 
@@ -242,8 +243,8 @@ pub unsafe extern "ptx-kernel" fn radix_scatter(
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn scan_chunk_sum(data: *const u32, n: u32, sums: *mut u32) {
     let c = tid();
-    if c < bp::chunks(n as usize) {
-        bp::scan_chunk_sum(c, data, n as usize, sums);
+    if c < GPU_SORT.chunks(n as usize) {
+        bp::scan_chunk_sum::<{ GPU_SORT.chunk }>(c, data, n as usize, sums);
     }
 }
 
@@ -252,9 +253,9 @@ pub unsafe extern "ptx-kernel" fn scan_chunk_sum(data: *const u32, n: u32, sums:
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn scan_chunk_apply(data: *mut u32, n: u32, bases: *const u32) {
     let c = tid();
-    if c < bp::chunks(n as usize) {
+    if c < GPU_SORT.chunks(n as usize) {
         let base = if bases.is_null() { 0 } else { *bases.add(c) };
-        bp::scan_chunk_apply(c, data, n as usize, base);
+        bp::scan_chunk_apply::<{ GPU_SORT.chunk }>(c, data, n as usize, base);
     }
 }
 

@@ -1,7 +1,7 @@
 //! The CPU backend: every stage is a rayon loop over the shared kernel functions.
 
 use blaze_kernels::arrays::{Contacts, History, Particles};
-use blaze_kernels::broad_phase::{self as bp, chunks, RADIX, RADIX_BITS, SORT_CHUNK};
+use blaze_kernels::broad_phase::{self as bp, SortShape, CPU_SORT};
 use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{flags, Geometry, StepParams};
@@ -71,7 +71,7 @@ impl HistorySet {
     /// The same rows with more slots per particle, moved to the layout of `new`.
     fn regrown(&self, old: &StepParams, new: &StepParams) -> HistorySet {
         let n = old.n as usize;
-        let mut g = HistorySet::new(&ArraySizes::new(new));
+        let mut g = HistorySet::new(&ArraySizes::new(new, CPU_SORT));
         g.count.copy_from_slice(&self.count);
         if !new.friction() {
             return g; // no springs, no rows
@@ -252,21 +252,22 @@ impl CpuBackend {
             + b(&self.object_load)
     }
 
-    /// Exclusive scan of `data[..m]` in place, level by level (the GPU runs the same passes).
-    fn scan(levels: &mut [Vec<u32>], data: &mut [u32]) {
+    /// Exclusive scan of `data` in place, level by level in chunks of `C` (`levels`: the
+    /// chunk sums of each level, [`scan_level_sizes`]); the GPU runs the same passes.
+    fn scan_in<const C: usize>(levels: &mut [Vec<u32>], data: &mut [u32]) {
         let m = data.len();
         let d = P(data.as_mut_ptr());
-        if m <= SORT_CHUNK {
-            unsafe { bp::scan_chunk_apply(0, d.get(), m, 0) };
+        if m <= C {
+            unsafe { bp::scan_chunk_apply::<C>(0, d.get(), m, 0) };
             return;
         }
         let (sums, rest) = levels.split_first_mut().expect("scan levels sized for the data");
-        let nc = chunks(m);
+        let nc = m.div_ceil(C);
         let s = P(sums.as_mut_ptr());
-        par(nc, |c| unsafe { bp::scan_chunk_sum(c, d.get(), m, s.get()) });
-        Self::scan(rest, &mut sums[..nc]);
+        par(nc, |c| unsafe { bp::scan_chunk_sum::<C>(c, d.get(), m, s.get()) });
+        Self::scan_in::<C>(rest, &mut sums[..nc]);
         let s = P(sums.as_mut_ptr());
-        par(nc, |c| unsafe { bp::scan_chunk_apply(c, d.get(), m, *s.get().add(c)) });
+        par(nc, |c| unsafe { bp::scan_chunk_apply::<C>(c, d.get(), m, *s.get().add(c)) });
     }
 
     /// The current neighbour pairs as (id, id), for checking the broad phase.
@@ -352,39 +353,50 @@ fn radix_sort(
     n: usize,
     n_cells: u32,
 ) -> usize {
+    radix_sort_in::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(keys, vals, counts, levels, n, n_cells)
+}
+
+/// [`radix_sort`] in the shape (`CHUNK`, `RADIX`): the CPU's, or others for the tests.
+fn radix_sort_in<const CHUNK: usize, const RADIX: usize>(
+    keys: &mut [Vec<u32>; 2],
+    vals: &mut [Vec<u32>; 2],
+    counts: &mut [u32],
+    levels: &mut [Vec<u32>],
+    n: usize,
+    n_cells: u32,
+) -> usize {
+    let shape = SortShape { chunk: CHUNK, radix: RADIX };
     let mut src = 0;
-    for pass in 0..radix_passes(n_cells) {
-        let shift = pass * RADIX_BITS;
+    for pass in 0..shape.passes(n_cells) {
+        let shift = pass * shape.bits();
         let (ki, vi) = (P(keys[src].as_mut_ptr()), P(vals[src].as_mut_ptr()));
         let (ko, vo) = (P(keys[1 - src].as_mut_ptr()), P(vals[1 - src].as_mut_ptr()));
         let c = P(counts.as_mut_ptr());
-        par(chunks(n), |ch| unsafe { bp::radix_histogram(ch, ki.get(), n, shift, c.get()) });
-        CpuBackend::scan(levels, counts);
-        par(chunks(n), |ch| unsafe { bp::radix_scatter(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
+        par(shape.chunks(n), |ch| unsafe { bp::radix_histogram::<CHUNK, RADIX>(ch, ki.get(), n, shift, c.get()) });
+        CpuBackend::scan_in::<CHUNK>(levels, &mut counts[..shape.histogram(n)]);
+        par(shape.chunks(n), |ch| unsafe { bp::radix_scatter::<CHUNK, RADIX>(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
         src = 1 - src;
     }
     src
 }
 
-/// Number of scan levels (and their sizes) for `m` elements.
-pub(crate) fn scan_level_sizes(mut m: usize) -> Vec<usize> {
+/// Number of scan levels (and their sizes) for `m` elements in chunks of `s.chunk`.
+pub(crate) fn scan_level_sizes(s: SortShape, mut m: usize) -> Vec<usize> {
     let mut sizes = Vec::new();
-    while m > SORT_CHUNK {
-        m = chunks(m);
+    while m > s.chunk {
+        m = s.chunks(m);
         sizes.push(m);
     }
     sizes
 }
 
-/// Radix passes needed for keys below `n_cells`.
-pub(crate) fn radix_passes(n_cells: u32) -> u32 {
-    let bits = 32 - n_cells.saturating_sub(1).leading_zeros();
-    bits.div_ceil(RADIX_BITS).max(1)
-}
-
 impl Stages for CpuBackend {
     fn kind(&self) -> &'static str {
         "cpu"
+    }
+
+    fn sort_shape(&self) -> SortShape {
+        CPU_SORT
     }
 
     fn device_name(&self) -> String {
@@ -394,7 +406,7 @@ impl Stages for CpuBackend {
     fn upload(&mut self, w: &World) -> Result<(), Error> {
         let n = w.state.len();
         let p = StepParams { n: n as u32, ..w.params };
-        let sizes = ArraySizes::new(&p);
+        let sizes = ArraySizes::new(&p, CPU_SORT);
         *self.geometry = w.geometry;
         self.triangles = w.objects.triangles.clone();
         self.mesh_cells = w.objects.cells.clone();
@@ -412,8 +424,8 @@ impl Stages for CpuBackend {
         self.prev = HistorySet::new(&sizes);
         self.keys = [vec![0; sizes.sort], vec![0; sizes.sort]];
         self.vals = [vec![0; sizes.sort], vec![0; sizes.sort]];
-        self.counts = vec![0; RADIX * chunks(n)];
-        self.levels = scan_level_sizes(self.counts.len()).into_iter().map(|m| vec![0; m]).collect();
+        self.counts = vec![0; sizes.histogram];
+        self.levels = sizes.scan_levels.iter().map(|&m| vec![0; m]).collect();
         self.cell_start = vec![0; sizes.cells];
         self.cell_end = vec![0; sizes.cells];
         self.status = status::INIT;
@@ -524,7 +536,7 @@ impl Stages for CpuBackend {
 
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error> {
         self.prev = self.prev.regrown(old, new);
-        self.contacts = ContactSet::new(&ArraySizes::new(new));
+        self.contacts = ContactSet::new(&ArraySizes::new(new, CPU_SORT));
         Ok(())
     }
 
@@ -661,6 +673,7 @@ impl Stages for CpuBackend {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use blaze_kernels::broad_phase::SHORT_SORT;
 
     /// SplitMix64: a fixed, portable sequence for test data.
     fn splitmix(state: &mut u64) -> u64 {
@@ -676,29 +689,42 @@ mod tests {
         let mut seed = 7;
         for &(n, n_cells) in &[(1usize, 1u32), (255, 3), (256, 1000), (5000, 70_000), (70_001, 1 << 24), (3000, u32::MAX)] {
             let k0: Vec<u32> = (0..n).map(|_| (splitmix(&mut seed) % n_cells as u64) as u32).collect();
-            let mut keys = [k0.clone(), vec![0; n]];
-            let mut vals = [(0..n as u32).collect(), vec![0; n]];
-            let mut counts = vec![0; RADIX * chunks(n)];
-            let mut levels: Vec<Vec<u32>> = scan_level_sizes(counts.len()).into_iter().map(|m| vec![0; m]).collect();
-            let src = radix_sort(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells);
             let mut expect: Vec<u32> = (0..n as u32).collect();
             expect.sort_by_key(|&i| k0[i as usize]); // std's sort_by_key is stable
-            assert_eq!(vals[src], expect, "n = {n}, cells = {n_cells}");
-            assert!(keys[src].windows(2).all(|w| w[0] <= w[1]));
+            // Long and short chunks give the one stable order.
+            for shape in [CPU_SORT, SHORT_SORT] {
+                let mut keys = [k0.clone(), vec![0; n]];
+                let mut vals = [(0..n as u32).collect(), vec![0; n]];
+                let mut counts = vec![0; shape.histogram(n)];
+                let mut levels: Vec<Vec<u32>> = scan_level_sizes(shape, counts.len()).into_iter().map(|m| vec![0; m]).collect();
+                let src = if shape == CPU_SORT {
+                    radix_sort(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
+                } else {
+                    radix_sort_in::<{ SHORT_SORT.chunk }, { SHORT_SORT.radix }>(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
+                };
+                assert_eq!(vals[src], expect, "n = {n}, cells = {n_cells}, {shape:?}");
+                assert!(keys[src].windows(2).all(|w| w[0] <= w[1]));
+            }
         }
     }
 
     #[test]
     fn scan_matches_prefix_sum() {
-        for &m in &[1usize, 256, 257, 65_536, 65_537, 300_000] {
+        for &m in &[1usize, 32, 33, 256, 257, 1024, 1025, 65_536, 65_537, 300_000] {
             let data: Vec<u32> = (0..m as u32).map(|i| i % 7).collect();
-            let mut d = data.clone();
-            let mut levels: Vec<Vec<u32>> = scan_level_sizes(m).into_iter().map(|s| vec![0; s]).collect();
-            CpuBackend::scan(&mut levels, &mut d);
-            let mut run = 0;
-            for k in 0..m {
-                assert_eq!(d[k], run, "m = {m}, k = {k}");
-                run += data[k];
+            for shape in [CPU_SORT, SHORT_SORT] {
+                let mut d = data.clone();
+                let mut levels: Vec<Vec<u32>> = scan_level_sizes(shape, m).into_iter().map(|s| vec![0; s]).collect();
+                if shape == CPU_SORT {
+                    CpuBackend::scan_in::<{ CPU_SORT.chunk }>(&mut levels, &mut d);
+                } else {
+                    CpuBackend::scan_in::<{ SHORT_SORT.chunk }>(&mut levels, &mut d);
+                }
+                let mut run = 0;
+                for k in 0..m {
+                    assert_eq!(d[k], run, "m = {m}, k = {k}, {shape:?}");
+                    run += data[k];
+                }
             }
         }
     }

@@ -10,7 +10,7 @@ use blaze_kernels::math::Real;
 use std::sync::Arc;
 
 use blaze_kernels::arrays::{Contacts, History, Particles};
-use blaze_kernels::broad_phase::{chunks, RADIX, RADIX_BITS, SORT_CHUNK};
+use blaze_kernels::broad_phase::{SortShape, GPU_SORT};
 use blaze_kernels::force::PairResults;
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, Geometry, Integrator, StepParams};
@@ -21,7 +21,6 @@ use cudarc::driver::{
 };
 use cudarc::nvrtc::Ptx;
 
-use super::cpu::{radix_passes, scan_level_sizes};
 use super::{cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
 use crate::checkpoint::{merge_history, relayout, split_history, FullState};
 use crate::error::Error;
@@ -436,14 +435,14 @@ impl CudaBackend {
     fn scan(&self, data: u64, m: usize, level: usize) -> Result<(), Error> {
         let null = 0u64;
         let m32 = m as u32;
-        if m <= SORT_CHUNK {
+        if m <= GPU_SORT.chunk {
             let mut l = self.stream.launch_builder(&self.k.scan_chunk_apply);
             l.arg(&data).arg(&m32).arg(&null);
             unsafe { l.launch(cfg(1)) }.map_err(err("broad phase: scan"))?;
             return Ok(());
         }
         let sums = self.ptr(&self.buf.as_ref().expect("uploaded").levels[level]);
-        let nc = chunks(m);
+        let nc = GPU_SORT.chunks(m);
         let mut l = self.stream.launch_builder(&self.k.scan_chunk_sum);
         l.arg(&data).arg(&m32).arg(&sums);
         unsafe { l.launch(cfg(nc)) }.map_err(err("broad phase: scan"))?;
@@ -556,6 +555,10 @@ impl Stages for CudaBackend {
         "cuda"
     }
 
+    fn sort_shape(&self) -> SortShape {
+        GPU_SORT
+    }
+
     fn device_name(&self) -> String {
         self.name.clone()
     }
@@ -584,7 +587,7 @@ impl Stages for CudaBackend {
             self.stream.memcpy_htod(bytes, &mut sym).map_err(err("uploading geometry"))?;
         }
         let p = StepParams { n: n as u32, ..w.params };
-        let sizes = ArraySizes::new(&p);
+        let sizes = ArraySizes::new(&p, GPU_SORT);
         let layout = StateLayout::new(n, &p);
         let tri_corners: Vec<[Real; 4]> = w.objects.triangles.iter().flatten().copied().collect();
         // Drop the previous world's arrays before allocating this one's.
@@ -595,7 +598,6 @@ impl Stages for CudaBackend {
                 self.stream.memcpy_htod(&v[..n], &mut state.slice_mut(first..first + n)).map_err(err("uploading particles"))?;
             }
         }
-        let counts_len = RADIX * chunks(n);
         let buf = Buffers {
             state,
             layout,
@@ -606,8 +608,8 @@ impl Stages for CudaBackend {
             prev: self.history_set(&sizes)?,
             keys: [self.alloc(sizes.sort)?, self.alloc(sizes.sort)?],
             vals: [self.alloc(sizes.sort)?, self.alloc(sizes.sort)?],
-            counts: self.alloc(counts_len)?,
-            levels: scan_level_sizes(counts_len).into_iter().map(|m| self.alloc(m)).collect::<Result<_, _>>()?,
+            counts: self.alloc(sizes.histogram)?,
+            levels: sizes.scan_levels.iter().map(|&m| self.alloc(m)).collect::<Result<_, _>>()?,
             cell_start: self.alloc(sizes.cells)?,
             cell_end: self.alloc(sizes.cells)?,
             status: self.upload_vec(&status::INIT)?,
@@ -673,19 +675,19 @@ impl Stages for CudaBackend {
             unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: cell keys"))?;
         }
         let mut src = 0;
-        for pass in 0..radix_passes(p.n_cells) {
-            let shift = pass * RADIX_BITS;
+        for pass in 0..GPU_SORT.passes(p.n_cells) {
+            let shift = pass * GPU_SORT.bits();
             let b = self.buf.as_ref().expect("uploaded");
             let (ki, vi) = (self.ptr(&b.keys[src]), self.ptr(&b.vals[src]));
             let (ko, vo) = (self.ptr(&b.keys[1 - src]), self.ptr(&b.vals[1 - src]));
             let counts = self.ptr(&b.counts);
             let mut l = self.stream.launch_builder(&self.k.radix_histogram);
             l.arg(&ki).arg(&n32).arg(&shift).arg(&counts);
-            unsafe { l.launch(cfg(chunks(n))) }.map_err(err("broad phase: radix histogram"))?;
-            self.scan(counts, RADIX * chunks(n), 0)?;
+            unsafe { l.launch(cfg(GPU_SORT.chunks(n))) }.map_err(err("broad phase: radix histogram"))?;
+            self.scan(counts, GPU_SORT.histogram(n), 0)?;
             let mut l = self.stream.launch_builder(&self.k.radix_scatter);
             l.arg(&ki).arg(&vi).arg(&ko).arg(&vo).arg(&n32).arg(&shift).arg(&counts);
-            unsafe { l.launch(cfg(chunks(n))) }.map_err(err("broad phase: radix scatter"))?;
+            unsafe { l.launch(cfg(GPU_SORT.chunks(n))) }.map_err(err("broad phase: radix scatter"))?;
             src = 1 - src;
         }
         self.mark("cell keys and radix sort");
@@ -751,8 +753,8 @@ impl Stages for CudaBackend {
         // Slot-major entries keep their index when slots are added: copy the previous
         // lists' history as it is; the current lists are rebuilt after this.
         let n = self.n;
-        let old_len = ArraySizes::new(old).history;
-        let sizes = ArraySizes::new(new);
+        let old_len = ArraySizes::new(old, GPU_SORT).history;
+        let sizes = ArraySizes::new(new, GPU_SORT);
         let b = self.buf.as_ref().expect("uploaded");
         let g = self.history_set(&sizes)?;
         let stage = "growing neighbour lists";

@@ -7,7 +7,7 @@ pub mod cpu;
 #[cfg(feature = "cuda")]
 pub mod cuda;
 
-use blaze_kernels::broad_phase::{chunks, RADIX};
+use blaze_kernels::broad_phase::SortShape;
 use blaze_kernels::math::Real;
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::StepParams;
@@ -246,8 +246,11 @@ pub struct ArraySizes {
     pub history: usize,
     /// Entries of each of the four radix-sort buffers (keys and values, twice).
     pub sort: usize,
-    /// Entries of the radix histogram and of the scan levels over it.
+    /// Entries of the radix histogram.
     pub histogram: usize,
+    /// Entries of each scan level, for the histogram or `n` entries, whichever is longer
+    /// (the pair table scans one entry per particle).
+    pub scan_levels: Vec<usize>,
     /// Entries of each of the cell start and end arrays for the grid of `p`.
     pub cells: usize,
     /// Four-lane records of the per-object loads.
@@ -255,10 +258,11 @@ pub struct ArraySizes {
 }
 
 impl ArraySizes {
-    /// The sizes for the launch parameters `p` (its particle count, slots and grid).
-    pub fn new(p: &StepParams) -> Self {
+    /// The sizes for the launch parameters `p` (its particle count, slots and grid) on a
+    /// backend that sorts in the shape `sort`.
+    pub fn new(p: &StepParams, sort: SortShape) -> Self {
         let n = p.n as usize;
-        let hist = RADIX * chunks(n);
+        let hist = sort.histogram(n);
         ArraySizes {
             state: StateLayout::new(n, p).records(),
             particles: n,
@@ -266,7 +270,8 @@ impl ArraySizes {
             slots: n * p.slots as usize,
             history: if p.friction() { n * p.slots as usize } else { 0 },
             sort: n,
-            histogram: hist + cpu::scan_level_sizes(hist).iter().sum::<usize>(),
+            histogram: hist,
+            scan_levels: cpu::scan_level_sizes(sort, hist.max(n)),
             cells: cell_capacity(p.n_cells as usize),
             object_load: 2 * p.n_objects as usize * n,
         }
@@ -281,7 +286,7 @@ impl ArraySizes {
             + self.slots * (u + r4)
             + self.history * r4
             + 4 * self.sort * u
-            + self.histogram * u
+            + (self.histogram + self.scan_levels.iter().sum::<usize>()) * u
             + 2 * self.cells * u
             + self.object_load * r4
     }
@@ -304,6 +309,8 @@ pub trait Stages {
     fn kind(&self) -> &'static str;
     /// The device's name (card model, or the CPU and its thread count).
     fn device_name(&self) -> String;
+    /// How this backend splits the radix sort (it sizes the histogram, [`ArraySizes`]).
+    fn sort_shape(&self) -> SortShape;
     /// Allocates buffers for the world and uploads tables and particles.
     fn upload(&mut self, world: &World) -> Result<(), Error>;
     /// Resets the given status entries to their initial values.
