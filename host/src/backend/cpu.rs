@@ -342,22 +342,11 @@ impl CpuBackend {
     }
 }
 
-/// Stable LSD radix sort of `keys[0][..n]` (all below `n_cells`) carrying `vals[0]`:
-/// per digit a chunk histogram, an exclusive scan and a stable scatter, the same passes
-/// the GPU runs. Returns which of the two buffers holds the result.
-fn radix_sort(
-    keys: &mut [Vec<u32>; 2],
-    vals: &mut [Vec<u32>; 2],
-    counts: &mut [u32],
-    levels: &mut [Vec<u32>],
-    n: usize,
-    n_cells: u32,
-) -> usize {
-    radix_sort_in::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(keys, vals, counts, levels, n, n_cells)
-}
-
-/// [`radix_sort`] in the shape (`CHUNK`, `RADIX`): the CPU's, or others for the tests.
-fn radix_sort_in<const CHUNK: usize, const RADIX: usize>(
+/// Stable LSD radix sort of `keys[0][..n]` (all below `n_cells`) carrying `vals[0]`, in
+/// chunks of `CHUNK` with `RADIX` buckets per digit (the CPU's [`CPU_SORT`], or another
+/// shape in the tests): per digit a chunk histogram, an exclusive scan and a stable
+/// scatter, the same passes the GPU runs. Returns which of the two buffers holds the result.
+fn radix_sort<const CHUNK: usize, const RADIX: usize>(
     keys: &mut [Vec<u32>; 2],
     vals: &mut [Vec<u32>; 2],
     counts: &mut [u32],
@@ -498,7 +487,7 @@ impl Stages for CpuBackend {
         let a = self.particles();
         let (k0, v0) = (P(self.keys[0].as_mut_ptr()), P(self.vals[0].as_mut_ptr()));
         par(n, |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) });
-        let src = radix_sort(&mut self.keys, &mut self.vals, &mut self.counts, &mut self.levels, n, p.n_cells);
+        let src = radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(&mut self.keys, &mut self.vals, &mut self.counts, &mut self.levels, n, p.n_cells);
         // Reorder into sorted order, array by array into the free block (`StateLayout`),
         // the ids into the sort's free key buffer; the old history rows go to `prev`.
         let perm = P(self.vals[src].as_mut_ptr());
@@ -698,9 +687,9 @@ mod tests {
                 let mut counts = vec![0; shape.histogram(n)];
                 let mut levels: Vec<Vec<u32>> = scan_level_sizes(shape, counts.len()).into_iter().map(|m| vec![0; m]).collect();
                 let src = if shape == CPU_SORT {
-                    radix_sort(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
+                    radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
                 } else {
-                    radix_sort_in::<{ SHORT_SORT.chunk }, { SHORT_SORT.radix }>(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
+                    radix_sort::<{ SHORT_SORT.chunk }, { SHORT_SORT.radix }>(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
                 };
                 assert_eq!(vals[src], expect, "n = {n}, cells = {n_cells}, {shape:?}");
                 assert!(keys[src].windows(2).all(|w| w[0] <= w[1]));
