@@ -102,3 +102,25 @@ fn run_writes_summary_and_snapshots_and_never_clobbers() {
     forced.push("--force");
     assert!(blaze(&forced).status.success());
 }
+
+#[test]
+fn bench_writes_rates_rebuild_cost_and_memory_per_particle() {
+    let out = tmp("bench").with_extension("json");
+    let o = blaze(&["bench", "--device", "cpu", "--sizes", "2000", "--steps", "20", "--repeats", "3", "--warmup", "20", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let r = &v[0];
+    assert_eq!(r["particles"], 2000);
+    let repeats: Vec<f64> = r["repeats"].as_array().unwrap().iter().map(|t| t.as_f64().unwrap()).collect();
+    assert_eq!(repeats.len(), 3);
+    // The mean rate is that of all timed steps together.
+    let mean = 2000.0 * 20.0 * 3.0 / repeats.iter().sum::<f64>();
+    assert!((r["mean_particle_steps_per_s"].as_f64().unwrap() / mean - 1.0).abs() < 1e-9);
+    let per_repeat: u64 = r["rebuilds_per_repeat"].as_array().unwrap().iter().map(|k| k.as_u64().unwrap()).sum();
+    assert_eq!(per_repeat, r["rebuilds_during_timing"].as_u64().unwrap());
+    let rebuild = r["rebuild_s"].as_f64().unwrap();
+    assert!(rebuild > 0.0 && rebuild < 10.0, "rebuild_s = {rebuild}");
+    // Arrays of the CPU backend: state, lists and history of a few slots, a few hundred bytes.
+    let b = r["bytes_per_particle"].as_u64().unwrap();
+    assert!((200..2000).contains(&b), "bytes_per_particle = {b}");
+}
