@@ -645,11 +645,7 @@ impl Simulation {
     fn check_status(&mut self, st: &Status, step: u64) -> Result<(), Error> {
         let bad = st[status::BAD_PARTICLE];
         if bad != u32::MAX {
-            return Err(Error::Unstable(format!(
-                "step {}: particle {bad} has a non-finite position or velocity (the run is unstable; \
-                 reduce dt, the stiffness or the initial velocities)",
-                step
-            )));
+            return Err(non_finite(step, bad, "position or velocity"));
         }
         self.check_overlap(st)
     }
@@ -662,13 +658,7 @@ impl Simulation {
             let k = (0..state.len())
                 .max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3]))
                 .unwrap_or(0);
-            return Err(Error::Unstable(format!(
-                "step {}: particle {} overlaps a neighbour or wall by {:.2} of its radius (limit {MAX_OVERLAP_RATIO}); \
-                 the time step is too large or the contacts too soft for these speeds",
-                self.step,
-                state.id[k],
-                ratio
-            )));
+            return Err(too_deep(self.step, state.id[k], ratio));
         }
         Ok(())
     }
@@ -685,12 +675,7 @@ impl Simulation {
             // Caught here rather than a step later from the status: name the particle.
             let s = self.backend.stages().download()?;
             let k = (0..s.len()).find(|&k| s.pos[k][..3].iter().any(|x| !x.is_finite())).unwrap_or(0);
-            return Err(Error::Unstable(format!(
-                "step {}: particle {} has a non-finite position (the run is unstable; \
-                 reduce dt, the stiffness or the initial velocities)",
-                self.step + 1,
-                s.id.get(k).copied().unwrap_or(0)
-            )));
+            return Err(non_finite(self.step + 1, s.id.get(k).copied().unwrap_or(0), "position"));
         }
         let grid = Grid::cover(lo, hi, self.world.cell_size(), self.params.n as usize);
         self.rebuild_on(grid)
@@ -701,10 +686,7 @@ impl Simulation {
     /// so every subdomain sorts by the cells the single-domain run would use.
     pub(crate) fn rebuild_on(&mut self, grid: Grid) -> Result<(), Error> {
         self.backend.stages().reset_status(&[status::MAX_NEIGHBOURS])?;
-        self.params.grid_origin = grid.origin;
-        self.params.inv_cell = 1.0 / grid.cell;
-        self.params.grid_dims = grid.dims;
-        self.params.n_cells = grid.dims[0] * grid.dims[1] * grid.dims[2];
+        self.params = grid.in_params(&self.params);
         let b = self.backend.stages();
         b.sort_and_list(&self.params)?;
         let mut needed = b.read_status()?[status::MAX_NEIGHBOURS];
@@ -843,6 +825,22 @@ fn append_state(s: &FullState, rows: &[Fresh], n: usize, slots: usize, wall_rows
     }
 }
 
+/// The run stopped at `step`: particle `id` has a non-finite `what`.
+pub(crate) fn non_finite(step: u64, id: u32, what: &str) -> Error {
+    Error::Unstable(format!(
+        "step {step}: particle {id} has a non-finite {what} (the run is unstable; \
+         reduce dt, the stiffness or the initial velocities)"
+    ))
+}
+
+/// The run stopped at `step`: particle `id` overlaps by `ratio` of its radius, beyond the guard.
+pub(crate) fn too_deep(step: u64, id: u32, ratio: f32) -> Error {
+    Error::Unstable(format!(
+        "step {step}: particle {id} overlaps a neighbour or wall by {ratio:.2} of its radius (limit {MAX_OVERLAP_RATIO}); \
+         the time step is too large or the contacts too soft for these speeds"
+    ))
+}
+
 /// The uniform grid of one rebuild.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Grid {
@@ -855,6 +853,16 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// The launch parameters `p` with this grid in force (what a rebuild on it sets).
+    pub(crate) fn in_params(&self, p: &StepParams) -> StepParams {
+        let mut p = *p;
+        p.grid_origin = self.origin;
+        p.inv_cell = 1.0 / self.cell;
+        p.grid_dims = self.dims;
+        p.n_cells = self.dims[0] * self.dims[1] * self.dims[2];
+        p
+    }
+
     /// Grid over the box `lo..hi` with cells of at least `cell`, coarsened when the box
     /// would need more than `max(4 n, 4096)` cells (a few particles flying far away must
     /// not exhaust memory; coarser cells only lengthen the candidate lists).

@@ -8,7 +8,7 @@ use std::time::Instant;
 use blaze_kernels::broad_phase::{cell_coords, cell_index};
 use blaze_kernels::math::{ordered_bounds, ordered_to_f32, Real, Vec3};
 use blaze_kernels::params::StepParams;
-use blaze_kernels::status::{self, MAX_OVERLAP_RATIO};
+use blaze_kernels::status;
 use serde::Serialize;
 
 use super::exchange::{Exchange, InProcess};
@@ -18,7 +18,7 @@ use super::{balanced_layers, imbalanced, owner, slab_counts, DecompOptions, Slab
 use crate::backend::Backend;
 use crate::checkpoint::FullState;
 use crate::error::Error;
-use crate::sim::{Grid, Simulation};
+use crate::sim::{non_finite, too_deep, Grid, Simulation};
 use crate::world::{HostState, World};
 
 /// What one rank has done so far (the counters the CLI prints).
@@ -66,17 +66,6 @@ pub struct Subdomain<E: Exchange> {
     total: usize,
     /// Counters.
     pub stats: DecompStats,
-}
-
-/// The launch parameters `p` with the grid `g` in force: what `Simulation::rebuild_on`
-/// sets, so the cell keys computed here are the backend's.
-fn with_grid(p: &StepParams, g: &Grid) -> StepParams {
-    let mut p = *p;
-    p.grid_origin = g.origin;
-    p.inv_cell = 1.0 / g.cell;
-    p.grid_dims = g.dims;
-    p.n_cells = g.dims[0] * g.dims[1] * g.dims[2];
-    p
 }
 
 /// Cell key and layer along `axis` of a centre on the grid of `p`.
@@ -143,7 +132,7 @@ impl<E: Exchange> Subdomain<E> {
         let span = |d: usize| ordered_to_f32(hi[d]) - ordered_to_f32(lo[d]);
         // The longest axis (the first of equals).
         let axis = (0..3).fold(0, |a, d| if span(d) > span(a) { d } else { a });
-        let p = with_grid(&world.params, &grid);
+        let p = grid.in_params(&world.params);
         let mut recs: Vec<Record> = (0..total)
             .map(|i| {
                 let mut r = Record::from_state(&full, i, total, 0);
@@ -217,7 +206,7 @@ impl<E: Exchange> Subdomain<E> {
         self.tag = tags;
         self.plan = HaloPlan::new(self.ex.rank(), &full.id, &self.layer, &self.owned, &self.bounds, self.opts.halo_layers);
         self.sim.params.slots = slots as u32;
-        let params = with_grid(&self.sim.params_for(m), &grid);
+        let params = grid.in_params(&self.sim.params_for(m));
         if m > 0 {
             self.sim.load_full(params, &full)?;
             self.sim.rebuild_on(grid)?;
@@ -263,20 +252,12 @@ impl<E: Exchange> Subdomain<E> {
     fn check(&mut self, g: &[u64; 4], step: u64) -> Result<(), Error> {
         let bad = u32::MAX - g[1] as u32;
         if bad != u32::MAX {
-            return Err(Error::Unstable(format!(
-                "step {step}: particle {bad} has a non-finite position or velocity (the run is unstable; \
-                 reduce dt, the stiffness or the initial velocities)"
-            )));
+            return Err(non_finite(step, bad, "position or velocity"));
         }
         let ratio = f32::from_bits(g[2] as u32);
         self.sim.max_overlap_ratio = self.sim.max_overlap_ratio.max(ratio);
         if status::overlap_too_deep(g[2] as u32) {
-            return Err(Error::Unstable(format!(
-                "step {}: particle {} overlaps a neighbour or wall by {ratio:.2} of its radius (limit {MAX_OVERLAP_RATIO}); \
-                 the time step is too large or the contacts too soft for these speeds",
-                self.sim.step,
-                u32::MAX - (g[3] as u32)
-            )));
+            return Err(too_deep(self.sim.step, u32::MAX - (g[3] as u32), ratio));
         }
         Ok(())
     }
@@ -364,7 +345,7 @@ impl<E: Exchange> Subdomain<E> {
             Error::Unstable(m) => Error::Unstable(format!("step {}: {m}", self.sim.step + 1)),
             e => e,
         })?;
-        p = with_grid(&p, &grid);
+        p = grid.in_params(&p);
         let axis = self.slabs.axis;
         let slots = p.slots as usize;
         let mut mine: Vec<Record> = Vec::new();
