@@ -65,6 +65,10 @@ pub struct Contacts {
     /// the global id of the partner as [`crate::math::tag`] (one 16-byte record instead
     /// of a separate id array: the id is read with the spring anyway).
     pub hist: *mut [Real; 4],
+    /// Bit `w` set: plane `w` is out of the particle's reach until the next build and its
+    /// spring is zero, so the force stage skips it (`broad_phase::far_planes`). Zero, every
+    /// plane evaluated, until a build writes it.
+    pub far_planes: *mut u32,
 }
 
 /// The history rows of a neighbour list without the neighbour indices: what the

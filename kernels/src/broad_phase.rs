@@ -9,7 +9,7 @@
 use crate::arrays::{Contacts, History, Particles};
 use crate::math::{tag, untag};
 use crate::math::{Real, Vec3};
-use crate::params::StepParams;
+use crate::params::{Geometry, StepParams};
 
 /// How a backend splits the radix sort and the scans: elements per thread (`chunk`) and
 /// buckets per digit (`radix`, a power of two). A stable sort has one result, so the
@@ -256,6 +256,7 @@ pub unsafe fn build_neighbors(
     a: &Particles,
     prev: &History,
     p: &StepParams,
+    g: &Geometry,
     cell_start: *const u32,
     cell_end: *const u32,
 ) -> u32 {
@@ -313,7 +314,38 @@ pub unsafe fn build_neighbors(
         }
     }
     *a.contacts.count.add(i) = count as u32;
+    *a.contacts.far_planes.add(i) = far_planes(i, a, p, g);
     count as u32
+}
+
+/// The planes particle `i` cannot touch before the next build, as bits: those more than
+/// twice the skin beyond its radius (plus a rounding margin) with a zero spring. Until the
+/// next build the particle moves at most half the skin from where it was at the last sort,
+/// and it was there within half a skin of where it is now, so such a plane stays out of
+/// contact and its spring stays zero: skipping it gives the same bits as evaluating it.
+/// A box's particles mostly touch none of its walls, whose springs the force stage would
+/// otherwise read every step.
+///
+/// # Safety
+/// As [`build_neighbors`].
+#[inline(always)]
+pub unsafe fn far_planes(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> u32 {
+    let pi = *a.pos.add(i);
+    let x = Vec3::from4(pi);
+    let n = p.n as usize;
+    let mut far = 0u32;
+    for w in 0..p.n_planes as usize {
+        let plane = g.plane(w);
+        let gap = Vec3::from3(plane.normal).dot(x) - plane.offset - pi[3];
+        let margin = 2.0 * p.skin + 1e-5 * (plane.offset.abs() + x.x.abs() + x.y.abs() + x.z.abs() + pi[3]);
+        if gap > margin {
+            let h = *a.wall_xi.add(w * n + i);
+            if h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 {
+                far |= 1 << w;
+            }
+        }
+    }
+    far
 }
 
 /// The reverse-slot table of particle `i` for the half force evaluation: for each slot

@@ -837,7 +837,11 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
 
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
     let qi = if i_poly { Quat::from4(*a.orient.add(i)) } else { Quat::IDENTITY };
+    let far = *a.contacts.far_planes.add(i);
     for w in 0..p.n_planes as usize {
+        if far & (1 << w) != 0 {
+            continue;
+        }
         let hist = a.wall_xi.add(w * n + i);
         let plane = g.plane(w);
         // A centre behind a wall got there by tunnelling (scenes never start so): report

@@ -316,7 +316,7 @@ pub unsafe extern "ptx-kernel" fn build_neighbors(
 ) {
     let i = tid();
     if i < p.n as usize {
-        let c = bp::build_neighbors(i, &a, &prev, &p, start, end);
+        let c = bp::build_neighbors(i, &a, &prev, &p, geom(), start, end);
         atomic_max(st.add(status::MAX_NEIGHBOURS), c);
     }
 }

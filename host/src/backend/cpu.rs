@@ -43,14 +43,20 @@ struct ContactSet {
     count: Vec<u32>,
     nbr: Vec<u32>,
     hist: Vec<[Real; 4]>,
+    far_planes: Vec<u32>,
 }
 
 impl ContactSet {
     fn new(s: &ArraySizes) -> Self {
-        ContactSet { count: vec![0; s.counts], nbr: vec![0; s.slots], hist: vec![[0.0; 4]; s.slots] }
+        ContactSet { count: vec![0; s.counts], nbr: vec![0; s.slots], hist: vec![[0.0; 4]; s.slots], far_planes: vec![0; s.counts] }
     }
     fn view(&mut self) -> Contacts {
-        Contacts { count: self.count.as_mut_ptr(), nbr: self.nbr.as_mut_ptr(), hist: self.hist.as_mut_ptr() }
+        Contacts {
+            count: self.count.as_mut_ptr(),
+            nbr: self.nbr.as_mut_ptr(),
+            hist: self.hist.as_mut_ptr(),
+            far_planes: self.far_planes.as_mut_ptr(),
+        }
     }
 }
 
@@ -122,6 +128,8 @@ pub struct CpuBackend {
     /// (if not, those lists take the full evaluation).
     rev_complete: Option<bool>,
     half_stages: u64,
+    /// Every plane evaluated for every particle (no far-plane skipping): for tests.
+    every_plane: bool,
 }
 
 impl Default for CpuBackend {
@@ -163,6 +171,7 @@ impl CpuBackend {
             rev: Vec::new(),
             rev_complete: None,
             half_stages: 0,
+            every_plane: false,
         }
     }
 
@@ -183,6 +192,17 @@ impl CpuBackend {
     /// object, as the GPU does in small scenes.
     pub fn with_object_pass() -> Self {
         CpuBackend { object_pass: true, ..Self::new() }
+    }
+
+    /// A backend that evaluates every plane for every particle, as before far planes were
+    /// skipped (`broad_phase::far_planes`): the reference that skipping must match.
+    pub fn every_plane() -> Self {
+        CpuBackend { every_plane: true, ..Self::new() }
+    }
+
+    /// Plane-particle pairs the force stage skips under the current lists.
+    pub fn far_plane_pairs(&self) -> u32 {
+        self.contacts.far_planes.iter().map(|m| m.count_ones()).sum()
     }
 
     /// Force stages run with the half evaluation so far (tests check that it ran).
@@ -242,6 +262,7 @@ impl CpuBackend {
             + b(&self.contacts.count)
             + b(&self.contacts.nbr)
             + b(&self.contacts.hist)
+            + b(&self.contacts.far_planes)
             + b(&self.prev.count)
             + b(&self.prev.hist)
             + self.keys.iter().chain(&self.vals).map(|v| b(v)).sum::<usize>()
@@ -286,14 +307,18 @@ impl CpuBackend {
     fn build(&mut self, p: &StepParams) {
         let a = self.particles();
         let prev = self.prev.view();
+        let g = &*self.geometry;
         let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
         let max = (0..p.n as usize)
             .into_par_iter()
             .with_min_len(64)
-            .map(|i| unsafe { bp::build_neighbors(i, &a, &prev, p, s.get(), e.get()) })
+            .map(|i| unsafe { bp::build_neighbors(i, &a, &prev, p, g, s.get(), e.get()) })
             .max()
             .unwrap_or(0);
         self.status[status::MAX_NEIGHBOURS] = self.status[status::MAX_NEIGHBOURS].max(max);
+        if self.every_plane {
+            self.contacts.far_planes.fill(0);
+        }
         self.rev_complete = None;
     }
 
@@ -615,6 +640,7 @@ impl Stages for CpuBackend {
             count: st.count.clone(),
             nbr: relayout(&st.nbr, p, false),
             hist: relayout(&merge_history(&st.hist_id, &st.hist_xi), p, false),
+            far_planes: vec![0; st.count.len()],
         };
         self.rev_complete = None;
         Ok(())

@@ -99,6 +99,7 @@ struct ContactSet {
     count: CudaSlice<u32>,
     nbr: CudaSlice<u32>,
     hist: CudaSlice<[Real; 4]>,
+    far_planes: CudaSlice<u32>,
 }
 
 struct HistorySet {
@@ -355,7 +356,12 @@ impl CudaBackend {
     }
 
     fn contacts_view(&self, c: &ContactSet) -> Contacts {
-        Contacts { count: self.ptr(&c.count) as *mut u32, nbr: self.ptr(&c.nbr) as *mut u32, hist: self.ptr(&c.hist) as *mut _ }
+        Contacts {
+            count: self.ptr(&c.count) as *mut u32,
+            nbr: self.ptr(&c.nbr) as *mut u32,
+            hist: self.ptr(&c.hist) as *mut _,
+            far_planes: self.ptr(&c.far_planes) as *mut u32,
+        }
     }
 
     fn history_view(&self, h: &HistorySet) -> History {
@@ -424,7 +430,12 @@ impl CudaBackend {
     }
 
     fn contact_set(&self, s: &ArraySizes) -> Result<ContactSet, Error> {
-        Ok(ContactSet { count: self.alloc(s.counts)?, nbr: self.alloc(s.slots)?, hist: self.alloc(s.slots)? })
+        Ok(ContactSet {
+            count: self.alloc(s.counts)?,
+            nbr: self.alloc(s.slots)?,
+            hist: self.alloc(s.slots)?,
+            far_planes: self.alloc(s.counts)?,
+        })
     }
 
     fn history_set(&self, s: &ArraySizes) -> Result<HistorySet, Error> {
@@ -878,6 +889,8 @@ impl Stages for CudaBackend {
         htod(&stream, "count", &st.count, &mut b.contacts.count, 0..n)?;
         htod(&stream, "nbr", &nbr, &mut b.contacts.nbr, 0..n * k)?;
         htod(&stream, "hist", &hist, &mut b.contacts.hist, 0..n * k)?;
+        // Every plane evaluated until the next build.
+        stream.memset_zeros(&mut b.contacts.far_planes.slice_mut(0..n)).map_err(err("loading a checkpoint"))?;
         stream.synchronize().map_err(err("loading a checkpoint"))?;
         self.pair_table = None;
         Ok(())

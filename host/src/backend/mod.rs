@@ -237,7 +237,8 @@ pub struct ArraySizes {
     pub state: usize,
     /// Entries of each of id, force and torque.
     pub particles: usize,
-    /// Entries of each neighbour-count array (current and previous list).
+    /// Entries of each neighbour-count array (current and previous list) and of the far
+    /// planes (`Contacts::far_planes`).
     pub counts: usize,
     /// Entries of each per-slot array of the current list: neighbour index, history.
     pub slots: usize,
@@ -282,7 +283,7 @@ impl ArraySizes {
         let (r4, u) = (size_of::<[Real; 4]>(), size_of::<u32>());
         self.state * r4
             + self.particles * (u + 2 * r4)
-            + 2 * self.counts * u
+            + 3 * self.counts * u
             + self.slots * (u + r4)
             + self.history * r4
             + 4 * self.sort * u
