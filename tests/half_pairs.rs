@@ -9,11 +9,10 @@ use blaze_dem::backend::cpu::CpuBackend;
 use blaze_dem::checkpoint::Checkpoint;
 use blaze_dem::scene::Scene;
 use blaze_dem::sim::Simulation;
-use blaze_dem::{Backend, World, WorldOptions};
+use blaze_dem::Backend;
 
 fn sim(scene: &Scene, cpu: CpuBackend) -> Simulation {
-    let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true }).unwrap();
-    Simulation::new(world, Backend::Cpu(cpu)).unwrap()
+    common::sim_on(scene, Backend::Cpu(cpu))
 }
 
 fn half_stages(s: &mut Simulation) -> u64 {

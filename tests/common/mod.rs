@@ -39,8 +39,13 @@ pub fn assert_same_bits(a: &mut Simulation, b: &mut Simulation, what: &str) {
 
 /// A CPU simulation of a scene.
 pub fn cpu_sim(s: &Scene) -> Simulation {
+    sim_on(s, Backend::open(DeviceChoice::Cpu, "").expect("cpu"))
+}
+
+/// A simulation of a scene on `backend` (a CPU backend with a test option, say).
+pub fn sim_on(s: &Scene, backend: Backend) -> Simulation {
     let world = World::from_scene(s, &WorldOptions { allow_large_dt: true }).expect("world");
-    Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation")
+    Simulation::new(world, backend).expect("simulation")
 }
 
 /// Two spheres of radius `r` (one material "m", density `rho`) with explicit particles.
