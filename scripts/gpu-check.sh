@@ -161,8 +161,8 @@ if want profile; then
       --steps 10 --repeats 1 --warmup 30 --out /tmp/prof.json "$@" > "$OUT/ncu_$k.txt" 2>&1
     grep -E "Duration|Throughput|Registers|Local|Occupancy|Warp Cycles|Stall|Eligible|Issued|Block Size|Grid Size" "$OUT/ncu_$k.txt" | head -40
   }
-  echo "== profile: polyhedron force kernel (1e5 dodecahedra)"
-  prof force_poly_friction --shape dodecahedron --sizes 1e5
+  echo "== profile: polyhedron pair kernel (1e5 dodecahedra; polyhedra take the pair-parallel kernels)"
+  prof pairs_poly_friction --shape dodecahedron --sizes 1e5
   echo "== profile: sphere force kernel (4e6 settled bed)"
   prof force_friction_rotation --sizes 4e6
 fi
