@@ -177,6 +177,13 @@ if want tune; then
     echo "-- spheres, cap $cap"
     limit 60 "$BLAZE" bench --device cuda --sizes 1e5,1e6,4e6 --steps 50 --repeats 3 --out "$OUT/tune_sphere_$cap.json" | grep -v "^wrote" | tail -3
   done
+  echo "== polyhedron pair kernels under register caps (80 by default on pairs_poly*/gather_poly*), settled cubes and loose dodecahedra, 1e5"
+  for cap in ${POLY_CAPS:-none 128 96 80 64}; do
+    for sh in cube dodecahedron; do
+      echo "-- $sh, cap $cap"
+      BLAZE_FORCE_MAXNREG=$cap limit 40 "$BLAZE" bench --device cuda --shape $sh --sizes 1e5 --steps 50 --repeats 3 --warmup 400 --out "$OUT/tune_${sh}_$cap.json" | grep -v "^wrote" | tail -1
+    done
+  done
   echo "-- parity with the compiler's register choice"
   (export BLAZE_FORCE_MAXNREG=none; limit 120 gpu-bin/test-parity)
   unset BLAZE_FORCE_MAXNREG

@@ -172,18 +172,27 @@ fn half_pairs_from_env() -> bool {
 /// otherwise: the compiler takes 124, which leaves a quarter of the warps a multiprocessor
 /// could hold, and the kernel waits on neighbour loads; at 64 twice as many warps hide
 /// that latency (1.1-1.2x on the whole step at 1e5-4e6 spheres on an H100, more than 80 or
-/// 96 give; docs/PERFORMANCE.md). The polyhedron kernels gain nothing from a cap.
+/// 96 give; docs/PERFORMANCE.md). The polyhedron kernels of a thread per particle gain
+/// nothing from a cap.
 const SPHERE_FORCE_REGISTERS: u32 = 64;
+
+/// Registers per thread for the pair-parallel polyhedron kernels (`pairs_poly*`,
+/// `gather_poly*`) unless `BLAZE_FORCE_MAXNREG` says otherwise: the compiler takes 158 and
+/// 225, one block of 256 threads per multiprocessor. On an H200 a settled bed of 1e5
+/// cubes ran 1.59x faster at 80 (4.52e7 -> 7.20e7 polyhedron-steps/s; 6.61e7 at 128,
+/// 6.42e7 at 96, 7.10e7 at 64), but a loose dodecahedron bed (6% touching) 11% slower
+/// at 96: the cap is for the beds where contacts dominate (docs/PERFORMANCE.md).
+const POLY_PAIR_REGISTERS: u32 = 80;
 
 /// `BLAZE_FORCE_MAXNREG` (a tuning knob): registers per thread for every force kernel, or
 /// `none` for the compiler's choice everywhere. Unset: [`SPHERE_FORCE_REGISTERS`] on the
 /// sphere force kernels.
 fn register_caps() -> Result<RegisterCaps, Error> {
     match std::env::var("BLAZE_FORCE_MAXNREG") {
-        Err(_) => Ok(RegisterCaps { spheres: Some(SPHERE_FORCE_REGISTERS), poly: None }),
-        Ok(v) if v == "none" => Ok(RegisterCaps { spheres: None, poly: None }),
+        Err(_) => Ok(RegisterCaps { spheres: Some(SPHERE_FORCE_REGISTERS), poly: None, poly_pairs: Some(POLY_PAIR_REGISTERS) }),
+        Ok(v) if v == "none" => Ok(RegisterCaps { spheres: None, poly: None, poly_pairs: None }),
         Ok(v) => match v.parse::<u32>() {
-            Ok(n) if (16..=255).contains(&n) => Ok(RegisterCaps { spheres: Some(n), poly: Some(n) }),
+            Ok(n) if (16..=255).contains(&n) => Ok(RegisterCaps { spheres: Some(n), poly: Some(n), poly_pairs: Some(n) }),
             _ => Err(Error::NoGpu(format!("BLAZE_FORCE_MAXNREG = {v:?}: expected a register count from 16 to 255, or none"))),
         },
     }
@@ -194,16 +203,26 @@ fn register_caps() -> Result<RegisterCaps, Error> {
 struct RegisterCaps {
     spheres: Option<u32>,
     poly: Option<u32>,
+    poly_pairs: Option<u32>,
 }
 
-/// The PTX with a `.maxnreg` directive on the force kernels' entries (`force_poly*` take
-/// the polyhedron cap, the other `force_*` the sphere cap).
+/// The PTX with a `.maxnreg` directive on the force kernels' entries: the polyhedron
+/// caps on `force_poly*` and on the pair-parallel `pairs_poly*` and `gather_poly*`, the
+/// sphere cap on the other `force_*`.
 fn cap_registers(ptx: &str, caps: RegisterCaps) -> String {
     let mut out = String::with_capacity(ptx.len() + 256);
     let mut pending = None;
     for line in ptx.lines() {
-        if let Some(name) = line.strip_prefix(".visible .entry force_") {
-            pending = if name.starts_with("poly") { caps.poly } else { caps.spheres };
+        if let Some(name) = line.strip_prefix(".visible .entry ") {
+            pending = if name.starts_with("force_poly") {
+                caps.poly
+            } else if name.starts_with("pairs_poly") || name.starts_with("gather_poly") {
+                caps.poly_pairs
+            } else if name.starts_with("force_") {
+                caps.spheres
+            } else {
+                None
+            };
         } else if line == "{" {
             if let Some(n) = pending.take() {
                 out.push_str(&format!(".maxnreg {n}\n"));
@@ -964,12 +983,15 @@ mod tests {
     fn register_cap_goes_on_force_entries_only() {
         use super::{cap_registers, RegisterCaps};
         let entry = |name: &str| format!(".visible .entry {name}(\n\t.param .u64 a\n)\n{{\n\tret;\n}}\n");
-        let ptx = [entry("integrate_pre"), entry("force_plain"), entry("force_poly_friction")].concat();
-        let capped = cap_registers(&ptx, RegisterCaps { spheres: Some(64), poly: None });
+        let ptx = [entry("integrate_pre"), entry("force_plain"), entry("force_poly_friction"), entry("pairs_poly_friction"), entry("pairs_friction")]
+            .concat();
+        let capped = cap_registers(&ptx, RegisterCaps { spheres: Some(64), poly: None, poly_pairs: None });
         assert_eq!(capped.matches(".maxnreg").count(), 1, "{capped}");
         assert!(capped.contains("force_plain(\n\t.param .u64 a\n)\n.maxnreg 64\n{"), "{capped}");
-        let both = cap_registers(&ptx, RegisterCaps { spheres: Some(64), poly: Some(128) });
-        assert!(both.contains("force_poly_friction(\n\t.param .u64 a\n)\n.maxnreg 128\n{"), "{both}");
-        assert_eq!(cap_registers(&ptx, RegisterCaps { spheres: None, poly: None }), ptx);
+        let all = cap_registers(&ptx, RegisterCaps { spheres: Some(64), poly: Some(128), poly_pairs: Some(80) });
+        assert!(all.contains("force_poly_friction(\n\t.param .u64 a\n)\n.maxnreg 128\n{"), "{all}");
+        assert!(all.contains("pairs_poly_friction(\n\t.param .u64 a\n)\n.maxnreg 80\n{"), "{all}");
+        assert_eq!(all.matches(".maxnreg").count(), 3, "{all}");
+        assert_eq!(cap_registers(&ptx, RegisterCaps { spheres: None, poly: None, poly_pairs: None }), ptx);
     }
 }
