@@ -153,18 +153,21 @@ fi
 if want profile; then
   # One launch of each force kernel, after warm-up: where the time goes (stall reasons,
   # occupancy, memory throughput).
+  # prof KERNEL WARMUP ARGS...: the launch after WARMUP steps (one launch per step).
   prof() {
-    local k=$1; shift
-    limit 150 ncu --clock-control none -k "regex:$k" --launch-skip 30 --launch-count 1 \
+    local k=$1 w=$2; shift 2
+    limit 150 ncu --clock-control none -k "regex:$k" --launch-skip "$w" --launch-count 1 \
       --section SpeedOfLight --section Occupancy --section LaunchStats --section WarpStateStats \
       --section MemoryWorkloadAnalysis --section SchedulerStats "$BLAZE" bench --device cuda \
-      --steps 10 --repeats 1 --warmup 30 --out /tmp/prof.json "$@" > "$OUT/ncu_$k.txt" 2>&1
-    grep -E "Duration|Throughput|Registers|Local|Occupancy|Warp Cycles|Stall|Eligible|Issued|Block Size|Grid Size" "$OUT/ncu_$k.txt" | head -40
+      --steps 10 --repeats 1 --warmup "$w" --out /tmp/prof.json "$@" > "$OUT/ncu_${k}_$w.txt" 2>&1
+    grep -E "Duration|Throughput|Registers|Local|Occupancy|Warp Cycles|Stall|Eligible|Issued|Block Size|Grid Size" "$OUT/ncu_${k}_$w.txt" | head -40
   }
   echo "== profile: polyhedron pair kernel (1e5 dodecahedra; polyhedra take the pair-parallel kernels)"
-  prof pairs_poly_friction --shape dodecahedron --sizes 1e5
+  prof pairs_poly_friction 30 --shape dodecahedron --sizes 1e5
+  echo "== profile: polyhedron pair kernel (1e5 cubes after 400 steps: a settled bed)"
+  prof pairs_poly_friction 400 --shape cube --sizes 1e5
   echo "== profile: sphere force kernel (4e6 settled bed)"
-  prof force_friction_rotation --sizes 4e6
+  prof force_friction_rotation 30 --sizes 4e6
 fi
 if want tune; then
   echo "== cost against vertex count (8, 12, 20, 32 vertices), 1e5 particles"
