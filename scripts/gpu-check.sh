@@ -11,7 +11,7 @@
 # (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy; `profile` adds
 # Nsight Compute reports of the force kernels, `tune` the register-cap and vertex-count
 # sweeps, `quick` a short check of a change (GPU tests, object and polyhedron scenes,
-# throughput), `half` the pair evaluation modes, `small` where a small scene's step goes,
+# throughput), `vertices` the vertex-count sweep alone (also part of `tune`), `half` the pair evaluation modes, `small` where a small scene's step goes,
 # `capacity` the settled bed at 1.5e8 spheres with the card's memory in use sampled beside
 # it, `rebuild` the phases of a neighbour-list rebuild, each synchronised). The f64 part runs the double-precision
 # build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
@@ -169,11 +169,14 @@ if want profile; then
   echo "== profile: sphere force kernel (4e6 settled bed)"
   prof force_friction_rotation 30 --sizes 4e6
 fi
-if want tune; then
-  echo "== cost against vertex count (8, 12, 20, 32 vertices), 1e5 particles"
+if want tune || want vertices; then
+  # VERTEX_WARMUP steps first (default 200): long enough, and every bed has settled.
+  echo "== cost against vertex count (8, 12, 20, 32 vertices), 1e5 particles, ${VERTEX_WARMUP:-200} warm-up steps"
   for sh in cube icosahedron dodecahedron prism:16:1:1; do
-    limit 40 "$BLAZE" bench --device cuda --shape $sh --sizes 1e5 --steps 50 --repeats 3 --out "$OUT/vertices_${sh%%:*}.json" | grep -v "^wrote" | tail -1
+    limit 60 "$BLAZE" bench --device cuda --shape $sh --sizes 1e5 --steps 50 --repeats 3 --warmup "${VERTEX_WARMUP:-200}" --out "$OUT/vertices_${sh%%:*}.json" | grep -v "^wrote" | tail -1
   done
+fi
+if want tune; then
   echo "== sphere force kernels under register caps (BLAZE_FORCE_MAXNREG; 64 by default, none = the compiler's choice)"
   for cap in ${CAPS:-none 64 80 96}; do
     export BLAZE_FORCE_MAXNREG=$cap

@@ -86,6 +86,26 @@ fn cube_on_a_cube_tips_over_exactly_when_its_centre_passes_the_edge() {
 }
 
 /// Total kinetic energy (translational + rotational) of a state.
+/// Two dodecahedra of the benchmark bed (`blaze bench --shape dodecahedron`) at the step
+/// where a 2e4 bed first went non-finite (step 1442, particles 3945 and 4729; the GPU's
+/// 1e5 bed at the same step): one just touches the other from below, and the region of
+/// overlap is a sliver whose volume (7e-40, a denormal float) made the contact point NaN.
+/// The states are the exact f32 values of that run.
+#[test]
+fn dodecahedra_at_first_touch_get_a_finite_contact_point() {
+    let sim = common::cpu_sim(&blaze_dem::bench_scenes::polyhedron_bed(8, 0.4, "dodecahedron").unwrap());
+    let view = sim.world.geometry.poly(0);
+    let (xa, qa) = ([0.23618078, 0.0049502533, 0.050616633, 0.00495], [1.0, -7.3381896e-5, 6.801332e-5, -2.4891291e-5]);
+    let (xb, qb) = ([0.23618078, 0.00495, 0.059864856, 0.00495], [1.0, -5.5199547e-7, 8.584674e-7, -3.2598794e-7]);
+    let c = blaze_dem::kernels::narrow_phase::contact_poly_poly(Vec3::from4(xa), Quat::from4(qa), &view, Vec3::from4(xb), Quat::from4(qb), &view)
+        .expect("the two touch");
+    assert!(c.depth > 0.0 && c.depth < 1e-9, "depth {}", c.depth);
+    assert!(c.normal.is_finite() && c.arm_i.is_finite() && c.arm_j.is_finite(), "{c:?}");
+    // The point lies between the two centres, where they meet.
+    let z = xa[2] + c.arm_i.z;
+    assert!(z > xa[2] && z < xb[2], "contact at z = {z}, centres at {} and {}", xa[2], xb[2]);
+}
+
 fn kinetic(sim: &mut blaze_dem::sim::Simulation) -> f64 {
     let st = sim.state().unwrap();
     let (lin, rot) = sim.world.kinetic_energy(&st);

@@ -285,7 +285,10 @@ impl Centroid {
         let size = ext.x.abs().max(ext.y.abs()).max(ext.z.abs()) + self.r.x.abs().max(self.r.y.abs()).max(self.r.z.abs());
         let thr = 1e-5 * size * ext.length_squared();
         let w = if self.vol6 > 0.0 && thr > 0.0 { (self.vol6 / thr).min(1.0) } else { 0.0 };
-        let rel = if w > 0.0 { mean + (self.mom * (0.25 / self.vol6) - mean) * w } else { mean };
+        // A denormal volume (a sliver of a region, at the first touch) makes 0.25 / vol6
+        // infinite, and a zero moment component times it NaN; its weight is nil anyway.
+        let centroid = self.mom * (0.25 / self.vol6);
+        let rel = if w > 0.0 && centroid.is_finite() { mean + (centroid - mean) * w } else { mean };
         self.r + rel
     }
 }
