@@ -2,7 +2,6 @@
 
 mod common;
 
-use blaze_dem::backend::Backend;
 
 fn splitmix(state: &mut u64) -> f64 {
     *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
@@ -50,11 +49,7 @@ fn neighbour_lists_match_brute_force() {
         let (json, placed) = random_scene(seed, n, skin);
         let mut sim = common::cpu_sim(&common::scene(&json));
         let p = *sim.params();
-        let mut got = match sim.backend_mut() {
-            Backend::Cpu(b) => b.neighbour_pairs(&p),
-            #[allow(unreachable_patterns)]
-            _ => unreachable!("cpu backend"),
-        };
+        let mut got = common::cpu_backend(&mut sim).neighbour_pairs(&p);
         got.sort_unstable();
         // The kernels compare in f32; recompute the same test in f32 for the reference.
         let mut want = Vec::new();

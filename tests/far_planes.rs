@@ -15,11 +15,7 @@ fn sim(scene: &Scene, cpu: CpuBackend) -> Simulation {
 }
 
 fn skipped(s: &mut Simulation) -> u32 {
-    match s.backend_mut() {
-        Backend::Cpu(b) => b.far_plane_pairs(),
-        #[allow(unreachable_patterns)]
-        _ => unreachable!("a CPU run"),
-    }
+    common::cpu_backend(s).far_plane_pairs()
 }
 
 /// Runs `steps` in `chunks` both ways, comparing the bits after each chunk; the skipping

@@ -16,11 +16,7 @@ fn sim(scene: &Scene, cpu: CpuBackend) -> Simulation {
 }
 
 fn half_stages(s: &mut Simulation) -> u64 {
-    match s.backend_mut() {
-        Backend::Cpu(b) => b.half_stages(),
-        #[allow(unreachable_patterns)]
-        _ => unreachable!("a CPU run"),
-    }
+    common::cpu_backend(s).half_stages()
 }
 
 /// Contacts now (pairs and walls), from the torque's w lane.

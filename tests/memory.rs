@@ -21,11 +21,7 @@ fn run(scene: &Scene, steps: u64) -> Simulation {
 }
 
 fn allocated(sim: &mut Simulation) -> usize {
-    match sim.backend_mut() {
-        Backend::Cpu(b) => b.array_bytes(),
-        #[allow(unreachable_patterns)]
-        _ => unreachable!("a CPU run"),
-    }
+    common::cpu_backend(sim).array_bytes()
 }
 
 #[test]

@@ -42,6 +42,15 @@ pub fn cpu_sim(s: &Scene) -> Simulation {
     sim_on(s, Backend::open(DeviceChoice::Cpu, "").expect("cpu"))
 }
 
+/// The CPU backend of a CPU run (for the accessors tests read).
+pub fn cpu_backend(s: &mut Simulation) -> &mut blaze_dem::backend::cpu::CpuBackend {
+    match s.backend_mut() {
+        Backend::Cpu(b) => b,
+        #[allow(unreachable_patterns)]
+        _ => unreachable!("a CPU run"),
+    }
+}
+
 /// A simulation of a scene on `backend` (a CPU backend with a test option, say).
 pub fn sim_on(s: &Scene, backend: Backend) -> Simulation {
     let world = World::from_scene(s, &WorldOptions { allow_large_dt: true }).expect("world");
