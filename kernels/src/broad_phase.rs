@@ -7,8 +7,7 @@
 //! (integer arithmetic only) and lets the CPU run the identical passes over a rayon range.
 
 use crate::arrays::{Contacts, History, Particles};
-use crate::math::{tag, untag};
-use crate::math::{Real, Vec3};
+use crate::math::{nonzero, tag, untag, Real, Vec3};
 use crate::params::{Geometry, StepParams};
 
 /// How a backend splits the radix sort and the scans: elements per thread (`chunk`) and
@@ -338,11 +337,8 @@ pub unsafe fn far_planes(i: usize, a: &Particles, p: &StepParams, g: &Geometry) 
         let plane = g.plane(w);
         let gap = Vec3::from3(plane.normal).dot(x) - plane.offset - pi[3];
         let margin = 2.0 * p.skin + 1e-5 * (plane.offset.abs() + x.x.abs() + x.y.abs() + x.z.abs() + pi[3]);
-        if gap > margin {
-            let h = *a.wall_xi.add(w * n + i);
-            if h[0] == 0.0 && h[1] == 0.0 && h[2] == 0.0 {
-                far |= 1 << w;
-            }
+        if gap > margin && !nonzero(*a.wall_xi.add(w * n + i)) {
+            far |= 1 << w;
         }
     }
     far

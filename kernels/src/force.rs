@@ -9,7 +9,7 @@
 //! give the same bits.
 
 use crate::arrays::Particles;
-use crate::math::{tag, untag, Real, sqrt, Quat, Vec3};
+use crate::math::{nonzero, tag, untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
 };
@@ -145,11 +145,6 @@ fn tangential_force(n: Vec3, v_rel: Vec3, vn: Real, fn_mag: Real, kt: Real, gt: 
     }
     *xi = s;
     f_t
-}
-
-#[inline(always)]
-fn nonzero(h: [Real; 4]) -> bool {
-    h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0
 }
 
 /// What the force stage reports per particle besides the forces it stores.

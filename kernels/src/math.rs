@@ -45,6 +45,13 @@ pub fn tag(i: u32) -> Real {
     Real::from_bits(i.into())
 }
 
+/// `true` when the x, y or z lane of a record is not zero: a tangential spring in use
+/// (the w lane holds an id or nothing).
+#[inline(always)]
+pub fn nonzero(h: [Real; 4]) -> bool {
+    h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0
+}
+
 /// The integer stored by [`tag`].
 #[inline(always)]
 pub fn untag(x: Real) -> u32 {
