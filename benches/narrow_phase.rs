@@ -4,13 +4,19 @@
 //! for pairs whose bounding spheres overlap but whose shapes do not (the separating-axis
 //! test's early exit). Throughput beds mix these in proportions that depend on the shape,
 //! so only per-pair costs compare across vertex counts.
+//!
+//! `settled_cubes` takes its pairs from a bed of 3,000 cubes after 400 steps (the settled
+//! bed of the GPU benchmark, at a CPU size): resting face contacts between nearly aligned
+//! cubes, and the many listed neighbours that do not touch, which cost more in all than
+//! the contacts.
 
 use std::hint::black_box;
 use std::time::Duration;
 
 use blaze_dem::bench_scenes::polyhedron_bed;
 use blaze_dem::scene::{random_rotation, unit_interval, SplitMix64};
-use blaze_dem::{World, WorldOptions};
+use blaze_dem::sim::Simulation;
+use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
 use blaze_kernels::math::{Quat, Real, Vec3};
 use blaze_kernels::narrow_phase::contact_poly_poly;
 use blaze_kernels::params::PolyView;
@@ -68,5 +74,45 @@ fn narrow_phase(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, narrow_phase);
+/// Touching and apart pairs (bounding spheres overlapping) of a settled cube bed.
+fn settled_pairs() -> (World, Vec<Pair>, Vec<Pair>) {
+    let scene = polyhedron_bed(3000, 0.5, "cube").expect("built-in shape");
+    let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true }).expect("world");
+    let mut sim = Simulation::new(world.clone(), Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
+    sim.run_steps(400).expect("settling");
+    let st = sim.state().expect("state");
+    let (view, r) = (world.geometry.poly(0), world.geometry.ptype(0).radius);
+    let (mut touching, mut apart) = (Vec::new(), Vec::new());
+    for i in 0..st.len() {
+        for j in i + 1..st.len() {
+            let (xa, xb) = (Vec3::from4(st.pos[i]), Vec3::from4(st.pos[j]));
+            if (xa - xb).length_squared() < 4.0 * r * r {
+                let pair = (xa, Quat::from4(st.orient[i]), xb, Quat::from4(st.orient[j]));
+                let bucket = if contact_poly_poly(pair.0, pair.1, &view, pair.2, pair.3, &view).is_some() { &mut touching } else { &mut apart };
+                bucket.push(pair);
+            }
+        }
+    }
+    (world, touching, apart)
+}
+
+fn settled_cubes(c: &mut Criterion) {
+    let (world, touching, apart) = settled_pairs();
+    let view = world.geometry.poly(0);
+    let mut g = c.benchmark_group("contact_poly_poly_settled_cubes");
+    g.sample_size(20).measurement_time(Duration::from_secs(2));
+    for (kind, set) in [("touching", &touching), ("apart", &apart)] {
+        g.throughput(Throughput::Elements(set.len() as u64));
+        g.bench_with_input(BenchmarkId::new(kind, set.len()), set, |b, set| {
+            b.iter(|| {
+                for &(xa, qa, xb, qb) in set.iter() {
+                    black_box(contact_poly_poly(xa, qa, &view, xb, qb, &view));
+                }
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, narrow_phase, settled_cubes);
 criterion_main!(benches);

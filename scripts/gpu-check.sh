@@ -13,7 +13,8 @@
 # sweeps, `quick` a short check of a change (GPU tests, object and polyhedron scenes,
 # throughput), `vertices` the vertex-count sweep alone (also part of `tune`), `half` the pair evaluation modes, `small` where a small scene's step goes,
 # `capacity` the settled bed at 1.5e8 spheres with the card's memory in use sampled beside
-# it, `rebuild` the phases of a neighbour-list rebuild, each synchronised). The f64 part runs the double-precision
+# it, `rebuild` the phases of a neighbour-list rebuild, each synchronised, `polyab` the
+# polyhedron beds alternating with OLD). The f64 part runs the double-precision
 # build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
 # process part also runs the silo and the mill with that binary, for a before/after on
 # the same card.
@@ -93,6 +94,21 @@ if want quick; then
   for b in ${OLD:-} "$BLAZE"; do
     echo "-- $b"
     limit 40 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$b").json" | grep -v "^wrote"
+  done
+fi
+if want polyab; then
+  # Polyhedron throughput of this binary against OLD (when given), alternating in one
+  # call, so a narrow-phase change is timed on one card: the settled cube bed (400
+  # warm-up steps), loose dodecahedra, and the 1e6 cube bed.
+  echo "== polyhedron beds, alternating ${OLD:-(no OLD)} and $BLAZE"
+  for r in 1 2; do
+    for b in ${OLD:-} "$BLAZE"; do
+      for case in "cube 1e5 400" "dodecahedron 1e5 400" "cube 1e6 200"; do
+        set -- $case
+        echo "-- $b $case"
+        limit 60 "$b" bench --device cuda --shape $1 --sizes $2 --steps 50 --repeats 3 --warmup $3 --out "$OUT/polyab_$(basename "$b")_$1_$2_$r.json" | grep -v "^wrote" | tail -1
+      done
+    done
   done
 fi
 if want f64; then

@@ -64,6 +64,20 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     let t = qai.rotate(xb - xa);
     // a's centre in b's frame.
     let ta = -rot.mul_t(t);
+    // Most listed pairs are apart, and the faces turned towards the other body separate
+    // them first: try those two axes before the full search. The search returns `None`
+    // exactly when some axis separates, so trying two of them early changes no result.
+    // The loops below reuse those two results.
+    let fa = facing(a, t);
+    let first_a = face_axis_a(a.faces.get(fa)?, b, &rot, t);
+    if !(first_a.0 > 0.0) {
+        return None;
+    }
+    let fb = facing(b, ta);
+    let first_b = face_axis_b(b.faces.get(fb)?, a, &rot, t);
+    if !(first_b.1 > 0.0) {
+        return None;
+    }
     let tol = PLANE_TOL * (max_offset(a) + max_offset(b));
 
     // Face axes of a: overlap = w - min_b(n . x). Normal candidates point from b to a.
@@ -71,28 +85,22 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     let mut face_n = Vec3::ZERO;
     let mut straddle_a = 0u64;
     for (f, pl) in a.faces.iter().enumerate() {
-        let n = Vec3::from4(*pl);
-        let (lo, hi) = extent(b.verts, rot.mul_t(n));
-        let off = n.dot(t);
-        let depth = pl[3] - (off + lo);
+        let (depth, reach) = if f == fa { first_a } else { face_axis_a(pl, b, &rot, t) };
         if !(depth > 0.0) {
             return None;
         }
         if depth < face_depth {
             face_depth = depth;
-            face_n = -n;
+            face_n = -Vec3::from4(*pl);
         }
-        if off + hi > pl[3] - tol {
+        if reach > pl[3] - tol {
             straddle_a |= bit(f);
         }
     }
     // Face axes of b.
     let mut straddle_b = 0u64;
     for (g, pl) in b.faces.iter().enumerate() {
-        let m = rot.mul(Vec3::from4(*pl));
-        let w = pl[3] + m.dot(t);
-        let (lo, hi) = extent(a.verts, m);
-        let depth = w - lo;
+        let (m, depth, hi, w) = if g == fb { first_b } else { face_axis_b(pl, a, &rot, t) };
         if !(depth > 0.0) {
             return None;
         }
@@ -115,21 +123,24 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
         let u1 = rot.mul_t(face_normal(a, e[2]));
         let u2 = rot.mul_t(face_normal(a, e[3]));
         // u2 x u1 is parallel to -dir for a convex body with CCW loops; only signs matter.
-        let bxa = -dir;
         let dir2 = dir.length_squared();
+        // Which side of the plane normal to a's edge each face normal of b lies on: only
+        // b's edges between faces on opposite sides (its silhouette along `dir`, 4 of a
+        // cube's 12) can pass the arc test, and the rest cost no arithmetic.
+        let side = Sides::of(b, dir);
         for eb in b.edges {
             let (gl, gr) = (eb[2], eb[3]);
+            // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map; (-m_r) x (-m_l) ~ -edir.
+            // With c = -m_l, d = -m_r and b x a = -dir: sign(c . (b x a)) = side(gl).
+            let (cba, dba) = (side.sign(b, gl, dir), side.sign(b, gr, dir));
             let (wa, wb) = (vert(b, eb[0]), vert(b, eb[1]));
             let edir = wb - wa;
-            // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map; (-m_r) x (-m_l) ~ -edir.
-            let c = -face_normal(b, gl);
-            let d = -face_normal(b, gr);
             let dxc = -edir;
-            let cba = c.dot(bxa);
-            let dba = d.dot(bxa);
             let adc = u1.dot(dxc);
             let bdc = u2.dot(dxc);
-            if !(cba * dba < 0.0 && adc * bdc < 0.0 && cba * bdc > 0.0) {
+            // One branch, rarely taken: near-parallel edges (resting faces) make each
+            // sign a coin toss that a branch per test would mispredict.
+            if !((cba * dba < 0.0) & (adc * bdc < 0.0) & (cba * bdc > 0.0)) {
                 continue;
             }
             let mut n = dir.cross(edir);
@@ -162,44 +173,82 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     Some(Contact { normal: qa.rotate(n_local), depth, arm_i: qa.rotate(p), arm_j: qa.rotate(p - t) })
 }
 
+/// The face of `p` whose normal points most along `d`: towards the other body's centre.
+#[inline(always)]
+fn facing(p: &PolyView, d: Vec3) -> usize {
+    let mut best = (Real::NEG_INFINITY, 0);
+    for (k, pl) in p.faces.iter().enumerate() {
+        let s = Vec3::from4(*pl).dot(d);
+        if s > best.0 {
+            best = (s, k);
+        }
+    }
+    best.1
+}
+
+/// Face axis `pl` of a (a's frame): the overlap `w - min_b(n . x)`, and how far b reaches
+/// along the normal (`max_b(n . x)`).
+#[inline(always)]
+fn face_axis_a(pl: &[Real; 4], b: &PolyView, rot: &Mat3, t: Vec3) -> (Real, Real) {
+    let n = Vec3::from4(*pl);
+    let (lo, hi) = extent(b.verts, rot.mul_t(n));
+    let off = n.dot(t);
+    (pl[3] - (off + lo), off + hi)
+}
+
+/// Face axis `pl` of b, in a's frame: the normal, the overlap, how far a reaches along the
+/// normal, and the face's offset.
+#[inline(always)]
+fn face_axis_b(pl: &[Real; 4], a: &PolyView, rot: &Mat3, t: Vec3) -> (Vec3, Real, Real, Real) {
+    let m = rot.mul(Vec3::from4(*pl));
+    let w = pl[3] + m.dot(t);
+    let (lo, hi) = extent(a.verts, m);
+    (m, w - lo, hi, w)
+}
+
 /// Volume centroid of a ∩ b in a's frame (see [`contact_poly_poly`]).
 #[inline(always)]
 fn intersection_centroid(a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: Real, sa: u64, sb: u64) -> Vec3 {
     let mut acc = Centroid::new();
     let mut p0 = [Vec3::ZERO; CLIP_MAX];
     let mut p1 = [Vec3::ZERO; CLIP_MAX];
+    // Faces of b (of the first 64) found coplanar with a straddled face of a: that face
+    // stands for both, and the second pass skips them.
+    let mut shared_b = 0u64;
     // Faces of a clipped to b.
     for (f, pl) in a.faces.iter().enumerate() {
         if !straddled(sa, f) {
             continue;
         }
         let mut n = load_loop(a, f, &mut p0, |v| v);
-        let nf = Vec3::from4(*pl);
+        // a's face normal in b's frame: the parallel test needs no rotation per face of b.
+        let nf_b = rot.mul_t(Vec3::from4(*pl));
         for (g, plb) in b.faces.iter().enumerate() {
-            if n == 0 {
-                break;
-            }
-            let m = rot.mul(Vec3::from4(*plb));
-            if m.dot(nf) > 0.99 && coplanar(a, f, b, g, rot, t, tol) {
+            let ng = Vec3::from4(*plb);
+            if ng.dot(nf_b) > 0.99 && coplanar(a, f, b, g, rot, t, tol) {
+                shared_b |= bit(g);
                 continue;
             }
-            n = clip(&mut p0, &mut p1, n, m, plb[3] + m.dot(t));
+            if n > 0 {
+                let m = rot.mul(ng);
+                n = clip(&mut p0, &mut p1, n, m, plb[3] + m.dot(t));
+            }
         }
         acc.add(&p0, n);
     }
-    // Faces of b clipped to a, except those already covered by a coplanar face of a.
+    // Faces of b clipped to a, except those already covered by a coplanar face of a. (A
+    // face of a coplanar with one of b but not straddled, at the rounding edge of the
+    // test, was not counted, and b's face is: either way the plane counts once.)
     for (g, plb) in b.faces.iter().enumerate() {
         if !straddled(sb, g) {
             continue;
         }
         let m = rot.mul(Vec3::from4(*plb));
-        let mut shared = false;
-        for (f, pl) in a.faces.iter().enumerate() {
-            if m.dot(Vec3::from4(*pl)) > 0.99 && coplanar(a, f, b, g, rot, t, tol) {
-                shared = true;
-                break;
-            }
-        }
+        let shared = if g < 64 {
+            shared_b & bit(g) != 0
+        } else {
+            a.faces.iter().enumerate().any(|(f, pl)| straddled(sa, f) && m.dot(Vec3::from4(*pl)) > 0.99 && coplanar(a, f, b, g, rot, t, tol))
+        };
         if shared {
             continue;
         }
@@ -353,8 +402,10 @@ fn coplanar(a: &PolyView, f: usize, b: &PolyView, g: usize, rot: &Mat3, t: Vec3,
     let n = Vec3::from4(*pa);
     let m = rot.mul(Vec3::from4(*pb));
     let w = pb[3] + m.dot(t);
+    // a's plane in b's frame: n . (rot v + t) = (rot^T n) . v + n . t.
+    let (n_b, w_b) = (rot.mul_t(n), pa[3] - n.dot(t));
     face_loop(a, f).iter().all(|&v| (m.dot(vert(a, v)) - w).abs() <= tol)
-        && face_loop(b, g).iter().all(|&v| (n.dot(rot.mul(vert(b, v)) + t) - pa[3]).abs() <= tol)
+        && face_loop(b, g).iter().all(|&v| (n_b.dot(vert(b, v)) - w_b).abs() <= tol)
 }
 
 /// The faces on either side of edge (i, j) of a shape's tables (`face_loops` index
@@ -429,6 +480,38 @@ fn bit(i: usize) -> u64 {
 #[inline(always)]
 fn straddled(mask: u64, i: usize) -> bool {
     i >= 64 || mask & (1u64 << i) != 0
+}
+
+/// The signs of a body's face normals along a direction, for its first 64 faces (the
+/// rest are computed when asked).
+struct Sides {
+    pos: u64,
+    neg: u64,
+}
+
+impl Sides {
+    #[inline(always)]
+    fn of(p: &PolyView, d: Vec3) -> Self {
+        let (mut pos, mut neg) = (0u64, 0u64);
+        for (g, pl) in p.faces.iter().enumerate().take(64) {
+            let s = Vec3::from4(*pl).dot(d);
+            pos |= ((s > 0.0) as u64) << g;
+            neg |= ((s < 0.0) as u64) << g;
+        }
+        Sides { pos, neg }
+    }
+
+    /// The sign (1, -1, or 0 for zero and NaN) of face `g`'s normal along `d`.
+    #[inline(always)]
+    fn sign(&self, p: &PolyView, g: u16, d: Vec3) -> Real {
+        let (pos, neg) = if g < 64 {
+            ((self.pos >> g) & 1, (self.neg >> g) & 1)
+        } else {
+            let s = face_normal(p, g).dot(d);
+            ((s > 0.0) as u64, (s < 0.0) as u64)
+        };
+        pos as Real - neg as Real
+    }
 }
 
 /// A rotation matrix by rows.
