@@ -106,7 +106,7 @@ if want polyab; then
       for case in "cube 1e5 400" "dodecahedron 1e5 400" "cube 1e6 200"; do
         set -- $case
         echo "-- $b $case"
-        limit 60 "$b" bench --device cuda --shape $1 --sizes $2 --steps 50 --repeats 3 --warmup $3 --out "$OUT/polyab_$(basename "$b")_$1_$2_$r.json" | grep -v "^wrote" | tail -1
+        limit 60 "$b" bench --device cuda --shape $1 --sizes $2 --steps 50 --repeats 3 --warmup $3 --out "$OUT/polyab_$(basename "$(dirname "$b")")_$1_$2_$r.json" | grep -v "^wrote" | tail -1
       done
     done
   done

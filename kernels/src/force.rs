@@ -11,7 +11,8 @@
 use crate::arrays::Particles;
 use crate::math::{nonzero, tag, untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
-    contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, Contact,
+    contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, poly_poly_apart,
+    Contact,
 };
 use crate::objects::{
     contact_point_object, contact_sphere_object, flags as object_flags, object_cell, poly_edge_contacts_object, ObjectTables,
@@ -189,6 +190,26 @@ unsafe fn pair_contact<const POLY: bool>(
     }
     let qj = Quat::from4(*a.orient.add(hi));
     contact_poly_poly(xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
+}
+
+/// `true` when the cheap tests that [`pair_contact`] starts with (bounding spheres, then
+/// [`poly_poly_apart`]) find the polyhedron pair `lo`, `hi` apart, so that [`pair_force`]
+/// returns `None`, from the same inputs. Pairs with a sphere are not screened: they
+/// cost little.
+#[inline(always)]
+unsafe fn pair_apart<const POLY: bool>(lo: usize, hi: usize, a: &Particles, g: &Geometry) -> bool {
+    if !POLY {
+        return false;
+    }
+    let (t_lo, t_hi) = (untag((*a.vel_sync.add(lo))[3]), untag((*a.vel_sync.add(hi))[3]));
+    if g.ptype(t_lo).shape != shape::POLYHEDRON || g.ptype(t_hi).shape != shape::POLYHEDRON {
+        return false;
+    }
+    let (p_lo, p_hi) = (*a.pos.add(lo), *a.pos.add(hi));
+    let (xi, xj) = (Vec3::from4(p_lo), Vec3::from4(p_hi));
+    let rs = p_lo[3] + p_hi[3];
+    (xi - xj).length_squared() >= rs * rs
+        || poly_poly_apart(xi, Quat::from4(*a.orient.add(lo)), &g.poly(t_lo), xj, Quat::from4(*a.orient.add(hi)), &g.poly(t_hi))
 }
 
 /// A particle as one partner of a listed pair.
@@ -781,11 +802,48 @@ pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const 
             (*r.touch.add(k), *r.touch.add(kj)) = (1, 1);
         }
         None => {
-            if FRICTION && nonzero(*hist) {
-                (*hist, *a.contacts.hist.add(*r.rev.add(k) as usize)) = (Vec3::ZERO.to4(partner), Vec3::ZERO.to4(tag(key)));
+            if FRICTION {
+                clear_pair_history(i, k, a, r);
             }
         }
     }
+}
+
+/// A broken (or not yet made) contact of `i`'s slot `k`: its history, in both partners'
+/// slots, starts again from zero. Most listed pairs are apart: written only when there is
+/// something to clear.
+#[inline(always)]
+unsafe fn clear_pair_history(i: usize, k: usize, a: &Particles, r: &PairResults) {
+    let hist = a.contacts.hist.add(k);
+    if nonzero(*hist) {
+        (*hist, *a.contacts.hist.add(*r.rev.add(k) as usize)) = (Vec3::ZERO.to4((*hist)[3]), Vec3::ZERO.to4(tag(*a.id.add(i))));
+    }
+}
+
+/// Pass 1 in two steps, as the GPU runs it: `true` when slot `s` of `i` needs
+/// [`lead_pair_force`]; otherwise the pair is certainly apart ([`pair_apart`]) and what
+/// `lead_pair_force` would do for it is done here. The pairs left are the expensive ones,
+/// which a GPU then runs densely packed instead of one in a warp of cheap rejections.
+///
+/// # Safety
+/// As [`pair_forces_lo`].
+#[inline(always)]
+pub unsafe fn lead_pair_screen<const FRICTION: bool, const POLY: bool>(
+    i: usize,
+    s: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    r: &PairResults,
+) -> bool {
+    let k = p.slot(i, s);
+    if !pair_apart::<POLY>(i, *a.contacts.nbr.add(k) as usize, a, g) {
+        return true;
+    }
+    if FRICTION {
+        clear_pair_history(i, k, a, r);
+    }
+    false
 }
 
 /// Half evaluation, pass 2: what [`force_particle`] does with the pair results of pass 1

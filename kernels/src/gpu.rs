@@ -102,20 +102,53 @@ force_entry!(force_plain, false, false, false);
 force_entry!(force_poly_friction, true, true, true);
 force_entry!(force_poly, false, true, true);
 
+/// Appends `item` to `list` (its length at `len`) when `keep`, one atomic per warp: the
+/// order of the list depends on scheduling, so only order-free work may read it.
+#[inline(always)]
+unsafe fn append(list: *mut [u32; 2], len: *mut u32, keep: bool, item: [u32; 2]) {
+    let (active, ballot, lane, below): (u32, u32, u32, u32);
+    asm!("activemask.b32 {m};", m = out(reg32) active);
+    asm!(
+        "{{ .reg .pred k; setp.ne.u32 k, {keep}, 0; vote.sync.ballot.b32 {b}, k, {m}; }}",
+        keep = in(reg32) keep as u32, b = out(reg32) ballot, m = in(reg32) active,
+    );
+    asm!("mov.u32 {l}, %laneid;", l = out(reg32) lane);
+    asm!("mov.u32 {x}, %lanemask_lt;", x = out(reg32) below);
+    if ballot == 0 {
+        return;
+    }
+    let leader = ballot.trailing_zeros();
+    let mut base = 0u32;
+    if lane == leader {
+        asm!("atom.add.u32 {o}, [{a}], {v};", o = out(reg32) base, a = in(reg64) len, v = in(reg32) ballot.count_ones());
+    }
+    let first: u32;
+    asm!("shfl.sync.idx.b32 {d}, {s}, {l}, 0x1f, {m};", d = out(reg32) first, s = in(reg32) base, l = in(reg32) leader, m = in(reg32) active);
+    if keep {
+        *list.add((first + (ballot & below).count_ones()) as usize) = item;
+    }
+}
+
 /// The half evaluation (`force::lead_pair_force`, then `force::gather_pair_forces`): a
 /// thread per listed pair, then a thread per particle summing its slots in order, the same
 /// bits as the entries above. Polyhedron pairs cost so much and so unevenly that a thread
-/// per particle waits for its slowest neighbour; a thread per pair does not.
+/// per particle waits for its slowest neighbour; a thread per pair does not. A screen
+/// first rejects the pairs that are clearly apart (most of a bed's listed pairs), so that
+/// the pair kernel's warps hold only pairs that need the whole test: a warp costs what its
+/// dearest pair costs.
 macro_rules! half_entries {
-    ($pairs:ident, $gather:ident, $friction:literal, $rotation:literal, $poly:literal) => {
-        /// Half evaluation, pass 1: one thread per pair of `pairs` (`broad_phase::list_lead_pairs`).
+    ($screen:ident, $pairs:ident, $gather:ident, $friction:literal, $rotation:literal, $poly:literal) => {
+        /// Half evaluation, pass 1a: a thread per pair of `pairs` (`broad_phase::list_lead_pairs`);
+        /// those that need the whole test go to `live` (`n_live` starts at zero).
         #[no_mangle]
-        pub unsafe extern "ptx-kernel" fn $pairs(
+        pub unsafe extern "ptx-kernel" fn $screen(
             a: Particles,
             p: StepParams,
             r: force::PairResults,
             pairs: *const [u32; 2],
             n_pairs: u32,
+            live: *mut [u32; 2],
+            n_live: *mut u32,
             st: *mut u32,
         ) {
             let t = tid();
@@ -123,6 +156,26 @@ macro_rules! half_entries {
                 return;
             }
             let [i, s] = *pairs.add(t);
+            let keep = force::lead_pair_screen::<$friction, $poly>(i as usize, s as usize, &a, &p, geom(), &r);
+            append(live, n_live, keep, [i, s]);
+        }
+
+        /// Half evaluation, pass 1b: a thread per pair of `live` (launched for all listed
+        /// pairs; those beyond `n_live` return at once).
+        #[no_mangle]
+        pub unsafe extern "ptx-kernel" fn $pairs(
+            a: Particles,
+            p: StepParams,
+            r: force::PairResults,
+            live: *const [u32; 2],
+            n_live: *const u32,
+            st: *mut u32,
+        ) {
+            let t = tid();
+            if t >= *n_live as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
+                return;
+            }
+            let [i, s] = *live.add(t);
             force::lead_pair_force::<$friction, $rotation, $poly>(i as usize, s as usize, &a, &p, geom(), &r);
         }
 
@@ -137,8 +190,8 @@ macro_rules! half_entries {
         }
     };
 }
-half_entries!(pairs_poly_friction, gather_poly_friction, true, true, true);
-half_entries!(pairs_poly, gather_poly, false, true, true);
+half_entries!(screen_poly_friction, pairs_poly_friction, gather_poly_friction, true, true, true);
+half_entries!(screen_poly, pairs_poly, gather_poly, false, true, true);
 
 /// The object pass (`force::object_pass`): a thread per particle and object, object-major.
 macro_rules! object_entry {

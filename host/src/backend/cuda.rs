@@ -84,8 +84,10 @@ kernels!(
     build_neighbors,
     pair_counts,
     pair_list,
+    screen_poly_friction,
     pairs_poly_friction,
     gather_poly_friction,
+    screen_poly,
     pairs_poly,
     gather_poly,
     objects_friction_rotation,
@@ -141,9 +143,11 @@ struct HalfPairs {
     torque: CudaSlice<[Real; 4]>,
     rev: CudaSlice<u32>,
     pairs: CudaSlice<[u32; 2]>,
+    /// The pairs of `pairs` that the screen leaves for the whole test, this step.
+    live: CudaSlice<[u32; 2]>,
     /// Per particle: pairs it leads, then (scanned) its first entry in `pairs`.
     offsets: CudaSlice<u32>,
-    /// [total pairs, one-sided lists]
+    /// [total pairs, one-sided lists, entries of `live`]
     result: CudaSlice<u32>,
 }
 
@@ -512,15 +516,16 @@ impl CudaBackend {
                 torque: self.alloc(len)?,
                 rev: self.alloc(len)?,
                 pairs: self.alloc(len)?,
+                live: self.alloc(len)?,
                 offsets: self.alloc(n)?,
-                result: self.alloc(2)?,
+                result: self.alloc(3)?,
             });
         }
         let h = self.half.as_ref().expect("allocated");
         let (a, pp) = (Arg(self.particles()), Arg(*p));
         let (rev, offsets, pairs) = (self.ptr(&h.rev), self.ptr(&h.offsets), self.ptr(&h.pairs));
         let (total, one_sided) = (self.ptr(&h.result), self.ptr(&h.result) + 4);
-        let mut result = [0u32; 2];
+        let mut result = [0u32; 3];
         let stream = self.stream.clone();
         stream.memset_zeros(&mut self.half.as_mut().expect("allocated").result).map_err(err("pair table"))?;
         let mut l = self.stream.launch_builder(&self.k.pair_counts);
@@ -552,13 +557,15 @@ impl CudaBackend {
     /// The force stage through the half evaluation, when it applies to this scene and the
     /// lists are symmetric; `false` otherwise.
     fn force_half(&mut self, p: &StepParams) -> Result<bool, Error> {
+        let k = &self.k;
         let kernels = match (p.poly(), p.friction()) {
             _ if !self.half_pairs || self.n == 0 => return Ok(false),
-            (true, true) => (&self.k.pairs_poly_friction, &self.k.gather_poly_friction),
-            (true, false) => (&self.k.pairs_poly, &self.k.gather_poly),
+            (true, true) => [&k.screen_poly_friction, &k.pairs_poly_friction, &k.gather_poly_friction],
+            (true, false) => [&k.screen_poly, &k.pairs_poly, &k.gather_poly],
             (false, _) => return Ok(false),
-        };
-        let (pairs_k, gather_k) = (kernels.0.clone(), kernels.1.clone());
+        }
+        .map(|f| f.clone());
+        let [screen_k, pairs_k, gather_k] = kernels;
         let Some(n_pairs) = self.pair_table(p)? else { return Ok(false) };
         let h = self.half.as_ref().expect("built with the table");
         let r = Arg(PairResults {
@@ -567,10 +574,19 @@ impl CudaBackend {
             torque: self.ptr(&h.torque) as *mut _,
             rev: self.ptr(&h.rev) as *const u32,
         });
-        let (a, pp, st, pairs) = (Arg(self.particles()), Arg(*p), self.status_ptr(), self.ptr(&h.pairs));
+        let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
+        let (pairs, live, n_live) = (self.ptr(&h.pairs), self.ptr(&h.live), self.ptr(&h.result) + 8);
         if n_pairs > 0 {
+            // The screen's list is unordered; the pair kernel's results go to each pair's
+            // own slots, so the bits do not depend on that order.
+            let stream = self.stream.clone();
+            let h = self.half.as_mut().expect("built with the table");
+            stream.memset_zeros(&mut h.result.slice_mut(2..3)).map_err(err("force: screen"))?;
+            let mut l = self.stream.launch_builder(&screen_k);
+            l.arg(&a).arg(&pp).arg(&r).arg(&pairs).arg(&n_pairs).arg(&live).arg(&n_live).arg(&st);
+            unsafe { l.launch(cfg(n_pairs as usize)) }.map_err(err("force: screen"))?;
             let mut l = self.stream.launch_builder(&pairs_k);
-            l.arg(&a).arg(&pp).arg(&r).arg(&pairs).arg(&n_pairs).arg(&st);
+            l.arg(&a).arg(&pp).arg(&r).arg(&live).arg(&n_live).arg(&st);
             unsafe { l.launch(cfg(n_pairs as usize)) }.map_err(err("force: pairs"))?;
         }
         let mut l = self.stream.launch_builder(&gather_k);

@@ -58,26 +58,10 @@ const CLIP_MAX: usize = 24;
 /// 0, never panics.
 #[inline(always)]
 pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> Option<Contact> {
-    let qai = Quat { w: qa.w, x: -qa.x, y: -qa.y, z: -qa.z };
-    // b's frame -> a's frame: x_a = rot * x_b + t.
-    let rot = Mat3::from_quat(qai * qb);
-    let t = qai.rotate(xb - xa);
-    // a's centre in b's frame.
-    let ta = -rot.mul_t(t);
-    // Most listed pairs are apart, and the faces turned towards the other body separate
-    // them first: try those two axes before the full search. The search returns `None`
-    // exactly when some axis separates, so trying two of them early changes no result.
-    // The loops below reuse those two results.
-    let fa = facing(a, t);
-    let first_a = face_axis_a(a.faces.get(fa)?, b, &rot, t);
-    if !(first_a.0 > 0.0) {
-        return None;
-    }
-    let fb = facing(b, ta);
-    let first_b = face_axis_b(b.faces.get(fb)?, a, &rot, t);
-    if !(first_b.1 > 0.0) {
-        return None;
-    }
+    let fr = Frame::new(xa, qa, xb, qb);
+    // The loops below reuse the two axes that `facing_axes` tried.
+    let FacingAxes { fa, first_a, fb, first_b } = facing_axes(a, b, &fr)?;
+    let Frame { rot, t, ta } = fr;
     let tol = PLANE_TOL * (max_offset(a) + max_offset(b));
 
     // Face axes of a: overlap = w - min_b(n . x). Normal candidates point from b to a.
@@ -171,6 +155,62 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
 
     let p = intersection_centroid(a, b, &rot, t, tol, straddle_a, straddle_b);
     Some(Contact { normal: qa.rotate(n_local), depth, arm_i: qa.rotate(p), arm_j: qa.rotate(p - t) })
+}
+
+/// `true` when the two face axes that [`contact_poly_poly`] tries first separate the
+/// pair: then it returns `None`, for a fraction of its cost. A screen that leaves only
+/// the pairs needing the full test (the GPU's pair kernels run those densely packed).
+#[inline(always)]
+pub fn poly_poly_apart(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> bool {
+    facing_axes(a, b, &Frame::new(xa, qa, xb, qb)).is_none()
+}
+
+/// b seen from a's body frame.
+struct Frame {
+    /// b's frame -> a's frame: `x_a = rot * x_b + t`.
+    rot: Mat3,
+    t: Vec3,
+    /// a's centre in b's frame.
+    ta: Vec3,
+}
+
+impl Frame {
+    #[inline(always)]
+    fn new(xa: Vec3, qa: Quat, xb: Vec3, qb: Quat) -> Self {
+        let qai = Quat { w: qa.w, x: -qa.x, y: -qa.y, z: -qa.z };
+        let rot = Mat3::from_quat(qai * qb);
+        let t = qai.rotate(xb - xa);
+        let ta = -rot.mul_t(t);
+        Frame { rot, t, ta }
+    }
+}
+
+/// The face of each body turned most towards the other's centre, with its axis results
+/// ([`face_axis_a`], [`face_axis_b`]).
+struct FacingAxes {
+    fa: usize,
+    first_a: (Real, Real),
+    fb: usize,
+    first_b: (Vec3, Real, Real, Real),
+}
+
+/// Most listed pairs are apart, and the faces turned towards the other body separate them
+/// first: those two axes, or `None` when one separates (or a body has no faces). The full
+/// search returns `None` exactly when some axis separates, so trying these two early
+/// changes no result.
+#[inline(always)]
+fn facing_axes(a: &PolyView, b: &PolyView, fr: &Frame) -> Option<FacingAxes> {
+    let fa = facing(a, fr.t);
+    let first_a = face_axis_a(a.faces.get(fa)?, b, &fr.rot, fr.t);
+    if !(first_a.0 > 0.0) {
+        return None;
+    }
+    let fb = facing(b, fr.ta);
+    let first_b = face_axis_b(b.faces.get(fb)?, a, &fr.rot, fr.t);
+    if !(first_b.1 > 0.0) {
+        return None;
+    }
+    Some(FacingAxes { fa, first_a, fb, first_b })
 }
 
 /// The face of `p` whose normal points most along `d`: towards the other body's centre.
@@ -729,6 +769,29 @@ mod tests {
         }
         assert!(n_contact > 100 && n_sampled >= 20, "{n_contact} contacts, {n_sampled} sampled");
         std::println!("{n_contact} contacts, worst point error {worst_p:.4} over {n_sampled} sampled");
+    }
+
+    #[test]
+    fn the_screen_rejects_only_pairs_without_contact_and_most_of_those() {
+        // `poly_poly_apart` is what the GPU's screen kernel trusts: never true for a pair
+        // in contact. Of random pairs apart, it should catch most (it tries the two axes
+        // that usually separate); the rest go on to the full test.
+        let shapes = [Shape::cube(1.0), Shape::tetra(0.9), Shape::cuboid([1.2, 0.5, 0.8])];
+        let mut rng = Rng(0x0bad_cafe_1234_5678);
+        let (mut apart, mut caught) = (0, 0);
+        for k in 0..3000 {
+            let (a, b) = (&shapes[k % 3], &shapes[(k / 3) % 3]);
+            let (xa, qa, xb, qb) = random_pair(&mut rng, 2.2);
+            let screened = poly_poly_apart(xa, qa, &a.view(), xb, qb, &b.view());
+            match contact(xa, qa, a, xb, qb, b) {
+                Some(c) => assert!(!screened, "case {k}: screened out a contact {c:?}"),
+                None => {
+                    apart += 1;
+                    caught += screened as usize;
+                }
+            }
+        }
+        assert!(apart > 1000 && caught * 10 > apart * 8, "{caught} of {apart} pairs apart screened out");
     }
 
     /// Runs `pose(s)` for s in 0..=steps against b at rest and asserts, over consecutive
