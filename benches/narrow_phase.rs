@@ -7,8 +7,9 @@
 //!
 //! `settled_cubes` takes its pairs from a bed of 3,000 cubes after 400 steps (the settled
 //! bed of the GPU benchmark, at a CPU size): resting face contacts between nearly aligned
-//! cubes, and the many listed neighbours that do not touch, which cost more in all than
-//! the contacts.
+//! cubes, and the many listed neighbours that do not touch, and times what the force
+//! stage runs on them: the screen (`poly_poly_apart`), then the full test on what it lets
+//! through.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -18,7 +19,7 @@ use blaze_dem::scene::{random_rotation, unit_interval, SplitMix64};
 use blaze_dem::sim::Simulation;
 use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
 use blaze_kernels::math::{Quat, Real, Vec3};
-use blaze_kernels::narrow_phase::contact_poly_poly;
+use blaze_kernels::narrow_phase::{contact_poly_poly, poly_poly_apart};
 use blaze_kernels::params::PolyView;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -106,7 +107,9 @@ fn settled_cubes(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new(kind, set.len()), set, |b, set| {
             b.iter(|| {
                 for &(xa, qa, xb, qb) in set.iter() {
-                    black_box(contact_poly_poly(xa, qa, &view, xb, qb, &view));
+                    if !poly_poly_apart(xa, qa, &view, xb, qb, &view) {
+                        black_box(contact_poly_poly(xa, qa, &view, xb, qb, &view));
+                    }
                 }
             })
         });

@@ -763,7 +763,7 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
 ) {
     let key = *a.id.add(i);
     for s in 0..listed(i, a, p) {
-        if key <= untag((*a.contacts.hist.add(p.slot(i, s)))[3]) {
+        if key <= untag((*a.contacts.hist.add(p.slot(i, s)))[3]) && lead_pair_screen::<FRICTION, POLY>(i, s, a, p, g, r) {
             lead_pair_force::<FRICTION, ROTATION, POLY>(i, s, a, p, g, r);
         }
     }
@@ -820,10 +820,10 @@ unsafe fn clear_pair_history(i: usize, k: usize, a: &Particles, r: &PairResults)
     }
 }
 
-/// Pass 1 in two steps, as the GPU runs it: `true` when slot `s` of `i` needs
-/// [`lead_pair_force`]; otherwise the pair is certainly apart ([`pair_apart`]) and what
-/// `lead_pair_force` would do for it is done here. The pairs left are the expensive ones,
-/// which a GPU then runs densely packed instead of one in a warp of cheap rejections.
+/// Pass 1 in two steps: `true` when slot `s` of `i` needs [`lead_pair_force`]; otherwise
+/// the pair is certainly apart ([`pair_apart`]) and what `lead_pair_force` would do for it
+/// is done here. The pairs left are the expensive ones, which a GPU then runs densely
+/// packed instead of one in a warp of cheap rejections.
 ///
 /// # Safety
 /// As [`pair_forces_lo`].

@@ -58,10 +58,7 @@ const CLIP_MAX: usize = 24;
 /// 0, never panics.
 #[inline(always)]
 pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> Option<Contact> {
-    let fr = Frame::new(xa, qa, xb, qb);
-    // The loops below reuse the two axes that `facing_axes` tried.
-    let FacingAxes { fa, first_a, fb, first_b } = facing_axes(a, b, &fr)?;
-    let Frame { rot, t, ta } = fr;
+    let Frame { rot, t, ta } = Frame::new(xa, qa, xb, qb);
     let tol = PLANE_TOL * (max_offset(a) + max_offset(b));
 
     // Face axes of a: overlap = w - min_b(n . x). Normal candidates point from b to a.
@@ -69,7 +66,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     let mut face_n = Vec3::ZERO;
     let mut straddle_a = 0u64;
     for (f, pl) in a.faces.iter().enumerate() {
-        let (depth, reach) = if f == fa { first_a } else { face_axis_a(pl, b, &rot, t) };
+        let (depth, reach) = face_axis_a(pl, b, &rot, t);
         if !(depth > 0.0) {
             return None;
         }
@@ -84,7 +81,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     // Face axes of b.
     let mut straddle_b = 0u64;
     for (g, pl) in b.faces.iter().enumerate() {
-        let (m, depth, hi, w) = if g == fb { first_b } else { face_axis_b(pl, a, &rot, t) };
+        let (m, depth, hi, w) = face_axis_b(pl, a, &rot, t);
         if !(depth > 0.0) {
             return None;
         }
@@ -157,12 +154,18 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     Some(Contact { normal: qa.rotate(n_local), depth, arm_i: qa.rotate(p), arm_j: qa.rotate(p - t) })
 }
 
-/// `true` when the two face axes that [`contact_poly_poly`] tries first separate the
-/// pair: then it returns `None`, for a fraction of its cost. A screen that leaves only
-/// the pairs needing the full test (the GPU's pair kernels run those densely packed).
+/// `true` when one of two face axes, those of the faces turned towards the other body,
+/// separates the pair: then [`contact_poly_poly`] returns `None` (it returns `None`
+/// exactly when some axis separates), at a fraction of its cost. Most listed pairs are
+/// apart and are caught here; the force stage runs it first and the full test only on the
+/// rest (the GPU packs those densely into the pair kernel's warps).
 #[inline(always)]
 pub fn poly_poly_apart(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> bool {
-    facing_axes(a, b, &Frame::new(xa, qa, xb, qb)).is_none()
+    let fr = Frame::new(xa, qa, xb, qb);
+    let (Some(fa), Some(fb)) = (a.faces.get(facing(a, fr.t)), b.faces.get(facing(b, fr.ta))) else {
+        return false;
+    };
+    !(face_axis_a(fa, b, &fr.rot, fr.t).0 > 0.0) || !(face_axis_b(fb, a, &fr.rot, fr.t).1 > 0.0)
 }
 
 /// b seen from a's body frame.
@@ -183,34 +186,6 @@ impl Frame {
         let ta = -rot.mul_t(t);
         Frame { rot, t, ta }
     }
-}
-
-/// The face of each body turned most towards the other's centre, with its axis results
-/// ([`face_axis_a`], [`face_axis_b`]).
-struct FacingAxes {
-    fa: usize,
-    first_a: (Real, Real),
-    fb: usize,
-    first_b: (Vec3, Real, Real, Real),
-}
-
-/// Most listed pairs are apart, and the faces turned towards the other body separate them
-/// first: those two axes, or `None` when one separates (or a body has no faces). The full
-/// search returns `None` exactly when some axis separates, so trying these two early
-/// changes no result.
-#[inline(always)]
-fn facing_axes(a: &PolyView, b: &PolyView, fr: &Frame) -> Option<FacingAxes> {
-    let fa = facing(a, fr.t);
-    let first_a = face_axis_a(a.faces.get(fa)?, b, &fr.rot, fr.t);
-    if !(first_a.0 > 0.0) {
-        return None;
-    }
-    let fb = facing(b, fr.ta);
-    let first_b = face_axis_b(b.faces.get(fb)?, a, &fr.rot, fr.t);
-    if !(first_b.1 > 0.0) {
-        return None;
-    }
-    Some(FacingAxes { fa, first_a, fb, first_b })
 }
 
 /// The face of `p` whose normal points most along `d`: towards the other body's centre.
