@@ -1,5 +1,5 @@
-//! Criterion benchmark of the polyhedron narrow phase (`contact_poly_poly`, the same
-//! function the GPU runs): the cost of one pair test against the shape's vertex count
+//! Criterion benchmark of the polyhedron narrow phase as the force stage runs it on both
+//! backends (the screen `poly_poly_apart`, then `contact_poly_poly`): the cost of one pair test against the shape's vertex count
 //! (cube 8, icosahedron 12, dodecahedron 20, a 16-sided prism 32), for pairs that touch and
 //! for pairs whose bounding spheres overlap but whose shapes do not (the separating-axis
 //! test's early exit). Throughput beds mix these in proportions that depend on the shape,
@@ -7,9 +7,7 @@
 //!
 //! `settled_cubes` takes its pairs from a bed of 3,000 cubes after 400 steps (the settled
 //! bed of the GPU benchmark, at a CPU size): resting face contacts between nearly aligned
-//! cubes, and the many listed neighbours that do not touch, and times what the force
-//! stage runs on them: the screen (`poly_poly_apart`), then the full test on what it lets
-//! through.
+//! cubes, and the many listed neighbours that do not touch.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -19,7 +17,7 @@ use blaze_dem::scene::{random_rotation, unit_interval, SplitMix64};
 use blaze_dem::sim::Simulation;
 use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
 use blaze_kernels::math::{Quat, Real, Vec3};
-use blaze_kernels::narrow_phase::{contact_poly_poly, poly_poly_apart};
+use blaze_kernels::narrow_phase::{contact_poly_poly, poly_poly_apart, Contact};
 use blaze_kernels::params::PolyView;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -51,6 +49,15 @@ fn pairs(p: &PolyView, r: Real) -> (Vec<Pair>, Vec<Pair>) {
     (touching, apart)
 }
 
+/// What the force stage runs on a listed pair of two polyhedra of shape `p` (past the
+/// bounding spheres): the screen, then the full test on what it lets through.
+fn screened(p: &PolyView, &(xa, qa, xb, qb): &Pair) -> Option<Contact> {
+    if poly_poly_apart(xa, qa, p, xb, qb, p) {
+        return None;
+    }
+    contact_poly_poly(xa, qa, p, xb, qb, p)
+}
+
 fn narrow_phase(c: &mut Criterion) {
     let mut g = c.benchmark_group("contact_poly_poly");
     g.sample_size(20).measurement_time(Duration::from_secs(2));
@@ -65,8 +72,8 @@ fn narrow_phase(c: &mut Criterion) {
             g.throughput(Throughput::Elements(set.len() as u64));
             g.bench_with_input(BenchmarkId::new(kind, format!("{verts}_vertices_{}", shape.split(':').next().unwrap_or(shape))), set, |b, set| {
                 b.iter(|| {
-                    for &(xa, qa, xb, qb) in set.iter() {
-                        black_box(contact_poly_poly(xa, qa, &view, xb, qb, &view));
+                    for pair in set.iter() {
+                        black_box(screened(&view, pair));
                     }
                 })
             });
@@ -106,10 +113,8 @@ fn settled_cubes(c: &mut Criterion) {
         g.throughput(Throughput::Elements(set.len() as u64));
         g.bench_with_input(BenchmarkId::new(kind, set.len()), set, |b, set| {
             b.iter(|| {
-                for &(xa, qa, xb, qb) in set.iter() {
-                    if !poly_poly_apart(xa, qa, &view, xb, qb, &view) {
-                        black_box(contact_poly_poly(xa, qa, &view, xb, qb, &view));
-                    }
+                for pair in set.iter() {
+                    black_box(screened(&view, pair));
                 }
             })
         });

@@ -105,9 +105,9 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
         let u2 = rot.mul_t(face_normal(a, e[3]));
         // u2 x u1 is parallel to -dir for a convex body with CCW loops; only signs matter.
         let dir2 = dir.length_squared();
-        // Which side of the plane normal to a's edge each face normal of b lies on: only
-        // b's edges between faces on opposite sides (its silhouette along `dir`, 4 of a
-        // cube's 12) can pass the arc test, and the rest cost no arithmetic.
+        // Which side of the plane normal to a's edge each face normal of b lies on, once
+        // per edge of a instead of two dot products per edge pair: only b's edges between
+        // faces on opposite sides (its silhouette along `dir`) can pass the arc test.
         let side = Sides::of(b, dir);
         for eb in b.edges {
             let (gl, gr) = (eb[2], eb[3]);
@@ -258,11 +258,14 @@ fn intersection_centroid(a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: R
         if !straddled(sb, g) {
             continue;
         }
-        let m = rot.mul(Vec3::from4(*plb));
         let shared = if g < 64 {
             shared_b & bit(g) != 0
         } else {
-            a.faces.iter().enumerate().any(|(f, pl)| straddled(sa, f) && m.dot(Vec3::from4(*pl)) > 0.99 && coplanar(a, f, b, g, rot, t, tol))
+            // The first pass's test, with the same expressions, so both passes agree.
+            let ng = Vec3::from4(*plb);
+            a.faces.iter().enumerate().any(|(f, pl)| {
+                straddled(sa, f) && ng.dot(rot.mul_t(Vec3::from4(*pl))) > 0.99 && coplanar(a, f, b, g, rot, t, tol)
+            })
         };
         if shared {
             continue;
