@@ -58,7 +58,10 @@ const CLIP_MAX: usize = 24;
 /// 0, never panics.
 #[inline(always)]
 pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> Option<Contact> {
-    let Frame { rot, t, ta } = Frame::new(xa, qa, xb, qb);
+    let fr = Frame::new(xa, qa, xb, qb);
+    // The loops below reuse the two axes that `facing_axes` tried.
+    let FacingAxes { fa, first_a, fb, first_b } = facing_axes(a, b, &fr)?;
+    let Frame { rot, t, ta } = fr;
     let tol = PLANE_TOL * (max_offset(a) + max_offset(b));
 
     // Face axes of a: overlap = w - min_b(n . x). Normal candidates point from b to a.
@@ -66,7 +69,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     let mut face_n = Vec3::ZERO;
     let mut straddle_a = 0u64;
     for (f, pl) in a.faces.iter().enumerate() {
-        let (depth, reach) = face_axis_a(pl, b, &rot, t);
+        let (depth, reach) = if f == fa { first_a } else { face_axis_a(pl, b, &rot, t) };
         if !(depth > 0.0) {
             return None;
         }
@@ -81,7 +84,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     // Face axes of b.
     let mut straddle_b = 0u64;
     for (g, pl) in b.faces.iter().enumerate() {
-        let (m, depth, hi, w) = face_axis_b(pl, a, &rot, t);
+        let (m, depth, hi, w) = if g == fb { first_b } else { face_axis_b(pl, a, &rot, t) };
         if !(depth > 0.0) {
             return None;
         }
@@ -104,24 +107,21 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
         let u1 = rot.mul_t(face_normal(a, e[2]));
         let u2 = rot.mul_t(face_normal(a, e[3]));
         // u2 x u1 is parallel to -dir for a convex body with CCW loops; only signs matter.
+        let bxa = -dir;
         let dir2 = dir.length_squared();
-        // Which side of the plane normal to a's edge each face normal of b lies on, once
-        // per edge of a instead of two dot products per edge pair: only b's edges between
-        // faces on opposite sides (its silhouette along `dir`) can pass the arc test.
-        let side = Sides::of(b, dir);
         for eb in b.edges {
             let (gl, gr) = (eb[2], eb[3]);
-            // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map; (-m_r) x (-m_l) ~ -edir.
-            // With c = -m_l, d = -m_r and b x a = -dir: sign(c . (b x a)) = side(gl).
-            let (cba, dba) = (side.sign(b, gl, dir), side.sign(b, gr, dir));
             let (wa, wb) = (vert(b, eb[0]), vert(b, eb[1]));
             let edir = wb - wa;
+            // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map; (-m_r) x (-m_l) ~ -edir.
+            let c = -face_normal(b, gl);
+            let d = -face_normal(b, gr);
             let dxc = -edir;
+            let cba = c.dot(bxa);
+            let dba = d.dot(bxa);
             let adc = u1.dot(dxc);
             let bdc = u2.dot(dxc);
-            // One branch, rarely taken: near-parallel edges (resting faces) make each
-            // sign a coin toss that a branch per test would mispredict.
-            if !((cba * dba < 0.0) & (adc * bdc < 0.0) & (cba * bdc > 0.0)) {
+            if !(cba * dba < 0.0 && adc * bdc < 0.0 && cba * bdc > 0.0) {
                 continue;
             }
             let mut n = dir.cross(edir);
@@ -154,18 +154,14 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
     Some(Contact { normal: qa.rotate(n_local), depth, arm_i: qa.rotate(p), arm_j: qa.rotate(p - t) })
 }
 
-/// `true` when one of two face axes, those of the faces turned towards the other body,
-/// separates the pair: then [`contact_poly_poly`] returns `None` (it returns `None`
-/// exactly when some axis separates), at a fraction of its cost. Most listed pairs are
-/// apart and are caught here; the force stage runs it first and the full test only on the
-/// rest (the GPU packs those densely into the pair kernel's warps).
+/// `true` when the two face axes that [`contact_poly_poly`] tries first (those of the
+/// faces turned towards the other body) separate the pair: then it returns `None`, for a
+/// fraction of its cost. Most listed pairs are apart and are caught here; the force stage
+/// runs this screen first and the full test only on the rest (the GPU packs those densely
+/// into the pair kernel's warps).
 #[inline(always)]
 pub fn poly_poly_apart(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> bool {
-    let fr = Frame::new(xa, qa, xb, qb);
-    let (Some(fa), Some(fb)) = (a.faces.get(facing(a, fr.t)), b.faces.get(facing(b, fr.ta))) else {
-        return false;
-    };
-    !(face_axis_a(fa, b, &fr.rot, fr.t).0 > 0.0) || !(face_axis_b(fb, a, &fr.rot, fr.t).1 > 0.0)
+    facing_axes(a, b, &Frame::new(xa, qa, xb, qb)).is_none()
 }
 
 /// b seen from a's body frame.
@@ -186,6 +182,34 @@ impl Frame {
         let ta = -rot.mul_t(t);
         Frame { rot, t, ta }
     }
+}
+
+/// The face of each body turned most towards the other's centre, with its axis results
+/// ([`face_axis_a`], [`face_axis_b`]).
+struct FacingAxes {
+    fa: usize,
+    first_a: (Real, Real),
+    fb: usize,
+    first_b: (Vec3, Real, Real, Real),
+}
+
+/// Most listed pairs are apart, and the faces turned towards the other body separate them
+/// first: those two axes, or `None` when one separates (or a body has no faces). The full
+/// search returns `None` exactly when some axis separates, so trying these two early
+/// changes no result.
+#[inline(always)]
+fn facing_axes(a: &PolyView, b: &PolyView, fr: &Frame) -> Option<FacingAxes> {
+    let fa = facing(a, fr.t);
+    let first_a = face_axis_a(a.faces.get(fa)?, b, &fr.rot, fr.t);
+    if !(first_a.0 > 0.0) {
+        return None;
+    }
+    let fb = facing(b, fr.ta);
+    let first_b = face_axis_b(b.faces.get(fb)?, a, &fr.rot, fr.t);
+    if !(first_b.1 > 0.0) {
+        return None;
+    }
+    Some(FacingAxes { fa, first_a, fb, first_b })
 }
 
 /// The face of `p` whose normal points most along `d`: towards the other body's centre.
@@ -498,38 +522,6 @@ fn bit(i: usize) -> u64 {
 #[inline(always)]
 fn straddled(mask: u64, i: usize) -> bool {
     i >= 64 || mask & (1u64 << i) != 0
-}
-
-/// The signs of a body's face normals along a direction, for its first 64 faces (the
-/// rest are computed when asked).
-struct Sides {
-    pos: u64,
-    neg: u64,
-}
-
-impl Sides {
-    #[inline(always)]
-    fn of(p: &PolyView, d: Vec3) -> Self {
-        let (mut pos, mut neg) = (0u64, 0u64);
-        for (g, pl) in p.faces.iter().enumerate().take(64) {
-            let s = Vec3::from4(*pl).dot(d);
-            pos |= ((s > 0.0) as u64) << g;
-            neg |= ((s < 0.0) as u64) << g;
-        }
-        Sides { pos, neg }
-    }
-
-    /// The sign (1, -1, or 0 for zero and NaN) of face `g`'s normal along `d`.
-    #[inline(always)]
-    fn sign(&self, p: &PolyView, g: u16, d: Vec3) -> Real {
-        let (pos, neg) = if g < 64 {
-            ((self.pos >> g) & 1, (self.neg >> g) & 1)
-        } else {
-            let s = face_normal(p, g).dot(d);
-            ((s > 0.0) as u64, (s < 0.0) as u64)
-        };
-        pos as Real - neg as Real
-    }
 }
 
 /// A rotation matrix by rows.
