@@ -177,8 +177,7 @@ unsafe fn pair_contact<const POLY: bool>(
     if si == shape::SPHERE && sj == shape::SPHERE {
         return contact_sphere_sphere(xi, ri, xj, rj);
     }
-    let rs = ri + rj;
-    if (xi - xj).length_squared() >= rs * rs {
+    if spheres_apart((xi, ri), (xj, rj)) {
         return None;
     }
     if si == shape::SPHERE {
@@ -201,15 +200,27 @@ unsafe fn pair_apart<const POLY: bool>(lo: usize, hi: usize, a: &Particles, g: &
     if !POLY {
         return false;
     }
-    let (t_lo, t_hi) = (untag((*a.vel_sync.add(lo))[3]), untag((*a.vel_sync.add(hi))[3]));
-    if g.ptype(t_lo).shape != shape::POLYHEDRON || g.ptype(t_hi).shape != shape::POLYHEDRON {
+    let ((xi, ri, ti), (xj, rj, tj)) = (pair_side::<POLY>(lo, a), pair_side::<POLY>(hi, a));
+    if g.ptype(ti).shape != shape::POLYHEDRON || g.ptype(tj).shape != shape::POLYHEDRON {
         return false;
     }
-    let (p_lo, p_hi) = (*a.pos.add(lo), *a.pos.add(hi));
-    let (xi, xj) = (Vec3::from4(p_lo), Vec3::from4(p_hi));
-    let rs = p_lo[3] + p_hi[3];
+    spheres_apart((xi, ri), (xj, rj))
+        || poly_poly_apart(xi, Quat::from4(*a.orient.add(lo)), &g.poly(ti), xj, Quat::from4(*a.orient.add(hi)), &g.poly(tj))
+}
+
+/// Centre, radius (a polyhedron's bounding radius) and type of particle `k` (type 0
+/// unless `POLY`: sphere scenes never look at shapes).
+#[inline(always)]
+unsafe fn pair_side<const POLY: bool>(k: usize, a: &Particles) -> (Vec3, Real, u32) {
+    let p = *a.pos.add(k);
+    (Vec3::from4(p), p[3], if POLY { untag((*a.vel_sync.add(k))[3]) } else { 0 })
+}
+
+/// `true` when two bounding spheres do not overlap.
+#[inline(always)]
+fn spheres_apart((xi, ri): (Vec3, Real), (xj, rj): (Vec3, Real)) -> bool {
+    let rs = ri + rj;
     (xi - xj).length_squared() >= rs * rs
-        || poly_poly_apart(xi, Quat::from4(*a.orient.add(lo)), &g.poly(t_lo), xj, Quat::from4(*a.orient.add(hi)), &g.poly(t_hi))
 }
 
 /// A particle as one partner of a listed pair.
@@ -264,11 +275,10 @@ unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: boo
     g: &Geometry,
     spring: &mut Vec3,
 ) -> Option<PairForce> {
-    let (p_lo, p_hi) = (*a.pos.add(lo), *a.pos.add(hi));
-    let (r_lo, r_hi) = (p_lo[3], p_hi[3]);
+    let (s_lo, s_hi) = (pair_side::<POLY>(lo, a), pair_side::<POLY>(hi, a));
+    let (r_lo, r_hi) = (s_lo.1, s_hi.1);
     let vel = |k: usize| *a.vel_sync.add(k);
-    let (t_lo, t_hi) = if POLY { (untag(vel(lo)[3]), untag(vel(hi)[3])) } else { (0, 0) };
-    let c = pair_contact::<POLY>(lo, hi, (Vec3::from4(p_lo), r_lo, t_lo), (Vec3::from4(p_hi), r_hi, t_hi), a, g)?;
+    let c = pair_contact::<POLY>(lo, hi, s_lo, s_hi, a, g)?;
     // Most listed pairs are apart: only a contact reads the motions.
     let (v_lo, v_hi) = (vel(lo), vel(hi));
     let motion = |k: usize, v4: [Real; 4]| BodyMotion {
