@@ -2,7 +2,10 @@
 //! between two status reads) gives the same bits as step by step. The kernels' stop logic
 //! (`blaze_kernels::status`) is the same on the CPU, so it is tested here without a GPU:
 //! rebuilds inside a batch, object loads of the last step, the second integration half of
-//! velocity Verlet, timed steps between batches, and the overlap guard's message.
+//! velocity Verlet, timed steps between batches, and the overlap guard's message. Step by
+//! step, the CPU runs each force stage with the next step's first half in one pass
+//! (`Stages::force_post_pre`), while a batch runs the stages apart: so these tests also
+//! check that the fused pass gives the same bits.
 
 mod common;
 
@@ -56,6 +59,16 @@ fn falling_box_batched_equals_step_by_step() {
 fn velocity_verlet_batched_equals_step_by_step() {
     let s = common::edited_scene("box_deposition_quick.json", |v| v["integrator"] = "velocity_verlet".into());
     same_bits(&s, 4, 250, 0, false, 5);
+}
+
+#[test]
+fn tipping_cubes_batched_equal_step_by_step() {
+    // Cubes and spheres landing on rims (from about step 1000) and tipping: torques, turns
+    // (`integrate::first_half`) and kicks of every integrator.
+    for integrator in ["symplectic_euler", "velocity_verlet", "forward_euler"] {
+        let s = common::edited_scene("cubes_on_rims.json", |v| v["integrator"] = integrator.into());
+        same_bits(&s, 3, 800, 0, false, 0);
+    }
 }
 
 #[test]

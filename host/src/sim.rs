@@ -274,15 +274,39 @@ impl Simulation {
         }
         let p = self.params;
         self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
+        let st = self.read_status()?;
+        self.finish_step(&st, false)
+    }
+
+    fn read_status(&mut self) -> Result<Status, Error> {
         let t = Instant::now();
         let st = self.backend.stages().read_status()?;
         self.times.status += t.elapsed().as_secs_f64();
-        self.finish_step(&st)
+        Ok(st)
+    }
+
+    /// `n` steps one by one, each force stage but the last also running the next step's
+    /// first half (`Stages::force_post_pre`): the same bits as `n` calls of
+    /// [`Simulation::step`], with the state read and written once a step fewer on the CPU.
+    fn chained(&mut self, n: u64, loads: bool) -> Result<(), Error> {
+        if self.params.n == 0 {
+            self.step += n; // as `step`: nothing moves
+            return Ok(());
+        }
+        let p = self.params;
+        self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
+        for j in 0..n {
+            let st = self.read_status()?;
+            self.record_object_loads = loads && j + 1 == n;
+            self.finish_step(&st, j + 1 < n)?;
+        }
+        Ok(())
     }
 
     /// The rest of a step after its first integration half, whose status is `st`: the
-    /// checks, the rebuild if the skin is used up, forces, the second half.
-    fn finish_step(&mut self, st: &Status) -> Result<(), Error> {
+    /// checks, the rebuild if the skin is used up, forces, the second half, and with
+    /// `next_pre` the next step's first half.
+    fn finish_step(&mut self, st: &Status, next_pre: bool) -> Result<(), Error> {
         let t = Instant::now();
         self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
         self.check_status(st, self.step + 1)?;
@@ -293,8 +317,13 @@ impl Simulation {
         // The force stage sees the positions at the end of this step.
         self.update_objects((self.step + 1) as f64 * f64::from(self.params.dt))?;
         let p = self.force_params();
-        self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
-        self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
+        if next_pre {
+            // The CPU integrates in the force stage's last pass: timed as the force stage.
+            self.timed(|s| s.backend.stages().force_post_pre(&p), |t| &mut t.force)?;
+        } else {
+            self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
+            self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
+        }
         self.step += 1;
         Ok(())
     }
@@ -306,6 +335,9 @@ impl Simulation {
         let end = self.step + n;
         let loads = std::mem::replace(&mut self.record_object_loads, false);
         let r = (|| {
+            if !self.batching {
+                return self.chained(n, loads);
+            }
             while self.step < end {
                 let k = self.batch_len(end - self.step);
                 if k <= 1 {
@@ -375,7 +407,7 @@ impl Simulation {
         self.step = first + j;
         self.record_object_loads = loads_last && j + 1 == k;
         let r = if stop % 4 == status::phase::PRE {
-            self.finish_step(&st)
+            self.finish_step(&st, false)
         } else {
             // The overlap guard fired in the force stage: finish the step, and the next
             // one's status check reports it, as step by step.

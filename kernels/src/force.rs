@@ -153,6 +153,11 @@ fn tangential_force(n: Vec3, v_rel: Vec3, vn: Real, fn_mag: Real, kt: Real, gt: 
 pub struct ForceReport {
     /// Largest overlap / smaller radius over this particle's contacts.
     pub max_overlap_ratio: Real,
+    /// The force stored, for a backend that integrates in the same pass
+    /// ([`crate::integrate::integrate_post_pre`]).
+    pub force: Vec3,
+    /// The torque stored, likewise.
+    pub torque: Vec3,
 }
 
 /// Contact geometry of a listed pair, seen from `lo` (the partner with the lower id; see
@@ -959,5 +964,5 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
     // w: this particle's contacts, each particle pair counted a half on either side, so
     // the sum over all particles is the number of contacts (exact in Real below 2^23).
     *a.torque.add(i) = torque.to4(contacts);
-    ForceReport { max_overlap_ratio: max_ratio }
+    ForceReport { max_overlap_ratio: max_ratio, force, torque }
 }

@@ -25,16 +25,16 @@ pub struct IntegrateReport {
     pub finite: bool,
 }
 
-/// Linear and angular acceleration (world frame) of particle `i`, and its orientation
-/// when it is a polyhedron (whose inverse inertia is a tensor in the body frame).
+/// Linear and angular acceleration (world frame) of particle `i` under the contact
+/// `force` and `torque` the force stage summed, and its orientation when it is a
+/// polyhedron (whose inverse inertia is a tensor in the body frame).
 #[inline(always)]
-unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> (Vec3, Vec3, Option<Quat>) {
+unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry, force: Vec3, torque: Vec3) -> (Vec3, Vec3, Option<Quat>) {
     let t = g.ptype(a.ptype(i));
-    let lin = Vec3::from4(*a.force.add(i)) * t.inv_mass + Vec3::from3(p.gravity);
+    let lin = force * t.inv_mass + Vec3::from3(p.gravity);
     if !p.rotation() {
         return (lin, Vec3::ZERO, None);
     }
-    let torque = Vec3::from4(*a.torque.add(i));
     let inv_i = Vec3::from3(t.inv_inertia);
     if p.poly() && t.shape == shape::POLYHEDRON {
         let q = Quat::from4(*a.orient.add(i));
@@ -44,19 +44,84 @@ unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -
     }
 }
 
+/// The force and torque the force stage stored for particle `i`.
+#[inline(always)]
+unsafe fn stored_loads(i: usize, a: &Particles) -> (Vec3, Vec3) {
+    (Vec3::from4(*a.force.add(i)), Vec3::from4(*a.torque.add(i)))
+}
+
 /// First half of the step for particle `i`: moves it to the next position.
 ///
 /// # Safety
 /// `i < p.n`, and `a` must describe arrays of the sizes `p` implies.
 #[inline(always)]
 pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> IntegrateReport {
+    let (force, torque) = stored_loads(i, a);
+    first_half(i, a, p, g, accelerations(i, a, p, g, force, torque), *a.vel.add(i), Vec3::from4(*a.omega.add(i)))
+}
+
+/// Second half of the step (velocity Verlet only): the closing half kick.
+///
+/// # Safety
+/// As [`integrate_pre`].
+#[inline(always)]
+pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geometry) {
+    if p.integrator != Integrator::VelocityVerlet as u32 {
+        return;
+    }
+    let (force, torque) = stored_loads(i, a);
+    let (acc, alpha, _) = accelerations(i, a, p, g, force, torque);
+    let (v4, w) = closing_kick(p, acc, alpha, *a.vel.add(i), Vec3::from4(*a.omega.add(i)));
+    *a.vel.add(i) = v4;
+    if p.rotation() {
+        *a.omega.add(i) = w.to4(0.0);
+    }
+}
+
+/// [`integrate_post`] then the next step's [`integrate_pre`] for particle `i`, from the
+/// `force` and `torque` that the force stage has just summed (and stored): the same
+/// operations on the same values, so the same bits, without storing the velocities and
+/// loading them and the loads again in between. For a backend whose force stage ends in a
+/// pass per particle that reads no other particle's state (the CPU's gather), so that
+/// moving a particle there cannot change another's forces.
+///
+/// # Safety
+/// As [`integrate_pre`].
+#[inline(always)]
+pub unsafe fn integrate_post_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry, force: Vec3, torque: Vec3) -> IntegrateReport {
+    let acc = accelerations(i, a, p, g, force, torque);
+    let (mut v4, mut w) = (*a.vel.add(i), Vec3::from4(*a.omega.add(i)));
+    if p.integrator == Integrator::VelocityVerlet as u32 {
+        (v4, w) = closing_kick(p, acc.0, acc.1, v4, w);
+    }
+    first_half(i, a, p, g, acc, v4, w)
+}
+
+/// The closing half kick of velocity Verlet: velocity `v4` (its tag kept) and angular
+/// velocity `w` after it.
+#[inline(always)]
+fn closing_kick(p: &StepParams, acc: Vec3, alpha: Vec3, v4: [Real; 4], w: Vec3) -> ([Real; 4], Vec3) {
+    let h = 0.5 * p.dt;
+    let w = if p.rotation() { w + alpha * h } else { w };
+    ((Vec3::from4(v4) + acc * h).to4(v4[3]), w)
+}
+
+/// What [`integrate_pre`] does once the accelerations and the velocities (`v4` with its
+/// tag, `w`) are at hand: kick, drift, turn, store, and the report.
+#[inline(always)]
+unsafe fn first_half(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    (acc, alpha, orient): (Vec3, Vec3, Option<Quat>),
+    v4: [Real; 4],
+    mut w: Vec3,
+) -> IntegrateReport {
     let dt = p.dt;
-    let (acc, alpha, orient) = accelerations(i, a, p, g);
     let p4 = *a.pos.add(i);
-    let v4 = *a.vel.add(i);
     let mut x = Vec3::from4(p4);
     let mut v = Vec3::from4(v4);
-    let mut w = Vec3::from4(*a.omega.add(i));
     let h = 0.5 * dt;
     let (vs, mut ws);
     if p.integrator == Integrator::ForwardEuler as u32 {
@@ -95,24 +160,6 @@ pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometr
     }
     let d = x - Vec3::from4(*a.x_ref.add(i));
     IntegrateReport { disp2: d.length_squared(), finite: x.is_finite() & v.is_finite() & w.is_finite() }
-}
-
-/// Second half of the step (velocity Verlet only): the closing half kick.
-///
-/// # Safety
-/// As [`integrate_pre`].
-#[inline(always)]
-pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geometry) {
-    if p.integrator != Integrator::VelocityVerlet as u32 {
-        return;
-    }
-    let h = 0.5 * p.dt;
-    let (acc, alpha, _) = accelerations(i, a, p, g);
-    let v4 = *a.vel.add(i);
-    *a.vel.add(i) = (Vec3::from4(v4) + acc * h).to4(v4[3]);
-    if p.rotation() {
-        *a.omega.add(i) = (Vec3::from4(*a.omega.add(i)) + alpha * h).to4(0.0);
-    }
 }
 
 /// One step of a rigid body's rotation: Euler's equations in the body frame, gyroscopic

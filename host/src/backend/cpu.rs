@@ -342,8 +342,16 @@ impl CpuBackend {
     }
 
     /// One force-stage variant: the object pass first when it is on, then pairs once each
-    /// (two passes) when `half`, else from both sides.
-    fn force_variant<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(&mut self, p: &StepParams, half: bool) -> u32 {
+    /// (two passes) when `half`, else from both sides; the largest overlap ratio as status
+    /// bits. With `post_pre` (and `half`), the second pass also runs this step's second
+    /// half and the next step's first half (`integrate::integrate_post_pre`) and returns
+    /// its report.
+    fn force_variant<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+        &mut self,
+        p: &StepParams,
+        half: bool,
+        post_pre: bool,
+    ) -> (u32, Option<PreWords>) {
         let a = self.particles();
         let g = &*self.geometry;
         let n = p.n as usize;
@@ -354,7 +362,7 @@ impl CpuBackend {
         }
         let p = &with_pass;
         if !half {
-            return max_overlap(n, |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) });
+            return (max_overlap(n, |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) }), None);
         }
         let r = PairResults {
             touch: self.pair_touch.as_mut_ptr(),
@@ -363,8 +371,74 @@ impl CpuBackend {
             rev: self.rev.as_ptr(),
         };
         par(n, |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
-        max_overlap(n, |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) })
+        if !post_pre {
+            return (max_overlap(n, |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) }), None);
+        }
+        // The gather reads no other particle's state, so each particle may move on as
+        // soon as its force is summed.
+        let (overlap, pre) = (0..n)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| unsafe {
+                let f = force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r);
+                let r = integrate::integrate_post_pre(i, &a, p, g, f.force, f.torque);
+                (status_bits(f.max_overlap_ratio), pre_words(i, &a, r))
+            })
+            .reduce(|| (0, NO_PRE_EVENT), |x, y| (x.0.max(y.0), merge_pre(x.1, y.1)));
+        (overlap, Some(pre))
     }
+
+    /// The force stage, and with `post_pre` also this step's second half and the next
+    /// step's first half, fused into the gather where the half evaluation runs.
+    fn force_stage(&mut self, p: &StepParams, post_pre: bool) -> Result<(), Error> {
+        if status::stopped(self.status[status::STOP], p, phase::FORCE) {
+            return Ok(());
+        }
+        let half = self.half_pairs && self.reverse_table(p);
+        self.half_stages += half as u64;
+        // In a batch the first half reports events of its own (`integrate_pre`).
+        let fuse = post_pre && half && p.flags & flags::BATCH == 0;
+        let (max, pre) = match (p.poly(), p.friction(), p.rotation()) {
+            (true, true, _) => self.force_variant::<true, true, true>(p, half, fuse),
+            (true, false, _) => self.force_variant::<false, true, true>(p, half, fuse),
+            (false, true, _) => self.force_variant::<true, true, false>(p, half, fuse),
+            (false, false, true) => self.force_variant::<false, true, false>(p, half, fuse),
+            (false, false, false) => self.force_variant::<false, false, false>(p, half, fuse),
+        };
+        self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);
+        self.stop(status::event(p, phase::FORCE, status::overlap_too_deep(max)));
+        match pre {
+            Some(words) => self.record_pre(p, words, false),
+            None if post_pre => {
+                self.integrate_post(p)?;
+                self.integrate_pre(p)?;
+            }
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// A first half's report into the status; `pending`: an overlap beyond the guard
+    /// from the step before, which a batch stops at.
+    fn record_pre(&mut self, p: &StepParams, (disp, bad): PreWords, pending: bool) {
+        let st = &mut self.status;
+        st[status::MAX_DISP2] = st[status::MAX_DISP2].max(disp);
+        st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
+        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || status::rebuild_due(disp, p.skin)));
+    }
+}
+
+/// A first half's report as status words: the displacement bits and the id of a particle
+/// gone non-finite (`u32::MAX`: none).
+type PreWords = (u32, u32);
+const NO_PRE_EVENT: PreWords = (0, u32::MAX);
+
+unsafe fn pre_words(i: usize, a: &Particles, r: integrate::IntegrateReport) -> PreWords {
+    (status_bits(r.disp2), if r.finite { u32::MAX } else { *a.id.add(i) })
+}
+
+fn merge_pre(x: PreWords, y: PreWords) -> PreWords {
+    (x.0.max(y.0), x.1.min(y.1))
 }
 
 /// Stable LSD radix sort of `keys[0][..n]` (all below `n_cells`) carrying `vals[0]`, in
@@ -465,18 +539,12 @@ impl Stages for CpuBackend {
         let pending = p.batch_step == 0 && status::overlap_too_deep(self.status[status::MAX_OVERLAP]);
         let a = self.particles();
         let g = &*self.geometry;
-        let (disp, bad) = (0..p.n as usize)
+        let words = (0..p.n as usize)
             .into_par_iter()
             .with_min_len(64)
-            .map(|i| {
-                let r = unsafe { integrate::integrate_pre(i, &a, p, g) };
-                (status_bits(r.disp2), if r.finite { u32::MAX } else { unsafe { *a.id.add(i) } })
-            })
-            .reduce(|| (0, u32::MAX), |x, y| (x.0.max(y.0), x.1.min(y.1)));
-        let st = &mut self.status;
-        st[status::MAX_DISP2] = st[status::MAX_DISP2].max(disp);
-        st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
-        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || status::rebuild_due(disp, p.skin)));
+            .map(|i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) })
+            .reduce(|| NO_PRE_EVENT, merge_pre);
+        self.record_pre(p, words, pending);
         Ok(())
     }
 
@@ -555,21 +623,11 @@ impl Stages for CpuBackend {
     }
 
     fn force(&mut self, p: &StepParams) -> Result<(), Error> {
-        if status::stopped(self.status[status::STOP], p, phase::FORCE) {
-            return Ok(());
-        }
-        let half = self.half_pairs && self.reverse_table(p);
-        self.half_stages += half as u64;
-        let max = match (p.poly(), p.friction(), p.rotation()) {
-            (true, true, _) => self.force_variant::<true, true, true>(p, half),
-            (true, false, _) => self.force_variant::<false, true, true>(p, half),
-            (false, true, _) => self.force_variant::<true, true, false>(p, half),
-            (false, false, true) => self.force_variant::<false, true, false>(p, half),
-            (false, false, false) => self.force_variant::<false, false, false>(p, half),
-        };
-        self.status[status::MAX_OVERLAP] = self.status[status::MAX_OVERLAP].max(max);
-        self.stop(status::event(p, phase::FORCE, status::overlap_too_deep(max)));
-        Ok(())
+        self.force_stage(p, false)
+    }
+
+    fn force_post_pre(&mut self, p: &StepParams) -> Result<(), Error> {
+        self.force_stage(p, true)
     }
 
     fn update_objects(&mut self, first: usize, rows: &[WallObject]) -> Result<(), Error> {

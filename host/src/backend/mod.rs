@@ -332,6 +332,14 @@ pub trait Stages {
     fn grow_slots(&mut self, old: &StepParams, new: &StepParams) -> Result<(), Error>;
     /// Contact forces (narrow phase and force models).
     fn force(&mut self, p: &StepParams) -> Result<(), Error>;
+    /// `force`, `integrate_post`, then the next step's `integrate_pre` (what this default
+    /// does), with the same bits. The CPU integrates in its force stage's last pass, where
+    /// each particle's force is at hand, instead of reading the state twice more.
+    fn force_post_pre(&mut self, p: &StepParams) -> Result<(), Error> {
+        self.force(p)?;
+        self.integrate_post(p)?;
+        self.integrate_pre(p)
+    }
     /// Replaces object rows `first .. first + rows.len()` of the geometry table (poses and
     /// activity, rewritten by the host before a force stage when they change).
     fn update_objects(&mut self, first: usize, rows: &[WallObject]) -> Result<(), Error>;
