@@ -242,7 +242,8 @@ pub unsafe fn cell_range(k: usize, keys: *const u32, n: usize, start: *mut u32, 
 }
 
 /// Builds the Verlet list of particle `i` from the 27 cells around it, in a fixed order
-/// (cells z, y, x ascending, then sorted index), and carries each pair's tangential spring
+/// (cells z, y, x ascending, then sorted index: each row of three cells is one run of
+/// the sorted particles), and carries each pair's tangential spring
 /// over from `prev` (this particle's previous list, already in the new order) by matching
 /// partner ids. Returns the number of neighbours found, which may exceed `p.slots`: the
 /// host then grows the list and rebuilds.
@@ -277,38 +278,43 @@ pub unsafe fn build_neighbors(
             if y == 0 || y > p.grid_dims[1] {
                 continue;
             }
-            for dx in 0..3u32 {
-                let x = c[0] + dx;
-                if x == 0 || x > p.grid_dims[0] {
+            // The row's (up to) three cells are consecutive in the sorted order, so their
+            // particles are one run: from the first occupied cell's start to the last's end.
+            let x0 = if c[0] == 0 { 0 } else { c[0] - 1 };
+            let x1 = if c[0] + 1 < p.grid_dims[0] { c[0] + 1 } else { p.grid_dims[0] - 1 };
+            let row = cell_index([0, y - 1, z - 1], p.grid_dims) as usize;
+            let (mut s, mut e) = (u32::MAX, 0);
+            for x in x0..=x1 {
+                let end = *cell_end.add(row + x as usize);
+                if end != 0 {
+                    s = s.min(*cell_start.add(row + x as usize));
+                    e = end;
+                }
+            }
+            for j in s as usize..e as usize {
+                if j == i {
                     continue;
                 }
-                let cell = cell_index([x - 1, y - 1, z - 1], p.grid_dims) as usize;
-                let (s, e) = (*cell_start.add(cell) as usize, *cell_end.add(cell) as usize);
-                for j in s..e {
-                    if j == i {
-                        continue;
-                    }
-                    let pj = *a.pos.add(j);
-                    let cut = pi[3] + pj[3] + p.skin;
-                    if (xi - Vec3::from4(pj)).length_squared() >= cut * cut {
-                        continue;
-                    }
-                    if count < slots {
-                        let k = p.slot(i, count);
-                        let gid = *a.id.add(j);
-                        let mut hist = [0.0, 0.0, 0.0, tag(gid)];
-                        for s2 in 0..prev_cnt {
-                            let h = prev.hist.add(p.slot(i, s2));
-                            if untag((*h)[3]) == gid {
-                                hist = *h;
-                                break;
-                            }
-                        }
-                        *a.contacts.nbr.add(k) = j as u32;
-                        *a.contacts.hist.add(k) = hist;
-                    }
-                    count += 1;
+                let pj = *a.pos.add(j);
+                let cut = pi[3] + pj[3] + p.skin;
+                if (xi - Vec3::from4(pj)).length_squared() >= cut * cut {
+                    continue;
                 }
+                if count < slots {
+                    let k = p.slot(i, count);
+                    let gid = *a.id.add(j);
+                    let mut hist = [0.0, 0.0, 0.0, tag(gid)];
+                    for s2 in 0..prev_cnt {
+                        let h = prev.hist.add(p.slot(i, s2));
+                        if untag((*h)[3]) == gid {
+                            hist = *h;
+                            break;
+                        }
+                    }
+                    *a.contacts.nbr.add(k) = j as u32;
+                    *a.contacts.hist.add(k) = hist;
+                }
+                count += 1;
             }
         }
     }

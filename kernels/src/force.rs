@@ -98,6 +98,11 @@ pub fn contact_force(
 /// The part of the step a contact's dashpot acts in (see [`contact_force`]).
 #[inline(always)]
 fn dashpot_fraction(depth: Real, vn: Real, dt: Real) -> Real {
+    // Most contacts last many steps: then depth > |vn| dt / 2 by a wide margin and the
+    // fraction is 1 without the division (0.6 leaves room for its rounding).
+    if depth > 0.6 * (vn.abs() * dt) {
+        return 1.0;
+    }
     let in_step = 0.5 + depth / (vn.abs() * dt);
     if in_step < 1.0 {
         in_step
