@@ -24,7 +24,8 @@ const MAX_BATCH: u64 = 256;
 /// synchronisation after each stage) and scaled by 32.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct StageTimes {
-    /// Both integration halves.
+    /// Both integration halves, where they run as stages of their own (the CPU runs most
+    /// in its force stage's gather, `Stages::force_post_pre`, and times them as `force`).
     pub integrate: f64,
     /// Status reads (device synchronisation, rebuild decision, stability checks).
     pub status: f64,
