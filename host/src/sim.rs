@@ -329,8 +329,9 @@ impl Simulation {
         Ok(())
     }
 
-    /// Runs `n` steps, the same bits as `n` calls of [`Simulation::step`]; with
-    /// [`Simulation::batching`] in batches that read the status once. With
+    /// Runs `n` steps, the same bits as `n` calls of [`Simulation::step`]: with
+    /// [`Simulation::batching`] in batches that read the status once, without it
+    /// chained (`Simulation::chained`). With
     /// `record_object_loads`, the last step's loads are recorded.
     pub fn advance(&mut self, n: u64) -> Result<(), Error> {
         let end = self.step + n;
@@ -355,9 +356,9 @@ impl Simulation {
         r
     }
 
-    /// How many of the next `left` steps to run as one batch (1: step by step).
+    /// How many of the next `left` steps to run as one batch (1: a single step).
     fn batch_len(&self, left: u64) -> u64 {
-        if !self.batching || self.params.n == 0 {
+        if self.params.n == 0 {
             return 1;
         }
         let mut k = left.min(MAX_BATCH);
