@@ -269,10 +269,14 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     progress.finish();
     // The last step's status has not been looked at yet.
     sim.check_state()?;
+    // The plots and the process summary are output, like the snapshots: not stepping.
+    let t = Instant::now();
     ts.flush()?;
     plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
     sim.record_object_loads = false;
     let process = monitor.finish(out, &mut sim)?;
+    output_time += t.elapsed().as_secs_f64();
+    eprintln!("post {:.3}", t.elapsed().as_secs_f64());
     let wall = start.elapsed().as_secs_f64();
     let final_state = match last {
         Some(s) => s,

@@ -309,10 +309,10 @@ impl Simulation {
     /// `next_pre` the next step's first half.
     fn finish_step(&mut self, st: &Status, next_pre: bool) -> Result<(), Error> {
         let t = Instant::now();
-        self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+        self.backend.stages().reset_status(&status::STEP_WORDS)?;
         self.check_status(st, self.step + 1)?;
         self.times.status += t.elapsed().as_secs_f64();
-        if status::rebuild_due(st[status::MAX_DISP2], self.params.skin) {
+        if status::rebuild_due(|k| st[k], self.params.skin) {
             self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
         }
         // The force stage sees the positions at the end of this step.
@@ -398,7 +398,7 @@ impl Simulation {
         let stop = st[status::STOP];
         if stop == status::INIT[status::STOP] {
             // No event: every check the steps would have made passed.
-            self.backend.stages().reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+            self.backend.stages().reset_status(&status::STEP_WORDS)?;
             self.max_overlap_ratio = self.max_overlap_ratio.max(f32::from_bits(st[status::MAX_OVERLAP]));
             self.step = first + k;
             return Ok(());

@@ -783,7 +783,9 @@ pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const P
 ) {
     let key = *a.id.add(i);
     for s in 0..listed(i, a, p) {
-        if key <= untag((*a.contacts.hist.add(p.slot(i, s)))[3]) && lead_pair_screen::<FRICTION, POLY>(i, s, a, p, g, r) {
+        // The partner's id (also in its history record's w, but that is a wider load
+        // from a larger array, which most slots, led by their partner, need no more of).
+        if key <= *a.id.add(*a.contacts.nbr.add(p.slot(i, s)) as usize) && lead_pair_screen::<FRICTION, POLY>(i, s, a, p, g, r) {
             lead_pair_force::<FRICTION, ROTATION, POLY>(i, s, a, p, g, r);
         }
     }

@@ -6,7 +6,7 @@ use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
 
 use crate::arrays::{Contacts, History, Particles};
 use crate::math::{ordered_bounds, status_bits, Real};
-use crate::params::{Geometry, StepParams};
+use crate::params::{flags, Geometry, StepParams};
 use crate::broad_phase::GPU_SORT;
 use crate::{broad_phase as bp, force, integrate, status};
 
@@ -45,33 +45,77 @@ unsafe fn stop(st: *mut u32, code: Option<u32>) {
     }
 }
 
-/// First half of the step.
+/// `v` folded over the 32 lanes of the warp with `f` (every lane must take part).
+#[inline(always)]
+unsafe fn warp_fold(mut v: u32, f: fn(u32, u32) -> u32) -> u32 {
+    for k in [16u32, 8, 4, 2, 1] {
+        let o: u32;
+        asm!("shfl.sync.bfly.b32 {o}, {v}, {k}, 0x1f, 0xffffffff;", o = out(reg32) o, v = in(reg32) v, k = in(reg32) k);
+        v = f(v, o);
+    }
+    v
+}
+
+/// First half of the step. Every thread of a warp reaches the reductions (the launch
+/// covers whole warps); one atomic per warp and word.
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st: *mut u32) {
     let i = tid();
-    if i >= p.n as usize || status::stopped(*st.add(status::STOP), &p, status::phase::PRE) {
-        return;
-    }
-    if i == 0 && p.batch_step == 0 {
+    let run = i < p.n as usize && !status::stopped(*st.add(status::STOP), &p, status::phase::PRE);
+    if run && i == 0 && p.batch_step == 0 {
         // The force stage before the batch ran outside it: its overlap is still unchecked.
         stop(st, status::event(&p, status::phase::PRE, status::overlap_too_deep(*st.add(status::MAX_OVERLAP))));
     }
-    let r = integrate::integrate_pre(i, &a, &p, geom());
-    let disp = status_bits(r.disp2);
-    atomic_max(st.add(status::MAX_DISP2), disp);
-    if !r.finite {
-        atomic_min(st.add(status::BAD_PARTICLE), *a.id.add(i));
+    let mut w = status::DispWords::NONE;
+    if run {
+        let r = integrate::integrate_pre(i, &a, &p, geom());
+        w = status::DispWords::of(r.disp, r.disp2);
+        if !r.finite {
+            atomic_min(st.add(status::BAD_PARTICLE), *a.id.add(i));
+            stop(st, status::event(&p, status::phase::PRE, true));
+        }
     }
-    stop(st, status::event(&p, status::phase::PRE, !r.finite || status::rebuild_due(disp, p.skin)));
+    let max2 = warp_fold(w.max2, u32::max);
+    let lo = [warp_fold(w.lo[0], u32::min), warp_fold(w.lo[1], u32::min), warp_fold(w.lo[2], u32::min)];
+    let hi = [warp_fold(w.hi[0], u32::max), warp_fold(w.hi[1], u32::max), warp_fold(w.hi[2], u32::max)];
+    if _thread_idx_x() % 32 == 0 {
+        atomic_max(st.add(status::MAX_DISP2), max2);
+        for d in 0..3 {
+            atomic_min(st.add(status::DISP_MIN + d), lo[d]);
+            atomic_max(st.add(status::DISP_MAX + d), hi[d]);
+        }
+    }
 }
 
-/// Second half of the step.
+/// Second half of the step; in a batch it also clears the step's displacement words for
+/// the next step's rebuild test (the force stage has read them).
 #[no_mangle]
-pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams, st: *const u32) {
+pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams, st: *mut u32) {
     let i = tid();
     if i < p.n as usize && !status::stopped(*st.add(status::STOP), &p, status::phase::POST) {
         integrate::integrate_post(i, &a, &p, geom());
+        if i == 0 && p.flags & flags::BATCH != 0 {
+            for k in [status::MAX_DISP2, status::DISP_MIN, status::DISP_MIN + 1, status::DISP_MIN + 2, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2] {
+                *st.add(k) = status::INIT[k];
+            }
+        }
     }
+}
+
+/// `true` when a force-stage kernel must not run: an earlier stage stopped the batch, or
+/// this step's first half used up the skin. Only the displacements of all particles tell
+/// that, so in a batch the force stage's kernels test it, every thread alike on the same
+/// words, and record it as the first half's event.
+#[inline(always)]
+unsafe fn force_stopped(st: *mut u32, p: &StepParams) -> bool {
+    if status::stopped(*st.add(status::STOP), p, status::phase::FORCE) {
+        return true;
+    }
+    let due = p.flags & flags::BATCH != 0 && status::rebuild_due(|k| *st.add(k), p.skin);
+    if due {
+        stop(st, Some(status::stop_code(p.batch_step, status::phase::PRE)));
+    }
+    due
 }
 
 /// Folds a particle's force report into the status: the overlap guard.
@@ -89,7 +133,7 @@ macro_rules! force_entry {
         #[no_mangle]
         pub unsafe extern "ptx-kernel" fn $name(a: Particles, p: StepParams, st: *mut u32) {
             let i = tid();
-            if i >= p.n as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
+            if i >= p.n as usize || force_stopped(st, &p) {
                 return;
             }
             report_force(st, &p, force::force_particle::<$friction, $rotation, $poly>(i, &a, &p, geom()));
@@ -152,7 +196,7 @@ macro_rules! half_entries {
             st: *mut u32,
         ) {
             let t = tid();
-            if t >= n_pairs as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
+            if t >= n_pairs as usize || force_stopped(st, &p) {
                 return;
             }
             let [i, s] = *pairs.add(t);
@@ -172,7 +216,7 @@ macro_rules! half_entries {
             st: *mut u32,
         ) {
             let t = tid();
-            if t >= *n_live as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
+            if t >= *n_live as usize || force_stopped(st, &p) {
                 return;
             }
             let [i, s] = *live.add(t);
@@ -183,7 +227,7 @@ macro_rules! half_entries {
         #[no_mangle]
         pub unsafe extern "ptx-kernel" fn $gather(a: Particles, p: StepParams, r: force::PairResults, st: *mut u32) {
             let i = tid();
-            if i >= p.n as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
+            if i >= p.n as usize || force_stopped(st, &p) {
                 return;
             }
             report_force(st, &p, force::gather_pair_forces::<$friction, $rotation, $poly>(i, &a, &p, geom(), &r));
@@ -201,7 +245,7 @@ macro_rules! object_entry {
         pub unsafe extern "ptx-kernel" fn $name(a: Particles, p: StepParams, st: *mut u32) {
             let t = tid();
             let n = p.n as usize;
-            if n == 0 || t >= n * p.n_objects as usize || status::stopped(*st.add(status::STOP), &p, status::phase::FORCE) {
+            if n == 0 || t >= n * p.n_objects as usize || force_stopped(st, &p) {
                 return;
             }
             force::object_pass::<$friction, $rotation, $poly>(t % n, t / n, &a, &p, geom());

@@ -19,7 +19,9 @@ use crate::params::{shape, Geometry, Integrator, StepParams};
 /// What the first half of the step reports per particle.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct IntegrateReport {
-    /// Squared distance from the position at the last neighbour build.
+    /// Displacement from the position at the last neighbour build.
+    pub disp: Vec3,
+    /// Its square length.
     pub disp2: Real,
     /// `false` when position or velocity became NaN or infinite.
     pub finite: bool,
@@ -159,7 +161,7 @@ unsafe fn first_half(
         *a.omega_sync.add(i) = ws.to4(0.0);
     }
     let d = x - Vec3::from4(*a.x_ref.add(i));
-    IntegrateReport { disp2: d.length_squared(), finite: x.is_finite() & v.is_finite() & w.is_finite() }
+    IntegrateReport { disp: d, disp2: d.length_squared(), finite: x.is_finite() & v.is_finite() & w.is_finite() }
 }
 
 /// One step of a rigid body's rotation: Euler's equations in the body frame, gyroscopic

@@ -10,7 +10,7 @@
 //! stopped to act: the host reads the status at the end of the batch and goes on from there
 //! with the same bits.
 
-use crate::math::Real;
+use crate::math::{ordered_bounds, ordered_to_f32, status_bits, Real, Vec3};
 use crate::params::{flags, StepParams};
 
 /// Largest squared displacement since the last neighbour build (`f32` bits, >= 0).
@@ -19,19 +19,31 @@ pub const MAX_DISP2: usize = 0;
 pub const MAX_OVERLAP: usize = 1;
 /// Lowest global id of a particle with a non-finite position or velocity (`u32::MAX`: none).
 pub const BAD_PARTICLE: usize = 2;
+/// Least displacement since the last neighbour build, x y z, as
+/// [`crate::math::f32_to_ordered`] (rounded down): with [`DISP_MAX`] the box that holds
+/// every particle's displacement.
+pub const DISP_MIN: usize = 3;
+/// Largest displacement since the last neighbour build, x y z (rounded up).
+pub const DISP_MAX: usize = 6;
 /// Largest neighbour count found by the last build (may exceed the slot capacity).
-pub const MAX_NEIGHBOURS: usize = 3;
+pub const MAX_NEIGHBOURS: usize = 9;
 /// Bounding box minimum, x y z, as [`crate::math::f32_to_ordered`].
-pub const BBOX_MIN: usize = 4;
+pub const BBOX_MIN: usize = 10;
 /// Bounding box maximum, x y z, as [`crate::math::f32_to_ordered`].
-pub const BBOX_MAX: usize = 7;
+pub const BBOX_MAX: usize = 13;
 /// The first event of a batch that needs the host, as [`stop_code`] (`u32::MAX`: none).
-pub const STOP: usize = 10;
+pub const STOP: usize = 16;
 /// Length of the status array.
-pub const LEN: usize = 11;
+pub const LEN: usize = 17;
+
+/// What a step reports, which the host resets after reading it: [`MAX_DISP2`] to
+/// [`DISP_MAX`], one range.
+pub const STEP_WORDS: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
 
 /// Status values before a stage writes them (identity of each reduction).
-pub const INIT: [u32; LEN] = [0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX];
+pub const INIT: [u32; LEN] = [
+    0, 0, u32::MAX, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX,
+];
 
 /// Deepest overlap, as a fraction of the smaller radius, that a run may reach: beyond it
 /// the time step or the stiffness is wrong and the run stops with a message.
@@ -70,13 +82,81 @@ pub fn event(p: &StepParams, phase: u32, happened: bool) -> Option<u32> {
     }
 }
 
-/// The rebuild test the host applies to [`MAX_DISP2`]: some particle has moved more than
-/// half the skin since the last build. One function, so a batch rebuilds at the same
-/// step as the step-by-step path.
+/// The rebuild test on a first half's status words (`word(k)`: entry `k`): some pair
+/// may have closed in by more than the skin since the last build, so that a pair the
+/// lists leave out could touch. One function, so the host, a CPU batch and a GPU batch
+/// rebuild at the same step.
+///
+/// Two bounds on how far any two particles have moved relative to each other, either
+/// enough: twice the largest displacement (the classic Verlet test), and the diagonal of
+/// the box that holds every displacement, which stays small while the particles move
+/// together (a falling column, a bed carried along). A particle that has moved more than
+/// the skin rebuilds in any case: the lists' skipped walls (`broad_phase::far_planes`)
+/// hold only for that long.
 #[inline(always)]
-pub fn rebuild_due(disp2_bits: u32, skin: Real) -> bool {
+pub fn rebuild_due(word: impl Fn(usize) -> u32, skin: Real) -> bool {
+    let max2 = f32::from_bits(word(MAX_DISP2)) as Real;
     let half = 0.5 * skin;
-    f32::from_bits(disp2_bits) as Real > half * half
+    if max2 <= half * half {
+        return false;
+    }
+    let mut diag2 = 0.0;
+    for d in 0..3 {
+        let e = ordered_to_f32(word(DISP_MAX + d)) as Real - ordered_to_f32(word(DISP_MIN + d)) as Real;
+        diag2 += e * e;
+    }
+    // The box's extent is rounded in f32: the margin keeps the test on the safe side.
+    max2 > skin * skin || !(diag2 <= 0.999 * skin * skin)
+}
+
+/// A first half's displacements as the words [`MAX_DISP2`], [`DISP_MIN`] and
+/// [`DISP_MAX`], each rounded outward, so that a reduction in `f32` still bounds them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DispWords {
+    /// [`MAX_DISP2`].
+    pub max2: u32,
+    /// [`DISP_MIN`], x y z.
+    pub lo: [u32; 3],
+    /// [`DISP_MAX`], x y z.
+    pub hi: [u32; 3],
+}
+
+impl DispWords {
+    /// No particle: the identity of [`DispWords::merge`].
+    pub const NONE: DispWords = DispWords { max2: INIT[MAX_DISP2], lo: [INIT[DISP_MIN]; 3], hi: [INIT[DISP_MAX]; 3] };
+
+    /// One particle's displacement `d` (squared length `d2`).
+    #[inline(always)]
+    pub fn of(d: Vec3, d2: Real) -> DispWords {
+        let (x, y, z) = (ordered_bounds(d.x), ordered_bounds(d.y), ordered_bounds(d.z));
+        DispWords { max2: status_bits(d2), lo: [x.0, y.0, z.0], hi: [x.1, y.1, z.1] }
+    }
+
+    /// Both particles' words (max and min are exact: any order gives the same).
+    #[inline(always)]
+    pub fn merge(self, o: DispWords) -> DispWords {
+        let m = |f: fn(u32, u32) -> u32, a: [u32; 3], b: [u32; 3]| [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])];
+        DispWords { max2: self.max2.max(o.max2), lo: m(u32::min, self.lo, o.lo), hi: m(u32::max, self.hi, o.hi) }
+    }
+
+    /// The words merged into the status array `st`.
+    #[inline(always)]
+    pub fn merge_into(self, st: &mut [u32; LEN]) {
+        let w = DispWords { max2: st[MAX_DISP2], lo: [st[DISP_MIN], st[DISP_MIN + 1], st[DISP_MIN + 2]], hi: [st[DISP_MAX], st[DISP_MAX + 1], st[DISP_MAX + 2]] }.merge(self);
+        st[MAX_DISP2] = w.max2;
+        st[DISP_MIN..DISP_MIN + 3].copy_from_slice(&w.lo);
+        st[DISP_MAX..DISP_MAX + 3].copy_from_slice(&w.hi);
+    }
+
+    /// [`rebuild_due`] on these words alone.
+    #[inline(always)]
+    pub fn rebuild_due(&self, skin: Real) -> bool {
+        rebuild_due(|k| match k {
+            MAX_DISP2 => self.max2,
+            k if (DISP_MIN..DISP_MIN + 3).contains(&k) => self.lo[k - DISP_MIN],
+            k => self.hi[k - DISP_MAX],
+        }, skin)
+    }
 }
 
 /// The overlap guard on [`MAX_OVERLAP`] bits.

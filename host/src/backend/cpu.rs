@@ -5,7 +5,7 @@ use blaze_kernels::broad_phase::{self as bp, SortShape, CPU_SORT};
 use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{flags, Geometry, StepParams};
-use blaze_kernels::status::phase;
+use blaze_kernels::status::{phase, DispWords};
 use blaze_kernels::force::{ForceReport, PairResults};
 use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
@@ -27,14 +27,27 @@ impl<T> P<T> {
     }
 }
 
+/// Particles per rayon task, the least the pool splits a loop into.
+const BLOCK: usize = 64;
+
 /// Runs `f(i)` for `i in 0..n` on the rayon pool.
 fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
-    (0..n).into_par_iter().with_min_len(64).for_each(f);
+    (0..n).into_par_iter().with_min_len(BLOCK).for_each(f);
+}
+
+/// `f(i)` for `i in 0..n` folded with `merge` (`none`: its identity), a task per block of
+/// particles, each folded in turn: a task per particle handed each report back through
+/// memory, which cost as much as the reports' own work once they grew to a dozen words.
+fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
+    (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| (b * BLOCK..n.min(b * BLOCK + BLOCK)).fold(none, |acc, i| merge(acc, f(i))))
+        .reduce(|| none, &merge)
 }
 
 /// Runs a force stage `f(i)` for `i in 0..n`; the largest overlap ratio as status bits.
 fn max_overlap(n: usize, f: impl Fn(usize) -> ForceReport + Sync + Send) -> u32 {
-    (0..n).into_par_iter().with_min_len(64).map(|i| status_bits(f(i).max_overlap_ratio)).max().unwrap_or(0)
+    par_fold(n, 0, |i| status_bits(f(i).max_overlap_ratio), u32::max)
 }
 
 /// A neighbour list with its history (`Contacts`).
@@ -376,15 +389,16 @@ impl CpuBackend {
         }
         // The gather reads no other particle's state, so each particle may move on as
         // soon as its force is summed.
-        let (overlap, pre) = (0..n)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| unsafe {
+        let (overlap, pre) = par_fold(
+            n,
+            (0, NO_PRE_EVENT),
+            |i| unsafe {
                 let f = force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r);
                 let r = integrate::integrate_post_pre(i, &a, p, g, f.force, f.torque);
                 (status_bits(f.max_overlap_ratio), pre_words(i, &a, r))
-            })
-            .reduce(|| (0, NO_PRE_EVENT), |x, y| (x.0.max(y.0), merge_pre(x.1, y.1)));
+            },
+            |x, y| (x.0.max(y.0), merge_pre(x.1, y.1)),
+        );
         (overlap, Some(pre))
     }
 
@@ -419,26 +433,27 @@ impl CpuBackend {
     }
 
     /// A first half's report into the status; `pending`: an overlap beyond the guard
-    /// from the step before, which a batch stops at.
+    /// from the step before, which a batch stops at. The rebuild test sees this step's
+    /// words only, as the host's does step by step.
     fn record_pre(&mut self, p: &StepParams, (disp, bad): PreWords, pending: bool) {
+        disp.merge_into(&mut self.status);
         let st = &mut self.status;
-        st[status::MAX_DISP2] = st[status::MAX_DISP2].max(disp);
         st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
-        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || status::rebuild_due(disp, p.skin)));
+        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || disp.rebuild_due(p.skin)));
     }
 }
 
-/// A first half's report as status words: the displacement bits and the id of a particle
+/// A first half's report as status words: the displacements and the id of a particle
 /// gone non-finite (`u32::MAX`: none).
-type PreWords = (u32, u32);
-const NO_PRE_EVENT: PreWords = (0, u32::MAX);
+type PreWords = (DispWords, u32);
+const NO_PRE_EVENT: PreWords = (DispWords::NONE, u32::MAX);
 
 unsafe fn pre_words(i: usize, a: &Particles, r: integrate::IntegrateReport) -> PreWords {
-    (status_bits(r.disp2), if r.finite { u32::MAX } else { *a.id.add(i) })
+    (DispWords::of(r.disp, r.disp2), if r.finite { u32::MAX } else { *a.id.add(i) })
 }
 
 fn merge_pre(x: PreWords, y: PreWords) -> PreWords {
-    (x.0.max(y.0), x.1.min(y.1))
+    (x.0.merge(y.0), x.1.min(y.1))
 }
 
 /// Stable LSD radix sort of `keys[0][..n]` (all below `n_cells`) carrying `vals[0]`, in
@@ -539,11 +554,7 @@ impl Stages for CpuBackend {
         let pending = p.batch_step == 0 && status::overlap_too_deep(self.status[status::MAX_OVERLAP]);
         let a = self.particles();
         let g = &*self.geometry;
-        let words = (0..p.n as usize)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) })
-            .reduce(|| NO_PRE_EVENT, merge_pre);
+        let words = par_fold(p.n as usize, NO_PRE_EVENT, |i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) }, merge_pre);
         self.record_pre(p, words, pending);
         Ok(())
     }

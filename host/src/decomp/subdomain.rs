@@ -222,19 +222,26 @@ impl<E: Exchange> Subdomain<E> {
         Ok(())
     }
 
-    /// The status words the single domain would read: displacement and overlap maxima,
-    /// the lowest bad id, over all ranks (ghosts hold their owners' bits, so they change
-    /// neither), and the id of the particle with the deepest overlap.
-    fn global_status(&mut self, st: &[u32; status::LEN]) -> Result<[u64; 4], Error> {
+    /// The status words the single domain would read: displacement (largest, and its
+    /// box) and overlap maxima, the lowest bad id, over all ranks (ghosts hold their
+    /// owners' bits, so they change none), and the id of the particle with the deepest
+    /// overlap.
+    fn global_status(&mut self, st: &[u32; status::LEN]) -> Result<([u32; status::LEN], u64), Error> {
+        const MAXED: [usize; 5] = [status::MAX_DISP2, status::MAX_OVERLAP, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2];
+        const MINNED: [usize; 4] = [status::BAD_PARTICLE, status::DISP_MIN, status::DISP_MIN + 1, status::DISP_MIN + 2];
         let deepest = if status::overlap_too_deep(st[status::MAX_OVERLAP]) { self.deepest_owned()? } else { 0 };
-        let mut v = [
-            u64::from(st[status::MAX_DISP2]),
-            u64::from(u32::MAX - st[status::BAD_PARTICLE]),
-            u64::from(st[status::MAX_OVERLAP]),
-            deepest,
-        ];
+        // One max-reduction: a minimum as the maximum of its complement.
+        let mut v: Vec<u64> = MAXED.iter().map(|&k| u64::from(st[k])).chain(MINNED.iter().map(|&k| u64::from(u32::MAX - st[k]))).collect();
+        v.push(deepest);
         self.ex.max_u64(&mut v)?;
-        Ok(v)
+        let mut g = *st;
+        for (j, &k) in MAXED.iter().enumerate() {
+            g[k] = v[j] as u32;
+        }
+        for (j, &k) in MINNED.iter().enumerate() {
+            g[k] = u32::MAX - v[MAXED.len() + j] as u32;
+        }
+        Ok((g, v[v.len() - 1]))
     }
 
     /// (ratio as f32 bits << 32 | !id) of this rank's owned particle with the deepest
@@ -248,16 +255,17 @@ impl<E: Exchange> Subdomain<E> {
             .unwrap_or(0))
     }
 
-    /// The single domain's checks on a reduced status; `step`: the step it reports.
-    fn check(&mut self, g: &[u64; 4], step: u64) -> Result<(), Error> {
-        let bad = u32::MAX - g[1] as u32;
+    /// The single domain's checks on a reduced status (`deepest`: as
+    /// [`Self::deepest_owned`], over all ranks); `step`: the step it reports.
+    fn check(&mut self, (g, deepest): &([u32; status::LEN], u64), step: u64) -> Result<(), Error> {
+        let bad = g[status::BAD_PARTICLE];
         if bad != u32::MAX {
             return Err(non_finite(step, bad, "position or velocity"));
         }
-        let ratio = f32::from_bits(g[2] as u32);
+        let ratio = f32::from_bits(g[status::MAX_OVERLAP]);
         self.sim.max_overlap_ratio = self.sim.max_overlap_ratio.max(ratio);
-        if status::overlap_too_deep(g[2] as u32) {
-            return Err(too_deep(self.sim.step, u32::MAX - (g[3] as u32), ratio));
+        if status::overlap_too_deep(g[status::MAX_OVERLAP]) {
+            return Err(too_deep(self.sim.step, u32::MAX - (*deepest as u32), ratio));
         }
         Ok(())
     }
@@ -281,11 +289,11 @@ impl<E: Exchange> Subdomain<E> {
             let b = self.sim.backend.stages();
             b.integrate_pre(&p)?;
             st = b.read_status()?;
-            b.reset_status(&[status::MAX_DISP2, status::BAD_PARTICLE, status::MAX_OVERLAP])?;
+            b.reset_status(&status::STEP_WORDS)?;
         }
         let g = self.global_status(&st)?;
         self.check(&g, self.sim.step + 1)?;
-        if status::rebuild_due(g[0] as u32, p.skin) {
+        if status::rebuild_due(|k| g.0[k], p.skin) {
             self.repartition()?;
         }
         let t = (self.sim.step + 1) as f64 * f64::from(p.dt);
