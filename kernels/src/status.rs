@@ -164,3 +164,33 @@ impl DispWords {
 pub fn overlap_too_deep(ratio_bits: u32) -> bool {
     f32::from_bits(ratio_bits) > MAX_OVERLAP_RATIO
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The words of particles displaced by `ds` (m).
+    fn words(ds: &[[Real; 3]]) -> DispWords {
+        ds.iter().fold(DispWords::NONE, |w, d| {
+            let v = Vec3::new(d[0], d[1], d[2]);
+            w.merge(DispWords::of(v, v.length_squared()))
+        })
+    }
+
+    #[test]
+    fn rebuild_test_bounds_relative_motion_and_the_walls_margin() {
+        let s = 0.002;
+        // Within half a skin: never, whatever the box.
+        assert!(!words(&[[0.0009, 0.0, 0.0], [-0.0009, 0.0, 0.0]]).rebuild_due(s));
+        // Moving together by 0.9 skin: every pair keeps its distance.
+        assert!(!words(&[[0.0018, 0.0, 0.0], [0.0018, 0.0, 0.0], [0.0017, 0.0001, 0.0]]).rebuild_due(s));
+        // ... but beyond one skin the skipped walls may be reached.
+        assert!(words(&[[0.0021, 0.0, 0.0], [0.0021, 0.0, 0.0]]).rebuild_due(s));
+        // Two particles closing in by more than the skin.
+        assert!(words(&[[0.0012, 0.0, 0.0], [-0.0009, 0.0, 0.0]]).rebuild_due(s));
+        // One moved 0.6 skin, the other not at all: the classic test would rebuild, but
+        // no pair can have closed in by more than 0.6 skin.
+        assert!(!words(&[[0.0012, 0.0, 0.0], [0.0, 0.0, 0.0]]).rebuild_due(s));
+        assert!(!words(&[]).rebuild_due(s));
+    }
+}
