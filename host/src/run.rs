@@ -276,7 +276,6 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     sim.record_object_loads = false;
     let process = monitor.finish(out, &mut sim)?;
     output_time += t.elapsed().as_secs_f64();
-    eprintln!("post {:.3}", t.elapsed().as_secs_f64());
     let wall = start.elapsed().as_secs_f64();
     let final_state = match last {
         Some(s) => s,

@@ -325,9 +325,9 @@ pub unsafe fn build_neighbors(
 
 /// The planes particle `i` cannot touch before the next build, as bits: those more than
 /// twice the skin beyond its radius (plus a rounding margin) with a zero spring. Until the
-/// next build the particle moves at most half the skin from where it was at the last sort,
-/// and it was there within half a skin of where it is now, so such a plane stays out of
-/// contact and its spring stays zero: skipping it gives the same bits as evaluating it.
+/// next build the particle moves at most one skin from where it is now (the rebuild test,
+/// `status::rebuild_due`, has that bound), so such a plane stays out of contact and its
+/// spring stays zero: skipping it gives the same bits as evaluating it.
 /// A box's particles mostly touch none of its walls, whose springs the force stage would
 /// otherwise read every step.
 ///

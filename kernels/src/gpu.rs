@@ -95,7 +95,7 @@ pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams, st
     if i < p.n as usize && !status::stopped(*st.add(status::STOP), &p, status::phase::POST) {
         integrate::integrate_post(i, &a, &p, geom());
         if i == 0 && p.flags & flags::BATCH != 0 {
-            for k in [status::MAX_DISP2, status::DISP_MIN, status::DISP_MIN + 1, status::DISP_MIN + 2, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2] {
+            for k in status::DISP_WORDS {
                 *st.add(k) = status::INIT[k];
             }
         }

@@ -40,6 +40,10 @@ pub const LEN: usize = 17;
 /// [`DISP_MAX`], one range.
 pub const STEP_WORDS: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
 
+/// The displacement words ([`MAX_DISP2`], [`DISP_MIN`], [`DISP_MAX`]), which a GPU batch
+/// clears after each step's force stage has tested them.
+pub const DISP_WORDS: [usize; 7] = [MAX_DISP2, DISP_MIN, DISP_MIN + 1, DISP_MIN + 2, DISP_MAX, DISP_MAX + 1, DISP_MAX + 2];
+
 /// Status values before a stage writes them (identity of each reduction).
 pub const INIT: [u32; LEN] = [
     0, 0, u32::MAX, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX,
