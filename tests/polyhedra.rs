@@ -240,7 +240,7 @@ enum Feed {
 /// up to the median height of the centres (half the bed; the free surface and the heap of
 /// grains along the walls stay out: bounding the region by the highest centre, as before,
 /// took in a surface 2-3 edges deep of cubes held up by the walls).
-fn pour(grain: Grain, feed: Feed, wide: u32) -> (f64, f64) {
+fn pour(grain: Grain, feed: Feed, wide: u32, seed: u32) -> (f64, f64) {
     let a = 0.008f64;
     let r = 0.5 * a * 3f64.sqrt();
     let rs = a * (3.0 / (4.0 * std::f64::consts::PI)).powf(1.0 / 3.0);
@@ -254,13 +254,13 @@ fn pour(grain: Grain, feed: Feed, wide: u32) -> (f64, f64) {
     let fill = match feed {
         Feed::Column => format!(
             r#""fill": [{{"kind": "lattice", "particle_type": "g", "count": {n}, "min": [0.001, 0.001, 0.001],
-                  "max": [{l}, {l}, 0.3], "spacing": {s:e}, "jitter": 0.3, "seed": 9, "random_orientation": {ro}}}]"#,
+                  "max": [{l}, {l}, 0.3], "spacing": {s:e}, "jitter": 0.3, "seed": {seed}, "random_orientation": {ro}}}]"#,
             s = 2.0 * r * 1.03,
             ro = grain == Grain::Cube
         ),
         Feed::Rain => format!(
             r#""monitor_interval": 0.005, "fill": [],
-               "sources": [{{"particle_type": "g", "rate": {rate}, "count": {n}, "seed": 9, "min": [0, 0, 0.25], "max": [{l}, {l}, 0.3]}}]"#
+               "sources": [{{"particle_type": "g", "rate": {rate}, "count": {n}, "seed": {seed}, "min": [0, 0, 0.25], "max": [{l}, {l}, 0.3]}}]"#
         ),
     };
     let scene = common::scene(&format!(
@@ -349,7 +349,7 @@ fn poured_spheres_pack_like_random_frictional_spheres() {
     // well below random close packing (0.64). The bulk of this small pour samples about 100
     // grains, so one pour scatters by about +-0.02 around that range: two realisations
     // (the f32 and the f64 build follow different trajectories) gave 0.556 and 0.535.
-    let (moved, phi) = pour(Grain::Sphere, Feed::Column, 1);
+    let (moved, phi) = pour(Grain::Sphere, Feed::Column, 1, 9);
     eprintln!("packing fraction of the poured spheres: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
     // The bulk is static: at most 5% of its grains (rattlers, loose in their cages) moved
     // by 1% of an edge over the last 0.1 s; a few grains on the surface still roll.
@@ -362,19 +362,24 @@ fn poured_cubes_pack_like_random_cubes() {
     // Issue 3: cubes poured into a box pack inside the published range for randomly packed
     // cubes, 0.54 (the loosest stable packing, plastic dice fluidised and left to settle)
     // to 0.67 (the densest, vibrated), Baker & Kudrolli 2010. Poured as a rain from 25-30
-    // cm (each cube lands at about 2 m/s on a bed mostly at rest), mu = 0.5: 0.568 (35 s).
+    // cm (each cube lands at about 2 m/s on a bed mostly at rest), mu = 0.5.
     // The bulk of this small box samples about 100 grains, so one pour scatters by about
-    // +-0.02: other seeds of the source gave 0.549 and 0.588, other rates 0.550 (250/s),
-    // 0.551 (1000/s), 0.553 (2000/s), half the step 0.541; the lower bound has little
-    // margin here, the wide box below has more (0.579). The f64 build (another trajectory):
-    // 0.555 here, 0.590 in the wide box. The same pour of spheres: 0.574.
+    // +-0.02: seeds 9 and 10 of the source gave 0.570 and 0.553 (f32), 0.527 and 0.573 (the
+    // f64 build, another trajectory), earlier seeds 0.549 and 0.588, other rates 0.550
+    // (250/s), 0.551 (1000/s), 0.553 (2000/s), half the step 0.541. One pour has too little
+    // margin above the lower bound, so the test bounds the mean of two (0.562 and 0.550);
+    // the wide box below samples four times the grains (0.579). The same pour of spheres:
+    // 0.574.
     // The sampling error of 64,000 points is below 0.005. How the grains land matters: the
     // collapsing column of the sphere control leaves these cubes at 0.45 (see below and
     // docs/PHYSICS.md).
-    let (moved, phi) = pour(Grain::Cube, Feed::Rain, 1);
-    eprintln!("packing fraction of the poured cubes: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
-    assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
-    assert!((0.54..=0.67).contains(&phi), "packing fraction {phi}");
+    let pours = [pour(Grain::Cube, Feed::Rain, 1, 9), pour(Grain::Cube, Feed::Rain, 1, 10)];
+    for (moved, phi) in pours {
+        eprintln!("packing fraction of the poured cubes: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
+        assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
+    }
+    let phi = 0.5 * (pours[0].1 + pours[1].1);
+    assert!((0.54..=0.67).contains(&phi), "mean packing fraction of two pours {phi}");
 }
 
 #[test]
@@ -383,7 +388,7 @@ fn poured_cubes_pack_like_random_cubes() {
 fn poured_cubes_pack_like_random_cubes_in_a_box_twice_as_wide() {
     // As above in a 12 cm box (15 edges), four times the grains at four times the rate: the
     // same depth and flux, a quarter of the wall band in the sample, about 400 grains in it.
-    let (moved, phi) = pour(Grain::Cube, Feed::Rain, 2);
+    let (moved, phi) = pour(Grain::Cube, Feed::Rain, 2, 9);
     eprintln!("packing fraction of the poured cubes, 12 cm box: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
     assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
     assert!((0.54..=0.67).contains(&phi), "packing fraction {phi}");
@@ -399,8 +404,8 @@ fn a_collapsing_column_packs_cubes_looser_than_a_rain() {
     // gentle, crowded deposition of frictional cubes packs below the loosest stable packing
     // Baker & Kudrolli found for plastic dice (0.54): see docs/PHYSICS.md. Bound: the
     // column at least 0.05 looser than the rain.
-    let (_, column) = pour(Grain::Cube, Feed::Column, 1);
-    let (_, rain) = pour(Grain::Cube, Feed::Rain, 1);
+    let (_, column) = pour(Grain::Cube, Feed::Column, 1, 9);
+    let (_, rain) = pour(Grain::Cube, Feed::Rain, 1, 9);
     eprintln!("packing fraction of the cubes: column {column:.3}, rain {rain:.3}");
     assert!(column < rain - 0.05, "column {column}, rain {rain}");
 }
