@@ -723,6 +723,8 @@ impl Simulation {
         self.params = grid.in_params(&self.params);
         let b = self.backend.stages();
         b.sort_and_list(&self.params)?;
+        // Displacements count from the positions just sorted.
+        b.reset_status(&status::DISP_WORDS)?;
         let mut needed = b.read_status()?[status::MAX_NEIGHBOURS];
         while needed > self.params.slots {
             let old = self.params;

@@ -87,18 +87,12 @@ pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st:
     }
 }
 
-/// Second half of the step; in a batch it also clears the step's displacement words for
-/// the next step's rebuild test (the force stage has read them).
+/// Second half of the step.
 #[no_mangle]
-pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams, st: *mut u32) {
+pub unsafe extern "ptx-kernel" fn integrate_post(a: Particles, p: StepParams, st: *const u32) {
     let i = tid();
     if i < p.n as usize && !status::stopped(*st.add(status::STOP), &p, status::phase::POST) {
         integrate::integrate_post(i, &a, &p, geom());
-        if i == 0 && p.flags & flags::BATCH != 0 {
-            for k in status::DISP_WORDS {
-                *st.add(k) = status::INIT[k];
-            }
-        }
     }
 }
 

@@ -13,18 +13,19 @@
 use crate::math::{ordered_bounds, ordered_to_f32, status_bits, Real, Vec3};
 use crate::params::{flags, StepParams};
 
-/// Largest squared displacement since the last neighbour build (`f32` bits, >= 0).
+/// Largest squared displacement since the last neighbour build, over the steps since
+/// (`f32` bits, >= 0).
 pub const MAX_DISP2: usize = 0;
-/// Largest overlap / smaller radius of any contact in the last force stage (`f32` bits).
-pub const MAX_OVERLAP: usize = 1;
-/// Lowest global id of a particle with a non-finite position or velocity (`u32::MAX`: none).
-pub const BAD_PARTICLE: usize = 2;
-/// Least displacement since the last neighbour build, x y z, as
-/// [`crate::math::f32_to_ordered`] (rounded down): with [`DISP_MAX`] the box that holds
-/// every particle's displacement.
-pub const DISP_MIN: usize = 3;
+/// Least displacement since the last neighbour build, x y z, over the steps since, as
+/// [`crate::math::f32_to_ordered`] (rounded down): with [`DISP_MAX`] a box that holds
+/// every particle's displacement at every step since.
+pub const DISP_MIN: usize = 1;
 /// Largest displacement since the last neighbour build, x y z (rounded up).
-pub const DISP_MAX: usize = 6;
+pub const DISP_MAX: usize = 4;
+/// Largest overlap / smaller radius of any contact in the last force stage (`f32` bits).
+pub const MAX_OVERLAP: usize = 7;
+/// Lowest global id of a particle with a non-finite position or velocity (`u32::MAX`: none).
+pub const BAD_PARTICLE: usize = 8;
 /// Largest neighbour count found by the last build (may exceed the slot capacity).
 pub const MAX_NEIGHBOURS: usize = 9;
 /// Bounding box minimum, x y z, as [`crate::math::f32_to_ordered`].
@@ -36,17 +37,17 @@ pub const STOP: usize = 16;
 /// Length of the status array.
 pub const LEN: usize = 17;
 
-/// What a step reports, which the host resets after reading it: [`MAX_DISP2`] to
-/// [`DISP_MAX`], one range.
-pub const STEP_WORDS: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
+/// The displacement words ([`MAX_DISP2`], [`DISP_MIN`], [`DISP_MAX`]): they gather over
+/// every step since the last build, which resets them. Gathered rather than per step,
+/// they hold the same at a step whether the steps ran one by one or in a batch.
+pub const DISP_WORDS: [usize; 7] = [0, 1, 2, 3, 4, 5, 6];
 
-/// The displacement words ([`MAX_DISP2`], [`DISP_MIN`], [`DISP_MAX`]), which a GPU batch
-/// clears after each step's force stage has tested them.
-pub const DISP_WORDS: [usize; 7] = [MAX_DISP2, DISP_MIN, DISP_MIN + 1, DISP_MIN + 2, DISP_MAX, DISP_MAX + 1, DISP_MAX + 2];
+/// What each step reports, which the host resets after reading it.
+pub const STEP_WORDS: [usize; 2] = [MAX_OVERLAP, BAD_PARTICLE];
 
 /// Status values before a stage writes them (identity of each reduction).
 pub const INIT: [u32; LEN] = [
-    0, 0, u32::MAX, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX,
+    0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX,
 ];
 
 /// Deepest overlap, as a fraction of the smaller radius, that a run may reach: beyond it
@@ -86,10 +87,10 @@ pub fn event(p: &StepParams, phase: u32, happened: bool) -> Option<u32> {
     }
 }
 
-/// The rebuild test on a first half's status words (`word(k)`: entry `k`): some pair
-/// may have closed in by more than the skin since the last build, so that a pair the
-/// lists leave out could touch. One function, so the host, a CPU batch and a GPU batch
-/// rebuild at the same step.
+/// The rebuild test on the displacement words (`word(k)`: entry `k`): some pair may have
+/// closed in by more than the skin since the last build, so that a pair the lists leave
+/// out could touch. One function, so the host, a CPU batch and a GPU batch rebuild at the
+/// same step.
 ///
 /// Two bounds on how far any two particles have moved relative to each other, either
 /// enough: twice the largest displacement (the classic Verlet test), and the diagonal of
@@ -152,15 +153,6 @@ impl DispWords {
         st[DISP_MAX..DISP_MAX + 3].copy_from_slice(&w.hi);
     }
 
-    /// [`rebuild_due`] on these words alone.
-    #[inline(always)]
-    pub fn rebuild_due(&self, skin: Real) -> bool {
-        rebuild_due(|k| match k {
-            MAX_DISP2 => self.max2,
-            k if (DISP_MIN..DISP_MIN + 3).contains(&k) => self.lo[k - DISP_MIN],
-            k => self.hi[k - DISP_MAX],
-        }, skin)
-    }
 }
 
 /// The overlap guard on [`MAX_OVERLAP`] bits.
@@ -173,28 +165,34 @@ pub fn overlap_too_deep(ratio_bits: u32) -> bool {
 mod tests {
     use super::*;
 
-    /// The words of particles displaced by `ds` (m).
-    fn words(ds: &[[Real; 3]]) -> DispWords {
-        ds.iter().fold(DispWords::NONE, |w, d| {
+    /// The status after particles were displaced by `ds` (m).
+    fn words(ds: &[[Real; 3]]) -> [u32; LEN] {
+        let mut st = INIT;
+        for d in ds {
             let v = Vec3::new(d[0], d[1], d[2]);
-            w.merge(DispWords::of(v, v.length_squared()))
-        })
+            DispWords::of(v, v.length_squared()).merge_into(&mut st);
+        }
+        st
+    }
+
+    fn due(st: [u32; LEN], skin: Real) -> bool {
+        rebuild_due(|k| st[k], skin)
     }
 
     #[test]
     fn rebuild_test_bounds_relative_motion_and_the_walls_margin() {
         let s = 0.002;
         // Within half a skin: never, whatever the box.
-        assert!(!words(&[[0.0009, 0.0, 0.0], [-0.0009, 0.0, 0.0]]).rebuild_due(s));
+        assert!(!due(words(&[[0.0009, 0.0, 0.0], [-0.0009, 0.0, 0.0]]), s));
         // Moving together by 0.9 skin: every pair keeps its distance.
-        assert!(!words(&[[0.0018, 0.0, 0.0], [0.0018, 0.0, 0.0], [0.0017, 0.0001, 0.0]]).rebuild_due(s));
+        assert!(!due(words(&[[0.0018, 0.0, 0.0], [0.0018, 0.0, 0.0], [0.0017, 0.0001, 0.0]]), s));
         // ... but beyond one skin the skipped walls may be reached.
-        assert!(words(&[[0.0021, 0.0, 0.0], [0.0021, 0.0, 0.0]]).rebuild_due(s));
+        assert!(due(words(&[[0.0021, 0.0, 0.0], [0.0021, 0.0, 0.0]]), s));
         // Two particles closing in by more than the skin.
-        assert!(words(&[[0.0012, 0.0, 0.0], [-0.0009, 0.0, 0.0]]).rebuild_due(s));
+        assert!(due(words(&[[0.0012, 0.0, 0.0], [-0.0009, 0.0, 0.0]]), s));
         // One moved 0.6 skin, the other not at all: the classic test would rebuild, but
         // no pair can have closed in by more than 0.6 skin.
-        assert!(!words(&[[0.0012, 0.0, 0.0], [0.0, 0.0, 0.0]]).rebuild_due(s));
-        assert!(!words(&[]).rebuild_due(s));
+        assert!(!due(words(&[[0.0012, 0.0, 0.0], [0.0, 0.0, 0.0]]), s));
+        assert!(!due(words(&[]), s));
     }
 }

@@ -433,13 +433,13 @@ impl CpuBackend {
     }
 
     /// A first half's report into the status; `pending`: an overlap beyond the guard
-    /// from the step before, which a batch stops at. The rebuild test sees this step's
-    /// words only, as the host's does step by step.
+    /// from the step before, which a batch stops at.
     fn record_pre(&mut self, p: &StepParams, (disp, bad): PreWords, pending: bool) {
-        disp.merge_into(&mut self.status);
         let st = &mut self.status;
+        disp.merge_into(st);
         st[status::BAD_PARTICLE] = st[status::BAD_PARTICLE].min(bad);
-        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || disp.rebuild_due(p.skin)));
+        let due = status::rebuild_due(|k| st[k], p.skin);
+        self.stop(status::event(p, phase::PRE, pending || bad != u32::MAX || due));
     }
 }
 

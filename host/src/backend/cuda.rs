@@ -855,9 +855,7 @@ impl Stages for CudaBackend {
     }
 
     fn integrate_post(&mut self, p: &StepParams) -> Result<(), Error> {
-        // Only velocity Verlet has a second half; in a batch the kernel also clears the
-        // step's displacement words.
-        if p.integrator != Integrator::VelocityVerlet as u32 && p.flags & flags::BATCH == 0 {
+        if p.integrator != Integrator::VelocityVerlet as u32 {
             return Ok(());
         }
         let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
