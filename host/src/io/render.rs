@@ -2134,6 +2134,21 @@ mod tests {
         }
     }
 
+    /// The picture of the polyhedra (and spheres) of `d` seen by `cam`, without walls.
+    fn render_shapes(
+        d: &SnapshotData,
+        shapes: &[Option<crate::shape::ConvexShape>],
+        cam: Camera,
+    ) -> tiny_skia::Pixmap {
+        let snap = d.as_snapshot();
+        let meshes = Meshes {
+            faces: Meshes::polyhedra_of(&snap, shapes),
+            objects: Vec::new(),
+        };
+        render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None)
+            .unwrap()
+    }
+
     fn is_bg(c: tiny_skia::PremultipliedColorU8) -> bool {
         (c.red(), c.green(), c.blue()) == (BACKGROUND[0], BACKGROUND[1], BACKGROUND[2])
     }
@@ -2241,21 +2256,7 @@ mod tests {
             d.omega.push([0.0; 4]);
             d.ids.push(3);
             d.types.push(0); // blue
-            let snap = d.as_snapshot();
-            let meshes = Meshes {
-                faces: Meshes::polyhedra_of(&snap, &shapes),
-                objects: Vec::new(),
-            };
-            let pix = render_snapshot_pixmap(
-                Path::new("x.png"),
-                &snap,
-                &[],
-                None,
-                &meshes,
-                &opts_for(cam),
-                None,
-            )
-            .unwrap();
+            let pix = render_shapes(&d, &shapes, cam);
             let centre = pix.pixel(160, 120).unwrap();
             let blues = (0..240u32)
                 .flat_map(|y| (0..320u32).map(move |x| (x, y)))
@@ -2293,21 +2294,7 @@ mod tests {
         d.omega.push([0.0; 4]);
         d.ids.push(3);
         d.types.push(0);
-        let snap = d.as_snapshot();
-        let meshes = Meshes {
-            faces: Meshes::polyhedra_of(&snap, &shapes),
-            objects: Vec::new(),
-        };
-        let pix = render_snapshot_pixmap(
-            Path::new("x.png"),
-            &snap,
-            &[],
-            None,
-            &meshes,
-            &opts_for(cam),
-            None,
-        )
-        .unwrap();
+        let pix = render_shapes(&d, &shapes, cam);
         let view = View::new(&cam, 320, 240, 1e-6).unwrap();
         let (x, y, _) = view.project([0.5, 0.4, 0.55]).unwrap();
         // The half in front of the face shows as a disc (blue) over the cube (orange).
