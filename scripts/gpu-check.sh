@@ -93,7 +93,7 @@ if want quick; then
   limit 45 "$BLAZE" compare scenes/cubes_on_rims.json --steps 5000
   for b in ${OLD:-} "$BLAZE"; do
     echo "-- $b"
-    limit 40 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$b").json" | grep -v "^wrote"
+    limit 40 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$(dirname "$b")").json" | grep -v "^wrote"
   done
 fi
 if want polyab; then

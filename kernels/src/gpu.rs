@@ -45,19 +45,27 @@ unsafe fn stop(st: *mut u32, code: Option<u32>) {
     }
 }
 
-/// `v` folded over the 32 lanes of the warp with `f` (every lane must take part).
+/// The value of lane `lane ^ k` (every lane must take part).
 #[inline(always)]
-unsafe fn warp_fold(mut v: u32, f: fn(u32, u32) -> u32) -> u32 {
-    for k in [16u32, 8, 4, 2, 1] {
-        let o: u32;
-        asm!("shfl.sync.bfly.b32 {o}, {v}, {k}, 0x1f, 0xffffffff;", o = out(reg32) o, v = in(reg32) v, k = in(reg32) k);
-        v = f(v, o);
-    }
-    v
+unsafe fn lane_xor(v: u32, k: u32) -> u32 {
+    let o: u32;
+    asm!("shfl.sync.bfly.b32 {o}, {v}, {k}, 0x1f, 0xffffffff;", o = out(reg32) o, v = in(reg32) v, k = in(reg32) k);
+    o
+}
+
+/// `v` folded over the 32 lanes of the warp with `f` (every lane must take part). Written
+/// out: as a loop over the offsets, the offsets went to local memory.
+#[inline(always)]
+unsafe fn warp_fold(v: u32, f: fn(u32, u32) -> u32) -> u32 {
+    let v = f(v, lane_xor(v, 16));
+    let v = f(v, lane_xor(v, 8));
+    let v = f(v, lane_xor(v, 4));
+    let v = f(v, lane_xor(v, 2));
+    f(v, lane_xor(v, 1))
 }
 
 /// First half of the step. Every thread of a warp reaches the reductions (the launch
-/// covers whole warps); one atomic per warp and word.
+/// covers whole warps); at most one atomic per warp and word.
 #[no_mangle]
 pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st: *mut u32) {
     let i = tid();
@@ -78,12 +86,28 @@ pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st:
     let max2 = warp_fold(w.max2, u32::max);
     let lo = [warp_fold(w.lo[0], u32::min), warp_fold(w.lo[1], u32::min), warp_fold(w.lo[2], u32::min)];
     let hi = [warp_fold(w.hi[0], u32::max), warp_fold(w.hi[1], u32::max), warp_fold(w.hi[2], u32::max)];
-    if _thread_idx_x() % 32 == 0 {
-        atomic_max(st.add(status::MAX_DISP2), max2);
-        for d in 0..3 {
-            atomic_min(st.add(status::DISP_MIN + d), lo[d]);
-            atomic_max(st.add(status::DISP_MAX + d), hi[d]);
-        }
+    // Session 10's version, seven atomics per warp on one 32-byte sector of the status,
+    // made the integration of 1e6 spheres take 0.32 ms a step on an H100 instead of
+    // 0.09 ms (session 11). So lane k takes word k (constant indices: an index by lane puts
+    // the arrays in local memory), and only a warp that moves its word issues the atomic:
+    // the words gather since the last build, so after its first step few warps do.
+    // Skipping a value the word already passes leaves the same final word.
+    let (word, v, is_min) = match _thread_idx_x() % 32 {
+        0 => (status::MAX_DISP2, max2, false),
+        1 => (status::DISP_MIN, lo[0], true),
+        2 => (status::DISP_MIN + 1, lo[1], true),
+        3 => (status::DISP_MIN + 2, lo[2], true),
+        4 => (status::DISP_MAX, hi[0], false),
+        5 => (status::DISP_MAX + 1, hi[1], false),
+        6 => (status::DISP_MAX + 2, hi[2], false),
+        _ => return,
+    };
+    let addr = st.add(word);
+    let now = core::ptr::read_volatile(addr);
+    if is_min && v < now {
+        atomic_min(addr, v);
+    } else if !is_min && v > now {
+        atomic_max(addr, v);
     }
 }
 
