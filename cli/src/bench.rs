@@ -40,12 +40,40 @@ enum BenchSub {
         #[arg(long, default_value = "accuracy")]
         out: PathBuf,
     },
+    /// Write the PTX the CUDA backend loads (its register caps applied) to FILE: ptxas
+    /// reports each kernel's registers and spills from it without a GPU
+    /// (scripts/kernel-report.sh).
+    Kernels {
+        /// Output file.
+        #[arg(long, default_value = "kernels.ptx")]
+        out: PathBuf,
+        /// Cap this PTX (another build's kernels) instead of the kernels of this blaze.
+        #[arg(long, value_name = "FILE")]
+        ptx: Option<PathBuf>,
+    },
+}
+
+#[cfg(feature = "cuda")]
+fn write_kernels(out: &std::path::Path, ptx: Option<&std::path::Path>) -> anyhow::Result<()> {
+    let raw = match ptx {
+        Some(p) => std::fs::read_to_string(p).with_context(|| format!("--ptx: reading {}", p.display()))?,
+        None => blaze_dem::PTX.to_string(),
+    };
+    std::fs::write(out, blaze_dem::backend::cuda::loaded_ptx(&raw)?).with_context(|| format!("writing {}", out.display()))?;
+    println!("{}: the PTX the CUDA backend loads", out.display());
+    Ok(())
+}
+
+#[cfg(not(feature = "cuda"))]
+fn write_kernels(_: &std::path::Path, _: Option<&std::path::Path>) -> anyhow::Result<()> {
+    anyhow::bail!("this blaze was built without the `cuda` feature: it holds no kernels")
 }
 
 pub fn dispatch(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd.sub {
         None => run(cmd.throughput),
         Some(BenchSub::Throughput(a)) => run(a),
+        Some(BenchSub::Kernels { out, ptx }) => write_kernels(&out, ptx.as_deref()),
         Some(BenchSub::Accuracy { device, out }) => {
             let sweep = blaze_dem::accuracy::run_accuracy(device, blaze_dem::PTX, &blaze_dem::accuracy::Bed::FULL)?;
             let merged = blaze_dem::accuracy::write_accuracy(&out, &sweep)?;

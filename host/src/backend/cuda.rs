@@ -210,6 +210,13 @@ struct RegisterCaps {
     poly_pairs: Option<u32>,
 }
 
+/// The PTX as the backend loads it: `ptx` with the register caps of `BLAZE_FORCE_MAXNREG`
+/// or the defaults. Written out by `blaze bench kernels`, so that ptxas can report each
+/// kernel's registers and spills without a GPU (scripts/kernel-report.sh).
+pub fn loaded_ptx(ptx: &str) -> Result<String, Error> {
+    Ok(cap_registers(ptx, register_caps()?))
+}
+
 /// The PTX with a `.maxnreg` directive on the force kernels' entries: the polyhedron
 /// caps on `force_poly*` and on the pair-parallel `pairs_poly*` and `gather_poly*`, the
 /// sphere cap on the other `force_*`.
@@ -318,8 +325,7 @@ impl CudaBackend {
         // add overhead.
         unsafe { ctx.disable_event_tracking() };
         let stream = ctx.default_stream();
-        let ptx = cap_registers(ptx, register_caps()?);
-        let module = ctx.load_module(Ptx::from_src(ptx)).map_err(err("loading the PTX module"))?;
+        let module = ctx.load_module(Ptx::from_src(loaded_ptx(ptx)?)).map_err(err("loading the PTX module"))?;
         let k = Kernels::load(&module)?;
         let name = ctx.name().unwrap_or_else(|_| "CUDA GPU".into());
         Ok(CudaBackend {
