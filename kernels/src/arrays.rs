@@ -93,6 +93,39 @@ unsafe impl Sync for Contacts {}
 unsafe impl Send for History {}
 unsafe impl Sync for History {}
 
+/// A four-lane record as the GPU moves it: one 16-byte vector load or store (two in f64)
+/// instead of one per lane, which is what `[Real; 4]`, aligned to a lane only, compiles
+/// to. The device arrays start where cuMemAlloc puts them (256-byte aligned) and hold
+/// whole records, so every record there is aligned; host arrays promise lane alignment
+/// only, so the CPU reads them as they are.
+#[derive(Clone, Copy)]
+#[repr(C, align(16))]
+pub struct Record(pub [Real; 4]);
+
+/// Record `*p` (see [`Record`]).
+///
+/// # Safety
+/// As `*p`; on the GPU `p` also points into a device array of records.
+#[inline(always)]
+pub unsafe fn ld4(p: *const [Real; 4]) -> [Real; 4] {
+    #[cfg(target_arch = "nvptx64")]
+    return (*p.cast::<Record>()).0;
+    #[cfg(not(target_arch = "nvptx64"))]
+    return *p;
+}
+
+/// Writes record `*p` (see [`Record`]).
+///
+/// # Safety
+/// As [`ld4`].
+#[inline(always)]
+pub unsafe fn st4(p: *mut [Real; 4], v: [Real; 4]) {
+    #[cfg(target_arch = "nvptx64")]
+    p.cast::<Record>().write(Record(v));
+    #[cfg(not(target_arch = "nvptx64"))]
+    p.write(v);
+}
+
 impl Particles {
     /// Type index of particle `i`.
     ///
@@ -100,6 +133,6 @@ impl Particles {
     /// `i` is below the particle count the arrays were made for.
     #[inline(always)]
     pub unsafe fn ptype(&self, i: usize) -> u32 {
-        untag((*self.vel.add(i))[3])
+        untag(ld4(self.vel.add(i))[3])
     }
 }

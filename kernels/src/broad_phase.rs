@@ -6,7 +6,7 @@
 //! consecutive elements and walks them in order, which makes every pass stable and exact
 //! (integer arithmetic only) and lets the CPU run the identical passes over a rayon range.
 
-use crate::arrays::{Contacts, History, Particles};
+use crate::arrays::{ld4, st4, Contacts, History, Particles};
 use crate::math::{nonzero, tag, untag, Real, Vec3};
 use crate::params::{Geometry, StepParams};
 
@@ -99,7 +99,7 @@ pub fn cell_index(c: [u32; 3], dims: [u32; 3]) -> u32 {
 /// `i < p.n`; `keys`, `vals` hold `p.n` entries.
 #[inline(always)]
 pub unsafe fn cell_key(i: usize, a: &Particles, p: &StepParams, keys: *mut u32, vals: *mut u32) {
-    let x = Vec3::from4(*a.pos.add(i));
+    let x = Vec3::from4(ld4(a.pos.add(i)));
     *keys.add(i) = cell_index(cell_coords(x, p), p.grid_dims);
     *vals.add(i) = i as u32;
 }
@@ -221,7 +221,7 @@ pub unsafe fn reorder_history(k: usize, perm: *const u32, src: &Contacts, dst: &
     }
     let cnt = if (cnt as usize) < p.slots as usize { cnt as usize } else { p.slots as usize };
     for s in 0..cnt {
-        *dst.hist.add(p.slot(k, s)) = *src.hist.add(p.slot(j, s));
+        st4(dst.hist.add(p.slot(k, s)), ld4(src.hist.add(p.slot(j, s))));
     }
 }
 
@@ -261,7 +261,7 @@ pub unsafe fn build_neighbors(
     cell_end: *const u32,
 ) -> u32 {
     let slots = p.slots as usize;
-    let pi = *a.pos.add(i);
+    let pi = ld4(a.pos.add(i));
     let xi = Vec3::from4(pi);
     let c = cell_coords(xi, p);
     let prev_cnt = *prev.count.add(i) as usize;
@@ -295,7 +295,7 @@ pub unsafe fn build_neighbors(
                 if j == i {
                     continue;
                 }
-                let pj = *a.pos.add(j);
+                let pj = ld4(a.pos.add(j));
                 let cut = pi[3] + pj[3] + p.skin;
                 if (xi - Vec3::from4(pj)).length_squared() >= cut * cut {
                     continue;
@@ -305,14 +305,14 @@ pub unsafe fn build_neighbors(
                     let gid = *a.id.add(j);
                     let mut hist = [0.0, 0.0, 0.0, tag(gid)];
                     for s2 in 0..prev_cnt {
-                        let h = prev.hist.add(p.slot(i, s2));
-                        if untag((*h)[3]) == gid {
-                            hist = *h;
+                        let h = ld4(prev.hist.add(p.slot(i, s2)));
+                        if untag(h[3]) == gid {
+                            hist = h;
                             break;
                         }
                     }
                     *a.contacts.nbr.add(k) = j as u32;
-                    *a.contacts.hist.add(k) = hist;
+                    st4(a.contacts.hist.add(k), hist);
                 }
                 count += 1;
             }
@@ -335,7 +335,7 @@ pub unsafe fn build_neighbors(
 /// As [`build_neighbors`].
 #[inline(always)]
 pub unsafe fn far_planes(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> u32 {
-    let pi = *a.pos.add(i);
+    let pi = ld4(a.pos.add(i));
     let x = Vec3::from4(pi);
     let n = p.n as usize;
     let mut far = 0u32;
@@ -343,7 +343,7 @@ pub unsafe fn far_planes(i: usize, a: &Particles, p: &StepParams, g: &Geometry) 
         let plane = g.plane(w);
         let gap = Vec3::from3(plane.normal).dot(x) - plane.offset - pi[3];
         let margin = 2.0 * p.skin + 1e-5 * (plane.offset.abs() + x.x.abs() + x.y.abs() + x.z.abs() + pi[3]);
-        if gap > margin && !nonzero(*a.wall_xi.add(w * n + i)) {
+        if gap > margin && !nonzero(ld4(a.wall_xi.add(w * n + i))) {
             far |= 1 << w;
         }
     }
@@ -368,7 +368,7 @@ pub unsafe fn reverse_slots(i: usize, a: &Particles, p: &StepParams, rev: *mut u
     let mut leads = 0;
     for s in 0..listed(i) {
         let k = p.slot(i, s);
-        if key > untag((*c.hist.add(k))[3]) {
+        if key > untag(ld4(c.hist.add(k))[3]) {
             continue;
         }
         let j = *c.nbr.add(k) as usize;
@@ -402,7 +402,7 @@ pub unsafe fn list_lead_pairs(i: usize, a: &Particles, p: &StepParams, first: u3
     let key = *a.id.add(i);
     let mut t = first as usize;
     for s in 0..(*c.count.add(i) as usize).min(p.slots as usize) {
-        if key <= untag((*c.hist.add(p.slot(i, s)))[3]) {
+        if key <= untag(ld4(c.hist.add(p.slot(i, s)))[3]) {
             *pairs.add(t) = [i as u32, s as u32];
             t += 1;
         }

@@ -8,7 +8,7 @@
 //! so the GPU (every pair from both sides) and the CPU (every pair once, then a gather)
 //! give the same bits.
 
-use crate::arrays::Particles;
+use crate::arrays::{ld4, st4, Particles};
 use crate::math::{nonzero, tag, untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, poly_poly_apart,
@@ -191,13 +191,13 @@ unsafe fn pair_contact<const POLY: bool>(
         return None;
     }
     if si == shape::SPHERE {
-        return contact_sphere_poly(xi, ri, xj, Quat::from4(*a.orient.add(hi)), &g.poly(tj));
+        return contact_sphere_poly(xi, ri, xj, Quat::from4(ld4(a.orient.add(hi))), &g.poly(tj));
     }
-    let qi = Quat::from4(*a.orient.add(lo));
+    let qi = Quat::from4(ld4(a.orient.add(lo)));
     if sj == shape::SPHERE {
         return contact_sphere_poly(xj, rj, xi, qi, &g.poly(ti)).map(Contact::flipped);
     }
-    let qj = Quat::from4(*a.orient.add(hi));
+    let qj = Quat::from4(ld4(a.orient.add(hi)));
     contact_poly_poly(xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
 }
 
@@ -215,15 +215,15 @@ unsafe fn pair_apart<const POLY: bool>(lo: usize, hi: usize, a: &Particles, g: &
         return false;
     }
     spheres_apart((xi, ri), (xj, rj))
-        || poly_poly_apart(xi, Quat::from4(*a.orient.add(lo)), &g.poly(ti), xj, Quat::from4(*a.orient.add(hi)), &g.poly(tj))
+        || poly_poly_apart(xi, Quat::from4(ld4(a.orient.add(lo))), &g.poly(ti), xj, Quat::from4(ld4(a.orient.add(hi))), &g.poly(tj))
 }
 
 /// Centre, radius (a polyhedron's bounding radius) and type of particle `k` (type 0
 /// unless `POLY`: sphere scenes never look at shapes).
 #[inline(always)]
 unsafe fn pair_side<const POLY: bool>(k: usize, a: &Particles) -> (Vec3, Real, u32) {
-    let p = *a.pos.add(k);
-    (Vec3::from4(p), p[3], if POLY { untag((*a.vel_sync.add(k))[3]) } else { 0 })
+    let p = ld4(a.pos.add(k));
+    (Vec3::from4(p), p[3], if POLY { untag(ld4(a.vel_sync.add(k))[3]) } else { 0 })
 }
 
 /// `true` when two bounding spheres do not overlap.
@@ -287,13 +287,13 @@ unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: boo
 ) -> Option<PairForce> {
     let (s_lo, s_hi) = (pair_side::<POLY>(lo, a), pair_side::<POLY>(hi, a));
     let (r_lo, r_hi) = (s_lo.1, s_hi.1);
-    let vel = |k: usize| *a.vel_sync.add(k);
+    let vel = |k: usize| ld4(a.vel_sync.add(k));
     let c = pair_contact::<POLY>(lo, hi, s_lo, s_hi, a, g)?;
     // Most listed pairs are apart: only a contact reads the motions.
     let (v_lo, v_hi) = (vel(lo), vel(hi));
     let motion = |k: usize, v4: [Real; 4]| BodyMotion {
         v: Vec3::from4(v4),
-        w: if ROTATION { Vec3::from4(*a.omega_sync.add(k)) } else { Vec3::ZERO },
+        w: if ROTATION { Vec3::from4(ld4(a.omega_sync.add(k))) } else { Vec3::ZERO },
     };
     let (t_lo, t_hi) = (untag(v_lo[3]), untag(v_hi[3]));
     let f = contact_force(&c, motion(lo, v_lo), motion(hi, v_hi), g.pair(t_lo, t_hi), spring, p.dt, FRICTION);
@@ -522,14 +522,14 @@ impl ObjectForce {
     #[inline(always)]
     unsafe fn store(&self, a: &Particles, p: &StepParams, o: usize, i: usize) {
         let n = p.n as usize;
-        *a.object_force.add(2 * o * n + i) = self.force.to4(self.ratio);
-        *a.object_force.add((2 * o + 1) * n + i) = self.torque.to4(self.used as Real);
+        st4(a.object_force.add(2 * o * n + i), self.force.to4(self.ratio));
+        st4(a.object_force.add((2 * o + 1) * n + i), self.torque.to4(self.used as Real));
     }
 
     #[inline(always)]
     unsafe fn load(a: &Particles, p: &StepParams, o: usize, i: usize) -> Self {
         let n = p.n as usize;
-        let (f, t) = (*a.object_force.add(2 * o * n + i), *a.object_force.add((2 * o + 1) * n + i));
+        let (f, t) = (ld4(a.object_force.add(2 * o * n + i)), ld4(a.object_force.add((2 * o + 1) * n + i)));
         ObjectForce { force: Vec3::from4(f), torque: Vec3::from4(t), ratio: f[3], used: t[3] as u32 }
     }
 }
@@ -563,7 +563,7 @@ unsafe fn object_force<const FRICTION: bool, const POLY: bool>(
         let pp = g.object_pair(o, ti);
         if POLY && i_poly {
             let hist = a.wall_xi.add(row0 * n + i);
-            let mut spring = Vec3::from4(*hist);
+            let mut spring = Vec3::from4(ld4(hist));
             let (f, depth) = poly_object_force::<FRICTION>(
                 (xi_pos, qi, ri),
                 &g.poly(ti),
@@ -578,7 +578,7 @@ unsafe fn object_force<const FRICTION: bool, const POLY: bool>(
             if depth > 0.0 {
                 used = 1;
                 if FRICTION {
-                    *hist = spring.to4(0.0);
+                    st4(hist, spring.to4(0.0));
                 }
                 (f_sum, t_sum) = (f.force, f.torque);
                 let ratio = depth / ri;
@@ -591,10 +591,10 @@ unsafe fn object_force<const FRICTION: bool, const POLY: bool>(
             used = contact_sphere_object(obj, &tables, xi_pos, ri, &mut out);
             for (k, c) in out.iter().take(used).enumerate() {
                 let hist = a.wall_xi.add((row0 + k) * n + i);
-                let mut spring = Vec3::from4(*hist);
+                let mut spring = Vec3::from4(ld4(hist));
                 let f = contact_force(c, bi, wall, pp, &mut spring, p.dt, FRICTION);
                 if FRICTION {
-                    *hist = spring.to4(0.0);
+                    st4(hist, spring.to4(0.0));
                 }
                 f_sum += f.force;
                 t_sum += f.torque;
@@ -609,8 +609,8 @@ unsafe fn object_force<const FRICTION: bool, const POLY: bool>(
         // Slots without a contact now start again from zero.
         for k in used..MAX_OBJECT_CONTACTS {
             let hist = a.wall_xi.add((row0 + k) * n + i);
-            if nonzero(*hist) {
-                *hist = [0.0; 4];
+            if nonzero(ld4(hist)) {
+                st4(hist, [0.0; 4]);
             }
         }
     }
@@ -618,8 +618,8 @@ unsafe fn object_force<const FRICTION: bool, const POLY: bool>(
         // Reaction on the object: -F at the contacts; about the object's centre c the
         // particle feels (x - c) x F + its own torque, the object the opposite.
         let lever = xi_pos - Vec3::from3(obj.centre);
-        *a.object_load.add(2 * o * n + i) = (-f_sum).to4(0.0);
-        *a.object_load.add((2 * o + 1) * n + i) = (-(lever.cross(f_sum) + t_sum)).to4(0.0);
+        st4(a.object_load.add(2 * o * n + i), (-f_sum).to4(0.0));
+        st4(a.object_load.add((2 * o + 1) * n + i), (-(lever.cross(f_sum) + t_sum)).to4(0.0));
     }
     ObjectForce { force: f_sum, torque: t_sum, ratio: max_ratio, used: used as u32 }
 }
@@ -641,15 +641,15 @@ pub unsafe fn object_pass<const FRICTION: bool, const ROTATION: bool, const POLY
 ) {
     let own = own_side::<ROTATION>(i, a);
     let i_poly = POLY && g.ptype(own.t).shape == shape::POLYHEDRON;
-    let qi = if i_poly { Quat::from4(*a.orient.add(i)) } else { Quat::IDENTITY };
+    let qi = if i_poly { Quat::from4(ld4(a.orient.add(i))) } else { Quat::IDENTITY };
     object_force::<FRICTION, POLY>(i, o, a, p, g, (own.x, own.r, own.t, qi, i_poly), own.motion).store(a, p, o, i);
 }
 
 /// Particle `i` as a pair partner.
 #[inline(always)]
 unsafe fn own_side<const ROTATION: bool>(i: usize, a: &Particles) -> Side {
-    let pi = *a.pos.add(i);
-    let vi4 = *a.vel_sync.add(i);
+    let pi = ld4(a.pos.add(i));
+    let vi4 = ld4(a.vel_sync.add(i));
     Side {
         idx: i,
         x: Vec3::from4(pi),
@@ -657,7 +657,7 @@ unsafe fn own_side<const ROTATION: bool>(i: usize, a: &Particles) -> Side {
         t: untag(vi4[3]),
         motion: BodyMotion {
             v: Vec3::from4(vi4),
-            w: if ROTATION { Vec3::from4(*a.omega_sync.add(i)) } else { Vec3::ZERO },
+            w: if ROTATION { Vec3::from4(ld4(a.omega_sync.add(i))) } else { Vec3::ZERO },
         },
     }
 }
@@ -722,15 +722,16 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
     for s in 0..listed(i, a, p) {
         let k = p.slot(i, s);
         let hist = a.contacts.hist.add(k);
-        let partner = (*hist)[3];
+        let rec = ld4(hist);
+        let partner = rec[3];
         let lo = key < untag(partner);
-        let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
+        let mut spring = if FRICTION { Vec3::from4(rec) } else { Vec3::ZERO };
         let j = *a.contacts.nbr.add(k) as usize;
         let (l, h) = if lo { (i, j) } else { (j, i) };
         match pair_force::<FRICTION, ROTATION, POLY>(l, h, a, p, g, &mut spring) {
             Some(pf) => {
                 if FRICTION {
-                    *hist = spring.to4(partner);
+                    st4(hist, spring.to4(partner));
                 }
                 let (f, t) = pf.on(lo);
                 sums.add(f, t, pf.ratio);
@@ -738,8 +739,8 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             None => {
                 // Contact broken (or not yet made): its history starts again from zero.
                 // Most listed pairs are apart: write only when there is something to clear.
-                if FRICTION && nonzero(*hist) {
-                    *hist = Vec3::ZERO.to4(partner);
+                if FRICTION && nonzero(ld4(hist)) {
+                    st4(hist, Vec3::ZERO.to4(partner));
                 }
             }
         }
@@ -808,19 +809,23 @@ pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const 
     let key = *a.id.add(i);
     let k = p.slot(i, s);
     let hist = a.contacts.hist.add(k);
-    let partner = (*hist)[3];
-    let mut spring = if FRICTION { Vec3::from4(*hist) } else { Vec3::ZERO };
+    let rec = ld4(hist);
+    let partner = rec[3];
+    let mut spring = if FRICTION { Vec3::from4(rec) } else { Vec3::ZERO };
     match pair_force::<FRICTION, ROTATION, POLY>(i, *a.contacts.nbr.add(k) as usize, a, p, g, &mut spring) {
         Some(pf) => {
             let kj = *r.rev.add(k) as usize;
             if FRICTION {
                 // The partner's slot lists this particle.
-                (*hist, *a.contacts.hist.add(kj)) = (spring.to4(partner), spring.to4(tag(key)));
+                st4(hist, spring.to4(partner));
+                st4(a.contacts.hist.add(kj), spring.to4(tag(key)));
             }
             let (f, t) = pf.on(true);
-            (*r.force.add(k), *r.torque.add(k)) = (f.to4(pf.ratio), t.to4(0.0));
+            st4(r.force.add(k), f.to4(pf.ratio));
+            st4(r.torque.add(k), t.to4(0.0));
             let (f, t) = pf.on(false);
-            (*r.force.add(kj), *r.torque.add(kj)) = (f.to4(pf.ratio), t.to4(0.0));
+            st4(r.force.add(kj), f.to4(pf.ratio));
+            st4(r.torque.add(kj), t.to4(0.0));
             (*r.touch.add(k), *r.touch.add(kj)) = (1, 1);
         }
         None => {
@@ -837,8 +842,10 @@ pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const 
 #[inline(always)]
 unsafe fn clear_pair_history(i: usize, k: usize, a: &Particles, r: &PairResults) {
     let hist = a.contacts.hist.add(k);
-    if nonzero(*hist) {
-        (*hist, *a.contacts.hist.add(*r.rev.add(k) as usize)) = (Vec3::ZERO.to4((*hist)[3]), Vec3::ZERO.to4(tag(*a.id.add(i))));
+    let rec = ld4(hist);
+    if nonzero(rec) {
+        st4(hist, Vec3::ZERO.to4(rec[3]));
+        st4(a.contacts.hist.add(*r.rev.add(k) as usize), Vec3::ZERO.to4(tag(*a.id.add(i))));
     }
 }
 
@@ -887,8 +894,8 @@ pub unsafe fn gather_pair_forces<const FRICTION: bool, const ROTATION: bool, con
         let k = p.slot(i, s);
         if *r.touch.add(k) != 0 {
             *r.touch.add(k) = 0;
-            let f = *r.force.add(k);
-            let t = if ROTATION { Vec3::from4(*r.torque.add(k)) } else { Vec3::ZERO };
+            let f = ld4(r.force.add(k));
+            let t = if ROTATION { Vec3::from4(ld4(r.torque.add(k))) } else { Vec3::ZERO };
             sums.add(Vec3::from4(f), t, f[3]);
         }
     }
@@ -911,7 +918,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
     let PairSums { mut force, mut torque, mut max_ratio, mut contacts } = sums;
 
     let wall = BodyMotion { v: Vec3::ZERO, w: Vec3::ZERO };
-    let qi = if i_poly { Quat::from4(*a.orient.add(i)) } else { Quat::IDENTITY };
+    let qi = if i_poly { Quat::from4(ld4(a.orient.add(i))) } else { Quat::IDENTITY };
     let far = *a.contacts.far_planes.add(i);
     for w in 0..p.n_planes as usize {
         if far & (1 << w) != 0 {
@@ -929,7 +936,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
                 max_ratio = ratio;
             }
         }
-        let mut spring = Vec3::from4(*hist);
+        let mut spring = Vec3::from4(ld4(hist));
         let (f, depth) = if i_poly {
             if behind >= ri {
                 (ContactForce::default(), 0.0)
@@ -944,7 +951,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
         };
         if depth > 0.0 {
             if FRICTION {
-                *hist = spring.to4(0.0);
+                st4(hist, spring.to4(0.0));
             }
             force += f.force;
             torque += f.torque;
@@ -953,8 +960,8 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
             if ratio > max_ratio {
                 max_ratio = ratio;
             }
-        } else if FRICTION && nonzero(*hist) {
-            *hist = [0.0; 4];
+        } else if FRICTION && nonzero(ld4(hist)) {
+            st4(hist, [0.0; 4]);
         }
     }
 
@@ -967,9 +974,9 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
         contacts += n_obj as Real;
     }
 
-    *a.force.add(i) = force.to4(max_ratio);
+    st4(a.force.add(i), force.to4(max_ratio));
     // w: this particle's contacts, each particle pair counted a half on either side, so
     // the sum over all particles is the number of contacts (exact in Real below 2^23).
-    *a.torque.add(i) = torque.to4(contacts);
+    st4(a.torque.add(i), torque.to4(contacts));
     ForceReport { max_overlap_ratio: max_ratio, force, torque }
 }

@@ -4,7 +4,7 @@
 use core::arch::asm;
 use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
 
-use crate::arrays::{Contacts, History, Particles};
+use crate::arrays::{ld4, Contacts, History, Particles, Record};
 use crate::math::{ordered_bounds, status_bits, Real};
 use crate::params::{flags, Geometry, StepParams};
 use crate::broad_phase::GPU_SORT;
@@ -311,7 +311,7 @@ pub unsafe extern "ptx-kernel" fn bbox(a: Particles, n: u32, st: *mut u32) {
     if i >= n as usize {
         return;
     }
-    let x = *a.pos.add(i);
+    let x = ld4(a.pos.add(i));
     for d in 0..3 {
         let (lo, hi) = ordered_bounds(x[d]);
         atomic_min(st.add(status::BBOX_MIN + d), lo);
@@ -379,7 +379,7 @@ pub unsafe extern "ptx-kernel" fn scan_chunk_apply(data: *mut u32, n: u32, bases
 pub unsafe extern "ptx-kernel" fn gather4(perm: *const u32, src: *const [Real; 4], dst: *mut [Real; 4], n: u32) {
     let k = tid();
     if k < n as usize {
-        bp::gather(k, perm, src, dst);
+        bp::gather(k, perm, src.cast::<Record>(), dst.cast::<Record>());
     }
 }
 
@@ -388,7 +388,7 @@ pub unsafe extern "ptx-kernel" fn gather4(perm: *const u32, src: *const [Real; 4
 pub unsafe extern "ptx-kernel" fn scatter4(idx: *const u32, src: *const [Real; 4], dst: *mut [Real; 4], n: u32) {
     let k = tid();
     if k < n as usize {
-        bp::scatter(k, idx, src, dst);
+        bp::scatter(k, idx, src.cast::<Record>(), dst.cast::<Record>());
     }
 }
 

@@ -12,7 +12,7 @@
 //! velocity Verlet of Groot & Warren): without it the damping acts half a step late and an
 //! isolated collision at dt = t_c/100 comes out 1-2% more elastic than its restitution.
 
-use crate::arrays::Particles;
+use crate::arrays::{ld4, st4, Particles};
 use crate::math::{Real, sqrt, Quat, Vec3};
 use crate::params::{shape, Geometry, Integrator, StepParams};
 
@@ -39,7 +39,7 @@ unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry, f
     }
     let inv_i = Vec3::from3(t.inv_inertia);
     if p.poly() && t.shape == shape::POLYHEDRON {
-        let q = Quat::from4(*a.orient.add(i));
+        let q = Quat::from4(ld4(a.orient.add(i)));
         (lin, q.rotate(q.rotate_inv(torque).mul_elem(inv_i)), Some(q))
     } else {
         (lin, torque.mul_elem(inv_i), None)
@@ -49,7 +49,7 @@ unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry, f
 /// The force and torque the force stage stored for particle `i`.
 #[inline(always)]
 unsafe fn stored_loads(i: usize, a: &Particles) -> (Vec3, Vec3) {
-    (Vec3::from4(*a.force.add(i)), Vec3::from4(*a.torque.add(i)))
+    (Vec3::from4(ld4(a.force.add(i))), Vec3::from4(ld4(a.torque.add(i))))
 }
 
 /// First half of the step for particle `i`: moves it to the next position.
@@ -59,7 +59,7 @@ unsafe fn stored_loads(i: usize, a: &Particles) -> (Vec3, Vec3) {
 #[inline(always)]
 pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> IntegrateReport {
     let (force, torque) = stored_loads(i, a);
-    first_half(i, a, p, g, accelerations(i, a, p, g, force, torque), *a.vel.add(i), Vec3::from4(*a.omega.add(i)))
+    first_half(i, a, p, g, accelerations(i, a, p, g, force, torque), ld4(a.vel.add(i)), Vec3::from4(ld4(a.omega.add(i))))
 }
 
 /// Second half of the step (velocity Verlet only): the closing half kick.
@@ -73,10 +73,10 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
     }
     let (force, torque) = stored_loads(i, a);
     let (acc, alpha, _) = accelerations(i, a, p, g, force, torque);
-    let (v4, w) = closing_kick(p, acc, alpha, *a.vel.add(i), Vec3::from4(*a.omega.add(i)));
-    *a.vel.add(i) = v4;
+    let (v4, w) = closing_kick(p, acc, alpha, ld4(a.vel.add(i)), Vec3::from4(ld4(a.omega.add(i))));
+    st4(a.vel.add(i), v4);
     if p.rotation() {
-        *a.omega.add(i) = w.to4(0.0);
+        st4(a.omega.add(i), w.to4(0.0));
     }
 }
 
@@ -92,7 +92,7 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
 #[inline(always)]
 pub unsafe fn integrate_post_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry, force: Vec3, torque: Vec3) -> IntegrateReport {
     let acc = accelerations(i, a, p, g, force, torque);
-    let (mut v4, mut w) = (*a.vel.add(i), Vec3::from4(*a.omega.add(i)));
+    let (mut v4, mut w) = (ld4(a.vel.add(i)), Vec3::from4(ld4(a.omega.add(i))));
     if p.integrator == Integrator::VelocityVerlet as u32 {
         (v4, w) = closing_kick(p, acc.0, acc.1, v4, w);
     }
@@ -121,7 +121,7 @@ unsafe fn first_half(
     mut w: Vec3,
 ) -> IntegrateReport {
     let dt = p.dt;
-    let p4 = *a.pos.add(i);
+    let p4 = ld4(a.pos.add(i));
     let mut x = Vec3::from4(p4);
     let mut v = Vec3::from4(v4);
     let h = 0.5 * dt;
@@ -151,16 +151,16 @@ unsafe fn first_half(
         let turned = q.rotate(l.mul_elem(inv_i));
         ws += turned - w;
         w = turned;
-        *a.orient.add(i) = q.to4();
+        st4(a.orient.add(i), q.to4());
     }
-    *a.pos.add(i) = x.to4(p4[3]);
-    *a.vel.add(i) = v.to4(v4[3]);
-    *a.vel_sync.add(i) = vs.to4(v4[3]);
+    st4(a.pos.add(i), x.to4(p4[3]));
+    st4(a.vel.add(i), v.to4(v4[3]));
+    st4(a.vel_sync.add(i), vs.to4(v4[3]));
     if p.rotation() {
-        *a.omega.add(i) = w.to4(0.0);
-        *a.omega_sync.add(i) = ws.to4(0.0);
+        st4(a.omega.add(i), w.to4(0.0));
+        st4(a.omega_sync.add(i), ws.to4(0.0));
     }
-    let d = x - Vec3::from4(*a.x_ref.add(i));
+    let d = x - Vec3::from4(ld4(a.x_ref.add(i)));
     IntegrateReport { disp: d, disp2: d.length_squared(), finite: x.is_finite() & v.is_finite() & w.is_finite() }
 }
 
