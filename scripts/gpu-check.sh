@@ -4,6 +4,7 @@
 # deposition on the GPU, and the throughput benchmark.
 #
 # Here (with Rust):   bash scripts/gpu-check.sh --build   # builds and stages gpu-bin/
+#                     bash scripts/gpu-check.sh --old REV # REV's blaze in gpu-old/REV/
 # There (the device): bash scripts/gpu-check.sh           # with gpu-bin/ carried along
 # Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
@@ -17,7 +18,8 @@
 # polyhedron beds alternating with OLD). The f64 part runs the double-precision
 # build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
 # process part also runs the silo and the mill with that binary, for a before/after on
-# the same card.
+# the same card. OLD may name several binaries, space-separated, each in its own folder
+# (results are named by the folder): quick, polyab and process run each of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ "${1:-}" = "--build" ]; then
@@ -42,6 +44,21 @@ for l in sys.stdin:
   strip gpu-bin/*
   grep -qx '/gpu-bin/' .git/info/exclude 2>/dev/null || echo '/gpu-bin/' >> .git/info/exclude
   ls -la gpu-bin
+  exit 0
+fi
+if [ "${1:-}" = "--old" ]; then
+  # --old REV: REV's blaze in gpu-old/REV/blaze, for OLD (built in a worktree under target/).
+  set -e
+  rev=$(git rev-parse --short "${2:?usage: --old REV}^{commit}")
+  wt=target/old-$rev
+  git worktree remove --force "$wt" 2>/dev/null || rm -rf "$wt"
+  git worktree add -f --detach "$wt" "$rev" >/dev/null
+  (cd "$wt" && CARGO_TARGET_DIR="$PWD/../old-target" cargo build --release -q -p blaze-cli)
+  git worktree remove --force "$wt"
+  mkdir -p "gpu-old/$rev"
+  cp target/old-target/release/blaze "gpu-old/$rev/" && strip "gpu-old/$rev/blaze"
+  grep -qx '/gpu-old/' .git/info/exclude 2>/dev/null || echo '/gpu-old/' >> .git/info/exclude
+  ls -la "gpu-old/$rev"
   exit 0
 fi
 BLAZE=${BLAZE:-gpu-bin/blaze}
@@ -156,11 +173,12 @@ if want process; then
   limit 90 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
   limit 120 "$BLAZE" run scenes/silo_90.json --device cuda --out "$OUT/silo" --no-snapshots -q
   limit 120 "$BLAZE" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill" --no-snapshots -q
-  if [ -n "${OLD:-}" ]; then
-    echo "== the same two runs with $OLD"
-    limit 120 "$OLD" run scenes/silo_90.json --device cuda --out "$OUT/silo_old" --no-snapshots -q
-    limit 120 "$OLD" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill_old" --no-snapshots -q
-  fi
+  for b in ${OLD:-}; do
+    o=$(basename "$(dirname "$b")")
+    echo "== the same two runs with $b"
+    limit 120 "$b" run scenes/silo_90.json --device cuda --out "$OUT/silo_$o" --no-snapshots -q
+    limit 120 "$b" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill_$o" --no-snapshots -q
+  done
 fi
 if want stress; then
   echo "== stability stress tests on the GPU"

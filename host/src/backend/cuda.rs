@@ -443,7 +443,14 @@ impl CudaBackend {
     }
 
     fn alloc<T: DeviceRepr + ValidAsZeroBits>(&self, n: usize) -> Result<CudaSlice<T>, Error> {
-        self.stream.alloc_zeros::<T>(n.max(1)).map_err(err("allocating device memory"))
+        let s = self.stream.alloc_zeros::<T>(n.max(1)).map_err(err("allocating device memory"))?;
+        // The kernels move four-lane records in 16-byte loads (`arrays::ld4`); the driver
+        // aligns allocations far more than that, and this says so if one ever is not.
+        let at = self.ptr(&s);
+        if at % 16 != 0 {
+            return Err(Error::Cuda { stage: "allocating device memory", message: format!("the driver returned address {at:#x}, not 16-byte aligned") });
+        }
+        Ok(s)
     }
 
     fn upload_vec<T: DeviceRepr + ValidAsZeroBits>(&self, v: &[T]) -> Result<CudaSlice<T>, Error> {
