@@ -5,6 +5,7 @@
 #
 # Here (with Rust):   bash scripts/gpu-check.sh --build   # builds and stages gpu-bin/
 #                     bash scripts/gpu-check.sh --old REV # REV's blaze in gpu-old/REV/
+#                     bash scripts/gpu-check.sh --pack    # both in gpu-pack/bin.txz, to carry
 # There (the device): bash scripts/gpu-check.sh           # with gpu-bin/ carried along
 # Results go to a folder packed into $OUT/gpu-check.tgz (the device returns at most 8
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
@@ -61,6 +62,17 @@ if [ "${1:-}" = "--old" ]; then
   ls -la "gpu-old/$rev"
   exit 0
 fi
+if [ "${1:-}" = "--pack" ]; then
+  # --pack: gpu-bin/ and gpu-old/ in one file for the device call's carry (64 MiB at most).
+  set -e
+  mkdir -p gpu-pack
+  tar cJf gpu-pack/bin.txz gpu-bin $(ls -d gpu-old 2>/dev/null)
+  grep -qx '/gpu-pack/' .git/info/exclude 2>/dev/null || echo '/gpu-pack/' >> .git/info/exclude
+  ls -la gpu-pack
+  exit 0
+fi
+# On the device: unpack what --pack carried.
+if [ ! -e gpu-bin/blaze ] && [ -f gpu-pack/bin.txz ]; then tar xJf gpu-pack/bin.txz; fi
 BLAZE=${BLAZE:-gpu-bin/blaze}
 FINAL=${OUT:-gpu-out}
 SIZES=${SIZES:-1e5,1e6,4e6}
