@@ -8,8 +8,9 @@
 #   OLD=844be96 bash scripts/kernel-report.sh              # and against another commit
 #   SASS=integrate_pre,force_friction_rotation bash scripts/kernel-report.sh
 #
-# ARCH (default sm_90, the H100) picks the target. The tools (ptxas, cuobjdump, nvdisasm) come from
-# NVIDIA's wheels on PyPI into target/cuda-tools, pinned, the first time. The driver JITs
+# ARCH (default sm_90, the H100) picks the target. The tools (ptxas, cuobjdump, nvdisasm)
+# come from NVIDIA's wheels on PyPI into target/cuda-tools, pinned, the first time: no
+# CUDA toolkit to install, and no Debian package carries ptxas for sm_90. The driver JITs
 # the same PTX on the device with its own ptxas: counts may differ a little from these.
 set -euo pipefail
 cd "$(dirname "$0")/.."
