@@ -9,9 +9,10 @@
 #   SASS=integrate_pre,force_friction_rotation bash scripts/kernel-report.sh
 #
 # ARCH (default sm_90, the H100) picks the target. The tools (ptxas, cuobjdump, nvdisasm)
-# come from NVIDIA's wheels on PyPI into target/cuda-tools, pinned, the first time: no
-# CUDA toolkit to install, and no Debian package carries ptxas for sm_90. The driver JITs
-# the same PTX on the device with its own ptxas: counts may differ a little from these.
+# come from NVIDIA's wheels on PyPI into target/cuda-tools, pinned, the first time: this
+# machine's Debian sources carry no CUDA toolkit, and the wheels hold just these tools.
+# The driver JITs the same PTX on the device with its own ptxas: counts may differ a
+# little from these.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ARCH=${ARCH:-sm_90}
