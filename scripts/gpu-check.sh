@@ -48,15 +48,22 @@ for l in sys.stdin:
   exit 0
 fi
 if [ "${1:-}" = "--old" ]; then
-  # --old REV: REV's blaze in gpu-old/REV/blaze, for OLD (built in a worktree under target/).
+  # --old REV: REV's blaze in gpu-old/REV/blaze, for OLD, and its kernels' PTX beside it
+  # (scripts/kernel-report.sh); built in a worktree under target/.
   set -e
   rev=$(git rev-parse --short "${2:?usage: --old REV}^{commit}")
   wt=target/old-$rev
   git worktree remove --force "$wt" 2>/dev/null || rm -rf "$wt"
   git worktree add -f --detach "$wt" "$rev" >/dev/null
-  (cd "$wt" && CARGO_TARGET_DIR="$PWD/../old-target" cargo build --release -q -p blaze-cli)
-  git worktree remove --force "$wt"
   mkdir -p "gpu-old/$rev"
+  here=$PWD
+  out_dir=$(cd "$wt" && CARGO_TARGET_DIR="$here/target/old-target" cargo build --release -q -p blaze-cli --message-format=json \
+    | python3 -c 'import sys,json
+for l in sys.stdin:
+    m=json.loads(l)
+    if m.get("reason")=="build-script-executed" and "blaze-dem" in m["package_id"]: print(m["out_dir"])' | tail -1)
+  git worktree remove --force "$wt"
+  cp "$out_dir/kernels.ptx" "gpu-old/$rev/"
   cp target/old-target/release/blaze "gpu-old/$rev/" && strip "gpu-old/$rev/blaze"
   grep -qx '/gpu-old/' .git/info/exclude 2>/dev/null || echo '/gpu-old/' >> .git/info/exclude
   ls -la "gpu-old/$rev"
@@ -83,6 +90,8 @@ pack() { tar czf "$FINAL/gpu-check.tgz" -C "$OUT" .; }
 trap pack EXIT
 exec > >(tee "$FINAL/gpu-check.log") 2>&1
 want() { [[ ",$STAGES," == *",$1,"* ]]; }
+# label BINARY: the name of its folder, which names its results.
+label() { basename "$(dirname "$1")"; }
 # BUDGET (seconds, default 570) bounds the whole check, so it ends inside one device call
 # with its results packed; a part that would start too late is skipped and says so.
 deadline=$(( $(date +%s) + ${BUDGET:-570} ))
@@ -122,7 +131,7 @@ if want quick; then
   limit 45 "$BLAZE" compare scenes/cubes_on_rims.json --steps 5000
   for b in ${OLD:-} "$BLAZE"; do
     echo "-- $b"
-    limit 40 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(basename "$(dirname "$b")").json" | grep -v "^wrote"
+    limit 40 "$b" bench --device cuda --sizes "$SIZES" --steps 50 --repeats 5 --out "$OUT/bench_quick_$(label "$b").json" | grep -v "^wrote"
   done
 fi
 if want polyab; then
@@ -135,7 +144,7 @@ if want polyab; then
       for case in "cube 1e5 400" "dodecahedron 1e5 400" "cube 1e6 200"; do
         set -- $case
         echo "-- $b $case"
-        limit 60 "$b" bench --device cuda --shape $1 --sizes $2 --steps 50 --repeats 3 --warmup $3 --out "$OUT/polyab_$(basename "$(dirname "$b")")_$1_$2_$r.json" | grep -v "^wrote" | tail -1
+        limit 60 "$b" bench --device cuda --shape $1 --sizes $2 --steps 50 --repeats 3 --warmup $3 --out "$OUT/polyab_$(label "$b")_$1_$2_$r.json" | grep -v "^wrote" | tail -1
       done
     done
   done
@@ -186,10 +195,9 @@ if want process; then
   limit 120 "$BLAZE" run scenes/silo_90.json --device cuda --out "$OUT/silo" --no-snapshots -q
   limit 120 "$BLAZE" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill" --no-snapshots -q
   for b in ${OLD:-}; do
-    o=$(basename "$(dirname "$b")")
     echo "== the same two runs with $b"
-    limit 120 "$b" run scenes/silo_90.json --device cuda --out "$OUT/silo_$o" --no-snapshots -q
-    limit 120 "$b" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill_$o" --no-snapshots -q
+    limit 120 "$b" run scenes/silo_90.json --device cuda --out "$OUT/silo_$(label "$b")" --no-snapshots -q
+    limit 120 "$b" run scenes/ball_mill.json --device cuda --allow-large-dt --out "$OUT/mill_$(label "$b")" --no-snapshots -q
   done
 fi
 if want stress; then

@@ -5,7 +5,7 @@
 # global loads). A kernel change is checked here first; the device then measures it.
 #
 #   bash scripts/kernel-report.sh                          # this checkout's kernels
-#   OLD=844be96 bash scripts/kernel-report.sh              # and against another commit
+#   OLD=844be96 bash scripts/kernel-report.sh   # and against another commit (gpu-check --old)
 #   SASS=integrate_pre,force_friction_rotation bash scripts/kernel-report.sh
 #
 # ARCH (default sm_90, the H100) picks the target. The tools (ptxas, cuobjdump, nvdisasm)
@@ -46,14 +46,9 @@ compile() {
 compile new
 logs=("$W/new.ptxas") sass=("$W/new.sass")
 if [ -n "${OLD:-}" ]; then
-  # The old commit's kernels through its own build script (`cargo check` runs it).
-  rev=$(git rev-parse --verify "$OLD^{commit}")
-  src=$W/old-src
-  git worktree remove --force "$src" 2>/dev/null || rm -rf "$src"
-  git worktree add -f --detach "$src" "$rev" >/dev/null
-  (cd "$src" && CARGO_TARGET_DIR="$PWD/../old-target" cargo check -q -p blaze-dem)
-  git worktree remove --force "$src"
-  compile old "$(ls -t "$W"/old-target/debug/build/blaze-dem-*/out/kernels.ptx | head -1)"
+  # The old commit's kernels, which `gpu-check.sh --old` keeps beside its blaze.
+  bash scripts/gpu-check.sh --old "$OLD" >/dev/null
+  compile old "gpu-old/$(git rev-parse --short "$OLD^{commit}")/kernels.ptx"
   logs+=("$W/old.ptxas") sass+=("$W/old.sass")
 fi
 echo "ptxas $("$BIN/ptxas" --version | tail -1), $ARCH${OLD:+; a -> b: $OLD -> this checkout}"
