@@ -86,12 +86,12 @@ pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st:
     let max2 = warp_fold(w.max2, u32::max);
     let lo = [warp_fold(w.lo[0], u32::min), warp_fold(w.lo[1], u32::min), warp_fold(w.lo[2], u32::min)];
     let hi = [warp_fold(w.hi[0], u32::max), warp_fold(w.hi[1], u32::max), warp_fold(w.hi[2], u32::max)];
-    // Session 10's version, seven atomics per warp on one 32-byte sector of the status,
-    // made the integration of 1e6 spheres take 0.32 ms a step on an H100 instead of
-    // 0.09 ms (session 11). So lane k takes word k (constant indices: an index by lane puts
-    // the arrays in local memory), and only a warp that moves its word issues the atomic:
-    // the words gather since the last build, so after its first step few warps do.
-    // Skipping a value the word already passes leaves the same final word.
+    // Seven atomics per warp on one 32-byte sector of the status took 3.5x the
+    // integration's time at 1e6 spheres on an H100 (docs/PERFORMANCE.md, session 11). So
+    // lane k takes word k (constant indices: an index by lane puts the arrays in local
+    // memory), and only a warp that moves its word issues the atomic: the words gather
+    // since the last build, so after its first step few warps do. Skipping a value the
+    // word already passes leaves the same final word.
     let (word, v, is_min) = match _thread_idx_x() % 32 {
         0 => (status::MAX_DISP2, max2, false),
         1 => (status::DISP_MIN, lo[0], true),
