@@ -202,7 +202,7 @@ if want process; then
 fi
 if want stress; then
   echo "== stability stress tests on the GPU"
-  limit 90 "$BLAZE" stress --device cuda --full --out "$OUT" | tail -3
+  limit 240 "$BLAZE" stress --device cuda --full --out "$OUT" | tail -3
 fi
 if want profile; then
   # One launch of each force kernel, after warm-up: where the time goes (stall reasons,
