@@ -73,12 +73,13 @@ pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -
 /// (1,950 beads) and 22,100 for the mill (242 balls) on an H200 (docs/PERFORMANCE.md).
 const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 20_000.0;
 /// Particle-steps per second one CPU core manages: spheres 5e6 (settled bed, 1e7 on this
-/// 2-core machine), polyhedra 1.2e5 (cube bed, 2.5e5 to 4.6e5 on 2 cores since each pair
-/// is evaluated once), and spheres among boundary objects 7e5 (the mill: 1.4e6 on 2 cores;
-/// its lifter mesh dominates).
+/// 2-core machine; the 512-bead quick box 5.4-5.7e6 on one thread), polyhedra 1.2e5 (cube
+/// bed, 2.5e5 to 4.6e5 on 2 cores since each pair is evaluated once), and spheres among
+/// boundary objects 5.5e6 (the whole mill run, 242 balls, on one thread of this machine:
+/// 22,200 steps/s, as fast as an H200, and no faster on two; its lifter mesh dominates).
 const CPU_CORE_SPHERE_STEPS_PER_S: f64 = 5e6;
 const CPU_CORE_POLY_STEPS_PER_S: f64 = 1.2e5;
-const CPU_CORE_OBJECT_STEPS_PER_S: f64 = 7e5;
+const CPU_CORE_OBJECT_STEPS_PER_S: f64 = 5.5e6;
 
 impl DeviceChoice {
     /// What `Auto` means for a scene of `n` particles (`poly`: some are polyhedra;
@@ -96,7 +97,11 @@ impl DeviceChoice {
         } else {
             CPU_CORE_SPHERE_STEPS_PER_S
         };
-        let cpu_steps_per_s = per_core * rayon::current_num_threads() as f64 / n.max(1) as f64;
+        // Counted as useful: a thread per thousand particles or so. A loop of up to
+        // `cpu::SERIAL` runs on one, and a split into a few blocks gains little over the
+        // handoff to the pool (the 242-ball mill is no faster on two threads).
+        let threads = rayon::current_num_threads().min(n.div_ceil(4 * cpu::SERIAL).max(1));
+        let cpu_steps_per_s = per_core * threads as f64 / n.max(1) as f64;
         if cpu_steps_per_s > GPU_SMALL_SCENE_STEPS_PER_S {
             DeviceChoice::Cpu
         } else {
@@ -428,6 +433,20 @@ impl Backend {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--device auto` on the small scenes of docs/PERFORMANCE.md, whatever the number of
+    /// cores: the mill (242 balls among objects) steps as fast on one CPU thread as on a
+    /// GPU, the silo (1,950 beads among objects) does not, and neither do 100 polyhedra.
+    #[test]
+    fn auto_takes_the_cpu_only_for_scenes_it_steps_faster() {
+        let auto = DeviceChoice::Auto;
+        assert_eq!(auto.for_scene(242, false, true), DeviceChoice::Cpu);
+        assert_eq!(auto.for_scene(100, false, false), DeviceChoice::Cpu);
+        assert_eq!(auto.for_scene(1950, false, true), DeviceChoice::Auto);
+        assert_eq!(auto.for_scene(100, true, false), DeviceChoice::Auto);
+        assert_eq!(auto.for_scene(1_000_000, false, false), DeviceChoice::Auto);
+        assert_eq!(DeviceChoice::Cuda.for_scene(10, false, false), DeviceChoice::Cuda);
+    }
 
     /// Runs the gathers of `reorder` over an allocation whose records name their array and
     /// particle, as the backends do, and checks every array against a direct gather.
