@@ -265,9 +265,28 @@ impl Simulation {
         Ok(r)
     }
 
+    /// Runs `f` on a thread of the rayon pool when the backend is the CPU's. Each of a
+    /// step's parallel loops then starts on a pool thread, which shares it out and works
+    /// on at once; started from another thread, a loop is handed to the pool and back,
+    /// tens of microseconds each time (the 512-bead quick box ran 2.9 times faster on the
+    /// pool, the silo 1.25 times: docs/PERFORMANCE.md). A GPU backend stays on the
+    /// thread that owns its context.
+    fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        if rayon::current_thread_index().is_none() && self.backend_kind() == "cpu" {
+            rayon::scope(|_| f(self))
+        } else {
+            f(self)
+        }
+    }
+
     /// One time step: integrate, rebuild the lists if the skin is used up, forces,
     /// integrate. Stops with [`Error::Unstable`] on NaN or excessive overlap.
     pub fn step(&mut self) -> Result<(), Error> {
+        self.on_pool(Self::step_here)
+    }
+
+    /// [`Simulation::step`] on this thread.
+    fn step_here(&mut self) -> Result<(), Error> {
         if self.params.n == 0 {
             // Every particle has left through a sink: time goes on, nothing moves.
             self.step += 1;
@@ -334,6 +353,11 @@ impl Simulation {
     /// chained (`Simulation::chained`). With
     /// `record_object_loads`, the last step's loads are recorded.
     pub fn advance(&mut self, n: u64) -> Result<(), Error> {
+        self.on_pool(|s| s.advance_here(n))
+    }
+
+    /// [`Simulation::advance`] on this thread.
+    fn advance_here(&mut self, n: u64) -> Result<(), Error> {
         let end = self.step + n;
         let loads = std::mem::replace(&mut self.record_object_loads, false);
         let r = (|| {

@@ -30,14 +30,21 @@ impl<T> P<T> {
 /// Particles per rayon task, the least the pool splits a loop into.
 const BLOCK: usize = 64;
 
-/// Loops up to this long run on the calling thread: handing a loop to the pool costs
-/// tens of microseconds (the main thread wakes a worker and sleeps until the loop is
-/// done), more than a few blocks of particles take.
-pub(crate) const SERIAL: usize = 4 * BLOCK;
+/// Loops up to this long, called from outside the pool, run on the calling thread:
+/// handing a loop to the pool from there costs tens of microseconds (the caller wakes a
+/// worker and sleeps until the loop is done), more than a few blocks of particles take.
+/// A simulation steps on a pool thread (`Simulation::on_pool`), where even small loops
+/// gain from being shared out; a subdomain's thread of a decomposed run does not.
+const SERIAL: usize = 4 * BLOCK;
+
+/// `true` when a loop of `n` particles is better run on the calling thread.
+fn serial(n: usize) -> bool {
+    n <= SERIAL && rayon::current_thread_index().is_none()
+}
 
 /// Runs `f(i)` for `i in 0..n` on the rayon pool.
 fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
-    if n <= SERIAL {
+    if serial(n) {
         return (0..n).for_each(f);
     }
     (0..n).into_par_iter().with_min_len(BLOCK).for_each(f);
@@ -47,7 +54,7 @@ fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
 /// particles, each folded in turn: a task per particle handed each report back through
 /// memory, which cost as much as the reports' own work once they grew to a dozen words.
 fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
-    if n <= SERIAL {
+    if serial(n) {
         return (0..n).fold(none, |acc, i| merge(acc, f(i)));
     }
     (0..n.div_ceil(BLOCK))

@@ -72,14 +72,17 @@ pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -
 /// kernel launches (steps run in batches, one status read per batch): 21,300 for the silo
 /// (1,950 beads) and 22,100 for the mill (242 balls) on an H200 (docs/PERFORMANCE.md).
 const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 20_000.0;
-/// Particle-steps per second one CPU core manages: spheres 5e6 (settled bed, 1e7 on this
-/// 2-core machine; the 512-bead quick box 5.4-5.7e6 on one thread), polyhedra 1.2e5 (cube
-/// bed, 2.5e5 to 4.6e5 on 2 cores since each pair is evaluated once), and spheres among
-/// boundary objects 5.5e6 (the whole mill run, 242 balls, on one thread of this machine:
-/// 22,200 steps/s, as fast as an H200, and no faster on two; its lifter mesh dominates).
-const CPU_CORE_SPHERE_STEPS_PER_S: f64 = 5e6;
-const CPU_CORE_POLY_STEPS_PER_S: f64 = 1.2e5;
-const CPU_CORE_OBJECT_STEPS_PER_S: f64 = 5.5e6;
+/// Particle-steps per second one CPU thread manages (stepping on the pool,
+/// `Simulation::on_pool`; docs/PERFORMANCE.md, session 13): spheres 2e7 (the
+/// LIGGGHTS box, 66,560 beads, 2.2-2.5e7; the 512-bead quick box 2.4e7), spheres among
+/// boundary objects 6e6 (the 242-ball mill 6.2e6; its lifter mesh dominates), polyhedra
+/// 1.2e5 (cube bed, 2.5e5 to 4.6e5 on 2 cores since each pair is evaluated once).
+const CPU_THREAD_SPHERE_STEPS_PER_S: f64 = 2e7;
+const CPU_THREAD_POLY_STEPS_PER_S: f64 = 1.2e5;
+const CPU_THREAD_OBJECT_STEPS_PER_S: f64 = 6e6;
+/// Threads counted: two gave 1.7-1.9 times one on the small scenes of this 2-core
+/// machine; more were never measured, and memory bandwidth does not grow with them.
+const CPU_THREADS_COUNTED: usize = 2;
 
 impl DeviceChoice {
     /// What `Auto` means for a scene of `n` particles (`poly`: some are polyhedra;
@@ -90,18 +93,15 @@ impl DeviceChoice {
         if self != DeviceChoice::Auto {
             return self;
         }
-        let per_core = if poly {
-            CPU_CORE_POLY_STEPS_PER_S
+        let per_thread = if poly {
+            CPU_THREAD_POLY_STEPS_PER_S
         } else if objects {
-            CPU_CORE_OBJECT_STEPS_PER_S
+            CPU_THREAD_OBJECT_STEPS_PER_S
         } else {
-            CPU_CORE_SPHERE_STEPS_PER_S
+            CPU_THREAD_SPHERE_STEPS_PER_S
         };
-        // Counted as useful: a thread per thousand particles or so. A loop of up to
-        // `cpu::SERIAL` runs on one, and a split into a few blocks gains little over the
-        // handoff to the pool (the 242-ball mill is no faster on two threads).
-        let threads = rayon::current_num_threads().min(n.div_ceil(4 * cpu::SERIAL).max(1));
-        let cpu_steps_per_s = per_core * threads as f64 / n.max(1) as f64;
+        let threads = rayon::current_num_threads().min(CPU_THREADS_COUNTED);
+        let cpu_steps_per_s = per_thread * threads as f64 / n.max(1) as f64;
         if cpu_steps_per_s > GPU_SMALL_SCENE_STEPS_PER_S {
             DeviceChoice::Cpu
         } else {
@@ -434,14 +434,16 @@ impl Backend {
 mod tests {
     use super::*;
 
-    /// `--device auto` on the small scenes of docs/PERFORMANCE.md, whatever the number of
-    /// cores: the mill (242 balls among objects) steps as fast on one CPU thread as on a
-    /// GPU, the silo (1,950 beads among objects) does not, and neither do 100 polyhedra.
+    /// `--device auto` on the scenes of docs/PERFORMANCE.md, whatever the number of
+    /// cores: the mill (242 balls among objects) and the quick box (512 beads) step faster
+    /// on one CPU thread than on a GPU; the silo (1,950 beads among objects), the paper's
+    /// box (32,768 beads) and 100 polyhedra do not.
     #[test]
     fn auto_takes_the_cpu_only_for_scenes_it_steps_faster() {
         let auto = DeviceChoice::Auto;
         assert_eq!(auto.for_scene(242, false, true), DeviceChoice::Cpu);
-        assert_eq!(auto.for_scene(100, false, false), DeviceChoice::Cpu);
+        assert_eq!(auto.for_scene(512, false, false), DeviceChoice::Cpu);
+        assert_eq!(auto.for_scene(32_768, false, false), DeviceChoice::Auto);
         assert_eq!(auto.for_scene(1950, false, true), DeviceChoice::Auto);
         assert_eq!(auto.for_scene(100, true, false), DeviceChoice::Auto);
         assert_eq!(auto.for_scene(1_000_000, false, false), DeviceChoice::Auto);
