@@ -268,8 +268,8 @@ impl Simulation {
     /// Runs `f` on a thread of the rayon pool when the backend is the CPU's. Each of a
     /// step's parallel loops then starts on a pool thread, which shares it out and works
     /// on at once; started from another thread, a loop is handed to the pool and back,
-    /// tens of microseconds each time (the 512-bead quick box ran 2.9 times faster on the
-    /// pool, the silo 1.25 times: docs/PERFORMANCE.md). A GPU backend stays on the
+    /// tens of microseconds each time (the 512-bead quick box ran five times faster on
+    /// the pool, the silo 1.25 times: docs/PERFORMANCE.md). A GPU backend stays on the
     /// thread that owns its context.
     fn on_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
         if rayon::current_thread_index().is_none() && self.backend_kind() == "cpu" {
