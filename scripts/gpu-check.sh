@@ -23,6 +23,8 @@
 # (results are named by the folder): quick, polyab and process run each of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
+# untracked DIR: keep the staging folder DIR out of git's view (this clone only).
+untracked() { grep -qx "/$1/" .git/info/exclude 2>/dev/null || echo "/$1/" >> .git/info/exclude; }
 if [ "${1:-}" = "--build" ]; then
   set -e
   cargo build --release
@@ -43,7 +45,7 @@ for l in sys.stdin:
   cp target/f64/release/blaze gpu-bin/blaze-f64
   cp "$(test_exe parity --features f64 --target-dir target/f64)" gpu-bin/test-parity-f64
   strip gpu-bin/*
-  grep -qx '/gpu-bin/' .git/info/exclude 2>/dev/null || echo '/gpu-bin/' >> .git/info/exclude
+  untracked gpu-bin
   ls -la gpu-bin
   exit 0
 fi
@@ -65,7 +67,7 @@ for l in sys.stdin:
   git worktree remove --force "$wt"
   cp "$out_dir/kernels.ptx" "gpu-old/$rev/"
   cp target/old-target/release/blaze "gpu-old/$rev/" && strip "gpu-old/$rev/blaze"
-  grep -qx '/gpu-old/' .git/info/exclude 2>/dev/null || echo '/gpu-old/' >> .git/info/exclude
+  untracked gpu-old
   ls -la "gpu-old/$rev"
   exit 0
 fi
@@ -74,7 +76,7 @@ if [ "${1:-}" = "--pack" ]; then
   set -e
   mkdir -p gpu-pack
   tar cJf gpu-pack/bin.txz gpu-bin $(ls -d gpu-old 2>/dev/null)
-  grep -qx '/gpu-pack/' .git/info/exclude 2>/dev/null || echo '/gpu-pack/' >> .git/info/exclude
+  untracked gpu-pack
   ls -la gpu-pack
   exit 0
 fi
