@@ -42,25 +42,103 @@ fn serial(n: usize) -> bool {
     n <= SERIAL && rayon::current_thread_index().is_none()
 }
 
+/// The blocks of `BLOCK` particles that make up `0..n`.
+fn blocks(n: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
+    (0..n.div_ceil(BLOCK)).map(move |b| b * BLOCK..n.min(b * BLOCK + BLOCK))
+}
+
+/// Runs `f(block)` for the blocks of `BLOCK` particles that make up `0..n`, on the rayon
+/// pool, each block compiled for the widest vectors this CPU has ([`isa::wide`]).
+fn par_blocks(n: usize, f: impl Fn(std::ops::Range<usize>) + Sync + Send) {
+    if serial(n) {
+        return isa::wide(|| blocks(n).for_each(&f));
+    }
+    (0..n.div_ceil(BLOCK)).into_par_iter().for_each(|b| isa::wide(|| f(b * BLOCK..n.min(b * BLOCK + BLOCK))));
+}
+
 /// Runs `f(i)` for `i in 0..n` on the rayon pool.
 fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
-    if serial(n) {
-        return (0..n).for_each(f);
-    }
-    (0..n).into_par_iter().with_min_len(BLOCK).for_each(f);
+    par_blocks(n, |b| b.for_each(&f));
 }
 
 /// `f(i)` for `i in 0..n` folded with `merge` (`none`: its identity), a task per block of
 /// particles, each folded in turn: a task per particle handed each report back through
 /// memory, which cost as much as the reports' own work once they grew to a dozen words.
 fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
+    let fold = |b: std::ops::Range<usize>| isa::wide(|| b.fold(none, |acc, i| merge(acc, f(i))));
     if serial(n) {
-        return (0..n).fold(none, |acc, i| merge(acc, f(i)));
+        return blocks(n).map(fold).fold(none, &merge);
     }
-    (0..n.div_ceil(BLOCK))
-        .into_par_iter()
-        .map(|b| (b * BLOCK..n.min(b * BLOCK + BLOCK)).fold(none, |acc, i| merge(acc, f(i))))
-        .reduce(|| none, &merge)
+    (0..n.div_ceil(BLOCK)).into_par_iter().map(|b| fold(b * BLOCK..n.min(b * BLOCK + BLOCK))).reduce(|| none, &merge)
+}
+
+/// Which instructions the CPU backend's loops are compiled for. The binary is built for
+/// the baseline of its target (x86-64: SSE2), so that it runs on any CPU; each loop is
+/// built a second time for AVX-512 and takes that where the CPU has it, found at run time.
+/// The kernels' arithmetic is IEEE-exact and never fused (Rust contracts no multiply-add
+/// on its own), so both give the same bits: only the speed differs.
+pub mod isa {
+    use std::sync::atomic::{AtomicU8, Ordering};
+
+    const UNKNOWN: u8 = 0;
+    const BASELINE: u8 = 1;
+    const AVX512: u8 = 2;
+    static LEVEL: AtomicU8 = AtomicU8::new(UNKNOWN);
+
+    /// `true` when the loops run their AVX-512 build: the CPU has it, and neither
+    /// [`force_baseline`] nor `BLAZE_CPU_ISA=baseline` in the environment said otherwise.
+    pub fn avx512() -> bool {
+        match LEVEL.load(Ordering::Relaxed) {
+            UNKNOWN => {
+                let on = detected() && std::env::var("BLAZE_CPU_ISA").map_or(true, |v| v != "baseline");
+                LEVEL.store(if on { AVX512 } else { BASELINE }, Ordering::Relaxed);
+                on
+            }
+            l => l == AVX512,
+        }
+    }
+
+    /// Runs the loops on the baseline build (`true`) or, where the CPU has it, the AVX-512
+    /// one (`false`): for comparing the two.
+    pub fn force_baseline(baseline: bool) {
+        LEVEL.store(if baseline || !detected() { BASELINE } else { AVX512 }, Ordering::Relaxed);
+    }
+
+    /// A short name of the build the loops run, for reports.
+    pub fn name() -> &'static str {
+        if avx512() { "avx512" } else { "baseline" }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn detected() -> bool {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("bmi2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    fn detected() -> bool {
+        false
+    }
+
+    /// `f()`, compiled (once inlined here) for AVX-512 when [`avx512`] says so.
+    #[inline(always)]
+    pub fn wide<R>(f: impl FnOnce() -> R) -> R {
+        #[cfg(target_arch = "x86_64")]
+        if avx512() {
+            // SAFETY: the CPU has every feature enabled (`detected`).
+            return unsafe { on_avx512(f) };
+        }
+        f()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn on_avx512<R>(f: impl FnOnce() -> R) -> R {
+        f()
+    }
 }
 
 /// Runs a force stage `f(i)` for `i in 0..n`; the largest overlap ratio as status bits.
@@ -401,7 +479,11 @@ impl CpuBackend {
             torque: self.pair_torque.as_mut_ptr(),
             rev: self.rev.as_ptr(),
         };
-        par(n, |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
+        if POLY {
+            par(n, |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
+        } else {
+            par_blocks(n, |b| unsafe { force::pair_forces_lo_lanes::<FRICTION, ROTATION>(b, &a, p, g, &r) });
+        }
         if !post_pre {
             return (max_overlap(n, |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) }), None);
         }
