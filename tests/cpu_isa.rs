@@ -25,7 +25,7 @@ fn same_bits_on_both_builds(scene: &Scene, steps: u64) {
 
 #[test]
 fn avx512_and_baseline_builds_agree() {
-    if isa::name() != "avx512" {
+    if isa::name() != "AVX-512" {
         eprintln!("this CPU has no AVX-512: only the baseline build can run here");
     }
     // Friction with history, rolling resistance, rebuilds; then the Hertz-Mindlin model

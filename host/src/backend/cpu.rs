@@ -42,18 +42,19 @@ fn serial(n: usize) -> bool {
     n <= SERIAL && rayon::current_thread_index().is_none()
 }
 
-/// The blocks of `BLOCK` particles that make up `0..n`.
-fn blocks(n: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
-    (0..n.div_ceil(BLOCK)).map(move |b| b * BLOCK..n.min(b * BLOCK + BLOCK))
+/// Block `b` of `BLOCK` particles of `0..n`.
+fn block(n: usize, b: usize) -> std::ops::Range<usize> {
+    b * BLOCK..n.min(b * BLOCK + BLOCK)
 }
 
 /// Runs `f(block)` for the blocks of `BLOCK` particles that make up `0..n`, on the rayon
-/// pool, each block compiled for the widest vectors this CPU has ([`isa::wide`]).
+/// pool, each block built for the best instructions this CPU has ([`isa::widest`]).
 fn par_blocks(n: usize, f: impl Fn(std::ops::Range<usize>) + Sync + Send) {
+    let blocks = 0..n.div_ceil(BLOCK);
     if serial(n) {
-        return isa::wide(|| blocks(n).for_each(&f));
+        return isa::widest(|| blocks.for_each(|b| f(block(n, b))));
     }
-    (0..n.div_ceil(BLOCK)).into_par_iter().for_each(|b| isa::wide(|| f(b * BLOCK..n.min(b * BLOCK + BLOCK))));
+    blocks.into_par_iter().for_each(|b| isa::widest(|| f(block(n, b))));
 }
 
 /// Runs `f(i)` for `i in 0..n` on the rayon pool.
@@ -65,11 +66,12 @@ fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
 /// particles, each folded in turn: a task per particle handed each report back through
 /// memory, which cost as much as the reports' own work once they grew to a dozen words.
 fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
-    let fold = |b: std::ops::Range<usize>| isa::wide(|| b.fold(none, |acc, i| merge(acc, f(i))));
+    let fold = |b| isa::widest(|| block(n, b).fold(none, |acc, i| merge(acc, f(i))));
+    let blocks = 0..n.div_ceil(BLOCK);
     if serial(n) {
-        return blocks(n).map(fold).fold(none, &merge);
+        return blocks.map(fold).fold(none, &merge);
     }
-    (0..n.div_ceil(BLOCK)).into_par_iter().map(|b| fold(b * BLOCK..n.min(b * BLOCK + BLOCK))).reduce(|| none, &merge)
+    blocks.into_par_iter().map(fold).reduce(|| none, &merge)
 }
 
 /// Which instructions the CPU backend's loops are compiled for. The binary is built for
@@ -106,7 +108,7 @@ pub mod isa {
 
     /// A short name of the build the loops run, for reports.
     pub fn name() -> &'static str {
-        if avx512() { "avx512" } else { "baseline" }
+        if avx512() { "AVX-512" } else { "baseline" }
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -125,7 +127,7 @@ pub mod isa {
 
     /// `f()`, compiled (once inlined here) for AVX-512 when [`avx512`] says so.
     #[inline(always)]
-    pub fn wide<R>(f: impl FnOnce() -> R) -> R {
+    pub fn widest<R>(f: impl FnOnce() -> R) -> R {
         #[cfg(target_arch = "x86_64")]
         if avx512() {
             // SAFETY: the CPU has every feature enabled (`detected`).
@@ -603,7 +605,7 @@ impl Stages for CpuBackend {
     }
 
     fn device_name(&self) -> String {
-        format!("CPU ({} threads)", rayon::current_num_threads())
+        format!("CPU ({} threads, {})", rayon::current_num_threads(), isa::name())
     }
 
     fn upload(&mut self, w: &World) -> Result<(), Error> {
