@@ -3,7 +3,7 @@
 
 mod common;
 
-use blaze_dem::kernels::force::{contact_force, BodyMotion, PairCoeffs};
+use blaze_dem::kernels::force::{contact_force, BodyMotion};
 use blaze_dem::kernels::math::Vec3;
 use blaze_dem::kernels::narrow_phase::Contact;
 use blaze_dem::kernels::params::PairParams;
@@ -22,7 +22,7 @@ fn tangential_force_is_capped_at_mu_fn() {
     let mut spring = Vec3::ZERO;
     let fn_mag = 1e4 * 1e-4;
     for step in 0..200 {
-        let f = contact_force(&c, slide, still, &PairCoeffs::of(&p), &mut spring, 1e-5, true);
+        let f = contact_force(&c, slide, still, &p, &mut spring, 1e-5, true);
         let ft = Vec3::new(f.force.x, f.force.y, 0.0).length();
         // Relative tolerance 1e-6: f32 rounding of the rescale, nothing physical.
         assert!(ft <= 0.3 * fn_mag * (1.0 + 1e-6), "step {step}: |Ft| = {ft}");
@@ -34,7 +34,7 @@ fn tangential_force_is_capped_at_mu_fn() {
     }
     // A stuck contact (no sliding velocity) builds no force from nothing.
     let mut s2 = Vec3::ZERO;
-    let f = contact_force(&c, still, still, &PairCoeffs::of(&p), &mut s2, 1e-5, true);
+    let f = contact_force(&c, still, still, &p, &mut s2, 1e-5, true);
     assert_eq!((f.force.x, f.force.y), (0.0, 0.0));
 }
 

@@ -47,39 +47,117 @@ pub struct ContactForce<S = Real> {
     pub normal_force: S,
 }
 
-/// The coefficients of [`PairParams`] as the contact model reads them, one contact's or
-/// (with lanes, see [`Scalar`]) several contacts'.
-#[derive(Clone, Copy)]
-pub struct PairCoeffs<S: Scalar = Real> {
+/// The coefficients of a contact as the contact model reads them: one pair's
+/// [`PairParams`], each read where it is used (on the GPU, from constant memory), or
+/// several pairs' in lanes ([`PairLanes`], see [`Scalar`]).
+pub trait PairCoeffs<S: Scalar> {
     /// `PairParams::kn`.
-    pub kn: S,
+    fn kn(&self) -> S;
     /// `PairParams::gamma_n`.
-    pub gamma_n: S,
+    fn gamma_n(&self) -> S;
     /// `PairParams::kt`.
-    pub kt: S,
+    fn kt(&self) -> S;
     /// `PairParams::gamma_t`.
-    pub gamma_t: S,
+    fn gamma_t(&self) -> S;
     /// `PairParams::mu`.
-    pub mu: S,
+    fn mu(&self) -> S;
     /// `PairParams::roll`.
-    pub roll: S,
+    fn roll(&self) -> S;
     /// `PairParams::model` is Hertz-Mindlin.
-    pub hertz: S::Mask,
+    fn hertz(&self) -> S::Mask;
 }
 
-impl PairCoeffs {
-    /// One pair's coefficients.
+impl PairCoeffs<Real> for PairParams {
     #[inline(always)]
-    pub fn of(p: &PairParams) -> Self {
-        PairCoeffs {
-            kn: p.kn,
-            gamma_n: p.gamma_n,
-            kt: p.kt,
-            gamma_t: p.gamma_t,
-            mu: p.mu,
-            roll: p.roll,
-            hertz: p.model == model::HERTZ_MINDLIN,
+    fn kn(&self) -> Real {
+        self.kn
+    }
+    #[inline(always)]
+    fn gamma_n(&self) -> Real {
+        self.gamma_n
+    }
+    #[inline(always)]
+    fn kt(&self) -> Real {
+        self.kt
+    }
+    #[inline(always)]
+    fn gamma_t(&self) -> Real {
+        self.gamma_t
+    }
+    #[inline(always)]
+    fn mu(&self) -> Real {
+        self.mu
+    }
+    #[inline(always)]
+    fn roll(&self) -> Real {
+        self.roll
+    }
+    #[inline(always)]
+    fn hertz(&self) -> bool {
+        self.model == model::HERTZ_MINDLIN
+    }
+}
+
+/// Several pairs' [`PairParams`] in lanes, for the CPU's pair pass.
+#[cfg(not(target_arch = "nvptx64"))]
+#[derive(Clone, Copy)]
+pub struct PairLanes {
+    kn: Lanes,
+    gamma_n: Lanes,
+    kt: Lanes,
+    gamma_t: Lanes,
+    mu: Lanes,
+    roll: Lanes,
+    hertz: Lanes,
+}
+
+#[cfg(not(target_arch = "nvptx64"))]
+impl PairLanes {
+    /// Lane `l` from `pairs[l]`.
+    #[inline(always)]
+    pub fn new(pairs: &[&PairParams; LANES]) -> Self {
+        let lanes = |f: fn(&PairParams) -> Real| Lanes::from(core::array::from_fn::<Real, LANES, _>(|l| f(pairs[l])));
+        PairLanes {
+            kn: lanes(|q| q.kn),
+            gamma_n: lanes(|q| q.gamma_n),
+            kt: lanes(|q| q.kt),
+            gamma_t: lanes(|q| q.gamma_t),
+            mu: lanes(|q| q.mu),
+            roll: lanes(|q| q.roll),
+            hertz: lanes(|q| if q.model == model::HERTZ_MINDLIN { 1.0 } else { 0.0 }).gt(Lanes::splat(0.0)),
         }
+    }
+}
+
+#[cfg(not(target_arch = "nvptx64"))]
+impl PairCoeffs<Lanes> for PairLanes {
+    #[inline(always)]
+    fn kn(&self) -> Lanes {
+        self.kn
+    }
+    #[inline(always)]
+    fn gamma_n(&self) -> Lanes {
+        self.gamma_n
+    }
+    #[inline(always)]
+    fn kt(&self) -> Lanes {
+        self.kt
+    }
+    #[inline(always)]
+    fn gamma_t(&self) -> Lanes {
+        self.gamma_t
+    }
+    #[inline(always)]
+    fn mu(&self) -> Lanes {
+        self.mu
+    }
+    #[inline(always)]
+    fn roll(&self) -> Lanes {
+        self.roll
+    }
+    #[inline(always)]
+    fn hertz(&self) -> Lanes {
+        self.hertz
     }
 }
 
@@ -99,7 +177,7 @@ pub fn contact_force<S: Scalar>(
     c: &Contact<S>,
     bi: BodyMotion<S>,
     bj: BodyMotion<S>,
-    p: &PairCoeffs<S>,
+    p: &impl PairCoeffs<S>,
     xi: &mut Vec3<S>,
     dt: S,
     friction: bool,
@@ -118,21 +196,21 @@ pub fn contact_force<S: Scalar>(
     let fn_mag = kn * c.depth - gn * damp * vn;
     let f_normal = n * fn_mag;
     let zero = Vec3::splat(0.0);
-    let no_friction = p.mu.eq(S::splat(0.0));
+    let no_friction = p.mu().eq(S::splat(0.0));
     if !friction || S::all(no_friction) {
         return ContactForce { force: f_normal, torque: zero, torque_j: zero, normal_force: fn_mag };
     }
     let old_xi = *xi;
-    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu, xi, dt);
+    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu(), xi, dt);
     let mut torque = c.arm_i.cross(f_t);
     let mut torque_j = c.arm_j.cross(-f_t);
-    if S::any(p.roll.gt(S::splat(0.0))) {
+    if S::any(p.roll().gt(S::splat(0.0))) {
         // Constant directional torque against the relative rotation.
         let w_rel = bi.w - bj.w;
         let w2 = w_rel.length_squared();
-        let rolls = S::and(p.roll.gt(S::splat(0.0)), w2.gt(S::splat(0.0)));
+        let rolls = S::and(p.roll().gt(S::splat(0.0)), w2.gt(S::splat(0.0)));
         if S::any(rolls) {
-            let roll = w_rel * (p.roll * fn_mag.abs() / w2.sqrt());
+            let roll = w_rel * (p.roll() * fn_mag.abs() / w2.sqrt());
             torque = Vec3::select(rolls, torque - roll, torque);
             torque_j = Vec3::select(rolls, torque_j + roll, torque_j);
         }
@@ -167,14 +245,19 @@ fn dashpot_fraction<S: Scalar>(depth: S, vn: S, dt: S) -> S {
 /// `(k_n, gamma_n, k_t, gamma_t)` at `depth`. Hertz: stiffness ~ sqrt(depth), damping ~
 /// depth^(1/4) (EDEM form).
 #[inline(always)]
-fn coefficients<S: Scalar>(p: &PairCoeffs<S>, depth: S) -> (S, S, S, S) {
-    if S::any(p.hertz) {
+fn coefficients<S: Scalar>(p: &impl PairCoeffs<S>, depth: S) -> (S, S, S, S) {
+    let h = p.hertz();
+    if S::any(h) {
         let s = depth.sqrt();
         let q = s.sqrt();
-        let h = p.hertz;
-        (S::select(h, p.kn * s, p.kn), S::select(h, p.gamma_n * q, p.gamma_n), S::select(h, p.kt * s, p.kt), S::select(h, p.gamma_t * q, p.gamma_t))
+        (
+            S::select(h, p.kn() * s, p.kn()),
+            S::select(h, p.gamma_n() * q, p.gamma_n()),
+            S::select(h, p.kt() * s, p.kt()),
+            S::select(h, p.gamma_t() * q, p.gamma_t()),
+        )
     } else {
-        (p.kn, p.gamma_n, p.kt, p.gamma_t)
+        (p.kn(), p.gamma_n(), p.kt(), p.gamma_t())
     }
 }
 
@@ -202,7 +285,8 @@ fn tangential_force<S: Scalar>(n: Vec3<S>, v_rel: Vec3<S>, vn: S, fn_mag: S, kt:
     if S::any(sliding) {
         // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
         let capped = f_t * (cap / f_t2.sqrt());
-        let spring = Vec3::select(kt.gt(zero), (capped + v_t * gt) * (S::splat(-1.0) / kt), s);
+        let stiff = kt.gt(zero);
+        let spring = if S::any(stiff) { Vec3::select(stiff, (capped + v_t * gt) * (S::splat(-1.0) / kt), s) } else { s };
         f_t = Vec3::select(sliding, capped, f_t);
         s = Vec3::select(sliding, spring, s);
     }
@@ -353,7 +437,7 @@ unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: boo
         w: if ROTATION { Vec3::from4(ld4(a.omega_sync.add(k))) } else { Vec3::ZERO },
     };
     let (t_lo, t_hi) = (untag(v_lo[3]), untag(v_hi[3]));
-    let f = contact_force(&c, motion(lo, v_lo), motion(hi, v_hi), &PairCoeffs::of(g.pair(t_lo, t_hi)), spring, p.dt, FRICTION);
+    let f = contact_force(&c, motion(lo, v_lo), motion(hi, v_hi), g.pair(t_lo, t_hi), spring, p.dt, FRICTION);
     let (mut torque_lo, mut torque_hi) = (f.torque, f.torque_j);
     if POLY {
         let f_n = c.normal * f.normal_force;
@@ -403,7 +487,7 @@ impl VertexContacts {
     fn add(&mut self, c: &Contact, body: BodyMotion, wall: BodyMotion, pp: &PairParams, dt: Real) {
         // Normal force only: the spring is not touched.
         let mut no_spring = Vec3::ZERO;
-        let f = contact_force(c, body, wall, &PairCoeffs::of(pp), &mut no_spring, dt, false);
+        let f = contact_force(c, body, wall, pp, &mut no_spring, dt, false);
         self.total.force += f.force;
         self.total.torque += c.arm_i.cross(f.force);
         self.total.normal_force += f.normal_force;
@@ -440,7 +524,7 @@ impl VertexContacts {
             let (arm, arm_j) = (self.arm_sum * w, self.arm_j_sum * w);
             let v_rel = (body.v + body.w.cross(arm)) - (wall.v + wall.w.cross(arm_j));
             let vn = v_rel.dot(n);
-            let (_, _, kt, gt) = coefficients(&PairCoeffs::of(pp), self.deepest);
+            let (_, _, kt, gt) = coefficients(pp, self.deepest);
             let gt = gt * dashpot_fraction(self.deepest, vn, dt);
             let f_t = tangential_force(n, v_rel, vn, self.total.normal_force, kt, gt, pp.mu, spring, dt);
             self.total.force += f_t;
@@ -649,7 +733,7 @@ unsafe fn object_force<const FRICTION: bool, const POLY: bool>(
             for (k, c) in out.iter().take(used).enumerate() {
                 let hist = a.wall_xi.add((row0 + k) * n + i);
                 let mut spring = Vec3::from4(ld4(hist));
-                let f = contact_force(c, bi, wall, &PairCoeffs::of(pp), &mut spring, p.dt, FRICTION);
+                let f = contact_force(c, bi, wall, pp, &mut spring, p.dt, FRICTION);
                 if FRICTION {
                     st4(hist, spring.to4(0.0));
                 }
@@ -796,7 +880,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             None => {
                 // Contact broken (or not yet made): its history starts again from zero.
                 // Most listed pairs are apart: write only when there is something to clear.
-                if FRICTION && nonzero(rec) {
+                if FRICTION && nonzero(ld4(hist)) {
                     st4(hist, Vec3::ZERO.to4(partner));
                 }
             }
@@ -983,16 +1067,7 @@ unsafe fn lead_sphere_pairs<const FRICTION: bool, const ROTATION: bool>(
         w: if ROTATION { vec_lanes(&record(a.omega_sync, hi)) } else { Vec3::splat(0.0) },
     };
     let pp: [&PairParams; LANES] = core::array::from_fn(|l| g.pair(untag(vel_lo[l][3]), untag(vel_hi[l][3])));
-    let coeff = |f: fn(&PairParams) -> Real| Lanes::from(core::array::from_fn::<Real, LANES, _>(|l| f(pp[l])));
-    let coeffs = PairCoeffs {
-        kn: coeff(|q| q.kn),
-        gamma_n: coeff(|q| q.gamma_n),
-        kt: coeff(|q| q.kt),
-        gamma_t: coeff(|q| q.gamma_t),
-        mu: coeff(|q| q.mu),
-        roll: coeff(|q| q.roll),
-        hertz: coeff(|q| if q.model == model::HERTZ_MINDLIN { 1.0 } else { 0.0 }).gt(Lanes::splat(0.0)),
-    };
+    let coeffs = PairLanes::new(&pp);
     let hist: [[Real; 4]; LANES] = core::array::from_fn(|l| ld4(a.contacts.hist.add(pair(l).1)));
     let mut spring = if FRICTION { vec_lanes(&hist) } else { Vec3::splat(0.0) };
     let f = contact_force(&c, motion(&vel_lo, false), motion(&vel_hi, true), &coeffs, &mut spring, Lanes::splat(p.dt), FRICTION);
@@ -1143,8 +1218,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
                 max_ratio = ratio;
             }
         }
-        let rec = ld4(hist);
-        let mut spring = Vec3::from4(rec);
+        let mut spring = Vec3::from4(ld4(hist));
         let (f, depth) = if i_poly {
             if behind >= ri {
                 (ContactForce::default(), 0.0)
@@ -1153,7 +1227,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
             }
         } else {
             match contact_sphere_plane(xi_pos, ri, plane) {
-                Some(c) => (contact_force(&c, bi, wall, &PairCoeffs::of(g.wall_pair(w, ti)), &mut spring, p.dt, FRICTION), c.depth),
+                Some(c) => (contact_force(&c, bi, wall, g.wall_pair(w, ti), &mut spring, p.dt, FRICTION), c.depth),
                 None => (ContactForce::default(), 0.0),
             }
         };
@@ -1168,7 +1242,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
             if ratio > max_ratio {
                 max_ratio = ratio;
             }
-        } else if FRICTION && nonzero(rec) {
+        } else if FRICTION && nonzero(ld4(hist)) {
             st4(hist, [0.0; 4]);
         }
     }
