@@ -1,6 +1,6 @@
 //! The CPU backend's loops run an AVX-512 build where the CPU has one and a baseline
-//! build elsewhere (`backend::cpu::isa`): both must give the same bits, in the SIMD pair
-//! pass and everywhere else. One test in its own binary: the choice is process-wide.
+//! build elsewhere (`backend::cpu::isa`): both must give the same bits, in every stage.
+//! One test in its own binary: the choice is process-wide.
 
 mod common;
 

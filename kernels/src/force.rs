@@ -9,9 +9,7 @@
 //! give the same bits.
 
 use crate::arrays::{ld4, st4, Particles};
-use crate::math::{nonzero, tag, untag, Real, Scalar, sqrt, Quat, Vec3};
-#[cfg(not(target_arch = "nvptx64"))]
-use crate::math::{Lanes, LANES};
+use crate::math::{nonzero, tag, untag, Real, sqrt, Quat, Vec3};
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, poly_poly_apart,
     Contact,
@@ -24,141 +22,27 @@ use crate::params::{flags, model, shape, Geometry, PairParams, Plane, PolyView, 
 
 /// Motion of one body at a contact.
 #[derive(Clone, Copy, Debug)]
-pub struct BodyMotion<S = Real> {
+pub struct BodyMotion {
     /// Linear velocity of the centre.
-    pub v: Vec3<S>,
+    pub v: Vec3,
     /// Angular velocity.
-    pub w: Vec3<S>,
+    pub w: Vec3,
 }
 
 /// Force and torque on body i from one contact.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ContactForce<S = Real> {
+pub struct ContactForce {
     /// Force on i (N).
-    pub force: Vec3<S>,
+    pub force: Vec3,
     /// Torque on i about its centre from the tangential force and rolling resistance
     /// (N m). The normal force's own torque is zero for a sphere (its lever arm lies along
     /// the normal); for a polyhedron it is `arm_i x normal * normal_force`, which the caller adds.
-    pub torque: Vec3<S>,
+    pub torque: Vec3,
     /// The same torque on the other body (about its centre, from `-force` at `arm_j`), so
     /// that one evaluation serves both partners of a particle pair.
-    pub torque_j: Vec3<S>,
+    pub torque_j: Vec3,
     /// Normal force along `Contact::normal` (N; negative when the dashpot pulls).
-    pub normal_force: S,
-}
-
-/// The coefficients of a contact as the contact model reads them: one pair's
-/// [`PairParams`], each read where it is used (on the GPU, from constant memory), or
-/// several pairs' in lanes ([`PairLanes`], see [`Scalar`]).
-pub trait PairCoeffs<S: Scalar> {
-    /// `PairParams::kn`.
-    fn kn(&self) -> S;
-    /// `PairParams::gamma_n`.
-    fn gamma_n(&self) -> S;
-    /// `PairParams::kt`.
-    fn kt(&self) -> S;
-    /// `PairParams::gamma_t`.
-    fn gamma_t(&self) -> S;
-    /// `PairParams::mu`.
-    fn mu(&self) -> S;
-    /// `PairParams::roll`.
-    fn roll(&self) -> S;
-    /// `PairParams::model` is Hertz-Mindlin.
-    fn hertz(&self) -> S::Mask;
-}
-
-impl PairCoeffs<Real> for PairParams {
-    #[inline(always)]
-    fn kn(&self) -> Real {
-        self.kn
-    }
-    #[inline(always)]
-    fn gamma_n(&self) -> Real {
-        self.gamma_n
-    }
-    #[inline(always)]
-    fn kt(&self) -> Real {
-        self.kt
-    }
-    #[inline(always)]
-    fn gamma_t(&self) -> Real {
-        self.gamma_t
-    }
-    #[inline(always)]
-    fn mu(&self) -> Real {
-        self.mu
-    }
-    #[inline(always)]
-    fn roll(&self) -> Real {
-        self.roll
-    }
-    #[inline(always)]
-    fn hertz(&self) -> bool {
-        self.model == model::HERTZ_MINDLIN
-    }
-}
-
-/// Several pairs' [`PairParams`] in lanes, for the CPU's pair pass.
-#[cfg(not(target_arch = "nvptx64"))]
-#[derive(Clone, Copy)]
-pub struct PairLanes {
-    kn: Lanes,
-    gamma_n: Lanes,
-    kt: Lanes,
-    gamma_t: Lanes,
-    mu: Lanes,
-    roll: Lanes,
-    hertz: Lanes,
-}
-
-#[cfg(not(target_arch = "nvptx64"))]
-impl PairLanes {
-    /// Lane `l` from `pairs[l]`.
-    #[inline(always)]
-    pub fn new(pairs: &[&PairParams; LANES]) -> Self {
-        let lanes = |f: fn(&PairParams) -> Real| Lanes::from(core::array::from_fn::<Real, LANES, _>(|l| f(pairs[l])));
-        PairLanes {
-            kn: lanes(|q| q.kn),
-            gamma_n: lanes(|q| q.gamma_n),
-            kt: lanes(|q| q.kt),
-            gamma_t: lanes(|q| q.gamma_t),
-            mu: lanes(|q| q.mu),
-            roll: lanes(|q| q.roll),
-            hertz: lanes(|q| if q.model == model::HERTZ_MINDLIN { 1.0 } else { 0.0 }).gt(Lanes::splat(0.0)),
-        }
-    }
-}
-
-#[cfg(not(target_arch = "nvptx64"))]
-impl PairCoeffs<Lanes> for PairLanes {
-    #[inline(always)]
-    fn kn(&self) -> Lanes {
-        self.kn
-    }
-    #[inline(always)]
-    fn gamma_n(&self) -> Lanes {
-        self.gamma_n
-    }
-    #[inline(always)]
-    fn kt(&self) -> Lanes {
-        self.kt
-    }
-    #[inline(always)]
-    fn gamma_t(&self) -> Lanes {
-        self.gamma_t
-    }
-    #[inline(always)]
-    fn mu(&self) -> Lanes {
-        self.mu
-    }
-    #[inline(always)]
-    fn roll(&self) -> Lanes {
-        self.roll
-    }
-    #[inline(always)]
-    fn hertz(&self) -> Lanes {
-        self.hertz
-    }
+    pub normal_force: Real,
 }
 
 /// Spring-dashpot contact (linear or Hertz-Mindlin, per `p.model`) with a Coulomb-capped
@@ -169,19 +53,16 @@ impl PairCoeffs<Lanes> for PairLanes {
 /// by the tangential relative displacement, and rescaled when the force hits `mu |F_n|`.
 /// The normal force is not clamped at zero, so the restitution of an isolated collision is
 /// exactly the closed form `exp(-pi zeta / sqrt(1 - zeta^2))`.
-///
-/// Written over [`Scalar`], so that the CPU evaluates several contacts at once with the
-/// same operations in each lane that one contact gets on the GPU.
 #[inline(always)]
-pub fn contact_force<S: Scalar>(
-    c: &Contact<S>,
-    bi: BodyMotion<S>,
-    bj: BodyMotion<S>,
-    p: &impl PairCoeffs<S>,
-    xi: &mut Vec3<S>,
-    dt: S,
+pub fn contact_force(
+    c: &Contact,
+    bi: BodyMotion,
+    bj: BodyMotion,
+    p: &PairParams,
+    xi: &mut Vec3,
+    dt: Real,
     friction: bool,
-) -> ContactForce<S> {
+) -> ContactForce {
     let n = c.normal;
     // Velocity of i's contact point relative to j's.
     let v_rel = (bi.v + bi.w.cross(c.arm_i)) - (bj.v + bj.w.cross(c.arm_j));
@@ -195,69 +76,51 @@ pub fn contact_force<S: Scalar>(
     let (kn, gn, kt, gt) = coefficients(p, c.depth);
     let fn_mag = kn * c.depth - gn * damp * vn;
     let f_normal = n * fn_mag;
-    let zero = Vec3::splat(0.0);
-    let no_friction = p.mu().eq(S::splat(0.0));
-    if !friction || S::all(no_friction) {
-        return ContactForce { force: f_normal, torque: zero, torque_j: zero, normal_force: fn_mag };
+    if !friction || p.mu == 0.0 {
+        return ContactForce { force: f_normal, torque: Vec3::ZERO, torque_j: Vec3::ZERO, normal_force: fn_mag };
     }
-    let old_xi = *xi;
-    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu(), xi, dt);
+    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu, xi, dt);
     let mut torque = c.arm_i.cross(f_t);
     let mut torque_j = c.arm_j.cross(-f_t);
-    if S::any(p.roll().gt(S::splat(0.0))) {
+    if p.roll > 0.0 {
         // Constant directional torque against the relative rotation.
         let w_rel = bi.w - bj.w;
         let w2 = w_rel.length_squared();
-        let rolls = S::and(p.roll().gt(S::splat(0.0)), w2.gt(S::splat(0.0)));
-        if S::any(rolls) {
-            let roll = w_rel * (p.roll() * fn_mag.abs() / w2.sqrt());
-            torque = Vec3::select(rolls, torque - roll, torque);
-            torque_j = Vec3::select(rolls, torque_j + roll, torque_j);
+        if w2 > 0.0 {
+            let roll = w_rel * (p.roll * fn_mag.abs() / sqrt(w2));
+            torque -= roll;
+            torque_j += roll;
         }
-    }
-    if S::any(no_friction) {
-        // Lanes without friction: as the early return above.
-        *xi = Vec3::select(no_friction, old_xi, *xi);
-        return ContactForce {
-            force: Vec3::select(no_friction, f_normal, f_normal + f_t),
-            torque: Vec3::select(no_friction, zero, torque),
-            torque_j: Vec3::select(no_friction, zero, torque_j),
-            normal_force: fn_mag,
-        };
     }
     ContactForce { force: f_normal + f_t, torque, torque_j, normal_force: fn_mag }
 }
 
 /// The part of the step a contact's dashpot acts in (see [`contact_force`]).
 #[inline(always)]
-fn dashpot_fraction<S: Scalar>(depth: S, vn: S, dt: S) -> S {
+fn dashpot_fraction(depth: Real, vn: Real, dt: Real) -> Real {
     // Most contacts last many steps: then depth > |vn| dt / 2 by a wide margin and the
     // fraction is 1 without the division (0.6 leaves room for its rounding).
-    let one = S::splat(1.0);
-    let lasting = depth.gt(S::splat(0.6) * (vn.abs() * dt));
-    if S::all(lasting) {
-        return one;
+    if depth > 0.6 * (vn.abs() * dt) {
+        return 1.0;
     }
-    let in_step = S::splat(0.5) + depth / (vn.abs() * dt);
-    S::select(lasting, one, S::select(one.gt(in_step), in_step, one))
+    let in_step = 0.5 + depth / (vn.abs() * dt);
+    if in_step < 1.0 {
+        in_step
+    } else {
+        1.0
+    }
 }
 
 /// `(k_n, gamma_n, k_t, gamma_t)` at `depth`. Hertz: stiffness ~ sqrt(depth), damping ~
 /// depth^(1/4) (EDEM form).
 #[inline(always)]
-fn coefficients<S: Scalar>(p: &impl PairCoeffs<S>, depth: S) -> (S, S, S, S) {
-    let h = p.hertz();
-    if S::any(h) {
-        let s = depth.sqrt();
-        let q = s.sqrt();
-        (
-            S::select(h, p.kn() * s, p.kn()),
-            S::select(h, p.gamma_n() * q, p.gamma_n()),
-            S::select(h, p.kt() * s, p.kt()),
-            S::select(h, p.gamma_t() * q, p.gamma_t()),
-        )
+fn coefficients(p: &PairParams, depth: Real) -> (Real, Real, Real, Real) {
+    if p.model == model::HERTZ_MINDLIN {
+        let s = sqrt(depth);
+        let q = sqrt(s);
+        (p.kn * s, p.gamma_n * q, p.kt * s, p.gamma_t * q)
     } else {
-        (p.kn(), p.gamma_n(), p.kt(), p.gamma_t())
+        (p.kn, p.gamma_n, p.kt, p.gamma_t)
     }
 }
 
@@ -266,29 +129,25 @@ fn coefficients<S: Scalar>(p: &impl PairCoeffs<S>, depth: S) -> (S, S, S, S) {
 /// the tangential relative displacement, and returns the force, at most `mu |fn_mag|`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn tangential_force<S: Scalar>(n: Vec3<S>, v_rel: Vec3<S>, vn: S, fn_mag: S, kt: S, gt: S, mu: S, xi: &mut Vec3<S>, dt: S) -> Vec3<S> {
-    let zero = S::splat(0.0);
+fn tangential_force(n: Vec3, v_rel: Vec3, vn: Real, fn_mag: Real, kt: Real, gt: Real, mu: Real, xi: &mut Vec3, dt: Real) -> Vec3 {
     let v_t = v_rel - n * vn;
     // Rotate the old spring into the tangent plane, preserving its length.
     let old_len2 = xi.length_squared();
     let mut s = *xi - n * n.dot(*xi);
     let new_len2 = s.length_squared();
-    let turned = new_len2.gt(zero);
-    if S::any(turned) {
-        s = Vec3::select(turned, s * (old_len2 / new_len2).sqrt(), s);
+    if new_len2 > 0.0 {
+        s = s * sqrt(old_len2 / new_len2);
     }
     s += v_t * dt;
     let mut f_t = s * -kt - v_t * gt;
     let f_t2 = f_t.length_squared();
     let cap = mu * fn_mag.abs();
-    let sliding = f_t2.gt(cap * cap);
-    if S::any(sliding) {
+    if f_t2 > cap * cap {
         // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
-        let capped = f_t * (cap / f_t2.sqrt());
-        let stiff = kt.gt(zero);
-        let spring = if S::any(stiff) { Vec3::select(stiff, (capped + v_t * gt) * (S::splat(-1.0) / kt), s) } else { s };
-        f_t = Vec3::select(sliding, capped, f_t);
-        s = Vec3::select(sliding, spring, s);
+        f_t = f_t * (cap / sqrt(f_t2));
+        if kt > 0.0 {
+            s = (f_t + v_t * gt) * (-1.0 / kt);
+        }
     }
     *xi = s;
     f_t
@@ -975,147 +834,6 @@ pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const 
             }
         }
     }
-}
-
-/// Half evaluation, pass 1, of a scene of spheres for the particles `range`, [`LANES`]
-/// pairs at a time (the CPU's SIMD path): the pairs [`pair_forces_lo`] leads, in its
-/// order, each given the operations [`lead_pair_force`] gives it, so the same bits.
-///
-/// # Safety
-/// As [`pair_forces_lo`], for every particle of `range`.
-#[cfg(not(target_arch = "nvptx64"))]
-#[inline(always)]
-pub unsafe fn pair_forces_lo_lanes<const FRICTION: bool, const ROTATION: bool>(
-    range: core::ops::Range<usize>,
-    a: &Particles,
-    p: &StepParams,
-    g: &Geometry,
-    r: &PairResults,
-) {
-    let mut batch = [(0usize, 0usize); LANES];
-    let mut m = 0;
-    for i in range {
-        let key = *a.id.add(i);
-        for s in 0..listed(i, a, p) {
-            let k = p.slot(i, s);
-            let j = *a.contacts.nbr.add(k) as usize;
-            if key > *a.id.add(j) {
-                continue;
-            }
-            // Most listed pairs are apart: they are done here, and the lanes get only
-            // pairs that touch.
-            let (pi, pj) = (ld4(a.pos.add(i)), ld4(a.pos.add(j)));
-            if contact_sphere_sphere(Vec3::from4(pi), pi[3], Vec3::from4(pj), pj[3]).is_none() {
-                if FRICTION {
-                    clear_pair_history(i, k, a, r);
-                }
-            } else {
-                batch[m] = (i, k);
-                m += 1;
-                if m == LANES {
-                    lead_sphere_pairs::<FRICTION, ROTATION>(&batch, m, a, p, g, r);
-                    m = 0;
-                }
-            }
-        }
-    }
-    if m > 0 {
-        lead_sphere_pairs::<FRICTION, ROTATION>(&batch, m, a, p, g, r);
-    }
-}
-
-/// [`lead_pair_force`] of the first `m` pairs `(i, slot)` of `batch` (spheres), in lanes;
-/// the lanes past `m` repeat pair `m - 1` and store nothing.
-#[cfg(not(target_arch = "nvptx64"))]
-#[inline(always)]
-unsafe fn lead_sphere_pairs<const FRICTION: bool, const ROTATION: bool>(
-    batch: &[(usize, usize); LANES],
-    m: usize,
-    a: &Particles,
-    p: &StepParams,
-    g: &Geometry,
-    r: &PairResults,
-) {
-    // Pair l's (i, slot, partner) and a record of each side, read into lanes.
-    let pair = |l: usize| {
-        let (i, k) = batch[if l < m { l } else { m - 1 }];
-        (i, k, *a.contacts.nbr.add(k) as usize)
-    };
-    let record = |arr: *const [Real; 4], hi: bool| -> [[Real; 4]; LANES] {
-        core::array::from_fn(|l| {
-            let (i, _, j) = pair(l);
-            ld4(arr.add(if hi { j } else { i }))
-        })
-    };
-    let (pos_lo, pos_hi) = (record(a.pos, false), record(a.pos, true));
-    let c = match crate::narrow_phase::sphere_pairs(vec_lanes(&pos_lo), lane(&pos_lo, 3), vec_lanes(&pos_hi), lane(&pos_hi, 3)) {
-        Some(c) => c,
-        None => {
-            if FRICTION {
-                for &(i, k) in &batch[..m] {
-                    clear_pair_history(i, k, a, r);
-                }
-            }
-            return;
-        }
-    };
-    let (touch, c) = c;
-    // As pair_force: only a contact reads the motions.
-    let (vel_lo, vel_hi) = (record(a.vel_sync, false), record(a.vel_sync, true));
-    let motion = |v: &[[Real; 4]; LANES], hi: bool| BodyMotion {
-        v: vec_lanes(v),
-        w: if ROTATION { vec_lanes(&record(a.omega_sync, hi)) } else { Vec3::splat(0.0) },
-    };
-    let pp: [&PairParams; LANES] = core::array::from_fn(|l| g.pair(untag(vel_lo[l][3]), untag(vel_hi[l][3])));
-    let coeffs = PairLanes::new(&pp);
-    let hist: [[Real; 4]; LANES] = core::array::from_fn(|l| ld4(a.contacts.hist.add(pair(l).1)));
-    let mut spring = if FRICTION { vec_lanes(&hist) } else { Vec3::splat(0.0) };
-    let f = contact_force(&c, motion(&vel_lo, false), motion(&vel_hi, true), &coeffs, &mut spring, Lanes::splat(p.dt), FRICTION);
-    let (r_lo, r_hi) = (lane(&pos_lo, 3), lane(&pos_hi, 3));
-    let ratio = (c.depth / Lanes::select(r_hi.gt(r_lo), r_lo, r_hi)).to_array();
-    let touch = touch.to_array();
-    let (force, torque_lo, torque_hi, spring) = (unlanes(f.force), unlanes(f.torque), unlanes(f.torque_j), unlanes(spring));
-    for l in 0..m {
-        let (i, k, _) = pair(l);
-        if touch[l].to_bits() == 0 {
-            if FRICTION {
-                clear_pair_history(i, k, a, r);
-            }
-            continue;
-        }
-        let kj = *r.rev.add(k) as usize;
-        if FRICTION {
-            st4(a.contacts.hist.add(k), spring[l].to4(hist[l][3]));
-            st4(a.contacts.hist.add(kj), spring[l].to4(tag(*a.id.add(i))));
-        }
-        st4(r.force.add(k), force[l].to4(ratio[l]));
-        st4(r.torque.add(k), torque_lo[l].to4(0.0));
-        st4(r.force.add(kj), (-force[l]).to4(ratio[l]));
-        st4(r.torque.add(kj), torque_hi[l].to4(0.0));
-        (*r.touch.add(k), *r.touch.add(kj)) = (1, 1);
-    }
-}
-
-/// Lane `c` of each record, as lanes.
-#[cfg(not(target_arch = "nvptx64"))]
-#[inline(always)]
-fn lane(recs: &[[Real; 4]; LANES], c: usize) -> Lanes {
-    Lanes::from(core::array::from_fn::<Real, LANES, _>(|l| recs[l][c]))
-}
-
-/// The vectors of the records' first three lanes, as lanes.
-#[cfg(not(target_arch = "nvptx64"))]
-#[inline(always)]
-fn vec_lanes(recs: &[[Real; 4]; LANES]) -> Vec3<Lanes> {
-    Vec3::new(lane(recs, 0), lane(recs, 1), lane(recs, 2))
-}
-
-/// A vector of lanes as one vector per lane.
-#[cfg(not(target_arch = "nvptx64"))]
-#[inline(always)]
-fn unlanes(v: Vec3<Lanes>) -> [Vec3; LANES] {
-    let (x, y, z) = (v.x.to_array(), v.y.to_array(), v.z.to_array());
-    core::array::from_fn(|l| Vec3::new(x[l], y[l], z[l]))
 }
 
 /// A broken (or not yet made) contact of `i`'s slot `k`: its history, in both partners'

@@ -75,154 +75,27 @@ pub fn finite(x: Real) -> bool {
     d == d
 }
 
-/// The number type the sphere contact model is written over: [`Real`] (one contact: the
-/// GPU, and the CPU everywhere else) or a bundle of lanes (several contacts at once: the
-/// CPU's pair pass, [`crate::force::lanes`]). Only IEEE-exact lane-wise operations, so a
-/// lane gives the bits the scalar code gives for the same contact. Branches of the model
-/// are written as `select`s behind an `any`/`all` test: for `Real` the test is the branch
-/// itself and the select picks one side, so the scalar code keeps its branches.
-pub trait Scalar:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + core::ops::Div<Output = Self> + Neg<Output = Self>
-{
-    /// The result of a comparison, per lane.
-    type Mask: Copy;
-    /// Every lane `x`.
-    fn splat(x: Real) -> Self;
-    /// Correctly rounded square root.
-    fn sqrt(self) -> Self;
-    /// Absolute value.
-    fn abs(self) -> Self;
-    /// `self > o`.
-    fn gt(self, o: Self) -> Self::Mask;
-    /// `self >= o`.
-    fn ge(self, o: Self) -> Self::Mask;
-    /// `self == o`.
-    fn eq(self, o: Self) -> Self::Mask;
-    /// Lane-wise `a || b`.
-    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
-    /// Lane-wise `a && b`.
-    fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
-    /// Lane-wise `!m`.
-    fn not(m: Self::Mask) -> Self::Mask;
-    /// `true` when some lane of `m` is set.
-    fn any(m: Self::Mask) -> bool;
-    /// `true` when every lane of `m` is set.
-    fn all(m: Self::Mask) -> bool;
-    /// `a` where `m` is set, else `b`.
-    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
-}
-
-impl Scalar for Real {
-    type Mask = bool;
-    #[inline(always)]
-    fn splat(x: Real) -> Self {
-        x
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        sqrt(self)
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        // The inherent one (the sign bit cleared), not this trait's.
-        Real::abs(self)
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> bool {
-        self > o
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> bool {
-        self >= o
-    }
-    #[inline(always)]
-    fn eq(self, o: Self) -> bool {
-        self == o
-    }
-    #[inline(always)]
-    fn or(a: bool, b: bool) -> bool {
-        a || b
-    }
-    #[inline(always)]
-    fn and(a: bool, b: bool) -> bool {
-        a && b
-    }
-    #[inline(always)]
-    fn not(m: bool) -> bool {
-        !m
-    }
-    #[inline(always)]
-    fn any(m: bool) -> bool {
-        m
-    }
-    #[inline(always)]
-    fn all(m: bool) -> bool {
-        m
-    }
-    #[inline(always)]
-    fn select(m: bool, a: Self, b: Self) -> Self {
-        if m { a } else { b }
-    }
-}
-
-/// A 3-vector, laid out as three consecutive numbers: of [`Real`] unless it holds lanes
-/// (see [`Scalar`]).
+/// A 3-vector of [`Real`], laid out as three consecutive floats.
 #[derive(Clone, Copy, Default, Debug, PartialEq)]
 #[repr(C)]
-pub struct Vec3<S = Real> {
+pub struct Vec3 {
     /// x component
-    pub x: S,
+    pub x: Real,
     /// y component
-    pub y: S,
+    pub y: Real,
     /// z component
-    pub z: S,
-}
-
-impl<S> Vec3<S> {
-    /// Builds a vector from components.
-    #[inline(always)]
-    pub const fn new(x: S, y: S, z: S) -> Self {
-        Vec3 { x, y, z }
-    }
-}
-
-impl<S: Scalar> Vec3<S> {
-    /// Every component `x`.
-    #[inline(always)]
-    pub fn splat(x: Real) -> Self {
-        let s = S::splat(x);
-        Vec3 { x: s, y: s, z: s }
-    }
-    /// Dot product.
-    #[inline(always)]
-    pub fn dot(self, o: Self) -> S {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-    /// Cross product.
-    #[inline(always)]
-    pub fn cross(self, o: Self) -> Self {
-        Vec3 {
-            x: self.y * o.z - self.z * o.y,
-            y: self.z * o.x - self.x * o.z,
-            z: self.x * o.y - self.y * o.x,
-        }
-    }
-    /// Squared length.
-    #[inline(always)]
-    pub fn length_squared(self) -> S {
-        self.dot(self)
-    }
-    /// `a` where `m` is set, else `b`, per component.
-    #[inline(always)]
-    pub fn select(m: S::Mask, a: Self, b: Self) -> Self {
-        Vec3 { x: S::select(m, a.x, b.x), y: S::select(m, a.y, b.y), z: S::select(m, a.z, b.z) }
-    }
+    pub z: Real,
 }
 
 impl Vec3 {
     /// The zero vector.
     pub const ZERO: Vec3 = Vec3 { x: 0.0, y: 0.0, z: 0.0 };
 
+    /// Builds a vector from components.
+    #[inline(always)]
+    pub const fn new(x: Real, y: Real, z: Real) -> Self {
+        Vec3 { x, y, z }
+    }
     /// The first three lanes of a 16-byte record.
     #[inline(always)]
     pub fn from4(a: [Real; 4]) -> Self {
@@ -237,6 +110,25 @@ impl Vec3 {
     #[inline(always)]
     pub fn from3(a: [Real; 3]) -> Self {
         Vec3 { x: a[0], y: a[1], z: a[2] }
+    }
+    /// Dot product.
+    #[inline(always)]
+    pub fn dot(self, o: Vec3) -> Real {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Cross product.
+    #[inline(always)]
+    pub fn cross(self, o: Vec3) -> Vec3 {
+        Vec3 {
+            x: self.y * o.z - self.z * o.y,
+            y: self.z * o.x - self.x * o.z,
+            z: self.x * o.y - self.y * o.x,
+        }
+    }
+    /// Squared length.
+    #[inline(always)]
+    pub fn length_squared(self) -> Real {
+        self.dot(self)
     }
     /// Length.
     #[inline(always)]
@@ -255,43 +147,43 @@ impl Vec3 {
     }
 }
 
-impl<S: Scalar> Add for Vec3<S> {
-    type Output = Self;
+impl Add for Vec3 {
+    type Output = Vec3;
     #[inline(always)]
-    fn add(self, o: Self) -> Self {
+    fn add(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x + o.x, self.y + o.y, self.z + o.z)
     }
 }
-impl<S: Scalar> Sub for Vec3<S> {
-    type Output = Self;
+impl Sub for Vec3 {
+    type Output = Vec3;
     #[inline(always)]
-    fn sub(self, o: Self) -> Self {
+    fn sub(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
 }
-impl<S: Scalar> Neg for Vec3<S> {
-    type Output = Self;
+impl Neg for Vec3 {
+    type Output = Vec3;
     #[inline(always)]
-    fn neg(self) -> Self {
+    fn neg(self) -> Vec3 {
         Vec3::new(-self.x, -self.y, -self.z)
     }
 }
-impl<S: Scalar> Mul<S> for Vec3<S> {
-    type Output = Self;
+impl Mul<Real> for Vec3 {
+    type Output = Vec3;
     #[inline(always)]
-    fn mul(self, s: S) -> Self {
+    fn mul(self, s: Real) -> Vec3 {
         Vec3::new(self.x * s, self.y * s, self.z * s)
     }
 }
-impl<S: Scalar> AddAssign for Vec3<S> {
+impl AddAssign for Vec3 {
     #[inline(always)]
-    fn add_assign(&mut self, o: Self) {
+    fn add_assign(&mut self, o: Vec3) {
         *self = *self + o;
     }
 }
-impl<S: Scalar> SubAssign for Vec3<S> {
+impl SubAssign for Vec3 {
     #[inline(always)]
-    fn sub_assign(&mut self, o: Self) {
+    fn sub_assign(&mut self, o: Vec3) {
         *self = *self - o;
     }
 }
@@ -391,71 +283,5 @@ impl Mul for Quat {
             y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
             z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
         }
-    }
-}
-
-/// Several [`Real`]s at once (SIMD lanes, CPU only): what the CPU's pair pass evaluates
-/// contacts in (`force::lanes`).
-#[cfg(all(not(target_arch = "nvptx64"), not(feature = "f64")))]
-pub type Lanes = wide::f32x8;
-/// Several [`Real`]s at once (SIMD lanes, CPU only): what the CPU's pair pass evaluates
-/// contacts in (`force::lanes`).
-#[cfg(all(not(target_arch = "nvptx64"), feature = "f64"))]
-pub type Lanes = wide::f64x4;
-/// The number of lanes in [`Lanes`].
-#[cfg(not(target_arch = "nvptx64"))]
-pub const LANES: usize = core::mem::size_of::<Lanes>() / core::mem::size_of::<Real>();
-
-/// Lane-wise, with the mask a lane of all ones or all zeros (as `wide` makes it).
-#[cfg(not(target_arch = "nvptx64"))]
-impl Scalar for Lanes {
-    type Mask = Lanes;
-    #[inline(always)]
-    fn splat(x: Real) -> Self {
-        Lanes::splat(x)
-    }
-    #[inline(always)]
-    fn sqrt(self) -> Self {
-        Lanes::sqrt(self)
-    }
-    #[inline(always)]
-    fn abs(self) -> Self {
-        Lanes::abs(self)
-    }
-    #[inline(always)]
-    fn gt(self, o: Self) -> Lanes {
-        self.simd_gt(o)
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> Lanes {
-        self.simd_ge(o)
-    }
-    #[inline(always)]
-    fn eq(self, o: Self) -> Lanes {
-        self.simd_eq(o)
-    }
-    #[inline(always)]
-    fn or(a: Lanes, b: Lanes) -> Lanes {
-        a | b
-    }
-    #[inline(always)]
-    fn and(a: Lanes, b: Lanes) -> Lanes {
-        a & b
-    }
-    #[inline(always)]
-    fn not(m: Lanes) -> Lanes {
-        !m
-    }
-    #[inline(always)]
-    fn any(m: Lanes) -> bool {
-        m.any()
-    }
-    #[inline(always)]
-    fn all(m: Lanes) -> bool {
-        m.all()
-    }
-    #[inline(always)]
-    fn select(m: Lanes, a: Self, b: Self) -> Self {
-        m.select(a, b)
     }
 }

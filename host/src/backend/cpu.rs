@@ -47,26 +47,22 @@ fn block(n: usize, b: usize) -> std::ops::Range<usize> {
     b * BLOCK..n.min(b * BLOCK + BLOCK)
 }
 
-/// Runs `f(block)` for the blocks of `BLOCK` particles that make up `0..n`, on the rayon
-/// pool, each block built for the best instructions this CPU has ([`isa::widest`]).
-fn par_blocks(n: usize, f: impl Fn(std::ops::Range<usize>) + Sync + Send) {
+/// Runs `f(i)` for `i in 0..n` on the rayon pool, a task per block of `BLOCK` particles,
+/// each built for the best instructions this CPU has ([`isa::widest`]).
+fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
+    let run = |b| isa::widest(#[inline(always)] || block(n, b).for_each(#[inline(always)] |i| f(i)));
     let blocks = 0..n.div_ceil(BLOCK);
     if serial(n) {
-        return isa::widest(|| blocks.for_each(|b| f(block(n, b))));
+        return blocks.for_each(run);
     }
-    blocks.into_par_iter().for_each(|b| isa::widest(|| f(block(n, b))));
-}
-
-/// Runs `f(i)` for `i in 0..n` on the rayon pool.
-fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
-    par_blocks(n, |b| b.for_each(&f));
+    blocks.into_par_iter().for_each(run);
 }
 
 /// `f(i)` for `i in 0..n` folded with `merge` (`none`: its identity), a task per block of
 /// particles, each folded in turn: a task per particle handed each report back through
 /// memory, which cost as much as the reports' own work once they grew to a dozen words.
 fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
-    let fold = |b| isa::widest(|| block(n, b).fold(none, |acc, i| merge(acc, f(i))));
+    let fold = |b| isa::widest(#[inline(always)] || block(n, b).fold(none, #[inline(always)] |acc, i| merge(acc, f(i))));
     let blocks = 0..n.div_ceil(BLOCK);
     if serial(n) {
         return blocks.map(fold).fold(none, &merge);
@@ -125,7 +121,11 @@ pub mod isa {
         false
     }
 
-    /// `f()`, compiled (once inlined here) for AVX-512 when [`avx512`] says so.
+    /// `f()`, compiled for AVX-512 when [`avx512`] says so. That build is made only where
+    /// `f` is inlined into `on_avx512`, so `f` and every closure it calls on the way to
+    /// the kernels are `#[inline(always)]`; without it LLVM kept the large loop bodies
+    /// out of line, built for the baseline (an 8% loss, seen as `on_avx512` copies of
+    /// 2 KB instead of 13-19 KB in `nm -S`).
     #[inline(always)]
     pub fn widest<R>(f: impl FnOnce() -> R) -> R {
         #[cfg(target_arch = "x86_64")]
@@ -145,7 +145,7 @@ pub mod isa {
 
 /// Runs a force stage `f(i)` for `i in 0..n`; the largest overlap ratio as status bits.
 fn max_overlap(n: usize, f: impl Fn(usize) -> ForceReport + Sync + Send) -> u32 {
-    par_fold(n, 0, |i| status_bits(f(i).max_overlap_ratio), u32::max)
+    par_fold(n, 0, #[inline(always)] |i| status_bits(f(i).max_overlap_ratio), u32::max)
 }
 
 /// A neighbour list with its history (`Contacts`).
@@ -396,10 +396,10 @@ impl CpuBackend {
         let (sums, rest) = levels.split_first_mut().expect("scan levels sized for the data");
         let nc = m.div_ceil(C);
         let s = P(sums.as_mut_ptr());
-        par(nc, |c| unsafe { bp::scan_chunk_sum::<C>(c, d.get(), m, s.get()) });
+        par(nc, #[inline(always)] |c| unsafe { bp::scan_chunk_sum::<C>(c, d.get(), m, s.get()) });
         Self::scan_in::<C>(rest, &mut sums[..nc]);
         let s = P(sums.as_mut_ptr());
-        par(nc, |c| unsafe { bp::scan_chunk_apply::<C>(c, d.get(), m, *s.get().add(c)) });
+        par(nc, #[inline(always)] |c| unsafe { bp::scan_chunk_apply::<C>(c, d.get(), m, *s.get().add(c)) });
     }
 
     /// The current neighbour pairs as (id, id), for checking the broad phase.
@@ -468,12 +468,12 @@ impl CpuBackend {
         let n = p.n as usize;
         let mut with_pass = *p;
         if self.object_pass && p.n_objects > 0 {
-            par(n * p.n_objects as usize, |k| unsafe { force::object_pass::<FRICTION, ROTATION, POLY>(k % n, k / n, &a, p, g) });
+            par(n * p.n_objects as usize, #[inline(always)] |k| unsafe { force::object_pass::<FRICTION, ROTATION, POLY>(k % n, k / n, &a, p, g) });
             with_pass.flags |= flags::OBJECT_PASS;
         }
         let p = &with_pass;
         if !half {
-            return (max_overlap(n, |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) }), None);
+            return (max_overlap(n, #[inline(always)] |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) }), None);
         }
         let r = PairResults {
             touch: self.pair_touch.as_mut_ptr(),
@@ -481,19 +481,16 @@ impl CpuBackend {
             torque: self.pair_torque.as_mut_ptr(),
             rev: self.rev.as_ptr(),
         };
-        if POLY {
-            par(n, |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
-        } else {
-            par_blocks(n, |b| unsafe { force::pair_forces_lo_lanes::<FRICTION, ROTATION>(b, &a, p, g, &r) });
-        }
+        par(n, #[inline(always)] |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
         if !post_pre {
-            return (max_overlap(n, |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) }), None);
+            return (max_overlap(n, #[inline(always)] |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) }), None);
         }
         // The gather reads no other particle's state, so each particle may move on as
         // soon as its force is summed.
         let (overlap, pre) = par_fold(
             n,
             (0, NO_PRE_EVENT),
+            #[inline(always)]
             |i| unsafe {
                 let f = force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r);
                 let r = integrate::integrate_post_pre(i, &a, p, g, f.force, f.torque);
@@ -577,9 +574,9 @@ fn radix_sort<const CHUNK: usize, const RADIX: usize>(
         let (ki, vi) = (P(keys[src].as_mut_ptr()), P(vals[src].as_mut_ptr()));
         let (ko, vo) = (P(keys[1 - src].as_mut_ptr()), P(vals[1 - src].as_mut_ptr()));
         let c = P(counts.as_mut_ptr());
-        par(shape.chunks(n), |ch| unsafe { bp::radix_histogram::<CHUNK, RADIX>(ch, ki.get(), n, shift, c.get()) });
+        par(shape.chunks(n), #[inline(always)] |ch| unsafe { bp::radix_histogram::<CHUNK, RADIX>(ch, ki.get(), n, shift, c.get()) });
         CpuBackend::scan_in::<CHUNK>(levels, &mut counts[..shape.histogram(n)]);
-        par(shape.chunks(n), |ch| unsafe { bp::radix_scatter::<CHUNK, RADIX>(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
+        par(shape.chunks(n), #[inline(always)] |ch| unsafe { bp::radix_scatter::<CHUNK, RADIX>(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
         src = 1 - src;
     }
     src
@@ -656,7 +653,7 @@ impl Stages for CpuBackend {
         let pending = p.batch_step == 0 && status::overlap_too_deep(self.status[status::MAX_OVERLAP]);
         let a = self.particles();
         let g = &*self.geometry;
-        let words = par_fold(p.n as usize, NO_PRE_EVENT, |i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) }, merge_pre);
+        let words = par_fold(p.n as usize, NO_PRE_EVENT, #[inline(always)] |i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) }, merge_pre);
         self.record_pre(p, words, pending);
         Ok(())
     }
@@ -692,22 +689,22 @@ impl Stages for CpuBackend {
         // Cell keys, then the stable LSD radix sort (histogram, scan, scatter per digit).
         let a = self.particles();
         let (k0, v0) = (P(self.keys[0].as_mut_ptr()), P(self.vals[0].as_mut_ptr()));
-        par(n, |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) });
+        par(n, #[inline(always)] |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) });
         let src = radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(&mut self.keys, &mut self.vals, &mut self.counts, &mut self.levels, n, p.n_cells);
         // Reorder into sorted order, array by array into the free block (`StateLayout`),
         // the ids into the sort's free key buffer; the old history rows go to `prev`.
         let perm = P(self.vals[src].as_mut_ptr());
         let st = P(self.state.as_mut_ptr());
         for (from, to) in self.layout.reorder() {
-            par(n, |k| unsafe { bp::gather(k, perm.get(), st.get().add(from), st.get().add(to)) });
+            par(n, #[inline(always)] |k| unsafe { bp::gather(k, perm.get(), st.get().add(from), st.get().add(to)) });
         }
         let (pos, x_ref) = (self.layout.pos(), self.layout.x_ref());
         self.state.copy_within(pos..pos + n, x_ref);
         let (id, spare) = (P(self.id.as_mut_ptr()), P(self.keys[1 - src].as_mut_ptr()));
-        par(n, |k| unsafe { bp::gather(k, perm.get(), id.get(), spare.get()) });
+        par(n, #[inline(always)] |k| unsafe { bp::gather(k, perm.get(), id.get(), spare.get()) });
         std::mem::swap(&mut self.id, &mut self.keys[1 - src]);
         let (old, prev) = (self.contacts.view(), self.prev.view());
-        par(n, |k| unsafe { bp::reorder_history(k, perm.get(), &old, &prev, p) });
+        par(n, #[inline(always)] |k| unsafe { bp::reorder_history(k, perm.get(), &old, &prev, p) });
         // Cell ranges over the sorted keys.
         let cells = p.n_cells as usize;
         if self.cell_start.len() < cells {
@@ -719,7 +716,7 @@ impl Stages for CpuBackend {
         self.cell_end[..cells].fill(0);
         let keys = P(self.keys[src].as_mut_ptr());
         let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
-        par(n, |k| unsafe { bp::cell_range(k, keys.get(), n, s.get(), e.get()) });
+        par(n, #[inline(always)] |k| unsafe { bp::cell_range(k, keys.get(), n, s.get(), e.get()) });
         self.build(p);
         Ok(())
     }
@@ -760,7 +757,7 @@ impl Stages for CpuBackend {
         }
         let a = self.particles();
         let g = &*self.geometry;
-        par(p.n as usize, |i| unsafe { integrate::integrate_post(i, &a, p, g) });
+        par(p.n as usize, #[inline(always)] |i| unsafe { integrate::integrate_post(i, &a, p, g) });
         Ok(())
     }
 

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{Real, Scalar, Vec3};
+use crate::math::{Real, sqrt, Vec3};
 
 /// Contact between sphere i (centre `xi`, radius `ri`) and sphere j.
 ///
@@ -9,31 +9,20 @@ use crate::math::{Real, Scalar, Vec3};
 /// or are concentric (no defined normal).
 #[inline(always)]
 pub fn contact_sphere_sphere(xi: Vec3, ri: Real, xj: Vec3, rj: Real) -> Option<Contact> {
-    sphere_pairs(xi, ri, xj, rj).map(|(_, c)| c)
-}
-
-/// [`contact_sphere_sphere`] of several pairs at once (see [`Scalar`]): `None` when no
-/// pair touches, else which do and their contacts (meaningless in the lanes that do not).
-#[inline(always)]
-pub fn sphere_pairs<S: Scalar>(xi: Vec3<S>, ri: S, xj: Vec3<S>, rj: S) -> Option<(S::Mask, Contact<S>)> {
     let d = xi - xj;
     let dist2 = d.length_squared();
     let rsum = ri + rj;
-    let touch = S::not(S::or(dist2.ge(rsum * rsum), dist2.eq(S::splat(0.0))));
-    if !S::any(touch) {
+    if dist2 >= rsum * rsum || dist2 == 0.0 {
         return None;
     }
-    let dist = dist2.sqrt();
-    let normal = d * (S::splat(1.0) / dist);
-    Some((
-        touch,
-        Contact {
-            normal,
-            depth: rsum - dist,
-            arm_i: normal * -ri,
-            arm_j: normal * rj,
-        },
-    ))
+    let dist = sqrt(dist2);
+    let normal = d * (1.0 / dist);
+    Some(Contact {
+        normal,
+        depth: rsum - dist,
+        arm_i: normal * -ri,
+        arm_j: normal * rj,
+    })
 }
 
 #[cfg(test)]

@@ -21,26 +21,25 @@ pub use contact_sphere_cylinder::{contact_point_cylinder, contact_sphere_cylinde
 pub use contact_sphere_plane::contact_sphere_plane;
 pub use contact_sphere_poly::contact_sphere_poly;
 pub use contact_sphere_polygon::{closest_point_polygon, contact_point_polygon, contact_sphere_polygon, polygon_normal};
-pub use contact_sphere_sphere::{contact_sphere_sphere, sphere_pairs};
+pub use contact_sphere_sphere::contact_sphere_sphere;
 pub use contact_sphere_triangle::{
     closest_point_triangle, contact_point_triangle, contact_sphere_mesh, contact_sphere_triangle, Region,
 };
 
 use crate::math::{Real, Vec3};
 
-/// Contact geometry seen from body i (of several contacts at once when `S` holds lanes,
-/// see [`Scalar`](crate::math::Scalar)).
+/// Contact geometry seen from body i.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Contact<S = Real> {
+pub struct Contact {
     /// Unit normal pointing from the other body towards body i (direction of the
     /// repulsive force on i).
-    pub normal: Vec3<S>,
+    pub normal: Vec3,
     /// Penetration depth (m), > 0.
-    pub depth: S,
+    pub depth: Real,
     /// Lever arm from the centre of i to the contact point.
-    pub arm_i: Vec3<S>,
+    pub arm_i: Vec3,
     /// Lever arm from the centre of the other body to the contact point.
-    pub arm_j: Vec3<S>,
+    pub arm_j: Vec3,
 }
 
 impl Contact {
