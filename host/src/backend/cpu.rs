@@ -84,11 +84,16 @@ pub mod isa {
     static LEVEL: AtomicU8 = AtomicU8::new(UNKNOWN);
 
     /// `true` when the loops run their AVX-512 build: the CPU has it, and neither
-    /// [`force_baseline`] nor `BLAZE_CPU_ISA=baseline` in the environment said otherwise.
+    /// [`force_baseline`] nor `BLAZE_CPU_ISA=baseline` in the environment said otherwise
+    /// (`auto`, the default, takes AVX-512 where there is one).
     pub fn avx512() -> bool {
         match LEVEL.load(Ordering::Relaxed) {
             UNKNOWN => {
-                let on = detected() && std::env::var("BLAZE_CPU_ISA").map_or(true, |v| v != "baseline");
+                let asked = std::env::var("BLAZE_CPU_ISA").unwrap_or_default();
+                if !matches!(asked.as_str(), "" | "auto" | "baseline") {
+                    eprintln!("warning: BLAZE_CPU_ISA={asked:?} is not one of auto, baseline; using auto");
+                }
+                let on = detected() && asked != "baseline";
                 LEVEL.store(if on { AVX512 } else { BASELINE }, Ordering::Relaxed);
                 on
             }
