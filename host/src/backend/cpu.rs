@@ -48,7 +48,8 @@ fn block(n: usize, b: usize) -> std::ops::Range<usize> {
 }
 
 /// Runs `f(i)` for `i in 0..n` on the rayon pool, a task per block of `BLOCK` particles,
-/// each built for the best instructions this CPU has ([`isa::widest`]).
+/// each built for the best instructions this CPU has ([`isa::widest`]). Callers mark `f`
+/// `#[inline(always)]`, as `isa::widest` needs.
 fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
     let run = |b| isa::widest(#[inline(always)] || block(n, b).for_each(#[inline(always)] |i| f(i)));
     let blocks = 0..n.div_ceil(BLOCK);
@@ -61,6 +62,7 @@ fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
 /// `f(i)` for `i in 0..n` folded with `merge` (`none`: its identity), a task per block of
 /// particles, each folded in turn: a task per particle handed each report back through
 /// memory, which cost as much as the reports' own work once they grew to a dozen words.
+/// `f` is `#[inline(always)]`, as for [`par`].
 fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
     let fold = |b| isa::widest(#[inline(always)] || block(n, b).fold(none, #[inline(always)] |acc, i| merge(acc, f(i))));
     let blocks = 0..n.div_ceil(BLOCK);
@@ -112,14 +114,13 @@ pub mod isa {
         if avx512() { "AVX-512" } else { "baseline" }
     }
 
+    /// Every feature `on_avx512` is built with, so that it runs only where all are there.
     #[cfg(target_arch = "x86_64")]
     fn detected() -> bool {
-        std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
-            && std::arch::is_x86_feature_detected!("avx512bw")
-            && std::arch::is_x86_feature_detected!("avx512dq")
-            && std::arch::is_x86_feature_detected!("fma")
-            && std::arch::is_x86_feature_detected!("bmi2")
+        macro_rules! all {
+            ($($f:tt),*) => { $(std::arch::is_x86_feature_detected!($f))&&* };
+        }
+        all!("avx512f", "avx512vl", "avx512bw", "avx512dq", "avx2", "fma", "bmi1", "bmi2", "lzcnt", "popcnt")
     }
     #[cfg(not(target_arch = "x86_64"))]
     fn detected() -> bool {
@@ -130,7 +131,7 @@ pub mod isa {
     /// `f` is inlined into `on_avx512`, so `f` and every closure it calls on the way to
     /// the kernels are `#[inline(always)]`; without it LLVM kept the large loop bodies
     /// out of line, built for the baseline (an 8% loss, seen as `on_avx512` copies of
-    /// 2 KB instead of 13-19 KB in `nm -S`).
+    /// 2 KB instead of 13-28 KB in `nm -S`).
     #[inline(always)]
     pub fn widest<R>(f: impl FnOnce() -> R) -> R {
         #[cfg(target_arch = "x86_64")]
