@@ -702,7 +702,7 @@ impl PairSums {
 /// Gathers all contact forces on particle `i` (neighbours, planes, then boundary objects),
 /// stores force and torque, and updates the particle's own contact history. Body forces (gravity) are
 /// added by the integrator, not here. Every pair is evaluated by both partners (the GPU
-/// path; [`pair_forces_lo`] and [`gather_pair_forces`] are the CPU's half evaluation).
+/// path; [`lead_pair_force`] and [`gather_pair_forces`] are the half evaluation).
 ///
 /// `FRICTION`, `ROTATION` and `POLY` select a specialised variant (the scene's
 /// [`crate::params::flags`]): a frictionless scene reads no angular velocities and no
@@ -767,36 +767,14 @@ pub struct PairResults {
 unsafe impl Send for PairResults {}
 unsafe impl Sync for PairResults {}
 
-/// Half evaluation, pass 1: each contact of `i` with a partner of higher id, evaluated
+/// Half evaluation, pass 1, for one pair: slot `s` of `i`, whose partner has the higher
+/// id (`broad_phase::list_lead_pairs`; both backends run a task per such pair), evaluated
 /// once and stored for both (`r.rev` gives the partner's slot), with the canonical spring
-/// written to both slots. Writes only slots of pairs `i` leads: no other thread touches
+/// written to both slots. Writes only the two slots of this pair: no other task touches
 /// them.
 ///
 /// # Safety
 /// As [`force_particle`]; `r` holds a slot table of the current lists.
-#[inline(always)]
-pub unsafe fn pair_forces_lo<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
-    i: usize,
-    a: &Particles,
-    p: &StepParams,
-    g: &Geometry,
-    r: &PairResults,
-) {
-    let key = *a.id.add(i);
-    for s in 0..listed(i, a, p) {
-        // The partner's id (also in its history record's w, but that is a wider load
-        // from a larger array, which most slots, led by their partner, need no more of).
-        if key <= *a.id.add(*a.contacts.nbr.add(p.slot(i, s)) as usize) && lead_pair_screen::<FRICTION, POLY>(i, s, a, p, g, r) {
-            lead_pair_force::<FRICTION, ROTATION, POLY>(i, s, a, p, g, r);
-        }
-    }
-}
-
-/// Pass 1 for one pair: slot `s` of `i`, whose partner has the higher id (the GPU runs a
-/// thread per such pair).
-///
-/// # Safety
-/// As [`pair_forces_lo`].
 #[inline(always)]
 pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
     i: usize,
@@ -855,7 +833,7 @@ unsafe fn clear_pair_history(i: usize, k: usize, a: &Particles, r: &PairResults)
 /// packed instead of one in a warp of cheap rejections.
 ///
 /// # Safety
-/// As [`pair_forces_lo`].
+/// As [`lead_pair_force`].
 #[inline(always)]
 pub unsafe fn lead_pair_screen<const FRICTION: bool, const POLY: bool>(
     i: usize,

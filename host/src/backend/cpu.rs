@@ -241,6 +241,10 @@ pub struct CpuBackend {
     pair_force: Vec<[Real; 4]>,
     pair_torque: Vec<[Real; 4]>,
     rev: Vec<u32>,
+    /// The pairs pass 1 evaluates, as (particle, slot) (`broad_phase::list_lead_pairs`), and
+    /// per particle its number of them, then its offset into the list.
+    lead_pairs: Vec<[u32; 2]>,
+    lead_offsets: Vec<u32>,
     /// `None` until the table is built for the current lists, then whether it is complete
     /// (if not, those lists take the full evaluation).
     rev_complete: Option<bool>,
@@ -286,6 +290,8 @@ impl CpuBackend {
             pair_force: Vec::new(),
             pair_torque: Vec::new(),
             rev: Vec::new(),
+            lead_pairs: Vec::new(),
+            lead_offsets: Vec::new(),
             rev_complete: None,
             half_stages: 0,
             every_plane: false,
@@ -439,23 +445,49 @@ impl CpuBackend {
         self.rev_complete = None;
     }
 
-    /// Builds the reverse-slot table once per list; whether the half evaluation may run.
+    /// Builds the reverse-slot table and the list of lead pairs once per list; whether the
+    /// half evaluation may run. Pass 1 runs over that list as the GPU's pair kernels do:
+    /// it then reads no partner id per slot and takes no branch on it (half of a
+    /// particle's slots are led by the partner, in no order a predictor can learn).
     fn reverse_table(&mut self, p: &StepParams) -> bool {
         if let Some(ok) = self.rev_complete {
             return ok;
         }
-        let len = p.n as usize * p.slots as usize;
+        let (n, len) = (p.n as usize, p.n as usize * p.slots as usize);
         if self.rev.len() != len {
             self.rev = vec![0; len];
             self.pair_touch = vec![0; len];
             self.pair_force = vec![[0.0; 4]; len];
             self.pair_torque = vec![[0.0; 4]; len];
         }
+        self.lead_offsets.resize(n, 0);
         let a = self.particles();
-        let rev = P(self.rev.as_mut_ptr());
-        let ok = (0..p.n as usize).into_par_iter().with_min_len(64).all(|i| unsafe { bp::reverse_slots(i, &a, p, rev.get()).is_some() });
-        self.rev_complete = Some(ok);
-        ok
+        let (rev, counts) = (P(self.rev.as_mut_ptr()), P(self.lead_offsets.as_mut_ptr()));
+        let one_sided = par_fold(
+            n,
+            false,
+            #[inline(always)]
+            |i| unsafe {
+                let c = bp::reverse_slots(i, &a, p, rev.get());
+                *counts.get().add(i) = c.unwrap_or(0);
+                c.is_none()
+            },
+            |x, y| x | y,
+        );
+        self.rev_complete = Some(!one_sided);
+        if one_sided {
+            return false;
+        }
+        let mut total = 0;
+        for c in &mut self.lead_offsets {
+            (*c, total) = (total, total + *c);
+        }
+        self.lead_pairs.resize(total as usize, [0; 2]);
+        let (offsets, pairs) = (P(self.lead_offsets.as_mut_ptr()), P(self.lead_pairs.as_mut_ptr()));
+        par(n, #[inline(always)] |i| unsafe {
+            bp::list_lead_pairs(i, &a, p, *offsets.get().add(i), pairs.get());
+        });
+        true
     }
 
     /// One force-stage variant: the object pass first when it is on, then pairs once each
@@ -487,7 +519,13 @@ impl CpuBackend {
             torque: self.pair_torque.as_mut_ptr(),
             rev: self.rev.as_ptr(),
         };
-        par(n, #[inline(always)] |i| unsafe { force::pair_forces_lo::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) });
+        let pairs = P(self.lead_pairs.as_mut_ptr());
+        par(self.lead_pairs.len(), #[inline(always)] |t| unsafe {
+            let [i, s] = *pairs.get().add(t);
+            if force::lead_pair_screen::<FRICTION, POLY>(i as usize, s as usize, &a, p, g, &r) {
+                force::lead_pair_force::<FRICTION, ROTATION, POLY>(i as usize, s as usize, &a, p, g, &r);
+            }
+        });
         if !post_pre {
             return (max_overlap(n, #[inline(always)] |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) }), None);
         }
