@@ -3,14 +3,16 @@
 # shared/peers/liggghts_box.in (66,560 spheres, 4000 steps) with `mpirun -np 2`, and our
 # scenes/liggghts_box.json with the CPU backend. Prints particle-steps/s of both and
 # the ratio of the medians over ROUNDS rounds. Installs liggghts from Debian if it is
-# missing.
+# missing. BLAZE=path/to/blaze runs another build (say an older commit's) instead of this
+# checkout's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PEER=${PEER:-../shared/peers/liggghts_box.in}
 if ! command -v liggghts >/dev/null; then
   apt-get update -qq && apt-get install -y -qq liggghts openmpi-bin >/dev/null
 fi
-[ -n "${SKIP_BUILD:-}" ] || cargo build --release -q
+blaze=${BLAZE:-./target/release/blaze}
+[ -n "${SKIP_BUILD:-}${BLAZE:-}" ] || cargo build --release -q
 work=$(mktemp -d)
 cp "$PEER" "$work/in.box"
 n=66560
@@ -21,7 +23,7 @@ n=66560
 rounds=${ROUNDS:-4}
 lig() { (cd "$work" && mpirun --allow-run-as-root -np 2 liggghts -in in.box -log "log.$1" >/dev/null); }
 ours() {
-  ./target/release/blaze run scenes/liggghts_box.json --device cpu --allow-large-dt --no-snapshots -q \
+  "$blaze" run scenes/liggghts_box.json --device cpu --allow-large-dt --no-snapshots -q \
     --out "$work/blaze$1" --force > /dev/null
 }
 for r in $(seq "$rounds"); do
