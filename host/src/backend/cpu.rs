@@ -432,12 +432,7 @@ impl CpuBackend {
         let prev = self.prev.view();
         let g = &*self.geometry;
         let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
-        let max = (0..p.n as usize)
-            .into_par_iter()
-            .with_min_len(64)
-            .map(|i| unsafe { bp::build_neighbors(i, &a, &prev, p, g, s.get(), e.get()) })
-            .max()
-            .unwrap_or(0);
+        let max = par_fold(p.n as usize, 0, #[inline(always)] |i| unsafe { bp::build_neighbors(i, &a, &prev, p, g, s.get(), e.get()) }, u32::max);
         self.status[status::MAX_NEIGHBOURS] = self.status[status::MAX_NEIGHBOURS].max(max);
         if self.every_plane {
             self.contacts.far_planes.fill(0);
