@@ -441,9 +441,9 @@ impl CpuBackend {
     }
 
     /// Builds the reverse-slot table and the list of lead pairs once per list; whether the
-    /// half evaluation may run. Pass 1 runs over that list as the GPU's pair kernels do:
-    /// it then reads no partner id per slot and takes no branch on it (half of a
-    /// particle's slots are led by the partner, in no order a predictor can learn).
+    /// half evaluation may run. Pass 1 runs over that list, a task per pair, as the GPU's
+    /// pair kernels do, instead of reading every slot's partner id to skip the half the
+    /// partner leads (the silo a few percent faster, the LIGGGHTS box the same).
     fn reverse_table(&mut self, p: &StepParams) -> bool {
         if let Some(ok) = self.rev_complete {
             return ok;
