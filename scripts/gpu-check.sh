@@ -14,6 +14,7 @@
 # Nsight Compute reports of the force kernels, `tune` the register-cap and vertex-count
 # sweeps, `quick` a short check of a change (GPU tests, object and polyhedron scenes,
 # throughput), `vertices` the vertex-count sweep alone (also part of `tune`), `half` the pair evaluation modes, `small` where a small scene's step goes,
+# `skip` the frictionless bed through the specialised and the general kernels,
 # `capacity` the settled bed at 1.5e8 spheres with the card's memory in use sampled beside
 # it, `rebuild` the phases of a neighbour-list rebuild, each synchronised, `polyab` the
 # polyhedron beds alternating with OLD). The f64 part runs the double-precision
@@ -298,6 +299,18 @@ for l in open(sys.argv[1]):
 for (n, what), v in sorted(t.items()):
     print(f"n = {n:>9}  {what:<28} median {statistics.median(v):>9.1f} us over {len(v)}")
 PY
+fi
+if want skip; then
+  # The frictionless bed through its specialised kernels and through the general ones
+  # (--general-kernels), alternating, on the same card: what skipping unneeded stages saves.
+  echo "== frictionless bed: specialised against general kernels, ${SKIP_SIZES:-4e6}"
+  for r in 1 2; do
+    for path in specialised general; do
+      echo "-- $path"
+      k=; [ $path = general ] && k=--general-kernels
+      limit 40 "$BLAZE" bench --device cuda --frictionless $k --sizes "${SKIP_SIZES:-4e6}" --steps 50 --repeats 5 --out "$OUT/skip_${path}_$r.json" | grep -v "^wrote" | tail -1
+    done
+  done
 fi
 if want capacity; then
   echo "== capacity: settled bed of ${CAPACITY_SIZES:-1.5e8} spheres (B/part is the model, sim::bytes_per_particle)"
