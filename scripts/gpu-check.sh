@@ -11,7 +11,7 @@
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
 # (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy; `profile` adds
-# Nsight Compute reports of the force kernels, `tune` the register-cap and vertex-count
+# Nsight Compute reports of the force kernels (PROFILE picks them), `tune` the register-cap and vertex-count
 # sweeps, `quick` a short check of a change (GPU tests, object and polyhedron scenes,
 # throughput), `vertices` the vertex-count sweep alone (also part of `tune`), `half` the pair evaluation modes, `small` where a small scene's step goes,
 # `skip` the frictionless bed through the specialised and the general kernels,
@@ -219,12 +219,20 @@ if want profile; then
       --steps 10 --repeats 1 --warmup "$w" --out /tmp/prof.json "$@" > "$OUT/ncu_${k}_$w.txt" 2>&1
     grep -E "Duration|Throughput|Registers|Local|Occupancy|Warp Cycles|Stall|Eligible|Issued|Block Size|Grid Size" "$OUT/ncu_${k}_$w.txt" | head -40
   }
-  echo "== profile: polyhedron pair kernel (1e5 dodecahedra; polyhedra take the pair-parallel kernels)"
-  prof pairs_poly_friction 30 --shape dodecahedron --sizes 1e5
-  echo "== profile: polyhedron pair kernel (1e5 cubes after 400 steps: a settled bed)"
-  prof pairs_poly_friction 400 --shape cube --sizes 1e5
-  echo "== profile: sphere force kernel (4e6 settled bed)"
-  prof force_friction_rotation 30 --sizes 4e6
+  # PROFILE picks the beds (default: all three).
+  for bed in ${PROFILE:-dodecahedron cube sphere}; do
+    case $bed in
+      dodecahedron)
+        echo "== profile: polyhedron pair kernel (1e5 dodecahedra; polyhedra take the pair-parallel kernels)"
+        prof pairs_poly_friction 30 --shape dodecahedron --sizes 1e5 ;;
+      cube)
+        echo "== profile: polyhedron pair kernel (1e5 cubes after 400 steps: a settled bed)"
+        prof pairs_poly_friction 400 --shape cube --sizes 1e5 ;;
+      sphere)
+        echo "== profile: sphere force kernel (4e6 settled bed)"
+        prof force_friction_rotation 30 --sizes 4e6 ;;
+    esac
+  done
 fi
 if want tune || want vertices; then
   # VERTEX_WARMUP steps first (default 200): long enough, and every bed has settled.
