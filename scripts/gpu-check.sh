@@ -11,17 +11,18 @@
 # files), with the whole log beside it as $OUT/gpu-check.log. Each part has its own time
 # limit, so one slow part cannot cost the results of the others; STAGES picks parts
 # (default: all of tests,f64,parity,spheres,poly,process,stress,accuracy; `profile` adds
-# Nsight Compute reports of the force kernels (PROFILE picks them), `tune` the register-cap and vertex-count
-# sweeps, `quick` a short check of a change (GPU tests, object and polyhedron scenes,
-# throughput), `vertices` the vertex-count sweep alone (also part of `tune`), `half` the pair evaluation modes, `small` where a small scene's step goes,
-# `skip` the frictionless bed through the specialised and the general kernels,
-# `capacity` the settled bed at 1.5e8 spheres with the card's memory in use sampled beside
-# it, `rebuild` the phases of a neighbour-list rebuild, each synchronised, `polyab` the
-# polyhedron beds alternating with OLD). The f64 part runs the double-precision
-# build (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the
-# process part also runs the silo and the mill with that binary, for a before/after on
-# the same card. OLD may name several binaries, space-separated, each in its own folder
-# (results are named by the folder): quick, polyab and process run each of them.
+# Nsight Compute reports of the force kernels (PROFILE picks them), `tune` the register-
+# cap and vertex-count sweeps, `quick` a short check of a change (GPU tests, object and
+# polyhedron scenes, throughput), `vertices` the vertex-count sweep alone (also part of
+# `tune`), `half` the pair evaluation modes, `small` where a small scene's step goes,
+# `skip` the frictionless bed through the specialised and the general kernels, `capacity`
+# the settled bed at 1.5e8 spheres with the card's memory in use sampled beside it,
+# `rebuild` the phases of a neighbour-list rebuild, each synchronised, `polyab` the
+# polyhedron beds alternating with OLD). The f64 part runs the double-precision build
+# (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the process
+# part also runs the silo and the mill with that binary, for a before/after on the same
+# card. OLD may name several binaries, space-separated, each in its own folder (results
+# are named by the folder): quick, polyab and process run each of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 # untracked DIR: keep the staging folder DIR out of git's view (this clone only).
