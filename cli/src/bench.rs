@@ -115,11 +115,11 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "1e5,1e6,4e6")]
     sizes: Vec<String>,
     /// Steps per timed repeat.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
     /// Timed repeats (the median is reported).
-    #[arg(long, default_value_t = 5)]
-    repeats: usize,
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    repeats: u64,
     /// Untimed steps before timing (the bed settles into contact).
     #[arg(long, default_value_t = 200)]
     warmup: u64,
@@ -196,7 +196,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         sim.run_steps(args.warmup)?;
         let before = sim.rebuilds;
         let (mut times, mut rebuilds_per_repeat) = (Vec::new(), Vec::new());
-        for _ in 0..args.repeats.max(1) {
+        for _ in 0..args.repeats {
             let r0 = sim.rebuilds;
             times.push(sim.run_steps(args.steps)?.as_secs_f64());
             rebuilds_per_repeat.push(sim.rebuilds - r0);

@@ -68,6 +68,25 @@ fn bad_device_lists_the_choices() {
 }
 
 #[test]
+fn missing_scene_file_is_said_once() {
+    let o = blaze(&["run", "/nonexistent/scene.json", "--device", "cpu"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("cannot read scene file /nonexistent/scene.json"), "{e}");
+    // The OS's reason once: the scene error names its source, which the chain has too.
+    assert_eq!(e.matches("(os error 2)").count(), 1, "{e}");
+}
+
+#[test]
+fn bench_refuses_zero_steps_or_repeats() {
+    for flag in ["--steps", "--repeats"] {
+        let o = blaze(&["bench", "--device", "cpu", "--sizes", "1e3", flag, "0"]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains(&format!("invalid value '0' for '{flag}")), "{}", stderr(&o));
+    }
+}
+
+#[test]
 fn cuda_without_gpu_is_a_clear_error() {
     if blaze(&["devices"]).stdout.starts_with(b"cuda: unavailable") {
         let p = scene_dir().join("box_deposition_quick.json");

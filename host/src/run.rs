@@ -184,7 +184,8 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         }
         Ok((s, t.elapsed().as_secs_f64()))
     };
-    output_time += record(&mut sim, &mut ts, &mut series)?.1;
+    // Before the clock starts: neither stepping nor part of the run's wall time.
+    record(&mut sim, &mut ts, &mut series)?;
     let monitor_every = sim.world.monitor_every;
     let mut monitor = Monitor::new(out, scene, &sim)?;
     monitor.push_discharge(&sim)?;
