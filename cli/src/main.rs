@@ -35,7 +35,8 @@ struct RunArgs {
     /// Run until this step instead of the scene's duration.
     #[arg(long)]
     steps: Option<u64>,
-    /// Overwrite a non-empty output directory.
+    /// Overwrite an earlier run's output directory (one that holds none of a run's
+    /// outputs is never removed).
     #[arg(long)]
     force: bool,
     /// Do not write particle snapshots (time series and summary only).

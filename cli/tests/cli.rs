@@ -68,6 +68,24 @@ fn bad_device_lists_the_choices() {
 }
 
 #[test]
+fn force_clears_only_a_run_directory() {
+    let scene = scene_dir().join("box_deposition_quick.json");
+    let run = |out: &Path| blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "--steps", "5", "-q", "--force", "--out", out.to_str().unwrap()]);
+    // A directory of the user's own files is left alone, --force or not.
+    let mine = tmp("force-mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep me").unwrap();
+    let o = run(&mine);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("holds none of a run's outputs"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "keep me");
+    // A file is not a directory.
+    let o = run(&mine.join("notes.txt"));
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("is a file, not a directory"), "{}", stderr(&o));
+}
+
+#[test]
 fn missing_scene_file_is_said_once() {
     let o = blaze(&["run", "/nonexistent/scene.json", "--device", "cpu"]);
     assert!(!o.status.success());

@@ -96,13 +96,29 @@ fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Sna
     Snapshot { time, step, pos: &s.pos, vel: &s.vel, omega: &s.omega, orient: &s.orient, ids: &s.id, types }
 }
 
-/// Prepares the output directory: refuses to overwrite unless `force`.
+/// What a run writes into its directory (the first three at its start): `--force` clears a
+/// directory holding one of them, and nothing else, so a mistyped `--out . --force` cannot
+/// remove the user's own files.
+const RUN_OUTPUTS: [&str; 5] = ["timeseries.csv", "walls.vtp", "snapshots", "summary.json", "checkpoint.blz"];
+
+/// Prepares the output directory: refuses to overwrite unless `force`, and refuses even
+/// then where the directory is not a run's output.
 pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
+    if out.exists() && !out.is_dir() {
+        return Err(Error::Physics(format!("--out: {} is a file, not a directory", out.display())));
+    }
     if out.exists() && out.read_dir().map(|mut d| d.next().is_some()).unwrap_or(true) {
         if !force {
             return Err(Error::Physics(format!(
                 "--out: {} exists and is not empty; pass --force to overwrite it, or choose another directory",
                 out.display()
+            )));
+        }
+        if !RUN_OUTPUTS.iter().any(|f| out.join(f).exists()) {
+            return Err(Error::Physics(format!(
+                "--out: {} is not empty and holds none of a run's outputs ({}), so --force leaves it alone; choose another directory",
+                out.display(),
+                RUN_OUTPUTS.join(", ")
             )));
         }
         std::fs::remove_dir_all(out).map_err(|source| io::IoError::Io { path: out.into(), source })?;
