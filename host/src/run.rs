@@ -96,9 +96,9 @@ fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Sna
     Snapshot { time, step, pos: &s.pos, vel: &s.vel, omega: &s.omega, orient: &s.orient, ids: &s.id, types }
 }
 
-/// What a run writes into its directory (the first three at its start): `--force` clears a
-/// directory holding one of them, and nothing else, so a mistyped `--out . --force` cannot
-/// remove the user's own files.
+/// What a run writes into its directory (timeseries.csv and walls.vtp before its first
+/// step): `--force` clears a directory holding one of them, and nothing else, so a
+/// mistyped `--out . --force` cannot remove the user's own files.
 const RUN_OUTPUTS: [&str; 5] = ["timeseries.csv", "walls.vtp", "snapshots", "summary.json", "checkpoint.blz"];
 
 /// Prepares the output directory: refuses to overwrite unless `force`, and refuses even
