@@ -219,6 +219,7 @@ fn shape_inertia_matches_grid_estimate() {
         let (lo, hi) = bbox(s.vertices());
         let n = 160;
         let h = [0, 1, 2].map(|k| (hi[k] - lo[k]) / (n - 1) as f64);
+        #[allow(clippy::approx_constant)] // 0.318 is a fraction of a cell, not 1/pi
         let lo = [0, 1, 2].map(|k| lo[k] - h[k] * [0.318, 0.271, 0.141][k]);
         let dv = h[0] * h[1] * h[2];
         let (mut v, mut m1, mut izz) = (0.0, [0.0; 3], 0.0);
