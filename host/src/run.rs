@@ -107,7 +107,8 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
     if out.exists() && !out.is_dir() {
         return Err(Error::Physics(format!("--out: {} is a file, not a directory", out.display())));
     }
-    if out.exists() && out.read_dir().map(|mut d| d.next().is_some()).unwrap_or(true) {
+    // A directory that cannot be listed counts as in use.
+    if out.is_dir() && out.read_dir().map_or(true, |mut d| d.next().is_some()) {
         if !force {
             return Err(Error::Physics(format!(
                 "--out: {} exists and is not empty; pass --force to overwrite it, or choose another directory",
