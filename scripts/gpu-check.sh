@@ -18,7 +18,8 @@
 # `skip` the frictionless bed through the specialised and the general kernels, `capacity`
 # the settled bed at 1.5e8 spheres with the card's memory in use sampled beside it,
 # `rebuild` the phases of a neighbour-list rebuild, each synchronised, `polyab` the
-# polyhedron beds alternating with OLD). The f64 part runs the double-precision build
+# polyhedron beds alternating with OLD, `traffic` bytes per particle-step: the count
+# against the stage times and against ncu's DRAM bytes). The f64 part runs the double-precision build
 # (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the process
 # part also runs the silo and the mill with that binary, for a before/after on the same
 # card. OLD may name several binaries, space-separated, each in its own folder (results
@@ -234,6 +235,45 @@ if want profile; then
         prof force_friction_rotation 30 --sizes 4e6 ;;
     esac
   done
+fi
+if want traffic; then
+  # Bytes per particle-step: the count of `blaze bench` (host/src/traffic.rs) and the
+  # stage bandwidths it gives, then what ncu measures the two per-step kernels moving
+  # from DRAM in one launch each at 4e6 after 200 steps (the bed settled; one force
+  # launch before the first step, then two kernels a step).
+  echo "== traffic: compulsory bytes per particle-step against the stage times, and DRAM bytes from ncu"
+  for fl in "" --frictionless; do
+    limit 60 "$BLAZE" bench --device cuda $fl --sizes "${TRAFFIC_SIZES:-4e6,1.6e7}" --steps 50 --repeats 3 --out "$OUT/traffic${fl:+_frictionless}.json" | grep -v "^wrote"
+  done
+  limit 150 ncu --clock-control none -k "regex:^(force_friction_rotation|integrate_pre)$" --launch-skip 400 --launch-count 2 \
+    --metrics dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,gpu__time_duration.sum --csv --print-units base \
+    "$BLAZE" bench --device cuda --sizes 4e6 --steps 10 --repeats 1 --warmup 200 --out "$OUT/traffic_ncu_bench.json" > "$OUT/traffic_ncu.csv" 2> "$OUT/traffic_ncu.err"
+  python3 - "$OUT" <<'PY'
+import csv, json, sys
+out = sys.argv[1]
+n = 4e6
+model = json.load(open(f"{out}/traffic_ncu_bench.json"))[0]["stage_bytes_per_particle_step"]
+rows = [r for r in csv.reader(l for l in open(f"{out}/traffic_ncu.csv") if l.startswith('"'))]
+head, rows = rows[0], rows[1:]
+col = {k: head.index(k) for k in ("Kernel Name", "Metric Name", "Metric Unit", "Metric Value")}
+scale = {"byte": 1, "Kbyte": 1e3, "Mbyte": 1e6, "Gbyte": 1e9, "ns": 1, "us": 1e3, "ms": 1e6, "s": 1e9, "nsecond": 1, "usecond": 1e3, "msecond": 1e6, "second": 1e9}
+m = {}
+for r in rows:
+    v = float(r[col["Metric Value"]].replace(",", "")) * scale[r[col["Metric Unit"]]]
+    m.setdefault(r[col["Kernel Name"]], {})[r[col["Metric Name"]]] = v  # bytes, ns
+for k, v in m.items():
+    dram = v["dram__bytes_read.sum"] + v["dram__bytes_write.sum"]
+    t = v["gpu__time_duration.sum"] * 1e-9
+    want = model["force" if k.startswith("force") else "integrate"]
+    print(f"  {k}: {t * 1e6:.0f} us, DRAM {dram / n:.0f} B per particle ({v['dram__bytes_read.sum'] / n:.0f} read, "
+          f"{v['dram__bytes_write.sum'] / n:.0f} written) = {dram / t / 1e12:.2f} TB/s; L2 {v['lts__t_bytes.sum'] / n:.0f} B; "
+          f"the count {want:.0f} B ({dram / n / want:.2f}x)")
+PY
+  # The force kernel's local memory (its register cap's spills) in L1, and what of it L2 sees.
+  limit 150 ncu --clock-control none -k "regex:^force_friction_rotation$" --launch-skip 200 --launch-count 1 \
+    --metrics l1tex__t_bytes_pipe_lsu_mem_local_op_ld.sum,l1tex__t_bytes_pipe_lsu_mem_local_op_st.sum,lts__t_bytes_srcunit_tex_op_write.sum,lts__t_bytes_srcunit_tex_op_read.sum \
+    "$BLAZE" bench --device cuda --sizes 4e6 --steps 10 --repeats 1 --warmup 200 --out /tmp/traffic_local.json > "$OUT/traffic_local.txt" 2>&1
+  grep -E "local_op|srcunit" "$OUT/traffic_local.txt"
 fi
 if want tune || want vertices; then
   # VERTEX_WARMUP steps first (default 200): long enough, and every bed has settled.

@@ -8,6 +8,7 @@ use anyhow::Context;
 use blaze_dem::bench_scenes::{polyhedron_bed, settled_bed_with_friction};
 use blaze_dem::kernels::params::flags;
 use blaze_dem::sim::Simulation;
+use blaze_dem::traffic::{self, ListStats, StageBytes};
 use blaze_dem::{DeviceChoice, World, WorldOptions};
 use clap::Args;
 use serde::Serialize;
@@ -165,6 +166,15 @@ struct BenchResult {
     /// Median wall time of a neighbour-list rebuild, synchronised (five forced rebuilds).
     rebuild_s: f64,
     stage_fraction: serde_json::Value,
+    /// Seconds per step of each stage, from the same synchronised run.
+    stage_s_per_step: serde_json::Value,
+    /// Mean listed neighbours, touching pairs and touching planes per particle at the end.
+    contacts: ListStats,
+    /// Compulsory bytes per particle-step of the stages every step runs (`traffic`;
+    /// sphere beds on a GPU).
+    stage_bytes_per_particle_step: Option<StageBytes>,
+    /// Those bytes over the stage's time (TB/s).
+    stage_bandwidth_tb_s: Option<StageBytes>,
 }
 
 fn parse_size(s: &str) -> anyhow::Result<usize> {
@@ -216,13 +226,24 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         sim.run_steps(args.steps.min(50))?;
         let total = start.elapsed().as_secs_f64();
         let t1 = sim.stage_times();
-        let frac = |a: f64, b: f64| (b - a) / total;
+        let timed_steps = args.steps.min(50) as f64;
+        let per_step = |a: f64, b: f64| (b - a) / timed_steps;
+        let (integrate_s, force_s) = (per_step(t0.integrate, t1.integrate), per_step(t0.force, t1.force));
+        let (status_s, broad_s) = (per_step(t0.status, t1.status), per_step(t0.broad_phase, t1.broad_phase));
+        let frac = |x: f64| x * timed_steps / total;
         let stage_fraction = serde_json::json!({
-            "integrate": frac(t0.integrate, t1.integrate),
-            "status": frac(t0.status, t1.status),
-            "broad_phase": frac(t0.broad_phase, t1.broad_phase),
-            "force": frac(t0.force, t1.force),
+            "integrate": frac(integrate_s), "status": frac(status_s), "broad_phase": frac(broad_s), "force": frac(force_s),
         });
+        let stage_s_per_step = serde_json::json!({
+            "integrate": integrate_s, "status": status_s, "broad_phase": broad_s, "force": force_s,
+        });
+        let contacts = sim.list_stats()?;
+        // The count is of the GPU's kernels: the CPU evaluates each pair once and folds
+        // the integration into the force stage's last pass.
+        let gpu = sim.backend_kind() != "cpu";
+        let bytes = traffic::sphere_step(sim.params(), &contacts).filter(|_| gpu);
+        let tb_s = |b: f64, t: f64| b * n as f64 / t / 1e12;
+        let bandwidth = bytes.map(|b| StageBytes { integrate: tb_s(b.integrate, integrate_s), force: tb_s(b.force, force_s) });
         let state = sim.state()?;
         // The force stage leaves each particle's largest overlap in force.w.
         let touching = state.force.iter().filter(|f| f[3] > 0.0).count();
@@ -246,11 +267,21 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             rebuilds_per_repeat,
             rebuild_s: rebuild_times[2],
             stage_fraction,
+            stage_s_per_step,
+            contacts,
+            stage_bytes_per_particle_step: bytes,
+            stage_bandwidth_tb_s: bandwidth,
         };
         println!(
             "{:>10} {:>12.4e} {:>14.4e} {:>14.4e} {:>10.3e} {:>10.2} {:>8}  {} [{}, {}]",
             r.particles, r.median_s, r.particle_steps_per_s, r.mean_particle_steps_per_s, r.rebuild_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend, r.precision
         );
+        if let (Some(b), Some(bw)) = (r.stage_bytes_per_particle_step, r.stage_bandwidth_tb_s) {
+            println!(
+                "{:>10} force {:.0} B/particle-step at {:.2} TB/s, integrate {:.0} B at {:.2} TB/s ({:.2} listed, {:.2} touching per particle)",
+                "", b.force, bw.force, b.integrate, bw.integrate, r.contacts.listed, r.contacts.touching
+            );
+        }
         results.push(r);
     }
     let text = serde_json::to_string_pretty(&results)?;

@@ -21,6 +21,7 @@ pub mod scene;
 pub mod shape;
 pub mod sim;
 pub mod stress;
+pub mod traffic;
 pub mod validate;
 pub mod world;
 

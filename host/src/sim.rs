@@ -236,6 +236,15 @@ impl Simulation {
         bytes_per_particle(&self.params, sort)
     }
 
+    /// Mean listed and touching contacts per particle ([`crate::traffic::ListStats`]).
+    pub fn list_stats(&mut self) -> Result<crate::traffic::ListStats, Error> {
+        if self.params.n == 0 {
+            return Ok(crate::traffic::ListStats::default());
+        }
+        let full = self.backend.stages().save_state(&self.params)?;
+        Ok(crate::traffic::ListStats::of(&full, &self.params))
+    }
+
     /// Launch parameters in force (grid of the last rebuild, list capacity).
     pub fn params(&self) -> &StepParams {
         &self.params
