@@ -7,9 +7,10 @@
 //! `blaze_kernels::arrays` (coalesced: the slots are slot-major). Not counted: the
 //! partners' records that the force stage gathers by neighbour index (positions of every
 //! listed partner, velocities of touching ones), which a sorted bed mostly finds in L1/L2;
-//! the status words; planes within reach that a particle does not touch. So a stage that
-//! moves more than this from DRAM re-reads gathered records, and one at this count is at
-//! its floor.
+//! the status words; the springs of planes within reach that a particle does not touch
+//! (and, without friction, of those it touches: no spring tells them). A stage that moves
+//! more from DRAM than this re-reads gathered records or writes back local memory
+//! (register spills: docs/PERFORMANCE.md); one at this count is at its floor.
 
 use blaze_kernels::math::Real;
 use blaze_kernels::params::{flags, Integrator, StepParams};
