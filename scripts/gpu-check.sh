@@ -18,7 +18,8 @@
 # `skip` the frictionless bed through the specialised and the general kernels, `capacity`
 # the settled bed at 1.5e8 spheres with the card's memory in use sampled beside it,
 # `rebuild` the phases of a neighbour-list rebuild, each synchronised, `polyab` the
-# polyhedron beds alternating with OLD, `traffic` bytes per particle-step: the count
+# polyhedron beds alternating with OLD, `sphereab` the sphere beds (frictional and
+# frictionless) alternating with OLD, `traffic` bytes per particle-step: the count
 # against the stage times and against ncu's DRAM bytes). The f64 part runs the double-precision build
 # (gpu-bin/blaze-f64, gpu-bin/test-parity-f64). With OLD=path/to/older/blaze, the process
 # part also runs the silo and the mill with that binary, for a before/after on the same
@@ -150,6 +151,19 @@ if want polyab; then
         set -- $case
         echo "-- $b $case"
         limit 60 "$b" bench --device cuda --shape $1 --sizes $2 --steps 50 --repeats 3 --warmup $3 --out "$OUT/polyab_$(label "$b")_$1_$2_$r.json" | grep -v "^wrote" | tail -1
+      done
+    done
+  done
+fi
+if want sphereab; then
+  # Sphere throughput of this binary against OLD, alternating in one call (ROUNDS, default
+  # 2): the settled frictional bed and the frictionless one, at SPHEREAB_SIZES.
+  echo "== sphere beds, alternating ${OLD:-(no OLD)} and $BLAZE"
+  for r in $(seq "${ROUNDS:-2}"); do
+    for b in ${OLD:-} "$BLAZE"; do
+      for fl in "" --frictionless; do
+        echo "-- $b ${fl:---friction}"
+        limit 40 "$b" bench --device cuda $fl --sizes "${SPHEREAB_SIZES:-4e6}" --steps 50 --repeats 5 --out "$OUT/sphereab_$(label "$b")${fl:+_frictionless}_$r.json" | grep -v "^wrote" | grep -v "^ particles"
       done
     done
   done

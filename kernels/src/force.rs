@@ -706,12 +706,16 @@ impl PairSums {
 ///
 /// `FRICTION`, `ROTATION` and `POLY` select a specialised variant (the scene's
 /// [`crate::params::flags`]): a frictionless scene reads no angular velocities and no
-/// history, a scene of spheres never looks at shapes or orientations.
+/// history, a scene of spheres never looks at shapes or orientations. `OBJECTS = false`
+/// leaves the boundary objects out, for scenes without any: their code alone made the
+/// sphere kernel spill registers under its 64-register cap (see
+/// [`wall_forces_and_store`]).
 ///
 /// # Safety
-/// `i < p.n`, and `a` must describe arrays of the sizes `p` implies.
+/// `i < p.n`, and `a` must describe arrays of the sizes `p` implies; with `OBJECTS =
+/// false`, `p.n_objects == 0`.
 #[inline(always)]
-pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const POLY: bool, const OBJECTS: bool>(
     i: usize,
     a: &Particles,
     p: &StepParams,
@@ -745,7 +749,7 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
             }
         }
     }
-    wall_forces_and_store::<FRICTION, POLY>(&own_side::<ROTATION>(i, a), a, p, g, sums)
+    wall_forces_and_store::<FRICTION, POLY, OBJECTS>(&own_side::<ROTATION>(i, a), a, p, g, sums)
 }
 
 /// Results of the half evaluation, per neighbour slot (`StepParams::slot`).
@@ -877,13 +881,17 @@ pub unsafe fn gather_pair_forces<const FRICTION: bool, const ROTATION: bool, con
             sums.add(Vec3::from4(f), t, f[3]);
         }
     }
-    wall_forces_and_store::<FRICTION, POLY>(&own_side::<ROTATION>(i, a), a, p, g, sums)
+    wall_forces_and_store::<FRICTION, POLY, true>(&own_side::<ROTATION>(i, a), a, p, g, sums)
 }
 
-/// Adds the planes' and boundary objects' forces on `own` to its pair sums and stores
-/// force and torque.
+/// Adds the planes' and, with `OBJECTS`, the boundary objects' forces on `own` to its pair
+/// sums and stores force and torque. The object code, even when a scene has no objects
+/// and never runs it, set the registers of the whole sphere kernel: at the 64-register
+/// cap, `force_friction_rotation` had a 752-byte stack frame and 656 bytes of spill
+/// stores with it, 48 and 52 without (ptxas for sm_90, scripts/kernel-report.sh); the
+/// spills were a third of the kernel's DRAM writes on an H100 (docs/PERFORMANCE.md).
 #[inline(always)]
-unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
+unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool, const OBJECTS: bool>(
     own: &Side,
     a: &Particles,
     p: &StepParams,
@@ -943,7 +951,7 @@ unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool>(
         }
     }
 
-    if p.n_objects > 0 {
+    if OBJECTS && p.n_objects > 0 {
         let (ratio, n_obj) =
             object_forces::<FRICTION, POLY>(i, a, p, g, (xi_pos, ri, ti, qi, i_poly), bi, &mut force, &mut torque);
         if ratio > max_ratio {

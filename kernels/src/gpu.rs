@@ -144,9 +144,10 @@ unsafe fn report_force(st: *mut u32, p: &StepParams, r: force::ForceReport) {
     stop(st, status::event(p, status::phase::FORCE, status::overlap_too_deep(ratio)));
 }
 
-/// Contact forces, one entry point per specialisation (see `force::force_particle`).
+/// Contact forces, one entry point per specialisation (see `force::force_particle`); the
+/// sphere entries without `objects` are for scenes without boundary objects.
 macro_rules! force_entry {
-    ($name:ident, $friction:literal, $rotation:literal, $poly:literal) => {
+    ($name:ident, $friction:literal, $rotation:literal, $poly:literal, $objects:literal) => {
         /// Contact forces.
         #[no_mangle]
         pub unsafe extern "ptx-kernel" fn $name(a: Particles, p: StepParams, st: *mut u32) {
@@ -154,15 +155,18 @@ macro_rules! force_entry {
             if i >= p.n as usize || force_stopped(st, &p) {
                 return;
             }
-            report_force(st, &p, force::force_particle::<$friction, $rotation, $poly>(i, &a, &p, geom()));
+            report_force(st, &p, force::force_particle::<$friction, $rotation, $poly, $objects>(i, &a, &p, geom()));
         }
     };
 }
-force_entry!(force_friction_rotation, true, true, false);
-force_entry!(force_rotation, false, true, false);
-force_entry!(force_plain, false, false, false);
-force_entry!(force_poly_friction, true, true, true);
-force_entry!(force_poly, false, true, true);
+force_entry!(force_friction_rotation, true, true, false, false);
+force_entry!(force_rotation, false, true, false, false);
+force_entry!(force_plain, false, false, false, false);
+force_entry!(force_objects_friction_rotation, true, true, false, true);
+force_entry!(force_objects_rotation, false, true, false, true);
+force_entry!(force_objects_plain, false, false, false, true);
+force_entry!(force_poly_friction, true, true, true, true);
+force_entry!(force_poly, false, true, true, true);
 
 /// Appends `item` to `list` (its length at `len`) when `keep`, one atomic per warp: the
 /// order of the list depends on scheduling, so only order-free work may read it.

@@ -506,7 +506,7 @@ impl CpuBackend {
         }
         let p = &with_pass;
         if !half {
-            return (max_overlap(n, #[inline(always)] |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY>(i, &a, p, g) }), None);
+            return (max_overlap(n, #[inline(always)] |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY, true>(i, &a, p, g) }), None);
         }
         let r = PairResults {
             touch: self.pair_touch.as_mut_ptr(),

@@ -68,6 +68,9 @@ kernels!(
     force_friction_rotation,
     force_rotation,
     force_plain,
+    force_objects_friction_rotation,
+    force_objects_rotation,
+    force_objects_plain,
     force_poly_friction,
     force_poly,
     bbox,
@@ -840,7 +843,13 @@ impl Stages for CudaBackend {
         }
         let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
         let k = &self.k;
-        let f = variant(p, [&k.force_poly_friction, &k.force_poly, &k.force_friction_rotation, &k.force_rotation, &k.force_plain]);
+        // Sphere scenes without boundary objects take the entries compiled without them.
+        let spheres = if p.n_objects > 0 {
+            [&k.force_objects_friction_rotation, &k.force_objects_rotation, &k.force_objects_plain]
+        } else {
+            [&k.force_friction_rotation, &k.force_rotation, &k.force_plain]
+        };
+        let f = variant(p, [&k.force_poly_friction, &k.force_poly, spheres[0], spheres[1], spheres[2]]);
         let mut l = self.stream.launch_builder(f);
         l.arg(&a).arg(&pp).arg(&st);
         unsafe { l.launch(cfg(self.n)) }.map_err(err("force"))?;
