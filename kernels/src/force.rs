@@ -889,7 +889,7 @@ pub unsafe fn gather_pair_forces<const FRICTION: bool, const ROTATION: bool, con
 /// and never runs it, set the registers of the whole sphere kernel: at the 64-register
 /// cap, `force_friction_rotation` had a 752-byte stack frame and 656 bytes of spill
 /// stores with it, 48 and 52 without (ptxas for sm_90, scripts/kernel-report.sh); the
-/// spills were a third of the kernel's DRAM writes on an H100 (docs/PERFORMANCE.md).
+/// spills were two thirds of the kernel's DRAM writes on an H100 (docs/PERFORMANCE.md).
 #[inline(always)]
 unsafe fn wall_forces_and_store<const FRICTION: bool, const POLY: bool, const OBJECTS: bool>(
     own: &Side,
