@@ -5,6 +5,9 @@ mod common;
 
 use blaze_dem::traffic::{sphere_step, ListStats};
 
+/// A four-lane record (16 B in f32, 32 in f64).
+const REC: f64 = 4.0 * std::mem::size_of::<blaze_dem::kernels::math::Real>() as f64;
+
 /// Three spheres of 5 mm, no gravity: A slides on the floor; B and C, far above it,
 /// overlap by 1% of a radius and slide past each other.
 fn scene(friction: f64) -> blaze_dem::scene::Scene {
@@ -35,11 +38,10 @@ fn counts_listed_touching_pairs_and_planes() {
     let b = sphere_step(&p, &s).expect("a sphere scene");
     // Per particle: 12 B of words, pos, vel_sync and omega_sync (48), 20 B per listed
     // slot, 16 per spring written, 32 per touching plane, force and torque (32).
-    let rec = 4.0 * std::mem::size_of::<blaze_dem::kernels::math::Real>() as f64;
-    let want = 12.0 + 3.0 * rec + (4.0 + rec) * s.listed + rec * s.touching + 2.0 * rec * s.touching_planes + 2.0 * rec;
+    let want = 12.0 + 3.0 * REC + (4.0 + REC) * s.listed + REC * s.touching + 2.0 * REC * s.touching_planes + 2.0 * REC;
     assert!((b.force - want).abs() < 1e-9, "force stage {} B, want {want}", b.force);
     // integrate_pre (symplectic Euler, rotating): six records read, five written.
-    assert_eq!(b.integrate, 11.0 * rec);
+    assert_eq!(b.integrate, 11.0 * REC);
 }
 
 #[test]
@@ -47,7 +49,6 @@ fn a_frictionless_scene_writes_no_springs() {
     let (s, p) = stats(0.0);
     assert_eq!(s, ListStats { listed: 2.0 / 3.0, touching: 0.0, touching_planes: 0.0 });
     // No rotation either: no torque or omega_sync read, no angular velocities stored.
-    let rec = 4.0 * std::mem::size_of::<blaze_dem::kernels::math::Real>() as f64;
     let b = sphere_step(&p, &s).expect("a sphere scene");
-    assert_eq!((b.integrate, b.force), (8.0 * rec, 12.0 + 2.0 * rec + (4.0 + rec) * s.listed + 2.0 * rec));
+    assert_eq!((b.integrate, b.force), (8.0 * REC, 12.0 + 2.0 * REC + (4.0 + REC) * s.listed + 2.0 * REC));
 }

@@ -51,7 +51,12 @@ impl FullState {
     /// The per-particle four-lane arrays, in storage order.
     pub const VEC4_NAMES: [&'static str; 10] =
         ["pos", "vel", "omega", "vel_sync", "omega_sync", "force", "torque", "x_ref", "wall_xi", "orient"];
+    /// Index of the wall springs in [`FullState::VEC4_NAMES`] (`row * n + i`, not one per
+    /// particle).
+    pub const WALL_XI: usize = 8;
 }
+
+const _: () = assert!(matches!(FullState::VEC4_NAMES[FullState::WALL_XI].as_bytes(), b"wall_xi"));
 
 /// Converts contact arrays between a backend layout (`p.slot`) and particle-major.
 pub fn relayout<T: Copy + Default>(v: &[T], p: &StepParams, to_particle_major: bool) -> Vec<T> {

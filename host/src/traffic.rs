@@ -49,8 +49,7 @@ impl ListStats {
             listed += k;
             touching += s.hist_xi[i * slots..i * slots + k].iter().filter(|r| sprung(r)).count();
         }
-        let wall = FullState::VEC4_NAMES.iter().position(|&v| v == "wall_xi").expect("wall_xi is a state array");
-        let planes = s.vec4[wall].iter().take(p.n_planes as usize * n).filter(|r| sprung(r)).count();
+        let planes = s.vec4[FullState::WALL_XI].iter().take(p.n_planes as usize * n).filter(|r| sprung(r)).count();
         let per = |k: usize| k as f64 / n as f64;
         ListStats { listed: per(listed), touching: per(touching), touching_planes: per(planes) }
     }

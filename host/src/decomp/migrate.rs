@@ -15,11 +15,6 @@ use blaze_kernels::math::Real;
 use crate::checkpoint::FullState;
 use crate::error::Error;
 
-/// Index of the wall springs in [`FullState::VEC4_NAMES`] (`row * n + i`, not one per particle).
-fn wall_array() -> usize {
-    FullState::VEC4_NAMES.iter().position(|&n| n == "wall_xi").expect("wall_xi is a state array")
-}
-
 /// One particle on its way to a rank.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Record {
@@ -44,7 +39,7 @@ pub struct Record {
 impl Record {
     /// The record of particle `i` of `s` (`n` particles, `slots` history slots each).
     pub fn from_state(s: &FullState, i: usize, n: usize, slots: usize) -> Record {
-        let w = wall_array();
+        let w = FullState::WALL_XI;
         let rows = s.vec4[w].len().checked_div(n).unwrap_or(0);
         let c = (s.count.get(i).copied().unwrap_or(0) as usize).min(slots);
         Record {
@@ -121,7 +116,7 @@ impl Reader<'_> {
 pub fn assemble(mut recs: Vec<Record>, slots: usize) -> (Vec<Record>, FullState, Vec<u64>) {
     recs.sort_by_key(|r| (r.key, r.tag));
     let m = recs.len();
-    let w = wall_array();
+    let w = FullState::WALL_XI;
     let rows = recs.first().map_or(0, |r| r.wall.len());
     let vec4 = (0..FullState::VEC4_NAMES.len())
         .map(|a| {
@@ -190,7 +185,7 @@ mod tests {
         assert_eq!(tags, [3 << 32, 3 << 32 | 1, 12 << 32, 12 << 32 | 1]);
         assert_eq!(full.id, [3, 1, 2, 4]);
         // wall rows are `row * n + i`
-        assert_eq!(full.vec4[wall_array()][4 + 2][0], 2.5);
+        assert_eq!(full.vec4[FullState::WALL_XI][4 + 2][0], 2.5);
         assert_eq!(full.count, [0, 1, 2, 1]);
         assert_eq!(&full.hist_id[4..6], &[100, 101]);
         assert_eq!(full.hist_id[1 * 2 + 1], u32::MAX);

@@ -639,7 +639,7 @@ pub fn run_with<E: Exchange>(world: &World, opts: &DecompOptions, steps: u64, ba
 fn merge_full(parts: &[&FullState], all: &[(u32, usize, usize)]) -> FullState {
     let slots = parts.iter().map(|s| if s.id.is_empty() { 0 } else { s.nbr.len() / s.id.len() }).max().unwrap_or(0);
     let mut f = FullState { vec4: vec![Vec::new(); FullState::VEC4_NAMES.len()], ..FullState::default() };
-    let wall = FullState::VEC4_NAMES.iter().position(|&n| n == "wall_xi").expect("wall_xi");
+    let wall = FullState::WALL_XI;
     let rows = parts.iter().find(|s| !s.id.is_empty()).map_or(0, |s| s.vec4[wall].len() / s.id.len());
     for &(id, r, k) in all {
         let s = parts[r];
