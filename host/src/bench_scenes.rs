@@ -54,8 +54,9 @@ fn lattice_bed(n: usize, mu: f64, r: f64, d: f64, k: f64, density: f64, dt: f64,
         contact_time: None,
         restitution: 0.4,
         friction: mu,
-        tangential_stiffness_ratio: 2.0 / 7.0,
-        tangential_damping_ratio: 0.0,
+        tangential_stiffness_ratio: None,
+        tangential_damping_ratio: None,
+        tensile_dashpot: false,
     };
     Scene {
         name: format!("settled_bed_{n}"),

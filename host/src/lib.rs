@@ -11,6 +11,7 @@ pub mod backend;
 pub mod accuracy;
 pub mod bench_scenes;
 pub mod checkpoint;
+pub mod damping;
 pub mod decomp;
 pub mod error;
 pub mod io;

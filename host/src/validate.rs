@@ -100,8 +100,11 @@ pub(crate) fn hertz_scene_with(
     } else {
         ""
     };
+    // A clamped dashpot cannot stop a body dead (e >= 0.01): the paper's plastic impact
+    // (test 3, e = 0) runs with the raw viscoelastic force.
+    let law = if e == 0.0 { r#", "tensile_dashpot": true"# } else { "" };
     let wall_int = if wall.is_some() {
-        format!(r#", {{"materials": ["m", "wall"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}}}"#)
+        format!(r#", {{"materials": ["m", "wall"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}{law}}}"#)
     } else {
         String::new()
     };
@@ -109,7 +112,7 @@ pub(crate) fn hertz_scene_with(
         r#"{{"name": "validation_{}", "gravity": [0, 0, 0], "dt": {dt:e}, "duration": 1.0, "integrator": "{integrator}",
         "materials": [{{"name": "m", "density": {}, "youngs_modulus": {:e}, "poisson_ratio": {}}}{wall_mat}],
         "particle_types": [{{"name": "s", "shape": "sphere", "radius": {r:e}, "material": "m"}}],
-        "interactions": [{{"materials": ["m", "m"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}}}{wall_int}],
+        "interactions": [{{"materials": ["m", "m"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}{law}}}{wall_int}],
         "walls": [{walls}],
         "fill": [{{"kind": "explicit", "particles": [{particles}]}}]}}"#,
         m.name,
@@ -282,6 +285,127 @@ fn test5(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
     Ok(())
 }
 
+/// Chung & Ooi test 4: alumina (R = 2.5 mm, e = 0.98, mu = 0.092) strikes a rigid plane
+/// at 3.9 m/s from 5 to 85 degrees off the normal, without spin. Above the angle at which
+/// the contact point would stop sliding, tan(theta) > 3.5 mu (1 + e) (32.5 degrees), it
+/// slides throughout, and rigid-body impulse theory is exact: the tangential restitution
+/// is `1 - mu (1 + e) / tan(theta)` and the rebound spin `R w = 2.5 mu (1 + e) v_n`. Below
+/// it the result depends on the tangential compliance; there the contact point's rebound
+/// speed is bounded by its incident one (no energy from the tangential spring).
+fn test4(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+    let (r, speed, e, mu) = (0.0025, 3.9, 0.98, 0.092);
+    let m = ALUMINA;
+    let e_eff = 1.0 / ((1.0 - m.nu * m.nu) / m.e);
+    for deg in [5.0f64, 15.0, 25.0, 40.0, 55.0, 70.0, 85.0] {
+        let th = deg.to_radians();
+        let (vt, vn) = (speed * th.sin(), speed * th.cos());
+        let (_, _, tc) = hertz_closed_form(e_eff, r, mass(m, r), vn);
+        let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#, r + 1e-7);
+        let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, ptx, sphere_floor_overlap(r))?;
+        let n = format!("chung_ooi_test4_{deg:.0}deg");
+        // Contact point velocity at rebound: v_x - w_y R.
+        let u = im.v[0] - im.w[1] * r;
+        if th.tan() > 3.5 * mu * (1.0 + e) {
+            // 0.5% of the incident tangential speed: exact in gross sliding; what remains
+            // is the restitution's resolution (1e-3) times mu / tan(theta) and the step.
+            let et = 1.0 - mu * (1.0 + e) / th.tan();
+            out.push(Case::new(format!("{n}_tangential_restitution"), "v_t2 / v_t1", im.v[0] / vt, et, 0.005));
+            let w_ref = 2.5 * mu * (1.0 + e) * vn / r;
+            out.push(Case::rel(format!("{n}_spin"), "w (rad/s)", im.w[1], w_ref, 0.01));
+        } else {
+            // |u2| <= |u1| (0.5% for the step): a stuck contact point may reverse, never
+            // speed up, since the spring gives back at most what it stored.
+            let excess = ((u / vt).abs() - 1.0).max(0.0);
+            out.push(Case::new(format!("{n}_contact_point_speedup"), "|u2| / |u1| - 1, if > 0", excess, 0.0, 0.005));
+        }
+    }
+    Ok(())
+}
+
+/// Normalised contact-point rebound `beta = -u2 / u1` of an impact at normal speed `vn`
+/// with restitution `e` and friction `mu`, `x = 3.5 mu (1 + e) vn / |u1|`: a sphere with
+/// I = 2/5 m R^2 slides throughout when x < 1 (on a plane or on another such sphere,
+/// where the reduced mass cancels), and then beta = x - 1 exactly.
+fn gross_sliding_beta(x: f64) -> f64 {
+    x - 1.0
+}
+
+/// Chung & Ooi test 6: an aluminium-alloy sphere (R = 0.1 m, e = 0.5, mu = 0.4) falls
+/// onto a rigid plane at 0.2 m/s with a spin w0 and no tangential velocity. Case set
+/// x = 0.2 .. 0.95, in gross sliding (see [`gross_sliding_beta`]).
+fn test6(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+    let (r, vn, e, mu) = (0.1, 0.2, 0.5, 0.4);
+    let m = AL_ALLOY;
+    let e_eff = 1.0 / ((1.0 - m.nu * m.nu) / m.e);
+    let (_, _, tc) = hertz_closed_form(e_eff, r, mass(m, r), vn);
+    for x in [0.2, 0.4, 0.6, 0.8, 0.95] {
+        let w0 = 3.5 * mu * (1.0 + e) * vn / (r * x);
+        let parts = format!(
+            r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [0, 0, -{vn}], "angular_velocity": [0, {w0}, 0]}}"#,
+            r + 1e-6
+        );
+        let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, ptx, sphere_floor_overlap(r))?;
+        // u = v_x - w_y R before (-R w0) and after.
+        let beta = -(im.v[0] - im.w[1] * r) / (-r * w0);
+        // 0.01: exact in gross sliding; the restitution's 1e-3 and the step's onset
+        // error enter through the impulse, x (1 + e) relative of 0.2%.
+        out.push(Case::new(format!("chung_ooi_test6_x{x}_beta"), "-u2 / u1", beta, gross_sliding_beta(x), 0.01));
+    }
+    Ok(())
+}
+
+/// Chung & Ooi test 8: test 6's sphere, spinning, strikes a much heavier sphere (at rest)
+/// head on at 0.2 m/s; in gross sliding the contact point's rebound is the plane's
+/// ([`gross_sliding_beta`]), whatever the partner's size. The paper's partner has five
+/// times the radius; ours four (the broad phase's size-ratio limit) and a thousand times
+/// the density.
+fn test8(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+    let (r, vn, e, mu) = (0.1, 0.2, 0.5, 0.4);
+    let m = AL_ALLOY;
+    let big = Mat { name: "al_alloy_heavy", rho: 1000.0 * m.rho, ..m };
+    let e_eff = 1.0 / (2.0 * (1.0 - m.nu * m.nu) / m.e);
+    let (_, _, tc) = hertz_closed_form(e_eff, r * 4.0 * r / (5.0 * r), mass(m, r), vn);
+    for x in [0.2, 0.5, 0.8, 0.95] {
+        let w0 = 3.5 * mu * (1.0 + e) * vn / (r * x);
+        let json = format!(
+            r#"{{"name": "validation_test8", "gravity": [0, 0, 0], "dt": {dt:e}, "duration": 1.0, "integrator": "velocity_verlet",
+            "materials": [{{"name": "m", "density": {}, "youngs_modulus": {:e}, "poisson_ratio": {}}},
+                          {{"name": "big", "density": {}, "youngs_modulus": {:e}, "poisson_ratio": {}}}],
+            "particle_types": [{{"name": "s", "shape": "sphere", "radius": {r}, "material": "m"}},
+                               {{"name": "b", "shape": "sphere", "radius": {}, "material": "big"}}],
+            "interactions": [{{"materials": ["m", "m"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}}},
+                             {{"materials": ["m", "big"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}}},
+                             {{"materials": ["big", "big"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}}}],
+            "fill": [{{"kind": "explicit", "particles": [
+                {{"particle_type": "s", "position": [0, 0, 0], "velocity": [{vn}, 0, 0], "angular_velocity": [0, 0, {w0}]}},
+                {{"particle_type": "b", "position": [{}, 0, 0]}}]}}]}}"#,
+            m.rho,
+            m.e,
+            m.nu,
+            big.rho,
+            big.e,
+            big.nu,
+            4.0 * r,
+            5.0 * r + 1e-6,
+            dt = tc / 1000.0
+        );
+        let s = Scene::from_json_str(&json).expect("valid");
+        let overlap = move |st: &crate::world::HostState| {
+            let d: f64 = (0..3).map(|k| (st.pos[1][k] as f64 - st.pos[0][k] as f64).powi(2)).sum::<f64>().sqrt();
+            5.0 * r - d
+        };
+        let im = impact(&s, device, ptx, overlap)?;
+        // Relative contact-point velocity along y: (v0 + w0 x r0) - (v1 + w1 x r1) with
+        // r0 = +R x, r1 = -4R x: v0_y + w0_z R - v1_y + w1_z 4R.
+        let u = |v0: [f64; 3], w0z: f64, v1: [f64; 3], w1z: f64| v0[1] + w0z * r - v1[1] + w1z * 4.0 * r;
+        let u1 = u([0.0; 3], w0, [0.0; 3], 0.0);
+        let beta = -u(im.v, im.w[2], im.v1, im.w1[2]) / u1;
+        // 0.01, as in test 6.
+        out.push(Case::new(format!("chung_ooi_test8_x{x}_beta"), "-u2 / u1", beta, gross_sliding_beta(x), 0.01));
+    }
+    Ok(())
+}
+
 /// Chung & Ooi test 7: equal and opposite spins, head on at +-0.2 m/s: the contact points
 /// move together, so there is no tangential force, the spins stay and nothing moves sideways.
 fn test7(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
@@ -304,15 +428,17 @@ fn test7(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 }
 
 /// Linear spring-dashpot: restitution, contact time and peak overlap of a sphere-wall
-/// collision against the damped-oscillator closed forms.
+/// collision against the damped-oscillator closed forms. The normal force is clamped: it
+/// reaches zero at `tau / omega_0` ([`crate::damping::linear_restitution`]), when the
+/// overlap is still `2 zeta e v / omega_0`, which the sphere leaves at `e v`, so the
+/// overlap lasts `(tau + 2 zeta) / omega_0`.
 fn linear_closed_form(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, rho, k, e, v): (f64, f64, f64, f64, f64) = (0.005, 2500.0, 1.0e4, 0.5, 0.5);
     let m = rho * 4.0 / 3.0 * PI * r.powi(3);
-    let ln = f64::ln(e);
-    let zeta = -ln / (PI * PI + ln * ln).sqrt();
+    let (zeta, tau) = crate::damping::linear_damping(e, false);
     let w0 = (k / m).sqrt();
     let wd = w0 * (1.0 - zeta * zeta).sqrt();
-    let tc = PI / wd;
+    let tc = (tau + 2.0 * zeta) / w0;
     let t_peak = ((1.0 - zeta * zeta).sqrt() / zeta).atan() / wd;
     let d_peak = v / wd * (-zeta * w0 * t_peak).exp() * (wd * t_peak).sin();
     let json = format!(
@@ -416,8 +542,11 @@ pub fn run_validation(device: DeviceChoice, ptx: &str) -> Result<Vec<Case>, Erro
     test1(device, ptx, &mut out)?;
     test2(device, ptx, &mut out)?;
     test3(device, ptx, &mut out)?;
+    test4(device, ptx, &mut out)?;
     test5(device, ptx, &mut out)?;
+    test6(device, ptx, &mut out)?;
     test7(device, ptx, &mut out)?;
+    test8(device, ptx, &mut out)?;
     linear_closed_form(device, ptx, &mut out)?;
     sliding_to_rolling(device, ptx, &mut out)?;
     block_on_incline(device, ptx, &mut out)?;

@@ -13,6 +13,7 @@ use blaze_kernels::params::{
     TypeParams, MAX_PLANES, MAX_TYPES,
 };
 
+use crate::damping;
 use crate::error::Error;
 use crate::objects::ObjectTable;
 use crate::scene::{Sink, Source, pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
@@ -144,50 +145,53 @@ fn note(r: &ResolvedPair, label: impl FnOnce() -> String, friction: &mut bool, m
 /// Resolves an interaction for a pair of effective mass `m_eff` (and, for Hertz-Mindlin,
 /// its elastic constants).
 ///
-/// Linear: `zeta = -ln e / sqrt(pi^2 + ln^2 e)`, `gamma_n = 2 zeta sqrt(m* k)`; with a
-/// contact time instead of a stiffness, `k = m* (pi / t_c)^2 / (1 - zeta^2)` so that the
-/// damped collision lasts exactly `t_c`. Hertz-Mindlin (EDEM): `k_n = 4/3 E* sqrt(R* d)`,
-/// `gamma_n = -2 sqrt(5/6) beta sqrt(S_n m*)` with `S_n = 2 E* sqrt(R* d)`,
-/// `beta = ln e / sqrt(ln^2 e + pi^2)`, `k_t = 8 G* sqrt(R* d)`; the depth factors are
-/// applied in the kernel. The returned contact time of a Hertz pair is 0.4 of its Rayleigh
-/// time x 10, so that the common "dt <= t_c/10" test reads "dt <= 0.4 T_R".
+/// The normal damping gives an isolated collision the scene's restitution, for the normal
+/// force clamped at zero or, with `tensile_dashpot`, the raw viscoelastic one
+/// ([`crate::damping`]). Linear: `gamma_n = 2 zeta sqrt(m* k)`; with a contact time
+/// instead of a stiffness, `k = m* (tau / t_c)^2`, `tau` the collision's duration in units
+/// of `1/omega_0`, so that it lasts exactly `t_c`; `gamma_t = tangential_damping_ratio *
+/// gamma_n`. Hertz-Mindlin (EDEM): `k_n = 4/3 E* sqrt(R* d)`, `gamma_n = g sqrt(k_n m*)`
+/// times `d^(1/4)`, `k_t = 8 G* sqrt(R* d)`, `gamma_t = g sqrt(k_t m* / 1.5)` times
+/// `d^(1/4)` (EDEM's `2 sqrt(5/6) beta sqrt(S m*)` for both, `S_n = 1.5 k_n`); the depth
+/// factors are applied in the kernel. The returned contact time of a Hertz pair is 0.4 of
+/// its Rayleigh time x 10, so that the common "dt <= t_c/10" test reads "dt <= 0.4 T_R".
 pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> ResolvedPair {
-    let ln_e = it.restitution.ln();
     let mu = it.friction as Real;
     let roll_radius = hertz.map(|h| h.r_eff);
+    let tension = u32::from(it.tensile_dashpot);
     if let (ContactModel::HertzMindlin, Some(h)) = (it.model, hertz) {
-        // beta -> -1 as e -> 0 (ln e -> -inf).
-        let beta = if it.restitution > 0.0 { ln_e / (ln_e * ln_e + PI * PI).sqrt() } else { -1.0 };
-        let c = 2.0 * (5.0f64 / 6.0).sqrt() * (-beta);
+        let g = damping::hertz_damping(it.restitution, it.tensile_dashpot);
         let sr = h.r_eff.sqrt();
+        let (kn, kt) = (4.0 / 3.0 * h.e_eff * sr, 8.0 * h.g_eff * sr);
         let params = PairParams {
-            kn: (4.0 / 3.0 * h.e_eff * sr) as Real,
-            gamma_n: (c * (2.0 * h.e_eff * sr * m_eff).sqrt()) as Real,
-            kt: (8.0 * h.g_eff * sr) as Real,
-            gamma_t: (c * (8.0 * h.g_eff * sr * m_eff).sqrt()) as Real,
+            kn: kn as Real,
+            gamma_n: (g * (kn * m_eff).sqrt()) as Real,
+            kt: kt as Real,
+            gamma_t: (g * (kt * m_eff / 1.5).sqrt()) as Real,
             mu,
             model: model::HERTZ_MINDLIN,
             roll: (it.rolling_friction * h.r_eff) as Real,
-            _pad: 0.0,
+            tension,
         };
         return ResolvedPair { params, contact_time: 4.0 * h.rayleigh_time };
     }
-    let zeta = if it.restitution > 0.0 { -ln_e / (PI * PI + ln_e * ln_e).sqrt() } else { 1.0 };
+    let (zeta, tau) = damping::linear_damping(it.restitution, it.tensile_dashpot);
     let kn = match (it.stiffness, it.contact_time) {
         (Some(k), _) => k,
-        (None, Some(tc)) => m_eff * (PI / tc).powi(2) / (1.0 - zeta * zeta),
+        (None, Some(tc)) => m_eff * (tau / tc).powi(2),
         (None, None) => unreachable!("scene validation requires stiffness or contact_time"),
     };
     let gamma_n = 2.0 * zeta * (m_eff * kn).sqrt();
-    let contact_time = PI / ((kn / m_eff) * (1.0 - zeta * zeta)).sqrt();
+    let contact_time = tau / (kn / m_eff).sqrt();
     ResolvedPair {
         params: PairParams {
             kn: kn as Real,
             gamma_n: gamma_n as Real,
-            kt: (it.tangential_stiffness_ratio * kn) as Real,
-            gamma_t: (it.tangential_damping_ratio * gamma_n) as Real,
+            kt: (it.stiffness_ratio() * kn) as Real,
+            gamma_t: (it.damping_ratio() * gamma_n) as Real,
             mu,
             roll: (it.rolling_friction * roll_radius.unwrap_or(0.0)) as Real,
+            tension,
             ..PairParams::NONE
         },
         contact_time,
@@ -583,8 +587,9 @@ mod tests {
             contact_time: tc,
             restitution: e,
             friction: 0.0,
-            tangential_stiffness_ratio: 2.0 / 7.0,
-            tangential_damping_ratio: 0.0,
+            tangential_stiffness_ratio: None,
+            tangential_damping_ratio: None,
+            tensile_dashpot: true,
         }
     }
 

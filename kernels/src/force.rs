@@ -48,11 +48,14 @@ pub struct ContactForce {
 /// Spring-dashpot contact (linear or Hertz-Mindlin, per `p.model`) with a Coulomb-capped
 /// tangential spring and optional constant rolling resistance.
 ///
-/// `xi` is the tangential spring of this contact (its history): it is rotated into the
-/// current tangent plane (keeping its length, so a rolling pair does not lose it), advanced
-/// by the tangential relative displacement, and rescaled when the force hits `mu |F_n|`.
-/// The normal force is not clamped at zero, so the restitution of an isolated collision is
-/// exactly the closed form `exp(-pi zeta / sqrt(1 - zeta^2))`.
+/// The normal force is clamped at zero unless `p.tension` is set: a dashpot that pulls
+/// the bodies together at the end of a contact is not a contact force, and a friction cap
+/// built on it would act through the pull. The host resolves the damping for the clamped
+/// force, so an isolated collision still rebounds with the scene's restitution
+/// (`damping.rs` in the host).
+///
+/// `xi` is the tangential spring of this contact (its history), advanced by
+/// [`tangential_force`].
 #[inline(always)]
 pub fn contact_force(
     c: &Contact,
@@ -74,12 +77,16 @@ pub fn contact_force(
     // depends on the step phase by up to +-2%; the continuous model is unchanged.
     let damp = dashpot_fraction(c.depth, vn, dt);
     let (kn, gn, kt, gt) = coefficients(p, c.depth);
-    let fn_mag = kn * c.depth - gn * damp * vn;
+    let mut fn_mag = kn * c.depth - gn * damp * vn;
+    if p.tension == 0 && fn_mag < 0.0 {
+        fn_mag = 0.0;
+    }
     let f_normal = n * fn_mag;
     if !friction || p.mu == 0.0 {
         return ContactForce { force: f_normal, torque: Vec3::ZERO, torque_j: Vec3::ZERO, normal_force: fn_mag };
     }
-    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu, xi, dt);
+    let growth = spring_growth(p, c.depth, vn, dt);
+    let f_t = tangential_force(n, v_rel, vn, fn_mag, kt, gt * damp, p.mu, growth, xi, dt);
     let mut torque = c.arm_i.cross(f_t);
     let mut torque_j = c.arm_j.cross(-f_t);
     if p.roll > 0.0 {
@@ -124,33 +131,105 @@ fn coefficients(p: &PairParams, depth: Real) -> (Real, Real, Real, Real) {
     }
 }
 
-/// The Coulomb-capped tangential spring-dashpot: advances the spring `xi` (rotated into
-/// the tangent plane of `n`, keeping its length, so a rolling pair does not lose it) by
-/// the tangential relative displacement, and returns the force, at most `mu |fn_mag|`.
+/// `k_t(before) / k_t(now)` while a Hertz-Mindlin contact is being loaded, else 1: the
+/// factor that keeps the stored spring's force as `k_t` grows ([`tangential_force`]). The
+/// depth a step ago is `depth + vn dt` (`vn < 0` while approaching).
+#[inline(always)]
+fn spring_growth(p: &PairParams, depth: Real, vn: Real, dt: Real) -> Real {
+    if p.model != model::HERTZ_MINDLIN || vn >= 0.0 || depth <= 0.0 {
+        return 1.0;
+    }
+    let before = depth + vn * dt;
+    if before <= 0.0 {
+        0.0
+    } else {
+        sqrt(before / depth)
+    }
+}
+
+/// The Coulomb-capped tangential spring-dashpot. Returns the force on i and advances the
+/// spring `xi` (a displacement, m; the force is `-k_t xi`).
+///
+/// An elastic-plastic return map (Cundall & Strack 1979; the shear dashpot acting only
+/// while the contact sticks, as in Itasca PFC's linear model): the old spring is rotated
+/// into the tangent plane of `n` (keeping its length, so a rolling pair does not lose it)
+/// and advanced by the tangential displacement `v_t dt`. If the spring alone would exceed
+/// `mu F_n`, the contact slides: the spring is brought back onto the Coulomb cone along
+/// its own direction and the force is the spring's, with no dashpot; the slip (the part
+/// of the trial spring removed) is along the trial spring, so the friction force opposes
+/// it. Otherwise it sticks and the dashpot acts, but only as far as the total stays in the
+/// cone. Either way the friction does no positive work: what the bodies gain is at most
+/// what the spring gives back. Under Hertz-Mindlin `k_t` grows with the contact: the old
+/// spring is first scaled by `growth` = k_t(before)/k_t(now) <= 1 so that its force does
+/// not grow without a displacement (incremental loading, Mindlin & Deresiewicz; Thornton,
+/// Cummins & Cleary 2011), while unloading lets the force shrink with `k_t`. The spring's
+/// energy thus never rises with the contact's size. The LIGGGHTS/LAMMPS convention this
+/// replaces capped the sum of spring and dashpot and stored the difference in the spring,
+/// which under Hertz-Mindlin let the spring push along the slip (docs/PHYSICS.md).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn tangential_force(n: Vec3, v_rel: Vec3, vn: Real, fn_mag: Real, kt: Real, gt: Real, mu: Real, xi: &mut Vec3, dt: Real) -> Vec3 {
+fn tangential_force(
+    n: Vec3,
+    v_rel: Vec3,
+    vn: Real,
+    fn_mag: Real,
+    kt: Real,
+    gt: Real,
+    mu: Real,
+    growth: Real,
+    xi: &mut Vec3,
+    dt: Real,
+) -> Vec3 {
     let v_t = v_rel - n * vn;
     // Rotate the old spring into the tangent plane, preserving its length.
     let old_len2 = xi.length_squared();
     let mut s = *xi - n * n.dot(*xi);
     let new_len2 = s.length_squared();
     if new_len2 > 0.0 {
-        s = s * sqrt(old_len2 / new_len2);
+        s = s * (growth * sqrt(old_len2 / new_len2));
     }
     s += v_t * dt;
-    let mut f_t = s * -kt - v_t * gt;
-    let f_t2 = f_t.length_squared();
+    let f_s = s * -kt;
+    let fs2 = f_s.length_squared();
     let cap = mu * fn_mag.abs();
-    if f_t2 > cap * cap {
-        // Sliding: the force sits on the Coulomb cone, the spring is what would give it.
-        f_t = f_t * (cap / sqrt(f_t2));
-        if kt > 0.0 {
-            s = (f_t + v_t * gt) * (-1.0 / kt);
-        }
+    if fs2 > cap * cap {
+        // Sliding: the spring alone onto the cone.
+        let r = cap / sqrt(fs2);
+        *xi = s * r;
+        return f_s * r;
     }
     *xi = s;
-    f_t
+    let f_d = v_t * -gt;
+    let f = f_s + f_d;
+    if f.length_squared() <= cap * cap {
+        return f;
+    }
+    // Sticking, the dashpot reduced to the largest a in [0, 1] with |f_s + a f_d| = cap:
+    // a^2 |f_d|^2 + 2 a (f_s . f_d) + |f_s|^2 - cap^2 = 0, the root of the stable form.
+    let a2 = f_d.length_squared();
+    let b = f_s.dot(f_d);
+    let c = fs2 - cap * cap;
+    let disc = sqrt(nonneg(b * b - a2 * c));
+    let a = if b >= 0.0 {
+        let den = b + disc;
+        if den > 0.0 {
+            -c / den
+        } else {
+            0.0
+        }
+    } else {
+        (disc - b) / a2
+    };
+    f_s + f_d * a
+}
+
+#[inline(always)]
+fn nonneg(x: Real) -> Real {
+    if x > 0.0 {
+        x
+    } else {
+        0.0
+    }
 }
 
 /// What the force stage reports per particle besides the forces it stores.
@@ -385,7 +464,8 @@ impl VertexContacts {
             let vn = v_rel.dot(n);
             let (_, _, kt, gt) = coefficients(pp, self.deepest);
             let gt = gt * dashpot_fraction(self.deepest, vn, dt);
-            let f_t = tangential_force(n, v_rel, vn, self.total.normal_force, kt, gt, pp.mu, spring, dt);
+            let growth = spring_growth(pp, self.deepest, vn, dt);
+            let f_t = tangential_force(n, v_rel, vn, self.total.normal_force, kt, gt, pp.mu, growth, spring, dt);
             self.total.force += f_t;
             self.total.torque += arm.cross(f_t);
         }

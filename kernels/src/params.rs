@@ -120,14 +120,16 @@ pub struct PairParams {
     /// Rolling resistance: mu_r R* (m); the torque is this times |F_n| against the
     /// relative rotation. 0 disables it.
     pub roll: Real,
-    /// Padding to 32 bytes.
-    pub _pad: Real,
+    /// 1: the normal dashpot may pull (the raw viscoelastic force); 0: the normal force is
+    /// clamped at zero. The damping constants are resolved for the one chosen, so that a
+    /// binary collision gives the scene's restitution either way.
+    pub tension: u32,
 }
 
 impl PairParams {
     /// No interaction.
     pub const NONE: PairParams =
-        PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, model: model::LINEAR, roll: 0.0, _pad: 0.0 };
+        PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, model: model::LINEAR, roll: 0.0, tension: 0 };
 }
 
 /// An infinite plane: the signed distance of `x` is `normal . x - offset`, positive inside.

@@ -247,10 +247,6 @@ pub struct ParticleType {
     pub polyhedron: Option<serde_json::Value>,
 }
 
-fn default_tangential_stiffness_ratio() -> f64 {
-    2.0 / 7.0
-}
-
 /// Contact law between two materials (linear spring-dashpot or Hertz-Mindlin), with
 /// Coulomb friction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -273,17 +269,36 @@ pub struct Interaction {
     /// types. Exactly one of `stiffness` and `contact_time`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_time: Option<f64>,
-    /// Coefficient of restitution e: in (0, 1] for the linear model, [0, 1] for
-    /// Hertz-Mindlin; sets the normal damping.
+    /// Coefficient of restitution e of an isolated collision, in (0, 1] ([0, 1] for
+    /// Hertz-Mindlin with `tensile_dashpot`); sets the normal damping.
     pub restitution: f64,
     /// Coulomb friction coefficient mu, >= 0.
     pub friction: f64,
-    /// k_t / k_n, in [0, 1] (optional; default 2/7).
-    #[serde(default = "default_tangential_stiffness_ratio")]
-    pub tangential_stiffness_ratio: f64,
-    /// gamma_t / gamma_n, >= 0 (optional; default 0).
-    #[serde(default)]
-    pub tangential_damping_ratio: f64,
+    /// Linear model only: k_t / k_n, in [0, 1] (optional; default 2/7). Hertz-Mindlin
+    /// takes k_t from the materials' shear moduli.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangential_stiffness_ratio: Option<f64>,
+    /// Linear model only: gamma_t / gamma_n, >= 0 (optional; default 0). Hertz-Mindlin
+    /// takes gamma_t from the restitution and the shear moduli.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangential_damping_ratio: Option<f64>,
+    /// Let the normal dashpot pull at the end of a contact: the raw viscoelastic force
+    /// (LIGGGHTS without `limitForce`). Default false: the normal force is clamped at zero.
+    /// The damping is resolved for the choice, so e is the rebound's either way.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tensile_dashpot: bool,
+}
+
+impl Interaction {
+    /// k_t / k_n of the linear model.
+    pub fn stiffness_ratio(&self) -> f64 {
+        self.tangential_stiffness_ratio.unwrap_or(2.0 / 7.0)
+    }
+
+    /// gamma_t / gamma_n of the linear model.
+    pub fn damping_ratio(&self) -> f64 {
+        self.tangential_damping_ratio.unwrap_or(0.0)
+    }
 }
 
 /// A static wall. JSON: an object with `"kind": "plane"` or `"kind": "box"`.

@@ -56,8 +56,9 @@ fn good_scene_parses() {
     assert_eq!(s.interaction(1, 1), None);
     // defaults
     let it = s.interaction(0, 1).unwrap();
-    assert_eq!(it.tangential_stiffness_ratio, 2.0 / 7.0);
-    assert_eq!(it.tangential_damping_ratio, 0.0);
+    assert_eq!(it.stiffness_ratio(), 2.0 / 7.0);
+    assert_eq!(it.damping_ratio(), 0.0);
+    assert!(!it.tensile_dashpot);
     let planes = s.planes();
     assert_eq!(planes.len(), 7);
     assert_eq!(planes[0].normal, [0.0, 0.0, 1.0]);

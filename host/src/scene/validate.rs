@@ -15,6 +15,11 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
+/// The smallest restitution a clamped normal force takes: e -> 0 needs a damping that
+/// grows without bound (e ~ 1/(4 zeta^2) for the linear model), which an explicit
+/// integrator at the usual time steps cannot follow.
+pub const MIN_CLAMPED_RESTITUTION: f64 = 0.01;
+
 type R = Result<(), SceneError>;
 
 fn finite(path: &str, x: f64) -> R {
@@ -709,27 +714,46 @@ impl Scene {
             non_negative(&format!("{p}.rolling_friction"), it.rolling_friction)?;
             let e = it.restitution;
             finite(&format!("{p}.restitution"), e)?;
-            let e_ok = match it.model {
-                ContactModel::Linear => e > 0.0 && e <= 1.0,
-                ContactModel::HertzMindlin => (0.0..=1.0).contains(&e),
+            let (ok, range) = match (it.tensile_dashpot, it.model) {
+                (false, _) => ((MIN_CLAMPED_RESTITUTION..=1.0).contains(&e), "[0.01, 1] (below 0.01 the clamped dashpot \
+                    would have to be too stiff to integrate; \"tensile_dashpot\": true takes smaller values)"),
+                (true, ContactModel::Linear) => (e > 0.0 && e <= 1.0, "(0, 1]"),
+                (true, ContactModel::HertzMindlin) => ((0.0..=1.0).contains(&e), "[0, 1]"),
             };
-            if !e_ok {
-                let range = if it.model == ContactModel::Linear { "(0, 1]" } else { "[0, 1]" };
+            if !ok {
                 return Err(SceneError::invalid(format!("{p}.restitution"), format!("must be in {range}, got {}", fv(e))));
             }
             non_negative(&format!("{p}.friction"), it.friction)?;
-            let r = it.tangential_stiffness_ratio;
-            finite(&format!("{p}.tangential_stiffness_ratio"), r)?;
-            if !(0.0..=1.0).contains(&r) {
-                return Err(SceneError::invalid(
-                    format!("{p}.tangential_stiffness_ratio"),
-                    format!("must be in [0, 1], got {}", fv(r)),
-                ));
+            match it.model {
+                ContactModel::Linear => {
+                    if let Some(r) = it.tangential_stiffness_ratio {
+                        finite(&format!("{p}.tangential_stiffness_ratio"), r)?;
+                        if !(0.0..=1.0).contains(&r) {
+                            return Err(SceneError::invalid(
+                                format!("{p}.tangential_stiffness_ratio"),
+                                format!("must be in [0, 1], got {}", fv(r)),
+                            ));
+                        }
+                    }
+                    if let Some(r) = it.tangential_damping_ratio {
+                        non_negative(&format!("{p}.tangential_damping_ratio"), r)?;
+                    }
+                }
+                ContactModel::HertzMindlin => {
+                    for (field, set) in [
+                        ("tangential_stiffness_ratio", it.tangential_stiffness_ratio.is_some()),
+                        ("tangential_damping_ratio", it.tangential_damping_ratio.is_some()),
+                    ] {
+                        if set {
+                            return Err(SceneError::invalid(
+                                format!("{p}.{field}"),
+                                "model \"hertz_mindlin\" takes its tangential stiffness and damping from the materials \
+                                 (shear moduli) and the restitution, so this ratio would be ignored: remove it",
+                            ));
+                        }
+                    }
+                }
             }
-            non_negative(
-                &format!("{p}.tangential_damping_ratio"),
-                it.tangential_damping_ratio,
-            )?;
         }
 
         // --- walls
