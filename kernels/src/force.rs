@@ -199,16 +199,22 @@ fn tangential_force(
         return f_s * r;
     }
     *xi = s;
-    let f_d = v_t * -gt;
-    let f = f_s + f_d;
+    let f = f_s - v_t * gt;
     if f.length_squared() <= cap * cap {
         return f;
     }
-    // Sticking, the dashpot reduced to the largest a in [0, 1] with |f_s + a f_d| = cap:
-    // a^2 |f_d|^2 + 2 a (f_s . f_d) + |f_s|^2 - cap^2 = 0, the root of the stable form.
+    dashpot_within_cone(s * -kt, v_t * -gt, cap)
+}
+
+/// `f_s + a f_d` for the largest `a` in [0, 1] with `|f_s + a f_d| = cap`, given
+/// `|f_s| <= cap < |f_s + f_d|`: the root of `a^2 |f_d|^2 + 2 a (f_s . f_d) + |f_s|^2 -
+/// cap^2 = 0` in its stable form. Rare (a sticking contact whose dashpot alone would
+/// break the cone), so its operands are recomputed rather than kept live.
+#[inline(always)]
+fn dashpot_within_cone(f_s: Vec3, f_d: Vec3, cap: Real) -> Vec3 {
     let a2 = f_d.length_squared();
     let b = f_s.dot(f_d);
-    let c = fs2 - cap * cap;
+    let c = f_s.length_squared() - cap * cap;
     let disc = sqrt(nonneg(b * b - a2 * c));
     let a = if b >= 0.0 {
         let den = b + disc;
