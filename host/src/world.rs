@@ -148,9 +148,9 @@ fn note(r: &ResolvedPair, label: impl FnOnce() -> String, friction: &mut bool, m
 /// The normal damping gives an isolated collision the scene's restitution, for the normal
 /// force clamped at zero or, with `tensile_dashpot`, the raw viscoelastic one
 /// ([`crate::damping`]). Linear: `gamma_n = 2 zeta sqrt(m* k)`; with a contact time
-/// instead of a stiffness, `k = m* (tau / t_c)^2`, `tau` the collision's duration in units
-/// of `1/omega_0`, so that it lasts exactly `t_c`; `gamma_t = tangential_damping_ratio *
-/// gamma_n`. Hertz-Mindlin (EDEM): `k_n = 4/3 E* sqrt(R* d)`, `gamma_n = g sqrt(k_n m*)`
+/// instead of a stiffness, `k = m* (pi / t_c)^2 / (1 - zeta_raw^2)`, so that the raw model's
+/// damped half-period is exactly `t_c` (`zeta_raw` its damping for e);
+/// `gamma_t = tangential_damping_ratio * gamma_n`. Hertz-Mindlin (EDEM): `k_n = 4/3 E* sqrt(R* d)`, `gamma_n = g sqrt(k_n m*)`
 /// times `d^(1/4)`, `k_t = 8 G* sqrt(R* d)`, `gamma_t = g sqrt(k_t m* / 1.5)` times
 /// `d^(1/4)` (EDEM's `2 sqrt(5/6) beta sqrt(S m*)` for both, `S_n = 1.5 k_n`); the depth
 /// factors are applied in the kernel. The returned contact time of a Hertz pair is 0.4 of
@@ -158,7 +158,7 @@ fn note(r: &ResolvedPair, label: impl FnOnce() -> String, friction: &mut bool, m
 pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> ResolvedPair {
     let mu = it.friction as Real;
     let roll_radius = hertz.map(|h| h.r_eff);
-    let tension = u32::from(it.tensile_dashpot);
+    let tension = if it.tensile_dashpot { model::TENSION } else { 0 };
     if let (ContactModel::HertzMindlin, Some(h)) = (it.model, hertz) {
         let g = damping::hertz_damping(it.restitution, it.tensile_dashpot);
         let sr = h.r_eff.sqrt();
@@ -169,20 +169,25 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> R
             kt: kt as Real,
             gamma_t: (g * (kt * m_eff / 1.5).sqrt()) as Real,
             mu,
-            model: model::HERTZ_MINDLIN,
+            model: model::HERTZ_MINDLIN | tension,
             roll: (it.rolling_friction * h.r_eff) as Real,
-            tension,
+            _pad: 0.0,
         };
         return ResolvedPair { params, contact_time: 4.0 * h.rayleigh_time };
     }
-    let (zeta, tau) = damping::linear_damping(it.restitution, it.tensile_dashpot);
+    let (zeta, _) = damping::linear_damping(it.restitution, it.tensile_dashpot);
+    // The contact time is the classic one, the half-period of the raw model's damped
+    // oscillation, whichever force the scene uses: it sets k from a contact_time and the
+    // time-step guard as it always has (the clamped force's overlap lasts within 1.5% of
+    // it for e >= 0.3).
+    let (_, half_period) = damping::linear_damping(it.restitution, true);
     let kn = match (it.stiffness, it.contact_time) {
         (Some(k), _) => k,
-        (None, Some(tc)) => m_eff * (tau / tc).powi(2),
+        (None, Some(tc)) => m_eff * (half_period / tc).powi(2),
         (None, None) => unreachable!("scene validation requires stiffness or contact_time"),
     };
     let gamma_n = 2.0 * zeta * (m_eff * kn).sqrt();
-    let contact_time = tau / (kn / m_eff).sqrt();
+    let contact_time = half_period / (kn / m_eff).sqrt();
     ResolvedPair {
         params: PairParams {
             kn: kn as Real,
@@ -191,7 +196,7 @@ pub fn resolve_pair(it: &Interaction, m_eff: f64, hertz: Option<HertzPair>) -> R
             gamma_t: (it.damping_ratio() * gamma_n) as Real,
             mu,
             roll: (it.rolling_friction * roll_radius.unwrap_or(0.0)) as Real,
-            tension,
+            model: model::LINEAR | tension,
             ..PairParams::NONE
         },
         contact_time,

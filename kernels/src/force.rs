@@ -18,7 +18,7 @@ use crate::objects::{
     contact_point_object, contact_sphere_object, flags as object_flags, object_cell, poly_edge_contacts_object, ObjectTables,
     WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT,
 };
-use crate::params::{flags, model, shape, Geometry, PairParams, Plane, PolyView, StepParams};
+use crate::params::{flags, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.
 #[derive(Clone, Copy, Debug)]
@@ -48,7 +48,7 @@ pub struct ContactForce {
 /// Spring-dashpot contact (linear or Hertz-Mindlin, per `p.model`) with a Coulomb-capped
 /// tangential spring and optional constant rolling resistance.
 ///
-/// The normal force is clamped at zero unless `p.tension` is set: a dashpot that pulls
+/// The normal force is clamped at zero unless `p.tension()`: a dashpot that pulls
 /// the bodies together at the end of a contact is not a contact force, and a friction cap
 /// built on it would act through the pull. The host resolves the damping for the clamped
 /// force, so an isolated collision still rebounds with the scene's restitution
@@ -78,7 +78,7 @@ pub fn contact_force(
     let damp = dashpot_fraction(c.depth, vn, dt);
     let (kn, gn, kt, gt) = coefficients(p, c.depth);
     let mut fn_mag = kn * c.depth - gn * damp * vn;
-    if p.tension == 0 && fn_mag < 0.0 {
+    if fn_mag < 0.0 && !p.tension() {
         fn_mag = 0.0;
     }
     let f_normal = n * fn_mag;
@@ -122,7 +122,7 @@ fn dashpot_fraction(depth: Real, vn: Real, dt: Real) -> Real {
 /// depth^(1/4) (EDEM form).
 #[inline(always)]
 fn coefficients(p: &PairParams, depth: Real) -> (Real, Real, Real, Real) {
-    if p.model == model::HERTZ_MINDLIN {
+    if p.hertz() {
         let s = sqrt(depth);
         let q = sqrt(s);
         (p.kn * s, p.gamma_n * q, p.kt * s, p.gamma_t * q)
@@ -136,7 +136,7 @@ fn coefficients(p: &PairParams, depth: Real) -> (Real, Real, Real, Real) {
 /// depth a step ago is `depth + vn dt` (`vn < 0` while approaching).
 #[inline(always)]
 fn spring_growth(p: &PairParams, depth: Real, vn: Real, dt: Real) -> Real {
-    if p.model != model::HERTZ_MINDLIN || vn >= 0.0 || depth <= 0.0 {
+    if !p.hertz() || vn >= 0.0 || depth <= 0.0 {
         return 1.0;
     }
     let before = depth + vn * dt;
@@ -203,13 +203,14 @@ fn tangential_force(
     if f.length_squared() <= cap * cap {
         return f;
     }
-    dashpot_within_cone(s * -kt, v_t * -gt, cap)
+    // The dashpot's part from the sum, so that v_t and gt need not stay live.
+    dashpot_within_cone(f_s, f - f_s, cap)
 }
 
 /// `f_s + a f_d` for the largest `a` in [0, 1] with `|f_s + a f_d| = cap`, given
 /// `|f_s| <= cap < |f_s + f_d|`: the root of `a^2 |f_d|^2 + 2 a (f_s . f_d) + |f_s|^2 -
-/// cap^2 = 0` in its stable form. Rare (a sticking contact whose dashpot alone would
-/// break the cone), so its operands are recomputed rather than kept live.
+/// cap^2 = 0` in its stable form. Rare: a sticking contact whose dashpot would break the
+/// cone.
 #[inline(always)]
 fn dashpot_within_cone(f_s: Vec3, f_d: Vec3, cap: Real) -> Vec3 {
     let a2 = f_d.length_squared();

@@ -90,13 +90,20 @@ pub struct PolyView<'a> {
     pub edges: &'a [[u16; 4]],
 }
 
-/// Contact models.
+/// Contact models: the law in the low bit, options above it (one word, which the force
+/// kernel reads once).
 pub mod model {
     /// Linear spring-dashpot: constants are used as they are.
     pub const LINEAR: u32 = 0;
     /// Hertz-Mindlin: `kn`, `kt` are multiplied by sqrt(depth), `gamma_n`, `gamma_t` by
     /// depth^(1/4) (EDEM's velocity-independent restitution form).
     pub const HERTZ_MINDLIN: u32 = 1;
+    /// The law's bits.
+    pub const LAW: u32 = 1;
+    /// Option: the normal dashpot may pull (the raw viscoelastic force); without it the
+    /// normal force is clamped at zero. The damping constants are resolved for the one
+    /// chosen, so that a binary collision gives the scene's restitution either way.
+    pub const TENSION: u32 = 2;
 }
 
 /// Contact constants of one pair of particle types (or a type and a wall), resolved on the
@@ -115,21 +122,31 @@ pub struct PairParams {
     pub gamma_t: Real,
     /// Coulomb friction coefficient mu; 0 disables the tangential force.
     pub mu: Real,
-    /// [`model`] constant.
+    /// [`model`] law, with its option bits.
     pub model: u32,
     /// Rolling resistance: mu_r R* (m); the torque is this times |F_n| against the
     /// relative rotation. 0 disables it.
     pub roll: Real,
-    /// 1: the normal dashpot may pull (the raw viscoelastic force); 0: the normal force is
-    /// clamped at zero. The damping constants are resolved for the one chosen, so that a
-    /// binary collision gives the scene's restitution either way.
-    pub tension: u32,
+    /// Padding to 32 bytes.
+    pub _pad: Real,
 }
 
 impl PairParams {
+    /// Hertz-Mindlin (else linear).
+    #[inline(always)]
+    pub fn hertz(&self) -> bool {
+        self.model & model::LAW == model::HERTZ_MINDLIN
+    }
+
+    /// The normal force may be tensile ([`model::TENSION`]).
+    #[inline(always)]
+    pub fn tension(&self) -> bool {
+        self.model & model::TENSION != 0
+    }
+
     /// No interaction.
     pub const NONE: PairParams =
-        PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, model: model::LINEAR, roll: 0.0, tension: 0 };
+        PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, model: model::LINEAR, roll: 0.0, _pad: 0.0 };
 }
 
 /// An infinite plane: the signed distance of `x` is `normal . x - offset`, positive inside.
