@@ -254,13 +254,15 @@ fn interaction_ranges() {
     v["interactions"][0]["restitution"] = json!(1.5);
     assert_eq!(
         err(&v),
-        "interactions[0].restitution: must be in (0, 1], got 1.5"
+        "interactions[0].restitution: must be in [0.01, 1], got 1.5"
     );
     v["interactions"][0]["restitution"] = json!(0.0);
-    assert_eq!(
-        err(&v),
-        "interactions[0].restitution: must be in (0, 1], got 0"
-    );
+    assert!(err(&v).starts_with("interactions[0].restitution: must be in [0.01, 1], got 0 (below 0.01"), "{}", err(&v));
+    v["interactions"][0]["tensile_dashpot"] = json!(true);
+    assert_eq!(err(&v), "interactions[0].restitution: must be in (0, 1], got 0");
+    v["interactions"][0]["restitution"] = json!(0.005);
+    load(&v).unwrap();
+    v["interactions"][0]["tensile_dashpot"] = json!(false);
     v["interactions"][0]["restitution"] = json!(1.0);
     load(&v).unwrap();
     v["interactions"][0]["friction"] = json!(-0.1);
@@ -1104,4 +1106,33 @@ fn attachment_and_solid_errors_name_the_field() {
     let mut v = with_attached();
     v["objects"][4]["two_sided"] = json!(true);
     assert!(err(&v).starts_with("objects[4].two_sided: field not allowed for kind \"prism\""), "{}", err(&v));
+}
+
+#[test]
+fn hertz_mindlin_refuses_the_ratios_it_would_ignore() {
+    let mut v = base();
+    for m in v["materials"].as_array_mut().unwrap() {
+        m["youngs_modulus"] = json!(1e8);
+        m["poisson_ratio"] = json!(0.3);
+    }
+    for it in v["interactions"].as_array_mut().unwrap() {
+        let o = it.as_object_mut().unwrap();
+        o.remove("stiffness");
+        o.remove("contact_time");
+        o.remove("tangential_stiffness_ratio");
+        o.remove("tangential_damping_ratio");
+        o.insert("model".into(), json!("hertz_mindlin"));
+    }
+    load(&v).unwrap();
+    for field in ["tangential_stiffness_ratio", "tangential_damping_ratio"] {
+        let mut w = v.clone();
+        w["interactions"][1][field] = json!(0.5);
+        let e = err(&w);
+        assert!(e.starts_with(&format!("interactions[1].{field}: model \"hertz_mindlin\" takes")) && e.contains("remove it"), "{e}");
+    }
+    // The plastic limit only with the raw force.
+    v["interactions"][0]["restitution"] = json!(0.0);
+    assert!(err(&v).starts_with("interactions[0].restitution: must be in [0.01, 1], got 0"));
+    v["interactions"][0]["tensile_dashpot"] = json!(true);
+    load(&v).unwrap();
 }

@@ -715,13 +715,18 @@ impl Scene {
             let e = it.restitution;
             finite(&format!("{p}.restitution"), e)?;
             let (ok, range) = match (it.tensile_dashpot, it.model) {
-                (false, _) => ((MIN_CLAMPED_RESTITUTION..=1.0).contains(&e), "[0.01, 1] (below 0.01 the clamped dashpot \
-                    would have to be too stiff to integrate; \"tensile_dashpot\": true takes smaller values)"),
+                (false, _) => ((MIN_CLAMPED_RESTITUTION..=1.0).contains(&e), "[0.01, 1]"),
                 (true, ContactModel::Linear) => (e > 0.0 && e <= 1.0, "(0, 1]"),
                 (true, ContactModel::HertzMindlin) => ((0.0..=1.0).contains(&e), "[0, 1]"),
             };
             if !ok {
-                return Err(SceneError::invalid(format!("{p}.restitution"), format!("must be in {range}, got {}", fv(e))));
+                let hint = if !it.tensile_dashpot && (0.0..MIN_CLAMPED_RESTITUTION).contains(&e) {
+                    " (below 0.01 a dashpot that never pulls would have to be too stiff to integrate; \
+                     \"tensile_dashpot\": true takes smaller values)"
+                } else {
+                    ""
+                };
+                return Err(SceneError::invalid(format!("{p}.restitution"), format!("must be in {range}, got {}{hint}", fv(e))));
             }
             non_negative(&format!("{p}.friction"), it.friction)?;
             match it.model {
