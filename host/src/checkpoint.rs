@@ -7,11 +7,13 @@
 //! progress and random state, and the ids of the removed particles follow the arrays.
 //!
 //! File layout: the magic `BLAZECKP`, the format version (u32 LE), the length of a JSON
-//! header (u64 LE), the header (scene, parameters, counters, sink and source records,
-//! array lengths), then the arrays as little-endian floats of the build's precision
-//! (`precision` in the header) and `u32`, in header order, then the removed ids (`u32`).
-//! Written to a temporary file,
-//! fsynced and renamed, so a crash mid-write never leaves a broken checkpoint.
+//! header (u64 LE), the header (scene and its CRC-32, parameters, counters, sink and
+//! source records, array lengths), then the arrays as little-endian floats of the build's
+//! precision (`precision` in the header) and `u32`, in header order, then the removed ids
+//! (`u32`), then the CRC-32 (u32 LE) of every byte before it. Reading verifies all of
+//! these and the consistency of the arrays ([`Checkpoint::check`]): a damaged or edited
+//! file is refused with one line, never loaded and never a panic. Written to a temporary
+//! file, fsynced and renamed, so a crash mid-write never leaves a broken checkpoint.
 
 use blaze_kernels::math::{tag, untag, Real};
 use std::fs::File;
@@ -26,7 +28,7 @@ use crate::io::IoError;
 
 const MAGIC: &[u8; 8] = b"BLAZECKP";
 /// Bumped whenever the layout or the meaning of a field changes; other versions are refused.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 
 /// Particle and contact arrays in the current particle order. Contact arrays are
 /// particle-major (`i * slots + s`) whatever layout the backend uses.
@@ -188,6 +190,9 @@ pub struct SourceRecord {
 pub struct Header {
     /// The scene, as JSON.
     pub scene: String,
+    /// CRC-32 of `scene`, set by [`Checkpoint::new`]: a scene changed after that is
+    /// refused on reading.
+    pub scene_crc32: u32,
     /// The run accepted a large dt.
     pub allow_large_dt: bool,
     /// Launch parameters.
@@ -228,10 +233,44 @@ fn single() -> String {
     "f32".into()
 }
 
-const R: usize = size_of::<Real>();
-
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |source| Error::Io(IoError::Io { path: path.to_path_buf(), source })
+}
+
+// The arrays are written and read as the machine's bytes (`bytemuck`): the format says
+// little-endian, so a big-endian build would need byte swapping that nobody would test.
+#[cfg(not(target_endian = "little"))]
+compile_error!("checkpoints are little-endian; this target is not");
+
+/// The CRC-32 of the embedded scene, which the header carries: it names an edited scene
+/// as that rather than as a damaged file.
+fn scene_crc(scene: &str) -> u32 {
+    crc32fast::hash(scene.as_bytes())
+}
+
+/// A bounds-checked reader of the payload: every length read from the file is checked
+/// against the bytes that are there before anything is allocated for it.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, len: usize) -> Option<&'a [u8]> {
+        let s = self.bytes.get(self.at..self.at.checked_add(len)?)?;
+        self.at += len;
+        Some(s)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    /// `count` plain records (copied: the payload need not be aligned for them).
+    fn records<T: bytemuck::Pod>(&mut self, count: usize) -> Option<Vec<T>> {
+        Some(bytemuck::pod_collect_to_vec(self.take(count.checked_mul(size_of::<T>())?)?))
+    }
 }
 
 impl Checkpoint {
@@ -240,6 +279,7 @@ impl Checkpoint {
     pub fn new(scene: String, allow_large_dt: bool, p: &StepParams, step: u64, total_steps: u64, rebuilds: u64, max_overlap_ratio: f32, state: FullState) -> Self {
         Checkpoint {
             header: Header {
+                scene_crc32: scene_crc(&scene),
                 scene,
                 allow_large_dt,
                 params: ParamsRecord::from_params(p),
@@ -258,8 +298,8 @@ impl Checkpoint {
         }
     }
 
-    /// Writes atomically: temporary file, fsync, rename.
-    pub fn write(&self, path: &Path) -> Result<(), Error> {
+    /// The file's bytes (see the module's layout).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, Error> {
         let s = &self.state;
         let mut header = self.header.clone();
         header.lengths = s.vec4.iter().map(Vec::len).collect();
@@ -270,16 +310,22 @@ impl Checkpoint {
         buf.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
         buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
         buf.extend_from_slice(&json);
-        let put4 = |buf: &mut Vec<u8>, v: &[[Real; 4]]| v.iter().flatten().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
-        let putu = |buf: &mut Vec<u8>, v: &[u32]| v.iter().for_each(|x| buf.extend_from_slice(&x.to_le_bytes()));
         for v in &s.vec4 {
-            put4(&mut buf, v);
+            buf.extend_from_slice(bytemuck::cast_slice(v));
         }
         for v in [&s.id, &s.count, &s.nbr, &s.hist_id] {
-            putu(&mut buf, v);
+            buf.extend_from_slice(bytemuck::cast_slice(v));
         }
-        put4(&mut buf, &s.hist_xi);
-        putu(&mut buf, &self.removed_ids);
+        buf.extend_from_slice(bytemuck::cast_slice(&s.hist_xi));
+        buf.extend_from_slice(bytemuck::cast_slice(&self.removed_ids));
+        let crc = crc32fast::hash(&buf);
+        buf.extend_from_slice(&crc.to_le_bytes());
+        Ok(buf)
+    }
+
+    /// Writes atomically: temporary file, fsync, rename.
+    pub fn write(&self, path: &Path) -> Result<(), Error> {
+        let buf = self.to_bytes()?;
         let tmp: PathBuf = path.with_extension("tmp");
         let mut f = File::create(&tmp).map_err(io_err(&tmp))?;
         f.write_all(&buf).map_err(io_err(&tmp))?;
@@ -289,64 +335,153 @@ impl Checkpoint {
         Ok(())
     }
 
-    /// Reads a checkpoint; refuses other format versions with a clear message.
+    /// Reads and verifies a checkpoint: its format version, precision, checksum, scene
+    /// hash and that every length and index in it fits the particle count (see
+    /// [`Checkpoint::check`]), so that what it returns can be loaded without a panic.
     pub fn read(path: &Path) -> Result<Checkpoint, Error> {
         let mut bytes = Vec::new();
         File::open(path).and_then(|mut f| f.read_to_end(&mut bytes)).map_err(io_err(path))?;
-        let bad = |what: &str| Error::Physics(format!("{}: not a valid blaze checkpoint ({what})", path.display()));
-        if bytes.len() < 20 || &bytes[..8] != MAGIC {
-            return Err(bad("wrong magic bytes"));
-        }
-        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if version != FORMAT_VERSION {
-            return Err(Error::Physics(format!(
-                "{}: checkpoint format version {version}, this blaze reads version {FORMAT_VERSION}; \
-                 resume it with the blaze version that wrote it",
+        Self::from_bytes(&bytes).map_err(|e| match e {
+            ReadError::Damaged(what) => Error::Physics(format!(
+                "{}: not a valid blaze checkpoint ({what}); it cannot be resumed: use an earlier checkpoint or run the scene again",
                 path.display()
+            )),
+            ReadError::Refused(what) => Error::Physics(format!("{}: {what}", path.display())),
+        })
+    }
+
+    /// [`Checkpoint::read`] of bytes in memory.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, ReadError> {
+        let damaged = |what: &str| ReadError::Damaged(what.to_string());
+        let mut c = Cursor { bytes, at: 0 };
+        if c.take(MAGIC.len()) != Some(MAGIC) {
+            return Err(damaged("wrong magic bytes"));
+        }
+        // The version before the checksum: a file of another version is refused as that.
+        let version = c.u32().ok_or_else(|| damaged("truncated"))?;
+        if version != FORMAT_VERSION {
+            return Err(ReadError::Refused(format!(
+                "checkpoint format version {version}, this blaze reads version {FORMAT_VERSION}; \
+                 resume it with the blaze version that wrote it"
             )));
         }
-        let hlen = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
-        let body = bytes.get(20..).ok_or_else(|| bad("truncated"))?;
-        let header: Header = serde_json::from_slice(body.get(..hlen).ok_or_else(|| bad("truncated header"))?)
-            .map_err(|e| bad(&format!("header: {e}")))?;
+        let Some(body_len) = bytes.len().checked_sub(4).filter(|&l| l >= c.at + 8) else {
+            return Err(damaged("truncated"));
+        };
+        let stored = u32::from_le_bytes(bytes[body_len..].try_into().map_err(|_| damaged("truncated"))?);
+        if crc32fast::hash(&bytes[..body_len]) != stored {
+            return Err(damaged("checksum mismatch: the file is damaged, truncated or has bytes appended"));
+        }
+        let mut c = Cursor { bytes: &bytes[..body_len], at: c.at };
+        let hlen = c.u64().and_then(|l| usize::try_from(l).ok()).ok_or_else(|| damaged("truncated"))?;
+        let header: Header =
+            serde_json::from_slice(c.take(hlen).ok_or_else(|| damaged("truncated header"))?).map_err(|e| damaged(&format!("header: {e}")))?;
         if header.precision != crate::PRECISION {
-            return Err(Error::Physics(format!(
-                "{}: checkpoint written by an {} build of blaze, this one is {}; resume it with {}",
-                path.display(),
+            return Err(ReadError::Refused(format!(
+                "checkpoint written by an {} build of blaze, this one is {}; resume it with {}",
                 header.precision,
                 crate::PRECISION,
                 if header.precision == "f64" { "a build made with `--features f64`" } else { "a default (f32) build" }
             )));
         }
-        let mut at = hlen;
+        if scene_crc(&header.scene) != header.scene_crc32 {
+            return Err(damaged("its embedded scene was edited (scene hash mismatch)"));
+        }
         let l = &header.lengths;
-        if l.len() != FullState::VEC4_NAMES.len() + 6 {
-            return Err(bad("array table"));
-        }
-        let mut take = |bytes_len: usize| -> Result<&[u8], Error> {
-            let s = body.get(at..at + bytes_len).ok_or_else(|| bad("truncated arrays"))?;
-            at += bytes_len;
-            Ok(s)
-        };
-        let f4 = |b: &[u8]| -> Vec<[Real; 4]> {
-            b.chunks_exact(4 * R)
-                .map(|c| std::array::from_fn(|k| Real::from_le_bytes(c[R * k..R * (k + 1)].try_into().expect("one float"))))
-                .collect()
-        };
-        let u = |b: &[u8]| -> Vec<u32> { b.chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes"))).collect() };
-        let mut vec4 = Vec::new();
-        for &len in &l[..FullState::VEC4_NAMES.len()] {
-            vec4.push(f4(take(len * 4 * R)?));
-        }
         let k = FullState::VEC4_NAMES.len();
-        let id = u(take(l[k] * 4)?);
-        let count = u(take(l[k + 1] * 4)?);
-        let nbr = u(take(l[k + 2] * 4)?);
-        let hist_id = u(take(l[k + 3] * 4)?);
-        let hist_xi = f4(take(l[k + 4] * 4 * R)?);
-        let removed_ids = u(take(l[k + 5] * 4)?);
+        if l.len() != k + 6 {
+            return Err(damaged("array table"));
+        }
+        let truncated = || damaged("truncated arrays");
+        let mut vec4 = Vec::with_capacity(k);
+        for &len in &l[..k] {
+            vec4.push(c.records::<[Real; 4]>(len).ok_or_else(truncated)?);
+        }
+        let id = c.records(l[k]).ok_or_else(truncated)?;
+        let count = c.records(l[k + 1]).ok_or_else(truncated)?;
+        let nbr = c.records(l[k + 2]).ok_or_else(truncated)?;
+        let hist_id = c.records(l[k + 3]).ok_or_else(truncated)?;
+        let hist_xi = c.records(l[k + 4]).ok_or_else(truncated)?;
+        let removed_ids = c.records(l[k + 5]).ok_or_else(truncated)?;
+        if c.at != c.bytes.len() {
+            return Err(damaged(&format!("{} bytes after the arrays", c.bytes.len() - c.at)));
+        }
         let mut header = header;
         header.lengths.clear();
-        Ok(Checkpoint { header, state: FullState { vec4, id, count, nbr, hist_id, hist_xi }, removed_ids })
+        let ck = Checkpoint { header, state: FullState { vec4, id, count, nbr, hist_id, hist_xi }, removed_ids };
+        ck.check().map_err(|what| damaged(&what))?;
+        Ok(ck)
     }
+
+    /// That the arrays fit the header's particle count and slots, every neighbour index
+    /// points at a particle, ids are unique and below `next_id`, the step is within the
+    /// run and the grid's cell count is its dimensions' product: what a backend indexes
+    /// with. What depends on the scene (type indices, planes, objects) is checked where
+    /// the scene is rebuilt, [`crate::sim::Simulation::resume`].
+    pub fn check(&self) -> Result<(), String> {
+        let (h, s) = (&self.header, &self.state);
+        let p = h.params.to_params((0, 0));
+        let n = p.n as usize;
+        if h.step > h.total_steps {
+            return Err(format!("step {} is beyond the run's {} steps", h.step, h.total_steps));
+        }
+        if !(p.dt > 0.0 && p.dt.is_finite()) || !(p.skin >= 0.0 && p.skin.is_finite()) || !(p.inv_cell > 0.0 && p.inv_cell.is_finite()) {
+            return Err("dt, skin or cell size out of range".into());
+        }
+        let cells = p.grid_dims.iter().try_fold(1u64, |a, &d| (d > 0).then(|| a.checked_mul(d as u64)).flatten());
+        if cells != Some(p.n_cells as u64) {
+            return Err(format!("grid of {:?} cells with {} in all", p.grid_dims, p.n_cells));
+        }
+        let slots = n.checked_mul(p.slots as usize).ok_or("slot count overflows")?;
+        let wall = n.checked_mul(p.wall_rows()).ok_or("wall rows overflow")?;
+        if s.vec4.len() != FullState::VEC4_NAMES.len() {
+            return Err("wrong number of particle arrays".into());
+        }
+        for (a, v) in s.vec4.iter().enumerate() {
+            let want = if a == FullState::WALL_XI { wall } else { n };
+            if v.len() != want {
+                return Err(format!("{} holds {} records, {want} expected", FullState::VEC4_NAMES[a], v.len()));
+            }
+            if let Some(i) = v.iter().position(|r| r[..3].iter().any(|x| !x.is_finite())) {
+                return Err(format!("{} of particle {i} is not finite", FullState::VEC4_NAMES[a]));
+            }
+        }
+        if let Some(i) = s.vec4[0].iter().position(|r| !(r[3] > 0.0 && r[3].is_finite())) {
+            return Err(format!("radius of particle {i} is not positive"));
+        }
+        for (name, len, want) in
+            [("id", s.id.len(), n), ("count", s.count.len(), n), ("nbr", s.nbr.len(), slots), ("hist_id", s.hist_id.len(), slots), ("hist_xi", s.hist_xi.len(), slots)]
+        {
+            if len != want {
+                return Err(format!("{name} holds {len} entries, {want} expected"));
+            }
+        }
+        for (i, &c) in s.count.iter().enumerate() {
+            if c > p.slots {
+                return Err(format!("particle {i} has {c} neighbours in {} slots", p.slots));
+            }
+            let listed = &s.nbr[i * p.slots as usize..][..c as usize];
+            if let Some(j) = listed.iter().find(|&&j| j as usize >= n) {
+                return Err(format!("particle {i} lists neighbour {j} of {n}"));
+            }
+        }
+        let mut ids: Vec<u32> = s.id.iter().chain(&self.removed_ids).copied().collect();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(format!("particle id {} appears twice", w[0]));
+        }
+        if ids.last().is_some_and(|&m| m >= h.next_id) {
+            return Err(format!("particle id {} is not below the next id {}", ids[ids.len() - 1], h.next_id));
+        }
+        Ok(())
+    }
+}
+
+/// Why bytes are not a checkpoint that can be resumed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ReadError {
+    /// Damaged or inconsistent (checksum, lengths, indices).
+    Damaged(String),
+    /// Sound, but of another format version or precision.
+    Refused(String),
 }

@@ -3,7 +3,7 @@
 use std::time::{Duration, Instant};
 
 use blaze_kernels::broad_phase::SortShape;
-use blaze_kernels::math::{ordered_to_f32, tag, Real};
+use blaze_kernels::math::{ordered_to_f32, tag, untag, Real};
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, StepParams};
 use blaze_kernels::status;
@@ -174,6 +174,7 @@ impl Simulation {
                 world.sources.len()
             )));
         }
+        check_against_scene(ck, &world)?;
         let mut sim = Simulation::on_backend(world, backend, saved.slots, false)?;
         let mut params = h.params.to_params((saved.n, 1));
         // The mesh table and grids are rebuilt from the scene: their sizes are this
@@ -818,6 +819,34 @@ impl Simulation {
 /// per-particle arrays filtered, wall history (`row * n + i`) re-laid for the new count,
 /// contact arrays (particle-major, `slots` per particle) filtered with neighbour indices
 /// renumbered (a removed neighbour becomes index 0; the lists are rebuilt before use).
+/// What of a checkpoint depends on its scene, against the world rebuilt from it: the
+/// launch parameters the scene fixes, and the type indices in the velocity records (the
+/// host's type tables and the kernels index with them).
+fn check_against_scene(ck: &Checkpoint, world: &World) -> Result<(), Error> {
+    let (saved, now) = (ck.header.params.to_params((0, 0)), &world.params);
+    let same = [
+        ("planes", saved.n_planes == now.n_planes),
+        ("objects", saved.n_objects == now.n_objects),
+        ("flags", saved.flags == now.flags),
+        ("integrator", saved.integrator == now.integrator),
+        ("dt", saved.dt.to_bits() == now.dt.to_bits()),
+        ("gravity", saved.gravity.map(Real::to_bits) == now.gravity.map(Real::to_bits)),
+    ];
+    if let Some((what, _)) = same.iter().find(|(_, ok)| !ok) {
+        return Err(Error::Physics(format!("checkpoint: its {what} differ from its scene's; the file is not one blaze wrote, run the scene again")));
+    }
+    let types = world.type_mass.len() as u32;
+    for (name, v) in [("vel", &ck.state.vec4[1]), ("vel_sync", &ck.state.vec4[3])] {
+        if let Some(i) = v.iter().position(|r| untag(r[3]) >= types) {
+            return Err(Error::Physics(format!(
+                "checkpoint: particle {i} has type {} in {name}, its scene has {types} types; the file is not one blaze wrote, run the scene again",
+                untag(v[i][3])
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn compact_state(s: &FullState, keep: &[usize], n: usize, slots: usize, wall_rows: usize) -> FullState {
     let mut new_index = vec![0u32; n];
     for (j, &i) in keep.iter().enumerate() {
