@@ -77,7 +77,7 @@ fn force_clears_only_a_run_directory() {
     std::fs::write(mine.join("notes.txt"), "keep me").unwrap();
     let o = run(&mine);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("holds none of a run's outputs"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("has no .blaze-run.json"), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "keep me");
     // A file is not a directory.
     let o = run(&mine.join("notes.txt"));
@@ -160,4 +160,125 @@ fn bench_writes_rates_rebuild_cost_and_memory_per_particle() {
     // Arrays of the CPU backend: state, lists and history of a few slots, a few hundred bytes.
     let b = r["bytes_per_particle"].as_u64().unwrap();
     assert!((200..2000).contains(&b), "bytes_per_particle = {b}");
+}
+
+#[test]
+fn resume_without_steps_runs_to_the_scene_duration() {
+    let scene = scene_dir().join("two_sphere_impact.json");
+    let first = tmp("resume-first");
+    // 3000 steps in the scene; stopped at 100 with a checkpoint there.
+    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "100", "--checkpoint-every", "0.0005", "--out", first.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ck = first.join("checkpoint.blz");
+    let second = tmp("resume-second");
+    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--out", second.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(second.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 3000);
+    // A checkpoint at or past the step asked for is refused, saying so.
+    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "50", "--out", tmp("resume-third").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("the checkpoint is at step 100, past --steps 50"), "{}", stderr(&o));
+}
+
+/// Every file below `dir` with its contents, sorted.
+fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(tree(&p));
+        } else {
+            out.push((p.clone(), std::fs::read(&p).unwrap()));
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn force_refuses_a_directory_that_only_looks_like_a_run() {
+    // The probe: a snapshots/ folder next to the user's sources.
+    let p = tmp("probe");
+    std::fs::create_dir_all(p.join("snapshots")).unwrap();
+    std::fs::create_dir_all(p.join("src")).unwrap();
+    std::fs::write(p.join("src/main.rs"), "x\n").unwrap();
+    std::fs::write(p.join("README.md"), "r\n").unwrap();
+    std::fs::write(p.join("summary.json"), "{}").unwrap();
+    let before = tree(&p);
+    let scene = scene_dir().join("two_sphere_impact.json");
+    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--out", p.to_str().unwrap(), "--force", "--steps", "10"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("has no .blaze-run.json") && stderr(&o).contains("--force leaves it alone"), "{}", stderr(&o));
+    assert_eq!(tree(&p), before);
+    assert!(p.join("snapshots").is_dir());
+}
+
+#[test]
+fn force_removes_only_what_the_run_listed() {
+    let scene = scene_dir().join("two_sphere_impact.json");
+    let out = tmp("force-listed");
+    let run = || blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--out", out.to_str().unwrap(), "--force", "--steps", "300"]);
+    let o = run();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join(".blaze-run.json")).unwrap()).unwrap();
+    let listed: Vec<&str> = manifest["files"].as_array().unwrap().iter().map(|f| f["path"].as_str().unwrap()).collect();
+    for f in ["summary.json", "timeseries.csv", "particles.pvd", "snapshots/particles_000300.vtu", "walls.vtp"] {
+        assert!(listed.contains(&f), "{f} not in {listed:?}");
+    }
+    // A file the user added, then one the user changed: refused, named, kept.
+    std::fs::write(out.join("snapshots/notes.txt"), "mine").unwrap();
+    let o = run();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("notes.txt is not written by the run"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(out.join("snapshots/notes.txt")).unwrap(), "mine");
+    std::fs::remove_file(out.join("snapshots/notes.txt")).unwrap();
+    std::fs::write(out.join("summary.json"), "my own summary").unwrap();
+    let o = run();
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("summary.json is changed since the run wrote it"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(out.join("summary.json")).unwrap(), "my own summary");
+    // The run's own files only: cleared and written again.
+    std::fs::remove_file(out.join("summary.json")).unwrap();
+    let o = run();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("summary.json").exists());
+}
+
+#[test]
+fn resume_in_place_continues_the_series() {
+    let scene = scene_dir().join("two_sphere_impact.json");
+    let out = tmp("resume-in-place");
+    // Snapshots every 100 steps; a checkpoint every 250; stopped at 500.
+    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "500", "--checkpoint-every", "0.0025", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let early = std::fs::read(out.join("snapshots/particles_000200.vtu")).unwrap();
+    let csv_before = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let ck = out.join("checkpoint.blz");
+    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "900", "--out", out.to_str().unwrap(), "--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(out.join("snapshots/particles_000200.vtu")).unwrap(), early);
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    let files: Vec<&str> = pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
+    let want: Vec<String> = (0..=9).map(|k| format!("snapshots/particles_{:06}.vtu", k * 100)).collect();
+    assert_eq!(files, want);
+    // The CSV: the rows before the checkpoint as they were, then one row per step on.
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let steps: Vec<u64> = csv.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64).collect();
+    assert_eq!(steps, (0..=9).map(|k| k * 100).collect::<Vec<_>>());
+    let kept: Vec<&str> = csv_before.lines().take(6).collect();
+    assert_eq!(csv.lines().take(6).collect::<Vec<_>>(), kept);
+    // Into another directory: the .pvd there starts with the earlier snapshots, relative.
+    let other = tmp("resume-elsewhere");
+    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "700", "--out", other.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let pvd = std::fs::read_to_string(other.join("particles.pvd")).unwrap();
+    let files: Vec<&str> = pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
+    let name = out.file_name().unwrap().to_str().unwrap();
+    assert_eq!(files[0], format!("../{name}/snapshots/particles_000000.vtu"));
+    assert_eq!(files.len(), 8);
+    assert_eq!(files[5], "snapshots/particles_000500.vtu");
+    assert!(other.join(files[0]).exists());
+    let steps: Vec<u64> = std::fs::read_to_string(other.join("timeseries.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64).collect();
+    assert_eq!(steps, (0..=7).map(|k| k * 100).collect::<Vec<_>>());
 }

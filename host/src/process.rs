@@ -203,14 +203,20 @@ pub struct Monitor {
 
 impl Monitor {
     /// Creates `discharge.csv` (when the scene has sinks) and `objects.csv` (objects) in `out`.
-    pub fn new(out: &Path, scene: &Scene, sim: &Simulation) -> Result<Monitor, Error> {
+    /// `previous`: the directory and step of the checkpoint a resumed run continues
+    /// (its rows before that step are carried over, see [`TimeSeries::continuing`]).
+    pub fn new(out: &Path, scene: &Scene, sim: &Simulation, previous: Option<(&Path, u64)>) -> Result<Monitor, Error> {
+        let series = |name: &str, h: &[&str]| match previous {
+            Some((dir, step)) => TimeSeries::continuing(&out.join(name), h, &dir.join(name), step),
+            None => TimeSeries::new(&out.join(name), h),
+        };
         let discharge = if scene.sinks.is_empty() {
             None
         } else {
             let mut h: Vec<String> = ["time_s", "step", "particles_left", "discharged_particles", "discharged_kg"].map(String::from).to_vec();
             h.extend(sim.world.sink_names.iter().map(|n| format!("{n}_kg")));
             let h: Vec<&str> = h.iter().map(String::as_str).collect();
-            Some(TimeSeries::new(&out.join("discharge.csv"), &h)?)
+            Some(series("discharge.csv", &h)?)
         };
         let objects = if scene.objects.is_empty() {
             None
@@ -222,7 +228,7 @@ impl Monitor {
                 }
             }
             let h: Vec<&str> = h.iter().map(String::as_str).collect();
-            Some(TimeSeries::new(&out.join("objects.csv"), &h)?)
+            Some(series("objects.csv", &h)?)
         };
         Ok(Monitor {
             discharge,

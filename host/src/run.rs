@@ -10,6 +10,7 @@ use serde::Serialize;
 use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
 use crate::io::render::{self, RenderOptions};
+use crate::io::manifest::{Manifest, MANIFEST};
 use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
 use crate::checkpoint::Checkpoint;
 use crate::process::{Monitor, ProcessSummary};
@@ -96,13 +97,10 @@ fn snapshot<'a>(s: &'a HostState, types: &'a [u32], time: f64, step: u64) -> Sna
     Snapshot { time, step, pos: &s.pos, vel: &s.vel, omega: &s.omega, orient: &s.orient, ids: &s.id, types }
 }
 
-/// What a run writes into its directory (timeseries.csv and walls.vtp before its first
-/// step): `--force` clears a directory holding one of them, and nothing else, so a
-/// mistyped `--out . --force` cannot remove the user's own files.
-const RUN_OUTPUTS: [&str; 5] = ["timeseries.csv", "walls.vtp", "snapshots", "summary.json", "checkpoint.blz"];
-
 /// Prepares the output directory: refuses to overwrite unless `force`, and refuses even
-/// then where the directory is not a run's output.
+/// then unless the directory holds only what an earlier run listed in its manifest
+/// ([`Manifest`]), which it then removes, and nothing else. Writes the new run's manifest
+/// before anything else, so the directory is known as a run's from the start.
 pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
     if out.exists() && !out.is_dir() {
         return Err(Error::Physics(format!("--out: {} is a file, not a directory", out.display())));
@@ -115,16 +113,24 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
                 out.display()
             )));
         }
-        if !RUN_OUTPUTS.iter().any(|f| out.join(f).exists()) {
+        let Some(manifest) = Manifest::read(out)? else {
             return Err(Error::Physics(format!(
-                "--out: {} is not empty and holds none of a run's outputs ({}), so --force leaves it alone; choose another directory",
-                out.display(),
-                RUN_OUTPUTS.join(", ")
+                "--out: {} is not empty and has no {MANIFEST} (the list of files a blaze run wrote), so --force leaves it alone; \
+                 empty it yourself or choose another directory",
+                out.display()
+            )));
+        };
+        if let Some((path, why)) = manifest.foreign(out)? {
+            return Err(Error::Physics(format!(
+                "--out: {} is {why}, so --force leaves {} alone; move it away or choose another directory",
+                path.display(),
+                out.display()
             )));
         }
-        std::fs::remove_dir_all(out).map_err(|source| io::IoError::Io { path: out.into(), source })?;
+        manifest.remove_files(out)?;
     }
     std::fs::create_dir_all(out).map_err(|source| io::IoError::CreateDir { path: out.into(), source })?;
+    Manifest::record(out)?;
     Ok(())
 }
 
@@ -136,16 +142,31 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
-    drive(sim, &scene, opts, steps)
+    drive(sim, &scene, opts, steps, None)
 }
 
-/// Continues a checkpointed run to its end (or `opts.steps` in total) into `opts.out`.
+/// Continues a checkpointed run to its scene's duration (or `opts.steps` in total) into
+/// `opts.out`.
 pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let ck = Checkpoint::read(checkpoint)?;
     let poly = ck.header.params.flags() & blaze_kernels::params::flags::POLY != 0;
     let scene = Scene::from_json_str(&ck.header.scene)?;
+    // To the scene's duration unless told: the `--steps` of the run that wrote the
+    // checkpoint was that run's business.
+    let steps = opts.steps.unwrap_or_else(|| scene.steps());
+    if steps <= ck.header.step {
+        return Err(Error::Physics(format!(
+            "{}: the checkpoint is at step {}, {}; pass --steps with a later step",
+            checkpoint.display(),
+            ck.header.step,
+            match opts.steps {
+                Some(s) => format!("past --steps {s}"),
+                None => format!("at or past the end of its scene ({steps} steps)"),
+            }
+        )));
+    }
     // What the sources have still to insert counts for the device.
-    let t_end = ck.header.total_steps as f64 * scene.dt;
+    let t_end = steps as f64 * scene.dt;
     let to_come: u64 = scene
         .sources
         .iter()
@@ -153,25 +174,56 @@ pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Sum
         .map(|(s, r)| s.scheduled(t_end).saturating_sub(r.inserted))
         .fold(0, u64::saturating_add);
     let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly, !scene.objects.is_empty()), ptx)?;
-    prepare_out_dir(&opts.out, opts.force)?;
-    let steps = opts.steps.unwrap_or(ck.header.total_steps);
+    // Into the checkpoint's own directory the run continues there: nothing is removed,
+    // the series are continued from the checkpoint's step. Elsewhere the new directory's
+    // series start with what the checkpoint's directory holds before that step.
+    let ck_dir = match checkpoint.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let in_place = same_dir(&ck_dir, &opts.out);
+    if in_place {
+        Manifest::record(&opts.out)?;
+    } else {
+        prepare_out_dir(&opts.out, opts.force)?;
+    }
     let sim = Simulation::resume(&ck, backend)?;
     let opts = RunOptions { allow_large_dt: ck.header.allow_large_dt, ..opts.clone() };
-    drive(sim, &scene, &opts, steps)
+    drive(sim, &scene, &opts, steps, Some((&ck_dir, ck.header.step)))
 }
 
-/// The stepping loop with its outputs.
-fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> Result<Summary, Error> {
+/// `true` when both paths name the same existing directory.
+fn same_dir(a: &Path, b: &Path) -> bool {
+    matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+}
+
+/// [`drive_steps`], with the manifest brought up to date whatever happened.
+fn drive(sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64, previous: Option<(&Path, u64)>) -> Result<Summary, Error> {
+    let result = drive_steps(sim, scene, opts, steps, previous);
+    let listed = Manifest::record(&opts.out);
+    let summary = result?;
+    listed?;
+    Ok(summary)
+}
+
+/// The stepping loop with its outputs; `previous`: the directory and step of the
+/// checkpoint a resumed run continues, whose series it carries on.
+fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64, previous: Option<(&Path, u64)>) -> Result<Summary, Error> {
     let every = sim.world.output_every;
     let ck_every = opts.checkpoint_every.map(|t| ((t / scene.dt).round() as u64).max(1));
     let ck_path = opts.out.join("checkpoint.blz");
     let mut last_ck = None;
     let out = &opts.out;
-    let mut series = SnapshotSeries::new(out)?.with_shapes(sim.world.type_shapes.clone());
-    let mut ts = TimeSeries::new(
-        &out.join("timeseries.csv"),
-        &["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "contacts", "rebuilds"],
-    )?;
+    let series = match previous {
+        Some((dir, step)) => SnapshotSeries::continuing(out, dir, step)?,
+        None => SnapshotSeries::new(out)?,
+    };
+    let mut series = series.with_shapes(sim.world.type_shapes.clone());
+    let columns = ["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "contacts", "rebuilds"];
+    let mut ts = match previous {
+        Some((dir, step)) => TimeSeries::continuing(&out.join("timeseries.csv"), &columns, &dir.join("timeseries.csv"), step)?,
+        None => TimeSeries::new(&out.join("timeseries.csv"), &columns)?,
+    };
     let mut output_time = 0.0;
     let bounds = bounds_of(&sim.world);
     io::write_walls_vtp(&out.join("walls.vtp"), &sim.world.planes, bounds.0, bounds.1)?;
@@ -194,6 +246,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
         ts.push(&[sim.time(), sim.step as f64, ke, rot, sim.max_overlap_ratio as f64, contacts, sim.rebuilds as f64])?;
         if opts.snapshots {
             series.write(&snapshot(&s, &s.types(), sim.time(), sim.step))?;
+            Manifest::record(out)?;
             if objects_change {
                 let path = out.join("objects").join(format!("objects_{:06}.vtp", sim.step));
                 io::write_objects_vtp(&path, &sim.world.objects, sim.objects(), sim.world.origin)?;
@@ -204,7 +257,7 @@ fn drive(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64) -> R
     // Before the clock starts: neither stepping nor part of the run's wall time.
     record(&mut sim, &mut ts, &mut series)?;
     let monitor_every = sim.world.monitor_every;
-    let mut monitor = Monitor::new(out, scene, &sim)?;
+    let mut monitor = Monitor::new(out, scene, &sim, previous)?;
     monitor.push_discharge(&sim)?;
     let mut particle_steps = 0.0;
     let mut progress = Progress::new(steps, opts.progress);

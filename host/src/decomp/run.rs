@@ -153,6 +153,7 @@ fn write_outputs(
         snapshot: path,
     };
     io::write_json_atomic(&opts.out.join("summary.json"), &s)?;
+    io::manifest::Manifest::record(&opts.out)?;
     Ok(s)
 }
 

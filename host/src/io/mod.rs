@@ -8,6 +8,7 @@
 //! directory and renamed into place, so a reader never sees a half-written file.
 
 pub mod animate;
+pub mod manifest;
 pub mod plot;
 mod progress;
 pub mod render;

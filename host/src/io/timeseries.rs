@@ -47,6 +47,28 @@ impl TimeSeries {
         Ok(ts)
     }
 
+    /// Like [`TimeSeries::new`], but first copies the rows of `previous` (another file,
+    /// or `path` itself when a run continues in place) whose step (the second column) is
+    /// before `before_step`: a resumed run's series then holds the whole run. A
+    /// `previous` that is missing or has other columns gives nothing to copy.
+    pub fn continuing(path: &Path, header: &[&str], previous: &Path, before_step: u64) -> Result<Self, IoError> {
+        // Read before `new` truncates: `previous` may be `path`.
+        let text = std::fs::read_to_string(previous).unwrap_or_default();
+        let mut ts = Self::new(path, header)?;
+        let mut lines = text.lines();
+        let ours: Vec<String> = header.iter().map(|h| csv_field(h)).collect();
+        if lines.next() == Some(ours.join(",").as_str()) {
+            for line in lines {
+                let step = line.split(',').nth(1).and_then(|s| s.parse::<f64>().ok());
+                if step.is_some_and(|s| s < before_step as f64) && line.split(',').count() == ts.columns {
+                    writeln!(ts.out, "{line}").map_err(|e| IoError::io(path, e))?;
+                }
+            }
+        }
+        ts.flush()?;
+        Ok(ts)
+    }
+
     /// Appends one row; it must have exactly as many values as the header has columns.
     pub fn push(&mut self, row: &[f64]) -> Result<(), IoError> {
         if row.len() != self.columns {

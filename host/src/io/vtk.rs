@@ -177,6 +177,38 @@ impl SnapshotSeries {
         })
     }
 
+    /// Like [`SnapshotSeries::new`], continuing the series of `previous_dir` (this
+    /// directory, or another when a resumed run writes elsewhere): the snapshots it lists
+    /// before `before_step` stay in the collection, as paths relative to `dir`, so the
+    /// `.pvd` opens the whole run. A missing or unreadable `.pvd` there gives nothing.
+    pub fn continuing(dir: &Path, previous_dir: &Path, before_step: u64) -> Result<Self, IoError> {
+        let mut series = Self::new(dir)?;
+        let Ok(xml) = std::fs::read_to_string(previous_dir.join("particles.pvd")) else {
+            return Ok(series);
+        };
+        let attr = |line: &str, key: &str| -> Option<String> {
+            let at = line.find(&format!(" {key}=\""))? + key.len() + 3;
+            Some(line[at..].split('"').next()?.to_string())
+        };
+        let prefix = relative_path(previous_dir, dir);
+        for line in xml.lines().filter(|l| l.trim_start().starts_with("<DataSet ")) {
+            let (Some(time), Some(file)) = (attr(line, "timestep").and_then(|t| t.parse::<f64>().ok()), attr(line, "file")) else {
+                continue;
+            };
+            let file = xml_unescape(&file);
+            // The step is the snapshot's number: `.../particles_<step>.vtu`.
+            let step = file.rsplit('_').next().and_then(|s| s.strip_suffix(".vtu")).and_then(|s| s.parse::<u64>().ok());
+            if step.is_some_and(|s| s < before_step) {
+                let file = match &prefix {
+                    Some(p) if !p.as_os_str().is_empty() => p.join(&file).to_string_lossy().replace('\\', "/"),
+                    _ => file,
+                };
+                series.entries.push(PvdEntry { time, file });
+            }
+        }
+        Ok(series)
+    }
+
     /// The body-frame shape of each particle type (`None` for spheres): polyhedra are
     /// written as polygon meshes too.
     pub fn with_shapes(mut self, shapes: Vec<Option<ConvexShape>>) -> Self {
@@ -244,6 +276,26 @@ impl SnapshotSeries {
                 .map_err(|e| IoError::io(path, e))
         })
     }
+}
+
+fn xml_unescape(s: &str) -> String {
+    s.replace("&quot;", "\"").replace("&apos;", "'").replace("&lt;", "<").replace("&gt;", ">").replace("&amp;", "&")
+}
+
+/// `target` as a path relative to `base` (both directories that exist), `None` when
+/// either cannot be resolved.
+fn relative_path(target: &Path, base: &Path) -> Option<PathBuf> {
+    let (t, b) = (target.canonicalize().ok()?, base.canonicalize().ok()?);
+    let (tc, bc): (Vec<_>, Vec<_>) = (t.components().collect(), b.components().collect());
+    let common = tc.iter().zip(&bc).take_while(|(x, y)| x == y).count();
+    let mut rel = PathBuf::new();
+    for _ in common..bc.len() {
+        rel.push("..");
+    }
+    for c in &tc[common..] {
+        rel.push(c);
+    }
+    Some(rel)
 }
 
 fn xml_escape(s: &str) -> String {
