@@ -40,9 +40,12 @@ pub struct RenderArgs {
     /// snapshots/particles_*.vtu is drawn). Polyhedra (snapshots/polyhedra_<step>.vtp) and
     /// objects (objects.vtp, objects/objects_<step>.vtp) of the same run are drawn too.
     pub snapshot: PathBuf,
-    /// Output PNG [default: the snapshot's path with .png].
+    /// Output PNG, a name ending in .png [default: the snapshot's path with .png].
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace the output PNG when it exists.
+    #[arg(long)]
+    pub force: bool,
     /// What the colours show.
     #[arg(long, value_enum, default_value_t = ColorArg::Velocity)]
     pub color: ColorArg,
@@ -132,8 +135,26 @@ fn latest_snapshot(dir: &Path) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no particles_*.vtu in {}", snaps.display()))
 }
 
+/// Refuses an output that is not a `.png` name, or one that exists unless `force`: the
+/// picture must not replace a file of another kind, or one the user did not mean to lose.
+fn check_png_out(out: &Path, force: bool) -> anyhow::Result<()> {
+    if !out.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        anyhow::bail!("--out: {} does not end in .png; give the picture a .png name", out.display());
+    }
+    if out.is_dir() {
+        anyhow::bail!("--out: {} is a directory; give a .png file name", out.display());
+    }
+    if out.exists() && !force {
+        anyhow::bail!("--out: {} exists; pass --force to replace it, or choose another name", out.display());
+    }
+    Ok(())
+}
+
 /// `blaze render`: prints the PNG's path.
 pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
+    if let Some(out) = &args.out {
+        check_png_out(out, args.force)?;
+    }
     let vtu = if args.snapshot.is_dir() {
         latest_snapshot(&args.snapshot)?
     } else {
@@ -153,6 +174,7 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| vtu.with_extension("png"));
+    check_png_out(&out, args.force)?;
     let opts = RenderOptions {
         width: args.width,
         height: args.height,

@@ -282,3 +282,54 @@ fn resume_in_place_continues_the_series() {
     let steps: Vec<u64> = std::fs::read_to_string(other.join("timeseries.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64).collect();
     assert_eq!(steps, (0..=7).map(|k| k * 100).collect::<Vec<_>>());
 }
+
+#[test]
+fn render_writes_only_a_png_and_never_overwrites_unless_forced() {
+    let scene = scene_dir().join("two_sphere_impact.json");
+    let out = tmp("render-run");
+    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "10", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mine = out.join("notes.txt");
+    std::fs::write(&mine, "keep me").unwrap();
+    let render = |png: &Path, force: bool| {
+        let mut a = vec!["render", out.to_str().unwrap(), "--out", png.to_str().unwrap(), "--width", "64", "--height", "48"];
+        if force {
+            a.push("--force");
+        }
+        blaze(&a)
+    };
+    let o = render(&mine, true);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("does not end in .png"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&mine).unwrap(), "keep me");
+    let png = out.join("picture.png");
+    assert!(render(&png, false).status.success());
+    std::fs::write(&png, "mine now").unwrap();
+    let o = render(&png, false);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("exists; pass --force to replace it"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&png).unwrap(), "mine now");
+    assert!(render(&png, true).status.success());
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+}
+
+#[test]
+fn a_scene_that_does_not_fit_in_memory_is_refused_before_loading() {
+    // The probe: 20 million particles under a 3 GB limit.
+    let p = write_scene("huge", |v| {
+        v["walls"][0]["max"] = serde_json::json!([4.0, 4.0, 4.0]);
+        v["fill"][0] = serde_json::json!({"kind": "lattice", "particle_type": "bead8", "count": 20_000_000,
+            "min": [0.01, 0.01, 0.01], "max": [3.99, 3.99, 3.99], "spacing": 0.0135, "jitter": 0.0, "seed": 1});
+    });
+    let t = std::time::Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_blaze"))
+        .args(["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--out", tmp("huge-out").to_str().unwrap()])
+        .env("BLAZE_MEMORY_AVAILABLE", "3G")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("fill: loading 20000000 particles needs about") && e.contains("the host has 3.00 GiB available"), "{e}");
+    assert_eq!(e.trim().lines().count(), 1, "{e}");
+    assert!(t.elapsed().as_secs() < 5, "took {:?}", t.elapsed());
+}

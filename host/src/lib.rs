@@ -14,6 +14,7 @@ pub mod checkpoint;
 pub mod decomp;
 pub mod error;
 pub mod io;
+pub mod limits;
 pub mod objects;
 pub mod process;
 pub mod run;

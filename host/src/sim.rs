@@ -103,6 +103,7 @@ impl Simulation {
     /// The world on the backend, with `slots` neighbour slots per particle; its particles
     /// are uploaded when `upload` (an empty world uploads nothing: a pour may start empty).
     pub(crate) fn on_backend(world: World, mut backend: Backend, slots: u32, upload: bool) -> Result<Simulation, Error> {
+        check_memory(&world, &mut backend, slots)?;
         if upload && !world.state.is_empty() {
             backend.stages().upload(&world)?;
         }
@@ -819,6 +820,19 @@ impl Simulation {
 /// per-particle arrays filtered, wall history (`row * n + i`) re-laid for the new count,
 /// contact arrays (particle-major, `slots` per particle) filtered with neighbour indices
 /// renumbered (a removed neighbour becomes index 0; the lists are rebuilt before use).
+/// Refuses a world whose arrays ([`ArraySizes`], for its peak particle count and at least
+/// [`crate::limits::MIN_MODEL_SLOTS`] slots) exceed what the backend has free, before
+/// anything is allocated.
+fn check_memory(world: &World, backend: &mut Backend, slots: u32) -> Result<(), Error> {
+    let b = backend.stages();
+    let mut p = world.params;
+    p.n = u32::try_from(world.peak_particles()).unwrap_or(u32::MAX);
+    p.slots = slots.max(crate::limits::MIN_MODEL_SLOTS);
+    let need = ArraySizes::new(&p, b.sort_shape()).bytes() as u64;
+    let place = if b.kind() == "cpu" { "host".to_string() } else { b.device_name() };
+    crate::limits::check_fits(&format!("{}: the arrays of {} particles", world.name, p.n), need, b.free_memory()?, &place).map_err(Error::Physics)
+}
+
 /// What of a checkpoint depends on its scene, against the world rebuilt from it: the
 /// launch parameters the scene fixes, and the type indices in the velocity records (the
 /// host's type tables and the kernels index with them).

@@ -636,6 +636,10 @@ impl Stages for CpuBackend {
         "cpu"
     }
 
+    fn free_memory(&self) -> Result<Option<u64>, Error> {
+        crate::limits::host_available().map_err(Error::Physics)
+    }
+
     fn sort_shape(&self) -> SortShape {
         CPU_SORT
     }

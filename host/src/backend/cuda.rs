@@ -621,6 +621,16 @@ impl Stages for CudaBackend {
         GPU_SORT
     }
 
+    fn free_memory(&self) -> Result<Option<u64>, Error> {
+        // The host variable caps the device too: one knob to keep a run small.
+        let cap = crate::limits::host_available().map_err(Error::Physics)?.filter(|_| std::env::var_os(crate::limits::MEMORY_ENV).is_some());
+        let free = self.ctx.mem_get_info().ok().map(|(free, _)| free as u64);
+        Ok(match (free, cap) {
+            (Some(f), Some(c)) => Some(f.min(c)),
+            (f, c) => f.or(c),
+        })
+    }
+
     fn device_name(&self) -> String {
         self.name.clone()
     }

@@ -317,6 +317,10 @@ pub trait Stages {
     fn device_name(&self) -> String;
     /// How this backend splits the radix sort (it sizes the histogram, [`ArraySizes`]).
     fn sort_shape(&self) -> SortShape;
+    /// Bytes this backend's arrays may still take: the host's available memory on the
+    /// CPU ([`crate::limits::host_available`]), the device's free memory on a GPU; `None`
+    /// when unknown.
+    fn free_memory(&self) -> Result<Option<u64>, Error>;
     /// Allocates buffers for the world and uploads tables and particles.
     fn upload(&mut self, world: &World) -> Result<(), Error>;
     /// Resets the given status entries to their initial values.

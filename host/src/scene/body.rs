@@ -65,7 +65,20 @@ impl Scene {
             )),
             (Shape::Polyhedron, Some(spec)) => {
                 let raw = match spec {
-                    serde_json::Value::String(name) => shape::named(name, None),
+                    serde_json::Value::String(name) => match shape::named_vertex_count(name) {
+                        // Refused before the hull is built: a large prism takes minutes.
+                        Some(n) if n > shape::MAX_VERTICES => {
+                            return Err(SceneError::invalid(
+                                field,
+                                format!(
+                                    "{name:?} has {n} vertices; a particle type may have at most {} (the GPU keeps every \
+                                     shape in constant memory)",
+                                    shape::MAX_VERTICES
+                                ),
+                            ))
+                        }
+                        _ => shape::named(name, None),
+                    },
                     v => ConvexShape::from_json_value(v, DEFAULT_TOLERANCE),
                 }
                 .map_err(|e| SceneError::invalid(field.clone(), e.to_string()))?;

@@ -552,6 +552,7 @@ impl Scene {
         self.validate_structure()?;
         let total = self.particle_count();
         let mut out = Vec::new();
+        crate::limits::check_scene(total).map_err(|e| SceneError::invalid("fill", e))?;
         out.try_reserve_exact(total as usize).map_err(|_| {
             SceneError::invalid(
                 "fill",

@@ -235,6 +235,7 @@ impl Scene {
         self.validate_structure()?;
         let mut pts: Vec<([f64; 3], u32, [f64; 4])> = Vec::new();
         let total = self.particle_count();
+        crate::limits::check_scene(total).map_err(|e| SceneError::invalid("fill", e))?;
         pts.try_reserve_exact(total as usize).map_err(|_| {
             SceneError::invalid(
                 "fill",

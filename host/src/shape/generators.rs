@@ -123,6 +123,21 @@ impl ConvexShape {
     }
 }
 
+/// The number of vertices [`named`] would give `spec`, read from the name alone (a
+/// prism's N gives 2N): so that a limit on vertices can be checked before the hull is
+/// built. `None` for a name that [`named`] would refuse.
+pub fn named_vertex_count(spec: &str) -> Option<usize> {
+    match spec.trim() {
+        "tetrahedron" => Some(4),
+        "cube" => Some(8),
+        "octahedron" => Some(6),
+        "dodecahedron" => Some(20),
+        "icosahedron" => Some(12),
+        s if s.starts_with("box:") => Some(8),
+        s => s.strip_prefix("prism:")?.split(':').next()?.trim().parse::<usize>().ok()?.checked_mul(2),
+    }
+}
+
 fn parse_num(field: &str, s: &str) -> Result<f64, ShapeError> {
     s.trim().parse::<f64>().map_err(|_| ShapeError::invalid(field, format!("not a number: {s:?}")))
 }

@@ -28,7 +28,7 @@ mod mass;
 #[cfg(test)]
 mod tests;
 
-pub use generators::named;
+pub use generators::{named, named_vertex_count};
 pub use mass::{BodyFrame, MassProperties};
 
 /// Most vertices a particle type may have: the GPU keeps every type's geometry in
