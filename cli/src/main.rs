@@ -33,7 +33,7 @@ struct RunArgs {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Run until this step instead of the scene's duration.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
     /// Overwrite an earlier run's output directory (one that holds none of a run's
     /// outputs is never removed).
@@ -43,7 +43,7 @@ struct RunArgs {
     #[arg(long)]
     no_snapshots: bool,
     /// Also draw a PNG frame (frames/frame_NNNNNN.png) every N steps.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     render_every: Option<u64>,
     /// Write DIR/checkpoint.blz every T simulated seconds (Ctrl-C always writes one).
     #[arg(long, value_name = "T")]

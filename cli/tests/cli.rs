@@ -333,3 +333,25 @@ fn a_scene_that_does_not_fit_in_memory_is_refused_before_loading() {
     assert_eq!(e.trim().lines().count(), 1, "{e}");
     assert!(t.elapsed().as_secs() < 5, "took {:?}", t.elapsed());
 }
+
+#[test]
+fn zero_steps_and_zero_render_interval_are_refused() {
+    let scene = scene_dir().join("two_sphere_impact.json");
+    for flag in ["--steps", "--render-every"] {
+        let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", flag, "0", "--out", tmp("zero").to_str().unwrap()]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains(&format!("invalid value '0' for '{flag}")), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn the_dt_suggested_passes() {
+    let p = write_scene("dt-suggest", |v| v["dt"] = serde_json::json!(1e-4));
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "5", "--out", tmp("dt-suggest-out").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    let dt = e.split("use dt <= ").nth(1).and_then(|r| r.split(' ').next()).unwrap_or_else(|| panic!("{e}"));
+    let p = write_scene("dt-suggested", |v| v["dt"] = serde_json::json!(dt.parse::<f64>().unwrap()));
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "5", "--out", tmp("dt-suggested-out").to_str().unwrap()]);
+    assert!(o.status.success(), "dt = {dt}: {}", stderr(&o));
+}

@@ -385,7 +385,7 @@ impl World {
         if min_tc.is_finite() && scene.dt > min_tc / 10.0 && !opts.allow_large_dt {
             return Err(Error::Physics(format!(
                 "dt: {} s is above the critical step t_c/10 = {:.3e} s (contact time t_c = {:.3e} s of the \
-                 stiffest, lightest pair: {stiffest}{}); use dt <= {:.2e} s (t_c/50 is common), or pass \
+                 stiffest, lightest pair: {stiffest}{}); use dt <= {:.2e} s (t_c/50 = {:.2e} s is common), or pass \
                  --allow-large-dt to run anyway",
                 scene.dt,
                 min_tc / 10.0,
@@ -394,6 +394,11 @@ impl World {
                     "; for Hertz-Mindlin pairs t_c stands for 4 Rayleigh times, so the limit is 0.4 T_R"
                 } else {
                     ""
+                },
+                // Rounded down to the three digits shown, so the dt suggested passes.
+                {
+                    let unit = 10f64.powf((min_tc / 10.0).log10().floor() - 2.0);
+                    ((min_tc / 10.0) / unit).floor() * unit
                 },
                 min_tc / 50.0
             )));

@@ -19,7 +19,20 @@ use crate::shape::ConvexShape;
 /// block headers), which ParaView needs to decode the base64 arrays.
 const XML_VERSION: (u8, u8) = (1, 0);
 
+/// A `vtkio` failure; one that comes from the file system (a full disk, a missing
+/// permission) is reported as that I/O error, not as vtkio's nested debug text.
 fn vtk_err(path: &Path, source: vtkio::Error) -> IoError {
+    let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(&source);
+    while let Some(e) = cause {
+        if let Some(io) = e.downcast_ref::<std::io::Error>() {
+            let io = match io.raw_os_error() {
+                Some(code) => std::io::Error::from_raw_os_error(code),
+                None => std::io::Error::new(io.kind(), io.to_string()),
+            };
+            return IoError::io(path, io);
+        }
+        cause = e.source();
+    }
     IoError::Vtk {
         path: path.to_path_buf(),
         source,
@@ -614,6 +627,14 @@ mod tests {
             ids: &o.ids,
             types: &o.types,
         }
+    }
+
+    #[test]
+    fn a_full_disk_is_reported_as_an_io_error() {
+        let inner = std::io::Error::from_raw_os_error(28);
+        let e = vtk_err(Path::new("out/x.vtu"), vtkio::Error::IO(inner));
+        assert_eq!(e.to_string(), format!("I/O error on out/x.vtu: {}", std::io::Error::from_raw_os_error(28)));
+        assert!(!e.to_string().contains("Os {"), "{e}");
     }
 
     #[test]

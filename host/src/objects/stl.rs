@@ -27,6 +27,15 @@ pub enum StlError {
         /// What the reader reported.
         source: std::io::Error,
     },
+    /// The file's bytes are not STL: empty, too short, a binary triangle count that does
+    /// not match the file's length, or ASCII that does not parse.
+    #[error("STL file {path}: {problem}; export the mesh again as ASCII or binary STL")]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
     /// The scale factor is not a finite positive number.
     #[error("STL file {path}: scale factor {scale} must be finite and > 0")]
     BadScale {
@@ -79,9 +88,38 @@ pub fn read_stl<R: Read + Seek>(reader: &mut R, path: &Path, scale: f64) -> Resu
     if !(scale.is_finite() && scale > 0.0) {
         return Err(StlError::BadScale { path: path.to_path_buf(), scale });
     }
+    let mut bytes = Vec::new();
+    reader.read_to_end(&mut bytes).map_err(named)?;
+    let malformed = |problem: String| StlError::Malformed { path: path.to_path_buf(), problem };
+    // Binary STL: an 80-byte header, a u32 triangle count, 50 bytes per triangle.
+    let binary_count = bytes.get(80..84).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes")) as u64);
+    let binary_fits = binary_count.is_some_and(|n| 84 + 50 * n == bytes.len() as u64);
+    let ascii = bytes.trim_ascii_start().starts_with(b"solid");
+    if bytes.is_empty() {
+        return Err(malformed("the file is empty (0 bytes)".into()));
+    }
+    if !binary_fits && !ascii {
+        return Err(malformed(match binary_count {
+            None => format!("{} bytes, too short for binary STL (84 bytes at least) and not ASCII STL (which starts with `solid`)", bytes.len()),
+            Some(n) => format!(
+                "not ASCII STL (which starts with `solid`), and as binary STL its header says {n} triangles, which take {} bytes, \
+                 but the file has {}: it is truncated, has bytes appended or is not an STL file",
+                84 + 50 * n,
+                bytes.len()
+            ),
+        }));
+    }
+    let as_stl = |e: std::io::Error| {
+        if binary_fits {
+            named(e)
+        } else {
+            malformed(format!("not valid ASCII STL ({e})"))
+        }
+    };
+    let mut cursor = std::io::Cursor::new(&bytes[..]);
     let mut out = Vec::new();
-    for (index, t) in stl_io::create_stl_reader(reader).map_err(named)?.enumerate() {
-        let t = t.map_err(named)?;
+    for (index, t) in stl_io::create_stl_reader(&mut cursor).map_err(as_stl)?.enumerate() {
+        let t = t.map_err(as_stl)?;
         let corners = t.vertices.map(|v| v.0.map(|c| f64::from(c) * scale));
         if corners.iter().flatten().any(|c| !c.is_finite()) {
             return Err(StlError::NonFinite { path: path.to_path_buf(), index });
@@ -179,6 +217,25 @@ mod tests {
 
         let e = load_stl(&dir.path().join("missing.stl"), 1.0).unwrap_err();
         assert!(matches!(e, StlError::Read { .. }) && e.to_string().contains("missing.stl"), "{e}");
+
+        // Garbage, an empty file and a binary file whose count does not match its length.
+        let cases: [(&str, Vec<u8>, &str); 4] = [
+            ("zero.stl", Vec::new(), "the file is empty (0 bytes)"),
+            ("short.stl", b"hello".to_vec(), "5 bytes, too short for binary STL"),
+            ("garbage.stl", vec![7u8; 300], "its header says 117901063 triangles"),
+            ("cut.stl", binary(&tetra())[..150].to_vec(), "says 4 triangles, which take 284 bytes, but the file has 150"),
+        ];
+        for (name, bytes, expect) in cases {
+            let f = dir.path().join(name);
+            std::fs::write(&f, bytes).unwrap();
+            let e = load_stl(&f, 1.0).unwrap_err().to_string();
+            assert!(e.contains(name) && e.contains(expect) && e.ends_with("export the mesh again as ASCII or binary STL"), "{e}");
+            assert!(!e.contains("failed to fill whole buffer"), "{e}");
+        }
+        let bad_ascii = dir.path().join("bad_ascii.stl");
+        std::fs::write(&bad_ascii, "solid x\n  facet normal 0 0 0\n    outer loop\n      vertex 1 2\n").unwrap();
+        let e = load_stl(&bad_ascii, 1.0).unwrap_err().to_string();
+        assert!(e.contains("bad_ascii.stl: not valid ASCII STL"), "{e}");
 
         let good = dir.path().join("good.stl");
         std::fs::write(&good, binary(&tetra())).unwrap();

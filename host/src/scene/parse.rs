@@ -258,13 +258,40 @@ fn one_line(s: String) -> String {
         .collect()
 }
 
-/// Parses without validating.
+/// serde's "invalid type: floating point `1000000000000.0`, expected u64 at ..." for a
+/// count written as `1e12`, said as what to write instead; other messages as they are.
+fn integer_hint(message: String) -> String {
+    let Some(rest) = message.strip_prefix("invalid type: floating point `") else {
+        return message;
+    };
+    let Some((value, tail)) = rest.split_once('`') else {
+        return message;
+    };
+    let Some(at) = tail.strip_prefix(", expected u64").or_else(|| tail.strip_prefix(", expected u32")).or_else(|| tail.strip_prefix(", expected usize")) else {
+        return message;
+    };
+    match value.parse::<f64>() {
+        Ok(x) if x.fract() == 0.0 && x.abs() < 1e21 => {
+            format!("must be an integer: write {x:.0} (digits only, no decimal point or exponent), got {value}{at}")
+        }
+        _ => format!("must be an integer, got {value}{at}"),
+    }
+}
+
+/// Parses without validating. A UTF-8 byte order mark at the start is skipped.
 pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
+    let s = s.strip_prefix('\u{feff}').unwrap_or(s);
+    if s.trim().is_empty() {
+        return Err(SceneError::Parse {
+            path: String::new(),
+            message: "the scene is empty; write it as a JSON object of its fields (see docs/SCENES.md), at line 1 column 0".into(),
+        });
+    }
     let mut de = serde_json::Deserializer::from_str(s);
     let Obj(repr): Obj<SceneRepr> =
         serde_path_to_error::deserialize(&mut de).map_err(|e| SceneError::Parse {
             path: field_path(e.path()),
-            message: one_line(e.into_inner().to_string()),
+            message: one_line(integer_hint(e.into_inner().to_string())),
         })?;
     de.end().map_err(|e| SceneError::Parse {
         path: String::new(),
