@@ -35,8 +35,8 @@ struct RunArgs {
     /// Run until this step instead of the scene's duration.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
-    /// Overwrite an earlier run's output directory (one that holds none of a run's
-    /// outputs is never removed).
+    /// Clear an earlier run's output directory first: only the files its manifest
+    /// (.blaze-run.json) lists; a directory holding anything else is refused.
     #[arg(long)]
     force: bool,
     /// Do not write particle snapshots (time series and summary only).
@@ -137,7 +137,8 @@ enum Command {
         #[arg(long, value_name = "K", default_value_t = 1)]
         domains: usize,
     },
-    /// Continue a run from its checkpoint (same bits as a run that never stopped).
+    /// Continue a run from its checkpoint (same bits as a run that never stopped); into
+    /// the checkpoint's own directory it carries that run's snapshots and time series on.
     Resume {
         /// A checkpoint.blz written by `run --checkpoint-every` or by Ctrl-C.
         checkpoint: PathBuf,

@@ -425,7 +425,8 @@ impl Checkpoint {
         if h.step > h.total_steps {
             return Err(format!("step {} is beyond the run's {} steps", h.step, h.total_steps));
         }
-        if !(p.dt > 0.0 && p.dt.is_finite()) || !(p.skin >= 0.0 && p.skin.is_finite()) || !(p.inv_cell > 0.0 && p.inv_cell.is_finite()) {
+        let positive = |x: Real| x > 0.0 && x.is_finite();
+        if !(positive(p.dt) && positive(p.inv_cell) && p.skin >= 0.0 && p.skin.is_finite()) {
             return Err("dt, skin or cell size out of range".into());
         }
         let cells = p.grid_dims.iter().try_fold(1u64, |a, &d| (d > 0).then(|| a.checked_mul(d as u64)).flatten());
@@ -455,6 +456,9 @@ impl Checkpoint {
             if len != want {
                 return Err(format!("{name} holds {len} entries, {want} expected"));
             }
+        }
+        if let Some(k) = s.hist_xi.iter().position(|r| r[..3].iter().any(|x| !x.is_finite())) {
+            return Err(format!("contact spring {k} is not finite"));
         }
         for (i, &c) in s.count.iter().enumerate() {
             if c > p.slots {

@@ -202,6 +202,9 @@ fn crafted_checkpoints_name_what_is_wrong() {
     refused(Craft::Header(2, 7), "cells with 7 in all");
     refused(Craft::Shorten(1), "count holds");
     refused(Craft::Lane(0, 0, f32::NAN), "not finite");
+    let mut bad = ck.clone();
+    bad.state.hist_xi[0][1] = f32::NAN as _;
+    assert!(matches!(Checkpoint::from_bytes(&bad.to_bytes().unwrap()), Err(ReadError::Damaged(w)) if w == "contact spring 0 is not finite"));
     // Type tags are the scene's business: refused at resume, with the particle named.
     let mut bad = ck.clone();
     edit(&mut bad, &Craft::TypeTag(3, 1 << 28));
