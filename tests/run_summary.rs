@@ -32,3 +32,27 @@ fn stepping_and_output_add_up_to_the_wall_time() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A stop raised while the scene loads (Ctrl-C before the first step) ends the run when
+/// the load is done, writing nothing: no checkpoint of a state that never stepped.
+#[test]
+fn a_stop_during_loading_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("blaze-run-stopped-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/two_sphere_impact.json");
+    let opts = RunOptions {
+        out: dir.clone(),
+        steps: Some(10),
+        device: blaze_dem::DeviceChoice::Cpu,
+        allow_large_dt: false,
+        progress: false,
+        force: false,
+        snapshots: true,
+        render_every: None,
+        checkpoint_every: None,
+        stop: Some(std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true))),
+    };
+    let e = run_scene(&scene, &opts, "").err().expect("a stopped load is an error").to_string();
+    assert_eq!(e, "interrupted while loading, before the first step: nothing was written");
+    assert!(!dir.exists());
+}

@@ -60,7 +60,8 @@ impl RunArgs {
                 anyhow::bail!("--checkpoint-every: must be a positive number of seconds, got {t}");
             }
         }
-        // First Ctrl-C (or SIGTERM): checkpoint and stop cleanly; the second exits at once.
+        // First Ctrl-C (or SIGTERM): checkpoint and stop cleanly (while loading: stop when
+        // the load ends, writing nothing); the second exits at once.
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         ctrlc::set_handler(move || {
@@ -68,7 +69,7 @@ impl RunArgs {
                 eprintln!("\ninterrupted again: exiting without a checkpoint");
                 std::process::exit(130);
             }
-            eprintln!("\ninterrupted: writing a checkpoint (Ctrl-C again to exit at once)");
+            eprintln!("\ninterrupted: a run that has started stepping writes a checkpoint and stops; one still loading stops when the load ends (Ctrl-C again to exit at once)");
         })?;
         Ok(RunOptions {
             out: self.out.clone(),

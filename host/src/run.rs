@@ -134,11 +134,23 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> Result<(), Error> {
     Ok(())
 }
 
+/// Refuses to go on when the stop flag was raised before the first step: a load
+/// interrupted has no state worth a checkpoint, and nothing has been written yet.
+fn not_stopped(opts: &RunOptions) -> Result<(), Error> {
+    if opts.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+        return Err(Error::Physics("interrupted while loading, before the first step: nothing was written".into()));
+    }
+    Ok(())
+}
+
 /// Runs a scene file to completion and writes its outputs.
 pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
     let scene = Scene::load(scene_path)?;
+    not_stopped(opts)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
+    not_stopped(opts)?;
     let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly(), !world.objects.rows.is_empty()), ptx)?;
+    not_stopped(opts)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
@@ -181,6 +193,7 @@ pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Sum
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
+    not_stopped(opts)?;
     let in_place = same_dir(&ck_dir, &opts.out);
     if in_place {
         Manifest::record(&opts.out)?;
