@@ -136,6 +136,11 @@ impl Progress {
             Mode::Bar { pb, .. } => {
                 if !pb.is_finished() {
                     pb.finish();
+                    // The bar leaves the cursor at its end: what is printed next (the
+                    // summary) starts a line of its own.
+                    if !pb.is_hidden() {
+                        eprintln!();
+                    }
                 }
             }
             Mode::Plain(p) => {
