@@ -152,6 +152,8 @@ impl Simulation {
     /// Continues a checkpointed run on `backend`: the same bits as if it had never stopped,
     /// whatever the sinks and sources did to the particle count before the checkpoint.
     pub fn resume(ck: &Checkpoint, backend: Backend) -> Result<Simulation, Error> {
+        // `Checkpoint::read` has checked this; a checkpoint made in memory has not.
+        ck.check().map_err(|what| Error::Physics(format!("checkpoint: {what}")))?;
         let scene = Scene::from_json_str(&ck.header.scene)?;
         let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: ck.header.allow_large_dt })?;
         let h = &ck.header;
