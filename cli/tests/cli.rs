@@ -355,3 +355,21 @@ fn the_dt_suggested_passes() {
     let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "5", "--out", tmp("dt-suggested-out").to_str().unwrap()]);
     assert!(o.status.success(), "dt = {dt}: {}", stderr(&o));
 }
+
+#[test]
+fn a_particle_placed_inside_an_object_is_not_blamed_on_the_time_step() {
+    let text = std::fs::read_to_string(scene_dir().join("two_sphere_impact.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["materials"].as_array_mut().unwrap().push(serde_json::json!({"name": "steel", "density": 7800.0}));
+    v["interactions"].as_array_mut().unwrap().push(serde_json::json!({"materials": ["bead", "steel"], "stiffness": 5500.0, "restitution": 0.5, "friction": 0.0}));
+    v["objects"] = serde_json::json!([{"kind": "box", "name": "block", "centre": [-0.01, 0.0, 0.0], "size": [0.004, 0.004, 0.004], "material": "steel"}]);
+    let dir = tmp("inside");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("scene.json");
+    std::fs::write(&p, v.to_string()).unwrap();
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "10", "--out", dir.join("out").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("step 0: particle 0 starts overlapping a neighbour, wall or object") && e.contains("placed inside an object"), "{e}");
+    assert!(!e.contains("time step is too large"), "{e}");
+}

@@ -949,6 +949,15 @@ pub(crate) fn non_finite(step: u64, id: u32, what: &str) -> Error {
 
 /// The run stopped at `step`: particle `id` overlaps by `ratio` of its radius, beyond the guard.
 pub(crate) fn too_deep(step: u64, id: u32, ratio: f32) -> Error {
+    if step == 0 {
+        // Before any step the time step cannot be the cause: the particle was placed there
+        // (the scene checks walls and other particles, not objects).
+        return Error::Unstable(format!(
+            "step 0: particle {id} starts overlapping a neighbour, wall or object by {ratio:.2} of its radius (limit \
+             {MAX_OVERLAP_RATIO}): it was placed inside an object or outside a container; move the fill region, the \
+             particle or the object so that it starts clear"
+        ));
+    }
     Error::Unstable(format!(
         "step {step}: particle {id} overlaps a neighbour or wall by {ratio:.2} of its radius (limit {MAX_OVERLAP_RATIO}); \
          the time step is too large or the contacts too soft for these speeds"
