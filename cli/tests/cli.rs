@@ -373,3 +373,20 @@ fn a_particle_placed_inside_an_object_is_not_blamed_on_the_time_step() {
     assert!(e.contains("step 0: particle 0 starts overlapping a neighbour, wall or object") && e.contains("placed inside an object"), "{e}");
     assert!(!e.contains("time step is too large"), "{e}");
 }
+
+#[test]
+fn an_absurd_speed_is_named_as_a_speed() {
+    let text = std::fs::read_to_string(scene_dir().join("two_sphere_impact.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["fill"][0]["particles"][0]["velocity"] = serde_json::json!([1e30, 0.0, 0.0]);
+    v["walls"] = serde_json::json!([{"kind": "box", "min": [-0.05, -0.05, -0.05], "max": [0.05, 0.05, 0.05], "material": "bead"}]);
+    let dir = tmp("fast");
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("scene.json");
+    std::fs::write(&p, v.to_string()).unwrap();
+    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "10", "--out", dir.join("out").to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("particle 0 moves 2.500e27 of its radius per step (speed 1.000e30 m/s"), "{e}");
+    assert!(e.contains("lower its speed or dt"), "{e}");
+}

@@ -726,6 +726,22 @@ impl Simulation {
         self.max_overlap_ratio = self.max_overlap_ratio.max(ratio);
         if status::overlap_too_deep(st[status::MAX_OVERLAP]) {
             let state = self.backend.stages().download()?;
+            // An overlap past two radii (centres passed each other: no contact force made
+            // it) with a particle moving more than half its radius per step: say that,
+            // rather than an overlap of 1e28 radii.
+            let dt = self.params.dt as f64;
+            let per_step = |k: usize| {
+                let v = state.vel[k][..3].iter().map(|&c| (c as f64).powi(2)).sum::<f64>().sqrt();
+                (v, v * dt / state.pos[k][3] as f64)
+            };
+            let fastest = (0..state.len()).map(|k| (k, per_step(k))).max_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+            if let Some((k, (v, radii))) = fastest.filter(|f| f.1 .1 > 0.5 && ratio > 2.0) {
+                return Err(Error::Unstable(format!(
+                    "step {}: particle {} moves {radii:.3e} of its radius per step (speed {v:.3e} m/s, dt = {dt:e} s), \
+                     too fast for any contact to hold (deepest overlap {ratio:.3e} of a radius); lower its speed or dt",
+                    self.step, state.id[k]
+                )));
+            }
             let k = (0..state.len())
                 .max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3]))
                 .unwrap_or(0);
