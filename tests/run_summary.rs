@@ -52,7 +52,7 @@ fn a_stop_during_loading_writes_nothing() {
         checkpoint_every: None,
         stop: Some(std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true))),
     };
-    let e = run_scene(&scene, &opts, "").err().expect("a stopped load is an error").to_string();
+    let e = run_scene(&scene, &opts, "").expect_err("a stopped load is an error").to_string();
     assert_eq!(e, "interrupted while loading, before the first step: nothing was written");
     assert!(!dir.exists());
 }
