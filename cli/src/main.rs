@@ -33,17 +33,17 @@ struct RunArgs {
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Run until this step instead of the scene's duration.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     steps: Option<u64>,
-    /// Overwrite an earlier run's output directory (one that holds none of a run's
-    /// outputs is never removed).
+    /// Clear an earlier run's output directory first: only the files its manifest
+    /// (.blaze-run.json) lists; a directory holding anything else is refused.
     #[arg(long)]
     force: bool,
     /// Do not write particle snapshots (time series and summary only).
     #[arg(long)]
     no_snapshots: bool,
     /// Also draw a PNG frame (frames/frame_NNNNNN.png) every N steps.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     render_every: Option<u64>,
     /// Write DIR/checkpoint.blz every T simulated seconds (Ctrl-C always writes one).
     #[arg(long, value_name = "T")]
@@ -60,7 +60,8 @@ impl RunArgs {
                 anyhow::bail!("--checkpoint-every: must be a positive number of seconds, got {t}");
             }
         }
-        // First Ctrl-C (or SIGTERM): checkpoint and stop cleanly; the second exits at once.
+        // First Ctrl-C (or SIGTERM): checkpoint and stop cleanly (while loading: stop when
+        // the load ends, writing nothing); the second exits at once.
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         ctrlc::set_handler(move || {
@@ -68,7 +69,7 @@ impl RunArgs {
                 eprintln!("\ninterrupted again: exiting without a checkpoint");
                 std::process::exit(130);
             }
-            eprintln!("\ninterrupted: writing a checkpoint (Ctrl-C again to exit at once)");
+            eprintln!("\ninterrupted: a run that has started stepping writes a checkpoint and stops; one still loading stops when the load ends (Ctrl-C again to exit at once)");
         })?;
         Ok(RunOptions {
             out: self.out.clone(),
@@ -137,7 +138,8 @@ enum Command {
         #[arg(long, value_name = "K", default_value_t = 1)]
         domains: usize,
     },
-    /// Continue a run from its checkpoint (same bits as a run that never stopped).
+    /// Continue a run from its checkpoint (same bits as a run that never stopped); into
+    /// the checkpoint's own directory it carries that run's snapshots and time series on.
     Resume {
         /// A checkpoint.blz written by `run --checkpoint-every` or by Ctrl-C.
         checkpoint: PathBuf,

@@ -15,6 +15,7 @@ pub mod damping;
 pub mod decomp;
 pub mod error;
 pub mod io;
+pub mod limits;
 pub mod objects;
 pub mod process;
 pub mod run;

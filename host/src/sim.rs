@@ -3,7 +3,7 @@
 use std::time::{Duration, Instant};
 
 use blaze_kernels::broad_phase::SortShape;
-use blaze_kernels::math::{ordered_to_f32, tag, Real};
+use blaze_kernels::math::{ordered_to_f32, tag, untag, Real};
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, StepParams};
 use blaze_kernels::status;
@@ -103,6 +103,7 @@ impl Simulation {
     /// The world on the backend, with `slots` neighbour slots per particle; its particles
     /// are uploaded when `upload` (an empty world uploads nothing: a pour may start empty).
     pub(crate) fn on_backend(world: World, mut backend: Backend, slots: u32, upload: bool) -> Result<Simulation, Error> {
+        check_memory(&world, &mut backend, slots)?;
         if upload && !world.state.is_empty() {
             backend.stages().upload(&world)?;
         }
@@ -151,6 +152,8 @@ impl Simulation {
     /// Continues a checkpointed run on `backend`: the same bits as if it had never stopped,
     /// whatever the sinks and sources did to the particle count before the checkpoint.
     pub fn resume(ck: &Checkpoint, backend: Backend) -> Result<Simulation, Error> {
+        // `Checkpoint::read` has checked this; a checkpoint made in memory has not.
+        ck.check().map_err(|what| Error::Physics(format!("checkpoint: {what}")))?;
         let scene = Scene::from_json_str(&ck.header.scene)?;
         let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: ck.header.allow_large_dt })?;
         let h = &ck.header;
@@ -174,6 +177,7 @@ impl Simulation {
                 world.sources.len()
             )));
         }
+        check_against_scene(ck, &world)?;
         let mut sim = Simulation::on_backend(world, backend, saved.slots, false)?;
         let mut params = h.params.to_params((saved.n, 1));
         // The mesh table and grids are rebuilt from the scene: their sizes are this
@@ -722,6 +726,22 @@ impl Simulation {
         self.max_overlap_ratio = self.max_overlap_ratio.max(ratio);
         if status::overlap_too_deep(st[status::MAX_OVERLAP]) {
             let state = self.backend.stages().download()?;
+            // An overlap past two radii (centres passed each other: no contact force made
+            // it) with a particle moving more than half its radius per step: say that,
+            // rather than an overlap of 1e28 radii.
+            let dt = self.params.dt as f64;
+            let per_step = |k: usize| {
+                let v = state.vel[k][..3].iter().map(|&c| (c as f64).powi(2)).sum::<f64>().sqrt();
+                (v, v * dt / state.pos[k][3] as f64)
+            };
+            let fastest = (0..state.len()).map(|k| (k, per_step(k))).max_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
+            if let Some((k, (v, radii))) = fastest.filter(|f| f.1 .1 > 0.5 && ratio > 2.0) {
+                return Err(Error::Unstable(format!(
+                    "step {}: particle {} moves {radii:.3e} of its radius per step (speed {v:.3e} m/s, dt = {dt:e} s), \
+                     too fast for any contact to hold (deepest overlap {ratio:.3e} of a radius); lower its speed or dt",
+                    self.step, state.id[k]
+                )));
+            }
             let k = (0..state.len())
                 .max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3]))
                 .unwrap_or(0);
@@ -818,6 +838,47 @@ impl Simulation {
 /// per-particle arrays filtered, wall history (`row * n + i`) re-laid for the new count,
 /// contact arrays (particle-major, `slots` per particle) filtered with neighbour indices
 /// renumbered (a removed neighbour becomes index 0; the lists are rebuilt before use).
+/// Refuses a world whose arrays ([`ArraySizes`], for its peak particle count and at least
+/// [`crate::limits::MIN_MODEL_SLOTS`] slots) exceed what the backend has free, before
+/// anything is allocated.
+fn check_memory(world: &World, backend: &mut Backend, slots: u32) -> Result<(), Error> {
+    let b = backend.stages();
+    let mut p = world.params;
+    p.n = u32::try_from(world.peak_particles()).unwrap_or(u32::MAX);
+    p.slots = slots.max(crate::limits::MIN_MODEL_SLOTS);
+    let need = ArraySizes::new(&p, b.sort_shape()).bytes() as u64;
+    let place = if b.kind() == "cpu" { "host".to_string() } else { b.device_name() };
+    crate::limits::check_fits(&format!("{}: the arrays of {} particles", world.name, p.n), need, b.free_memory()?, &place).map_err(Error::Physics)
+}
+
+/// What of a checkpoint depends on its scene, against the world rebuilt from it: the
+/// launch parameters the scene fixes, and the type indices in the velocity records (the
+/// host's type tables and the kernels index with them).
+fn check_against_scene(ck: &Checkpoint, world: &World) -> Result<(), Error> {
+    let (saved, now) = (ck.header.params.to_params((0, 0)), &world.params);
+    let same = [
+        ("planes", saved.n_planes == now.n_planes),
+        ("objects", saved.n_objects == now.n_objects),
+        ("flags", saved.flags == now.flags),
+        ("integrator", saved.integrator == now.integrator),
+        ("dt", saved.dt.to_bits() == now.dt.to_bits()),
+        ("gravity", saved.gravity.map(Real::to_bits) == now.gravity.map(Real::to_bits)),
+    ];
+    if let Some((what, _)) = same.iter().find(|(_, ok)| !ok) {
+        return Err(Error::Physics(format!("checkpoint: its {what} differ from its scene's; the file is not one blaze wrote, run the scene again")));
+    }
+    let types = world.type_mass.len() as u32;
+    for (name, v) in [("vel", &ck.state.vec4[1]), ("vel_sync", &ck.state.vec4[3])] {
+        if let Some(i) = v.iter().position(|r| untag(r[3]) >= types) {
+            return Err(Error::Physics(format!(
+                "checkpoint: particle {i} has type {} in {name}, its scene has {types} types; the file is not one blaze wrote, run the scene again",
+                untag(v[i][3])
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn compact_state(s: &FullState, keep: &[usize], n: usize, slots: usize, wall_rows: usize) -> FullState {
     let mut new_index = vec![0u32; n];
     for (j, &i) in keep.iter().enumerate() {
@@ -904,6 +965,15 @@ pub(crate) fn non_finite(step: u64, id: u32, what: &str) -> Error {
 
 /// The run stopped at `step`: particle `id` overlaps by `ratio` of its radius, beyond the guard.
 pub(crate) fn too_deep(step: u64, id: u32, ratio: f32) -> Error {
+    if step == 0 {
+        // Before any step the time step cannot be the cause: the particle was placed there
+        // (the scene checks walls and other particles, not objects).
+        return Error::Unstable(format!(
+            "step 0: particle {id} starts overlapping a neighbour, wall or object by {ratio:.2} of its radius (limit \
+             {MAX_OVERLAP_RATIO}): it was placed inside an object or outside a container; move the fill region, the \
+             particle or the object so that it starts clear"
+        ));
+    }
     Error::Unstable(format!(
         "step {step}: particle {id} overlaps a neighbour or wall by {ratio:.2} of its radius (limit {MAX_OVERLAP_RATIO}); \
          the time step is too large or the contacts too soft for these speeds"
