@@ -362,7 +362,8 @@ fn a_particle_placed_inside_an_object_is_not_blamed_on_the_time_step() {
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["materials"].as_array_mut().unwrap().push(serde_json::json!({"name": "steel", "density": 7800.0}));
     v["interactions"].as_array_mut().unwrap().push(serde_json::json!({"materials": ["bead", "steel"], "stiffness": 5500.0, "restitution": 0.5, "friction": 0.0}));
-    v["objects"] = serde_json::json!([{"kind": "box", "name": "block", "centre": [-0.01, 0.0, 0.0], "size": [0.004, 0.004, 0.004], "material": "steel"}]);
+    // The block's centre off the particle's (which would tie all six faces as the deepest).
+    v["objects"] = serde_json::json!([{"kind": "box", "name": "block", "centre": [-0.0095, 0.0003, 0.0002], "size": [0.004, 0.004, 0.004], "material": "steel"}]);
     let dir = tmp("inside");
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("scene.json");
