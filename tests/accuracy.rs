@@ -40,13 +40,15 @@ fn observed_orders_match_the_integrators() {
     // Above that, the velocity Verlet error must fall from t_c/5 to t_c/10 to t_c/20, by at
     // least 2x in all (measured: 4x), and start well above the floor (3x).
     // In f64 (the `f64` build) there is no rounding drift: every dt from t_c/5 lands within
-    // 1e-3 of the reference (measured: 2e-5 to 3e-4, without a trend: the divergence floor).
+    // 2e-3 of the reference (measured: 5e-6 to 3e-4 from t_c/10 on, without a trend: the
+    // divergence floor; 1.0e-3 at t_c/5, the first-order error of the clamped force's
+    // stronger dashpot, zeta 0.35 against the raw force's 0.28 at e = 0.4).
     let e: Vec<f64> = bed("settling_bed_com_height", "velocity_verlet").iter().map(|r| r.error).collect();
     if blaze_dem::PRECISION == "f32" {
         assert!(e[0] > e[1] && e[1] > e[2] && e[2] < e[0] / 2.0, "bed height errors at t_c/5, /10, /20: {e:?}");
         assert!(e[0] > 3.0 * b.floor_com_height, "t_c/5 error {} against floor {}", e[0], b.floor_com_height);
     } else {
-        assert!(e.iter().all(|&x| x < 1e-3), "f64 bed height errors: {e:?}");
+        assert!(e.iter().all(|&x| x < 2e-3), "f64 bed height errors: {e:?}");
     }
     // The settled packing is set by chaos, not by dt: its height differs between
     // realisations by about 1%; any stable run must land within 3% of the reference.
