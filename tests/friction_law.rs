@@ -17,7 +17,11 @@ use proptest::prelude::*;
 fn pair(hertz: bool, e: f64, mu: f64, tension: bool) -> PairParams {
     let it = Interaction {
         materials: ["m".into(), "m".into()],
-        model: if hertz { ContactModel::HertzMindlin } else { ContactModel::Linear },
+        model: if hertz {
+            ContactModel::HertzMindlin
+        } else {
+            ContactModel::Linear
+        },
         rolling_friction: 0.0,
         stiffness: (!hertz).then_some(1e5),
         contact_time: None,
@@ -28,7 +32,12 @@ fn pair(hertz: bool, e: f64, mu: f64, tension: bool) -> PairParams {
         tensile_dashpot: tension,
     };
     let m_eff = 0.5 * 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3);
-    let h = HertzPair { e_eff: 3e10, g_eff: 1.2e10, r_eff: 0.0025, rayleigh_time: 1.0 };
+    let h = HertzPair {
+        e_eff: 3e10,
+        g_eff: 1.2e10,
+        r_eff: 0.0025,
+        rayleigh_time: 1.0,
+    };
     resolve_pair(&it, m_eff, hertz.then_some(h)).params
 }
 
@@ -41,15 +50,17 @@ fn kt(p: &PairParams, hertz: bool, depth: Real) -> f64 {
     }
 }
 
+/// One step of a contact history: normal relative speed (m/s, < 0 approaching),
+/// tangential velocity, spin of body i, and a tilt of the normal.
+type Step = (f64, [f64; 2], [f64; 3], [f64; 2]);
+
 #[derive(Debug, Clone)]
 struct History {
     hertz: bool,
     e: f64,
     mu: f64,
     tension: bool,
-    /// Per step: normal relative speed (m/s, < 0 approaching), tangential velocity, spin
-    /// of body i, and a tilt of the normal.
-    steps: Vec<(f64, [f64; 2], [f64; 3], [f64; 2])>,
+    steps: Vec<Step>,
 }
 
 fn history() -> impl Strategy<Value = History> {
@@ -59,11 +70,22 @@ fn history() -> impl Strategy<Value = History> {
         0.0f64..1.5,
         any::<bool>(),
         prop::collection::vec(
-            (-0.05f64..0.05, prop::array::uniform2(-0.2f64..0.2), prop::array::uniform3(-50.0f64..50.0), prop::array::uniform2(-0.02f64..0.02)),
+            (
+                -0.05f64..0.05,
+                prop::array::uniform2(-0.2f64..0.2),
+                prop::array::uniform3(-50.0f64..50.0),
+                prop::array::uniform2(-0.02f64..0.02),
+            ),
             10..150,
         ),
     )
-        .prop_map(|(hertz, e, mu, tension, steps)| History { hertz, e, mu, tension, steps })
+        .prop_map(|(hertz, e, mu, tension, steps)| History {
+            hertz,
+            e,
+            mu,
+            tension,
+            steps,
+        })
 }
 
 proptest! {

@@ -7,6 +7,13 @@ fn blaze(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_blaze")).args(args).output().expect("run blaze")
 }
 
+/// `blaze CMD INPUT --device cpu -q --out OUT EXTRA...`.
+fn on_cpu(cmd: &str, input: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> Output {
+    let mut args = vec![cmd, input.to_str().unwrap(), "--device", "cpu", "-q", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    blaze(&args)
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("blaze-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -167,11 +174,11 @@ fn resume_without_steps_runs_to_the_scene_duration() {
     let scene = scene_dir().join("two_sphere_impact.json");
     let first = tmp("resume-first");
     // 3000 steps in the scene; stopped at 100 with a checkpoint there.
-    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "100", "--checkpoint-every", "0.0005", "--out", first.to_str().unwrap()]);
+    let o = on_cpu("run", &scene, &first, &["--steps", "100", "--checkpoint-every", "0.0005"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let ck = first.join("checkpoint.blz");
     let second = tmp("resume-second");
-    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--out", second.to_str().unwrap()]);
+    let o = on_cpu("resume", &ck, &second, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(second.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["steps"], 3000);
@@ -207,7 +214,7 @@ fn force_refuses_a_directory_that_only_looks_like_a_run() {
     std::fs::write(p.join("summary.json"), "{}").unwrap();
     let before = tree(&p);
     let scene = scene_dir().join("two_sphere_impact.json");
-    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--out", p.to_str().unwrap(), "--force", "--steps", "10"]);
+    let o = on_cpu("run", &scene, &p, &["--force", "--steps", "10"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("has no .blaze-run.json") && stderr(&o).contains("--force leaves it alone"), "{}", stderr(&o));
     assert_eq!(tree(&p), before);
@@ -218,7 +225,7 @@ fn force_refuses_a_directory_that_only_looks_like_a_run() {
 fn force_removes_only_what_the_run_listed() {
     let scene = scene_dir().join("two_sphere_impact.json");
     let out = tmp("force-listed");
-    let run = || blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--out", out.to_str().unwrap(), "--force", "--steps", "300"]);
+    let run = || on_cpu("run", &scene, &out, &["--force", "--steps", "300"]);
     let o = run();
     assert!(o.status.success(), "{}", stderr(&o));
     let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join(".blaze-run.json")).unwrap()).unwrap();
@@ -250,12 +257,12 @@ fn resume_in_place_continues_the_series() {
     let scene = scene_dir().join("two_sphere_impact.json");
     let out = tmp("resume-in-place");
     // Snapshots every 100 steps; a checkpoint every 250; stopped at 500.
-    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "500", "--checkpoint-every", "0.0025", "--out", out.to_str().unwrap()]);
+    let o = on_cpu("run", &scene, &out, &["--steps", "500", "--checkpoint-every", "0.0025"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let early = std::fs::read(out.join("snapshots/particles_000200.vtu")).unwrap();
     let csv_before = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let ck = out.join("checkpoint.blz");
-    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "900", "--out", out.to_str().unwrap(), "--force"]);
+    let o = on_cpu("resume", &ck, &out, &["--steps", "900", "--force"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read(out.join("snapshots/particles_000200.vtu")).unwrap(), early);
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
@@ -270,7 +277,7 @@ fn resume_in_place_continues_the_series() {
     assert_eq!(csv.lines().take(6).collect::<Vec<_>>(), kept);
     // Into another directory: the .pvd there starts with the earlier snapshots, relative.
     let other = tmp("resume-elsewhere");
-    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "700", "--out", other.to_str().unwrap()]);
+    let o = on_cpu("resume", &ck, &other, &["--steps", "700"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let pvd = std::fs::read_to_string(other.join("particles.pvd")).unwrap();
     let files: Vec<&str> = pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
@@ -287,7 +294,7 @@ fn resume_in_place_continues_the_series() {
 fn render_writes_only_a_png_and_never_overwrites_unless_forced() {
     let scene = scene_dir().join("two_sphere_impact.json");
     let out = tmp("render-run");
-    let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "10", "--out", out.to_str().unwrap()]);
+    let o = on_cpu("run", &scene, &out, &["--steps", "10"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let mine = out.join("notes.txt");
     std::fs::write(&mine, "keep me").unwrap();

@@ -31,7 +31,9 @@ fn objects(v: &Value, at: String, out: &mut Vec<String>) {
 
 /// The field names listed by an "unknown field ..., expected one of `a`, `b`" error.
 fn expected_fields(msg: &str) -> Vec<String> {
-    let Some(i) = msg.find("expected") else { return Vec::new() };
+    let Some(i) = msg.find("expected") else {
+        return Vec::new();
+    };
     msg[i..].split('`').skip(1).step_by(2).map(str::to_string).collect()
 }
 
@@ -43,7 +45,10 @@ fn every_accepted_scene_field_is_documented() {
     for entry in std::fs::read_dir(root.join("scenes")).unwrap() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|e| e == "json") {
-            scenes.push((p.display().to_string(), serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()));
+            scenes.push((
+                p.display().to_string(),
+                serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap(),
+            ));
         }
     }
     // The reference's own examples (```json blocks that parse as a whole scene).
@@ -67,20 +72,36 @@ fn every_accepted_scene_field_is_documented() {
                 Some(Value::Object(m)) => m.insert("zz_not_a_field".into(), Value::from(1)),
                 _ => continue,
             };
-            let Err(e) = Scene::from_json_str(&w.to_string()) else { continue };
+            let Err(e) = Scene::from_json_str(&w.to_string()) else {
+                continue;
+            };
             let msg = e.to_string();
             if msg.contains("zz_not_a_field") {
                 probed += 1;
                 let fields = expected_fields(&msg);
-                assert!(!fields.is_empty(), "{name}{ptr}: the error names no expected fields: {msg}");
+                assert!(
+                    !fields.is_empty(),
+                    "{name}{ptr}: the error names no expected fields: {msg}"
+                );
                 accepted.extend(fields);
             }
         }
     }
-    assert!(probed >= 20 && accepted.len() >= 40, "probed {probed} objects, {} fields", accepted.len());
+    assert!(
+        probed >= 20 && accepted.len() >= 40,
+        "probed {probed} objects, {} fields",
+        accepted.len()
+    );
     // As a code span of its own, a dotted path's last part (`particles[i].position`) or
     // a quoted key in an example.
-    let documented = |f: &str| [format!("`{f}`"), format!(".{f}`"), format!("\"{f}\"")].iter().any(|s| doc.contains(s.as_str()));
+    let documented = |f: &str| {
+        [format!("`{f}`"), format!(".{f}`"), format!("\"{f}\"")]
+            .iter()
+            .any(|s| doc.contains(s.as_str()))
+    };
     let missing: Vec<_> = accepted.iter().filter(|f| !documented(f)).collect();
-    assert!(missing.is_empty(), "accepted by the parser but not documented in docs/SCENES.md: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "accepted by the parser but not documented in docs/SCENES.md: {missing:?}"
+    );
 }
