@@ -84,8 +84,11 @@ pub fn run_shape(args: ShapeArgs) -> anyhow::Result<()> {
         }
         let text =
             std::fs::read_to_string(path).with_context(|| format!("cannot read shape file {}", path.display()))?;
-        let s = ConvexShape::from_json_str(&text, args.tolerance)
+        let (s, notes) = ConvexShape::from_json_str_report(&text, args.tolerance)
             .with_context(|| format!("shape file {}", path.display()))?;
+        for note in notes {
+            eprintln!("note: {}: {note}", path.display());
+        }
         (s, path.display().to_string())
     } else if args.shape.ends_with(".json") || args.shape.contains(['/', '\\']) {
         anyhow::bail!(

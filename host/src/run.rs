@@ -148,6 +148,9 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
     let scene = Scene::load(scene_path)?;
     not_stopped(opts)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
+    for note in scene.shape_notes().into_iter().chain(scene.polygon_notes(&start_centres(&scene, &world))) {
+        eprintln!("note: {note}");
+    }
     not_stopped(opts)?;
     let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly(), !world.objects.rows.is_empty()), ptx)?;
     not_stopped(opts)?;
@@ -155,6 +158,15 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
     let steps = opts.steps.unwrap_or(world.steps);
     let sim = Simulation::new(world, backend)?;
     drive(sim, &scene, opts, steps, None)
+}
+
+/// Where the particles of a run start (scene coordinates): the fills' particles and the
+/// centres of the sources' regions.
+fn start_centres(scene: &Scene, world: &World) -> Vec<[f64; 3]> {
+    let o = world.origin;
+    let fills = world.state.pos.iter().map(|p| [p[0] as f64 + o[0], p[1] as f64 + o[1], p[2] as f64 + o[2]]);
+    let sources = scene.sources.iter().map(|s| [0, 1, 2].map(|d| 0.5 * (s.min[d] + s.max[d])));
+    fills.chain(sources).collect()
 }
 
 /// Continues a checkpointed run to its scene's duration (or `opts.steps` in total) into

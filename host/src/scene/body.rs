@@ -11,6 +11,9 @@ use super::validate::normal_f32;
 use super::{fv, sig, ParticleType, Scene, SceneError, Shape};
 use crate::shape::{self, ConvexShape, DEFAULT_TOLERANCE};
 
+/// Most points a polyhedron written out vertex by vertex may list.
+pub const MAX_LISTED_POINTS: usize = 16 * shape::MAX_VERTICES;
+
 /// Mass properties of one particle type.
 #[derive(Debug, Clone)]
 pub struct TypeBody {
@@ -26,6 +29,21 @@ impl Scene {
     /// The bodies of all particle types, in order.
     pub fn type_bodies(&self) -> Result<Vec<TypeBody>, SceneError> {
         (0..self.particle_types.len()).map(|t| self.type_body(t)).collect()
+    }
+
+    /// What the loader changed in the polyhedra the scene wrote out vertex by vertex
+    /// (points inside the hull dropped, back-facing faces reversed), one line each naming
+    /// the field; the run prints them before it starts.
+    pub fn shape_notes(&self) -> Vec<String> {
+        let mut notes = Vec::new();
+        for (i, t) in self.particle_types.iter().enumerate() {
+            if let (Shape::Polyhedron, Some(v @ serde_json::Value::Object(_))) = (t.shape, &t.polyhedron) {
+                if let Ok((_, n)) = ConvexShape::from_json_value_report(v, DEFAULT_TOLERANCE) {
+                    notes.extend(n.into_iter().map(|n| format!("particle_types[{i}].polyhedron.{n}")));
+                }
+            }
+        }
+        notes
     }
 
     /// The kernels' shape tables (type shapes, radii, polyhedra) when the scene has
@@ -79,7 +97,20 @@ impl Scene {
                         }
                         _ => shape::named(name, None),
                     },
-                    v => ConvexShape::from_json_value(v, DEFAULT_TOLERANCE),
+                    v => match v.get("vertices").and_then(|l| l.as_array()).map(Vec::len) {
+                        // Bounds the hull's work before it starts; its corners are checked below.
+                        Some(n) if n > MAX_LISTED_POINTS => {
+                            return Err(SceneError::invalid(
+                                format!("{field}.vertices"),
+                                format!(
+                                    "{n} points listed; list at most {MAX_LISTED_POINTS} (a particle type's hull may \
+                                     have at most {} corners)",
+                                    shape::MAX_VERTICES
+                                ),
+                            ))
+                        }
+                        _ => ConvexShape::from_json_value(v, DEFAULT_TOLERANCE),
+                    },
                 }
                 .map_err(|e| SceneError::invalid(field.clone(), e.to_string()))?;
                 let (body, _) = raw

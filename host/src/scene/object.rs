@@ -441,3 +441,38 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
     }
     Ok(())
 }
+
+impl super::Scene {
+    /// One-sided polygons that the particles start behind: they act only on their front
+    /// (the side their counter-clockwise winding faces), so such a polygon would not hold
+    /// the particles it was meant to. `centres`: where particles start (the fills' particles
+    /// and the sources' region centres), scene coordinates. One line per polygon, naming it.
+    pub fn polygon_notes(&self, centres: &[[f64; 3]]) -> Vec<String> {
+        let mut notes = Vec::new();
+        for (i, o) in self.objects.iter().enumerate() {
+            let ObjectShape::Polygon { vertices: v, two_sided: false } = &o.shape else { continue };
+            let n = polygon_area_normal(v);
+            let over = |p: [f64; 3]| {
+                (0..v.len()).all(|k| dot(cross(sub(v[(k + 1) % v.len()], v[k]), sub(p, v[k])), n) >= 0.0)
+            };
+            let (mut front, mut behind) = (0usize, 0usize);
+            for &c in centres.iter().filter(|&&c| over(c)) {
+                if dot(sub(c, v[0]), n) >= 0.0 {
+                    front += 1;
+                } else {
+                    behind += 1;
+                }
+            }
+            if behind > 0 && front == 0 {
+                notes.push(format!(
+                    "objects[{i}]: {behind} particle{} starting over this one-sided polygon {} behind it (its front, \
+                     the side its counter-clockwise winding faces, points away), so it will not hold them: list its \
+                     vertices in the other order or set \"two_sided\": true",
+                    if behind == 1 { "" } else { "s" },
+                    if behind == 1 { "is" } else { "are" },
+                ));
+            }
+        }
+        notes
+    }
+}

@@ -1136,3 +1136,42 @@ fn hertz_mindlin_refuses_the_ratios_it_would_ignore() {
     v["interactions"][0]["tensile_dashpot"] = json!(true);
     load(&v).unwrap();
 }
+
+#[test]
+fn loader_says_what_it_changed_or_what_will_not_work() {
+    // A floor wound clockwise seen from above faces down: particles above it are behind.
+    let mut v = with_objects();
+    let floor = json!([[0, 0, 0.05], [0.12, 0, 0.05], [0.12, 0.12, 0.05], [0, 0.12, 0.05]]);
+    v["objects"][0]["vertices"] = floor.clone();
+    let s = load(&v).unwrap();
+    let above = [[0.06, 0.06, 0.1], [0.03, 0.09, 0.2]];
+    assert!(s.polygon_notes(&above).is_empty());
+    let mut v = with_objects();
+    let mut cw = floor.as_array().unwrap().clone();
+    cw.reverse();
+    v["objects"][0]["vertices"] = json!(cw);
+    let s = load(&v).unwrap();
+    let notes = s.polygon_notes(&above);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(notes[0].starts_with("objects[0]: 2 particles starting over this one-sided polygon are behind it"), "{}", notes[0]);
+    // Two-sided, or nobody over it: nothing to say.
+    assert!(s.polygon_notes(&[[0.5, 0.5, 0.1]]).is_empty());
+    v["objects"][0]["two_sided"] = json!(true);
+    assert!(load(&v).unwrap().polygon_notes(&above).is_empty());
+    // A polyhedron listed with a point inside its hull: the hull is used, and said.
+    let mut v = base();
+    v["particle_types"][0] = json!({"name": "bead8", "shape": "polyhedron", "radius": 0.004, "material": "bead",
+        "polyhedron": {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.1, 0.1, 0.1]]}});
+    let notes = load(&v).unwrap().shape_notes();
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(notes[0].starts_with("particle_types[0].polyhedron.vertices[4]: 1 of the 5 listed points is not a corner"), "{}", notes[0]);
+    // A list too long for any hull the GPU takes is refused before the hull is built.
+    let max = super::body::MAX_LISTED_POINTS;
+    let many: Vec<Value> = (0..=max).map(|i| json!([i, i * i, i * i * i])).collect();
+    v["particle_types"][0]["polyhedron"] = json!({"vertices": many});
+    assert!(
+        err(&v).starts_with(&format!("particle_types[0].polyhedron.vertices: {} points listed; list at most {max}", max + 1)),
+        "{}",
+        err(&v)
+    );
+}

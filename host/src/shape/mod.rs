@@ -443,13 +443,27 @@ impl ConvexShape {
     /// `"name"` and `"description"` strings are allowed, any other field is an error.
     /// Errors name the field, e.g. `vertices[2]: expected 3 numbers, got 2`.
     pub fn from_json_str(text: &str, rel_tol: f64) -> Result<ConvexShape, ShapeError> {
+        Self::from_json_str_report(text, rel_tol).map(|(s, _)| s)
+    }
+
+    /// [`from_json_str`](Self::from_json_str) with the notes of
+    /// [`from_json_value_report`](Self::from_json_value_report).
+    pub fn from_json_str_report(text: &str, rel_tol: f64) -> Result<(ConvexShape, Vec<String>), ShapeError> {
         let v: serde_json::Value = serde_json::from_str(text)
             .map_err(|e| ShapeError::invalid("(document)", format!("not valid JSON: {e}")))?;
-        Self::from_json_value(&v, rel_tol)
+        Self::from_json_value_report(&v, rel_tol)
     }
 
     /// [`from_json_str`](Self::from_json_str) on a parsed value.
     pub fn from_json_value(v: &serde_json::Value, rel_tol: f64) -> Result<ConvexShape, ShapeError> {
+        Self::from_json_value_report(v, rel_tol).map(|(s, _)| s)
+    }
+
+    /// [`from_json_value`](Self::from_json_value), also saying what was changed in what the
+    /// document gave: listed points that are not corners of their convex hull (dropped) and
+    /// face loops wound clockwise seen from outside (reversed). One line each, naming the
+    /// field; empty when the shape is exactly what was written.
+    pub fn from_json_value_report(v: &serde_json::Value, rel_tol: f64) -> Result<(ConvexShape, Vec<String>), ShapeError> {
         let obj = v
             .as_object()
             .ok_or_else(|| ShapeError::invalid("(document)", "must be a JSON object with a `vertices` field"))?;
@@ -487,7 +501,24 @@ impl ConvexShape {
             points.push(q);
         }
         match obj.get("faces") {
-            None => Self::from_vertices_with_tolerance(&points, rel_tol),
+            None => {
+                let shape = Self::from_vertices_with_tolerance(&points, rel_tol)?;
+                let dropped: Vec<usize> = (0..points.len()).filter(|&i| !shape.vertices.contains(&points[i])).collect();
+                let notes = if dropped.is_empty() {
+                    Vec::new()
+                } else {
+                    vec![format!(
+                        "{}: {} of the {} listed points {} not a corner of their convex hull (inside it, or on \
+                         one of its faces or edges) and {} dropped: the shape is the hull of the list",
+                        index_list("vertices", &dropped),
+                        dropped.len(),
+                        points.len(),
+                        if dropped.len() == 1 { "is" } else { "are" },
+                        if dropped.len() == 1 { "was" } else { "were" },
+                    )]
+                };
+                Ok((shape, notes))
+            }
             Some(f) => {
                 let f = f.as_array().ok_or_else(|| ShapeError::invalid("faces", "must be an array of index arrays"))?;
                 let mut faces = Vec::with_capacity(f.len());
@@ -508,10 +539,28 @@ impl ConvexShape {
                     }
                     faces.push(idx);
                 }
-                Self::from_faces_report(&points, &faces, rel_tol).map(|(s, _)| s)
+                let (shape, reversed) = Self::from_faces_report(&points, &faces, rel_tol)?;
+                let notes = if reversed.is_empty() {
+                    Vec::new()
+                } else {
+                    vec![format!(
+                        "{}: wound clockwise seen from outside (back-facing); reversed to face outward",
+                        index_list("faces", &reversed)
+                    )]
+                };
+                Ok((shape, notes))
             }
         }
     }
+}
+
+/// `field[i], field[j], ...`, the first eight and a count of the rest.
+fn index_list(field: &str, idx: &[usize]) -> String {
+    let mut s: Vec<String> = idx.iter().take(8).map(|i| format!("{field}[{i}]")).collect();
+    if idx.len() > 8 {
+        s.push(format!("and {} more", idx.len() - 8));
+    }
+    s.join(", ")
 }
 
 /// Builds the shape from oriented loops and validates it: planarity (within `tol` of the
