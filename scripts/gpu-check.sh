@@ -118,19 +118,19 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 "$BLAZE" devices
 if want tests; then
   echo "== tests that need a GPU"
-  limit 120 gpu-bin/test-parity --nocapture
-  limit 60 gpu-bin/test-checkpoint --nocapture
-  limit 90 gpu-bin/test-mesh_grid cpu_and_gpu --nocapture
+  limit 120 gpu-bin/test-parity --include-ignored --nocapture
+  limit 60 gpu-bin/test-checkpoint --include-ignored --nocapture
+  limit 90 gpu-bin/test-mesh_grid --include-ignored cpu_and_gpu --nocapture
 fi
 if want quick; then
   # The short check after a change, for when device time is scarce: the GPU tests, the
   # double-precision parity test, CPU vs CUDA on the scenes with boundary objects and
   # polyhedra, and the sphere throughput (with OLD, alternating with that binary).
   echo "== quick check: tests, f64 parity, object and polyhedron scenes, throughput"
-  limit 100 gpu-bin/test-parity
-  limit 45 gpu-bin/test-checkpoint
-  limit 60 gpu-bin/test-mesh_grid cpu_and_gpu
-  limit 60 gpu-bin/test-decomposition on_a_gpu --nocapture
+  limit 100 gpu-bin/test-parity --include-ignored
+  limit 45 gpu-bin/test-checkpoint --include-ignored
+  limit 60 gpu-bin/test-mesh_grid --include-ignored cpu_and_gpu
+  limit 60 gpu-bin/test-decomposition --include-ignored on_a_gpu --nocapture
   limit 80 gpu-bin/test-parity-f64
   limit 45 "$BLAZE" compare scenes/silo_90.json --steps 5000
   limit 45 "$BLAZE" compare scenes/ball_mill.json --steps 5000 --allow-large-dt
@@ -170,7 +170,7 @@ if want sphereab; then
 fi
 if want f64; then
   echo "== double precision (the f64 build): parity, validation, throughput against f32 on the same card"
-  limit 120 gpu-bin/test-parity-f64 --nocapture
+  limit 120 gpu-bin/test-parity-f64 --include-ignored --nocapture
   limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_quick.json --steps 2000
   limit 60 gpu-bin/blaze-f64 compare scenes/box_deposition_mixed.json --steps 300 --allow-large-dt
   limit 60 gpu-bin/blaze-f64 validate --device cuda --out "$OUT/f64" | tail -4
@@ -311,7 +311,7 @@ if want tune; then
     done
   done
   echo "-- parity with the compiler's register choice"
-  (export BLAZE_FORCE_MAXNREG=none; limit 120 gpu-bin/test-parity)
+  (export BLAZE_FORCE_MAXNREG=none; limit 120 gpu-bin/test-parity --include-ignored)
   unset BLAZE_FORCE_MAXNREG
 fi
 if want half; then

@@ -22,17 +22,14 @@ fn sim_on(device: DeviceChoice, scene: &Scene) -> Simulation {
 
 #[test]
 fn resumed_run_is_bitwise_identical() {
-    on_cpu_then_gpu(resume_on);
+    resume_on(DeviceChoice::Cpu);
 }
 
-/// Runs `check` on the CPU, then on the GPU when there is one.
-fn on_cpu_then_gpu(check: fn(DeviceChoice)) {
-    check(DeviceChoice::Cpu);
-    if blaze_dem::open_backend(DeviceChoice::Cuda).is_ok() {
-        check(DeviceChoice::Cuda);
-    } else {
-        eprintln!("GPU part skipped: no GPU");
-    }
+#[test]
+#[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
+fn on_a_gpu_resumed_run_is_bitwise_identical() {
+    common::gpu();
+    resume_on(DeviceChoice::Cuda);
 }
 
 fn resume_on(device: DeviceChoice) {
@@ -67,7 +64,14 @@ fn resume_on(device: DeviceChoice) {
 
 #[test]
 fn resumed_run_after_removals_and_insertions_is_bitwise_identical() {
-    on_cpu_then_gpu(flows_resume_on);
+    flows_resume_on(DeviceChoice::Cpu);
+}
+
+#[test]
+#[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
+fn on_a_gpu_resumed_run_after_removals_and_insertions_is_bitwise_identical() {
+    common::gpu();
+    flows_resume_on(DeviceChoice::Cuda);
 }
 
 fn flows_resume_on(device: DeviceChoice) {

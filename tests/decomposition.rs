@@ -223,13 +223,12 @@ fn cubes_and_spheres_with_velocity_verlet_decomposed_have_the_single_domain_bits
 
 /// The CUDA halo pack and unpack (`gather4`/`scatter4` over ghost indices) and the
 /// re-partitioning through a GPU backend's state: three subdomains sharing GPU 0 against
-/// the CPU's single domain (CPU and GPU give the same bits). Skipped without a GPU; not
-/// run on the machine where it was written (no GPU there).
+/// the CPU's single domain (CPU and GPU give the same bits).
 #[test]
+#[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
 fn on_a_gpu_three_subdomains_sharing_it_have_the_single_domain_bits() {
-    if Backend::open_gpu(blaze_dem::PTX, 0).is_err() {
-        eprintln!("skipped: no GPU");
-        return;
+    if let Err(e) = Backend::open_gpu(blaze_dem::PTX, 0) {
+        panic!("this test needs a GPU (without one it is ignored): {e}");
     }
     let w = world(&column());
     let steps = 3000;

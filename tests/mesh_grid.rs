@@ -259,20 +259,15 @@ fn speed_up_on_a_ten_thousand_triangle_mesh() {
     assert!(t_full > 5.0 * t_grid, "grid {t_grid} s, full loop {t_full} s per step");
 }
 
-/// The three cases on the CPU and the GPU (when one is present; skipped otherwise): the
-/// grid lookup and lists run in the same kernels on both, so the backends agree as on
-/// scenes without meshes (bit for bit, after 500 steps).
+/// The three cases on the CPU and the GPU: the grid lookup and lists run in the same
+/// kernels on both, so the backends agree as on scenes without meshes (bit for bit, after
+/// 500 steps).
 #[test]
+#[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
 fn cpu_and_gpu_agree_on_the_mesh_cases() {
     let cases = cases("parity");
     for (name, scene, _, _) in &cases {
-        let gpu = match blaze_dem::open_backend(DeviceChoice::Cuda) {
-            Ok(b) => b,
-            Err(e) => {
-                eprintln!("skipped: no GPU ({e})");
-                break;
-            }
-        };
+        let gpu = common::gpu();
         let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true }).expect("world");
         let cpu = blaze_dem::open_backend(DeviceChoice::Cpu).unwrap();
         let c = blaze_dem::sim::compare_backends(&world, cpu, gpu, 500).unwrap();

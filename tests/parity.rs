@@ -1,6 +1,8 @@
 //! CPU/GPU parity: the same scene on both backends, bit for bit (the GPU runs its steps in
-//! batches, the CPU one by one). Runs when a GPU is present and says it was skipped
-//! otherwise.
+//! batches, the CPU one by one). Needs a GPU: ignored without one, run by
+//! `scripts/gpu-check.sh`.
+
+mod common;
 
 use std::path::Path;
 
@@ -8,13 +10,7 @@ use blaze_dem::scene::Scene;
 use blaze_dem::{DeviceChoice, World, WorldOptions};
 
 fn parity(scene: &str, steps: u64) {
-    let gpu = match blaze_dem::open_backend(DeviceChoice::Cuda) {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("skipped: no GPU ({e})");
-            return;
-        }
-    };
+    let gpu = common::gpu();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let scene = Scene::load(&root.join("scenes").join(scene)).unwrap();
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true }).unwrap();
@@ -25,11 +21,13 @@ fn parity(scene: &str, steps: u64) {
 }
 
 #[test]
+#[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
 fn cpu_and_gpu_agree_on_the_quick_box() {
     parity("box_deposition_quick.json", 1000);
 }
 
 #[test]
+#[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
 fn cpu_and_gpu_agree_on_spheres_and_cubes() {
     parity("box_deposition_mixed.json", 300);
 }

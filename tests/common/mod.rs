@@ -5,6 +5,13 @@ use blaze_dem::scene::Scene;
 use blaze_dem::sim::Simulation;
 use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
 
+/// The CUDA backend, for the tests that are `#[ignore]`d without a GPU and run by
+/// `scripts/gpu-check.sh` with `--include-ignored`: a missing GPU there is a failure.
+pub fn gpu() -> Backend {
+    blaze_dem::open_backend(DeviceChoice::Cuda)
+        .unwrap_or_else(|e| panic!("this test needs a GPU (without one it is ignored; run it with --ignored on a GPU): {e}"))
+}
+
 /// A scene from JSON text (panics with the loader's message: tests build valid scenes).
 pub fn scene(json: &str) -> Scene {
     Scene::from_json_str(json).unwrap_or_else(|e| panic!("test scene invalid: {e}"))
