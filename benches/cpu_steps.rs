@@ -11,7 +11,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 
 fn settled(n: usize) -> Simulation {
     let world = World::from_scene(&settled_bed(n), &WorldOptions { allow_large_dt: true }).unwrap();
-    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").unwrap()).unwrap();
+    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu).unwrap()).unwrap();
     sim.stage_timing = false;
     sim.run_steps(100).unwrap();
     sim

@@ -86,7 +86,7 @@ fn narrow_phase(c: &mut Criterion) {
 fn settled_pairs() -> (World, Vec<Pair>, Vec<Pair>) {
     let scene = polyhedron_bed(3000, 0.5, "cube").expect("built-in shape");
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true }).expect("world");
-    let mut sim = Simulation::new(world.clone(), Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
+    let mut sim = Simulation::new(world.clone(), Backend::open(DeviceChoice::Cpu).expect("cpu")).expect("simulation");
     sim.run_steps(400).expect("settling");
     let st = sim.state().expect("state");
     let (view, r) = (world.geometry.poly(0), world.geometry.ptype(0).radius);

@@ -7,7 +7,7 @@ use blaze_dem::DeviceChoice;
 
 #[test]
 fn observed_orders_match_the_integrators() {
-    let sweep = run_accuracy(DeviceChoice::Cpu, "", &Bed::QUICK).unwrap();
+    let sweep = run_accuracy(DeviceChoice::Cpu, &Bed::QUICK).unwrap();
     let (rows, orders) = (&sweep.rows, &sweep.orders);
     assert_eq!(rows.len(), 7 * 3 * 5);
     let order = |case: &str, integ: &str| orders.iter().find(|o| o.case == case && o.integrator == integ).unwrap().order;

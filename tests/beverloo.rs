@@ -256,7 +256,7 @@ fn discharge(bed: &Bed, d: f64) -> Run {
     let mut world = World::from_scene(&sc, &WorldOptions { allow_large_dt: true }).expect("world");
     assert_eq!(world.origin, [0.0; 3]);
     world.state.pos.copy_from_slice(&bed.settled);
-    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
+    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu).expect("cpu")).expect("simulation");
     let m0 = sim.world.mass_of(&sim.world.state);
     let area = PI * r_silo() * r_silo();
     let mut pts = Vec::new();

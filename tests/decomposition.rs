@@ -61,7 +61,7 @@ fn loaded_springs(s: &FullState) -> usize {
 
 /// The single-domain run: its state by id and its full state.
 fn single(w: &World, steps: u64) -> (blaze_dem::world::HostState, FullState, u64) {
-    let mut sim = Simulation::new(w.clone(), Backend::open(DeviceChoice::Cpu, "").unwrap()).unwrap();
+    let mut sim = Simulation::new(w.clone(), Backend::open(DeviceChoice::Cpu).unwrap()).unwrap();
     sim.stage_timing = false;
     sim.run_steps(steps).unwrap();
     let p = *sim.params();
@@ -70,7 +70,7 @@ fn single(w: &World, steps: u64) -> (blaze_dem::world::HostState, FullState, u64
 }
 
 fn decomposed(w: &World, opts: &DecompOptions, steps: u64) -> DecomposedRun {
-    let backends = (0..opts.domains).map(|_| Backend::open(DeviceChoice::Cpu, "").unwrap()).collect();
+    let backends = (0..opts.domains).map(|_| Backend::open(DeviceChoice::Cpu).unwrap()).collect();
     run_in_process(w, opts, steps, backends).unwrap()
 }
 
@@ -141,7 +141,7 @@ fn no_halo_breaks_the_bits_and_a_wider_halo_keeps_them() {
     let one = single(&w, steps);
     let mut opts = DecompOptions::new(2);
     opts.halo_layers = 0;
-    let backends = (0..2).map(|_| Backend::open(DeviceChoice::Cpu, "").unwrap()).collect();
+    let backends = (0..2).map(|_| Backend::open(DeviceChoice::Cpu).unwrap()).collect();
     // Particles at the boundary miss their partners across it: they pass into each other
     // until the overlap guard stops the run, or the run ends with other bits.
     match run_in_process(&w, &opts, steps, backends) {
@@ -227,7 +227,7 @@ fn cubes_and_spheres_with_velocity_verlet_decomposed_have_the_single_domain_bits
 #[test]
 #[ignore = "needs a GPU: scripts/gpu-check.sh runs it"]
 fn on_a_gpu_three_subdomains_sharing_it_have_the_single_domain_bits() {
-    if let Err(e) = Backend::open_gpu(blaze_dem::PTX, 0) {
+    if let Err(e) = Backend::open_gpu(0) {
         panic!("this test needs a GPU (without one it is ignored): {e}");
     }
     let w = world(&column());
@@ -235,7 +235,7 @@ fn on_a_gpu_three_subdomains_sharing_it_have_the_single_domain_bits() {
     let one = single(&w, steps);
     let mut opts = DecompOptions::new(3);
     opts.initial_cuts = Some(vec![0.1, 0.2]);
-    let backends = (0..3).map(|_| Backend::open_gpu(blaze_dem::PTX, 0).unwrap()).collect();
+    let backends = (0..3).map(|_| Backend::open_gpu(0).unwrap()).collect();
     let d = run_in_process(&w, &opts, steps, backends).unwrap();
     same_bits(&one, &d).unwrap();
     assert!(d.stats[0].boundary_moves > 0);
@@ -246,11 +246,11 @@ fn bad_domain_counts_are_refused_with_the_flag_named() {
     let w = world(&column());
     let e = run_in_process(&w, &DecompOptions::new(0), 1, Vec::new()).err().unwrap().to_string();
     assert!(e.contains("--domains") && e.contains("1 to"), "{e}");
-    let backends = vec![Backend::open(DeviceChoice::Cpu, "").unwrap()];
+    let backends = vec![Backend::open(DeviceChoice::Cpu).unwrap()];
     let e = run_in_process(&w, &DecompOptions::new(2), 1, backends).err().unwrap().to_string();
     assert!(e.contains("--domains"), "{e}");
     let pour = world(&common::pour_and_drain());
-    let backends = (0..2).map(|_| Backend::open(DeviceChoice::Cpu, "").unwrap()).collect();
+    let backends = (0..2).map(|_| Backend::open(DeviceChoice::Cpu).unwrap()).collect();
     let e = run_in_process(&pour, &DecompOptions::new(2), 1, backends).err().unwrap().to_string();
     assert!(e.contains("sinks or sources"), "{e}");
 }

@@ -273,7 +273,7 @@ fn a_full_region_carries_the_rest_over_and_the_summary_reports_it() {
         checkpoint_every: None,
         stop: None,
     };
-    let s = blaze_dem::run::run_scene(&path, &opts, "").unwrap();
+    let s = blaze_dem::run::run_scene(&path, &opts).unwrap();
     let f = s.process.inflow.as_ref().unwrap();
     assert_eq!(f.sources[0].name, "spout");
     assert_eq!(f.sources[0].scheduled, 100);

@@ -126,7 +126,7 @@ fn run(scene: &Scene, steps: u64, full: bool) -> (HostState, f64) {
     if full {
         world.set_mesh_grid_cells(1).unwrap();
     }
-    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
+    let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu).expect("cpu")).expect("simulation");
     sim.record_object_loads = true;
     let mut load = 0.0f64;
     for _ in 0..steps / 100 {
@@ -234,7 +234,7 @@ fn speed_up_on_a_ten_thousand_triangle_mesh() {
             t.elapsed().as_secs_f64()
         );
         let (dims, bytes) = (row.grid_dims, 4 * world.objects.cells.len());
-        let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").expect("cpu")).expect("simulation");
+        let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu).expect("cpu")).expect("simulation");
         sim.stage_timing = false;
         let t = std::time::Instant::now();
         sim.run_steps(steps).unwrap();

@@ -22,7 +22,7 @@ fn stepping_and_output_add_up_to_the_wall_time() {
             checkpoint_every: None,
             stop: None,
         };
-        let s = run_scene(&scene, &opts, "").unwrap();
+        let s = run_scene(&scene, &opts).unwrap();
         assert_eq!(s.steps, steps);
         assert!(s.output_time_s > 0.0 && s.output_time_s < s.wall_time_s, "output {} s of a {} s run", s.output_time_s, s.wall_time_s);
         // particles x steps / rate is the stepping time: the wall time less the output.
@@ -52,7 +52,7 @@ fn a_stop_during_loading_writes_nothing() {
         checkpoint_every: None,
         stop: Some(std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true))),
     };
-    let e = run_scene(&scene, &opts, "").expect_err("a stopped load is an error").to_string();
+    let e = run_scene(&scene, &opts).expect_err("a stopped load is an error").to_string();
     assert_eq!(e, "interrupted while loading, before the first step: nothing was written");
     assert!(!dir.exists());
 }

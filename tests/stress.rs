@@ -12,7 +12,7 @@ use blaze_dem::DeviceChoice;
 #[test]
 fn stress_quick_cpu() {
     let t = Instant::now();
-    let cases = run_stress(DeviceChoice::Cpu, "", true).expect("stress scenes load and run");
+    let cases = run_stress(DeviceChoice::Cpu, true).expect("stress scenes load and run");
     println!("{}", table(&cases));
     println!("stress (quick, cpu): {:.1} s", t.elapsed().as_secs_f64());
     let failed: Vec<_> = cases.iter().filter(|c| !c.pass && !c.expected_failure).map(|c| c.name.as_str()).collect();

@@ -10,7 +10,7 @@ const KNOWN: &[(&str, f64)] = &[("chung_ooi_test3_alumina_e0.0_restitution", 2e-
 
 #[test]
 fn validation_suite_passes_on_the_cpu() {
-    let cases = run_validation(DeviceChoice::Cpu, "").unwrap();
+    let cases = run_validation(DeviceChoice::Cpu).unwrap();
     assert!(cases.len() >= 40);
     for c in &cases {
         match KNOWN.iter().find(|k| k.0 == c.name) {

@@ -56,11 +56,13 @@ enum BenchSub {
 
 #[cfg(feature = "cuda")]
 fn write_kernels(out: &std::path::Path, ptx: Option<&std::path::Path>) -> anyhow::Result<()> {
-    let raw = match ptx {
-        Some(p) => std::fs::read_to_string(p).with_context(|| format!("--ptx: reading {}", p.display()))?,
-        None => blaze_dem::PTX.to_string(),
+    let text = match ptx {
+        Some(p) => blaze_dem::backend::cuda::with_register_caps(
+            &std::fs::read_to_string(p).with_context(|| format!("--ptx: reading {}", p.display()))?,
+        )?,
+        None => blaze_dem::backend::cuda::loaded_ptx()?,
     };
-    std::fs::write(out, blaze_dem::backend::cuda::loaded_ptx(&raw)?).with_context(|| format!("writing {}", out.display()))?;
+    std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
     println!("{}: the PTX the CUDA backend loads", out.display());
     Ok(())
 }
@@ -76,7 +78,7 @@ pub fn dispatch(cmd: BenchCommand) -> anyhow::Result<()> {
         Some(BenchSub::Throughput(a)) => run(a),
         Some(BenchSub::Kernels { out, ptx }) => write_kernels(&out, ptx.as_deref()),
         Some(BenchSub::Accuracy { device, out }) => {
-            let sweep = blaze_dem::accuracy::run_accuracy(device, blaze_dem::PTX, &blaze_dem::accuracy::Bed::FULL)?;
+            let sweep = blaze_dem::accuracy::run_accuracy(device, &blaze_dem::accuracy::Bed::FULL)?;
             let merged = blaze_dem::accuracy::write_accuracy(&out, &sweep)?;
             let (rows, orders, b) = (&merged.rows, &merged.orders, &merged.bed_reference);
             let m = &b.measure;

@@ -204,7 +204,7 @@ fn run_decomposed(scene: &std::path::Path, run: &RunArgs, allow_large_dt: bool, 
         checkpoint_every: None,
         stop: None,
     };
-    let Some(s) = blaze_dem::decomp::run::run_scene(scene, &opts, domains, blaze_dem::PTX)
+    let Some(s) = blaze_dem::decomp::run::run_scene(scene, &opts, domains)
         .with_context(|| format!("running {} as {domains} subdomains", scene.display()))?
     else {
         return Ok(()); // a rank other than 0 of a launched run: rank 0 reports
@@ -259,7 +259,7 @@ fn real_main() -> anyhow::Result<()> {
                 return run_decomposed(&scene, &run, allow_large_dt, domains);
             }
             let opts = run.options(allow_large_dt)?;
-            let s = run_scene(&scene, &opts, blaze_dem::PTX).with_context(|| format!("running {}", scene.display()))?;
+            let s = run_scene(&scene, &opts).with_context(|| format!("running {}", scene.display()))?;
             report(&s, &opts.out);
             if s.interrupted {
                 std::process::exit(130);
@@ -268,7 +268,7 @@ fn real_main() -> anyhow::Result<()> {
         }
         Command::Resume { checkpoint, run } => {
             let opts = run.options(false)?;
-            let s = resume_run(&checkpoint, &opts, blaze_dem::PTX)
+            let s = resume_run(&checkpoint, &opts)
                 .with_context(|| format!("resuming {}", checkpoint.display()))?;
             report(&s, &opts.out);
             if s.interrupted {
@@ -277,7 +277,7 @@ fn real_main() -> anyhow::Result<()> {
             Ok(())
         }
         Command::Validate { device, out } => {
-            let cases = blaze_dem::validate::run_validation(device, blaze_dem::PTX)?;
+            let cases = blaze_dem::validate::run_validation(device)?;
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let path = out.join("validation.json");
             std::fs::write(&path, serde_json::to_string_pretty(&cases)?).with_context(|| format!("writing {}", path.display()))?;

@@ -42,7 +42,7 @@ pub fn run_stress_cmd(args: StressArgs) -> anyhow::Result<()> {
     };
     let variant = if args.full { "full" } else { "quick" };
     println!("stress tests ({variant}) on {device}");
-    let cases = blaze_dem::stress::run_stress(args.device, blaze_dem::PTX, !args.full)?;
+    let cases = blaze_dem::stress::run_stress(args.device, !args.full)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let failed = cases.iter().filter(|c| !c.pass).count();
     let report = Report {

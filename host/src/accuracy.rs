@@ -200,11 +200,11 @@ fn bulk(s: &HostState, w: &World) -> (f64, f64, f64) {
 
 /// Runs the bed at dt = t_c / k for `bed.duration` contact times: its bulk state and the
 /// wall time.
-fn bed_run(bed: &Bed, tc: f64, k: f64, integrator: &str, shift: f64, device: DeviceChoice, ptx: &str) -> Result<(BedMeasure, f64), Error> {
+fn bed_run(bed: &Bed, tc: f64, k: f64, integrator: &str, shift: f64, device: DeviceChoice) -> Result<(BedMeasure, f64), Error> {
     let t = Instant::now();
     let scene = bed_scene(tc / k, bed.duration as f64 * tc, integrator, shift);
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true })?;
-    let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
+    let mut sim = Simulation::new(world, Backend::open(device)?)?;
     sim.stage_timing = false;
     let steps = |c: u32| (c as f64 * k).round() as u64;
     let (mz0, _, _) = bulk(&sim.state()?, &sim.world);
@@ -236,15 +236,15 @@ fn linear_wall_scene(dt: f64, integrator: &str) -> Scene {
 }
 
 /// Runs every case x integrator x time step, the bed as `bed` says.
-pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep, Error> {
+pub fn run_accuracy(device: DeviceChoice, bed: &Bed) -> Result<Sweep, Error> {
     let mut rows = Vec::new();
     // The bed: t_c of a sphere pair (shorter than sphere-wall), then the reference run.
     let tc_bed = World::from_scene(&bed_scene(1e-5, 1.0, "velocity_verlet", 0.0), &WorldOptions { allow_large_dt: true })?.min_contact_time;
-    let (reference, ref_wall) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", 0.0, device, ptx)?;
+    let (reference, ref_wall) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", 0.0, device)?;
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     let mut floor = [0.0f64; 3];
     for j in 1..=bed.floor_runs {
-        let (s, _) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", j as f64 * 1e-6, device, ptx)?;
+        let (s, _) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", j as f64 * 1e-6, device)?;
         floor[0] = floor[0].max(rel(s.com_height, reference.com_height));
         floor[1] = floor[1].max(rel(s.kinetic_energy, reference.kinetic_energy));
         floor[2] = floor[2].max(rel(s.final_com_height, reference.final_com_height));
@@ -276,9 +276,9 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep,
                 let exact = if linear { 0.5 } else { 1.0 };
                 let t = Instant::now();
                 let result = if linear {
-                    impact(&scene, device, ptx, sphere_floor_overlap(0.005))
+                    impact(&scene, device, sphere_floor_overlap(0.005))
                 } else {
-                    impact(&scene, device, ptx, sphere_pair_overlap(r))
+                    impact(&scene, device, sphere_pair_overlap(r))
                 };
                 let measured = match result {
                     Ok(im) if linear => im.v[2] / 0.5,
@@ -298,7 +298,7 @@ pub fn run_accuracy(device: DeviceChoice, ptx: &str, bed: &Bed) -> Result<Sweep,
                 });
             }
             // Unstable: NaN for both measures, as for the impacts.
-            let (m, wall) = match bed_run(bed, tc_bed, k, integrator, 0.0, device, ptx) {
+            let (m, wall) = match bed_run(bed, tc_bed, k, integrator, 0.0, device) {
                 Ok(r) => r,
                 Err(Error::Unstable(_)) => {
                     let nan = f64::NAN;

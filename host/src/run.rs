@@ -144,7 +144,7 @@ fn not_stopped(opts: &RunOptions) -> Result<(), Error> {
 }
 
 /// Runs a scene file to completion and writes its outputs.
-pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
+pub fn run_scene(scene_path: &Path, opts: &RunOptions) -> Result<Summary, Error> {
     let scene = Scene::load(scene_path)?;
     not_stopped(opts)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
@@ -152,7 +152,7 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, ptx: &str) -> Result<Summ
         eprintln!("note: {note}");
     }
     not_stopped(opts)?;
-    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly(), !world.objects.rows.is_empty()), ptx)?;
+    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly(), !world.objects.rows.is_empty()))?;
     not_stopped(opts)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
@@ -171,7 +171,7 @@ fn start_centres(scene: &Scene, world: &World) -> Vec<[f64; 3]> {
 
 /// Continues a checkpointed run to its scene's duration (or `opts.steps` in total) into
 /// `opts.out`.
-pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Summary, Error> {
+pub fn resume_run(checkpoint: &Path, opts: &RunOptions) -> Result<Summary, Error> {
     let ck = Checkpoint::read(checkpoint)?;
     let poly = ck.header.params.flags() & blaze_kernels::params::flags::POLY != 0;
     let scene = Scene::from_json_str(&ck.header.scene)?;
@@ -197,7 +197,7 @@ pub fn resume_run(checkpoint: &Path, opts: &RunOptions, ptx: &str) -> Result<Sum
         .zip(&ck.header.sources)
         .map(|(s, r)| s.scheduled(t_end).saturating_sub(r.inserted))
         .fold(0, u64::saturating_add);
-    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly, !scene.objects.is_empty()), ptx)?;
+    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly, !scene.objects.is_empty()))?;
     // Into the checkpoint's own directory the run continues there: nothing is removed,
     // the series are continued from the checkpoint's step. Elsewhere the new directory's
     // series start with what the checkpoint's directory holds before that step.

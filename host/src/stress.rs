@@ -152,8 +152,8 @@ fn world(json: &str) -> Result<World, Error> {
     World::from_scene(&parse(json)?, &WorldOptions { allow_large_dt: true })
 }
 
-fn sim(world: World, device: DeviceChoice, ptx: &str) -> Result<Simulation, Error> {
-    let mut s = Simulation::new(world, Backend::open(device, ptx)?)?;
+fn sim(world: World, device: DeviceChoice) -> Result<Simulation, Error> {
+    let mut s = Simulation::new(world, Backend::open(device)?)?;
     s.stage_timing = false;
     Ok(s)
 }
@@ -392,7 +392,7 @@ fn bed_json(integrator: &str, dt: f64, n: usize, layers: usize) -> (String, [f64
     (json, lo, hi)
 }
 
-fn dt_sweep(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCase>) -> Result<(), Error> {
+fn dt_sweep(device: DeviceChoice, quick: bool, out: &mut Vec<StressCase>) -> Result<(), Error> {
     let (n, layers, contact_times) = if quick { (4, 4, 60.0) } else { (8, 8, 300.0) };
     let tc = world(&bed_json("symplectic_euler", 1e-6, n, layers).0)?.min_contact_time;
 
@@ -439,7 +439,7 @@ fn dt_sweep(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCa
         for (div, label) in SWEEP {
             let (f, dt) = (1.0 / div, tc / div);
             let (json, lo, hi) = bed_json(integ, dt, n, layers);
-            let mut s = sim(world(&json)?, device, ptx)?;
+            let mut s = sim(world(&json)?, device)?;
             let steps = (contact_times / f).ceil() as u64;
             let o = watch(&mut s, steps, 1, Some((lo, hi)), |_, _| true);
             // A stable integrator at t_c/50 must complete.
@@ -558,11 +558,11 @@ struct ImpactRun {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn impact_run(wall: bool, v: f64, k: f64, dt: f64, gap: f64, device: DeviceChoice, ptx: &str, loader_default: bool) -> Result<ImpactRun, Error> {
+fn impact_run(wall: bool, v: f64, k: f64, dt: f64, gap: f64, device: DeviceChoice, loader_default: bool) -> Result<ImpactRun, Error> {
     let json = impact_json(wall, v, k, dt, gap);
     let opts = WorldOptions { allow_large_dt: !loader_default };
     let w = World::from_scene(&parse(&json)?, &opts)?;
-    let mut s = sim(w, device, ptx)?;
+    let mut s = sim(w, device)?;
     let r = IMPACT_R;
     let sep = |st: &HostState| if wall { st.pos[0][2] as f64 } else { st.pos[1][0] as f64 - st.pos[0][0] as f64 };
     let touching = |g: f64| if wall { g < r } else { g < 2.0 * r };
@@ -587,7 +587,7 @@ fn impact_run(wall: bool, v: f64, k: f64, dt: f64, gap: f64, device: DeviceChoic
     Ok(ImpactRun { outcome, restitution: rest, min_gap, final_gap, max_overlap: max_ov })
 }
 
-fn impacts(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Result<(), Error> {
+fn impacts(device: DeviceChoice, out: &mut Vec<StressCase>) -> Result<(), Error> {
     let r = IMPACT_R;
     let m = sphere_mass(IMPACT_RHO, r);
     for wall in [true, false] {
@@ -602,8 +602,8 @@ fn impacts(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Result
             // (k ~ v^2, dt ~ 1/v), so each speed starts at another phase of the step grid:
             // the gap is 0.1 r plus `phase` of a t_c/10 step's travel.
             let gap = 0.1 * r + phase * v * tc / 10.0 * if wall { 1.0 } else { 2.0 };
-            let a = impact_run(wall, v, k, tc / 10.0, gap, device, ptx, true)?;
-            let b = impact_run(wall, v, k, tc / 50.0, gap, device, ptx, true)?;
+            let a = impact_run(wall, v, k, tc / 10.0, gap, device, true)?;
+            let b = impact_run(wall, v, k, tc / 50.0, gap, device, true)?;
             // Tunnelling: the centre must stay on its side (above the wall / x1 > x0) and end
             // separated. Rebound: |e_meas / e - 1| <= 10% at t_c/10 and 2% at t_c/50. A contact
             // resolved by n = t_c/dt kicks has its start and end located to within one step:
@@ -648,7 +648,7 @@ fn impacts(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Result
     let v = 100.0;
     let k = m * v * v / r.powi(2);
     let tc = world(&impact_json(true, v, k, 1e-9, r))?.min_contact_time;
-    let a = impact_run(true, v, k, tc / 10.0, 0.1 * r, device, ptx, true)?;
+    let a = impact_run(true, v, k, tc / 10.0, 0.1 * r, device, true)?;
     let pass = a.outcome.guard.is_some() && a.outcome.guard_message_ok() && a.min_gap > 0.0 && a.outcome.first_nan.is_none();
     out.push(
         StressCase::new(
@@ -671,7 +671,7 @@ fn impacts(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Result
 
 const E_C: f64 = 0.1;
 
-fn contrast(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCase>) -> Result<(), Error> {
+fn contrast(device: DeviceChoice, quick: bool, out: &mut Vec<StressCase>) -> Result<(), Error> {
     // Small stiff spheres (2 mm, k_ss = 1000 K) and big soft ones (8 mm, k_bb = K), K = 1000
     // N/m, 2500 kg/m^3, e = 0.1, mu = 0.3. Per-body stiffnesses 2K and 2000K in series give
     // the mixed pair 2K * 2000K / 2002K and the walls (rigid) 2K and 2000K. The stiffest,
@@ -741,7 +741,7 @@ fn contrast(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCa
     let w0 = World::from_scene(&parse(&json_at(dt))?, &WorldOptions::default())?;
     let masses = w0.type_mass.clone();
     let tc_big = linear_tc(0.5 * masses[1], kk, E_C);
-    let mut s = sim(w0, device, ptx)?;
+    let mut s = sim(w0, device)?;
     // Settling time: the layers drop 0.05 r_b into contact (~13 ms), the small spheres rain
     // through the holes of the big layers, and the soft big-big contacts (t_c = 6 ms) ring
     // down: 40 (quick) or 80 of their contact times.
@@ -874,7 +874,7 @@ fn gas_energy(w: &World, st: &HostState, half_kick: Option<f64>) -> f64 {
     e
 }
 
-fn elastic_gas(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<StressCase>) -> Result<(), Error> {
+fn elastic_gas(device: DeviceChoice, quick: bool, out: &mut Vec<StressCase>) -> Result<(), Error> {
     let tc = world(&gas_json("velocity_verlet", 1e-6))?.min_contact_time;
     let dt = tc / 50.0;
     for integ in INTEGRATORS {
@@ -886,7 +886,7 @@ fn elastic_gas(device: DeviceChoice, ptx: &str, quick: bool, out: &mut Vec<Stres
         };
         let w = World::from_scene(&parse(&gas_json(integ, dt))?, &WorldOptions::default())?;
         let wr = w.clone();
-        let mut s = sim(w, device, ptx)?;
+        let mut s = sim(w, device)?;
         let half = (integ == "symplectic_euler").then_some(dt);
         let e0 = gas_energy(&wr, &s.state()?, half);
         let (mut drift, mut last) = (0.0f64, e0);
@@ -1003,7 +1003,7 @@ fn shift_json(v: &mut serde_json::Value, s: [f64; 3]) {
 
 const SHIFT: [f64; 3] = [1000.0, 0.0, 1000.0];
 
-fn translation(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Result<(), Error> {
+fn translation(device: DeviceChoice, out: &mut Vec<StressCase>) -> Result<(), Error> {
     let r = 0.005;
     let k = 1.0e4;
     let m = sphere_mass(2500.0, r);
@@ -1031,8 +1031,8 @@ fn translation(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Re
         shift_json(&mut v, SHIFT);
         let w1 = World::from_scene(&parse(&v.to_string())?, &WorldOptions::default())?;
         let (o0, o1) = (w0.origin, w1.origin);
-        let mut s0 = sim(w0, device, ptx)?;
-        let mut s1 = sim(w1, device, ptx)?;
+        let mut s0 = sim(w0, device)?;
+        let mut s1 = sim(w1, device)?;
         let r0 = watch(&mut s0, steps, steps, None, |_, _| true);
         let r1 = watch(&mut s1, steps, steps, None, |_, _| true);
         // Positions in scene coordinates, exactly: the world's origin (f64) plus the device's
@@ -1089,7 +1089,7 @@ fn translation(device: DeviceChoice, ptx: &str, out: &mut Vec<StressCase>) -> Re
 /// Runs every stress case on `device` (`quick`: the short variant of the test suite).
 /// Errors are returned only for failures outside the cases (a scene that does not load, no
 /// device); a run stopped by the guard is a result.
-pub fn run_stress(device: DeviceChoice, ptx: &str, quick: bool) -> Result<Vec<StressCase>, Error> {
+pub fn run_stress(device: DeviceChoice, quick: bool) -> Result<Vec<StressCase>, Error> {
     let mut out = Vec::new();
     let mut timed = |f: &mut dyn FnMut(&mut Vec<StressCase>) -> Result<(), Error>| -> Result<(), Error> {
         let (t, first) = (std::time::Instant::now(), out.len());
@@ -1100,11 +1100,11 @@ pub fn run_stress(device: DeviceChoice, ptx: &str, quick: bool) -> Result<Vec<St
         }
         Ok(())
     };
-    timed(&mut |o| dt_sweep(device, ptx, quick, o))?;
-    timed(&mut |o| impacts(device, ptx, o))?;
-    timed(&mut |o| contrast(device, ptx, quick, o))?;
-    timed(&mut |o| elastic_gas(device, ptx, quick, o))?;
-    timed(&mut |o| translation(device, ptx, o))?;
+    timed(&mut |o| dt_sweep(device, quick, o))?;
+    timed(&mut |o| impacts(device, o))?;
+    timed(&mut |o| contrast(device, quick, o))?;
+    timed(&mut |o| elastic_gas(device, quick, o))?;
+    timed(&mut |o| translation(device, o))?;
     Ok(out)
 }
 

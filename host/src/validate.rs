@@ -142,10 +142,10 @@ pub(crate) struct Impact {
 /// impact, e = 0, never separates but creeps out ever more slowly (v ~ d^(5/4) for the
 /// overdamped Hertz dashpot), and its velocity then is what is reported. `overlap` gives
 /// the current overlap from the state (particles ordered by id).
-pub(crate) fn impact(scene: &Scene, device: DeviceChoice, ptx: &str, overlap: impl Fn(&crate::world::HostState) -> f64) -> Result<Impact, Error> {
+pub(crate) fn impact(scene: &Scene, device: DeviceChoice, overlap: impl Fn(&crate::world::HostState) -> f64) -> Result<Impact, Error> {
     let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true })?;
     let dt = scene.dt;
-    let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
+    let mut sim = Simulation::new(world, Backend::open(device)?)?;
     sim.stage_timing = false;
     let mut out = Impact::default();
     let mut touched = false;
@@ -197,7 +197,7 @@ pub(crate) fn hertz_closed_form(e_eff: f64, r_eff: f64, m_eff: f64, v: f64) -> (
 }
 
 /// Chung & Ooi test 1: two identical spheres, head on at +-10 m/s, elastic.
-fn test1(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test1(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let r = 0.010;
     for (m, d_ref, f_ref, t_ref) in [(GLASS, 274.1e-6, 10.70e3, 40.34e-6), (LIMESTONE, 368.3e-6, 7.108e3, 54.2e-6)] {
         let dt = t_ref / 1000.0;
@@ -206,7 +206,7 @@ fn test1(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
                {{"particle_type": "s", "position": [{}, 0, 0], "velocity": [-10, 0, 0]}}"#,
             2.0 * r + 2e-5
         );
-        let im = impact(&hertz_scene(m, r, 1.0, 0.0, dt, None, &parts), device, ptx, sphere_pair_overlap(r))?;
+        let im = impact(&hertz_scene(m, r, 1.0, 0.0, dt, None, &parts), device, sphere_pair_overlap(r))?;
         let n = format!("chung_ooi_test1_{}", m.name);
         // 0.5%: dt = t_c/1000 resolves the peak to ~1e-6; f32 positions near 2 cm carry
         // ~1e-9 m of rounding, 0.4% of a 270 um overlap in the worst case.
@@ -219,12 +219,12 @@ fn test1(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 }
 
 /// Chung & Ooi test 2: sphere onto a rigid plane at 0.2 m/s, elastic.
-fn test2(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test2(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let r = 0.10;
     for (m, d_ref, f_ref, t_ref) in [(AL_ALLOY, 49.72e-6, 11.37e3, 731.7e-6), (MG_ALLOY, 52.12e-6, 7.233e3, 767.1e-6)] {
         let dt = t_ref / 1000.0;
         let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [0, 0, -0.2]}}"#, r + 1e-6);
-        let im = impact(&hertz_scene(m, r, 1.0, 0.0, dt, Some(None), &parts), device, ptx, sphere_floor_overlap(r))?;
+        let im = impact(&hertz_scene(m, r, 1.0, 0.0, dt, Some(None), &parts), device, sphere_floor_overlap(r))?;
         let n = format!("chung_ooi_test2_{}", m.name);
         // 1%: f32 positions at 0.1 m resolve ~7e-9 m, 0.015% of the overlap; the rest is
         // time resolution and the publication's rounding.
@@ -236,7 +236,7 @@ fn test2(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 }
 
 /// Chung & Ooi test 3: sphere onto a plane at 3.9 m/s; rebound / incident speed = e.
-fn test3(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test3(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, v) = (0.0025, 3.9);
     for m in [ALUMINA, CAST_IRON] {
         let e_eff = 1.0 / (2.0 * (1.0 - m.nu * m.nu) / m.e);
@@ -244,7 +244,7 @@ fn test3(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
         for e in [0.0, 0.2, 0.4, 0.6, 0.8, 1.0] {
             let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [0, 0, -{v}]}}"#, r + 1e-6);
             let s = hertz_scene(m, r, e, 0.0, tc / 1000.0, Some(Some(m)), &parts);
-            let im = impact(&s, device, ptx, sphere_floor_overlap(r))?;
+            let im = impact(&s, device, sphere_floor_overlap(r))?;
             // 1e-3 absolute: the issue's requirement.
             out.push(Case::new(
                 format!("chung_ooi_test3_{}_e{:.1}_restitution", m.name, e),
@@ -261,7 +261,7 @@ fn test3(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 /// Chung & Ooi test 5: oblique impact with sliding; in gross sliding the contact point's
 /// normalised tangential rebound is psi2 = psi1 - 7 and the spin R w / (mu v_n) = -5
 /// (impulse mu * 2 m v_n, sphere inertia 2/5 m R^2).
-fn test5(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test5(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, vn, mu) = (1e-5, 5.0, 0.3);
     for m in [STEEL, POLYETHYLENE] {
         let e_eff = 1.0 / (2.0 * (1.0 - m.nu * m.nu) / m.e);
@@ -270,7 +270,7 @@ fn test5(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
         for vt in [14.0, 17.5, 21.0] {
             let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#, r * 1.0001);
             let s = hertz_scene(m, r, 1.0, mu, tc / 1000.0, Some(Some(m)), &parts);
-            let im = impact(&s, device, ptx, sphere_floor_overlap(r))?;
+            let im = impact(&s, device, sphere_floor_overlap(r))?;
             let psi1 = vt / (mu * vn);
             // Contact point velocity at rebound: v + w x (-R z) -> v_x - w_y R.
             let psi2 = (im.v[0] - im.w[1] * r) / (mu * vn);
@@ -292,7 +292,7 @@ fn test5(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 /// is `1 - mu (1 + e) / tan(theta)` and the rebound spin `R w = 2.5 mu (1 + e) v_n`. Below
 /// it the result depends on the tangential compliance; there the contact point's rebound
 /// speed is bounded by its incident one (no energy from the tangential spring).
-fn test4(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test4(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, speed, e, mu) = (0.0025, 3.9, 0.98, 0.092);
     let m = ALUMINA;
     let e_eff = 1.0 / ((1.0 - m.nu * m.nu) / m.e);
@@ -301,7 +301,7 @@ fn test4(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
         let (vt, vn) = (speed * th.sin(), speed * th.cos());
         let (_, _, tc) = hertz_closed_form(e_eff, r, mass(m, r), vn);
         let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#, r + 1e-7);
-        let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, ptx, sphere_floor_overlap(r))?;
+        let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, sphere_floor_overlap(r))?;
         let n = format!("chung_ooi_test4_{deg:.0}deg");
         // Contact point velocity at rebound: v_x - w_y R.
         let u = im.v[0] - im.w[1] * r;
@@ -333,7 +333,7 @@ fn gross_sliding_beta(x: f64) -> f64 {
 /// Chung & Ooi test 6: an aluminium-alloy sphere (R = 0.1 m, e = 0.5, mu = 0.4) falls
 /// onto a rigid plane at 0.2 m/s with a spin w0 and no tangential velocity. Case set
 /// x = 0.2 .. 0.95, in gross sliding (see [`gross_sliding_beta`]).
-fn test6(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test6(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, vn, e, mu) = (0.1, 0.2, 0.5, 0.4);
     let m = AL_ALLOY;
     let e_eff = 1.0 / ((1.0 - m.nu * m.nu) / m.e);
@@ -344,7 +344,7 @@ fn test6(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
             r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [0, 0, -{vn}], "angular_velocity": [0, {w0}, 0]}}"#,
             r + 1e-6
         );
-        let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, ptx, sphere_floor_overlap(r))?;
+        let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, sphere_floor_overlap(r))?;
         // u = v_x - w_y R before (-R w0) and after.
         let beta = -(im.v[0] - im.w[1] * r) / (-r * w0);
         // 0.01: exact in gross sliding; the restitution's 1e-3 and the step's onset
@@ -359,7 +359,7 @@ fn test6(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 /// ([`gross_sliding_beta`]), whatever the partner's size. The paper's partner has five
 /// times the radius; ours four (the broad phase's size-ratio limit) and a thousand times
 /// the density.
-fn test8(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test8(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, vn, e, mu) = (0.1, 0.2, 0.5, 0.4);
     let m = AL_ALLOY;
     let big = Mat { name: "al_alloy_heavy", rho: 1000.0 * m.rho, ..m };
@@ -394,7 +394,7 @@ fn test8(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
             let d: f64 = (0..3).map(|k| (st.pos[1][k] as f64 - st.pos[0][k] as f64).powi(2)).sum::<f64>().sqrt();
             5.0 * r - d
         };
-        let im = impact(&s, device, ptx, overlap)?;
+        let im = impact(&s, device, overlap)?;
         // Relative contact-point velocity along y: (v0 + w0 x r0) - (v1 + w1 x r1) with
         // r0 = +R x, r1 = -4R x: v0_y + w0_z R - v1_y + w1_z 4R.
         let u = |v0: [f64; 3], w0z: f64, v1: [f64; 3], w1z: f64| v0[1] + w0z * r - v1[1] + w1z * 4.0 * r;
@@ -408,7 +408,7 @@ fn test8(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 
 /// Chung & Ooi test 7: equal and opposite spins, head on at +-0.2 m/s: the contact points
 /// move together, so there is no tangential force, the spins stay and nothing moves sideways.
-fn test7(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn test7(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let r = 0.01;
     let w = 50.0;
     let parts = format!(
@@ -418,7 +418,7 @@ fn test7(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
     );
     let e_eff = 1.0 / (2.0 * (1.0 - AL_ALLOY.nu.powi(2)) / AL_ALLOY.e);
     let (_, _, tc) = hertz_closed_form(e_eff, r / 2.0, mass(AL_ALLOY, r) / 2.0, 0.4);
-    let im = impact(&hertz_scene(AL_ALLOY, r, 0.5, 0.4, tc / 500.0, None, &parts), device, ptx, sphere_pair_overlap(r))?;
+    let im = impact(&hertz_scene(AL_ALLOY, r, 0.5, 0.4, tc / 500.0, None, &parts), device, sphere_pair_overlap(r))?;
     // Exactly zero in exact arithmetic; 1e-6 allows f32 rounding of the contact geometry.
     out.push(Case::new("chung_ooi_test7_tangential_rebound", "v_y (m/s)", im.v[1], 0.0, 1e-6));
     out.push(Case::new("chung_ooi_test7_spin_1", "w_z (rad/s)", im.w[2], w, 1e-4 * w));
@@ -432,7 +432,7 @@ fn test7(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Err
 /// reaches zero at `tau / omega_0` ([`crate::damping::linear_restitution`]), when the
 /// overlap is still `2 zeta e v / omega_0`, which the sphere leaves at `e v`, so the
 /// overlap lasts `(tau + 2 zeta) / omega_0`.
-fn linear_closed_form(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn linear_closed_form(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, rho, k, e, v): (f64, f64, f64, f64, f64) = (0.005, 2500.0, 1.0e4, 0.5, 0.5);
     let m = rho * 4.0 / 3.0 * PI * r.powi(3);
     let (zeta, tau) = crate::damping::linear_damping(e, false);
@@ -453,7 +453,7 @@ fn linear_closed_form(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> R
         r + 1e-6
     );
     let s = Scene::from_json_str(&json).expect("valid");
-    let im = impact(&s, device, ptx, sphere_floor_overlap(r))?;
+    let im = impact(&s, device, sphere_floor_overlap(r))?;
     // 0.5% at dt = t_c/1000 (first-order onset effects are ~0.1%).
     out.push(Case::rel("linear_sphere_wall_restitution", "rebound / incident speed", im.v[2] / v, e, 0.005));
     out.push(Case::rel("linear_sphere_wall_contact_time", "s", im.contact_time, tc, 0.005));
@@ -462,7 +462,7 @@ fn linear_closed_form(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> R
 }
 
 /// A sphere sliding on a plane reaches pure rolling at t = 2 v0 / (7 mu g), v = 5/7 v0.
-fn sliding_to_rolling(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn sliding_to_rolling(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, rho, k, mu, g, v0): (f64, f64, f64, f64, f64, f64) = (0.005, 2500.0, 1.0e5, 0.3, 9.81, 1.0);
     let m = rho * 4.0 / 3.0 * PI * r.powi(3);
     let dt = 1e-5;
@@ -478,7 +478,7 @@ fn sliding_to_rolling(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> R
     );
     let s = Scene::from_json_str(&json).expect("valid");
     let world = World::from_scene(&s, &WorldOptions::default())?;
-    let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
+    let mut sim = Simulation::new(world, Backend::open(device)?)?;
     sim.stage_timing = false;
     let t_roll = 2.0 * v0 / (7.0 * mu * g);
     let mut t_found = f64::NAN;
@@ -499,7 +499,7 @@ fn sliding_to_rolling(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> R
 
 /// A cube (10 mm, mu = 0.5) resting flat on an incline, gravity tilted by theta: below the
 /// friction angle it stays, above it slides with a = g (sin theta - mu cos theta).
-fn block_on_incline(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Result<(), Error> {
+fn block_on_incline(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (mu, g, dt) = (0.5f64, 9.81f64, 5e-6);
     let run = |theta_deg: f64| -> Result<(f64, f64), Error> {
         let th = theta_deg.to_radians();
@@ -516,7 +516,7 @@ fn block_on_incline(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Res
         );
         let s = Scene::from_json_str(&json).expect("valid");
         let world = World::from_scene(&s, &WorldOptions::default())?;
-        let mut sim = Simulation::new(world, Backend::open(device, ptx)?)?;
+        let mut sim = Simulation::new(world, Backend::open(device)?)?;
         sim.stage_timing = false;
         // Land and load the contact for 0.02 s, then measure over 0.1 s.
         sim.run_steps((0.02 / dt) as u64)?;
@@ -537,19 +537,19 @@ fn block_on_incline(device: DeviceChoice, ptx: &str, out: &mut Vec<Case>) -> Res
 }
 
 /// Runs every case on `device`.
-pub fn run_validation(device: DeviceChoice, ptx: &str) -> Result<Vec<Case>, Error> {
+pub fn run_validation(device: DeviceChoice) -> Result<Vec<Case>, Error> {
     let mut out = Vec::new();
-    test1(device, ptx, &mut out)?;
-    test2(device, ptx, &mut out)?;
-    test3(device, ptx, &mut out)?;
-    test4(device, ptx, &mut out)?;
-    test5(device, ptx, &mut out)?;
-    test6(device, ptx, &mut out)?;
-    test7(device, ptx, &mut out)?;
-    test8(device, ptx, &mut out)?;
-    linear_closed_form(device, ptx, &mut out)?;
-    sliding_to_rolling(device, ptx, &mut out)?;
-    block_on_incline(device, ptx, &mut out)?;
+    test1(device, &mut out)?;
+    test2(device, &mut out)?;
+    test3(device, &mut out)?;
+    test4(device, &mut out)?;
+    test5(device, &mut out)?;
+    test6(device, &mut out)?;
+    test7(device, &mut out)?;
+    test8(device, &mut out)?;
+    linear_closed_form(device, &mut out)?;
+    sliding_to_rolling(device, &mut out)?;
+    block_on_incline(device, &mut out)?;
     Ok(out)
 }
 

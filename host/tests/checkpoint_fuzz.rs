@@ -36,7 +36,7 @@ fn real() -> &'static (Checkpoint, Vec<u8>) {
     static C: OnceLock<(Checkpoint, Vec<u8>)> = OnceLock::new();
     C.get_or_init(|| {
         let world = World::from_scene(scene(), &WorldOptions::default()).unwrap();
-        let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu, "").unwrap()).unwrap();
+        let mut sim = Simulation::new(world, Backend::open(DeviceChoice::Cpu).unwrap()).unwrap();
         sim.run_steps(200).unwrap();
         let ck = sim.checkpoint(scene(), false, 400).unwrap();
         let bytes = ck.to_bytes().unwrap();
@@ -171,7 +171,7 @@ proptest! {
         let bytes = ck.to_bytes().unwrap();
         let run = catch_unwind(AssertUnwindSafe(|| -> Result<(), String> {
             let read = Checkpoint::from_bytes(&bytes).map_err(|e| format!("{e:?}"))?;
-            let mut sim = Simulation::resume(&read, Backend::open(DeviceChoice::Cpu, "").unwrap()).map_err(|e| e.to_string())?;
+            let mut sim = Simulation::resume(&read, Backend::open(DeviceChoice::Cpu).unwrap()).map_err(|e| e.to_string())?;
             sim.run_steps(20).map_err(|e| e.to_string())?;
             Ok(())
         }));
@@ -184,7 +184,7 @@ proptest! {
 #[test]
 fn crafted_checkpoints_name_what_is_wrong() {
     let (ck, _) = real();
-    let mut sim = Simulation::resume(ck, Backend::open(DeviceChoice::Cpu, "").unwrap()).unwrap();
+    let mut sim = Simulation::resume(ck, Backend::open(DeviceChoice::Cpu).unwrap()).unwrap();
     sim.run_steps(20).unwrap();
     let refused = |c: Craft, expect: &str| {
         let mut ck = ck.clone();
@@ -209,7 +209,7 @@ fn crafted_checkpoints_name_what_is_wrong() {
     let mut bad = ck.clone();
     edit(&mut bad, &Craft::TypeTag(3, 1 << 28));
     let read = Checkpoint::from_bytes(&bad.to_bytes().unwrap()).unwrap();
-    let err = Simulation::resume(&read, Backend::open(DeviceChoice::Cpu, "").unwrap()).err().expect("a type tag past the scene's types is refused").to_string();
+    let err = Simulation::resume(&read, Backend::open(DeviceChoice::Cpu).unwrap()).err().expect("a type tag past the scene's types is refused").to_string();
     assert!(err.contains("particle 3 has type 268435456"), "{err}");
 }
 

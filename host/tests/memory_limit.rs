@@ -31,7 +31,7 @@ fn limits_are_checked_before_the_work() {
     let mut p = world.params;
     p.n = 512;
     p.slots = MIN_MODEL_SLOTS;
-    let backend = Backend::open(DeviceChoice::Cpu, "").unwrap();
+    let backend = Backend::open(DeviceChoice::Cpu).unwrap();
     let arrays = ArraySizes::new(&p, blaze_kernels::broad_phase::CPU_SORT).bytes() as u64;
     let scene_bytes = 512 * SCENE_BYTES_PER_PARTICLE;
     assert!(arrays > scene_bytes + 1024, "the test needs arrays ({arrays} B) larger than the scene ({scene_bytes} B)");

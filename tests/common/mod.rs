@@ -46,7 +46,7 @@ pub fn assert_same_bits(a: &mut Simulation, b: &mut Simulation, what: &str) {
 
 /// A CPU simulation of a scene.
 pub fn cpu_sim(s: &Scene) -> Simulation {
-    sim_on(s, Backend::open(DeviceChoice::Cpu, "").expect("cpu"))
+    sim_on(s, Backend::open(DeviceChoice::Cpu).expect("cpu"))
 }
 
 /// The CPU backend of a CPU run (for the accessors tests read).

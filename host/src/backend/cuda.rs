@@ -213,11 +213,18 @@ struct RegisterCaps {
     poly_pairs: Option<u32>,
 }
 
-/// The PTX as the backend loads it: `ptx` with the register caps of `BLAZE_FORCE_MAXNREG`
-/// or the defaults. Written out by `blaze bench kernels`, so that ptxas can report each
-/// kernel's registers and spills without a GPU (scripts/kernel-report.sh).
-pub fn loaded_ptx(ptx: &str) -> Result<String, Error> {
-    Ok(cap_registers(ptx, register_caps()?))
+/// The PTX as the backend loads it: [`blaze_ptx::PTX`] with the register caps of
+/// `BLAZE_FORCE_MAXNREG` or the defaults. Written out by `blaze bench kernels`, so that
+/// ptxas can report each kernel's registers and spills without a GPU
+/// (scripts/kernel-report.sh).
+pub fn loaded_ptx() -> Result<String, Error> {
+    with_register_caps(blaze_ptx::PTX)
+}
+
+/// Another build's PTX text (an older commit's, for the kernel report) with this build's
+/// register caps, as [`loaded_ptx`] applies them.
+pub fn with_register_caps(text: &str) -> Result<String, Error> {
+    Ok(cap_registers(text, register_caps()?))
 }
 
 /// The PTX with a `.maxnreg` directive on the force kernels' entries: the polyhedron
@@ -307,8 +314,8 @@ pub fn device_count() -> usize {
 
 impl CudaBackend {
     /// Loads the driver, opens GPU 0 and loads the kernels.
-    pub fn new(ptx: &str) -> Result<Self, Error> {
-        Self::on_device(ptx, 0)
+    pub fn new() -> Result<Self, Error> {
+        Self::on_device(0)
     }
 
     /// The stream every stage of this backend runs on (a decomposed run makes its NCCL
@@ -318,7 +325,7 @@ impl CudaBackend {
     }
 
     /// As [`CudaBackend::new`] on GPU `ordinal` (one backend per GPU of a decomposed run).
-    pub fn on_device(ptx: &str, ordinal: usize) -> Result<Self, Error> {
+    pub fn on_device(ordinal: usize) -> Result<Self, Error> {
         // CudaContext::new panics when libcuda is missing: ask first.
         if !unsafe { cudarc::driver::sys::is_culib_present() } {
             return Err(Error::NoGpu("no CUDA driver (libcuda.so) found".into()));
@@ -328,7 +335,7 @@ impl CudaBackend {
         // add overhead.
         unsafe { ctx.disable_event_tracking() };
         let stream = ctx.default_stream();
-        let module = ctx.load_module(Ptx::from_src(loaded_ptx(ptx)?)).map_err(err("loading the PTX module"))?;
+        let module = ctx.load_module(Ptx::from_src(loaded_ptx()?)).map_err(err("loading the PTX module"))?;
         let k = Kernels::load(&module)?;
         let name = ctx.name().unwrap_or_else(|_| "CUDA GPU".into());
         Ok(CudaBackend {

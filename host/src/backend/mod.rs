@@ -384,43 +384,24 @@ pub enum Backend {
 }
 
 impl Backend {
-    /// Opens the backend for `choice`; `ptx` is the kernels module (empty without CUDA).
-    pub fn open(choice: DeviceChoice, ptx: &str) -> Result<Backend, Error> {
+    /// Opens the backend for `choice` (`auto`: the GPU when there is one, else the CPU).
+    pub fn open(choice: DeviceChoice) -> Result<Backend, Error> {
         match choice {
             DeviceChoice::Cpu => Ok(Backend::Cpu(cpu::CpuBackend::new())),
-            DeviceChoice::Cuda => Self::open_cuda(ptx),
-            DeviceChoice::Auto => match Self::open_cuda(ptx) {
-                Ok(b) => Ok(b),
-                Err(_) => Ok(Backend::Cpu(cpu::CpuBackend::new())),
-            },
+            DeviceChoice::Cuda => Self::open_gpu(0),
+            DeviceChoice::Auto => Self::open_gpu(0).or_else(|_| Ok(Backend::Cpu(cpu::CpuBackend::new()))),
         }
     }
 
     /// The CUDA backend on GPU `ordinal` (one per subdomain of a decomposed run).
     #[cfg(feature = "cuda")]
-    pub fn open_gpu(ptx: &str, ordinal: usize) -> Result<Backend, Error> {
-        if ptx.is_empty() {
-            return Err(Error::NoGpu("this build has no GPU kernels (built without the `cuda` feature)".into()));
-        }
-        Ok(Backend::Cuda(Box::new(cuda::CudaBackend::on_device(ptx, ordinal)?)))
+    pub fn open_gpu(ordinal: usize) -> Result<Backend, Error> {
+        Ok(Backend::Cuda(Box::new(cuda::CudaBackend::on_device(ordinal)?)))
     }
 
     /// Without the `cuda` feature there is no GPU backend.
     #[cfg(not(feature = "cuda"))]
-    pub fn open_gpu(_ptx: &str, _ordinal: usize) -> Result<Backend, Error> {
-        Err(Error::NoGpu("this build has no CUDA backend (built without the `cuda` feature)".into()))
-    }
-
-    #[cfg(feature = "cuda")]
-    fn open_cuda(ptx: &str) -> Result<Backend, Error> {
-        if ptx.is_empty() {
-            return Err(Error::NoGpu("this build has no GPU kernels (built without the `cuda` feature)".into()));
-        }
-        Ok(Backend::Cuda(Box::new(cuda::CudaBackend::new(ptx)?)))
-    }
-
-    #[cfg(not(feature = "cuda"))]
-    fn open_cuda(_ptx: &str) -> Result<Backend, Error> {
+    pub fn open_gpu(_ordinal: usize) -> Result<Backend, Error> {
         Err(Error::NoGpu("this build has no CUDA backend (built without the `cuda` feature)".into()))
     }
 

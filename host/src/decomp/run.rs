@@ -50,8 +50,8 @@ pub struct DecompSummary {
 
 /// The backends of `domains` subdomains of one process for `device`: CPU backends, or one
 /// GPU each (`auto`: GPUs when there are enough, else the CPU).
-pub fn open_backends(device: DeviceChoice, domains: usize, ptx: &str) -> Result<Vec<Backend>, Error> {
-    let gpus = gpu_count(ptx);
+pub fn open_backends(device: DeviceChoice, domains: usize) -> Result<Vec<Backend>, Error> {
+    let gpus = gpu_count();
     let cuda = match device {
         DeviceChoice::Cpu => false,
         DeviceChoice::Auto => gpus >= domains,
@@ -66,33 +66,33 @@ pub fn open_backends(device: DeviceChoice, domains: usize, ptx: &str) -> Result<
             )))
         }
     };
-    (0..domains).map(|i| if cuda { Backend::open_gpu(ptx, i) } else { Ok(Backend::Cpu(crate::backend::cpu::CpuBackend::new())) }).collect()
+    (0..domains).map(|i| if cuda { Backend::open_gpu(i) } else { Ok(Backend::Cpu(crate::backend::cpu::CpuBackend::new())) }).collect()
 }
 
 #[cfg(feature = "cuda")]
-fn gpu_count(ptx: &str) -> usize {
-    if ptx.is_empty() { 0 } else { crate::backend::cuda::device_count() }
+fn gpu_count() -> usize {
+    if blaze_ptx::PTX.is_empty() { 0 } else { crate::backend::cuda::device_count() }
 }
 
 #[cfg(not(feature = "cuda"))]
-fn gpu_count(_ptx: &str) -> usize {
+fn gpu_count() -> usize {
     0
 }
 
 /// Runs a scene file as `domains` subdomains and writes the final state and the summary;
 /// `None` on the ranks other than 0 of a run started by a launcher (rank 0 writes).
-pub fn run_scene(scene_path: &Path, opts: &RunOptions, domains: usize, ptx: &str) -> Result<Option<DecompSummary>, Error> {
+pub fn run_scene(scene_path: &Path, opts: &RunOptions, domains: usize) -> Result<Option<DecompSummary>, Error> {
     let d = DecompOptions::new(domains);
     d.validate()?;
     if let Some((rank, size)) = super::launcher_rank()? {
         if size > 1 {
-            return run_launched(scene_path, opts, &d, rank, size, ptx);
+            return run_launched(scene_path, opts, &d, rank, size);
         }
     }
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
     let steps = opts.steps.unwrap_or(world.steps);
-    let backends = open_backends(opts.device, domains, ptx)?;
+    let backends = open_backends(opts.device, domains)?;
     let kind = if matches!(backends.first(), Some(Backend::Cpu(_))) { "cpu" } else { "cuda" };
     prepare_out_dir(&opts.out, opts.force)?;
     let r = in_process(&world, &d, steps, backends)?;
@@ -160,19 +160,19 @@ fn write_outputs(
 /// One rank of a run started by a launcher: this process's subdomain on its GPU, NCCL
 /// between the processes; rank 0 gathers the state and writes the outputs.
 #[cfg(feature = "nccl")]
-fn run_launched(scene_path: &Path, opts: &RunOptions, d: &DecompOptions, rank: usize, size: usize, ptx: &str) -> Result<Option<DecompSummary>, Error> {
+fn run_launched(scene_path: &Path, opts: &RunOptions, d: &DecompOptions, rank: usize, size: usize) -> Result<Option<DecompSummary>, Error> {
     if size != d.domains {
         return Err(Error::Physics(format!("--domains: {} asked, but the launcher started {size} processes; pass --domains {size}", d.domains)));
     }
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
     let steps = opts.steps.unwrap_or(world.steps);
-    let gpus = gpu_count(ptx);
+    let gpus = gpu_count();
     if gpus == 0 {
         return Err(Error::NoGpu(format!("rank {rank}: a run started by a launcher needs a GPU per process, and this node has none")));
     }
     let local = super::nccl::local_rank().unwrap_or(rank);
-    let backend = Backend::open_gpu(ptx, local % gpus)?;
+    let backend = Backend::open_gpu(local % gpus)?;
     let ex = super::nccl::NcclExchange::from_launcher(&backend, rank, size)?;
     if rank == 0 {
         prepare_out_dir(&opts.out, opts.force)?;
@@ -188,7 +188,7 @@ fn run_launched(scene_path: &Path, opts: &RunOptions, d: &DecompOptions, rank: u
 }
 
 #[cfg(not(feature = "nccl"))]
-fn run_launched(_: &Path, _: &RunOptions, _: &DecompOptions, rank: usize, size: usize, _: &str) -> Result<Option<DecompSummary>, Error> {
+fn run_launched(_: &Path, _: &RunOptions, _: &DecompOptions, rank: usize, size: usize) -> Result<Option<DecompSummary>, Error> {
     Err(Error::Physics(format!(
         "--domains: this process is rank {rank} of {size} started by a launcher (mpirun/srun), but this build has no \
          NCCL transport between processes; build blaze with `--features nccl`, or run without the launcher \

@@ -1,7 +1,7 @@
 //! Compiles `kernels/` to PTX with rustc's own nvptx64 backend and embeds it.
 //!
-//! The recipe is the one verified in shared/DESIGN.md: a nested nightly cargo with
-//! `-Zbuild-std=core`, emitting assembly from the rlib (no bitcode linker is available).
+//! A nested nightly cargo with `-Zbuild-std=core` emits assembly from the rlib (rustc's
+//! nvptx64 target has no bitcode linker to link a cdylib).
 //! The nested call gets a clean environment (no CARGO*/RUSTC*/RUSTFLAGS of the outer
 //! stable build) and its own target dir, or the outer toolchain and lock leak in.
 
@@ -14,8 +14,8 @@ const TOOLCHAIN: &str = "nightly";
 const ARCH: &str = "sm_70";
 
 fn main() {
-    println!("cargo:rerun-if-changed=kernels/src");
-    println!("cargo:rerun-if-changed=kernels/Cargo.toml");
+    println!("cargo:rerun-if-changed=../kernels/src");
+    println!("cargo:rerun-if-changed=../kernels/Cargo.toml");
     println!("cargo:rerun-if-changed=build.rs");
     let out = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let ptx_path = out.join("kernels.ptx");
@@ -24,12 +24,13 @@ fn main() {
         fs::write(&ptx_path, "").expect("write empty PTX");
         return;
     }
-    let root = PathBuf::from(env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let crate_dir = PathBuf::from(env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
+    let kernels = crate_dir.join("../kernels/Cargo.toml");
     ensure_rust_src();
     let target_dir = out.join("kernels");
     let mut cmd = clean_command("rustup");
     cmd.args(["run", TOOLCHAIN, "cargo", "rustc", "--release", "--manifest-path"])
-        .arg(root.join("kernels/Cargo.toml"))
+        .arg(&kernels)
         .args(["--target", "nvptx64-nvidia-cuda", "-Zbuild-std=core", "--target-dir"])
         .arg(&target_dir)
         .args(if env::var_os("CARGO_FEATURE_F64").is_some() { &["--features", "f64"][..] } else { &[] })
