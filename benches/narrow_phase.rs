@@ -41,7 +41,8 @@ fn pairs(p: &PolyView, r: Real) -> (Vec<Pair>, Vec<Pair>) {
         let xb = d * ((1.0 + u()) * r / d.length());
         let q = |j: u64| Quat::from4(random_rotation(11, 2 * k + j).map(|c| c as Real));
         let pair = (Vec3::ZERO, q(0), xb, q(1));
-        let bucket = if contact_poly_poly(pair.0, pair.1, p, pair.2, pair.3, p).is_some() { &mut touching } else { &mut apart };
+        let bucket =
+            if contact_poly_poly(pair.0, pair.1, p, pair.2, pair.3, p).is_some() { &mut touching } else { &mut apart };
         if bucket.len() < 256 {
             bucket.push(pair);
         }
@@ -70,13 +71,17 @@ fn narrow_phase(c: &mut Criterion) {
         let verts = view.verts.len();
         for (kind, set) in [("touching", &touching), ("apart", &apart)] {
             g.throughput(Throughput::Elements(set.len() as u64));
-            g.bench_with_input(BenchmarkId::new(kind, format!("{verts}_vertices_{}", shape.split(':').next().unwrap_or(shape))), set, |b, set| {
-                b.iter(|| {
-                    for pair in set.iter() {
-                        black_box(screened(&view, pair));
-                    }
-                })
-            });
+            g.bench_with_input(
+                BenchmarkId::new(kind, format!("{verts}_vertices_{}", shape.split(':').next().unwrap_or(shape))),
+                set,
+                |b, set| {
+                    b.iter(|| {
+                        for pair in set.iter() {
+                            black_box(screened(&view, pair));
+                        }
+                    })
+                },
+            );
         }
     }
     g.finish();
@@ -96,7 +101,11 @@ fn settled_pairs() -> (World, Vec<Pair>, Vec<Pair>) {
             let (xa, xb) = (Vec3::from4(st.pos[i]), Vec3::from4(st.pos[j]));
             if (xa - xb).length_squared() < 4.0 * r * r {
                 let pair = (xa, Quat::from4(st.orient[i]), xb, Quat::from4(st.orient[j]));
-                let bucket = if contact_poly_poly(pair.0, pair.1, &view, pair.2, pair.3, &view).is_some() { &mut touching } else { &mut apart };
+                let bucket = if contact_poly_poly(pair.0, pair.1, &view, pair.2, pair.3, &view).is_some() {
+                    &mut touching
+                } else {
+                    &mut apart
+                };
                 bucket.push(pair);
             }
         }

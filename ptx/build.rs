@@ -43,10 +43,7 @@ fn main() {
         fail(&format!("could not run `rustup run {TOOLCHAIN} cargo`: {e}"));
     });
     if !output.status.success() {
-        fail(&format!(
-            "compiling kernels/ to PTX failed:\n{}",
-            String::from_utf8_lossy(&output.stderr)
-        ));
+        fail(&format!("compiling kernels/ to PTX failed:\n{}", String::from_utf8_lossy(&output.stderr)));
     }
     let ptx = find_ptx(&target_dir.join("nvptx64-nvidia-cuda/release/deps"));
     let text = fs::read_to_string(&ptx).expect("read PTX");
@@ -63,8 +60,12 @@ fn clean_command(program: &str) -> Command {
     let mut cmd = Command::new(program);
     for (k, _) in env::vars_os() {
         let k = k.to_string_lossy();
-        if k.starts_with("CARGO") || k == "RUSTC" || k.starts_with("RUSTC_") || k == "RUSTFLAGS"
-            || k == "RUSTUP_TOOLCHAIN" || k == "RUSTDOC"
+        if k.starts_with("CARGO")
+            || k == "RUSTC"
+            || k.starts_with("RUSTC_")
+            || k == "RUSTFLAGS"
+            || k == "RUSTUP_TOOLCHAIN"
+            || k == "RUSTDOC"
         {
             cmd.env_remove(k.as_ref());
         }
@@ -74,9 +75,7 @@ fn clean_command(program: &str) -> Command {
 
 /// `-Zbuild-std` needs the nightly's `rust-src`; install it once if missing.
 fn ensure_rust_src() {
-    let list = clean_command("rustup")
-        .args(["component", "list", "--installed", "--toolchain", TOOLCHAIN])
-        .output();
+    let list = clean_command("rustup").args(["component", "list", "--installed", "--toolchain", TOOLCHAIN]).output();
     let installed = match list {
         Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).contains("rust-src"),
         Ok(_) => {
@@ -104,9 +103,7 @@ fn ensure_rust_src() {
         return;
     }
     println!("cargo:warning=installing the {TOOLCHAIN} rust-src component (needed once for the GPU kernels)");
-    let status = clean_command("rustup")
-        .args(["component", "add", "rust-src", "--toolchain", TOOLCHAIN])
-        .status();
+    let status = clean_command("rustup").args(["component", "add", "rust-src", "--toolchain", TOOLCHAIN]).status();
     if !matches!(status, Ok(s) if s.success()) {
         fail(&format!(
             "could not install rust-src; run `rustup component add rust-src --toolchain {TOOLCHAIN}` \

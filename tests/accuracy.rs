@@ -10,7 +10,8 @@ fn observed_orders_match_the_integrators() {
     let sweep = run_accuracy(DeviceChoice::Cpu, &Bed::QUICK).unwrap();
     let (rows, orders) = (&sweep.rows, &sweep.orders);
     assert_eq!(rows.len(), 7 * 3 * 5);
-    let order = |case: &str, integ: &str| orders.iter().find(|o| o.case == case && o.integrator == integ).unwrap().order;
+    let order =
+        |case: &str, integ: &str| orders.iter().find(|o| o.case == case && o.integrator == integ).unwrap().order;
     // First order: error ~ dt. The fit starts at t_c/5, not yet asymptotic (error ~ 2 there),
     // which steepens the slope: accept 0.8 to 1.5.
     let fe = order("chung_ooi_test1_glass_rebound", "forward_euler");
@@ -28,7 +29,9 @@ fn observed_orders_match_the_integrators() {
     assert!(m.released > 0.0 && m.final_kinetic_energy < 0.01 * m.released, "bed not settled: {m:?}");
     assert!(m.kinetic_energy > 0.1 * m.released, "bed not moving at t1: {m:?}");
     // The symplectic schemes stay stable on the bed down to t_c/5: every error finite.
-    let bed = |case: &str, integ: &str| -> Vec<&Row> { rows.iter().filter(|r| r.case == case && r.integrator == integ).collect() };
+    let bed = |case: &str, integ: &str| -> Vec<&Row> {
+        rows.iter().filter(|r| r.case == case && r.integrator == integ).collect()
+    };
     for integ in ["symplectic_euler", "velocity_verlet"] {
         for case in ["settling_bed_com_height", "settling_bed_kinetic_energy", "settling_bed_final_com_height"] {
             assert!(bed(case, integ).iter().all(|r| r.error.is_finite()), "{case} {integ}: {:?}", bed(case, integ));

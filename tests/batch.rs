@@ -9,7 +9,6 @@
 
 mod common;
 
-
 use blaze_dem::scene::Scene;
 use blaze_dem::sim::{compare_states, Simulation};
 

@@ -35,8 +35,8 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use blaze_dem::process::fit_line;
 use blaze_dem::kernels::math::Real;
+use blaze_dem::process::fit_line;
 use blaze_dem::sim::Simulation;
 use blaze_dem::world::HostState;
 use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
@@ -67,7 +67,10 @@ const T_MAX: f64 = 0.8;
 const SINK_EVERY: u64 = 50;
 
 fn env_f64(name: &str, default: f64) -> f64 {
-    std::env::var(name).ok().map(|s| s.parse().unwrap_or_else(|_| panic!("{name}: a number, got {s}"))).unwrap_or(default)
+    std::env::var(name)
+        .ok()
+        .map(|s| s.parse().unwrap_or_else(|_| panic!("{name}: a number, got {s}")))
+        .unwrap_or(default)
 }
 
 fn dt() -> f64 {
@@ -122,7 +125,9 @@ fn pour_positions() -> Vec<[f64; 3]> {
         (seed >> 11) as f64 / (1u64 << 53) as f64
     };
     // A hash grid of cell d: overlap candidates are in the 27 cells around.
-    let cell = |p: [f64; 3]| [((p[0] + r_silo()) / D_BEAD) as i64, ((p[1] + r_silo()) / D_BEAD) as i64, (p[2] / D_BEAD) as i64];
+    let cell = |p: [f64; 3]| {
+        [((p[0] + r_silo()) / D_BEAD) as i64, ((p[1] + r_silo()) / D_BEAD) as i64, (p[2] / D_BEAD) as i64]
+    };
     let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> = std::collections::HashMap::new();
     let mut out: Vec<[f64; 3]> = Vec::with_capacity(n_beads());
     while out.len() < n {
@@ -137,7 +142,9 @@ fn pour_positions() -> Vec<[f64; 3]> {
                 for dz in -1..=1 {
                     for &j in grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]).map_or(&[][..], |v| &v[..]) {
                         let q = out[j];
-                        if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2) < (1.02 * D_BEAD).powi(2) {
+                        if (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+                            < (1.02 * D_BEAD).powi(2)
+                        {
                             free = false;
                             break 'cells;
                         }
@@ -203,7 +210,8 @@ fn settle() -> Bed {
     let z_top = pos.iter().map(|p| p[2]).fold(0.0, f64::max);
     let (z0, z1, rr) = (4.0 * D_BEAD, z_top - 3.0 * D_BEAD, r_silo() - 2.0 * D_BEAD);
     assert!(z1 - z0 >= 2.0 * D_BEAD, "the bed (top bead at {z_top} m) is too shallow to measure rho_b in");
-    let inside = pos.iter().filter(|p| p[2] > z0 && p[2] < z1 && (p[0] * p[0] + p[1] * p[1]).sqrt() < rr).count() as f64;
+    let inside =
+        pos.iter().filter(|p| p[2] > z0 && p[2] < z1 && (p[0] * p[0] + p[1] * p[1]).sqrt() < rr).count() as f64;
     let v_bead = PI / 6.0 * D_BEAD.powi(3);
     let rho_b = RHO * inside * v_bead / (PI * rr * rr * (z1 - z0));
     // The solid fraction in slabs 2 d thick (same radius): the region should be a plateau.
@@ -211,17 +219,28 @@ fn settle() -> Bed {
         .map(|i| (i as f64 * 2.0 * D_BEAD, (i + 1) as f64 * 2.0 * D_BEAD))
         .take_while(|s| s.1 <= z_top)
         .map(|(a, b)| {
-            let n = pos.iter().filter(|p| p[2] > a && p[2] <= b && (p[0] * p[0] + p[1] * p[1]).sqrt() < rr).count() as f64;
+            let n =
+                pos.iter().filter(|p| p[2] > a && p[2] <= b && (p[0] * p[0] + p[1] * p[1]).sqrt() < rr).count() as f64;
             format!("{:.3}", n * v_bead / (PI * rr * rr * (b - a)))
         })
         .collect();
-    println!("solid fraction in 2 d slabs from the floor up (r < R - 2 d): {}; top bead at {z_top:.3} m", profile.join(" "));
+    println!(
+        "solid fraction in 2 d slabs from the floor up (r < R - 2 d): {}; top bead at {z_top:.3} m",
+        profile.join(" ")
+    );
     let mass = n_beads() as f64 * RHO * v_bead;
     let mut settled = vec![[0.0; 4]; st.pos.len()];
     for (p, &id) in st.pos.iter().zip(&st.id) {
         settled[id as usize] = *p;
     }
-    Bed { height: mass / (rho_b * PI * r_silo() * r_silo()), pour, settled, rho_b, settle_s: sim.time(), wall_s: t0.elapsed().as_secs_f64() }
+    Bed {
+        height: mass / (rho_b * PI * r_silo() * r_silo()),
+        pour,
+        settled,
+        rho_b,
+        settle_s: sim.time(),
+        wall_s: t0.elapsed().as_secs_f64(),
+    }
 }
 
 /// One orifice's discharge.
@@ -248,7 +267,8 @@ fn discharge(bed: &Bed, d: f64) -> Run {
         0.5 * d,
         r_silo()
     );
-    let sink = format!(r#"{{"kind": "plane", "name": "out", "point": [0, 0, {}], "normal": [0, 0, 1]}}"#, -2.5 * D_BEAD);
+    let sink =
+        format!(r#"{{"kind": "plane", "name": "out", "point": [0, 0, {}], "normal": [0, 0, 1]}}"#, -2.5 * D_BEAD);
     // The scene is made with the poured positions; the world then takes the settled ones
     // (settled beads overlap by up to about 1% of r under the bed's weight, more than a
     // scene's initial particles may).
@@ -276,7 +296,10 @@ fn discharge(bed: &Bed, d: f64) -> Run {
     }
     let fit = fit_line(&pts).unwrap_or_else(|| panic!("orifice {d} m: too few samples in the window ({})", pts.len()));
     let half = pts.len() / 2;
-    let halves = (fit_line(&pts[..half]).map_or(f64::NAN, |f| f.rate_kg_s), fit_line(&pts[half..]).map_or(f64::NAN, |f| f.rate_kg_s));
+    let halves = (
+        fit_line(&pts[..half]).map_or(f64::NAN, |f| f.rate_kg_s),
+        fit_line(&pts[half..]).map_or(f64::NAN, |f| f.rate_kg_s),
+    );
     Run {
         d,
         rate: fit.rate_kg_s,
@@ -316,7 +339,10 @@ fn beverloo_circular_orifices() {
         bed.settle_s,
         bed.wall_s
     );
-    println!("BEVERLOO|settle|rho_b_kg_m3={:.1}|bed_m={:.4}|settle_s={:.2}|wall_s={:.1}", bed.rho_b, bed.height, bed.settle_s, bed.wall_s);
+    println!(
+        "BEVERLOO|settle|rho_b_kg_m3={:.1}|bed_m={:.4}|settle_s={:.2}|wall_s={:.1}",
+        bed.rho_b, bed.height, bed.settle_s, bed.wall_s
+    );
     let runs: Vec<Run> = ratios().iter().map(|&q| discharge(&bed, q * D_BEAD)).collect();
     for r in &runs {
         println!(
@@ -369,7 +395,13 @@ fn beverloo_circular_orifices() {
     for r in &runs {
         assert!(r.r2 >= 0.99, "orifice {} m: the discharge is not steady (R^2 {})", r.d, r.r2);
         let rel = (r.halves.0 - r.halves.1).abs() / r.rate;
-        assert!(rel <= 0.15, "orifice {} m: the two halves of the window differ by {:.0}% ({:?})", r.d, 100.0 * rel, r.halves);
+        assert!(
+            rel <= 0.15,
+            "orifice {} m: the two halves of the window differ by {:.0}% ({:?})",
+            r.d,
+            100.0 * rel,
+            r.halves
+        );
     }
     assert!(runs.windows(2).all(|w| w[1].rate > w[0].rate), "flow must grow with the orifice: {runs:?}");
     assert!(r2 >= 0.99, "W^(2/5) against D: R^2 = {r2}");

@@ -5,7 +5,6 @@ mod common;
 use blaze_dem::kernels::math::Real;
 use blaze_dem::World;
 
-
 fn splitmix(state: &mut u64) -> f64 {
     *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
     let mut z = *state;

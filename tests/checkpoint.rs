@@ -81,7 +81,10 @@ fn flows_resume_on(device: DeviceChoice) {
     // Interrupted off a check (1410 is not a multiple of 50), written, read, resumed.
     let mut b = sim_on(device, &scene);
     common::run_with_flows(&mut b, 1410);
-    assert!(!b.removed_ids.is_empty() && b.inserted_count() > 0, "{device:?}: the sink and the source must both have acted");
+    assert!(
+        !b.removed_ids.is_empty() && b.inserted_count() > 0,
+        "{device:?}: the sink and the source must both have acted"
+    );
     assert_ne!(b.particle_count(), 200);
     let (removed, inserted, next_id) = (b.removed.clone(), b.inserted.clone(), b.next_id);
     let path = std::env::temp_dir().join(format!("blaze-ck-flows-{}-{device:?}.blz", std::process::id()));

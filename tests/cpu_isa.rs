@@ -30,7 +30,8 @@ fn avx512_and_baseline_builds_agree() {
     }
     // Friction with history, rolling resistance, rebuilds; then the Hertz-Mindlin model
     // (its stiffness and damping vary with the overlap).
-    let rolling = common::edited_scene("box_deposition_quick.json", |v| v["interactions"][0]["rolling_friction"] = 0.02.into());
+    let rolling =
+        common::edited_scene("box_deposition_quick.json", |v| v["interactions"][0]["rolling_friction"] = 0.02.into());
     same_bits_on_both_builds(&rolling, 5000);
     let hertz = common::edited_scene("box_deposition_quick.json", |v| {
         for m in v["materials"].as_array_mut().unwrap() {

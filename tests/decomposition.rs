@@ -211,7 +211,11 @@ fn cubes_and_spheres_with_velocity_verlet_decomposed_have_the_single_domain_bits
     let t = std::time::Instant::now();
     let one = single(&w, steps);
     let springs = loaded_springs(&one.1);
-    eprintln!("mixed column, one domain: {:.2} s, {} rebuilds, {springs} loaded springs", t.elapsed().as_secs_f64(), one.2);
+    eprintln!(
+        "mixed column, one domain: {:.2} s, {} rebuilds, {springs} loaded springs",
+        t.elapsed().as_secs_f64(),
+        one.2
+    );
     assert!(springs > 20, "the pile has formed contacts with history: {springs}");
     let t = std::time::Instant::now();
     let d = decomposed(&w, &DecompOptions::new(3), steps);

@@ -43,9 +43,11 @@ fn sliding_sphere_starts_rolling_at_the_analytic_time() {
     let (r, rho, k, mu, g, v0): (f64, f64, f64, f64, f64, f64) = (0.005, 2500.0, 1.0e5, 0.3, 9.81, 1.0);
     let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     let settle = m * g / k; // static overlap under gravity
-    let contact = format!(r#""stiffness": {k:e}, "restitution": 0.5, "friction": {mu}, "tangential_stiffness_ratio": 0.2857"#);
+    let contact =
+        format!(r#""stiffness": {k:e}, "restitution": 0.5, "friction": {mu}, "tangential_stiffness_ratio": 0.2857"#);
     let walls = r#"{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}"#;
-    let parts = format!(r#"{{"particle_type": "s", "position": [0.0, 0.0, {}], "velocity": [{v0}, 0, 0]}}"#, r - settle);
+    let parts =
+        format!(r#"{{"particle_type": "s", "position": [0.0, 0.0, {}], "velocity": [{v0}, 0, 0]}}"#, r - settle);
     let dt = 1e-5;
     let s = common::two_body_scene(r, rho, &contact, dt, [0.0, 0.0, -g], walls, &parts, "symplectic_euler");
     let mut sim = common::cpu_sim(&s);

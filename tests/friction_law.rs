@@ -17,11 +17,7 @@ use proptest::prelude::*;
 fn pair(hertz: bool, e: f64, mu: f64, tension: bool) -> PairParams {
     let it = Interaction {
         materials: ["m".into(), "m".into()],
-        model: if hertz {
-            ContactModel::HertzMindlin
-        } else {
-            ContactModel::Linear
-        },
+        model: if hertz { ContactModel::HertzMindlin } else { ContactModel::Linear },
         rolling_friction: 0.0,
         stiffness: (!hertz).then_some(1e5),
         contact_time: None,
@@ -32,12 +28,7 @@ fn pair(hertz: bool, e: f64, mu: f64, tension: bool) -> PairParams {
         tensile_dashpot: tension,
     };
     let m_eff = 0.5 * 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3);
-    let h = HertzPair {
-        e_eff: 3e10,
-        g_eff: 1.2e10,
-        r_eff: 0.0025,
-        rayleigh_time: 1.0,
-    };
+    let h = HertzPair { e_eff: 3e10, g_eff: 1.2e10, r_eff: 0.0025, rayleigh_time: 1.0 };
     resolve_pair(&it, m_eff, hertz.then_some(h)).params
 }
 
@@ -79,13 +70,7 @@ fn history() -> impl Strategy<Value = History> {
             10..150,
         ),
     )
-        .prop_map(|(hertz, e, mu, tension, steps)| History {
-            hertz,
-            e,
-            mu,
-            tension,
-            steps,
-        })
+        .prop_map(|(hertz, e, mu, tension, steps)| History { hertz, e, mu, tension, steps })
 }
 
 proptest! {

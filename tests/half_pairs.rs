@@ -4,7 +4,6 @@
 
 mod common;
 
-
 use blaze_dem::backend::cpu::CpuBackend;
 use blaze_dem::checkpoint::Checkpoint;
 use blaze_dem::scene::Scene;
@@ -54,7 +53,8 @@ fn frictionless_box() {
 
 #[test]
 fn rolling_resistance() {
-    let s = common::edited_scene("box_deposition_quick.json", |v| v["interactions"][0]["rolling_friction"] = 0.02.into());
+    let s =
+        common::edited_scene("box_deposition_quick.json", |v| v["interactions"][0]["rolling_friction"] = 0.02.into());
     half_matches_full(&s, 5000, 400.0);
 }
 

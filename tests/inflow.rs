@@ -79,11 +79,16 @@ fn random_fill_has_no_overlaps_and_is_reproducible() {
     let pts: Vec<([f64; 3], f64)> = a.iter().map(|p| (p.position, R)).collect();
     assert_apart(&pts, 0.0);
     for p in &a[100..] {
-        assert!((0..3).all(|k| p.position[k] >= [0.0, 0.0, 0.02][k] + R && p.position[k] <= [0.1, 0.1, 0.22][k] - R), "{p:?}");
+        assert!(
+            (0..3).all(|k| p.position[k] >= [0.0, 0.0, 0.02][k] + R && p.position[k] <= [0.1, 0.1, 0.22][k] - R),
+            "{p:?}"
+        );
         assert_eq!(p.velocity, [0.0, 0.0, -0.5]);
     }
     // Bit for bit from the seed; another seed, other places.
-    let bits = |v: &[blaze_dem::scene::ParticleInit]| -> Vec<u64> { v.iter().flat_map(|p| p.position.map(f64::to_bits)).collect() };
+    let bits = |v: &[blaze_dem::scene::ParticleInit]| -> Vec<u64> {
+        v.iter().flat_map(|p| p.position.map(f64::to_bits)).collect()
+    };
     assert_eq!(bits(&a), bits(&build(3)));
     assert_ne!(bits(&a[100..]), bits(&build(4)[100..]));
 
@@ -98,7 +103,15 @@ fn random_fill_has_no_overlaps_and_is_reproducible() {
 #[test]
 fn fill_and_source_errors_name_the_field() {
     let random = |count: u64, min: &str, max: &str, more: &str| {
-        scene_json(BOX, &format!(r#"{{"kind": "random", "particle_type": "bead", "count": {count}, "min": {min}, "max": {max} {more}}}"#), "", "", "")
+        scene_json(
+            BOX,
+            &format!(
+                r#"{{"kind": "random", "particle_type": "bead", "count": {count}, "min": {min}, "max": {max} {more}}}"#
+            ),
+            "",
+            "",
+            "",
+        )
     };
     // Beyond what random packing can reach: refused at once.
     let e = err(&random(5000, "[0, 0, 0]", "[0.1, 0.1, 0.1]", ""));
@@ -127,7 +140,8 @@ fn fill_and_source_errors_name_the_field() {
     assert!(e.starts_with("sources[0].rate: must be > 0"), "{e}");
     let e = err(&source(r#""particle_type": "bead", "rate": 10, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.09, 0.35]"#));
     assert!(e.starts_with("sources[0]: the region") && e.contains("is outside walls[0]"), "{e}");
-    let e = err(&source(r#""particle_type": "bead", "rate": 10, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.015, 0.28]"#));
+    let e =
+        err(&source(r#""particle_type": "bead", "rate": 10, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.015, 0.28]"#));
     assert!(e.starts_with("sources[0].max[1]: the region must be at least 2 * radius"), "{e}");
     let e = err(&source(&format!(r#"{ok}, "rate": 10, "t_start": 0.1, "t_end": 0.05"#)));
     assert!(e.starts_with("sources[0].t_end: must be > t_start = 0.1 s"), "{e}");
@@ -135,8 +149,12 @@ fn fill_and_source_errors_name_the_field() {
     assert!(e.starts_with("sources[0].t_start: must be < duration"), "{e}");
     let e = err(&source(&format!(r#"{ok}, "rate": 10, "count": 0"#)));
     assert!(e.starts_with("sources[0].count: must be >= 1"), "{e}");
-    let e = err(&source(r#""particle_type": "grain", "rate": 10, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.09, 0.28]"#));
-    assert!(e.starts_with("sources[0].particle_type: unknown particle type \"grain\", allowed values: \"bead\", \"cube\""), "{e}");
+    let e =
+        err(&source(r#""particle_type": "grain", "rate": 10, "min": [0.01, 0.01, 0.2], "max": [0.09, 0.09, 0.28]"#));
+    assert!(
+        e.starts_with("sources[0].particle_type: unknown particle type \"grain\", allowed values: \"bead\", \"cube\""),
+        "{e}"
+    );
     let e = err(&source(&format!(r#"{ok}, "rate": 10, "colour": 1"#)));
     assert!(e.starts_with("sources[0].colour: unknown field"), "{e}");
     let e = err(&source(r#""particle_type": "bead", "min": [0.01, 0.01, 0.2], "max": [0.09, 0.09, 0.28]"#));

@@ -77,6 +77,10 @@ fn settled_bed_of_150_million_spheres_fits_in_80_gb() {
         let total = per as f64 * 1.5e8;
         assert!(per <= most, "mu {mu}: {per} bytes per particle");
         assert!(total <= card, "mu {mu}: {total:.3e} bytes");
-        eprintln!("settled bed, mu {mu}: {per} B/particle, 1.5e8 spheres in {:.1} GiB, at most {:.3e} in 78 GiB", total / 1024f64.powi(3), card / per as f64);
+        eprintln!(
+            "settled bed, mu {mu}: {per} B/particle, 1.5e8 spheres in {:.1} GiB, at most {:.3e} in 78 GiB",
+            total / 1024f64.powi(3),
+            card / per as f64
+        );
     }
 }

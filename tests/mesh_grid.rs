@@ -94,7 +94,8 @@ pub fn bumpy_floor(half: f64, n: usize, amp: f64, wave: f64) -> Vec<Tri> {
 
 const SPHERE: &str = r#"{"name": "s", "shape": "sphere", "radius": 0.003, "material": "m"}"#;
 /// A 5 mm cube (bounding radius 0.0025 sqrt(3)).
-const CUBE: &str = r#"{"name": "c", "shape": "polyhedron", "polyhedron": "cube", "radius": 4.330127018922193e-3, "material": "m"}"#;
+const CUBE: &str =
+    r#"{"name": "c", "shape": "polyhedron", "polyhedron": "cube", "radius": 4.330127018922193e-3, "material": "m"}"#;
 
 /// A scene with the particle types `types`, one mesh object (`mesh`: file and motion
 /// fields) and the lattice `fills`, friction on, gravity -z.
@@ -158,11 +159,34 @@ fn digest(s: &HostState) -> u64 {
 fn cases(tag: &str) -> Vec<(&'static str, Scene, u64, PathBuf)> {
     let drum = write_stl(&format!("{tag}-drum"), &drum_mesh(0.06, 0.04, 96, 8));
     let floor = write_stl(&format!("{tag}-floor"), &bumpy_floor(0.05, 40, 0.001, 0.02));
-    let turning = |f: &PathBuf| format!(r#""file": {:?}, "rotation": {{"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": 60}}"#, f.to_str().unwrap());
+    let turning = |f: &PathBuf| {
+        format!(
+            r#""file": {:?}, "rotation": {{"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": 60}}"#,
+            f.to_str().unwrap()
+        )
+    };
     let sliding = format!(r#""file": {:?}, "two_sided": true, "velocity": [0.05, 0, 0]"#, floor.to_str().unwrap());
     vec![
-        ("spheres in a turning drum", mesh_scene(SPHERE, &turning(&drum), &lattice("s", 60, [-0.025, 0.002, -0.05], [0.025, 0.038, -0.03], 0.0075)), 3000, drum.clone()),
-        ("cubes in a turning drum", mesh_scene(CUBE, &turning(&drum), &lattice("c", 24, [-0.025, 0.002, -0.05], [0.025, 0.038, -0.025], 0.0095)), 1500, drum),
+        (
+            "spheres in a turning drum",
+            mesh_scene(
+                SPHERE,
+                &turning(&drum),
+                &lattice("s", 60, [-0.025, 0.002, -0.05], [0.025, 0.038, -0.03], 0.0075),
+            ),
+            3000,
+            drum.clone(),
+        ),
+        (
+            "cubes in a turning drum",
+            mesh_scene(
+                CUBE,
+                &turning(&drum),
+                &lattice("c", 24, [-0.025, 0.002, -0.05], [0.025, 0.038, -0.025], 0.0095),
+            ),
+            1500,
+            drum,
+        ),
         (
             "spheres and cubes on a sliding two-sided floor",
             mesh_scene(

@@ -25,7 +25,9 @@ fn pass_matches_inline(scene: &Scene, steps: u64, min_loaded: usize) {
     }
     common::assert_same_bits(&mut pass, &mut inline, &scene.name);
     let (lp, li) = (pass.object_loads().unwrap(), inline.object_loads().unwrap());
-    let bits = |l: &[blaze_dem::backend::ObjectLoad]| l.iter().map(|x| (x.force.map(f64::to_bits), x.torque.map(f64::to_bits))).collect::<Vec<_>>();
+    let bits = |l: &[blaze_dem::backend::ObjectLoad]| {
+        l.iter().map(|x| (x.force.map(f64::to_bits), x.torque.map(f64::to_bits))).collect::<Vec<_>>()
+    };
     assert_eq!(bits(&lp), bits(&li), "{}: object loads differ", scene.name);
     let touched = lp.iter().filter(|l| l.force.iter().any(|f| *f != 0.0)).count();
     assert!(touched >= min_loaded, "{}: {touched} objects carry load, the test needs {min_loaded}", scene.name);

@@ -29,7 +29,10 @@ const SPHERE: &str = r#"{"name": "s", "shape": "sphere", "radius": 0.005, "mater
 
 /// A cube of edge `a` (bounding radius a sqrt(3) / 2).
 fn cube(a: f64) -> String {
-    format!(r#"{{"name": "c", "shape": "polyhedron", "polyhedron": "cube", "radius": {:e}, "material": "m"}}"#, 0.5 * a * 3f64.sqrt())
+    format!(
+        r#"{{"name": "c", "shape": "polyhedron", "polyhedron": "cube", "radius": {:e}, "material": "m"}}"#,
+        0.5 * a * 3f64.sqrt()
+    )
 }
 
 /// A square polygon of half-width `h` in the plane through `c` with normal +`axis`
@@ -55,7 +58,10 @@ fn translating_wall_pushes_a_sphere_at_its_own_velocity() {
     // (r = 5 mm, at rest, touching) against it. Once the contact has settled, the sphere
     // moves with the wall: the same velocity and a constant static overlap m g / k.
     let v = 0.5;
-    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "velocity": [{v}, 0, 0]}}"#, square([0.0; 3], 0, 0.05));
+    let objects = format!(
+        r#"{{"kind": "polygon", "vertices": {}, "material": "w", "velocity": [{v}, 0, 0]}}"#,
+        square([0.0; 3], 0, 0.05)
+    );
     let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.0"#;
     let p = r#"{"particle_type": "s", "position": [0.005, 0, 0]}"#;
     let scene = object_scene(SPHERE, contact, 2e-5, [-G, 0.0, 0.0], &objects, p);
@@ -81,7 +87,10 @@ fn sphere_on_a_moving_belt_ends_at_two_sevenths_of_its_speed() {
     // contact line is conserved (the friction force passes through it), which gives the
     // centre 2/7 of the floor's speed: the wall's velocity must enter the tangential force.
     let v = 0.7;
-    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "velocity": [{v}, 0, 0]}}"#, square([0.0; 3], 2, 1.0));
+    let objects = format!(
+        r#"{{"kind": "polygon", "vertices": {}, "material": "w", "velocity": [{v}, 0, 0]}}"#,
+        square([0.0; 3], 2, 1.0)
+    );
     let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.3"#;
     let p = r#"{"particle_type": "s", "position": [0, 0, 0.005]}"#;
     let scene = object_scene(SPHERE, contact, 2e-5, [0.0, 0.0, -G], &objects, p);
@@ -101,7 +110,8 @@ fn sphere_on_a_moving_belt_ends_at_two_sevenths_of_its_speed() {
 #[test]
 fn sphere_on_a_hatch_falls_after_t_off() {
     // A polygon floor at z = 0 that exists until t_off = 0.2 s; a sphere resting on it.
-    let objects = format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "t_off": 0.2}}"#, square([0.0; 3], 2, 0.05));
+    let objects =
+        format!(r#"{{"kind": "polygon", "vertices": {}, "material": "w", "t_off": 0.2}}"#, square([0.0; 3], 2, 0.05));
     let contact = r#""stiffness": 1e4, "restitution": 0.3, "friction": 0.3"#;
     let p = r#"{"particle_type": "s", "position": [0, 0, 0.005]}"#;
     let scene = object_scene(SPHERE, contact, 2e-5, [0.0, 0.0, -G], &objects, p);
@@ -276,7 +286,10 @@ fn cube_across_a_shelf_edge_rests_until_its_centre_passes_the_edge() {
     let a = 0.01;
     let w = 2500.0 * a * a * a * G;
     let (x, t, load) = cube_on_a_shelf(-0.05 * a, 60_000); // 0.3 s
-    assert!((x[2] as f64 - 0.005).abs() < 1e-5 && (x[0] as f64 + 0.05 * a).abs() < 1e-5 && t < 1e-3, "rests: at {x:?}, tilt {t}");
+    assert!(
+        (x[2] as f64 - 0.005).abs() < 1e-5 && (x[0] as f64 + 0.05 * a).abs() < 1e-5 && t < 1e-3,
+        "rests: at {x:?}, tilt {t}"
+    );
     // The shelf carries the weight, and its torque about the shelf's centroid
     // (-0.025, 0, 0) is that of the weight at the cube's centre: (x + 0.025) w about y
     // (the edge contacts are in the loads, equal and opposite).
@@ -344,8 +357,16 @@ fn moving_mesh_edge_pushes_a_cube_face_at_its_own_velocity() {
     // the edge crosses the cube's top and bottom faces), without turning.
     let (a, v, k) = (0.01, 0.5, 1e4);
     let h = 0.02;
-    let file = prism_stl("bar", &[(0.0, 0.0), (-h, -h), (-2.0 * h, 0.0), (-h, h)].iter().rev().copied().collect::<Vec<_>>(), -0.02, 0.02);
-    let objects = format!(r#"{{"kind": "mesh", "file": {:?}, "material": "w", "velocity": [{v}, 0, 0]}}"#, file.to_str().unwrap());
+    let file = prism_stl(
+        "bar",
+        &[(0.0, 0.0), (-h, -h), (-2.0 * h, 0.0), (-h, h)].iter().rev().copied().collect::<Vec<_>>(),
+        -0.02,
+        0.02,
+    );
+    let objects = format!(
+        r#"{{"kind": "mesh", "file": {:?}, "material": "w", "velocity": [{v}, 0, 0]}}"#,
+        file.to_str().unwrap()
+    );
     let contact = format!(r#""stiffness": {k:e}, "restitution": 0.3, "friction": 0.0"#);
     let p = format!(r#"{{"particle_type": "c", "position": [{}, 0, 0]}}"#, 0.5 * a);
     let scene = object_scene(&cube(a), &contact, 2e-5, [-G, 0.0, 0.0], &objects, &p);
@@ -360,7 +381,12 @@ fn moving_mesh_edge_pushes_a_cube_face_at_its_own_velocity() {
     // 1e-6 m: the f32 resolution of x ~ 0.1 m and the pose rounding (as for the sphere).
     assert!((x - expect).abs() < 1e-6, "x {x} m, expected {expect} m");
     let zb = Quat::from4(st.orient[0]).rotate(Vec3::new(1.0, 0.0, 0.0));
-    assert!((zb.x as f64) > 1.0 - 1e-6 && (st.pos[0][1] as f64).abs() < 1e-6, "turned or drifted: {:?} {:?}", st.orient[0], st.pos[0]);
+    assert!(
+        (zb.x as f64) > 1.0 - 1e-6 && (st.pos[0][1] as f64).abs() < 1e-6,
+        "turned or drifted: {:?} {:?}",
+        st.orient[0],
+        st.pos[0]
+    );
 }
 
 #[test]
@@ -410,7 +436,9 @@ fn convex_solids_push_a_sphere_out_of_every_face() {
     let top: Vec<[f64; 3]> = hex.iter().map(|p| [p[0] + e[0], p[1] + e[1], p[2] + e[2]]).collect();
     // Faces as (centre, outward normal).
     let mut faces: Vec<([f64; 3], [f64; 3])> = Vec::new();
-    let mean = |ps: &[[f64; 3]]| -> [f64; 3] { std::array::from_fn(|d| ps.iter().map(|p| p[d]).sum::<f64>() / ps.len() as f64) };
+    let mean = |ps: &[[f64; 3]]| -> [f64; 3] {
+        std::array::from_fn(|d| ps.iter().map(|p| p[d]).sum::<f64>() / ps.len() as f64)
+    };
     let solid_centre = mean(&[mean(&hex), mean(&top)]);
     for k in 0..6 {
         let (a, b) = (hex[k], hex[(k + 1) % 6]);
@@ -422,7 +450,10 @@ fn convex_solids_push_a_sphere_out_of_every_face() {
         }
         faces.push((c, n));
     }
-    let nz = unit3(cross3([hex[1][0] - hex[0][0], hex[1][1] - hex[0][1], 0.0], [hex[2][0] - hex[1][0], hex[2][1] - hex[1][1], 0.0]));
+    let nz = unit3(cross3(
+        [hex[1][0] - hex[0][0], hex[1][1] - hex[0][1], 0.0],
+        [hex[2][0] - hex[1][0], hex[2][1] - hex[1][1], 0.0],
+    ));
     let nz = if nz[2] > 0.0 { nz } else { nz.map(|x| -x) };
     faces.push((mean(&top), nz));
     faces.push((mean(&hex), nz.map(|x| -x)));
@@ -499,7 +530,10 @@ fn attached_lifter_turns_with_the_drum() {
     let mut sim = common::cpu_sim(&scene);
     sim.run_steps(20_000).unwrap(); // 0.4 s: 0.3 s after t_on, 0.15 of a turn
     let (drum, lifter) = (sim.objects()[0], sim.objects()[1]);
-    assert_eq!((lifter.omega, lifter.axis, lifter.velocity, lifter.t_on, lifter.t_off), (drum.omega, drum.axis, drum.velocity, drum.t_on, drum.t_off));
+    assert_eq!(
+        (lifter.omega, lifter.axis, lifter.velocity, lifter.t_on, lifter.t_off),
+        (drum.omega, drum.axis, drum.velocity, drum.t_on, drum.t_off)
+    );
     assert_eq!((lifter.origin, lifter.rotation, lifter.centre), (drum.origin, drum.rotation, drum.centre));
     assert!(lifter.active() && drum.active());
     // The lifter's inner top edge at t_on: centre radius 0.0925 m, top at 0.08 m from the
@@ -602,7 +636,9 @@ fn ball_mill(mesh_lifters: bool) -> Scene {
         let up = |q: [f64; 3]| [q[0] + e[0], q[1] + e[1], q[2] + e[2]];
         let c: [f64; 3] = std::array::from_fn(|d| (p[0][d] + p[2][d]) * 0.5 + e[d] * 0.5);
         // Corners: inner -h, inner +h, outer +h, outer -h. Faces: top, side +h, side -h.
-        for quad in [[p[0], p[1], up(p[1]), up(p[0])], [p[1], p[2], up(p[2]), up(p[1])], [p[3], p[0], up(p[0]), up(p[3])]] {
+        for quad in
+            [[p[0], p[1], up(p[1]), up(p[0])], [p[1], p[2], up(p[2]), up(p[1])], [p[3], p[0], up(p[0]), up(p[3])]]
+        {
             for [a, b, t] in [[quad[0], quad[1], quad[2]], [quad[0], quad[2], quad[3]]] {
                 let n = cross3(std::array::from_fn(|d| b[d] - a[d]), std::array::from_fn(|d| t[d] - a[d]));
                 let out = dot3(n, std::array::from_fn(|d| a[d] - c[d])) >= 0.0;
@@ -663,7 +699,12 @@ fn ball_mill_with_attached_prism_lifters_matches_the_mesh_lifters() {
     let (d0, l0, s0) = mill_power(&ball_mill(true), steps);
     let _ = std::fs::remove_file(std::env::temp_dir().join(format!("blaze-{}-mill-lifters.stl", std::process::id())));
     let (d1, l1, s1) = mill_power(&ball_mill(false), steps);
-    let dx = s0.pos.iter().zip(&s1.pos).map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).abs() as f64).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let dx = s0
+        .pos
+        .iter()
+        .zip(&s1.pos)
+        .map(|(a, b)| (0..3).map(|d| (a[d] - b[d]).abs() as f64).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
     println!("mesh lifters: drum {d0} W, lifters {l0} W; prisms: drum {d1} W, lifters {l1} W; largest position difference {dx} m");
     if cfg!(feature = "f64") {
         // In double precision the two cannot be the same bits: serde_json's default parser
@@ -674,7 +715,10 @@ fn ball_mill_with_attached_prism_lifters_matches_the_mesh_lifters() {
         let (t0, t1) = (d0 + l0, d1 + l1);
         assert!((t1 - t0).abs() < 0.1 * t0.abs(), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
     } else {
-        assert!((d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0), "mesh {d0} + {l0} W, prisms {d1} + {l1} W");
+        assert!(
+            (d1 - d0).abs() < 0.02 * d0.abs().max(1.0) && (l1 - l0).abs() < 0.02 * l0.abs().max(1.0),
+            "mesh {d0} + {l0} W, prisms {d1} + {l1} W"
+        );
     }
 }
 
@@ -719,8 +763,8 @@ fn cube_across_an_open_cylinder_end_rests_until_its_centre_passes_the_rim() {
     // vertices against the wall alone would let it tip in both cases.
     let a = 0.01;
     let (d, t) = cube_on_a_rim(false, -0.05 * a, 60_000); // 0.3 s
-    // The rim is a polygon with vertices on the circle (chords up to r / 2 = 4.3 mm,
-    // 40 um inside the circle at most): the cube settles within 0.1 mm and 0.01 rad.
+                                                          // The rim is a polygon with vertices on the circle (chords up to r / 2 = 4.3 mm,
+                                                          // 40 um inside the circle at most): the cube settles within 0.1 mm and 0.01 rad.
     assert!(d.iter().all(|c| c.abs() < 1e-4) && t < 0.01, "rests: moved {d:?}, tilt {t}");
     let (d, t) = cube_on_a_rim(false, 0.05 * a, 60_000);
     assert!(d[2] < -0.005 && t > 0.3, "tips off: moved {d:?}, tilt {t}");
@@ -782,4 +826,3 @@ fn cube_is_carried_by_a_lifter_lower_than_its_bounding_radius_above_it() {
     assert!(peak > 45.0 / deg, "carried only to {} deg", peak * deg);
     assert!(sim.max_overlap_ratio < 0.05, "overlap ratio {}", sim.max_overlap_ratio);
 }
-

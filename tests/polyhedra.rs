@@ -59,7 +59,6 @@ fn cube_dropped_flat_comes_to_rest_flat() {
     assert!(speed < 3.0 * 9.81 * 2e-6 && spin < 1e-3, "still moving: v {v:?} m/s, w {w:?} rad/s");
 }
 
-
 #[test]
 fn cube_on_a_cube_tips_over_exactly_when_its_centre_passes_the_edge() {
     // A 10 mm cube set on another with its centre 0.45 or 0.55 edges to the side: the
@@ -80,7 +79,10 @@ fn cube_on_a_cube_tips_over_exactly_when_its_centre_passes_the_edge() {
         if falls {
             assert!(x[2] < 0.006 && (t - std::f64::consts::FRAC_PI_2).abs() < 0.01, "offset {off}: at {x:?}, tilt {t}");
         } else {
-            assert!((x[2] as f64 - 0.015).abs() < 1e-4 && (x[0] as f64 - off * a).abs() < 1e-4 && t < 1e-3, "offset {off}: at {x:?}, tilt {t}");
+            assert!(
+                (x[2] as f64 - 0.015).abs() < 1e-4 && (x[0] as f64 - off * a).abs() < 1e-4 && t < 1e-3,
+                "offset {off}: at {x:?}, tilt {t}"
+            );
         }
     }
 }
@@ -97,8 +99,15 @@ fn dodecahedra_at_first_touch_get_a_finite_contact_point() {
     let view = sim.world.geometry.poly(0);
     let (xa, qa) = ([0.23618078, 0.0049502533, 0.050616633, 0.00495], [1.0, -7.3381896e-5, 6.801332e-5, -2.4891291e-5]);
     let (xb, qb) = ([0.23618078, 0.00495, 0.059864856, 0.00495], [1.0, -5.5199547e-7, 8.584674e-7, -3.2598794e-7]);
-    let c = blaze_dem::kernels::narrow_phase::contact_poly_poly(Vec3::from4(xa), Quat::from4(qa), &view, Vec3::from4(xb), Quat::from4(qb), &view)
-        .expect("the two touch");
+    let c = blaze_dem::kernels::narrow_phase::contact_poly_poly(
+        Vec3::from4(xa),
+        Quat::from4(qa),
+        &view,
+        Vec3::from4(xb),
+        Quat::from4(qb),
+        &view,
+    )
+    .expect("the two touch");
     assert!(c.depth > 0.0 && c.depth < 1e-9, "depth {}", c.depth);
     assert!(c.normal.is_finite() && c.arm_i.is_finite() && c.arm_j.is_finite(), "{c:?}");
     // The point lies between the two centres, where they meet.
@@ -304,7 +313,8 @@ fn pour(grain: Grain, feed: Feed, wide: u32, seed: u32) -> (f64, f64) {
         }
     }
     let moved = moved as f64 / bulk as f64;
-    let bodies: Vec<(Vec3, Quat)> = st.pos.iter().zip(&st.orient).map(|(p, q)| (Vec3::from4(*p), Quat::from4(*q))).collect();
+    let bodies: Vec<(Vec3, Quat)> =
+        st.pos.iter().zip(&st.orient).map(|(p, q)| (Vec3::from4(*p), Quat::from4(*q))).collect();
     // The cube as the run has it: its faces in the body frame.
     let faces: Vec<([Real; 3], Real)> = match grain {
         Grain::Cube => sim.world.type_shapes[0]
@@ -370,7 +380,10 @@ fn poured_cubes_pack_like_random_cubes() {
     // is below 0.005. How the grains land matters: the collapsing column of the sphere
     // control leaves these cubes at 0.45 (see below and docs/PHYSICS.md).
     let (moved, phi) = pour(Grain::Cube, Feed::Rain, 2, 9);
-    eprintln!("packing fraction of the poured cubes, 12 cm box: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
+    eprintln!(
+        "packing fraction of the poured cubes, 12 cm box: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)",
+        100.0 * moved
+    );
     assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
     assert!((0.54..=0.67).contains(&phi), "packing fraction {phi}");
 }
@@ -385,7 +398,10 @@ fn poured_cubes_in_a_small_box() {
     // (2000/s), half the step 0.541. The same pour of spheres: 0.574. The bound allows that
     // scatter below the published 0.54.
     let (moved, phi) = pour(Grain::Cube, Feed::Rain, 1, 9);
-    eprintln!("packing fraction of the poured cubes, 6 cm box: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)", 100.0 * moved);
+    eprintln!(
+        "packing fraction of the poured cubes, 6 cm box: {phi:.3} ({:.1}% of the bulk moved in 0.1 s)",
+        100.0 * moved
+    );
     assert!(moved <= 0.05, "not settled: {moved} of the bulk moved");
     assert!((0.52..=0.67).contains(&phi), "packing fraction {phi}");
 }
@@ -468,7 +484,8 @@ fn fall_time(on_block: bool, theta0: f64, theta1: f64) -> f64 {
     let (c, s) = ((0.5 * theta0).cos(), (0.5 * theta0).sin());
     let z = base + 0.5 * a * (theta0.sin() + theta0.cos()) - 1e-7;
     let block = if on_block { r#"{"particle_type": "block", "position": [0.0, 0.0, 0.02]}, "# } else { "" };
-    let p = format!(r#"{block}{{"particle_type": "cube", "position": [0.0, 0.0, {z}], "orientation": [{c}, 0, {s}, 0]}}"#);
+    let p =
+        format!(r#"{block}{{"particle_type": "cube", "position": [0.0, 0.0, {z}], "orientation": [{c}, 0, {s}, 0]}}"#);
     let mut sim = common::cpu_sim(&two_size_scene(1.0, dt, &p));
     let id = if on_block { 1 } else { 0 };
     let mut prev = (0.0f64, theta0);

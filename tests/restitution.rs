@@ -46,7 +46,8 @@ fn sphere_wall_restitution(e: f64, integrator: &str, gap: f64) -> f64 {
     let dt = contact_time(m, k, e) / 100.0;
     let contact = format!(r#""stiffness": {k:e}, "restitution": {e}, "friction": 0.0"#);
     let walls = r#"{"kind": "plane", "point": [0, 0, 0], "normal": [0, 0, 1], "material": "w"}"#;
-    let parts = format!(r#"{{"particle_type": "s", "position": [0.0, 0.0, {z}], "velocity": [0, 0, -{v}]}}"#, z = r + gap);
+    let parts =
+        format!(r#"{{"particle_type": "s", "position": [0.0, 0.0, {z}], "velocity": [0, 0, -{v}]}}"#, z = r + gap);
     let s = common::two_body_scene(r, rho, &contact, dt, [0.0; 3], walls, &parts, integrator);
     let mut sim = common::cpu_sim(&s);
     for _ in 0..20_000 {
@@ -134,8 +135,16 @@ fn damping_map_gives_the_restitution_within_half_a_percent() {
         let e = 0.05 + 0.1 * i as f64;
         for tension in [false, true] {
             let t = if tension { r#", "tensile_dashpot": true"# } else { "" };
-            let lin = wall_rebound(&format!(r#""stiffness": 1e3, "restitution": {e}, "friction": 0{t}"#), contact_time(m, 1e3, e), 2000.0);
-            let hz = wall_rebound(&format!(r#""model": "hertz_mindlin", "restitution": {e}, "friction": 0{t}"#), tc_hertz, 2000.0);
+            let lin = wall_rebound(
+                &format!(r#""stiffness": 1e3, "restitution": {e}, "friction": 0{t}"#),
+                contact_time(m, 1e3, e),
+                2000.0,
+            );
+            let hz = wall_rebound(
+                &format!(r#""model": "hertz_mindlin", "restitution": {e}, "friction": 0{t}"#),
+                tc_hertz,
+                2000.0,
+            );
             for (what, got) in [("linear", lin), ("hertz_mindlin", hz)] {
                 worst = worst.max((got - e).abs() / e);
                 assert!((got - e).abs() <= 0.005 * e, "{what}, e = {e}, tension {tension}: measured {got}");

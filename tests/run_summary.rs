@@ -24,11 +24,19 @@ fn stepping_and_output_add_up_to_the_wall_time() {
         };
         let s = run_scene(&scene, &opts).unwrap();
         assert_eq!(s.steps, steps);
-        assert!(s.output_time_s > 0.0 && s.output_time_s < s.wall_time_s, "output {} s of a {} s run", s.output_time_s, s.wall_time_s);
+        assert!(
+            s.output_time_s > 0.0 && s.output_time_s < s.wall_time_s,
+            "output {} s of a {} s run",
+            s.output_time_s,
+            s.wall_time_s
+        );
         // particles x steps / rate is the stepping time: the wall time less the output.
         let stepping = s.particles as f64 * steps as f64 / s.particle_steps_per_s;
         let expected = s.wall_time_s - s.output_time_s;
-        assert!((stepping - expected).abs() <= 1e-9 * s.wall_time_s.max(1.0), "stepping {stepping} s, wall - output {expected} s");
+        assert!(
+            (stepping - expected).abs() <= 1e-9 * s.wall_time_s.max(1.0),
+            "stepping {stepping} s, wall - output {expected} s"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -41,7 +41,8 @@ fn silo(count: u64, w: f64, t_off: f64, sinks: &str) -> Scene {
 
 #[test]
 fn silo_discharge_conserves_mass() {
-    let scene = silo(120, 0.04, 0.15, r#"{"kind": "plane", "name": "below", "point": [0, 0, -0.05], "normal": [0, 0, 1]}"#);
+    let scene =
+        silo(120, 0.04, 0.15, r#"{"kind": "plane", "name": "below", "point": [0, 0, -0.05], "normal": [0, 0, 1]}"#);
     let mut sim = common::cpu_sim(&scene);
     let n0 = sim.particle_count();
     assert_eq!(n0, 120);
@@ -122,7 +123,9 @@ fn sink_errors_name_the_field() {
     assert!(e.starts_with("sinks[0].normal: field not allowed for kind \"box\""), "{e}");
     let e = bad(r#"{"kind": "box", "name": "a b", "min": [0, 0, 0], "max": [1, 1, 1]}"#);
     assert!(e.starts_with("sinks[0].name: must be a non-empty name"), "{e}");
-    let e = bad(r#"{"kind": "box", "min": [0, 0, 0], "max": [1, 1, 1]}, {"kind": "box", "name": "sink0", "min": [0, 0, 0], "max": [1, 1, 1]}"#);
+    let e = bad(
+        r#"{"kind": "box", "min": [0, 0, 0], "max": [1, 1, 1]}, {"kind": "box", "name": "sink0", "min": [0, 0, 0], "max": [1, 1, 1]}"#,
+    );
     assert!(e.starts_with("sinks[1].name: duplicate sink name"), "{e}");
 }
 

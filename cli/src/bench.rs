@@ -92,7 +92,10 @@ pub fn dispatch(cmd: BenchCommand) -> anyhow::Result<()> {
                 "bed divergence floor ({} runs, spheres shifted 1 um, ...): centre of mass {:.2e}, kinetic energy {:.2e}, final centre of mass {:.2e}",
                 b.bed.floor_runs, b.floor_com_height, b.floor_kinetic_energy, b.floor_final_com_height
             );
-            println!("{:<34} {:<18} {:>4} {:>10} {:>12} {:>10}", "case", "integrator", "prec", "t_c/dt", "error", "wall_s");
+            println!(
+                "{:<34} {:<18} {:>4} {:>10} {:>12} {:>10}",
+                "case", "integrator", "prec", "t_c/dt", "error", "wall_s"
+            );
             for r in rows {
                 println!(
                     "{:<34} {:<18} {:>4} {:>10} {:>12.3e} {:>10.3e}",
@@ -189,7 +192,10 @@ fn parse_size(s: &str) -> anyhow::Result<usize> {
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mut results = Vec::new();
-    println!("{:>10} {:>12} {:>14} {:>14} {:>10} {:>10} {:>8}  device", "particles", "median_s", "p-steps/s", "mean p-st/s", "rebuild_s", "touching", "B/part");
+    println!(
+        "{:>10} {:>12} {:>14} {:>14} {:>10} {:>10} {:>8}  device",
+        "particles", "median_s", "p-steps/s", "mean p-st/s", "rebuild_s", "touching", "B/part"
+    );
     for s in &args.sizes {
         let n = parse_size(s)?;
         let mu = if args.frictionless { 0.0 } else { 0.4 };
@@ -218,7 +224,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         sorted.sort_by(f64::total_cmp);
         let median = sorted[sorted.len() / 2];
         let mean_rate = (n as u64 * args.steps * times.len() as u64) as f64 / times.iter().sum::<f64>();
-        let mut rebuild_times = (0..5).map(|_| sim.time_rebuild().map(|t| t.as_secs_f64())).collect::<Result<Vec<_>, _>>()?;
+        let mut rebuild_times =
+            (0..5).map(|_| sim.time_rebuild().map(|t| t.as_secs_f64())).collect::<Result<Vec<_>, _>>()?;
         rebuild_times.sort_by(f64::total_cmp);
         // Stage split from a separate, synchronised run (it costs a sync per stage).
         sim.stage_timing = true;
@@ -245,7 +252,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let gpu = sim.backend_kind() != "cpu";
         let bytes = traffic::sphere_step(sim.params(), &contacts).filter(|_| gpu);
         let tb_s = |b: f64, t: f64| b * n as f64 / t / 1e12;
-        let bandwidth = bytes.map(|b| StageBytes { integrate: tb_s(b.integrate, integrate_s), force: tb_s(b.force, force_s) });
+        let bandwidth =
+            bytes.map(|b| StageBytes { integrate: tb_s(b.integrate, integrate_s), force: tb_s(b.force, force_s) });
         let state = sim.state()?;
         // The force stage leaves each particle's largest overlap in force.w.
         let touching = state.force.iter().filter(|f| f[3] > 0.0).count();
@@ -276,7 +284,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         };
         println!(
             "{:>10} {:>12.4e} {:>14.4e} {:>14.4e} {:>10.3e} {:>10.2} {:>8}  {} [{}, {}]",
-            r.particles, r.median_s, r.particle_steps_per_s, r.mean_particle_steps_per_s, r.rebuild_s, r.fraction_in_contact, r.bytes_per_particle, r.device, r.backend, r.precision
+            r.particles,
+            r.median_s,
+            r.particle_steps_per_s,
+            r.mean_particle_steps_per_s,
+            r.rebuild_s,
+            r.fraction_in_contact,
+            r.bytes_per_particle,
+            r.device,
+            r.backend,
+            r.precision
         );
         if let (Some(b), Some(bw)) = (r.stage_bytes_per_particle_step, r.stage_bandwidth_tb_s) {
             println!(

@@ -91,7 +91,11 @@ fn report(s: &blaze_dem::run::Summary, out: &std::path::Path) {
         "{}: {} particles, {} steps ({:.3} s simulated) in {:.2} s on {} [{}, {}]: {:.3e} particle-steps/s; \
          final kinetic energy {:.3e} J, max overlap {:.3} r",
         s.scene,
-        if s.particles_final == s.particles { s.particles.to_string() } else { format!("{} -> {}", s.particles, s.particles_final) },
+        if s.particles_final == s.particles {
+            s.particles.to_string()
+        } else {
+            format!("{} -> {}", s.particles, s.particles_final)
+        },
         s.steps,
         s.simulated_time_s,
         s.wall_time_s,
@@ -187,7 +191,9 @@ enum Command {
 
 /// `blaze run SCENE --domains K`.
 fn run_decomposed(scene: &std::path::Path, run: &RunArgs, allow_large_dt: bool, domains: usize) -> anyhow::Result<()> {
-    for (flag, given) in [("--render-every", run.render_every.is_some()), ("--checkpoint-every", run.checkpoint_every.is_some())] {
+    for (flag, given) in
+        [("--render-every", run.render_every.is_some()), ("--checkpoint-every", run.checkpoint_every.is_some())]
+    {
         if given {
             anyhow::bail!("{flag}: not available with --domains {domains} (a decomposed run writes its final state and summary.json); use --domains 1");
         }
@@ -215,7 +221,10 @@ fn run_decomposed(scene: &std::path::Path, run: &RunArgs, allow_large_dt: bool, 
     );
     let axis = ["x", "y", "z"][s.subdomains.first().map_or(0, |d| d.axis)];
     let moves = s.subdomains.first().map_or(0, |d| d.boundary_moves);
-    println!("slabs along {axis}; boundary moves (load balancing): {moves}; final boundaries {:?} m", s.subdomains.first().map(|d| &d.cuts).unwrap_or(&Vec::new()));
+    println!(
+        "slabs along {axis}; boundary moves (load balancing): {moves}; final boundaries {:?} m",
+        s.subdomains.first().map(|d| &d.cuts).unwrap_or(&Vec::new())
+    );
     for d in &s.subdomains {
         println!(
             "  subdomain {}: {} owned, {} ghosts, {} migrated in, {} rebuilds; repartition {:.2} s, halo {:.2} s",
@@ -268,8 +277,7 @@ fn real_main() -> anyhow::Result<()> {
         }
         Command::Resume { checkpoint, run } => {
             let opts = run.options(false)?;
-            let s = resume_run(&checkpoint, &opts)
-                .with_context(|| format!("resuming {}", checkpoint.display()))?;
+            let s = resume_run(&checkpoint, &opts).with_context(|| format!("resuming {}", checkpoint.display()))?;
             report(&s, &opts.out);
             if s.interrupted {
                 std::process::exit(130);
@@ -280,7 +288,8 @@ fn real_main() -> anyhow::Result<()> {
             let cases = blaze_dem::validate::run_validation(device)?;
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let path = out.join("validation.json");
-            std::fs::write(&path, serde_json::to_string_pretty(&cases)?).with_context(|| format!("writing {}", path.display()))?;
+            std::fs::write(&path, serde_json::to_string_pretty(&cases)?)
+                .with_context(|| format!("writing {}", path.display()))?;
             print!("{}", blaze_dem::validate::table(&cases));
             println!("wrote {}", path.display());
             if cases.iter().any(|c| !c.pass) {

@@ -8,8 +8,7 @@ use anyhow::Context;
 use blaze_dem::io::animate::{animate_run, AnimateOptions};
 use blaze_dem::io::plot::plot_timeseries;
 use blaze_dem::io::render::{
-    find_walls_vtp, read_snapshot_vtu, read_walls_vtp, render_snapshot_png, ColorBy, Meshes,
-    RenderOptions,
+    find_walls_vtp, read_snapshot_vtu, read_walls_vtp, render_snapshot_png, ColorBy, Meshes, RenderOptions,
 };
 use clap::{Args, ValueEnum};
 
@@ -106,24 +105,16 @@ pub struct PlotArgs {
 /// The latest `snapshots/particles_*.vtu` (highest step) of a run directory.
 fn latest_snapshot(dir: &Path) -> anyhow::Result<PathBuf> {
     let snaps = dir.join("snapshots");
-    let entries = std::fs::read_dir(&snaps).with_context(|| {
-        format!(
-            "{} is a directory without a snapshots/ folder",
-            dir.display()
-        )
-    })?;
+    let entries = std::fs::read_dir(&snaps)
+        .with_context(|| format!("{} is a directory without a snapshots/ folder", dir.display()))?;
     let mut best: Option<(u64, PathBuf)> = None;
     for e in entries {
-        let p = e
-            .with_context(|| format!("reading {}", snaps.display()))?
-            .path();
+        let p = e.with_context(|| format!("reading {}", snaps.display()))?.path();
         let Some(name) = p.file_name().and_then(|n| n.to_str()) else {
             continue;
         };
-        let Some(step) = name
-            .strip_prefix("particles_")
-            .and_then(|s| s.strip_suffix(".vtu"))
-            .and_then(|s| s.parse::<u64>().ok())
+        let Some(step) =
+            name.strip_prefix("particles_").and_then(|s| s.strip_suffix(".vtu")).and_then(|s| s.parse::<u64>().ok())
         else {
             continue;
         };
@@ -131,8 +122,7 @@ fn latest_snapshot(dir: &Path) -> anyhow::Result<PathBuf> {
             best = Some((step, p));
         }
     }
-    best.map(|(_, p)| p)
-        .with_context(|| format!("no particles_*.vtu in {}", snaps.display()))
+    best.map(|(_, p)| p).with_context(|| format!("no particles_*.vtu in {}", snaps.display()))
 }
 
 /// Refuses an output that is not a `.png` name, or one that exists unless `force`: the
@@ -155,32 +145,16 @@ pub fn run_render(args: RenderArgs) -> anyhow::Result<()> {
     if let Some(out) = &args.out {
         check_png_out(out, args.force)?;
     }
-    let vtu = if args.snapshot.is_dir() {
-        latest_snapshot(&args.snapshot)?
-    } else {
-        args.snapshot.clone()
-    };
+    let vtu = if args.snapshot.is_dir() { latest_snapshot(&args.snapshot)? } else { args.snapshot.clone() };
     let snap = read_snapshot_vtu(&vtu)?;
-    let walls_path = if args.no_walls {
-        None
-    } else {
-        args.walls.clone().or_else(|| find_walls_vtp(&vtu))
-    };
+    let walls_path = if args.no_walls { None } else { args.walls.clone().or_else(|| find_walls_vtp(&vtu)) };
     let walls = match &walls_path {
         Some(p) => Some(read_walls_vtp(p)?),
         None => None,
     };
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| vtu.with_extension("png"));
+    let out = args.out.clone().unwrap_or_else(|| vtu.with_extension("png"));
     check_png_out(&out, args.force)?;
-    let opts = RenderOptions {
-        width: args.width,
-        height: args.height,
-        color: args.color.into(),
-        camera: None,
-    };
+    let opts = RenderOptions { width: args.width, height: args.height, color: args.color.into(), camera: None };
     let (planes, bounds) = match &walls {
         Some(w) => (w.planes.as_slice(), w.bounds),
         None => (&[][..], None),
@@ -227,11 +201,7 @@ pub fn run_animate(args: AnimateArgs) -> anyhow::Result<()> {
     if opts.png_series {
         let pattern = out.join("frame_%06d.png");
         println!("{}  ({frames} frames)", pattern.display());
-        eprintln!(
-            "MP4: ffmpeg -framerate {} -i {} -pix_fmt yuv420p out.mp4",
-            args.fps,
-            pattern.display()
-        );
+        eprintln!("MP4: ffmpeg -framerate {} -i {} -pix_fmt yuv420p out.mp4", args.fps, pattern.display());
     }
     Ok(())
 }
@@ -242,12 +212,8 @@ pub fn run_plot(args: PlotArgs) -> anyhow::Result<()> {
         let dir = args.csv.parent().unwrap_or(Path::new(""));
         dir.join("plots")
     });
-    let cols: Option<Vec<&str>> = args.columns.as_ref().map(|c| {
-        c.iter()
-            .map(|s| s.trim())
-            .filter(|s| !s.is_empty())
-            .collect()
-    });
+    let cols: Option<Vec<&str>> =
+        args.columns.as_ref().map(|c| c.iter().map(|s| s.trim()).filter(|s| !s.is_empty()).collect());
     let files = plot_timeseries(&args.csv, &out, cols.as_deref())?;
     for f in files {
         println!("{}", f.display());

@@ -54,7 +54,8 @@ pub fn run_stress_cmd(args: StressArgs) -> anyhow::Result<()> {
         cases: &cases,
     };
     let path = args.out.join("stress.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", path.display()))?;
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
     print!("{}", blaze_dem::stress::table(&cases));
     println!("wrote {}", path.display());
     if failed > 0 {

@@ -63,7 +63,18 @@ fn large_dt_is_refused_unless_allowed() {
     let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "--out", out.to_str().unwrap(), "--steps", "5"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("above the critical step"), "{}", stderr(&o));
-    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "--out", out.to_str().unwrap(), "--steps", "5", "--allow-large-dt", "-q"]);
+    let o = blaze(&[
+        "run",
+        p.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "5",
+        "--allow-large-dt",
+        "-q",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
@@ -77,7 +88,20 @@ fn bad_device_lists_the_choices() {
 #[test]
 fn force_clears_only_a_run_directory() {
     let scene = scene_dir().join("box_deposition_quick.json");
-    let run = |out: &Path| blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "--steps", "5", "-q", "--force", "--out", out.to_str().unwrap()]);
+    let run = |out: &Path| {
+        blaze(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--device",
+            "cpu",
+            "--steps",
+            "5",
+            "-q",
+            "--force",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
     // A directory of the user's own files is left alone, --force or not.
     let mine = tmp("force-mine");
     std::fs::create_dir_all(&mine).unwrap();
@@ -130,14 +154,28 @@ fn run_writes_summary_and_snapshots_and_never_clobbers() {
     let args = ["run", p.to_str().unwrap(), "--device", "cpu", "--out", out.to_str().unwrap(), "--steps", "400", "-q"];
     let o = blaze(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in ["particles", "steps", "simulated_time_s", "wall_time_s", "particle_steps_per_s", "device", "backend", "kinetic_energy_j", "max_overlap_ratio", "stage_time_s"] {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "particles",
+        "steps",
+        "simulated_time_s",
+        "wall_time_s",
+        "particle_steps_per_s",
+        "device",
+        "backend",
+        "kinetic_energy_j",
+        "max_overlap_ratio",
+        "stage_time_s",
+    ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(summary["particles"], 512);
     assert_eq!(summary["steps"], 400);
     assert_eq!(summary["backend"], "cpu");
-    assert!(out.join("particles.pvd").exists() && out.join("walls.vtp").exists() && out.join("timeseries.csv").exists());
+    assert!(
+        out.join("particles.pvd").exists() && out.join("walls.vtp").exists() && out.join("timeseries.csv").exists()
+    );
     // A second run into the same directory is refused, then allowed with --force.
     let o = blaze(&args);
     assert!(!o.status.success());
@@ -150,7 +188,21 @@ fn run_writes_summary_and_snapshots_and_never_clobbers() {
 #[test]
 fn bench_writes_rates_rebuild_cost_and_memory_per_particle() {
     let out = tmp("bench").with_extension("json");
-    let o = blaze(&["bench", "--device", "cpu", "--sizes", "2000", "--steps", "20", "--repeats", "3", "--warmup", "20", "--out", out.to_str().unwrap()]);
+    let o = blaze(&[
+        "bench",
+        "--device",
+        "cpu",
+        "--sizes",
+        "2000",
+        "--steps",
+        "20",
+        "--repeats",
+        "3",
+        "--warmup",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let r = &v[0];
@@ -180,10 +232,21 @@ fn resume_without_steps_runs_to_the_scene_duration() {
     let second = tmp("resume-second");
     let o = on_cpu("resume", &ck, &second, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(second.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(second.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["steps"], 3000);
     // A checkpoint at or past the step asked for is refused, saying so.
-    let o = blaze(&["resume", ck.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "50", "--out", tmp("resume-third").to_str().unwrap()]);
+    let o = blaze(&[
+        "resume",
+        ck.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "-q",
+        "--steps",
+        "50",
+        "--out",
+        tmp("resume-third").to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("the checkpoint is at step 100, past --steps 50"), "{}", stderr(&o));
 }
@@ -216,7 +279,11 @@ fn force_refuses_a_directory_that_only_looks_like_a_run() {
     let scene = scene_dir().join("two_sphere_impact.json");
     let o = on_cpu("run", &scene, &p, &["--force", "--steps", "10"]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("has no .blaze-run.json") && stderr(&o).contains("--force leaves it alone"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("has no .blaze-run.json") && stderr(&o).contains("--force leaves it alone"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(tree(&p), before);
     assert!(p.join("snapshots").is_dir());
 }
@@ -228,7 +295,8 @@ fn force_removes_only_what_the_run_listed() {
     let run = || on_cpu("run", &scene, &out, &["--force", "--steps", "300"]);
     let o = run();
     assert!(o.status.success(), "{}", stderr(&o));
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join(".blaze-run.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join(".blaze-run.json")).unwrap()).unwrap();
     let listed: Vec<&str> = manifest["files"].as_array().unwrap().iter().map(|f| f["path"].as_str().unwrap()).collect();
     for f in ["summary.json", "timeseries.csv", "particles.pvd", "snapshots/particles_000300.vtu", "walls.vtp"] {
         assert!(listed.contains(&f), "{f} not in {listed:?}");
@@ -266,12 +334,14 @@ fn resume_in_place_continues_the_series() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read(out.join("snapshots/particles_000200.vtu")).unwrap(), early);
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
-    let files: Vec<&str> = pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
+    let files: Vec<&str> =
+        pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
     let want: Vec<String> = (0..=9).map(|k| format!("snapshots/particles_{:06}.vtu", k * 100)).collect();
     assert_eq!(files, want);
     // The CSV: the rows before the checkpoint as they were, then one row per step on.
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
-    let steps: Vec<u64> = csv.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64).collect();
+    let steps: Vec<u64> =
+        csv.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64).collect();
     assert_eq!(steps, (0..=9).map(|k| k * 100).collect::<Vec<_>>());
     let kept: Vec<&str> = csv_before.lines().take(6).collect();
     assert_eq!(csv.lines().take(6).collect::<Vec<_>>(), kept);
@@ -280,13 +350,19 @@ fn resume_in_place_continues_the_series() {
     let o = on_cpu("resume", &ck, &other, &["--steps", "700"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let pvd = std::fs::read_to_string(other.join("particles.pvd")).unwrap();
-    let files: Vec<&str> = pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
+    let files: Vec<&str> =
+        pvd.lines().filter_map(|l| l.split("file=\"").nth(1)).map(|f| f.trim_end_matches("\"/>")).collect();
     let name = out.file_name().unwrap().to_str().unwrap();
     assert_eq!(files[0], format!("../{name}/snapshots/particles_000000.vtu"));
     assert_eq!(files.len(), 8);
     assert_eq!(files[5], "snapshots/particles_000500.vtu");
     assert!(other.join(files[0]).exists());
-    let steps: Vec<u64> = std::fs::read_to_string(other.join("timeseries.csv")).unwrap().lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64).collect();
+    let steps: Vec<u64> = std::fs::read_to_string(other.join("timeseries.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap() as u64)
+        .collect();
     assert_eq!(steps, (0..=7).map(|k| k * 100).collect::<Vec<_>>());
 }
 
@@ -299,7 +375,8 @@ fn render_writes_only_a_png_and_never_overwrites_unless_forced() {
     let mine = out.join("notes.txt");
     std::fs::write(&mine, "keep me").unwrap();
     let render = |png: &Path, force: bool| {
-        let mut a = vec!["render", out.to_str().unwrap(), "--out", png.to_str().unwrap(), "--width", "64", "--height", "48"];
+        let mut a =
+            vec!["render", out.to_str().unwrap(), "--out", png.to_str().unwrap(), "--width", "64", "--height", "48"];
         if force {
             a.push("--force");
         }
@@ -336,7 +413,10 @@ fn a_scene_that_does_not_fit_in_memory_is_refused_before_loading() {
         .unwrap();
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("fill: loading 20000000 particles needs about") && e.contains("the host has 3.00 GiB available"), "{e}");
+    assert!(
+        e.contains("fill: loading 20000000 particles needs about") && e.contains("the host has 3.00 GiB available"),
+        "{e}"
+    );
     assert_eq!(e.trim().lines().count(), 1, "{e}");
     assert!(t.elapsed().as_secs() < 5, "took {:?}", t.elapsed());
 }
@@ -345,7 +425,17 @@ fn a_scene_that_does_not_fit_in_memory_is_refused_before_loading() {
 fn zero_steps_and_zero_render_interval_are_refused() {
     let scene = scene_dir().join("two_sphere_impact.json");
     for flag in ["--steps", "--render-every"] {
-        let o = blaze(&["run", scene.to_str().unwrap(), "--device", "cpu", "-q", flag, "0", "--out", tmp("zero").to_str().unwrap()]);
+        let o = blaze(&[
+            "run",
+            scene.to_str().unwrap(),
+            "--device",
+            "cpu",
+            "-q",
+            flag,
+            "0",
+            "--out",
+            tmp("zero").to_str().unwrap(),
+        ]);
         assert!(!o.status.success());
         assert!(stderr(&o).contains(&format!("invalid value '0' for '{flag}")), "{}", stderr(&o));
     }
@@ -354,12 +444,32 @@ fn zero_steps_and_zero_render_interval_are_refused() {
 #[test]
 fn the_dt_suggested_passes() {
     let p = write_scene("dt-suggest", |v| v["dt"] = serde_json::json!(1e-4));
-    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "5", "--out", tmp("dt-suggest-out").to_str().unwrap()]);
+    let o = blaze(&[
+        "run",
+        p.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "-q",
+        "--steps",
+        "5",
+        "--out",
+        tmp("dt-suggest-out").to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     let e = stderr(&o);
     let dt = e.split("use dt <= ").nth(1).and_then(|r| r.split(' ').next()).unwrap_or_else(|| panic!("{e}"));
     let p = write_scene("dt-suggested", |v| v["dt"] = serde_json::json!(dt.parse::<f64>().unwrap()));
-    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "5", "--out", tmp("dt-suggested-out").to_str().unwrap()]);
+    let o = blaze(&[
+        "run",
+        p.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "-q",
+        "--steps",
+        "5",
+        "--out",
+        tmp("dt-suggested-out").to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "dt = {dt}: {}", stderr(&o));
 }
 
@@ -368,17 +478,33 @@ fn a_particle_placed_inside_an_object_is_not_blamed_on_the_time_step() {
     let text = std::fs::read_to_string(scene_dir().join("two_sphere_impact.json")).unwrap();
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["materials"].as_array_mut().unwrap().push(serde_json::json!({"name": "steel", "density": 7800.0}));
-    v["interactions"].as_array_mut().unwrap().push(serde_json::json!({"materials": ["bead", "steel"], "stiffness": 5500.0, "restitution": 0.5, "friction": 0.0}));
+    v["interactions"].as_array_mut().unwrap().push(
+        serde_json::json!({"materials": ["bead", "steel"], "stiffness": 5500.0, "restitution": 0.5, "friction": 0.0}),
+    );
     // The block's centre off the particle's (which would tie all six faces as the deepest).
     v["objects"] = serde_json::json!([{"kind": "box", "name": "block", "centre": [-0.0095, 0.0003, 0.0002], "size": [0.004, 0.004, 0.004], "material": "steel"}]);
     let dir = tmp("inside");
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("scene.json");
     std::fs::write(&p, v.to_string()).unwrap();
-    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "10", "--out", dir.join("out").to_str().unwrap()]);
+    let o = blaze(&[
+        "run",
+        p.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "-q",
+        "--steps",
+        "10",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     let e = stderr(&o);
-    assert!(e.contains("step 0: particle 0 starts overlapping a neighbour, wall or object") && e.contains("placed inside an object"), "{e}");
+    assert!(
+        e.contains("step 0: particle 0 starts overlapping a neighbour, wall or object")
+            && e.contains("placed inside an object"),
+        "{e}"
+    );
     assert!(!e.contains("time step is too large"), "{e}");
 }
 
@@ -392,7 +518,17 @@ fn an_absurd_speed_is_named_as_a_speed() {
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("scene.json");
     std::fs::write(&p, v.to_string()).unwrap();
-    let o = blaze(&["run", p.to_str().unwrap(), "--device", "cpu", "-q", "--steps", "10", "--out", dir.join("out").to_str().unwrap()]);
+    let o = blaze(&[
+        "run",
+        p.to_str().unwrap(),
+        "--device",
+        "cpu",
+        "-q",
+        "--steps",
+        "10",
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(e.contains("particle 0 moves 2.500e27 of its radius per step (speed 1.000e30 m/s"), "{e}");

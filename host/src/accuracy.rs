@@ -21,8 +21,10 @@ use crate::error::Error;
 use crate::io::{plot, IoError};
 use crate::scene::Scene;
 use crate::sim::Simulation;
+use crate::validate::{
+    hertz_closed_form, hertz_scene_with, impact, mass, sphere_floor_overlap, sphere_pair_overlap, GLASS,
+};
 use crate::world::{HostState, World, WorldOptions};
-use crate::validate::{hertz_closed_form, hertz_scene_with, impact, mass, sphere_floor_overlap, sphere_pair_overlap, GLASS};
 
 /// The time steps, as fractions 1/k of the contact time.
 pub const DT_FRACTIONS: [f64; 7] = [5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0];
@@ -200,7 +202,14 @@ fn bulk(s: &HostState, w: &World) -> (f64, f64, f64) {
 
 /// Runs the bed at dt = t_c / k for `bed.duration` contact times: its bulk state and the
 /// wall time.
-fn bed_run(bed: &Bed, tc: f64, k: f64, integrator: &str, shift: f64, device: DeviceChoice) -> Result<(BedMeasure, f64), Error> {
+fn bed_run(
+    bed: &Bed,
+    tc: f64,
+    k: f64,
+    integrator: &str,
+    shift: f64,
+    device: DeviceChoice,
+) -> Result<(BedMeasure, f64), Error> {
     let t = Instant::now();
     let scene = bed_scene(tc / k, bed.duration as f64 * tc, integrator, shift);
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: true })?;
@@ -239,7 +248,9 @@ fn linear_wall_scene(dt: f64, integrator: &str) -> Scene {
 pub fn run_accuracy(device: DeviceChoice, bed: &Bed) -> Result<Sweep, Error> {
     let mut rows = Vec::new();
     // The bed: t_c of a sphere pair (shorter than sphere-wall), then the reference run.
-    let tc_bed = World::from_scene(&bed_scene(1e-5, 1.0, "velocity_verlet", 0.0), &WorldOptions { allow_large_dt: true })?.min_contact_time;
+    let tc_bed =
+        World::from_scene(&bed_scene(1e-5, 1.0, "velocity_verlet", 0.0), &WorldOptions { allow_large_dt: true })?
+            .min_contact_time;
     let (reference, ref_wall) = bed_run(bed, tc_bed, bed.reference, "velocity_verlet", 0.0, device)?;
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     let mut floor = [0.0f64; 3];
@@ -302,12 +313,20 @@ pub fn run_accuracy(device: DeviceChoice, bed: &Bed) -> Result<Sweep, Error> {
                 Ok(r) => r,
                 Err(Error::Unstable(_)) => {
                     let nan = f64::NAN;
-                    let m = BedMeasure { com_height: nan, kinetic_energy: nan, final_com_height: nan, final_kinetic_energy: nan, released: nan };
+                    let m = BedMeasure {
+                        com_height: nan,
+                        kinetic_energy: nan,
+                        final_com_height: nan,
+                        final_kinetic_energy: nan,
+                        released: nan,
+                    };
                     (m, nan)
                 }
                 Err(e) => return Err(e),
             };
-            for (case, value) in [(CASES[2], m.com_height), (CASES[3], m.kinetic_energy), (CASES[4], m.final_com_height)] {
+            for (case, value) in
+                [(CASES[2], m.com_height), (CASES[3], m.kinetic_energy), (CASES[4], m.final_com_height)]
+            {
                 rows.push(Row {
                     case: case.into(),
                     integrator: integrator.into(),
@@ -353,12 +372,22 @@ fn observed_orders(rows: &[Row]) -> Vec<Order> {
             for integrator in INTEGRATORS {
                 let pts: Vec<(f64, f64)> = rows
                     .iter()
-                    .filter(|r| r.case == case && r.integrator == integrator && r.precision == precision && r.steps_per_contact <= 50.0)
+                    .filter(|r| {
+                        r.case == case
+                            && r.integrator == integrator
+                            && r.precision == precision
+                            && r.steps_per_contact <= 50.0
+                    })
                     .filter(|r| r.error.is_finite() && r.error > 0.0)
                     .map(|r| (r.dt.ln(), r.error.ln()))
                     .collect();
                 if !pts.is_empty() {
-                    orders.push(Order { case: case.into(), integrator: integrator.into(), precision: precision.into(), order: slope(&pts) });
+                    orders.push(Order {
+                        case: case.into(),
+                        integrator: integrator.into(),
+                        precision: precision.into(),
+                        order: slope(&pts),
+                    });
                 }
             }
         }
@@ -429,11 +458,18 @@ pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
         let mut lines = Vec::new();
         for precision in ["f32", "f64"] {
             for integrator in INTEGRATORS {
-                let sel: Vec<&Row> =
-                    rows.iter().filter(|r| r.case == *case && r.integrator == integrator && r.precision == precision).collect();
+                let sel: Vec<&Row> = rows
+                    .iter()
+                    .filter(|r| r.case == *case && r.integrator == integrator && r.precision == precision)
+                    .collect();
                 if !sel.is_empty() {
                     let label = format!("{integrator} {precision}");
-                    lines.push((label, column(&sel, |r| r.wall_time_s), column(&sel, |r| r.steps_per_contact), column(&sel, |r| r.error)));
+                    lines.push((
+                        label,
+                        column(&sel, |r| r.wall_time_s),
+                        column(&sel, |r| r.steps_per_contact),
+                        column(&sel, |r| r.error),
+                    ));
                 }
             }
         }
@@ -445,5 +481,3 @@ pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
     }
     Ok(merged)
 }
-
-

@@ -29,7 +29,8 @@ pub fn polyhedron_bed(n: usize, mu: f64, shape: &str) -> Result<Scene, crate::sh
     let s = crate::shape::named(shape, None)?.scaled_to_bounding_radius(r)?.centred().0;
     let extent = (0..3)
         .map(|a| {
-            let (lo, hi) = s.vertices().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v[a]), h.max(v[a])));
+            let (lo, hi) =
+                s.vertices().iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v[a]), h.max(v[a])));
             hi - lo
         })
         .fold(0.0, f64::max);
@@ -79,7 +80,11 @@ fn lattice_bed(n: usize, mu: f64, r: f64, d: f64, k: f64, density: f64, dt: f64,
             polyhedron: poly.map(|p| p.into()),
         }],
         interactions: vec![m("bead", "bead"), m("bead", "wall")],
-        walls: vec![Wall::Box { min: [0.0; 3], max: [width + pad, width + pad, height * 1.5], material: "wall".into() }],
+        walls: vec![Wall::Box {
+            min: [0.0; 3],
+            max: [width + pad, width + pad, height * 1.5],
+            material: "wall".into(),
+        }],
         objects: Vec::new(),
         sinks: Vec::new(),
         sources: Vec::new(),
@@ -97,4 +102,3 @@ fn lattice_bed(n: usize, mu: f64, r: f64, d: f64, k: f64, density: f64, dt: f64,
         }],
     }
 }
-

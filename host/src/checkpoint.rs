@@ -276,7 +276,16 @@ impl<'a> Cursor<'a> {
 impl Checkpoint {
     /// Assembles a checkpoint.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(scene: String, allow_large_dt: bool, p: &StepParams, step: u64, total_steps: u64, rebuilds: u64, max_overlap_ratio: f32, state: FullState) -> Self {
+    pub fn new(
+        scene: String,
+        allow_large_dt: bool,
+        p: &StepParams,
+        step: u64,
+        total_steps: u64,
+        rebuilds: u64,
+        max_overlap_ratio: f32,
+        state: FullState,
+    ) -> Self {
         Checkpoint {
             header: Header {
                 scene_crc32: scene_crc(&scene),
@@ -303,7 +312,14 @@ impl Checkpoint {
         let s = &self.state;
         let mut header = self.header.clone();
         header.lengths = s.vec4.iter().map(Vec::len).collect();
-        header.lengths.extend([s.id.len(), s.count.len(), s.nbr.len(), s.hist_id.len(), s.hist_xi.len(), self.removed_ids.len()]);
+        header.lengths.extend([
+            s.id.len(),
+            s.count.len(),
+            s.nbr.len(),
+            s.hist_id.len(),
+            s.hist_xi.len(),
+            self.removed_ids.len(),
+        ]);
         let json = serde_json::to_vec(&header).map_err(|e| Error::Physics(format!("checkpoint header: {e}")))?;
         let mut buf = Vec::with_capacity(json.len() + 64);
         buf.extend_from_slice(MAGIC);
@@ -374,8 +390,8 @@ impl Checkpoint {
         }
         let mut c = Cursor { bytes: &bytes[..body_len], at: c.at };
         let hlen = c.u64().and_then(|l| usize::try_from(l).ok()).ok_or_else(|| damaged("truncated"))?;
-        let header: Header =
-            serde_json::from_slice(c.take(hlen).ok_or_else(|| damaged("truncated header"))?).map_err(|e| damaged(&format!("header: {e}")))?;
+        let header: Header = serde_json::from_slice(c.take(hlen).ok_or_else(|| damaged("truncated header"))?)
+            .map_err(|e| damaged(&format!("header: {e}")))?;
         if header.precision != crate::PRECISION {
             return Err(ReadError::Refused(format!(
                 "checkpoint written by an {} build of blaze, this one is {}; resume it with {}",
@@ -450,9 +466,13 @@ impl Checkpoint {
         if let Some(i) = s.vec4[0].iter().position(|r| !(r[3] > 0.0 && r[3].is_finite())) {
             return Err(format!("radius of particle {i} is not positive"));
         }
-        for (name, len, want) in
-            [("id", s.id.len(), n), ("count", s.count.len(), n), ("nbr", s.nbr.len(), slots), ("hist_id", s.hist_id.len(), slots), ("hist_xi", s.hist_xi.len(), slots)]
-        {
+        for (name, len, want) in [
+            ("id", s.id.len(), n),
+            ("count", s.count.len(), n),
+            ("nbr", s.nbr.len(), slots),
+            ("hist_id", s.hist_id.len(), slots),
+            ("hist_xi", s.hist_xi.len(), slots),
+        ] {
             if len != want {
                 return Err(format!("{name} holds {len} entries, {want} expected"));
             }

@@ -194,10 +194,7 @@ mod tests {
                 let back = hertz_restitution(g, tension);
                 // 1e-5: the integration's error at its step of 1e-3 (with tension it converges
                 // to EDEM's closed form as the step shrinks: 2.6e-6 at e = 0.1, 1.3e-7 at 2e-4).
-                assert!(
-                    (back - e).abs() < 1e-5,
-                    "hertz e {e} tension {tension}: g {g} gives {back}"
-                );
+                assert!((back - e).abs() < 1e-5, "hertz e {e} tension {tension}: g {g} gives {back}");
             }
         }
     }

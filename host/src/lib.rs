@@ -7,8 +7,8 @@
 //! `integrate` (second half). The physics itself is in `blaze_kernels`.
 #![warn(missing_docs)]
 
-pub mod backend;
 pub mod accuracy;
+pub mod backend;
 pub mod bench_scenes;
 pub mod checkpoint;
 pub mod damping;

@@ -13,7 +13,8 @@ pub const MEMORY_ENV: &str = "BLAZE_MEMORY_AVAILABLE";
 
 /// Host bytes per particle while a scene is loaded and its world built: the generated
 /// particle (the fills' and the overlap check's copies) and the world's state arrays.
-pub const SCENE_BYTES_PER_PARTICLE: u64 = (2 * size_of::<ParticleInit>() + 6 * size_of::<[blaze_kernels::math::Real; 4]>() + 4) as u64;
+pub const SCENE_BYTES_PER_PARTICLE: u64 =
+    (2 * size_of::<ParticleInit>() + 6 * size_of::<[blaze_kernels::math::Real; 4]>() + 4) as u64;
 
 /// The smallest neighbour-list capacity the memory model assumes before the first list
 /// build has sized it: the lists of a loose packing.
@@ -57,7 +58,9 @@ fn host_available_system() -> Option<u64> {
         let line = m.lines().find(|l| l.starts_with("MemAvailable:"))?;
         line.split_whitespace().nth(1)?.parse::<u64>().ok().map(|kb| kb * 1024)
     });
-    let read = |f: &str| std::fs::read_to_string(format!("/sys/fs/cgroup/{f}")).ok().and_then(|s| s.trim().parse::<u64>().ok());
+    let read = |f: &str| {
+        std::fs::read_to_string(format!("/sys/fs/cgroup/{f}")).ok().and_then(|s| s.trim().parse::<u64>().ok())
+    };
     let cgroup = read("memory.max").map(|max| max.saturating_sub(read("memory.current").unwrap_or(0)));
     min_known(meminfo, cgroup)
 }

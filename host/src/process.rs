@@ -41,7 +41,8 @@ pub fn steady_flow_rate(t: &[f64], m: &[f64], lo: f64, hi: f64) -> Option<FlowFi
     if total <= 0.0 {
         return None;
     }
-    let pts: Vec<(f64, f64)> = t.iter().zip(m).filter(|(_, &y)| y >= lo * total && y <= hi * total).map(|(&x, &y)| (x, y)).collect();
+    let pts: Vec<(f64, f64)> =
+        t.iter().zip(m).filter(|(_, &y)| y >= lo * total && y <= hi * total).map(|(&x, &y)| (x, y)).collect();
     fit_line(&pts)
 }
 
@@ -60,7 +61,13 @@ pub fn fit_line(pts: &[(f64, f64)]) -> Option<FlowFit> {
     }
     let slope = sxy / sxx;
     let r2 = if syy > 0.0 { sxy * sxy / (sxx * syy) } else { 1.0 };
-    Some(FlowFit { rate_kg_s: slope, t_start_s: pts[0].0, t_end_s: pts[pts.len() - 1].0, samples: pts.len(), r_squared: r2 })
+    Some(FlowFit {
+        rate_kg_s: slope,
+        t_start_s: pts[0].0,
+        t_end_s: pts[pts.len() - 1].0,
+        samples: pts.len(),
+        r_squared: r2,
+    })
 }
 
 /// Discharge headline figures.
@@ -213,7 +220,9 @@ impl Monitor {
         let discharge = if scene.sinks.is_empty() {
             None
         } else {
-            let mut h: Vec<String> = ["time_s", "step", "particles_left", "discharged_particles", "discharged_kg"].map(String::from).to_vec();
+            let mut h: Vec<String> = ["time_s", "step", "particles_left", "discharged_particles", "discharged_kg"]
+                .map(String::from)
+                .to_vec();
             h.extend(sim.world.sink_names.iter().map(|n| format!("{n}_kg")));
             let h: Vec<&str> = h.iter().map(String::as_str).collect();
             Some(series("discharge.csv", &h)?)
@@ -249,7 +258,8 @@ impl Monitor {
     pub fn push_discharge(&mut self, sim: &Simulation) -> Result<(), Error> {
         if let Some(ts) = &mut self.discharge {
             let m = sim.removed_mass();
-            let mut row = vec![sim.time(), sim.step as f64, sim.particle_count() as f64, sim.removed_ids.len() as f64, m];
+            let mut row =
+                vec![sim.time(), sim.step as f64, sim.particle_count() as f64, sim.removed_ids.len() as f64, m];
             row.extend(sim.removed.iter().map(|t| t.mass_kg));
             ts.push(&row)?;
             self.mass.0.push(sim.time());
@@ -306,7 +316,11 @@ impl Monitor {
                 .zip(&sim.world.source_names)
                 .map(|((s, k), name)| {
                     let scheduled = s.scheduled(t);
-                    SourceSummary { name: name.clone(), scheduled, tally: SourceTally { pending: scheduled.saturating_sub(k.inserted), ..*k } }
+                    SourceSummary {
+                        name: name.clone(),
+                        scheduled,
+                        tally: SourceTally { pending: scheduled.saturating_sub(k.inserted), ..*k },
+                    }
                 })
                 .collect();
             summary.inflow = Some(InflowSummary {
@@ -325,7 +339,12 @@ impl Monitor {
             }
             let k = samples.len().max(1) as f64;
             for (o, name) in self.names.iter().enumerate() {
-                let mut s = ObjectSummary { name: name.clone(), mean_force_n: [0.0; 3], mean_torque_nm: [0.0; 3], mean_power_w: 0.0 };
+                let mut s = ObjectSummary {
+                    name: name.clone(),
+                    mean_force_n: [0.0; 3],
+                    mean_torque_nm: [0.0; 3],
+                    mean_power_w: 0.0,
+                };
                 for (_, row) in &samples {
                     for d in 0..3 {
                         s.mean_force_n[d] += row[o].0.force[d] / k;
@@ -357,7 +376,8 @@ fn per_revolution(samples: &[&(f64, Vec<(ObjectLoad, f64)>)], period: f64, t_end
         if inside.is_empty() {
             continue;
         }
-        let power: Vec<f64> = (0..names.len()).map(|o| inside.iter().map(|s| s.1[o].1).sum::<f64>() / inside.len() as f64).collect();
+        let power: Vec<f64> =
+            (0..names.len()).map(|o| inside.iter().map(|s| s.1[o].1).sum::<f64>() / inside.len() as f64).collect();
         let total = power.iter().sum();
         revs.push(RevolutionPower { revolution: r, t_start_s: a, t_end_s: b, power_w: power, total_power_w: total });
     }
@@ -377,7 +397,18 @@ mod tests {
     fn flow_fit_recovers_a_constant_rate_between_the_ramps() {
         // 2 kg/s from t = 1 to 3 s, start-up and tail slower: the fit sees only 20-80%.
         let t: Vec<f64> = (0..=400).map(|k| k as f64 * 0.01).collect();
-        let m: Vec<f64> = t.iter().map(|&x| if x < 1.0 { 0.5 * x * x } else if x < 3.0 { 0.5 + 2.0 * (x - 1.0) } else { 4.5 + 0.1 * (x - 3.0) }).collect();
+        let m: Vec<f64> = t
+            .iter()
+            .map(|&x| {
+                if x < 1.0 {
+                    0.5 * x * x
+                } else if x < 3.0 {
+                    0.5 + 2.0 * (x - 1.0)
+                } else {
+                    4.5 + 0.1 * (x - 3.0)
+                }
+            })
+            .collect();
         let f = steady_flow_rate(&t, &m, 0.2, 0.8).unwrap();
         assert!((f.rate_kg_s - 2.0).abs() < 1e-9, "{f:?}");
         assert!(f.r_squared > 1.0 - 1e-12);

@@ -8,11 +8,11 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::backend::{Backend, DeviceChoice};
-use crate::error::Error;
-use crate::io::render::{self, RenderOptions};
-use crate::io::manifest::{Manifest, MANIFEST};
-use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
 use crate::checkpoint::Checkpoint;
+use crate::error::Error;
+use crate::io::manifest::{Manifest, MANIFEST};
+use crate::io::render::{self, RenderOptions};
+use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
 use crate::process::{Monitor, ProcessSummary};
 use crate::scene::Scene;
 use crate::sim::{Simulation, StageTimes};
@@ -152,7 +152,11 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions) -> Result<Summary, Error>
         eprintln!("note: {note}");
     }
     not_stopped(opts)?;
-    let backend = Backend::open(opts.device.for_scene(world.peak_particles(), world.params.poly(), !world.objects.rows.is_empty()))?;
+    let backend = Backend::open(opts.device.for_scene(
+        world.peak_particles(),
+        world.params.poly(),
+        !world.objects.rows.is_empty(),
+    ))?;
     not_stopped(opts)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let steps = opts.steps.unwrap_or(world.steps);
@@ -197,7 +201,11 @@ pub fn resume_run(checkpoint: &Path, opts: &RunOptions) -> Result<Summary, Error
         .zip(&ck.header.sources)
         .map(|(s, r)| s.scheduled(t_end).saturating_sub(r.inserted))
         .fold(0, u64::saturating_add);
-    let backend = Backend::open(opts.device.for_scene(ck.state.id.len().saturating_add(to_come as usize), poly, !scene.objects.is_empty()))?;
+    let backend = Backend::open(opts.device.for_scene(
+        ck.state.id.len().saturating_add(to_come as usize),
+        poly,
+        !scene.objects.is_empty(),
+    ))?;
     // Into the checkpoint's own directory the run continues there: nothing is removed,
     // the series are continued from the checkpoint's step. Elsewhere the new directory's
     // series start with what the checkpoint's directory holds before that step.
@@ -223,7 +231,13 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 }
 
 /// [`drive_steps`], with the manifest brought up to date whatever happened.
-fn drive(sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64, previous: Option<(&Path, u64)>) -> Result<Summary, Error> {
+fn drive(
+    sim: Simulation,
+    scene: &Scene,
+    opts: &RunOptions,
+    steps: u64,
+    previous: Option<(&Path, u64)>,
+) -> Result<Summary, Error> {
     let result = drive_steps(sim, scene, opts, steps, previous);
     let listed = Manifest::record(&opts.out);
     let summary = result?;
@@ -233,7 +247,13 @@ fn drive(sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64, previous
 
 /// The stepping loop with its outputs; `previous`: the directory and step of the
 /// checkpoint a resumed run continues, whose series it carries on.
-fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64, previous: Option<(&Path, u64)>) -> Result<Summary, Error> {
+fn drive_steps(
+    mut sim: Simulation,
+    scene: &Scene,
+    opts: &RunOptions,
+    steps: u64,
+    previous: Option<(&Path, u64)>,
+) -> Result<Summary, Error> {
     let every = sim.world.output_every;
     let ck_every = opts.checkpoint_every.map(|t| ((t / scene.dt).round() as u64).max(1));
     let ck_path = opts.out.join("checkpoint.blz");
@@ -244,17 +264,20 @@ fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64
         None => SnapshotSeries::new(out)?,
     };
     let mut series = series.with_shapes(sim.world.type_shapes.clone());
-    let columns = ["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "contacts", "rebuilds"];
+    let columns =
+        ["time_s", "step", "kinetic_energy_j", "rotational_energy_j", "max_overlap_ratio", "contacts", "rebuilds"];
     let mut ts = match previous {
-        Some((dir, step)) => TimeSeries::continuing(&out.join("timeseries.csv"), &columns, &dir.join("timeseries.csv"), step)?,
+        Some((dir, step)) => {
+            TimeSeries::continuing(&out.join("timeseries.csv"), &columns, &dir.join("timeseries.csv"), step)?
+        }
         None => TimeSeries::new(&out.join("timeseries.csv"), &columns)?,
     };
     let mut output_time = 0.0;
     let bounds = bounds_of(&sim.world);
     io::write_walls_vtp(&out.join("walls.vtp"), &sim.world.planes, bounds.0, bounds.1)?;
     // Objects: their surfaces at the start; per snapshot too when some move or switch.
-    let objects_change = sim.world.objects.any_moving()
-        || sim.world.objects.rows.iter().any(|r| r.t_on > 0.0 || r.t_off.is_finite());
+    let objects_change =
+        sim.world.objects.any_moving() || sim.world.objects.rows.iter().any(|r| r.t_on > 0.0 || r.t_off.is_finite());
     if !sim.world.objects.rows.is_empty() {
         io::write_objects_vtp(&out.join("objects.vtp"), &sim.world.objects, sim.objects(), sim.world.origin)?;
         if objects_change && opts.snapshots {
@@ -263,7 +286,10 @@ fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64
         }
     }
     // Records the time series (and a snapshot); returns the state and the time it took.
-    let record = |sim: &mut Simulation, ts: &mut TimeSeries, series: &mut SnapshotSeries| -> Result<(HostState, f64), Error> {
+    let record = |sim: &mut Simulation,
+                  ts: &mut TimeSeries,
+                  series: &mut SnapshotSeries|
+     -> Result<(HostState, f64), Error> {
         let t = Instant::now();
         let s = sim.state()?;
         let (ke, rot) = sim.world.kinetic_energy(&s);
@@ -311,7 +337,10 @@ fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64
         if let Err(e) = sim.advance(n) {
             // Leave what is known on disk: the failing state next to the last good snapshot.
             if let Ok(s) = sim.state() {
-                let _ = io::write_snapshot_vtu(&out.join("failed_state.vtu"), &snapshot(&s, &s.types(), sim.time(), sim.step));
+                let _ = io::write_snapshot_vtu(
+                    &out.join("failed_state.vtu"),
+                    &snapshot(&s, &s.types(), sim.time(), sim.step),
+                );
             }
             let _ = ts.flush();
             return Err(e);
@@ -342,7 +371,8 @@ fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64
                 let s = sim.state()?;
                 let frame = out.join("frames").join(format!("frame_{:06}.png", sim.step));
                 if let Some(dir) = frame.parent() {
-                    std::fs::create_dir_all(dir).map_err(|source| io::IoError::CreateDir { path: dir.into(), source })?;
+                    std::fs::create_dir_all(dir)
+                        .map_err(|source| io::IoError::CreateDir { path: dir.into(), source })?;
                 }
                 let types = s.types();
                 let snap = snapshot(&s, &types, sim.time(), sim.step);
@@ -350,7 +380,14 @@ fn drive_steps(mut sim: Simulation, scene: &Scene, opts: &RunOptions, steps: u64
                     faces: render::Meshes::polyhedra_of(&snap, &sim.world.type_shapes),
                     objects: render::Meshes::objects_of(&sim.world.objects, sim.objects(), sim.world.origin),
                 };
-                render::render_snapshot_png(&frame, &snap, &sim.world.planes, Some(bounds), &meshes, &RenderOptions::default())?;
+                render::render_snapshot_png(
+                    &frame,
+                    &snap,
+                    &sim.world.planes,
+                    Some(bounds),
+                    &meshes,
+                    &RenderOptions::default(),
+                )?;
                 output_time += t.elapsed().as_secs_f64();
             }
         }

@@ -10,8 +10,8 @@ use blaze_kernels::status;
 use serde::Serialize;
 
 use crate::backend::{ArraySizes, Backend, ObjectLoad, Status};
-use crate::error::Error;
 use crate::checkpoint::{Checkpoint, FullState, SinkRecord, SourceRecord};
+use crate::error::Error;
 use crate::scene::{Packer, Scene, SplitMix64};
 use crate::world::{HostState, World, WorldOptions};
 
@@ -102,7 +102,12 @@ pub struct Simulation {
 impl Simulation {
     /// The world on the backend, with `slots` neighbour slots per particle; its particles
     /// are uploaded when `upload` (an empty world uploads nothing: a pour may start empty).
-    pub(crate) fn on_backend(world: World, mut backend: Backend, slots: u32, upload: bool) -> Result<Simulation, Error> {
+    pub(crate) fn on_backend(
+        world: World,
+        mut backend: Backend,
+        slots: u32,
+        upload: bool,
+    ) -> Result<Simulation, Error> {
         check_memory(&world, &mut backend, slots)?;
         if upload && !world.state.is_empty() {
             backend.stages().upload(&world)?;
@@ -126,7 +131,12 @@ impl Simulation {
             record_object_loads: false,
             removed: vec![SinkTally::default(); world.sinks.len()],
             removed_ids: Vec::new(),
-            inserted: world.sources.iter().enumerate().map(|(i, s)| SourceTally { rng: s.rng_start(i), ..SourceTally::default() }).collect(),
+            inserted: world
+                .sources
+                .iter()
+                .enumerate()
+                .map(|(i, s)| SourceTally { rng: s.rng_start(i), ..SourceTally::default() })
+                .collect(),
             next_id: world.state.len() as u32,
             world,
         })
@@ -193,12 +203,21 @@ impl Simulation {
         sim.rebuilds = h.rebuilds;
         sim.max_overlap_ratio = h.max_overlap_ratio;
         sim.next_id = h.next_id;
-        sim.removed = h.sinks.iter().map(|r| SinkTally { particles: r.particles, mass_kg: f64::from_bits(r.mass_kg_bits) }).collect();
+        sim.removed = h
+            .sinks
+            .iter()
+            .map(|r| SinkTally { particles: r.particles, mass_kg: f64::from_bits(r.mass_kg_bits) })
+            .collect();
         sim.removed_ids = ck.removed_ids.clone();
         sim.inserted = h
             .sources
             .iter()
-            .map(|r| SourceTally { inserted: r.inserted, mass_kg: f64::from_bits(r.mass_kg_bits), pending: r.pending, rng: r.rng })
+            .map(|r| SourceTally {
+                inserted: r.inserted,
+                mass_kg: f64::from_bits(r.mass_kg_bits),
+                pending: r.pending,
+                rng: r.rng,
+            })
             .collect();
         Ok(sim)
     }
@@ -207,13 +226,31 @@ impl Simulation {
     pub fn checkpoint(&mut self, scene: &Scene, allow_large_dt: bool, total_steps: u64) -> Result<Checkpoint, Error> {
         let state = if self.params.n == 0 { empty_state() } else { self.backend.stages().save_state(&self.params)? };
         let json = serde_json::to_string(scene).map_err(|e| Error::Physics(format!("checkpoint: scene: {e}")))?;
-        let mut ck = Checkpoint::new(json, allow_large_dt, &self.params, self.step, total_steps, self.rebuilds, self.max_overlap_ratio, state);
+        let mut ck = Checkpoint::new(
+            json,
+            allow_large_dt,
+            &self.params,
+            self.step,
+            total_steps,
+            self.rebuilds,
+            self.max_overlap_ratio,
+            state,
+        );
         ck.header.next_id = self.next_id;
-        ck.header.sinks = self.removed.iter().map(|t| SinkRecord { particles: t.particles, mass_kg_bits: t.mass_kg.to_bits() }).collect();
+        ck.header.sinks = self
+            .removed
+            .iter()
+            .map(|t| SinkRecord { particles: t.particles, mass_kg_bits: t.mass_kg.to_bits() })
+            .collect();
         ck.header.sources = self
             .inserted
             .iter()
-            .map(|t| SourceRecord { inserted: t.inserted, mass_kg_bits: t.mass_kg.to_bits(), pending: t.pending, rng: t.rng })
+            .map(|t| SourceRecord {
+                inserted: t.inserted,
+                mass_kg_bits: t.mass_kg.to_bits(),
+                pending: t.pending,
+                rng: t.rng,
+            })
             .collect();
         ck.removed_ids = self.removed_ids.clone();
         Ok(ck)
@@ -264,7 +301,11 @@ impl Simulation {
         self.times
     }
 
-    fn timed<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T, Error>, slot: fn(&mut StageTimes) -> &mut f64) -> Result<T, Error> {
+    fn timed<T>(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> Result<T, Error>,
+        slot: fn(&mut StageTimes) -> &mut f64,
+    ) -> Result<T, Error> {
         let sampled = self.stage_timing && self.step.is_multiple_of(self.stage_sample);
         let t = Instant::now();
         let r = f(self)?;
@@ -588,8 +629,13 @@ impl Simulation {
             return Ok(0);
         }
         let t = self.step as f64 * self.world.dt;
-        let due: Vec<u64> =
-            self.world.sources.iter().zip(&self.inserted).map(|(s, k)| s.scheduled(t).saturating_sub(k.inserted)).collect();
+        let due: Vec<u64> = self
+            .world
+            .sources
+            .iter()
+            .zip(&self.inserted)
+            .map(|(s, k)| s.scheduled(t).saturating_sub(k.inserted))
+            .collect();
         if due.iter().all(|&d| d == 0) {
             return Ok(0);
         }
@@ -604,7 +650,13 @@ impl Simulation {
             for p in &st.pos {
                 let x = scene_x(p);
                 let r = f64::from(p[3]);
-                if self.world.sources.iter().zip(&due).any(|(s, &d)| d > 0 && crate::scene::near_box(x, s.min, s.max, r)) {
+                if self
+                    .world
+                    .sources
+                    .iter()
+                    .zip(&due)
+                    .any(|(s, &d)| d > 0 && crate::scene::near_box(x, s.min, s.max, r))
+                {
                     packer.add(x, r);
                 }
             }
@@ -639,7 +691,8 @@ impl Simulation {
                     [1.0, 0.0, 0.0, 0.0]
                 };
                 let id = self.next_id;
-                self.next_id = id.checked_add(1).ok_or_else(|| Error::Physics("sources: particle ids exhausted (2^32)".into()))?;
+                self.next_id =
+                    id.checked_add(1).ok_or_else(|| Error::Physics("sources: particle ids exhausted (2^32)".into()))?;
                 let v = s.velocity;
                 rows.push(Fresh {
                     pos: [xr[0], xr[1], xr[2], r as Real],
@@ -742,9 +795,7 @@ impl Simulation {
                     self.step, state.id[k]
                 )));
             }
-            let k = (0..state.len())
-                .max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3]))
-                .unwrap_or(0);
+            let k = (0..state.len()).max_by(|&a, &b| state.force[a][3].total_cmp(&state.force[b][3])).unwrap_or(0);
             return Err(too_deep(self.step, state.id[k], ratio));
         }
         Ok(())
@@ -753,7 +804,15 @@ impl Simulation {
     /// Broad phase: bounding box, grid, sort, reorder, neighbour lists (grown if full).
     fn rebuild(&mut self) -> Result<(), Error> {
         let b = self.backend.stages();
-        b.reset_status(&[status::BBOX_MIN, status::BBOX_MIN + 1, status::BBOX_MIN + 2, status::BBOX_MAX, status::BBOX_MAX + 1, status::BBOX_MAX + 2, status::MAX_NEIGHBOURS])?;
+        b.reset_status(&[
+            status::BBOX_MIN,
+            status::BBOX_MIN + 1,
+            status::BBOX_MIN + 2,
+            status::BBOX_MAX,
+            status::BBOX_MAX + 1,
+            status::BBOX_MAX + 2,
+            status::MAX_NEIGHBOURS,
+        ])?;
         b.bbox(&self.params)?;
         let st = b.read_status()?;
         let lo: [Real; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MIN + d]) as Real);
@@ -848,7 +907,13 @@ fn check_memory(world: &World, backend: &mut Backend, slots: u32) -> Result<(), 
     p.slots = slots.max(crate::limits::MIN_MODEL_SLOTS);
     let need = ArraySizes::new(&p, b.sort_shape()).bytes() as u64;
     let place = if b.kind() == "cpu" { "host".to_string() } else { b.device_name() };
-    crate::limits::check_fits(&format!("{}: the arrays of {} particles", world.name, p.n), need, b.free_memory()?, &place).map_err(Error::Physics)
+    crate::limits::check_fits(
+        &format!("{}: the arrays of {} particles", world.name, p.n),
+        need,
+        b.free_memory()?,
+        &place,
+    )
+    .map_err(Error::Physics)
 }
 
 /// What of a checkpoint depends on its scene, against the world rebuilt from it: the
@@ -865,7 +930,9 @@ fn check_against_scene(ck: &Checkpoint, world: &World) -> Result<(), Error> {
         ("gravity", saved.gravity.map(Real::to_bits) == now.gravity.map(Real::to_bits)),
     ];
     if let Some((what, _)) = same.iter().find(|(_, ok)| !ok) {
-        return Err(Error::Physics(format!("checkpoint: its {what} differ from its scene's; the file is not one blaze wrote, run the scene again")));
+        return Err(Error::Physics(format!(
+            "checkpoint: its {what} differ from its scene's; the file is not one blaze wrote, run the scene again"
+        )));
     }
     let types = world.type_mass.len() as u32;
     for (name, v) in [("vel", &ck.state.vec4[1]), ("vel_sync", &ck.state.vec4[3])] {
@@ -896,10 +963,13 @@ fn compact_state(s: &FullState, keep: &[usize], n: usize, slots: usize, wall_row
             }
         })
         .collect();
-    let rows = |v: &[u32]| -> Vec<u32> { keep.iter().flat_map(|&i| v[i * slots..(i + 1) * slots].iter().copied()).collect() };
+    let rows =
+        |v: &[u32]| -> Vec<u32> { keep.iter().flat_map(|&i| v[i * slots..(i + 1) * slots].iter().copied()).collect() };
     let nbr = keep
         .iter()
-        .flat_map(|&i| s.nbr[i * slots..(i + 1) * slots].iter().map(|&j| new_index.get(j as usize).copied().unwrap_or(0)))
+        .flat_map(|&i| {
+            s.nbr[i * slots..(i + 1) * slots].iter().map(|&j| new_index.get(j as usize).copied().unwrap_or(0))
+        })
         .collect();
     debug_assert_eq!(s.id.len(), n);
     FullState {
@@ -935,13 +1005,19 @@ fn append_state(s: &FullState, rows: &[Fresh], n: usize, slots: usize, wall_rows
         .iter()
         .enumerate()
         .map(|(a, v)| match FullState::VEC4_NAMES[a] {
-            "wall_xi" => (0..wall_rows).flat_map(|r| v[r * n..(r + 1) * n].iter().copied().chain(rows.iter().map(move |_| zero))).collect(),
-            name => v.iter().copied().chain(rows.iter().map(|f| match name {
-                "pos" | "x_ref" => f.pos,
-                "vel" | "vel_sync" => f.vel,
-                "orient" => f.orient,
-                _ => zero, // omega, omega_sync, force, torque
-            })).collect(),
+            "wall_xi" => (0..wall_rows)
+                .flat_map(|r| v[r * n..(r + 1) * n].iter().copied().chain(rows.iter().map(move |_| zero)))
+                .collect(),
+            name => v
+                .iter()
+                .copied()
+                .chain(rows.iter().map(|f| match name {
+                    "pos" | "x_ref" => f.pos,
+                    "vel" | "vel_sync" => f.vel,
+                    "orient" => f.orient,
+                    _ => zero, // omega, omega_sync, force, torque
+                }))
+                .collect(),
         })
         .collect();
     let extra = rows.len() * slots;
@@ -1090,7 +1166,13 @@ pub fn compare_states(a: &HostState, b: &HostState, steps: u64) -> Comparison {
         }
     }
     let differ = differ + a.len().abs_diff(b.len());
-    Comparison { steps, max_position_diff: dx, max_velocity_diff: dv, differing_particles: differ, bitwise_equal: differ == 0 }
+    Comparison {
+        steps,
+        max_position_diff: dx,
+        max_velocity_diff: dv,
+        differing_particles: differ,
+        bitwise_equal: differ == 0,
+    }
 }
 
 /// Runs `steps` of the same world on two backends and compares the final states.

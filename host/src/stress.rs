@@ -101,7 +101,8 @@ fn scene_json(
     walls: &str,
     fill: &str,
 ) -> String {
-    let mats: Vec<String> = materials.iter().map(|(n, rho)| format!(r#"{{"name": "{n}", "density": {rho:e}}}"#)).collect();
+    let mats: Vec<String> =
+        materials.iter().map(|(n, rho)| format!(r#"{{"name": "{n}", "density": {rho:e}}}"#)).collect();
     let types: Vec<String> = types
         .iter()
         .map(|(n, r, m)| format!(r#"{{"name": "{n}", "shape": "sphere", "radius": {r:e}, "material": "{m}"}}"#))
@@ -356,8 +357,15 @@ fn v3(a: [Real; 4]) -> [f64; 3] {
 // 1. Time-step sweep.
 
 /// dt = t_c / divisor (a division, so that t_c/10 is exactly the loader's limit).
-const SWEEP: [(f64, &str); 7] =
-    [(50.0, "t_c/50"), (20.0, "t_c/20"), (10.0, "t_c/10"), (5.0, "t_c/5"), (2.0, "t_c/2"), (1.0, "t_c"), (0.5, "2 t_c")];
+const SWEEP: [(f64, &str); 7] = [
+    (50.0, "t_c/50"),
+    (20.0, "t_c/20"),
+    (10.0, "t_c/10"),
+    (5.0, "t_c/5"),
+    (2.0, "t_c/2"),
+    (1.0, "t_c"),
+    (0.5, "2 t_c"),
+];
 
 /// A dense bed: `n x n x layers` spheres of the paper's bead (r = 4 mm, 1600 kg/m^3,
 /// k = 5500 N/m, e = 0.4, mu = 0.4) on a lattice with gaps of 0.05 r, a hair above the
@@ -428,7 +436,11 @@ fn dt_sweep(device: DeviceChoice, quick: bool, out: &mut Vec<StressCase>) -> Res
             wrong == 0,
         )
         .with("t_c (s)", tc)
-        .note(if notes.is_empty() { "all 7 dts of the sweep handled as required".to_string() } else { notes.join("; ") }),
+        .note(if notes.is_empty() {
+            "all 7 dts of the sweep handled as required".to_string()
+        } else {
+            notes.join("; ")
+        }),
     );
 
     for integ in INTEGRATORS {
@@ -460,22 +472,22 @@ fn dt_sweep(device: DeviceChoice, quick: bool, out: &mut Vec<StressCase>) -> Res
             lines.push(format!("{label}: {}", o.describe()));
         }
         let mut c = StressCase::new(
-                format!("dt_sweep_{integ}"),
-                format!(
-                    "{} spheres settling in a box with {integ}, allow_large_dt, dt = t_c/50 ... 2 t_c, {contact_times} \
+            format!("dt_sweep_{integ}"),
+            format!(
+                "{} spheres settling in a box with {integ}, allow_large_dt, dt = t_c/50 ... 2 t_c, {contact_times} \
                      contact times each: every run completes with a finite state and all centres inside the box, or \
                      is stopped by the guard (naming step and particle) before a NaN or an escaped particle reaches \
                      the output; t_c/50 must complete (value: runs violating this)",
-                    n * n * layers
-                ),
-                bad as f64,
-                0.0,
-                bad == 0,
-            )
-            .with("largest completed dt / t_c", largest_ok)
-            .with("smallest dt / t_c stopped by the guard", first_guard)
-            .with("step at which the guard stopped it", guard_step)
-            .with("violating runs not explained by a known limitation", unexplained as f64);
+                n * n * layers
+            ),
+            bad as f64,
+            0.0,
+            bad == 0,
+        )
+        .with("largest completed dt / t_c", largest_ok)
+        .with("smallest dt / t_c stopped by the guard", first_guard)
+        .with("step at which the guard stopped it", guard_step)
+        .with("violating runs not explained by a known limitation", unexplained as f64);
         let mut notes = lines.join("; ");
         if seen_late {
             notes = format!(
@@ -558,7 +570,15 @@ struct ImpactRun {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn impact_run(wall: bool, v: f64, k: f64, dt: f64, gap: f64, device: DeviceChoice, loader_default: bool) -> Result<ImpactRun, Error> {
+fn impact_run(
+    wall: bool,
+    v: f64,
+    k: f64,
+    dt: f64,
+    gap: f64,
+    device: DeviceChoice,
+    loader_default: bool,
+) -> Result<ImpactRun, Error> {
     let json = impact_json(wall, v, k, dt, gap);
     let opts = WorldOptions { allow_large_dt: !loader_default };
     let w = World::from_scene(&parse(&json)?, &opts)?;
@@ -566,7 +586,8 @@ fn impact_run(wall: bool, v: f64, k: f64, dt: f64, gap: f64, device: DeviceChoic
     let r = IMPACT_R;
     let sep = |st: &HostState| if wall { st.pos[0][2] as f64 } else { st.pos[1][0] as f64 - st.pos[0][0] as f64 };
     let touching = |g: f64| if wall { g < r } else { g < 2.0 * r };
-    let (mut min_gap, mut final_gap, mut touched, mut rest, mut max_ov) = (f64::INFINITY, f64::NAN, false, f64::NAN, 0.0f64);
+    let (mut min_gap, mut final_gap, mut touched, mut rest, mut max_ov) =
+        (f64::INFINITY, f64::NAN, false, f64::NAN, 0.0f64);
     // Approach (0.1 r at v) + contact (<= ~1.2 t_c) + margin, with room to spare.
     let steps = 2000;
     let outcome = watch(&mut s, steps, 1, None, |_, st| {
@@ -649,7 +670,8 @@ fn impacts(device: DeviceChoice, out: &mut Vec<StressCase>) -> Result<(), Error>
     let k = m * v * v / r.powi(2);
     let tc = world(&impact_json(true, v, k, 1e-9, r))?.min_contact_time;
     let a = impact_run(true, v, k, tc / 10.0, 0.1 * r, device, true)?;
-    let pass = a.outcome.guard.is_some() && a.outcome.guard_message_ok() && a.min_gap > 0.0 && a.outcome.first_nan.is_none();
+    let pass =
+        a.outcome.guard.is_some() && a.outcome.guard_message_ok() && a.min_gap > 0.0 && a.outcome.first_nan.is_none();
     out.push(
         StressCase::new(
             "impact_wall_too_soft_guard",
@@ -807,7 +829,6 @@ fn contrast(device: DeviceChoice, quick: bool, out: &mut Vec<StressCase>) -> Res
 
 // ---------------------------------------------------------------------------------------
 // 4. Elastic gas.
-
 
 const GAS_K: f64 = 1.0e4;
 const GAS_R: f64 = 0.005;
@@ -1017,7 +1038,10 @@ fn translation(device: DeviceChoice, out: &mut Vec<StressCase>) -> Result<(), Er
         &[("s", r, "m")],
         &[("m", "m", k, 0.5, 0.3)],
         "",
-        &explicit(&[("s", [0.0, 0.0, 0.0], [0.5, 0.0, 0.02]), ("s", [2.0 * r + 0.1 * r, 0.001, 0.0], [-0.5, 0.0, 0.0])]),
+        &explicit(&[
+            ("s", [0.0, 0.0, 0.0], [0.5, 0.0, 0.02]),
+            ("s", [2.0 * r + 0.1 * r, 0.001, 0.0], [-0.5, 0.0, 0.0]),
+        ]),
     );
     let quick_box = include_str!("../../scenes/box_deposition_quick.json");
     // 1000 steps each: past the pair's collision; the box is falling (the spheres start

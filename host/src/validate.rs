@@ -104,7 +104,9 @@ pub(crate) fn hertz_scene_with(
     // (test 3, e = 0) runs with the raw viscoelastic force.
     let law = if e == 0.0 { r#", "tensile_dashpot": true"# } else { "" };
     let wall_int = if wall.is_some() {
-        format!(r#", {{"materials": ["m", "wall"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}{law}}}"#)
+        format!(
+            r#", {{"materials": ["m", "wall"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}{law}}}"#
+        )
     } else {
         String::new()
     };
@@ -115,10 +117,7 @@ pub(crate) fn hertz_scene_with(
         "interactions": [{{"materials": ["m", "m"], "model": "hertz_mindlin", "restitution": {e}, "friction": {mu}{law}}}{wall_int}],
         "walls": [{walls}],
         "fill": [{{"kind": "explicit", "particles": [{particles}]}}]}}"#,
-        m.name,
-        m.rho,
-        m.e,
-        m.nu
+        m.name, m.rho, m.e, m.nu
     );
     Scene::from_json_str(&json).expect("validation scenes are valid")
 }
@@ -142,7 +141,11 @@ pub(crate) struct Impact {
 /// impact, e = 0, never separates but creeps out ever more slowly (v ~ d^(5/4) for the
 /// overdamped Hertz dashpot), and its velocity then is what is reported. `overlap` gives
 /// the current overlap from the state (particles ordered by id).
-pub(crate) fn impact(scene: &Scene, device: DeviceChoice, overlap: impl Fn(&crate::world::HostState) -> f64) -> Result<Impact, Error> {
+pub(crate) fn impact(
+    scene: &Scene,
+    device: DeviceChoice,
+    overlap: impl Fn(&crate::world::HostState) -> f64,
+) -> Result<Impact, Error> {
     let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true })?;
     let dt = scene.dt;
     let mut sim = Simulation::new(world, Backend::open(device)?)?;
@@ -242,7 +245,8 @@ fn test3(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
         let e_eff = 1.0 / (2.0 * (1.0 - m.nu * m.nu) / m.e);
         let (_, _, tc) = hertz_closed_form(e_eff, r, mass(m, r), v);
         for e in [0.0, 0.2, 0.4, 0.6, 0.8, 1.0] {
-            let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [0, 0, -{v}]}}"#, r + 1e-6);
+            let parts =
+                format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [0, 0, -{v}]}}"#, r + 1e-6);
             let s = hertz_scene(m, r, e, 0.0, tc / 1000.0, Some(Some(m)), &parts);
             let im = impact(&s, device, sphere_floor_overlap(r))?;
             // 1e-3 absolute: the issue's requirement.
@@ -268,7 +272,10 @@ fn test5(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
         let (_, _, tc) = hertz_closed_form(e_eff, r, mass(m, r), vn);
         // psi1 = 9.3 ... 14: well inside gross sliding (it starts near psi1 = 4.6 here).
         for vt in [14.0, 17.5, 21.0] {
-            let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#, r * 1.0001);
+            let parts = format!(
+                r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#,
+                r * 1.0001
+            );
             let s = hertz_scene(m, r, 1.0, mu, tc / 1000.0, Some(Some(m)), &parts);
             let im = impact(&s, device, sphere_floor_overlap(r))?;
             let psi1 = vt / (mu * vn);
@@ -300,7 +307,8 @@ fn test4(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
         let th = deg.to_radians();
         let (vt, vn) = (speed * th.sin(), speed * th.cos());
         let (_, _, tc) = hertz_closed_form(e_eff, r, mass(m, r), vn);
-        let parts = format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#, r + 1e-7);
+        let parts =
+            format!(r#"{{"particle_type": "s", "position": [0, 0, {}], "velocity": [{vt}, 0, -{vn}]}}"#, r + 1e-7);
         let im = impact(&hertz_scene(m, r, e, mu, tc / 1000.0, Some(None), &parts), device, sphere_floor_overlap(r))?;
         let n = format!("chung_ooi_test4_{deg:.0}deg");
         // Contact point velocity at rebound: v_x - w_y R.
@@ -532,7 +540,13 @@ fn block_on_incline(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Err
     // Above it (35 degrees): 2% (the issue's tolerance).
     let (a, _) = run(35.0)?;
     let th = 35f64.to_radians();
-    out.push(Case::rel("analytic_cube_on_incline_35deg_acceleration", "m/s^2", a, g * (th.sin() - mu * th.cos()), 0.02));
+    out.push(Case::rel(
+        "analytic_cube_on_incline_35deg_acceleration",
+        "m/s^2",
+        a,
+        g * (th.sin() - mu * th.cos()),
+        0.02,
+    ));
     Ok(())
 }
 

@@ -16,7 +16,7 @@ use blaze_kernels::params::{
 use crate::damping;
 use crate::error::Error;
 use crate::objects::ObjectTable;
-use crate::scene::{Sink, Source, pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape};
+use crate::scene::{pack_polyhedra, ContactModel, Integrator, Interaction, Material, Scene, Shape, Sink, Source};
 use crate::shape::ConvexShape;
 
 /// Particle arrays on the host, in the device layout (see `blaze_kernels::arrays`).
@@ -134,7 +134,13 @@ impl HertzPair {
 
 /// Records a pair a scene can form: any friction turns the friction stage on, and the
 /// shortest contact time (with the pair's `label`) sets the time-step guard.
-fn note(r: &ResolvedPair, label: impl FnOnce() -> String, friction: &mut bool, min_tc: &mut f64, stiffest: &mut String) {
+fn note(
+    r: &ResolvedPair,
+    label: impl FnOnce() -> String,
+    friction: &mut bool,
+    min_tc: &mut f64,
+    stiffest: &mut String,
+) {
     *friction |= r.params.mu > 0.0 && r.params.kt > 0.0;
     if r.contact_time < *min_tc {
         *min_tc = r.contact_time;
@@ -300,7 +306,11 @@ impl World {
         let source_types: Vec<usize> = scene
             .sources
             .iter()
-            .map(|s| scene.type_index(&s.particle_type).ok_or_else(|| Error::Physics(format!("sources: unknown particle type {:?}", s.particle_type))))
+            .map(|s| {
+                scene
+                    .type_index(&s.particle_type)
+                    .ok_or_else(|| Error::Physics(format!("sources: unknown particle type {:?}", s.particle_type)))
+            })
             .collect::<Result<_, _>>()?;
         for &t in &source_types {
             present[t] = true;
@@ -328,7 +338,13 @@ impl World {
                 let r = resolve_pair(it, m_eff, Some(h));
                 geometry.pairs[a * MAX_TYPES + b] = r.params;
                 if present[a] && present[b] {
-                    note(&r, || format!("{} - {}", scene.particle_types[a].name, scene.particle_types[b].name), &mut friction, &mut min_tc, &mut stiffest);
+                    note(
+                        &r,
+                        || format!("{} - {}", scene.particle_types[a].name, scene.particle_types[b].name),
+                        &mut friction,
+                        &mut min_tc,
+                        &mut stiffest,
+                    );
                 }
             }
             for (w, plane) in planes.iter().enumerate() {
@@ -347,7 +363,13 @@ impl World {
                 let r = resolve_pair(it, type_mass[a], Some(h));
                 geometry.wall_pairs[w * MAX_TYPES + a] = r.params;
                 if present[a] {
-                    note(&r, || format!("{} - wall {}", scene.particle_types[a].name, plane.wall_index), &mut friction, &mut min_tc, &mut stiffest);
+                    note(
+                        &r,
+                        || format!("{} - wall {}", scene.particle_types[a].name, plane.wall_index),
+                        &mut friction,
+                        &mut min_tc,
+                        &mut stiffest,
+                    );
                 }
             }
             for (o, obj) in scene.objects.iter().enumerate() {
@@ -359,17 +381,27 @@ impl World {
                     None => continue,
                 };
                 // Objects are walls: the particle's own mass and radius (as for planes).
-                let h = HertzPair::new(&scene.materials[ma], &scene.materials[mo], scene.particle_types[a].radius, None);
+                let h =
+                    HertzPair::new(&scene.materials[ma], &scene.materials[mo], scene.particle_types[a].radius, None);
                 let r = resolve_pair(it, type_mass[a], Some(h));
                 geometry.object_pairs[o * MAX_TYPES + a] = r.params;
                 if present[a] {
-                    note(&r, || format!("{} - object {o}", scene.particle_types[a].name), &mut friction, &mut min_tc, &mut stiffest);
+                    note(
+                        &r,
+                        || format!("{} - object {o}", scene.particle_types[a].name),
+                        &mut friction,
+                        &mut min_tc,
+                        &mut stiffest,
+                    );
                 }
             }
         }
         // Source regions count for the origin (a pour may start empty).
         let region_corners: Vec<[f64; 3]> = scene.sources.iter().flat_map(|s| [s.min, s.max]).collect();
-        let origin = device_origin(particles.iter().map(|p| p.position).chain(region_corners), 2.0 * scene.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max));
+        let origin = device_origin(
+            particles.iter().map(|p| p.position).chain(region_corners),
+            2.0 * scene.particle_types.iter().map(|t| t.radius).fold(0.0, f64::max),
+        );
         for (w, plane) in planes.iter().enumerate() {
             let n = plane.normal;
             let q: [f64; 3] = std::array::from_fn(|d| plane.point[d] - origin[d]);
@@ -385,7 +417,11 @@ impl World {
             .filter(|&t| present[t])
             .map(|t| {
                 let pt = &scene.particle_types[t];
-                if pt.shape == Shape::Polyhedron { 2.0 * pt.radius } else { pt.radius }
+                if pt.shape == Shape::Polyhedron {
+                    2.0 * pt.radius
+                } else {
+                    pt.radius
+                }
             })
             .fold(0.0, f64::max);
         let objects = ObjectTable::build(scene, origin, reach)?;
@@ -444,7 +480,10 @@ impl World {
                 .collect(),
             // A sphere's orientation never enters the physics: in scenes without polyhedra
             // the backends store none and report the identity.
-            orient: particles.iter().map(|p| if poly { p.orientation.map(|c| c as Real) } else { [1.0, 0.0, 0.0, 0.0] }).collect(),
+            orient: particles
+                .iter()
+                .map(|p| if poly { p.orientation.map(|c| c as Real) } else { [1.0, 0.0, 0.0, 0.0] })
+                .collect(),
             id: (0..particles.len() as u32).collect(),
             force: Vec::new(),
             torque: Vec::new(),
@@ -502,7 +541,12 @@ impl World {
             output_every,
             monitor_every,
             sinks: scene.sinks.clone(),
-            sink_names: scene.sinks.iter().enumerate().map(|(i, k)| k.name.clone().unwrap_or_else(|| format!("sink{i}"))).collect(),
+            sink_names: scene
+                .sinks
+                .iter()
+                .enumerate()
+                .map(|(i, k)| k.name.clone().unwrap_or_else(|| format!("sink{i}")))
+                .collect(),
             sources: scene.sources.clone(),
             source_types,
             source_names: scene.sources.iter().enumerate().map(|(i, s)| s.output_name(i)).collect(),

@@ -101,9 +101,11 @@ fn craft() -> impl Strategy<Value = Craft> {
         (at(), value()).prop_map(|(i, v)| Craft::Id(i, v)),
         (at(), value()).prop_map(|(i, v)| Craft::TypeTag(i, v)),
         (at(), value()).prop_map(|(i, v)| Craft::HistoryId(i, v)),
-        (at(), at(), prop_oneof![Just(f32::NAN), Just(f32::INFINITY), Just(-1.0f32), Just(0.0), Just(1e30)]).prop_map(|(a, i, x)| Craft::Lane(a, i, x)),
+        (at(), at(), prop_oneof![Just(f32::NAN), Just(f32::INFINITY), Just(-1.0f32), Just(0.0), Just(1e30)])
+            .prop_map(|(a, i, x)| Craft::Lane(a, i, x)),
         at().prop_map(Craft::Shorten),
-        (0usize..8, prop_oneof![0u64..64, Just(u64::MAX), Just(1_000_000_000_000_000), Just(1 << 28)]).prop_map(|(f, v)| Craft::Header(f, v)),
+        (0usize..8, prop_oneof![0u64..64, Just(u64::MAX), Just(1_000_000_000_000_000), Just(1 << 28)])
+            .prop_map(|(f, v)| Craft::Header(f, v)),
     ]
 }
 
@@ -114,7 +116,9 @@ fn edit(ck: &mut Checkpoint, c: &Craft) {
         Craft::Count(i, v) => pick(s.count.len(), i).into_iter().for_each(|i| s.count[i] = v),
         Craft::Neighbour(i, v) => pick(s.nbr.len(), i).into_iter().for_each(|i| s.nbr[i] = v),
         Craft::Id(i, v) => pick(s.id.len(), i).into_iter().for_each(|i| s.id[i] = v),
-        Craft::TypeTag(i, v) => pick(s.vec4[1].len(), i).into_iter().for_each(|i| s.vec4[1][i][3] = blaze_kernels::math::tag(v)),
+        Craft::TypeTag(i, v) => {
+            pick(s.vec4[1].len(), i).into_iter().for_each(|i| s.vec4[1][i][3] = blaze_kernels::math::tag(v))
+        }
         Craft::HistoryId(i, v) => pick(s.hist_id.len(), i).into_iter().for_each(|i| s.hist_id[i] = v),
         Craft::Lane(a, i, x) => {
             let a = a % s.vec4.len();
@@ -194,7 +198,8 @@ fn crafted_checkpoints_name_what_is_wrong() {
             other => panic!("{c:?} was not refused: {other:?}"),
         }
     };
-    let first_listed = ck.state.count.iter().position(|&c| c > 0).unwrap() * ck.header.params.to_params((0, 0)).slots as usize;
+    let first_listed =
+        ck.state.count.iter().position(|&c| c > 0).unwrap() * ck.header.params.to_params((0, 0)).slots as usize;
     refused(Craft::Neighbour(first_listed, 1 << 28), "lists neighbour 268435456");
     refused(Craft::Count(0, 1 << 28), "neighbours in");
     refused(Craft::Id(0, ck.state.id[1]), "appears twice");
@@ -204,12 +209,17 @@ fn crafted_checkpoints_name_what_is_wrong() {
     refused(Craft::Lane(0, 0, f32::NAN), "not finite");
     let mut bad = ck.clone();
     bad.state.hist_xi[0][1] = f32::NAN as _;
-    assert!(matches!(Checkpoint::from_bytes(&bad.to_bytes().unwrap()), Err(ReadError::Damaged(w)) if w == "contact spring 0 is not finite"));
+    assert!(
+        matches!(Checkpoint::from_bytes(&bad.to_bytes().unwrap()), Err(ReadError::Damaged(w)) if w == "contact spring 0 is not finite")
+    );
     // Type tags are the scene's business: refused at resume, with the particle named.
     let mut bad = ck.clone();
     edit(&mut bad, &Craft::TypeTag(3, 1 << 28));
     let read = Checkpoint::from_bytes(&bad.to_bytes().unwrap()).unwrap();
-    let err = Simulation::resume(&read, Backend::open(DeviceChoice::Cpu).unwrap()).err().expect("a type tag past the scene's types is refused").to_string();
+    let err = Simulation::resume(&read, Backend::open(DeviceChoice::Cpu).unwrap())
+        .err()
+        .expect("a type tag past the scene's types is refused")
+        .to_string();
     assert!(err.contains("particle 3 has type 268435456"), "{err}");
 }
 
@@ -223,5 +233,7 @@ fn appended_bytes_and_an_edited_scene_are_refused() {
     let mut edited = ck.clone();
     edited.header.scene = edited.header.scene.replacen("0.6", "0.7", 1);
     assert_ne!(edited.header.scene, ck.header.scene);
-    assert!(matches!(Checkpoint::from_bytes(&edited.to_bytes().unwrap()), Err(ReadError::Damaged(w)) if w.contains("scene was edited")));
+    assert!(
+        matches!(Checkpoint::from_bytes(&edited.to_bytes().unwrap()), Err(ReadError::Damaged(w)) if w.contains("scene was edited"))
+    );
 }

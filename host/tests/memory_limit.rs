@@ -11,7 +11,10 @@ use blaze_host::scene::Scene;
 use blaze_host::{Backend, DeviceChoice, Simulation, World, WorldOptions};
 
 fn quick() -> String {
-    std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/box_deposition_quick.json")).unwrap()
+    std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/box_deposition_quick.json"),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -23,7 +26,10 @@ fn limits_are_checked_before_the_work() {
     let t = Instant::now();
     let e = Scene::from_json_str(&v.to_string()).unwrap_err().to_string();
     assert!(t.elapsed().as_secs_f64() < 0.5, "took {:?}", t.elapsed());
-    assert!(e.contains("particle_types[0].polyhedron") && e.contains("200000 vertices; a particle type may have at most"), "{e}");
+    assert!(
+        e.contains("particle_types[0].polyhedron") && e.contains("200000 vertices; a particle type may have at most"),
+        "{e}"
+    );
 
     // Memory: the scene (512 particles) fits the cap, the CPU backend's arrays do not.
     let scene = Scene::from_json_str(&quick()).unwrap();
@@ -40,11 +46,17 @@ fn limits_are_checked_before_the_work() {
     let scene = Scene::from_json_str(&quick()).expect("the scene itself fits");
     let world = World::from_scene(&scene, &WorldOptions::default()).unwrap();
     let e = Simulation::new(world, backend).err().expect("arrays over the cap are refused").to_string();
-    assert!(e.contains("the arrays of 512 particles needs about") && e.contains("the host has") && e.contains("available"), "{e}");
+    assert!(
+        e.contains("the arrays of 512 particles needs about") && e.contains("the host has") && e.contains("available"),
+        "{e}"
+    );
     // The scene check: more particles than the cap holds.
     std::env::set_var(MEMORY_ENV, "100k");
     let e = Scene::from_json_str(&quick()).unwrap_err().to_string();
-    assert!(e.contains("fill: loading 512 particles needs about") && e.contains("the host has 0.1 MiB available"), "{e}");
+    assert!(
+        e.contains("fill: loading 512 particles needs about") && e.contains("the host has 0.1 MiB available"),
+        "{e}"
+    );
     std::env::set_var(MEMORY_ENV, "lots");
     let e = Scene::from_json_str(&quick()).unwrap_err().to_string();
     assert!(e.contains("BLAZE_MEMORY_AVAILABLE=\"lots\": expected a number of bytes"), "{e}");

@@ -45,10 +45,8 @@ fn every_accepted_scene_field_is_documented() {
     for entry in std::fs::read_dir(root.join("scenes")).unwrap() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|e| e == "json") {
-            scenes.push((
-                p.display().to_string(),
-                serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap(),
-            ));
+            scenes
+                .push((p.display().to_string(), serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()));
         }
     }
     // The reference's own examples (```json blocks that parse as a whole scene).
@@ -79,29 +77,16 @@ fn every_accepted_scene_field_is_documented() {
             if msg.contains("zz_not_a_field") {
                 probed += 1;
                 let fields = expected_fields(&msg);
-                assert!(
-                    !fields.is_empty(),
-                    "{name}{ptr}: the error names no expected fields: {msg}"
-                );
+                assert!(!fields.is_empty(), "{name}{ptr}: the error names no expected fields: {msg}");
                 accepted.extend(fields);
             }
         }
     }
-    assert!(
-        probed >= 20 && accepted.len() >= 40,
-        "probed {probed} objects, {} fields",
-        accepted.len()
-    );
+    assert!(probed >= 20 && accepted.len() >= 40, "probed {probed} objects, {} fields", accepted.len());
     // As a code span of its own, a dotted path's last part (`particles[i].position`) or
     // a quoted key in an example.
-    let documented = |f: &str| {
-        [format!("`{f}`"), format!(".{f}`"), format!("\"{f}\"")]
-            .iter()
-            .any(|s| doc.contains(s.as_str()))
-    };
+    let documented =
+        |f: &str| [format!("`{f}`"), format!(".{f}`"), format!("\"{f}\"")].iter().any(|s| doc.contains(s.as_str()));
     let missing: Vec<_> = accepted.iter().filter(|f| !documented(f)).collect();
-    assert!(
-        missing.is_empty(),
-        "accepted by the parser but not documented in docs/SCENES.md: {missing:?}"
-    );
+    assert!(missing.is_empty(), "accepted by the parser but not documented in docs/SCENES.md: {missing:?}");
 }

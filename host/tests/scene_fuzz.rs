@@ -41,10 +41,7 @@ const TIME_LIMIT: Duration = Duration::from_secs(2);
 const BUILD_LIMIT: u64 = 100_000;
 
 fn config() -> Config {
-    Config {
-        failure_persistence: None,
-        ..Config::default()
-    }
+    Config { failure_persistence: None, ..Config::default() }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -73,13 +70,8 @@ fn guarded<T>(what: &str, text: &str, f: impl FnOnce() -> T) -> Result<T, TestCa
     let t = Instant::now();
     let r = catch_unwind(AssertUnwindSafe(f));
     let elapsed = t.elapsed();
-    let v = r.map_err(|p| {
-        TestCaseError::fail(format!(
-            "{what} panicked: {}\ninput: {}",
-            panic_text(&*p),
-            excerpt(text)
-        ))
-    })?;
+    let v =
+        r.map_err(|p| TestCaseError::fail(format!("{what} panicked: {}\ninput: {}", panic_text(&*p), excerpt(text))))?;
     if elapsed >= TIME_LIMIT {
         return Err(TestCaseError::fail(format!(
             "{what} took {elapsed:?} (limit {TIME_LIMIT:?})\ninput: {}",
@@ -97,9 +89,7 @@ fn is_field_path(path: &str) -> bool {
             let name_end = seg.find('[').unwrap_or(seg.len());
             let (name, mut rest) = seg.split_at(name_end);
             let mut chars = name.chars();
-            let ok_name = chars
-                .next()
-                .is_some_and(|c| c.is_ascii_lowercase() || c == '_')
+            let ok_name = chars.next().is_some_and(|c| c.is_ascii_lowercase() || c == '_')
                 && chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
             if !ok_name {
                 return false;
@@ -109,10 +99,7 @@ fn is_field_path(path: &str) -> bool {
                     return false;
                 };
                 let digits = &rest[1..close];
-                if !rest.starts_with('[')
-                    || digits.is_empty()
-                    || !digits.chars().all(|c| c.is_ascii_digit())
-                {
+                if !rest.starts_with('[') || digits.is_empty() || !digits.chars().all(|c| c.is_ascii_digit()) {
                     return false;
                 }
                 rest = &rest[close + 1..];
@@ -210,20 +197,11 @@ fn shipped() -> &'static [(String, String, Value)] {
             .iter()
             .map(|p| {
                 let text = std::fs::read_to_string(p).unwrap();
-                let value =
-                    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-                (
-                    p.file_name().unwrap().to_string_lossy().into_owned(),
-                    text,
-                    value,
-                )
+                let value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                (p.file_name().unwrap().to_string_lossy().into_owned(), text, value)
             })
             .collect();
-        assert!(
-            scenes.len() >= 4,
-            "expected the shipped scenes in {}",
-            dir.display()
-        );
+        assert!(scenes.len() >= 4, "expected the shipped scenes in {}", dir.display());
         scenes
     })
 }
@@ -486,10 +464,7 @@ fn pointers(v: &Value, want: &dyn Fn(&Value, Option<&str>) -> bool) -> Vec<Strin
 /// Splits a JSON pointer into (parent pointer, last token unescaped).
 fn parent_of(ptr: &str) -> Option<(&str, String)> {
     let i = ptr.rfind('/')?;
-    Some((
-        &ptr[..i],
-        ptr[i + 1..].replace("~1", "/").replace("~0", "~"),
-    ))
+    Some((&ptr[..i], ptr[i + 1..].replace("~1", "/").replace("~0", "~")))
 }
 
 /// Applies the mutations; raw-text values are kept in `raws` and spliced in by `render`.
@@ -532,11 +507,7 @@ fn mutate(mut v: Value, muts: &[Mutation], raws: &mut Vec<String>) -> Value {
                 if !ps.is_empty() {
                     let val = raw(text.clone(), raws);
                     let p = ps[s % ps.len()].clone();
-                    let target = if p.is_empty() {
-                        Some(&mut v)
-                    } else {
-                        v.pointer_mut(&p)
-                    };
+                    let target = if p.is_empty() { Some(&mut v) } else { v.pointer_mut(&p) };
                     if let Some(Value::Object(m)) = target {
                         m.insert(format!("x_{key}"), val);
                     }
@@ -658,14 +629,8 @@ fn huge_count_is_refused_before_generating() {
             if f.contains_key("count") {
                 f.insert("count".into(), Value::from(1_000_000_000_000u64));
                 let t = Instant::now();
-                let e = Scene::from_json_str(&v.to_string())
-                    .unwrap_err()
-                    .to_string();
-                assert!(
-                    t.elapsed() < Duration::from_millis(100),
-                    "{name}: {:?}",
-                    t.elapsed()
-                );
+                let e = Scene::from_json_str(&v.to_string()).unwrap_err().to_string();
+                assert!(t.elapsed() < Duration::from_millis(100), "{name}: {:?}", t.elapsed());
                 assert!(e.starts_with("fill[0].count: "), "{name}: {e}");
             }
         }
@@ -694,12 +659,7 @@ fn docs_example_scene_loads() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENES.md");
     let doc = std::fs::read_to_string(&path).unwrap();
     let example = doc.split("## Example").nth(1).expect("an Example section");
-    let json = example
-        .split("```json")
-        .nth(1)
-        .and_then(|s| s.split("```").next())
-        .unwrap();
-    let scene =
-        Scene::from_json_str(json).unwrap_or_else(|e| panic!("docs/SCENES.md example: {e}"));
+    let json = example.split("```json").nth(1).and_then(|s| s.split("```").next()).unwrap();
+    let scene = Scene::from_json_str(json).unwrap_or_else(|e| panic!("docs/SCENES.md example: {e}"));
     assert_eq!(scene.build_particles().unwrap().len(), 65);
 }

@@ -55,7 +55,11 @@ impl SortShape {
     pub const fn passes(self, n_cells: u32) -> u32 {
         let bits = 32 - n_cells.saturating_sub(1).leading_zeros();
         let p = bits.div_ceil(self.bits());
-        if p > 1 { p } else { 1 }
+        if p > 1 {
+            p
+        } else {
+            1
+        }
     }
 }
 
@@ -111,7 +115,13 @@ pub unsafe fn cell_key(i: usize, a: &Particles, p: &StepParams, keys: *mut u32, 
 /// # Safety
 /// `chunk < n.div_ceil(CHUNK)`; `counts` holds `RADIX * n.div_ceil(CHUNK)` entries.
 #[inline(always)]
-pub unsafe fn radix_histogram<const CHUNK: usize, const RADIX: usize>(chunk: usize, keys: *const u32, n: usize, shift: u32, counts: *mut u32) {
+pub unsafe fn radix_histogram<const CHUNK: usize, const RADIX: usize>(
+    chunk: usize,
+    keys: *const u32,
+    n: usize,
+    shift: u32,
+    counts: *mut u32,
+) {
     let n_chunks = n.div_ceil(CHUNK);
     let mut local = [0u32; RADIX];
     for k in chunk_range::<CHUNK>(chunk, n) {
@@ -266,7 +276,13 @@ pub unsafe fn build_neighbors(
     let c = cell_coords(xi, p);
     let prev_cnt = *prev.count.add(i) as usize;
     // Without friction every spring is zero, and `prev` holds no rows.
-    let prev_cnt = if !p.friction() { 0 } else if prev_cnt < slots { prev_cnt } else { slots };
+    let prev_cnt = if !p.friction() {
+        0
+    } else if prev_cnt < slots {
+        prev_cnt
+    } else {
+        slots
+    };
     let mut count = 0usize;
     for dz in 0..3u32 {
         let z = c[2] + dz;

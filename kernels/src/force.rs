@@ -9,14 +9,14 @@
 //! give the same bits.
 
 use crate::arrays::{ld4, st4, Particles};
-use crate::math::{nonzero, tag, untag, Real, sqrt, Quat, Vec3};
+use crate::math::{nonzero, sqrt, tag, untag, Quat, Real, Vec3};
 use crate::narrow_phase::{
-    contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere, poly_poly_apart,
-    Contact,
+    contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere,
+    poly_poly_apart, Contact,
 };
 use crate::objects::{
-    contact_point_object, contact_sphere_object, flags as object_flags, object_cell, poly_edge_contacts_object, ObjectTables,
-    WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT,
+    contact_point_object, contact_sphere_object, flags as object_flags, object_cell, poly_edge_contacts_object,
+    ObjectTables, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT,
 };
 use crate::params::{flags, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
@@ -301,7 +301,14 @@ unsafe fn pair_apart<const POLY: bool>(lo: usize, hi: usize, a: &Particles, g: &
         return false;
     }
     spheres_apart((xi, ri), (xj, rj))
-        || poly_poly_apart(xi, Quat::from4(ld4(a.orient.add(lo))), &g.poly(ti), xj, Quat::from4(ld4(a.orient.add(hi))), &g.poly(tj))
+        || poly_poly_apart(
+            xi,
+            Quat::from4(ld4(a.orient.add(lo))),
+            &g.poly(ti),
+            xj,
+            Quat::from4(ld4(a.orient.add(hi))),
+            &g.poly(tj),
+        )
 }
 
 /// Centre, radius (a polyhedron's bounding radius) and type of particle `k` (type 0

@@ -5,9 +5,9 @@ use core::arch::asm;
 use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
 
 use crate::arrays::{ld4, Contacts, History, Particles, Record};
+use crate::broad_phase::GPU_SORT;
 use crate::math::{ordered_bounds, status_bits, Real};
 use crate::params::{flags, Geometry, StepParams};
-use crate::broad_phase::GPU_SORT;
 use crate::{broad_phase as bp, force, integrate, status};
 
 // The per-scene tables live in constant memory; the host writes them once per scene.
@@ -283,7 +283,13 @@ object_entry!(objects_poly, false, true, true);
 /// Pair table, pass 1: reverse slots and the number of pairs each particle leads
 /// (`counts`, scanned next); `one_sided` is raised when a list is not symmetric.
 #[no_mangle]
-pub unsafe extern "ptx-kernel" fn pair_counts(a: Particles, p: StepParams, rev: *mut u32, counts: *mut u32, one_sided: *mut u32) {
+pub unsafe extern "ptx-kernel" fn pair_counts(
+    a: Particles,
+    p: StepParams,
+    rev: *mut u32,
+    counts: *mut u32,
+    one_sided: *mut u32,
+) {
     let i = tid();
     if i < p.n as usize {
         let c = bp::reverse_slots(i, &a, &p, rev);
@@ -297,7 +303,13 @@ pub unsafe extern "ptx-kernel" fn pair_counts(a: Particles, p: StepParams, rev: 
 /// Pair table, pass 2: each particle's pairs from its scanned offset; the last particle
 /// writes the total.
 #[no_mangle]
-pub unsafe extern "ptx-kernel" fn pair_list(a: Particles, p: StepParams, offsets: *const u32, pairs: *mut [u32; 2], total: *mut u32) {
+pub unsafe extern "ptx-kernel" fn pair_list(
+    a: Particles,
+    p: StepParams,
+    offsets: *const u32,
+    pairs: *mut [u32; 2],
+    total: *mut u32,
+) {
     let i = tid();
     let n = p.n as usize;
     if i < n {
@@ -354,7 +366,9 @@ pub unsafe extern "ptx-kernel" fn radix_scatter(
 ) {
     let c = tid();
     if c < GPU_SORT.chunks(n as usize) {
-        bp::radix_scatter::<{ GPU_SORT.chunk }, { GPU_SORT.radix }>(c, keys_in, vals_in, keys_out, vals_out, n as usize, shift, offsets);
+        bp::radix_scatter::<{ GPU_SORT.chunk }, { GPU_SORT.radix }>(
+            c, keys_in, vals_in, keys_out, vals_out, n as usize, shift, offsets,
+        );
     }
 }
 

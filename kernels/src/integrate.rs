@@ -13,7 +13,7 @@
 //! isolated collision at dt = t_c/100 comes out 1-2% more elastic than its restitution.
 
 use crate::arrays::{ld4, st4, Particles};
-use crate::math::{Real, sqrt, Quat, Vec3};
+use crate::math::{sqrt, Quat, Real, Vec3};
 use crate::params::{shape, Geometry, Integrator, StepParams};
 
 /// What the first half of the step reports per particle.
@@ -31,7 +31,14 @@ pub struct IntegrateReport {
 /// `force` and `torque` the force stage summed, and its orientation when it is a
 /// polyhedron (whose inverse inertia is a tensor in the body frame).
 #[inline(always)]
-unsafe fn accelerations(i: usize, a: &Particles, p: &StepParams, g: &Geometry, force: Vec3, torque: Vec3) -> (Vec3, Vec3, Option<Quat>) {
+unsafe fn accelerations(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    force: Vec3,
+    torque: Vec3,
+) -> (Vec3, Vec3, Option<Quat>) {
     let t = g.ptype(a.ptype(i));
     let lin = force * t.inv_mass + Vec3::from3(p.gravity);
     if !p.rotation() {
@@ -59,7 +66,15 @@ unsafe fn stored_loads(i: usize, a: &Particles) -> (Vec3, Vec3) {
 #[inline(always)]
 pub unsafe fn integrate_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry) -> IntegrateReport {
     let (force, torque) = stored_loads(i, a);
-    first_half(i, a, p, g, accelerations(i, a, p, g, force, torque), ld4(a.vel.add(i)), Vec3::from4(ld4(a.omega.add(i))))
+    first_half(
+        i,
+        a,
+        p,
+        g,
+        accelerations(i, a, p, g, force, torque),
+        ld4(a.vel.add(i)),
+        Vec3::from4(ld4(a.omega.add(i))),
+    )
 }
 
 /// Second half of the step (velocity Verlet only): the closing half kick.
@@ -90,7 +105,14 @@ pub unsafe fn integrate_post(i: usize, a: &Particles, p: &StepParams, g: &Geomet
 /// # Safety
 /// As [`integrate_pre`].
 #[inline(always)]
-pub unsafe fn integrate_post_pre(i: usize, a: &Particles, p: &StepParams, g: &Geometry, force: Vec3, torque: Vec3) -> IntegrateReport {
+pub unsafe fn integrate_post_pre(
+    i: usize,
+    a: &Particles,
+    p: &StepParams,
+    g: &Geometry,
+    force: Vec3,
+    torque: Vec3,
+) -> IntegrateReport {
     let acc = accelerations(i, a, p, g, force, torque);
     let (mut v4, mut w) = (ld4(a.vel.add(i)), Vec3::from4(ld4(a.omega.add(i))));
     if p.integrator == Integrator::VelocityVerlet as u32 {
@@ -200,14 +222,26 @@ pub fn free_rotation(q: &mut Quat, l: &mut Vec3, inertia: Vec3, dt: Real) {
 /// the axis, so `l` (constant in the world) turns by `-phi` in the body frame.
 #[inline(always)]
 fn axis_rotation(q: &mut Quat, l: &mut Vec3, k: usize, inertia_k: Real, t: Real) {
-    let lk = if k == 0 { l.x } else if k == 1 { l.y } else { l.z };
+    let lk = if k == 0 {
+        l.x
+    } else if k == 1 {
+        l.y
+    } else {
+        l.z
+    };
     let s = 0.5 * lk / inertia_k * t; // tan(phi / 2)
     let d = 1.0 + s * s;
     let (c2, s2) = ((1.0 - s * s) / d, 2.0 * s / d); // cos phi, sin phi
     let r = 1.0 / sqrt(d);
     let (ch, sh) = (r, s * r); // cos(phi/2), sin(phi/2)
-    // The other two components, in cyclic order after k.
-    let (a, b) = if k == 0 { (l.y, l.z) } else if k == 1 { (l.z, l.x) } else { (l.x, l.y) };
+                               // The other two components, in cyclic order after k.
+    let (a, b) = if k == 0 {
+        (l.y, l.z)
+    } else if k == 1 {
+        (l.z, l.x)
+    } else {
+        (l.x, l.y)
+    };
     let (na, nb) = (c2 * a + s2 * b, c2 * b - s2 * a);
     let dq = if k == 0 {
         l.y = na;

@@ -10,10 +10,7 @@
 //! [`integrate`] (first half) -> [`broad_phase`] (only when the Verlet skin is used up) ->
 //! [`narrow_phase`] + [`force`] (per-particle gather) -> [`integrate`] (second half).
 #![no_std]
-#![cfg_attr(
-    target_arch = "nvptx64",
-    feature(abi_ptx, stdarch_nvptx, asm_experimental_arch, core_intrinsics)
-)]
+#![cfg_attr(target_arch = "nvptx64", feature(abi_ptx, stdarch_nvptx, asm_experimental_arch, core_intrinsics))]
 #![cfg_attr(target_arch = "nvptx64", allow(internal_features))]
 #![warn(missing_docs)]
 

@@ -29,10 +29,10 @@
 //! does each mesh's broad-phase grid ([`mesh_cell`]), which lets a particle test only the
 //! triangles near it.
 
-use crate::math::{Real, Quat, Vec3};
+use crate::math::{Quat, Real, Vec3};
 use crate::narrow_phase::{
-    contact_point_cone, contact_point_cylinder, contact_point_polygon, contact_point_triangle, contact_sphere_cone,
-    contact_segment_poly, contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, polygon_normal, Contact,
+    contact_point_cone, contact_point_cylinder, contact_point_polygon, contact_point_triangle, contact_segment_poly,
+    contact_sphere_cone, contact_sphere_cylinder, contact_sphere_mesh, contact_sphere_polygon, polygon_normal, Contact,
 };
 
 /// Largest number of boundary objects in a scene.
@@ -510,7 +510,9 @@ pub fn contact_point_object(
                 }
                 let Some(t) = tris.get(i as usize) else { continue };
                 let (a, b, c) = (Vec3::from4(t[0]), Vec3::from4(t[1]), Vec3::from4(t[2]));
-                if let (Some(c), Some(o)) = (contact_point_triangle(pr, a, b, c, max_depth, pose.origin), out.get_mut(k)) {
+                if let (Some(c), Some(o)) =
+                    (contact_point_triangle(pr, a, b, c, max_depth, pose.origin), out.get_mut(k))
+                {
                     *o = c;
                     k += 1;
                 }
@@ -771,7 +773,13 @@ mod tests {
         o.set_time(1.0);
         // R = quarter turn about x: (x, y, z) -> (x, -z, y); the front normal +z -> -y.
         let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
-        let n = contact_sphere_object(&o, &ObjectTables { verts: &verts, mesh: &[], cells: &[] }, Vec3::new(0.5, -0.25, 0.3), 0.5, &mut out);
+        let n = contact_sphere_object(
+            &o,
+            &ObjectTables { verts: &verts, mesh: &[], cells: &[] },
+            Vec3::new(0.5, -0.25, 0.3),
+            0.5,
+            &mut out,
+        );
         assert_eq!(n, 1);
         let c = out[0];
         // Tolerance 1e-6: Real rotation rounding.
@@ -791,7 +799,13 @@ mod tests {
         d.set_time(0.7);
         let mut out = [NO_CONTACT; MAX_OBJECT_CONTACTS];
         // Sphere r = 0.1 at (0, 0.95, 0): side overlap 0.05, normal towards the axis -y.
-        let n = contact_sphere_object(&d, &ObjectTables { verts: &[], mesh: &[], cells: &[] }, Vec3::new(0.0, 0.95, 0.0), 0.1, &mut out);
+        let n = contact_sphere_object(
+            &d,
+            &ObjectTables { verts: &[], mesh: &[], cells: &[] },
+            Vec3::new(0.0, 0.95, 0.0),
+            0.1,
+            &mut out,
+        );
         assert_eq!(n, 1);
         // Tolerance 1e-6: the point is rotated into the rest frame and back.
         assert!(close(out[0].normal, Vec3::new(0.0, -1.0, 0.0), 1e-6), "{:?}", out[0]);

@@ -145,8 +145,16 @@ impl PairParams {
     }
 
     /// No interaction.
-    pub const NONE: PairParams =
-        PairParams { kn: 0.0, gamma_n: 0.0, kt: 0.0, gamma_t: 0.0, mu: 0.0, model: model::LINEAR, roll: 0.0, _pad: 0.0 };
+    pub const NONE: PairParams = PairParams {
+        kn: 0.0,
+        gamma_n: 0.0,
+        kt: 0.0,
+        gamma_t: 0.0,
+        mu: 0.0,
+        model: model::LINEAR,
+        roll: 0.0,
+        _pad: 0.0,
+    };
 }
 
 /// An infinite plane: the signed distance of `x` is `normal . x - offset`, positive inside.
@@ -195,12 +203,16 @@ pub struct Geometry {
 impl Geometry {
     /// An empty table (no types, no planes).
     pub const EMPTY: Geometry = Geometry {
-        types: [TypeParams { radius: 0.0, inv_mass: 0.0, shape: shape::SPHERE, _pad: 0.0, inv_inertia: [0.0; 3], _pad2: 0.0 };
-            MAX_TYPES],
-        pairs: [PairParams::NONE;
-            MAX_TYPES * MAX_TYPES],
-        wall_pairs: [PairParams::NONE;
-            MAX_TYPES * MAX_PLANES],
+        types: [TypeParams {
+            radius: 0.0,
+            inv_mass: 0.0,
+            shape: shape::SPHERE,
+            _pad: 0.0,
+            inv_inertia: [0.0; 3],
+            _pad2: 0.0,
+        }; MAX_TYPES],
+        pairs: [PairParams::NONE; MAX_TYPES * MAX_TYPES],
+        wall_pairs: [PairParams::NONE; MAX_TYPES * MAX_PLANES],
         planes: [Plane { normal: [0.0; 3], offset: 0.0 }; MAX_PLANES],
         polys: [PolyShape {
             vert_start: 0,
@@ -231,14 +243,26 @@ impl Geometry {
         let s = unsafe { self.polys.get_unchecked(t as usize & (MAX_TYPES - 1)) };
         unsafe {
             PolyView {
-                verts: core::slice::from_raw_parts(self.poly_verts.as_ptr().add(s.vert_start as usize), s.n_verts as usize),
-                faces: core::slice::from_raw_parts(self.poly_faces.as_ptr().add(s.face_start as usize), s.n_faces as usize),
+                verts: core::slice::from_raw_parts(
+                    self.poly_verts.as_ptr().add(s.vert_start as usize),
+                    s.n_verts as usize,
+                ),
+                faces: core::slice::from_raw_parts(
+                    self.poly_faces.as_ptr().add(s.face_start as usize),
+                    s.n_faces as usize,
+                ),
                 face_loops: core::slice::from_raw_parts(
                     self.poly_face_loops.as_ptr().add(s.face_start as usize),
                     s.n_faces as usize,
                 ),
-                loops: core::slice::from_raw_parts(self.poly_loops.as_ptr().add(s.loop_start as usize), s.n_loop as usize),
-                edges: core::slice::from_raw_parts(self.poly_edges.as_ptr().add(s.edge_start as usize), s.n_edges as usize),
+                loops: core::slice::from_raw_parts(
+                    self.poly_loops.as_ptr().add(s.loop_start as usize),
+                    s.n_loop as usize,
+                ),
+                edges: core::slice::from_raw_parts(
+                    self.poly_edges.as_ptr().add(s.edge_start as usize),
+                    s.n_edges as usize,
+                ),
             }
         }
     }

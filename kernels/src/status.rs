@@ -46,9 +46,8 @@ pub const DISP_WORDS: [usize; 7] = [0, 1, 2, 3, 4, 5, 6];
 pub const STEP_WORDS: [usize; 2] = [MAX_OVERLAP, BAD_PARTICLE];
 
 /// Status values before a stage writes them (identity of each reduction).
-pub const INIT: [u32; LEN] = [
-    0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX,
-];
+pub const INIT: [u32; LEN] =
+    [0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, u32::MAX, 0, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, u32::MAX];
 
 /// Deepest overlap, as a fraction of the smaller radius, that a run may reach: beyond it
 /// the time step or the stiffness is wrong and the run stops with a message.
@@ -147,12 +146,16 @@ impl DispWords {
     /// The words merged into the status array `st`.
     #[inline(always)]
     pub fn merge_into(self, st: &mut [u32; LEN]) {
-        let w = DispWords { max2: st[MAX_DISP2], lo: [st[DISP_MIN], st[DISP_MIN + 1], st[DISP_MIN + 2]], hi: [st[DISP_MAX], st[DISP_MAX + 1], st[DISP_MAX + 2]] }.merge(self);
+        let w = DispWords {
+            max2: st[MAX_DISP2],
+            lo: [st[DISP_MIN], st[DISP_MIN + 1], st[DISP_MIN + 2]],
+            hi: [st[DISP_MAX], st[DISP_MAX + 1], st[DISP_MAX + 2]],
+        }
+        .merge(self);
         st[MAX_DISP2] = w.max2;
         st[DISP_MIN..DISP_MIN + 3].copy_from_slice(&w.lo);
         st[DISP_MAX..DISP_MAX + 3].copy_from_slice(&w.hi);
     }
-
 }
 
 /// The overlap guard on [`MAX_OVERLAP`] bits.

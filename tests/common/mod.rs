@@ -8,8 +8,9 @@ use blaze_dem::{Backend, DeviceChoice, World, WorldOptions};
 /// The CUDA backend, for the tests that are `#[ignore]`d without a GPU and run by
 /// `scripts/gpu-check.sh` with `--include-ignored`: a missing GPU there is a failure.
 pub fn gpu() -> Backend {
-    blaze_dem::open_backend(DeviceChoice::Cuda)
-        .unwrap_or_else(|e| panic!("this test needs a GPU (without one it is ignored; run it with --ignored on a GPU): {e}"))
+    blaze_dem::open_backend(DeviceChoice::Cuda).unwrap_or_else(|e| {
+        panic!("this test needs a GPU (without one it is ignored; run it with --ignored on a GPU): {e}")
+    })
 }
 
 /// A scene from JSON text (panics with the loader's message: tests build valid scenes).
@@ -40,7 +41,11 @@ pub fn assert_same_bits(a: &mut Simulation, b: &mut Simulation, what: &str) {
     for (k, (x, y)) in sa.vec4.iter().zip(&sb.vec4).enumerate() {
         assert!(bits(x) == bits(y), "{what}: {} differs", blaze_dem::checkpoint::FullState::VEC4_NAMES[k]);
     }
-    assert_eq!((&sa.id, &sa.count, &sa.nbr, &sa.hist_id), (&sb.id, &sb.count, &sb.nbr, &sb.hist_id), "{what}: lists differ");
+    assert_eq!(
+        (&sa.id, &sa.count, &sa.nbr, &sa.hist_id),
+        (&sb.id, &sb.count, &sb.nbr, &sb.hist_id),
+        "{what}: lists differ"
+    );
     assert!(bits(&sa.hist_xi) == bits(&sb.hist_xi), "{what}: contact springs differ");
 }
 

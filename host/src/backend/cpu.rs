@@ -2,15 +2,17 @@
 
 use blaze_kernels::arrays::{Contacts, History, Particles};
 use blaze_kernels::broad_phase::{self as bp, SortShape, CPU_SORT};
+use blaze_kernels::force::{ForceReport, PairResults};
 use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{flags, Geometry, StepParams};
 use blaze_kernels::status::{phase, DispWords};
-use blaze_kernels::force::{ForceReport, PairResults};
 use blaze_kernels::{force, integrate, status};
 use rayon::prelude::*;
 
-use super::{cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
+use super::{
+    cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY,
+};
 use crate::checkpoint::{merge_history, relayout, split_history, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
@@ -51,7 +53,17 @@ fn block(n: usize, b: usize) -> std::ops::Range<usize> {
 /// each built for the best instructions this CPU has ([`isa::widest`]). Callers mark `f`
 /// `#[inline(always)]`, as `isa::widest` needs.
 fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
-    let run = |b| isa::widest(#[inline(always)] || block(n, b).for_each(#[inline(always)] |i| f(i)));
+    let run = |b| {
+        isa::widest(
+            #[inline(always)]
+            || {
+                block(n, b).for_each(
+                    #[inline(always)]
+                    |i| f(i),
+                )
+            },
+        )
+    };
     let blocks = 0..n.div_ceil(BLOCK);
     if serial(n) {
         return blocks.for_each(run);
@@ -63,8 +75,24 @@ fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
 /// particles, each folded in turn: a task per particle handed each report back through
 /// memory, which cost as much as the reports' own work once they grew to a dozen words.
 /// `f` is `#[inline(always)]`, as for [`par`].
-fn par_fold<T: Copy + Send + Sync>(n: usize, none: T, f: impl Fn(usize) -> T + Sync + Send, merge: impl Fn(T, T) -> T + Sync + Send) -> T {
-    let fold = |b| isa::widest(#[inline(always)] || block(n, b).fold(none, #[inline(always)] |acc, i| merge(acc, f(i))));
+fn par_fold<T: Copy + Send + Sync>(
+    n: usize,
+    none: T,
+    f: impl Fn(usize) -> T + Sync + Send,
+    merge: impl Fn(T, T) -> T + Sync + Send,
+) -> T {
+    let fold = |b| {
+        isa::widest(
+            #[inline(always)]
+            || {
+                block(n, b).fold(
+                    none,
+                    #[inline(always)]
+                    |acc, i| merge(acc, f(i)),
+                )
+            },
+        )
+    };
     let blocks = 0..n.div_ceil(BLOCK);
     if serial(n) {
         return blocks.map(fold).fold(none, &merge);
@@ -111,7 +139,11 @@ pub mod isa {
 
     /// A short name of the build the loops run, for reports.
     pub fn name() -> &'static str {
-        if avx512() { "AVX-512" } else { "baseline" }
+        if avx512() {
+            "AVX-512"
+        } else {
+            "baseline"
+        }
     }
 
     /// Every feature `on_avx512` is built with, so that it runs only where all are there.
@@ -151,7 +183,13 @@ pub mod isa {
 
 /// Runs a force stage `f(i)` for `i in 0..n`; the largest overlap ratio as status bits.
 fn max_overlap(n: usize, f: impl Fn(usize) -> ForceReport + Sync + Send) -> u32 {
-    par_fold(n, 0, #[inline(always)] |i| status_bits(f(i).max_overlap_ratio), u32::max)
+    par_fold(
+        n,
+        0,
+        #[inline(always)]
+        |i| status_bits(f(i).max_overlap_ratio),
+        u32::max,
+    )
 }
 
 /// A neighbour list with its history (`Contacts`).
@@ -165,7 +203,12 @@ struct ContactSet {
 
 impl ContactSet {
     fn new(s: &ArraySizes) -> Self {
-        ContactSet { count: vec![0; s.counts], nbr: vec![0; s.slots], hist: vec![[0.0; 4]; s.slots], far_planes: vec![0; s.counts] }
+        ContactSet {
+            count: vec![0; s.counts],
+            nbr: vec![0; s.slots],
+            hist: vec![[0.0; 4]; s.slots],
+            far_planes: vec![0; s.counts],
+        }
     }
     fn view(&mut self) -> Contacts {
         Contacts {
@@ -408,10 +451,18 @@ impl CpuBackend {
         let (sums, rest) = levels.split_first_mut().expect("scan levels sized for the data");
         let nc = m.div_ceil(C);
         let s = P(sums.as_mut_ptr());
-        par(nc, #[inline(always)] |c| unsafe { bp::scan_chunk_sum::<C>(c, d.get(), m, s.get()) });
+        par(
+            nc,
+            #[inline(always)]
+            |c| unsafe { bp::scan_chunk_sum::<C>(c, d.get(), m, s.get()) },
+        );
         Self::scan_in::<C>(rest, &mut sums[..nc]);
         let s = P(sums.as_mut_ptr());
-        par(nc, #[inline(always)] |c| unsafe { bp::scan_chunk_apply::<C>(c, d.get(), m, *s.get().add(c)) });
+        par(
+            nc,
+            #[inline(always)]
+            |c| unsafe { bp::scan_chunk_apply::<C>(c, d.get(), m, *s.get().add(c)) },
+        );
     }
 
     /// The current neighbour pairs as (id, id), for checking the broad phase.
@@ -432,7 +483,13 @@ impl CpuBackend {
         let prev = self.prev.view();
         let g = &*self.geometry;
         let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
-        let max = par_fold(p.n as usize, 0, #[inline(always)] |i| unsafe { bp::build_neighbors(i, &a, &prev, p, g, s.get(), e.get()) }, u32::max);
+        let max = par_fold(
+            p.n as usize,
+            0,
+            #[inline(always)]
+            |i| unsafe { bp::build_neighbors(i, &a, &prev, p, g, s.get(), e.get()) },
+            u32::max,
+        );
         self.status[status::MAX_NEIGHBOURS] = self.status[status::MAX_NEIGHBOURS].max(max);
         if self.every_plane {
             self.contacts.far_planes.fill(0);
@@ -479,9 +536,13 @@ impl CpuBackend {
         }
         self.lead_pairs.resize(total as usize, [0; 2]);
         let (offsets, pairs) = (P(self.lead_offsets.as_mut_ptr()), P(self.lead_pairs.as_mut_ptr()));
-        par(n, #[inline(always)] |i| unsafe {
-            bp::list_lead_pairs(i, &a, p, *offsets.get().add(i), pairs.get());
-        });
+        par(
+            n,
+            #[inline(always)]
+            |i| unsafe {
+                bp::list_lead_pairs(i, &a, p, *offsets.get().add(i), pairs.get());
+            },
+        );
         true
     }
 
@@ -501,12 +562,23 @@ impl CpuBackend {
         let n = p.n as usize;
         let mut with_pass = *p;
         if self.object_pass && p.n_objects > 0 {
-            par(n * p.n_objects as usize, #[inline(always)] |k| unsafe { force::object_pass::<FRICTION, ROTATION, POLY>(k % n, k / n, &a, p, g) });
+            par(
+                n * p.n_objects as usize,
+                #[inline(always)]
+                |k| unsafe { force::object_pass::<FRICTION, ROTATION, POLY>(k % n, k / n, &a, p, g) },
+            );
             with_pass.flags |= flags::OBJECT_PASS;
         }
         let p = &with_pass;
         if !half {
-            return (max_overlap(n, #[inline(always)] |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY, true>(i, &a, p, g) }), None);
+            return (
+                max_overlap(
+                    n,
+                    #[inline(always)]
+                    |i| unsafe { force::force_particle::<FRICTION, ROTATION, POLY, true>(i, &a, p, g) },
+                ),
+                None,
+            );
         }
         let r = PairResults {
             touch: self.pair_touch.as_mut_ptr(),
@@ -515,14 +587,25 @@ impl CpuBackend {
             rev: self.rev.as_ptr(),
         };
         let pairs = P(self.lead_pairs.as_mut_ptr());
-        par(self.lead_pairs.len(), #[inline(always)] |t| unsafe {
-            let [i, s] = *pairs.get().add(t);
-            if force::lead_pair_screen::<FRICTION, POLY>(i as usize, s as usize, &a, p, g, &r) {
-                force::lead_pair_force::<FRICTION, ROTATION, POLY>(i as usize, s as usize, &a, p, g, &r);
-            }
-        });
+        par(
+            self.lead_pairs.len(),
+            #[inline(always)]
+            |t| unsafe {
+                let [i, s] = *pairs.get().add(t);
+                if force::lead_pair_screen::<FRICTION, POLY>(i as usize, s as usize, &a, p, g, &r) {
+                    force::lead_pair_force::<FRICTION, ROTATION, POLY>(i as usize, s as usize, &a, p, g, &r);
+                }
+            },
+        );
         if !post_pre {
-            return (max_overlap(n, #[inline(always)] |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) }), None);
+            return (
+                max_overlap(
+                    n,
+                    #[inline(always)]
+                    |i| unsafe { force::gather_pair_forces::<FRICTION, ROTATION, POLY>(i, &a, p, g, &r) },
+                ),
+                None,
+            );
         }
         // The gather reads no other particle's state, so each particle may move on as
         // soon as its force is summed.
@@ -613,9 +696,19 @@ fn radix_sort<const CHUNK: usize, const RADIX: usize>(
         let (ki, vi) = (P(keys[src].as_mut_ptr()), P(vals[src].as_mut_ptr()));
         let (ko, vo) = (P(keys[1 - src].as_mut_ptr()), P(vals[1 - src].as_mut_ptr()));
         let c = P(counts.as_mut_ptr());
-        par(shape.chunks(n), #[inline(always)] |ch| unsafe { bp::radix_histogram::<CHUNK, RADIX>(ch, ki.get(), n, shift, c.get()) });
+        par(
+            shape.chunks(n),
+            #[inline(always)]
+            |ch| unsafe { bp::radix_histogram::<CHUNK, RADIX>(ch, ki.get(), n, shift, c.get()) },
+        );
         CpuBackend::scan_in::<CHUNK>(levels, &mut counts[..shape.histogram(n)]);
-        par(shape.chunks(n), #[inline(always)] |ch| unsafe { bp::radix_scatter::<CHUNK, RADIX>(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get()) });
+        par(
+            shape.chunks(n),
+            #[inline(always)]
+            |ch| unsafe {
+                bp::radix_scatter::<CHUNK, RADIX>(ch, ki.get(), vi.get(), ko.get(), vo.get(), n, shift, c.get())
+            },
+        );
         src = 1 - src;
     }
     src
@@ -696,7 +789,13 @@ impl Stages for CpuBackend {
         let pending = p.batch_step == 0 && status::overlap_too_deep(self.status[status::MAX_OVERLAP]);
         let a = self.particles();
         let g = &*self.geometry;
-        let words = par_fold(p.n as usize, NO_PRE_EVENT, #[inline(always)] |i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) }, merge_pre);
+        let words = par_fold(
+            p.n as usize,
+            NO_PRE_EVENT,
+            #[inline(always)]
+            |i| unsafe { pre_words(i, &a, integrate::integrate_pre(i, &a, p, g)) },
+            merge_pre,
+        );
         self.record_pre(p, words, pending);
         Ok(())
     }
@@ -732,22 +831,45 @@ impl Stages for CpuBackend {
         // Cell keys, then the stable LSD radix sort (histogram, scan, scatter per digit).
         let a = self.particles();
         let (k0, v0) = (P(self.keys[0].as_mut_ptr()), P(self.vals[0].as_mut_ptr()));
-        par(n, #[inline(always)] |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) });
-        let src = radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(&mut self.keys, &mut self.vals, &mut self.counts, &mut self.levels, n, p.n_cells);
+        par(
+            n,
+            #[inline(always)]
+            |i| unsafe { bp::cell_key(i, &a, p, k0.get(), v0.get()) },
+        );
+        let src = radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(
+            &mut self.keys,
+            &mut self.vals,
+            &mut self.counts,
+            &mut self.levels,
+            n,
+            p.n_cells,
+        );
         // Reorder into sorted order, array by array into the free block (`StateLayout`),
         // the ids into the sort's free key buffer; the old history rows go to `prev`.
         let perm = P(self.vals[src].as_mut_ptr());
         let st = P(self.state.as_mut_ptr());
         for (from, to) in self.layout.reorder() {
-            par(n, #[inline(always)] |k| unsafe { bp::gather(k, perm.get(), st.get().add(from), st.get().add(to)) });
+            par(
+                n,
+                #[inline(always)]
+                |k| unsafe { bp::gather(k, perm.get(), st.get().add(from), st.get().add(to)) },
+            );
         }
         let (pos, x_ref) = (self.layout.pos(), self.layout.x_ref());
         self.state.copy_within(pos..pos + n, x_ref);
         let (id, spare) = (P(self.id.as_mut_ptr()), P(self.keys[1 - src].as_mut_ptr()));
-        par(n, #[inline(always)] |k| unsafe { bp::gather(k, perm.get(), id.get(), spare.get()) });
+        par(
+            n,
+            #[inline(always)]
+            |k| unsafe { bp::gather(k, perm.get(), id.get(), spare.get()) },
+        );
         std::mem::swap(&mut self.id, &mut self.keys[1 - src]);
         let (old, prev) = (self.contacts.view(), self.prev.view());
-        par(n, #[inline(always)] |k| unsafe { bp::reorder_history(k, perm.get(), &old, &prev, p) });
+        par(
+            n,
+            #[inline(always)]
+            |k| unsafe { bp::reorder_history(k, perm.get(), &old, &prev, p) },
+        );
         // Cell ranges over the sorted keys.
         let cells = p.n_cells as usize;
         if self.cell_start.len() < cells {
@@ -759,7 +881,11 @@ impl Stages for CpuBackend {
         self.cell_end[..cells].fill(0);
         let keys = P(self.keys[src].as_mut_ptr());
         let (s, e) = (P(self.cell_start.as_mut_ptr()), P(self.cell_end.as_mut_ptr()));
-        par(n, #[inline(always)] |k| unsafe { bp::cell_range(k, keys.get(), n, s.get(), e.get()) });
+        par(
+            n,
+            #[inline(always)]
+            |k| unsafe { bp::cell_range(k, keys.get(), n, s.get(), e.get()) },
+        );
         self.build(p);
         Ok(())
     }
@@ -800,7 +926,11 @@ impl Stages for CpuBackend {
         }
         let a = self.particles();
         let g = &*self.geometry;
-        par(p.n as usize, #[inline(always)] |i| unsafe { integrate::integrate_post(i, &a, p, g) });
+        par(
+            p.n as usize,
+            #[inline(always)]
+            |i| unsafe { integrate::integrate_post(i, &a, p, g) },
+        );
         Ok(())
     }
 
@@ -840,7 +970,11 @@ impl Stages for CpuBackend {
                 },
             };
             if dst.len() != v.len() {
-                return Err(Error::Physics(format!("checkpoint: {name} holds {} records, expected {}", v.len(), dst.len())));
+                return Err(Error::Physics(format!(
+                    "checkpoint: {name} holds {} records, expected {}",
+                    v.len(),
+                    dst.len()
+                )));
             }
             dst.copy_from_slice(v);
         }
@@ -869,7 +1003,11 @@ impl Stages for CpuBackend {
     fn halo_unpack(&mut self, p: &StepParams, idx: &[u32], rows: &[[Real; 4]]) -> Result<(), Error> {
         let m = idx.len();
         if rows.len() != halo_arrays(p) * m {
-            return Err(Error::Physics(format!("halo: {} records for {m} ghosts, expected {}", rows.len(), halo_arrays(p) * m)));
+            return Err(Error::Physics(format!(
+                "halo: {} records for {m} ghosts, expected {}",
+                rows.len(),
+                halo_arrays(p) * m
+            )));
         }
         for a in 0..halo_arrays(p) {
             let dst = self.halo_array(a);
@@ -913,20 +1051,37 @@ mod tests {
     #[test]
     fn radix_sort_is_a_stable_sort() {
         let mut seed = 7;
-        for &(n, n_cells) in &[(1usize, 1u32), (255, 3), (256, 1000), (5000, 70_000), (70_001, 1 << 24), (3000, u32::MAX)] {
+        for &(n, n_cells) in
+            &[(1usize, 1u32), (255, 3), (256, 1000), (5000, 70_000), (70_001, 1 << 24), (3000, u32::MAX)]
+        {
             let k0: Vec<u32> = (0..n).map(|_| (splitmix(&mut seed) % n_cells as u64) as u32).collect();
             let mut expect: Vec<u32> = (0..n as u32).collect();
             expect.sort_by_key(|&i| k0[i as usize]); // std's sort_by_key is stable
-            // Long and short chunks give the one stable order.
+                                                     // Long and short chunks give the one stable order.
             for shape in [CPU_SORT, SHORT_SORT] {
                 let mut keys = [k0.clone(), vec![0; n]];
                 let mut vals = [(0..n as u32).collect(), vec![0; n]];
                 let mut counts = vec![0; shape.histogram(n)];
-                let mut levels: Vec<Vec<u32>> = scan_level_sizes(shape, counts.len()).into_iter().map(|m| vec![0; m]).collect();
+                let mut levels: Vec<Vec<u32>> =
+                    scan_level_sizes(shape, counts.len()).into_iter().map(|m| vec![0; m]).collect();
                 let src = if shape == CPU_SORT {
-                    radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
+                    radix_sort::<{ CPU_SORT.chunk }, { CPU_SORT.radix }>(
+                        &mut keys,
+                        &mut vals,
+                        &mut counts,
+                        &mut levels,
+                        n,
+                        n_cells,
+                    )
                 } else {
-                    radix_sort::<{ SHORT_SORT.chunk }, { SHORT_SORT.radix }>(&mut keys, &mut vals, &mut counts, &mut levels, n, n_cells)
+                    radix_sort::<{ SHORT_SORT.chunk }, { SHORT_SORT.radix }>(
+                        &mut keys,
+                        &mut vals,
+                        &mut counts,
+                        &mut levels,
+                        n,
+                        n_cells,
+                    )
                 };
                 assert_eq!(vals[src], expect, "n = {n}, cells = {n_cells}, {shape:?}");
                 assert!(keys[src].windows(2).all(|w| w[0] <= w[1]));

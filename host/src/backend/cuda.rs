@@ -16,12 +16,14 @@ use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, Geometry, Integrator, StepParams};
 use blaze_kernels::status;
 use cudarc::driver::{
-    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig,
-    PushKernelArg, ValidAsZeroBits,
+    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig, PushKernelArg,
+    ValidAsZeroBits,
 };
 use cudarc::nvrtc::Ptx;
 
-use super::{cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY};
+use super::{
+    cell_capacity, halo_arrays, sum_object_loads, ArraySizes, ObjectLoad, Stages, StateLayout, Status, IDENTITY,
+};
 use crate::checkpoint::{merge_history, relayout, split_history, FullState};
 use crate::error::Error;
 use crate::world::{HostState, World};
@@ -196,11 +198,19 @@ const POLY_PAIR_REGISTERS: u32 = 80;
 /// sphere force kernels.
 fn register_caps() -> Result<RegisterCaps, Error> {
     match std::env::var("BLAZE_FORCE_MAXNREG") {
-        Err(_) => Ok(RegisterCaps { spheres: Some(SPHERE_FORCE_REGISTERS), poly: None, poly_pairs: Some(POLY_PAIR_REGISTERS) }),
+        Err(_) => Ok(RegisterCaps {
+            spheres: Some(SPHERE_FORCE_REGISTERS),
+            poly: None,
+            poly_pairs: Some(POLY_PAIR_REGISTERS),
+        }),
         Ok(v) if v == "none" => Ok(RegisterCaps { spheres: None, poly: None, poly_pairs: None }),
         Ok(v) => match v.parse::<u32>() {
-            Ok(n) if (16..=255).contains(&n) => Ok(RegisterCaps { spheres: Some(n), poly: Some(n), poly_pairs: Some(n) }),
-            _ => Err(Error::NoGpu(format!("BLAZE_FORCE_MAXNREG = {v:?}: expected a register count from 16 to 255, or none"))),
+            Ok(n) if (16..=255).contains(&n) => {
+                Ok(RegisterCaps { spheres: Some(n), poly: Some(n), poly_pairs: Some(n) })
+            }
+            _ => Err(Error::NoGpu(format!(
+                "BLAZE_FORCE_MAXNREG = {v:?}: expected a register count from 16 to 255, or none"
+            ))),
         },
     }
 }
@@ -272,7 +282,13 @@ const OBJECT_PASS_MIN_OBJECTS: usize = 4;
 const OBJECT_PASS_MAX_N: usize = 1 << 16;
 
 /// Copies the checkpoint array `name` into entries `range` of `dst`.
-fn htod<T: DeviceRepr>(stream: &Arc<CudaStream>, name: &str, v: &[T], dst: &mut CudaSlice<T>, range: std::ops::Range<usize>) -> Result<(), Error> {
+fn htod<T: DeviceRepr>(
+    stream: &Arc<CudaStream>,
+    name: &str,
+    v: &[T],
+    dst: &mut CudaSlice<T>,
+    range: std::ops::Range<usize>,
+) -> Result<(), Error> {
     if range.len() != v.len() || range.end > dst.len() {
         return Err(Error::Physics(format!("checkpoint: {name} holds {} entries, expected {}", v.len(), range.len())));
     }
@@ -359,7 +375,8 @@ impl CudaBackend {
     fn halo_scratch(&mut self, p: &StepParams, idx: &[u32]) -> Result<Vec<u64>, Error> {
         let (m, rows) = (idx.len(), halo_arrays(p) * idx.len());
         if self.halo.as_ref().is_none_or(|(i, r)| i.len() < m || r.len() < rows) {
-            let (i, r) = (self.alloc::<u32>(m.next_power_of_two())?, self.alloc::<[Real; 4]>(rows.next_power_of_two())?);
+            let (i, r) =
+                (self.alloc::<u32>(m.next_power_of_two())?, self.alloc::<[Real; 4]>(rows.next_power_of_two())?);
             self.halo = Some((i, r));
         }
         if m > 0 {
@@ -369,7 +386,13 @@ impl CudaBackend {
         }
         let b = self.buf.as_ref().expect("uploaded");
         let l = b.layout;
-        let mut a = vec![self.state_ptr(l.pos()), self.state_ptr(l.vel()), self.state_ptr(l.omega()), self.ptr(&b.force), self.ptr(&b.torque)];
+        let mut a = vec![
+            self.state_ptr(l.pos()),
+            self.state_ptr(l.vel()),
+            self.state_ptr(l.omega()),
+            self.ptr(&b.force),
+            self.ptr(&b.torque),
+        ];
         a.extend(l.orient().map(|o| self.state_ptr(o)));
         debug_assert_eq!(a.len(), halo_arrays(p));
         Ok(a)
@@ -441,11 +464,16 @@ impl CudaBackend {
         if bytes == 0 {
             return Ok(());
         }
-        unsafe { cudarc::driver::result::memcpy_dtod_async(dst, src, bytes, self.stream.cu_stream()) }.map_err(err(stage))
+        unsafe { cudarc::driver::result::memcpy_dtod_async(dst, src, bytes, self.stream.cu_stream()) }
+            .map_err(err(stage))
     }
 
     /// Entries `r` of `s` (no copy for none: a zero-size copy is not asked of the driver).
-    fn read<T: DeviceRepr>(&self, s: &CudaSlice<T>, r: std::ops::Range<usize>) -> Result<Vec<T>, cudarc::driver::DriverError> {
+    fn read<T: DeviceRepr>(
+        &self,
+        s: &CudaSlice<T>,
+        r: std::ops::Range<usize>,
+    ) -> Result<Vec<T>, cudarc::driver::DriverError> {
         if r.is_empty() {
             return Ok(Vec::new());
         }
@@ -458,7 +486,10 @@ impl CudaBackend {
         // aligns allocations far more than that, and this says so if one ever is not.
         let at = self.ptr(&s);
         if at % 16 != 0 {
-            return Err(Error::Cuda { stage: "allocating device memory", message: format!("the driver returned address {at:#x}, not 16-byte aligned") });
+            return Err(Error::Cuda {
+                stage: "allocating device memory",
+                message: format!("the driver returned address {at:#x}, not 16-byte aligned"),
+            });
         }
         Ok(s)
     }
@@ -569,7 +600,16 @@ impl CudaBackend {
     /// The object pass (see [`object_pass`]).
     fn objects(&mut self, p: &StepParams) -> Result<(), Error> {
         let k = &self.k;
-        let f = variant(p, [&k.objects_poly_friction, &k.objects_poly, &k.objects_friction_rotation, &k.objects_rotation, &k.objects_plain]);
+        let f = variant(
+            p,
+            [
+                &k.objects_poly_friction,
+                &k.objects_poly,
+                &k.objects_friction_rotation,
+                &k.objects_rotation,
+                &k.objects_plain,
+            ],
+        );
         let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
         let mut l = self.stream.launch_builder(f);
         l.arg(&a).arg(&pp).arg(&st);
@@ -630,7 +670,9 @@ impl Stages for CudaBackend {
 
     fn free_memory(&self) -> Result<Option<u64>, Error> {
         // The host variable caps the device too: one knob to keep a run small.
-        let cap = crate::limits::host_available().map_err(Error::Physics)?.filter(|_| std::env::var_os(crate::limits::MEMORY_ENV).is_some());
+        let cap = crate::limits::host_available()
+            .map_err(Error::Physics)?
+            .filter(|_| std::env::var_os(crate::limits::MEMORY_ENV).is_some());
         let free = self.ctx.mem_get_info().ok().map(|(free, _)| free as u64);
         Ok(match (free, cap) {
             (Some(f), Some(c)) => Some(f.min(c)),
@@ -646,9 +688,8 @@ impl Stages for CudaBackend {
         let n = w.state.len();
         self.n = n;
         // The constant-memory tables.
-        let bytes: &[u8] = unsafe {
-            std::slice::from_raw_parts((&w.geometry as *const Geometry).cast::<u8>(), size_of::<Geometry>())
-        };
+        let bytes: &[u8] =
+            unsafe { std::slice::from_raw_parts((&w.geometry as *const Geometry).cast::<u8>(), size_of::<Geometry>()) };
         {
             let mut sym = self.module.get_global("GEOM", &self.stream).map_err(err("finding GEOM"))?;
             if sym.len() != bytes.len() {
@@ -674,7 +715,9 @@ impl Stages for CudaBackend {
         let mut state = self.alloc::<[Real; 4]>(sizes.state)?;
         for (first, v) in layout.initial(&w.state) {
             if n > 0 {
-                self.stream.memcpy_htod(&v[..n], &mut state.slice_mut(first..first + n)).map_err(err("uploading particles"))?;
+                self.stream
+                    .memcpy_htod(&v[..n], &mut state.slice_mut(first..first + n))
+                    .map_err(err("uploading particles"))?;
             }
         }
         let buf = Buffers {
@@ -782,7 +825,12 @@ impl Stages for CudaBackend {
             l.arg(&perm).arg(&s).arg(&d).arg(&n32);
             unsafe { l.launch(cfg(n)) }.map_err(err(stage))?;
         }
-        self.copy_dtod(self.state_ptr(layout.pos()), self.state_ptr(layout.x_ref()), n * size_of::<[Real; 4]>(), stage)?;
+        self.copy_dtod(
+            self.state_ptr(layout.pos()),
+            self.state_ptr(layout.x_ref()),
+            n * size_of::<[Real; 4]>(),
+            stage,
+        )?;
         let (id, spare) = (self.ptr(&b.id), self.ptr(&b.keys[1 - src]));
         let mut l = self.stream.launch_builder(&self.k.gather1);
         l.arg(&perm).arg(&id).arg(&spare).arg(&n32);
@@ -988,7 +1036,11 @@ impl Stages for CudaBackend {
     fn halo_unpack(&mut self, p: &StepParams, idx: &[u32], rows: &[[Real; 4]]) -> Result<(), Error> {
         let m = idx.len();
         if rows.len() != halo_arrays(p) * m {
-            return Err(Error::Physics(format!("halo: {} records for {m} ghosts, expected {}", rows.len(), halo_arrays(p) * m)));
+            return Err(Error::Physics(format!(
+                "halo: {} records for {m} ghosts, expected {}",
+                rows.len(),
+                halo_arrays(p) * m
+            )));
         }
         let arrays = self.halo_scratch(p, idx)?;
         if !rows.is_empty() {
@@ -1038,8 +1090,14 @@ mod tests {
     fn register_cap_goes_on_force_entries_only() {
         use super::{cap_registers, RegisterCaps};
         let entry = |name: &str| format!(".visible .entry {name}(\n\t.param .u64 a\n)\n{{\n\tret;\n}}\n");
-        let ptx = [entry("integrate_pre"), entry("force_plain"), entry("force_poly_friction"), entry("pairs_poly_friction"), entry("pairs_friction")]
-            .concat();
+        let ptx = [
+            entry("integrate_pre"),
+            entry("force_plain"),
+            entry("force_poly_friction"),
+            entry("pairs_poly_friction"),
+            entry("pairs_friction"),
+        ]
+        .concat();
         let capped = cap_registers(&ptx, RegisterCaps { spheres: Some(64), poly: None, poly_pairs: None });
         assert_eq!(capped.matches(".maxnreg").count(), 1, "{capped}");
         assert!(capped.contains("force_plain(\n\t.param .u64 a\n)\n.maxnreg 64\n{"), "{capped}");

@@ -172,7 +172,11 @@ impl StateLayout {
         self.block(5 + self.orient as usize)
     }
     pub fn x_ref(&self) -> usize {
-        if self.base == 1 { 0 } else { self.moved * self.n }
+        if self.base == 1 {
+            0
+        } else {
+            self.moved * self.n
+        }
     }
 
     /// The first record of each array that starts from the world's state, with its

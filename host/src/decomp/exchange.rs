@@ -35,7 +35,8 @@ pub trait Exchange: Send {
     /// The halo refresh of one step: `send` is (peer, records) for each peer that holds
     /// ghosts of this rank's particles, `recv` is (peer, records expected) for each peer
     /// whose particles this rank holds as ghosts; returns the records of each `recv` entry.
-    fn halo(&mut self, send: &[(usize, Vec<[Real; 4]>)], recv: &[(usize, usize)]) -> Result<Vec<Vec<[Real; 4]>>, Error>;
+    fn halo(&mut self, send: &[(usize, Vec<[Real; 4]>)], recv: &[(usize, usize)])
+        -> Result<Vec<Vec<[Real; 4]>>, Error>;
 
     /// A reduction built on [`Exchange::all_to_all`]: every rank receives every vector
     /// and folds them in rank order (the default; a transport may do better).
@@ -44,7 +45,11 @@ pub trait Exchange: Send {
         let all = self.all_to_all(vec![bytes; self.size()])?;
         for (q, msg) in all.iter().enumerate() {
             if msg.len() != 8 * v.len() {
-                return Err(Error::Physics(format!("decomposition: rank {q} sent a reduction of {} bytes, expected {}", msg.len(), 8 * v.len())));
+                return Err(Error::Physics(format!(
+                    "decomposition: rank {q} sent a reduction of {} bytes, expected {}",
+                    msg.len(),
+                    8 * v.len()
+                )));
             }
             for (k, c) in msg.chunks_exact(8).enumerate() {
                 let x = u64::from_le_bytes(c.try_into().expect("8 bytes"));
@@ -125,21 +130,32 @@ impl Exchange for InProcess {
                 }
                 match self.recv(q)? {
                     Msg::Bytes(b) => Ok(b),
-                    Msg::Rows(_) => Err(Error::Physics(format!("decomposition: rank {q} sent halo records where a rebuild message was due"))),
+                    Msg::Rows(_) => Err(Error::Physics(format!(
+                        "decomposition: rank {q} sent halo records where a rebuild message was due"
+                    ))),
                 }
             })
             .collect()
     }
 
-    fn halo(&mut self, send: &[(usize, Vec<[Real; 4]>)], recv: &[(usize, usize)]) -> Result<Vec<Vec<[Real; 4]>>, Error> {
+    fn halo(
+        &mut self,
+        send: &[(usize, Vec<[Real; 4]>)],
+        recv: &[(usize, usize)],
+    ) -> Result<Vec<Vec<[Real; 4]>>, Error> {
         for (q, rows) in send {
             self.send(*q, Msg::Rows(rows.clone()))?;
         }
         recv.iter()
             .map(|&(q, len)| match self.recv(q)? {
                 Msg::Rows(r) if r.len() == len => Ok(r),
-                Msg::Rows(r) => Err(Error::Physics(format!("decomposition: rank {q} sent {} halo records, expected {len}", r.len()))),
-                Msg::Bytes(_) => Err(Error::Physics(format!("decomposition: rank {q} sent a rebuild message where halo records were due"))),
+                Msg::Rows(r) => Err(Error::Physics(format!(
+                    "decomposition: rank {q} sent {} halo records, expected {len}",
+                    r.len()
+                ))),
+                Msg::Bytes(_) => Err(Error::Physics(format!(
+                    "decomposition: rank {q} sent a rebuild message where halo records were due"
+                ))),
             })
             .collect()
     }
@@ -162,7 +178,9 @@ fn rank_from(get: impl Fn(&str) -> Option<String>) -> Result<Option<(usize, usiz
     for (r, s) in PAIRS {
         if let (Some(rank), Some(size)) = (get(r), get(s)) {
             let parse = |name: &str, v: &str| {
-                v.trim().parse::<usize>().map_err(|_| Error::Physics(format!("{name}: must be a non-negative integer, got {v:?}")))
+                v.trim()
+                    .parse::<usize>()
+                    .map_err(|_| Error::Physics(format!("{name}: must be a non-negative integer, got {v:?}")))
             };
             let (rank, size) = (parse(r, &rank)?, parse(s, &size)?);
             if size == 0 || rank >= size {
@@ -209,9 +227,14 @@ mod tests {
 
     #[test]
     fn launcher_variables_are_read_and_checked() {
-        let env = |vars: &'static [(&'static str, &'static str)]| move |n: &str| vars.iter().find(|v| v.0 == n).map(|v| v.1.to_string());
+        let env = |vars: &'static [(&'static str, &'static str)]| {
+            move |n: &str| vars.iter().find(|v| v.0 == n).map(|v| v.1.to_string())
+        };
         assert_eq!(rank_from(env(&[])).unwrap(), None);
-        assert_eq!(rank_from(env(&[("OMPI_COMM_WORLD_RANK", "1"), ("OMPI_COMM_WORLD_SIZE", "4")])).unwrap(), Some((1, 4)));
+        assert_eq!(
+            rank_from(env(&[("OMPI_COMM_WORLD_RANK", "1"), ("OMPI_COMM_WORLD_SIZE", "4")])).unwrap(),
+            Some((1, 4))
+        );
         assert_eq!(rank_from(env(&[("SLURM_PROCID", "0"), ("SLURM_NTASKS", "2")])).unwrap(), Some((0, 2)));
         let e = rank_from(env(&[("PMI_RANK", "3"), ("PMI_SIZE", "2")])).unwrap_err().to_string();
         assert!(e.contains("PMI_RANK") && e.contains("below the size"), "{e}");

@@ -26,7 +26,10 @@ use crate::error::Error;
 pub fn ghost_ranks(b: &[u32], layer: u32, width: u32) -> Vec<usize> {
     let dims = *b.last().expect("layer boundaries");
     let own = owner(b, layer);
-    let mut r: Vec<usize> = (layer.saturating_sub(width)..(layer + width + 1).min(dims)).map(|l| owner(b, l)).filter(|&q| q != own).collect();
+    let mut r: Vec<usize> = (layer.saturating_sub(width)..(layer + width + 1).min(dims))
+        .map(|l| owner(b, l))
+        .filter(|&q| q != own)
+        .collect();
     r.dedup(); // owners of consecutive layers are ascending
     r
 }
@@ -81,7 +84,8 @@ impl HaloPlan {
 
     /// Copies each ghost's owner state into it: pack, exchange, unpack.
     pub fn refresh(&self, stages: &mut dyn Stages, p: &StepParams, ex: &mut dyn Exchange) -> Result<(), Error> {
-        let send = self.send.iter().map(|(q, idx)| Ok((*q, stages.halo_pack(p, idx)?))).collect::<Result<Vec<_>, Error>>()?;
+        let send =
+            self.send.iter().map(|(q, idx)| Ok((*q, stages.halo_pack(p, idx)?))).collect::<Result<Vec<_>, Error>>()?;
         let recv: Vec<(usize, usize)> = self.recv.iter().map(|(q, idx)| (*q, idx.len() * halo_arrays(p))).collect();
         let got = ex.halo(&send, &recv)?;
         for ((_, idx), rows) in self.recv.iter().zip(&got) {

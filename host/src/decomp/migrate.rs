@@ -56,7 +56,15 @@ impl Record {
 
     /// Appends the record to a message.
     pub fn encode(&self, out: &mut Vec<u8>) {
-        for x in [self.id, self.key, self.layer, self.owned as u32, self.vec4.len() as u32, self.wall.len() as u32, self.hist.len() as u32] {
+        for x in [
+            self.id,
+            self.key,
+            self.layer,
+            self.owned as u32,
+            self.vec4.len() as u32,
+            self.wall.len() as u32,
+            self.hist.len() as u32,
+        ] {
             out.extend_from_slice(&x.to_le_bytes());
         }
         out.extend_from_slice(&self.tag.to_le_bytes());
@@ -91,7 +99,10 @@ struct Reader<'a> {
 
 impl Reader<'_> {
     fn take<const N: usize>(&mut self) -> Result<[u8; N], Error> {
-        let s = self.b.get(self.at..self.at + N).ok_or_else(|| Error::Physics("decomposition: a migration message is truncated".into()))?;
+        let s = self
+            .b
+            .get(self.at..self.at + N)
+            .ok_or_else(|| Error::Physics("decomposition: a migration message is truncated".into()))?;
         self.at += N;
         Ok(s.try_into().expect("N bytes"))
     }
@@ -191,6 +202,9 @@ mod tests {
         assert_eq!(full.hist_id[1 * 2 + 1], u32::MAX);
         // The record of a particle of that state is the one that went in.
         let back = Record::from_state(&full, 2, 4, 2);
-        assert_eq!((back.vec4, back.wall, back.hist), (sorted[2].vec4.clone(), sorted[2].wall.clone(), sorted[2].hist.clone()));
+        assert_eq!(
+            (back.vec4, back.wall, back.hist),
+            (sorted[2].vec4.clone(), sorted[2].wall.clone(), sorted[2].hist.clone())
+        );
     }
 }

@@ -73,11 +73,18 @@ impl DecompOptions {
             return Err(Error::Physics(format!("--domains: must be 1 to {MAX_DOMAINS}, got {}", self.domains)));
         }
         if !(self.balance_tolerance.is_finite() && self.balance_tolerance >= 0.0) {
-            return Err(Error::Physics(format!("balance_tolerance: must be a finite number >= 0, got {}", self.balance_tolerance)));
+            return Err(Error::Physics(format!(
+                "balance_tolerance: must be a finite number >= 0, got {}",
+                self.balance_tolerance
+            )));
         }
         if let Some(c) = &self.initial_cuts {
             if c.len() + 1 != self.domains {
-                return Err(Error::Physics(format!("initial_cuts: must hold domains - 1 = {} fractions, got {}", self.domains - 1, c.len())));
+                return Err(Error::Physics(format!(
+                    "initial_cuts: must hold domains - 1 = {} fractions, got {}",
+                    self.domains - 1,
+                    c.len()
+                )));
             }
             if c.iter().any(|&f| !(f > 0.0 && f < 1.0)) || c.windows(2).any(|w| w[0] >= w[1]) {
                 return Err(Error::Physics(format!("initial_cuts: must be increasing fractions in (0, 1), got {c:?}")));

@@ -58,7 +58,9 @@ unsafe impl Send for NcclExchange {}
 fn stream_of(b: &Backend) -> Result<Arc<CudaStream>, Error> {
     match b {
         Backend::Cuda(c) => Ok(c.stream()),
-        Backend::Cpu(_) => Err(Error::Physics("--domains: the NCCL transport needs a GPU backend per subdomain".into())),
+        Backend::Cpu(_) => {
+            Err(Error::Physics("--domains: the NCCL transport needs a GPU backend per subdomain".into()))
+        }
     }
 }
 
@@ -91,11 +93,15 @@ impl NcclExchange {
             Id::uninit(fetch_id(&addr)?)
         };
         let stream = stream_of(backend)?;
-        let comm = Comm::from_rank(stream.clone(), rank, size, id).map_err(nccl_err("NCCL: joining the communicator"))?;
+        let comm =
+            Comm::from_rank(stream.clone(), rank, size, id).map_err(nccl_err("NCCL: joining the communicator"))?;
         Ok(NcclExchange { comm, stream })
     }
 
-    fn upload<T: cudarc::driver::DeviceRepr + cudarc::driver::ValidAsZeroBits>(&self, v: &[T]) -> Result<CudaSlice<T>, Error> {
+    fn upload<T: cudarc::driver::DeviceRepr + cudarc::driver::ValidAsZeroBits>(
+        &self,
+        v: &[T],
+    ) -> Result<CudaSlice<T>, Error> {
         let mut d = self.stream.alloc_zeros::<T>(v.len().max(1)).map_err(cuda_err("NCCL: staging buffer"))?;
         if !v.is_empty() {
             self.stream.memcpy_htod(v, &mut d.slice_mut(0..v.len())).map_err(cuda_err("NCCL: staging buffer"))?;
@@ -125,7 +131,11 @@ impl NcclExchange {
             at += len;
         }
         group_end().map_err(nccl_err("NCCL: group end"))?;
-        let host = if total == 0 { Vec::new() } else { self.stream.clone_dtoh(&dst.slice(0..total)).map_err(cuda_err("NCCL: receive buffer"))? };
+        let host = if total == 0 {
+            Vec::new()
+        } else {
+            self.stream.clone_dtoh(&dst.slice(0..total)).map_err(cuda_err("NCCL: receive buffer"))?
+        };
         let mut out = Vec::with_capacity(recv.len());
         let mut at = 0;
         for &(_, len) in recv {
@@ -138,7 +148,9 @@ impl NcclExchange {
     fn all_reduce(&self, v: &mut [u64], op: ReduceOp) -> Result<(), Error> {
         let src = self.upload(v)?;
         let mut dst = self.stream.alloc_zeros::<u64>(v.len().max(1)).map_err(cuda_err("NCCL: reduction"))?;
-        self.comm.all_reduce(&src.slice(0..v.len()), &mut dst.slice_mut(0..v.len()), &op).map_err(nccl_err("NCCL: all-reduce"))?;
+        self.comm
+            .all_reduce(&src.slice(0..v.len()), &mut dst.slice_mut(0..v.len()), &op)
+            .map_err(nccl_err("NCCL: all-reduce"))?;
         let r = self.stream.clone_dtoh(&dst.slice(0..v.len())).map_err(cuda_err("NCCL: reduction"))?;
         v.copy_from_slice(&r);
         Ok(())
@@ -163,7 +175,8 @@ impl Exchange for NcclExchange {
         }
         self.all_reduce(&mut lens, ReduceOp::Sum)?;
         let own = std::mem::take(&mut send[r]);
-        let sends: Vec<(usize, &[u8])> = send.iter().enumerate().filter(|(q, _)| *q != r).map(|(q, m)| (q, &m[..])).collect();
+        let sends: Vec<(usize, &[u8])> =
+            send.iter().enumerate().filter(|(q, _)| *q != r).map(|(q, m)| (q, &m[..])).collect();
         let recvs: Vec<(usize, usize)> = (0..k).filter(|&q| q != r).map(|q| (q, lens[q * k + r] as usize)).collect();
         let mut got = self.p2p(&sends, &recvs)?.into_iter();
         Ok((0..k).map(|q| if q == r { own.clone() } else { got.next().expect("one per peer") }).collect())
@@ -177,7 +190,11 @@ impl Exchange for NcclExchange {
         self.all_reduce(v, ReduceOp::Sum)
     }
 
-    fn halo(&mut self, send: &[(usize, Vec<[Real; 4]>)], recv: &[(usize, usize)]) -> Result<Vec<Vec<[Real; 4]>>, Error> {
+    fn halo(
+        &mut self,
+        send: &[(usize, Vec<[Real; 4]>)],
+        recv: &[(usize, usize)],
+    ) -> Result<Vec<Vec<[Real; 4]>>, Error> {
         const B: usize = size_of::<[Real; 4]>();
         let bytes: Vec<(usize, Vec<u8>)> =
             send.iter().map(|(q, rows)| (*q, rows.iter().flatten().flat_map(|x| x.to_le_bytes()).collect())).collect();
@@ -188,7 +205,11 @@ impl Exchange for NcclExchange {
             .iter()
             .map(|b| {
                 b.chunks_exact(B)
-                    .map(|c| std::array::from_fn(|k| Real::from_le_bytes(c[k * B / 4..(k + 1) * B / 4].try_into().expect("one float"))))
+                    .map(|c| {
+                        std::array::from_fn(|k| {
+                            Real::from_le_bytes(c[k * B / 4..(k + 1) * B / 4].try_into().expect("one float"))
+                        })
+                    })
                     .collect()
             })
             .collect())
@@ -198,9 +219,11 @@ impl Exchange for NcclExchange {
 /// Rank 0: serves the unique id to `peers` connections at `addr`.
 fn serve_id(addr: &str, id: &[std::ffi::c_char; 128], peers: usize) -> Result<(), Error> {
     let bytes: Vec<u8> = id.iter().map(|&c| c as u8).collect();
-    let l = TcpListener::bind(addr).map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: rank 0 cannot listen at {addr}: {e}")))?;
+    let l = TcpListener::bind(addr)
+        .map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: rank 0 cannot listen at {addr}: {e}")))?;
     for _ in 0..peers {
-        let (mut s, _) = l.accept().map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: accepting a rank at {addr}: {e}")))?;
+        let (mut s, _) =
+            l.accept().map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: accepting a rank at {addr}: {e}")))?;
         s.write_all(&bytes).map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: sending the NCCL id: {e}")))?;
     }
     Ok(())
@@ -214,11 +237,14 @@ fn fetch_id(addr: &str) -> Result<[std::ffi::c_char; 128], Error> {
         match TcpStream::connect(addr) {
             Ok(mut s) => {
                 let mut b = [0u8; 128];
-                s.read_exact(&mut b).map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: reading the NCCL id from {addr}: {e}")))?;
+                s.read_exact(&mut b)
+                    .map_err(|e| Error::Physics(format!("BLAZE_RENDEZVOUS: reading the NCCL id from {addr}: {e}")))?;
                 return Ok(b.map(|x| x as std::ffi::c_char));
             }
             Err(e) if t.elapsed() > Duration::from_secs(60) => {
-                return Err(Error::Physics(format!("BLAZE_RENDEZVOUS: rank 0 did not answer at {addr} within 60 s: {e}")));
+                return Err(Error::Physics(format!(
+                    "BLAZE_RENDEZVOUS: rank 0 did not answer at {addr} within 60 s: {e}"
+                )));
             }
             Err(_) => std::thread::sleep(Duration::from_millis(200)),
         }

@@ -57,7 +57,9 @@ pub fn open_backends(device: DeviceChoice, domains: usize) -> Result<Vec<Backend
         DeviceChoice::Auto => gpus >= domains,
         DeviceChoice::Cuda if gpus >= domains => true,
         DeviceChoice::Cuda if gpus == 0 => {
-            return Err(Error::NoGpu(format!("--domains {domains} --device cuda: one GPU per subdomain, and this machine has none; use --device cpu")))
+            return Err(Error::NoGpu(format!(
+                "--domains {domains} --device cuda: one GPU per subdomain, and this machine has none; use --device cpu"
+            )))
         }
         DeviceChoice::Cuda => {
             return Err(Error::NoGpu(format!(
@@ -66,12 +68,18 @@ pub fn open_backends(device: DeviceChoice, domains: usize) -> Result<Vec<Backend
             )))
         }
     };
-    (0..domains).map(|i| if cuda { Backend::open_gpu(i) } else { Ok(Backend::Cpu(crate::backend::cpu::CpuBackend::new())) }).collect()
+    (0..domains)
+        .map(|i| if cuda { Backend::open_gpu(i) } else { Ok(Backend::Cpu(crate::backend::cpu::CpuBackend::new())) })
+        .collect()
 }
 
 #[cfg(feature = "cuda")]
 fn gpu_count() -> usize {
-    if blaze_ptx::PTX.is_empty() { 0 } else { crate::backend::cuda::device_count() }
+    if blaze_ptx::PTX.is_empty() {
+        0
+    } else {
+        crate::backend::cuda::device_count()
+    }
 }
 
 #[cfg(not(feature = "cuda"))]
@@ -101,7 +109,12 @@ pub fn run_scene(scene_path: &Path, opts: &RunOptions, domains: usize) -> Result
 
 /// The subdomains of one process: NCCL between GPUs where this build has it, else the
 /// in-process channels (the halo records then pass through host memory).
-fn in_process(world: &World, d: &DecompOptions, steps: u64, backends: Vec<Backend>) -> Result<super::DecomposedRun, Error> {
+fn in_process(
+    world: &World,
+    d: &DecompOptions,
+    steps: u64,
+    backends: Vec<Backend>,
+) -> Result<super::DecomposedRun, Error> {
     #[cfg(feature = "nccl")]
     if d.domains > 1 && backends.iter().all(|b| !matches!(b, Backend::Cpu(_))) {
         let ex = super::nccl::NcclExchange::group(&backends)?;
@@ -136,7 +149,19 @@ fn write_outputs(
     let path = dir.join("particles_final.vtu");
     let types = state.types();
     let time = steps as f64 * world.dt;
-    io::write_snapshot_vtu(&path, &Snapshot { time, step: steps, pos: &state.pos, vel: &state.vel, omega: &state.omega, orient: &state.orient, ids: &state.id, types: &types })?;
+    io::write_snapshot_vtu(
+        &path,
+        &Snapshot {
+            time,
+            step: steps,
+            pos: &state.pos,
+            vel: &state.vel,
+            omega: &state.omega,
+            orient: &state.orient,
+            ids: &state.id,
+            types: &types,
+        },
+    )?;
     let n = state.len();
     let s = DecompSummary {
         scene: scene.name.clone(),
@@ -160,16 +185,27 @@ fn write_outputs(
 /// One rank of a run started by a launcher: this process's subdomain on its GPU, NCCL
 /// between the processes; rank 0 gathers the state and writes the outputs.
 #[cfg(feature = "nccl")]
-fn run_launched(scene_path: &Path, opts: &RunOptions, d: &DecompOptions, rank: usize, size: usize) -> Result<Option<DecompSummary>, Error> {
+fn run_launched(
+    scene_path: &Path,
+    opts: &RunOptions,
+    d: &DecompOptions,
+    rank: usize,
+    size: usize,
+) -> Result<Option<DecompSummary>, Error> {
     if size != d.domains {
-        return Err(Error::Physics(format!("--domains: {} asked, but the launcher started {size} processes; pass --domains {size}", d.domains)));
+        return Err(Error::Physics(format!(
+            "--domains: {} asked, but the launcher started {size} processes; pass --domains {size}",
+            d.domains
+        )));
     }
     let scene = Scene::load(scene_path)?;
     let world = World::from_scene(&scene, &WorldOptions { allow_large_dt: opts.allow_large_dt })?;
     let steps = opts.steps.unwrap_or(world.steps);
     let gpus = gpu_count();
     if gpus == 0 {
-        return Err(Error::NoGpu(format!("rank {rank}: a run started by a launcher needs a GPU per process, and this node has none")));
+        return Err(Error::NoGpu(format!(
+            "rank {rank}: a run started by a launcher needs a GPU per process, and this node has none"
+        )));
     }
     let local = super::nccl::local_rank().unwrap_or(rank);
     let backend = Backend::open_gpu(local % gpus)?;
@@ -182,13 +218,21 @@ fn run_launched(scene_path: &Path, opts: &RunOptions, d: &DecompOptions, rank: u
     sub.advance(steps)?;
     let step_s = t.elapsed().as_secs_f64();
     match sub.gather_to_root()? {
-        (Some(state), stats, ratio) => write_outputs(&scene, &world, opts, d, "cuda", steps, state, stats, ratio, step_s).map(Some),
+        (Some(state), stats, ratio) => {
+            write_outputs(&scene, &world, opts, d, "cuda", steps, state, stats, ratio, step_s).map(Some)
+        }
         (None, ..) => Ok(None),
     }
 }
 
 #[cfg(not(feature = "nccl"))]
-fn run_launched(_: &Path, _: &RunOptions, _: &DecompOptions, rank: usize, size: usize) -> Result<Option<DecompSummary>, Error> {
+fn run_launched(
+    _: &Path,
+    _: &RunOptions,
+    _: &DecompOptions,
+    rank: usize,
+    size: usize,
+) -> Result<Option<DecompSummary>, Error> {
     Err(Error::Physics(format!(
         "--domains: this process is rank {rank} of {size} started by a launcher (mpirun/srun), but this build has no \
          NCCL transport between processes; build blaze with `--features nccl`, or run without the launcher \

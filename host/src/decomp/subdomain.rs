@@ -114,7 +114,11 @@ impl<E: Exchange> Subdomain<E> {
     pub fn new(mut world: World, backend: Backend, ex: E, opts: &DecompOptions) -> Result<Self, Error> {
         opts.validate()?;
         if ex.size() != opts.domains {
-            return Err(Error::Physics(format!("--domains: {} asked, but the launcher started {} ranks", opts.domains, ex.size())));
+            return Err(Error::Physics(format!(
+                "--domains: {} asked, but the launcher started {} ranks",
+                opts.domains,
+                ex.size()
+            )));
         }
         if !world.sinks.is_empty() || !world.sources.is_empty() {
             return Err(Error::Physics(
@@ -123,7 +127,9 @@ impl<E: Exchange> Subdomain<E> {
         }
         let total = world.state.len();
         if total == 0 {
-            return Err(Error::Physics("--domains: the scene starts without particles; a decomposed run needs some".into()));
+            return Err(Error::Physics(
+                "--domains: the scene starts without particles; a decomposed run needs some".into(),
+            ));
         }
         let full = initial_state(&world);
         world.state = HostState::default();
@@ -204,7 +210,8 @@ impl<E: Exchange> Subdomain<E> {
         self.owned = recs.iter().map(|r| r.owned).collect();
         self.layer = recs.iter().map(|r| r.layer).collect();
         self.tag = tags;
-        self.plan = HaloPlan::new(self.ex.rank(), &full.id, &self.layer, &self.owned, &self.bounds, self.opts.halo_layers);
+        self.plan =
+            HaloPlan::new(self.ex.rank(), &full.id, &self.layer, &self.owned, &self.bounds, self.opts.halo_layers);
         self.sim.params.slots = slots as u32;
         let params = grid.in_params(&self.sim.params_for(m));
         if m > 0 {
@@ -227,11 +234,16 @@ impl<E: Exchange> Subdomain<E> {
     /// owners' bits, so they change none), and the id of the particle with the deepest
     /// overlap.
     fn global_status(&mut self, st: &[u32; status::LEN]) -> Result<([u32; status::LEN], u64), Error> {
-        const MAXED: [usize; 5] = [status::MAX_DISP2, status::MAX_OVERLAP, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2];
+        const MAXED: [usize; 5] =
+            [status::MAX_DISP2, status::MAX_OVERLAP, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2];
         const MINNED: [usize; 4] = [status::BAD_PARTICLE, status::DISP_MIN, status::DISP_MIN + 1, status::DISP_MIN + 2];
         let deepest = if status::overlap_too_deep(st[status::MAX_OVERLAP]) { self.deepest_owned()? } else { 0 };
         // One max-reduction: a minimum as the maximum of its complement.
-        let mut v: Vec<u64> = MAXED.iter().map(|&k| u64::from(st[k])).chain(MINNED.iter().map(|&k| u64::from(u32::MAX - st[k]))).collect();
+        let mut v: Vec<u64> = MAXED
+            .iter()
+            .map(|&k| u64::from(st[k]))
+            .chain(MINNED.iter().map(|&k| u64::from(u32::MAX - st[k])))
+            .collect();
         v.push(deepest);
         self.ex.max_u64(&mut v)?;
         let mut g = *st;
@@ -331,7 +343,14 @@ impl<E: Exchange> Subdomain<E> {
         let b = self.sim.backend.stages();
         let mut lohi = [u32::MAX; 3].map(u64::from).into_iter().chain([0u64; 3]).collect::<Vec<_>>();
         let full = if n > 0 {
-            let bb = [status::BBOX_MIN, status::BBOX_MIN + 1, status::BBOX_MIN + 2, status::BBOX_MAX, status::BBOX_MAX + 1, status::BBOX_MAX + 2];
+            let bb = [
+                status::BBOX_MIN,
+                status::BBOX_MIN + 1,
+                status::BBOX_MIN + 2,
+                status::BBOX_MAX,
+                status::BBOX_MAX + 1,
+                status::BBOX_MAX + 2,
+            ];
             b.reset_status(&bb)?;
             b.bbox(&p)?;
             let st = b.read_status()?;
@@ -412,7 +431,8 @@ impl<E: Exchange> Subdomain<E> {
         let (h, _) = self.owned_state()?;
         let k = self.ex.size();
         let mut msg = Vec::new();
-        let stats = serde_json::to_vec(&self.stats).map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?;
+        let stats =
+            serde_json::to_vec(&self.stats).map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?;
         msg.extend_from_slice(&(stats.len() as u64).to_le_bytes());
         msg.extend_from_slice(&stats);
         for i in 0..h.len() {
@@ -437,7 +457,10 @@ impl<E: Exchange> Subdomain<E> {
         for m in &got {
             let len = u64::from_le_bytes(m.get(..8).ok_or_else(bad)?.try_into().expect("8 bytes")) as usize;
             let js = m.get(8..8 + len).ok_or_else(bad)?;
-            stats.push(serde_json::from_slice::<DecompStats>(js).map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?);
+            stats.push(
+                serde_json::from_slice::<DecompStats>(js)
+                    .map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?,
+            );
             let rec = 4 + 24 * R;
             let body = &m[8 + len..];
             if body.len() % rec != 0 {
@@ -445,7 +468,13 @@ impl<E: Exchange> Subdomain<E> {
             }
             for c in body.chunks_exact(rec) {
                 all.id.push(u32::from_le_bytes(c[..4].try_into().expect("4 bytes")));
-                let r4 = |j: usize| -> [Real; 4] { std::array::from_fn(|x| Real::from_le_bytes(c[4 + (4 * j + x) * R..4 + (4 * j + x + 1) * R].try_into().expect("one float"))) };
+                let r4 = |j: usize| -> [Real; 4] {
+                    std::array::from_fn(|x| {
+                        Real::from_le_bytes(
+                            c[4 + (4 * j + x) * R..4 + (4 * j + x + 1) * R].try_into().expect("one float"),
+                        )
+                    })
+                };
                 all.pos.push(r4(0));
                 all.vel.push(r4(1));
                 all.omega.push(r4(2));
@@ -558,17 +587,32 @@ pub struct DecomposedRun {
 
 /// Runs `world` for `steps` steps as `backends.len()` subdomains of one process, a thread
 /// each connected by [`InProcess`]; the first error of any rank (by rank) is returned.
-pub fn run_in_process(world: &World, opts: &DecompOptions, steps: u64, backends: Vec<Backend>) -> Result<DecomposedRun, Error> {
+pub fn run_in_process(
+    world: &World,
+    opts: &DecompOptions,
+    steps: u64,
+    backends: Vec<Backend>,
+) -> Result<DecomposedRun, Error> {
     opts.validate()?;
     run_with(world, opts, steps, backends, InProcess::group(opts.domains))
 }
 
 /// As [`run_in_process`] with the given transport, rank `k` on `backends[k]` with
 /// `exchanges[k]`.
-pub fn run_with<E: Exchange>(world: &World, opts: &DecompOptions, steps: u64, backends: Vec<Backend>, exchanges: Vec<E>) -> Result<DecomposedRun, Error> {
+pub fn run_with<E: Exchange>(
+    world: &World,
+    opts: &DecompOptions,
+    steps: u64,
+    backends: Vec<Backend>,
+    exchanges: Vec<E>,
+) -> Result<DecomposedRun, Error> {
     opts.validate()?;
     if backends.len() != opts.domains || exchanges.len() != opts.domains {
-        return Err(Error::Physics(format!("--domains: {} subdomains need as many backends, got {}", opts.domains, backends.len())));
+        return Err(Error::Physics(format!(
+            "--domains: {} subdomains need as many backends, got {}",
+            opts.domains,
+            backends.len()
+        )));
     }
     type Out = (HostState, FullState, DecompStats, f32, f64);
     let results: Vec<Result<Out, Error>> = std::thread::scope(|s| {
@@ -587,7 +631,12 @@ pub fn run_with<E: Exchange>(world: &World, opts: &DecompOptions, steps: u64, ba
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(Error::Physics("decomposition: a subdomain thread panicked".into())))).collect()
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| Err(Error::Physics("decomposition: a subdomain thread panicked".into())))
+            })
+            .collect()
     });
     // A rank that failed first makes the others fail with "stopped": report the cause.
     let mut outs = Vec::new();
@@ -613,7 +662,10 @@ pub fn run_with<E: Exchange>(world: &World, opts: &DecompOptions, steps: u64, ba
     all.sort_unstable();
     let total = world.state.len();
     if all.len() != total || all.windows(2).any(|w| w[0].0 == w[1].0) {
-        return Err(Error::Physics(format!("decomposition: the ranks own {} particles, the scene has {total}", all.len())));
+        return Err(Error::Physics(format!(
+            "decomposition: the ranks own {} particles, the scene has {total}",
+            all.len()
+        )));
     }
     let pick = |f: fn(&HostState) -> &Vec<[Real; 4]>| all.iter().map(|&(_, r, k)| f(&outs[r].0)[k]).collect::<Vec<_>>();
     let state = HostState {
@@ -658,6 +710,8 @@ fn merge_full(parts: &[&FullState], all: &[(u32, usize, usize)]) -> FullState {
             f.hist_xi.push(if live { s.hist_xi[k * sl + x] } else { [0.0; 4] });
         }
     }
-    f.vec4[wall] = (0..rows).flat_map(|row| all.iter().map(move |&(_, r, k)| parts[r].vec4[wall][row * parts[r].id.len() + k])).collect();
+    f.vec4[wall] = (0..rows)
+        .flat_map(|row| all.iter().map(move |&(_, r, k)| parts[r].vec4[wall][row * parts[r].id.len() + k]))
+        .collect();
     f
 }

@@ -25,8 +25,8 @@ use rayon::prelude::*;
 use tiny_skia::Pixmap;
 
 use super::render::{
-    self, particle_extent, read_snapshot_vtu, read_walls_vtp, render_snapshot_pixmap, Camera,
-    ColorBy, RenderOptions, SnapshotData,
+    self, particle_extent, read_snapshot_vtu, read_walls_vtp, render_snapshot_pixmap, Camera, ColorBy, RenderOptions,
+    SnapshotData,
 };
 use super::{write_atomic, IoError};
 
@@ -105,57 +105,28 @@ struct Entry {
 /// Renders the snapshots of `run_dir` as one animation (see the module docs and
 /// [`AnimateOptions`]). Errors name the file or directory they are about: a run directory
 /// without snapshots, an unreadable snapshot or `walls.vtp`, bad options, a failed write.
-pub fn animate_run(
-    run_dir: &Path,
-    out: &Path,
-    opts: &AnimateOptions,
-) -> Result<AnimateReport, IoError> {
-    let invalid = |path: &Path, reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
+pub fn animate_run(run_dir: &Path, out: &Path, opts: &AnimateOptions) -> Result<AnimateReport, IoError> {
+    let invalid = |path: &Path, reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
     if opts.stride == 0 {
         return Err(invalid(out, "stride must be at least 1".into()));
     }
-    let gif_path: Option<&Path> = if opts.png_series {
-        opts.also_gif.as_deref()
-    } else {
-        Some(out)
-    };
+    let gif_path: Option<&Path> = if opts.png_series { opts.also_gif.as_deref() } else { Some(out) };
     if let Some(g) = gif_path {
         if !(opts.fps.is_finite() && (0.01..=50.0).contains(&opts.fps)) {
-            return Err(invalid(
-                g,
-                format!(
-                    "fps must be in [0.01, 50] (GIF delays are in 1/100 s), got {}",
-                    opts.fps
-                ),
-            ));
+            return Err(invalid(g, format!("fps must be in [0.01, 50] (GIF delays are in 1/100 s), got {}", opts.fps)));
         }
         if opts.width > u16::MAX as u32 || opts.height > u16::MAX as u32 {
-            return Err(invalid(
-                g,
-                "GIF frames are at most 65535 pixels a side".into(),
-            ));
+            return Err(invalid(g, "GIF frames are at most 65535 pixels a side".into()));
         }
     }
-    let rop = RenderOptions {
-        width: opts.width,
-        height: opts.height,
-        color: opts.color,
-        camera: None,
-    };
+    let rop = RenderOptions { width: opts.width, height: opts.height, color: opts.color, camera: None };
 
     let entries = list_snapshots(run_dir)?;
     let snapshots = entries.len();
     let chosen: Vec<&Entry> = entries.iter().step_by(opts.stride).collect();
 
     let walls_path = run_dir.join("walls.vtp");
-    let walls = if walls_path.is_file() {
-        Some(read_walls_vtp(&walls_path)?)
-    } else {
-        None
-    };
+    let walls = if walls_path.is_file() { Some(read_walls_vtp(&walls_path)?) } else { None };
     let (planes, wall_box) = match &walls {
         Some(w) => (w.planes.as_slice(), w.bounds),
         None => (&[][..], None),
@@ -171,10 +142,7 @@ pub fn animate_run(
     let (mut id_lo, mut id_hi) = (u32::MAX, 0u32);
     let mut first: Option<SnapshotData> = None;
     for group in chosen.chunks(chunk) {
-        let datas: Vec<SnapshotData> = group
-            .par_iter()
-            .map(|e| read_entry(e))
-            .collect::<Result<_, _>>()?;
+        let datas: Vec<SnapshotData> = group.par_iter().map(|e| read_entry(e)).collect::<Result<_, _>>()?;
         for d in datas {
             let (a, b) = particle_extent(&d.as_snapshot());
             for k in 0..3 {
@@ -220,10 +188,9 @@ pub fn animate_run(
     }
     let has_ext = (0..3).all(|k| lo[k] <= hi[k]);
     let view_box = match (wall_box, has_ext) {
-        (Some((a, b)), true) => (
-            [a[0].min(lo[0]), a[1].min(lo[1]), a[2].min(lo[2])],
-            [b[0].max(hi[0]), b[1].max(hi[1]), b[2].max(hi[2])],
-        ),
+        (Some((a, b)), true) => {
+            ([a[0].min(lo[0]), a[1].min(lo[1]), a[2].min(lo[2])], [b[0].max(hi[0]), b[1].max(hi[1]), b[2].max(hi[2])])
+        }
         (Some(b), false) => b,
         (None, true) => (lo, hi),
         (None, false) => ([0.0; 3], [1.0; 3]),
@@ -235,17 +202,8 @@ pub fn animate_run(
         ColorBy::Type => None,
     };
     let first = first.expect("list_snapshots returns at least one snapshot");
-    let camera = render::fit_camera(
-        view_box.0,
-        view_box.1,
-        &first.as_snapshot(),
-        &rop,
-        color_range,
-    );
-    let rop = RenderOptions {
-        camera: Some(camera),
-        ..rop
-    };
+    let camera = render::fit_camera(view_box.0, view_box.1, &first.as_snapshot(), &rop, color_range);
+    let rop = RenderOptions { camera: Some(camera), ..rop };
 
     // Pass 2: render, encode, write; a chunk of frames at a time.
     let (w, h) = (opts.width, opts.height);
@@ -259,36 +217,20 @@ pub fn animate_run(
             }
         };
         let meshes = render::Meshes::for_snapshot(&chosen[i].path)?;
-        render_snapshot_pixmap(
-            &chosen[i].path,
-            &d.as_snapshot(),
-            planes,
-            wall_box,
-            &meshes,
-            &rop,
-            color_range,
-        )
+        render_snapshot_pixmap(&chosen[i].path, &d.as_snapshot(), planes, wall_box, &meshes, &rop, color_range)
     };
     let frame_name = |i: usize| out.join(format!("frame_{i:06}.png"));
     let mut pngs = Vec::new();
     if opts.png_series {
-        std::fs::create_dir_all(out).map_err(|source| IoError::CreateDir {
-            path: out.to_path_buf(),
-            source,
-        })?;
+        std::fs::create_dir_all(out).map_err(|source| IoError::CreateDir { path: out.to_path_buf(), source })?;
     }
     let n = chosen.len();
     let mut write_frames = |mut gif: Option<(&Path, &mut GifEncoder)>| -> Result<(), IoError> {
         for start in (0..n).step_by(chunk) {
             let idx: Vec<usize> = (start..(start + chunk).min(n)).collect();
-            let pixmaps: Vec<Pixmap> = idx
-                .par_iter()
-                .map(|&i| render_one(i))
-                .collect::<Result<_, _>>()?;
+            let pixmaps: Vec<Pixmap> = idx.par_iter().map(|&i| render_one(i)).collect::<Result<_, _>>()?;
             if opts.png_series {
-                idx.par_iter()
-                    .zip(&pixmaps)
-                    .try_for_each(|(&i, pix)| render::write_png(&frame_name(i), pix))?;
+                idx.par_iter().zip(&pixmaps).try_for_each(|(&i, pix)| render::write_png(&frame_name(i), pix))?;
                 pngs.extend(idx.iter().map(|&i| frame_name(i)));
             }
             if let Some((path, enc)) = gif.as_mut() {
@@ -297,8 +239,7 @@ pub fn animate_run(
                     .zip(pixmaps)
                     .map(|(&i, pix)| {
                         let mut rgba = pix.take();
-                        let mut f =
-                            gif::Frame::from_rgba_speed(w as u16, h as u16, &mut rgba, GIF_SPEED);
+                        let mut f = gif::Frame::from_rgba_speed(w as u16, h as u16, &mut rgba, GIF_SPEED);
                         f.delay = gif_delay(i, opts.fps);
                         f
                     })
@@ -312,10 +253,8 @@ pub fn animate_run(
     };
     match gif_path {
         Some(path) => write_atomic(path, false, |bw| {
-            let mut enc =
-                gif::Encoder::new(bw, w as u16, h as u16, &[]).map_err(|e| gif_error(path, e))?;
-            enc.set_repeat(gif::Repeat::Infinite)
-                .map_err(|e| gif_error(path, e))?;
+            let mut enc = gif::Encoder::new(bw, w as u16, h as u16, &[]).map_err(|e| gif_error(path, e))?;
+            enc.set_repeat(gif::Repeat::Infinite).map_err(|e| gif_error(path, e))?;
             write_frames(Some((path, &mut enc)))?;
             enc.into_inner().map_err(|e| gif_error(path, e))?;
             Ok(())
@@ -379,16 +318,9 @@ fn list_snapshots(run_dir: &Path) -> Result<Vec<Entry>, IoError> {
                 continue;
             };
             let time = render::xml_attr(line, "timestep").and_then(|t| t.parse::<f64>().ok());
-            entries.push(Entry {
-                path: run_dir.join(xml_unescape(file)),
-                time,
-            });
+            entries.push(Entry { path: run_dir.join(xml_unescape(file)), time });
         }
-        entries.sort_by(|a, b| {
-            a.time
-                .unwrap_or(f64::INFINITY)
-                .total_cmp(&b.time.unwrap_or(f64::INFINITY))
-        });
+        entries.sort_by(|a, b| a.time.unwrap_or(f64::INFINITY).total_cmp(&b.time.unwrap_or(f64::INFINITY)));
     }
     if entries.is_empty() {
         let snaps = run_dir.join("snapshots");
@@ -412,10 +344,7 @@ fn list_snapshots(run_dir: &Path) -> Result<Vec<Entry>, IoError> {
                 found.push((step, name.to_string(), p));
             }
             found.sort();
-            entries = found
-                .into_iter()
-                .map(|(_, _, path)| Entry { path, time: None })
-                .collect();
+            entries = found.into_iter().map(|(_, _, path)| Entry { path, time: None }).collect();
         }
     }
     if entries.is_empty() {
@@ -428,11 +357,7 @@ fn list_snapshots(run_dir: &Path) -> Result<Vec<Entry>, IoError> {
 }
 
 fn xml_unescape(s: &str) -> String {
-    s.replace("&lt;", "<")
-        .replace("&gt;", ">")
-        .replace("&quot;", "\"")
-        .replace("&apos;", "'")
-        .replace("&amp;", "&")
+    s.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"").replace("&apos;", "'").replace("&amp;", "&")
 }
 
 /// Removes `frame_NNNNNN.png` files in `dir` numbered `n` or above (left by a longer earlier
@@ -489,12 +414,7 @@ mod tests {
             for i in 0..30u32 {
                 let (a, b, c) = (i % 5, (i / 5) % 3, i / 15);
                 let fall = 0.12 * s as Real;
-                pos.push([
-                    0.15 + 0.17 * a as Real,
-                    0.2 + 0.25 * b as Real,
-                    0.95 + 0.12 * c as Real - fall,
-                    0.06,
-                ]);
+                pos.push([0.15 + 0.17 * a as Real, 0.2 + 0.25 * b as Real, 0.95 + 0.12 * c as Real - fall, 0.06]);
                 vel.push([0.0, 0.0, -0.5 * s as Real - 0.01 * i as Real, 0.0]);
             }
             let omega = vec![[0.0 as Real; 4]; 30];
@@ -535,11 +455,7 @@ mod tests {
         let dir = TempDir::new("anim_gif");
         tiny_run(&dir.0, 4);
         let out = dir.0.join("out").join("anim.gif");
-        let opts = AnimateOptions {
-            width: 200,
-            height: 150,
-            ..Default::default()
-        };
+        let opts = AnimateOptions { width: 200, height: 150, ..Default::default() };
         let rep = animate_run(&dir.0, &out, &opts).unwrap();
         assert_eq!(rep.snapshots, 4);
         assert_eq!(rep.sources.len(), 4);
@@ -569,24 +485,13 @@ mod tests {
         assert_eq!(no_tmp, 1, "only the GIF is left");
 
         // Stride 2: frames 0 and 2; fps 30 gives delays 3, 3 (then 4).
-        let opts = AnimateOptions {
-            stride: 2,
-            fps: 30.0,
-            color: ColorBy::Type,
-            ..opts
-        };
+        let opts = AnimateOptions { stride: 2, fps: 30.0, color: ColorBy::Type, ..opts };
         let rep2 = animate_run(&dir.0, &out, &opts).unwrap();
-        assert_eq!(
-            rep2.sources,
-            vec![rep.sources[0].clone(), rep.sources[2].clone()]
-        );
+        assert_eq!(rep2.sources, vec![rep.sources[0].clone(), rep.sources[2].clone()]);
         assert_eq!(rep2.color_range, None);
         let (_, _, _, frames) = decode(&out);
         assert_eq!(frames.len(), 2);
-        assert_eq!(
-            gif_delay(0, 30.0) + gif_delay(1, 30.0) + gif_delay(2, 30.0),
-            10
-        );
+        assert_eq!(gif_delay(0, 30.0) + gif_delay(1, 30.0) + gif_delay(2, 30.0), 10);
     }
 
     #[test]
@@ -609,63 +514,29 @@ mod tests {
         };
         let rep = animate_run(&dir.0, &frames, &opts).unwrap();
         assert_eq!(rep.color_range, Some((0.0, 29.0)));
-        let mut names: Vec<String> = std::fs::read_dir(&frames)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .collect();
+        let mut names: Vec<String> =
+            std::fs::read_dir(&frames).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         names.sort();
-        assert_eq!(
-            names,
-            [
-                "frame_000000.png",
-                "frame_000001.png",
-                "frame_000002.png",
-                "notes.txt"
-            ]
-        );
+        assert_eq!(names, ["frame_000000.png", "frame_000001.png", "frame_000002.png", "notes.txt"]);
         assert_eq!(rep.pngs.len(), 3);
         let mut prev: Option<Vec<u8>> = None;
         for (k, p) in rep.pngs.iter().enumerate() {
             assert_eq!(p, &frames.join(format!("frame_{k:06}.png")));
             let pix = Pixmap::load_png(p).unwrap();
             assert_eq!((pix.width(), pix.height()), (160, 120));
-            assert!(
-                prev.as_deref() != Some(pix.data()),
-                "frame {k} equals the one before"
-            );
+            assert!(prev.as_deref() != Some(pix.data()), "frame {k} equals the one before");
             prev = Some(pix.data().to_vec());
         }
         assert_eq!(decode(&gif).3.len(), 3);
 
         // Without the .pvd: snapshots/*.vtu by step (not by name length or directory order).
         std::fs::remove_file(dir.0.join("particles.pvd")).unwrap();
-        std::fs::rename(
-            dir.0.join("snapshots/particles_000200.vtu"),
-            dir.0.join("snapshots/particles_1000.vtu"),
-        )
-        .unwrap();
-        let rep = animate_run(
-            &dir.0,
-            &frames,
-            &AnimateOptions {
-                also_gif: None,
-                ..opts
-            },
-        )
-        .unwrap();
-        let steps: Vec<String> = rep
-            .sources
-            .iter()
-            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
-            .collect();
-        assert_eq!(
-            steps,
-            [
-                "particles_000000.vtu",
-                "particles_000100.vtu",
-                "particles_1000.vtu"
-            ]
-        );
+        std::fs::rename(dir.0.join("snapshots/particles_000200.vtu"), dir.0.join("snapshots/particles_1000.vtu"))
+            .unwrap();
+        let rep = animate_run(&dir.0, &frames, &AnimateOptions { also_gif: None, ..opts }).unwrap();
+        let steps: Vec<String> =
+            rep.sources.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        assert_eq!(steps, ["particles_000000.vtu", "particles_000100.vtu", "particles_1000.vtu"]);
         assert_eq!(rep.gif, None);
     }
 
@@ -683,16 +554,9 @@ mod tests {
         assert_eq!(e.path(), missing.as_path());
         // Bad options name the output.
         tiny_run(&dir.0, 1);
-        for bad in [
-            AnimateOptions {
-                fps: 0.0,
-                ..Default::default()
-            },
-            AnimateOptions {
-                stride: 0,
-                ..Default::default()
-            },
-        ] {
+        for bad in
+            [AnimateOptions { fps: 0.0, ..Default::default() }, AnimateOptions { stride: 0, ..Default::default() }]
+        {
             let e = animate_run(&dir.0, &out, &bad).unwrap_err();
             assert_eq!(e.path(), out.as_path(), "{e}");
         }
@@ -712,9 +576,7 @@ mod tests {
                     [0.06 + 0.125 * a as Real, 0.06 + 0.125 * b as Real, z, 0.05]
                 })
                 .collect();
-            let vel: Vec<[Real; 4]> = (0..n)
-                .map(|i| [0.0, 0.0, -0.01 * (i % 50) as Real, 0.0])
-                .collect();
+            let vel: Vec<[Real; 4]> = (0..n).map(|i| [0.0, 0.0, -0.01 * (i % 50) as Real, 0.0]).collect();
             let omega = vec![[0.0 as Real; 4]; n];
             let ids: Vec<u32> = (0..n as u32).collect();
             let types = vec![0u32; n];
@@ -737,10 +599,7 @@ mod tests {
         animate_run(&dir.0, &out, &AnimateOptions::default()).unwrap();
         let el = t.elapsed().as_secs_f64();
         let size = std::fs::metadata(&out).unwrap().len();
-        eprintln!(
-            "100 frames 640x480, 512 spheres: {el:.2} s, {} kB",
-            size / 1000
-        );
+        eprintln!("100 frames 640x480, 512 spheres: {el:.2} s, {} kB", size / 1000);
         if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
             std::fs::copy(&out, Path::new(&keep).join("hundred.gif")).unwrap();
         }

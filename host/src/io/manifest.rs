@@ -55,11 +55,15 @@ pub fn is_run_output(rel: &str) -> bool {
         "failed_state.vtu",
     ];
     let numbered = |name: &str, prefix: &str, ext: &str| {
-        name.strip_prefix(prefix).and_then(|s| s.strip_suffix(ext)).is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+        name.strip_prefix(prefix)
+            .and_then(|s| s.strip_suffix(ext))
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
     };
     match rel.split_once('/') {
         None => TOP.contains(&rel),
-        Some(("snapshots", f)) => numbered(f, "particles_", ".vtu") || numbered(f, "polyhedra_", ".vtp") || f == "particles_final.vtu",
+        Some(("snapshots", f)) => {
+            numbered(f, "particles_", ".vtu") || numbered(f, "polyhedra_", ".vtp") || f == "particles_final.vtu"
+        }
         Some(("objects", f)) => numbered(f, "objects_", ".vtp"),
         Some(("frames", f)) => numbered(f, "frame_", ".png"),
         Some(("plots", f)) => !f.contains('/') && f.ends_with(".png") && !f.starts_with('.'),
@@ -132,7 +136,10 @@ impl Manifest {
                 Some(e) => {
                     let now = std::fs::metadata(&path).map_err(|err| IoError::io(&path, err))?.len();
                     if now != e.bytes {
-                        return Ok(Some((path, format!("changed since the run wrote it ({now} bytes, the manifest says {})", e.bytes))));
+                        return Ok(Some((
+                            path,
+                            format!("changed since the run wrote it ({now} bytes, the manifest says {})", e.bytes),
+                        )));
                     }
                 }
             }
@@ -166,10 +173,24 @@ mod tests {
 
     #[test]
     fn run_output_names() {
-        for ours in ["summary.json", "snapshots/particles_000100.vtu", "plots/kinetic_energy_j.png", "frames/frame_000010.png", "objects/objects_000001.vtp"] {
+        for ours in [
+            "summary.json",
+            "snapshots/particles_000100.vtu",
+            "plots/kinetic_energy_j.png",
+            "frames/frame_000010.png",
+            "objects/objects_000001.vtp",
+        ] {
             assert!(is_run_output(ours), "{ours}");
         }
-        for theirs in ["README.md", "src/main.rs", "snapshots/notes.txt", "snapshots/particles_.vtu", "plots/a/b.png", "frames/frame_12a.png", "snapshots/x/particles_1.vtu"] {
+        for theirs in [
+            "README.md",
+            "src/main.rs",
+            "snapshots/notes.txt",
+            "snapshots/particles_.vtu",
+            "plots/a/b.png",
+            "frames/frame_12a.png",
+            "snapshots/x/particles_1.vtu",
+        ] {
             assert!(!is_run_output(theirs), "{theirs}");
         }
     }

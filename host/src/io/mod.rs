@@ -17,7 +17,9 @@ mod vtk;
 
 pub use progress::Progress;
 pub use timeseries::TimeSeries;
-pub use vtk::{clip_plane_to_box, write_objects_vtp, write_polyhedra_vtp, write_snapshot_vtu, write_walls_vtp, SnapshotSeries};
+pub use vtk::{
+    clip_plane_to_box, write_objects_vtp, write_polyhedra_vtp, write_snapshot_vtu, write_walls_vtp, SnapshotSeries,
+};
 
 use blaze_kernels::math::Real;
 use std::fs::{self, File};
@@ -164,34 +166,25 @@ impl IoError {
     }
 
     pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
-        IoError::Io {
-            path: path.to_path_buf(),
-            source,
-        }
+        IoError::Io { path: path.to_path_buf(), source }
     }
 }
 
 /// Writes `value` as pretty JSON (with a trailing newline) to `path`: temporary file in the same
 /// directory, fsync, rename. The parent directory is created when missing.
 pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), IoError> {
-    let mut bytes = serde_json::to_vec_pretty(value).map_err(|source| IoError::Json {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let mut bytes =
+        serde_json::to_vec_pretty(value).map_err(|source| IoError::Json { path: path.to_path_buf(), source })?;
     bytes.push(b'\n');
-    write_atomic(path, true, |w| {
-        w.write_all(&bytes).map_err(|e| IoError::io(path, e))
-    })
+    write_atomic(path, true, |w| w.write_all(&bytes).map_err(|e| IoError::io(path, e)))
 }
 
 /// Creates the parent directory of `path` when it is missing.
 pub(crate) fn ensure_parent(path: &Path) -> Result<(), IoError> {
     match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => fs::create_dir_all(dir)
-            .map_err(|source| IoError::CreateDir {
-                path: dir.to_path_buf(),
-                source,
-            }),
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+            fs::create_dir_all(dir).map_err(|source| IoError::CreateDir { path: dir.to_path_buf(), source })
+        }
         _ => Ok(()),
     }
 }
@@ -201,10 +194,7 @@ pub(crate) fn ensure_parent(path: &Path) -> Result<(), IoError> {
 fn temp_path(path: &Path) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".to_string());
+    let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".to_string());
     path.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()))
 }
 
@@ -223,9 +213,7 @@ pub(crate) fn write_atomic(
         let file = File::create(&tmp).map_err(|e| IoError::io(path, e))?;
         let mut w = BufWriter::new(file);
         fill(&mut w)?;
-        let file = w
-            .into_inner()
-            .map_err(|e| IoError::io(path, e.into_error()))?;
+        let file = w.into_inner().map_err(|e| IoError::io(path, e.into_error()))?;
         if fsync {
             file.sync_all().map_err(|e| IoError::io(path, e))?;
         }
@@ -246,11 +234,7 @@ pub(crate) fn write_atomic(
 fn sync_parent_dir(path: &Path) {
     #[cfg(unix)]
     if let Some(dir) = path.parent() {
-        let dir = if dir.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            dir
-        };
+        let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
         if let Ok(d) = File::open(dir) {
             let _ = d.sync_all();
         }
@@ -281,10 +265,8 @@ pub(crate) mod test_util {
     impl TempDir {
         pub fn new(tag: &str) -> Self {
             static N: AtomicU64 = AtomicU64::new(0);
-            let nanos = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_nanos())
-                .unwrap_or(0);
+            let nanos =
+                std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
             let dir = std::env::temp_dir().join(format!(
                 "blaze_io_test_{tag}_{}_{}_{nanos}",
                 std::process::id(),
@@ -318,18 +300,12 @@ mod tests {
     fn json_atomic_write_leaves_no_temp_file() {
         let dir = TempDir::new("json");
         let path = dir.0.join("summary.json");
-        let v = Summary {
-            steps: 42,
-            energy_j: 1.25e-7,
-            name: "box".into(),
-        };
+        let v = Summary { steps: 42, energy_j: 1.25e-7, name: "box".into() };
         write_json_atomic(&path, &v).unwrap();
         // Overwrite: still exactly one file.
         write_json_atomic(&path, &v).unwrap();
-        let names: Vec<_> = fs::read_dir(&dir.0)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .collect();
+        let names: Vec<_> =
+            fs::read_dir(&dir.0).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
         assert_eq!(names, vec!["summary.json".to_string()]);
         let text = fs::read_to_string(&path).unwrap();
         assert!(text.ends_with("}\n"));
@@ -353,18 +329,7 @@ mod tests {
 
     #[test]
     fn f64_format_round_trips() {
-        for x in [
-            0.0,
-            1.0,
-            -2.5,
-            0.1,
-            1e-4,
-            3.2e-9,
-            6.02e23,
-            1.0 / 3.0,
-            123456.789,
-            -1e-300,
-        ] {
+        for x in [0.0, 1.0, -2.5, 0.1, 1e-4, 3.2e-9, 6.02e23, 1.0 / 3.0, 123456.789, -1e-300] {
             let s = fmt_f64(x);
             assert_eq!(s.parse::<f64>().unwrap(), x, "{s}");
         }

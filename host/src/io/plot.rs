@@ -33,10 +33,7 @@ pub struct Table {
 impl Table {
     /// The values of column `name`, if there is one.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
-        self.columns
-            .iter()
-            .position(|c| c == name)
-            .map(|i| self.data[i].as_slice())
+        self.columns.iter().position(|c| c == name).map(|i| self.data[i].as_slice())
     }
 
     /// Number of data rows.
@@ -72,39 +69,20 @@ fn split_csv(line: &str) -> Vec<String> {
 /// values ([`IoError::RowLength`]), a value that is not a number, an empty file.
 pub fn read_csv(path: &Path) -> Result<Table, IoError> {
     let text = std::fs::read_to_string(path).map_err(|e| IoError::io(path, e))?;
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim().is_empty());
-    let (_, header) = lines
-        .next()
-        .ok_or_else(|| invalid("empty file: no header row".into()))?;
-    let columns: Vec<String> = split_csv(header)
-        .into_iter()
-        .map(|s| s.trim().to_string())
-        .collect();
+    let invalid = |reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
+    let mut lines =
+        text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r'))).filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| invalid("empty file: no header row".into()))?;
+    let columns: Vec<String> = split_csv(header).into_iter().map(|s| s.trim().to_string()).collect();
     let mut data = vec![Vec::new(); columns.len()];
     for (lineno, line) in lines {
         let fields = split_csv(line);
         if fields.len() != columns.len() {
-            return Err(IoError::RowLength {
-                path: path.to_path_buf(),
-                expected: columns.len(),
-                got: fields.len(),
-            });
+            return Err(IoError::RowLength { path: path.to_path_buf(), expected: columns.len(), got: fields.len() });
         }
         for (c, f) in fields.iter().enumerate() {
             let v: f64 = f.trim().parse().map_err(|_| {
-                invalid(format!(
-                    "line {lineno}, column `{}`: `{}` is not a number",
-                    columns[c],
-                    f.trim()
-                ))
+                invalid(format!("line {lineno}, column `{}`: `{}` is not a number", columns[c], f.trim()))
             })?;
             data[c].push(v);
         }
@@ -118,22 +96,12 @@ pub fn read_csv(path: &Path) -> Result<Table, IoError> {
 ///
 /// Errors name the CSV (bad rows, no `time_s` column, an unknown column, no data rows) or the
 /// PNG that could not be written.
-pub fn plot_timeseries(
-    csv: &Path,
-    out_dir: &Path,
-    columns: Option<&[&str]>,
-) -> Result<Vec<PathBuf>, IoError> {
+pub fn plot_timeseries(csv: &Path, out_dir: &Path, columns: Option<&[&str]>) -> Result<Vec<PathBuf>, IoError> {
     let table = read_csv(csv)?;
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: csv.to_path_buf(),
-        reason,
-    };
-    let time = table.column("time_s").ok_or_else(|| {
-        invalid(format!(
-            "no `time_s` column (columns: {})",
-            table.columns.join(", ")
-        ))
-    })?;
+    let invalid = |reason: String| IoError::InvalidInput { path: csv.to_path_buf(), reason };
+    let time = table
+        .column("time_s")
+        .ok_or_else(|| invalid(format!("no `time_s` column (columns: {})", table.columns.join(", "))))?;
     if table.rows() == 0 {
         return Err(invalid("no data rows".into()));
     }
@@ -141,25 +109,14 @@ pub fn plot_timeseries(
         Some(cs) => {
             for c in cs {
                 if table.column(c).is_none() {
-                    return Err(invalid(format!(
-                        "no column `{c}` (columns: {})",
-                        table.columns.join(", ")
-                    )));
+                    return Err(invalid(format!("no column `{c}` (columns: {})", table.columns.join(", "))));
                 }
             }
             cs.to_vec()
         }
-        None => table
-            .columns
-            .iter()
-            .map(String::as_str)
-            .filter(|c| *c != "time_s" && *c != "step")
-            .collect(),
+        None => table.columns.iter().map(String::as_str).filter(|c| *c != "time_s" && *c != "step").collect(),
     };
-    std::fs::create_dir_all(out_dir).map_err(|source| IoError::CreateDir {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(out_dir).map_err(|source| IoError::CreateDir { path: out_dir.to_path_buf(), source })?;
     // The plots side by side: a mill's run ends with 63 of them (force, torque and power
     // of each object), which one after another took 0.48 s on this 2-core machine after
     // 2,000 steps, against 0.18 s on both cores (the same files).
@@ -176,16 +133,8 @@ pub fn plot_timeseries(
 
 /// A file-name-safe version of a column name.
 fn file_stem(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let s: String =
+        name.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
     if s.is_empty() || s.starts_with('.') {
         format!("column{s}")
     } else {
@@ -270,13 +219,7 @@ impl Axis {
                 (v, Some(fmt_tick(v, step, max_abs)))
             })
             .collect();
-        Axis {
-            lo,
-            hi,
-            log: false,
-            major,
-            minor: Vec::new(),
-        }
+        Axis { lo, hi, log: false, major, minor: Vec::new() }
     }
 
     /// Log axis over positive `lo..hi`, widened to whole decades.
@@ -295,27 +238,16 @@ impl Axis {
             })
             .collect();
         let minor = if decades <= 6 {
-            (k0..k1)
-                .flat_map(|k| (2..10).map(move |m| m as f64 * 10f64.powi(k)))
-                .collect()
+            (k0..k1).flat_map(|k| (2..10).map(move |m| m as f64 * 10f64.powi(k))).collect()
         } else {
             Vec::new()
         };
-        Axis {
-            lo: 10f64.powi(k0),
-            hi: 10f64.powi(k1),
-            log: true,
-            major,
-            minor,
-        }
+        Axis { lo: 10f64.powi(k0), hi: 10f64.powi(k1), log: true, major, minor }
     }
 }
 
 fn finite_range(v: impl Iterator<Item = f64>) -> (f64, f64) {
-    v.filter(|x| x.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        })
+    v.filter(|x| x.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)))
 }
 
 /// Draws `y` against `x` (same length) into a new pixmap; `path` names errors.
@@ -334,9 +266,21 @@ pub fn plot_loglog(path: &Path, series: &[Series], xlabel: &str, ylabel: &str) -
 
 /// Distinct colours for up to 15 lines (the accuracy sweep's 5 cases x 3 integrators).
 const PALETTE: [[u8; 3]; 15] = [
-    [31, 119, 180], [214, 39, 40], [44, 160, 44], [148, 103, 189], [255, 127, 14], [23, 190, 207],
-    [140, 86, 75], [227, 119, 194], [127, 127, 127], [188, 189, 34], [0, 0, 128], [0, 100, 0],
-    [128, 0, 0], [255, 215, 0], [0, 0, 0],
+    [31, 119, 180],
+    [214, 39, 40],
+    [44, 160, 44],
+    [148, 103, 189],
+    [255, 127, 14],
+    [23, 190, 207],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [0, 0, 128],
+    [0, 100, 0],
+    [128, 0, 0],
+    [255, 215, 0],
+    [0, 0, 0],
 ];
 
 /// Whether the y axis is logarithmic (see [`plot_lines`]). A running total (discharged
@@ -366,7 +310,11 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     let all_y = || series.iter().flat_map(|s| s.2.iter().copied());
     let xa = if x_log {
         let (lo, hi) = finite_range(all_x().filter(|v| *v > 0.0));
-        if lo.is_finite() { Axis::log(lo, hi) } else { Axis::log(1.0, 10.0) }
+        if lo.is_finite() {
+            Axis::log(lo, hi)
+        } else {
+            Axis::log(1.0, 10.0)
+        }
     } else {
         let (xlo, xhi) = finite_range(all_x());
         Axis::linear(xlo, xhi, false)
@@ -374,29 +322,17 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     let (ylo, yhi) = finite_range(all_y());
     let (plo, phi) = finite_range(all_y().filter(|v| *v > 0.0));
     let log = log_y(series, x_log);
-    let ya = if log {
-        Axis::log(plo, phi)
-    } else {
-        Axis::linear(ylo, yhi, true)
-    };
+    let ya = if log { Axis::log(plo, phi) } else { Axis::linear(ylo, yhi, true) };
     let skipped = log && all_y().any(|v| v.is_finite() && v <= 0.0);
 
     // Layout.
-    let ylabel_w = ya
-        .major
-        .iter()
-        .filter_map(|(_, l)| l.as_ref().map(|l| text_width(l, s)))
-        .max()
-        .unwrap_or(0);
+    let ylabel_w = ya.major.iter().filter_map(|(_, l)| l.as_ref().map(|l| text_width(l, s))).max().unwrap_or(0);
     let left = ch + ylabel_w + ch;
     let top = 4 * ch;
     let right = 3 * ch;
     let bottom = 5 * ch;
     let (px0, py0) = (left as f32, top as f32);
-    let (pw, ph) = (
-        (w as i32 - left - right) as f32,
-        (h as i32 - top - bottom) as f32,
-    );
+    let (pw, ph) = ((w as i32 - left - right) as f32, (h as i32 - top - bottom) as f32);
     let to_px = |xv: f64| px0 + (xa.frac(xv) as f32) * pw;
     let to_py = |yv: f64| py0 + ph - (ya.frac(yv) as f32) * ph;
 
@@ -408,15 +344,7 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     for &(v, ref label) in &xa.major {
         let gx = to_px(v);
         fill_rect(&mut pix, gx - 0.5, py0, 1.0, ph, grid, 1.0);
-        fill_rect(
-            &mut pix,
-            gx - 0.75,
-            py0 + ph,
-            1.5,
-            ch as f32 * 0.5,
-            axis_rgb,
-            1.0,
-        );
+        fill_rect(&mut pix, gx - 0.75, py0 + ph, 1.5, ch as f32 * 0.5, axis_rgb, 1.0);
         if let Some(l) = label {
             let tx = gx as i32 - text_width(l, s) / 2;
             draw_text(&mut pix, tx, (py0 + ph) as i32 + ch * 3 / 4, s, l, text);
@@ -425,28 +353,12 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     for &v in &ya.minor {
         let gy = to_py(v);
         fill_rect(&mut pix, px0, gy - 0.5, pw, 1.0, [242, 243, 247], 1.0);
-        fill_rect(
-            &mut pix,
-            px0 - ch as f32 * 0.3,
-            gy - 0.5,
-            ch as f32 * 0.3,
-            1.0,
-            axis_rgb,
-            1.0,
-        );
+        fill_rect(&mut pix, px0 - ch as f32 * 0.3, gy - 0.5, ch as f32 * 0.3, 1.0, axis_rgb, 1.0);
     }
     for &(v, ref label) in &ya.major {
         let gy = to_py(v);
         fill_rect(&mut pix, px0, gy - 0.5, pw, 1.0, grid, 1.0);
-        fill_rect(
-            &mut pix,
-            px0 - ch as f32 * 0.5,
-            gy - 0.75,
-            ch as f32 * 0.5,
-            1.5,
-            axis_rgb,
-            1.0,
-        );
+        fill_rect(&mut pix, px0 - ch as f32 * 0.5, gy - 0.75, ch as f32 * 0.5, 1.5, axis_rgb, 1.0);
         if let Some(l) = label {
             let tx = left - ch * 3 / 4 - text_width(l, s);
             draw_text(&mut pix, tx, gy as i32 - ch / 2, s, l, text);
@@ -457,9 +369,7 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     let mut count = 0usize;
     for (k, &(label, x, y)) in series.iter().enumerate() {
         let data_rgb = PALETTE[k % PALETTE.len()];
-        let shown = |i: usize| {
-            x[i].is_finite() && y[i].is_finite() && (!log || y[i] > 0.0) && (!x_log || x[i] > 0.0)
-        };
+        let shown = |i: usize| x[i].is_finite() && y[i].is_finite() && (!log || y[i] > 0.0) && (!x_log || x[i] > 0.0);
         let mut pb = PathBuilder::new();
         let mut pen_down = false;
         let mut n_shown = 0usize;
@@ -493,7 +403,15 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
             // Legend, top right inside the plot.
             let ly = py0 as i32 + ch / 2 + k as i32 * (ch * 3 / 2);
             let lx = (px0 + pw) as i32 - text_width(label, s) - 3 * ch;
-            fill_rect(&mut pix, (lx - 2 * ch) as f32, (ly + ch / 2) as f32 - 1.0, (1.5 * ch as f32).max(4.0), 2.0 + line_w, data_rgb, 1.0);
+            fill_rect(
+                &mut pix,
+                (lx - 2 * ch) as f32,
+                (ly + ch / 2) as f32 - 1.0,
+                (1.5 * ch as f32).max(4.0),
+                2.0 + line_w,
+                data_rgb,
+                1.0,
+            );
             draw_text(&mut pix, lx, ly, s, label, text);
         }
     }
@@ -513,24 +431,10 @@ fn plot_lines(path: &Path, series: &[Series], xlabel: &str, ylabel: &str, x_log:
     }
     if !note.is_empty() {
         let nx = left + text_width(ylabel, s) + 2 * ch;
-        draw_text(
-            &mut pix,
-            nx,
-            ch * 3 / 2,
-            s,
-            &format!("({note})"),
-            [110, 114, 124],
-        );
+        draw_text(&mut pix, nx, ch * 3 / 2, s, &format!("({note})"), [110, 114, 124]);
     }
     let xl_w = text_width(xlabel, s);
-    draw_text(
-        &mut pix,
-        (px0 + 0.5 * pw) as i32 - xl_w / 2,
-        h as i32 - ch * 2,
-        s,
-        xlabel,
-        text,
-    );
+    draw_text(&mut pix, (px0 + 0.5 * pw) as i32 - xl_w / 2, h as i32 - ch * 2, s, xlabel, text);
     Ok(pix)
 }
 
@@ -541,32 +445,12 @@ mod tests {
     use super::*;
 
     fn write_series(path: &Path, rows: usize) {
-        let mut ts = TimeSeries::new(
-            path,
-            &[
-                "time_s",
-                "step",
-                "kinetic_energy_j",
-                "max_overlap_ratio",
-                "rebuilds",
-            ],
-        )
-        .unwrap();
+        let mut ts =
+            TimeSeries::new(path, &["time_s", "step", "kinetic_energy_j", "max_overlap_ratio", "rebuilds"]).unwrap();
         for i in 0..rows {
             let t = i as f64 * 0.01;
-            let ke = if i == 0 {
-                0.0
-            } else {
-                5.0 * (-(t * 8.0)).exp() * t.min(0.1)
-            };
-            ts.push(&[
-                t,
-                (i * 100) as f64,
-                ke,
-                0.01 * (t * 3.0).sin().abs(),
-                (i / 4) as f64,
-            ])
-            .unwrap();
+            let ke = if i == 0 { 0.0 } else { 5.0 * (-(t * 8.0)).exp() * t.min(0.1) };
+            ts.push(&[t, (i * 100) as f64, ke, 0.01 * (t * 3.0).sin().abs(), (i / 4) as f64]).unwrap();
         }
         ts.flush().unwrap();
     }
@@ -578,27 +462,13 @@ mod tests {
         write_series(&csv, 120);
         let out = dir.0.join("plots");
         let files = plot_timeseries(&csv, &out, None).unwrap();
-        let names: Vec<String> = files
-            .iter()
-            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
-            .collect();
-        assert_eq!(
-            names,
-            [
-                "kinetic_energy_j.png",
-                "max_overlap_ratio.png",
-                "rebuilds.png"
-            ]
-        );
+        let names: Vec<String> = files.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        assert_eq!(names, ["kinetic_energy_j.png", "max_overlap_ratio.png", "rebuilds.png"]);
         for f in &files {
             let p = Pixmap::load_png(f).expect("decodes");
             assert_eq!((p.width(), p.height()), (PLOT_WIDTH, PLOT_HEIGHT));
             // Some of the data colour is there.
-            let blue = p
-                .pixels()
-                .iter()
-                .filter(|c| c.blue() > 150 && c.red() < 80)
-                .count();
+            let blue = p.pixels().iter().filter(|c| c.blue() > 150 && c.red() < 80).count();
             assert!(blue > 200, "{f:?}: line missing ({blue} px)");
         }
         if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
@@ -648,32 +518,16 @@ mod tests {
         let csv = dir.0.join("bad.csv");
         std::fs::write(&csv, "time_s,kinetic_energy_j\n0,1\n0.1\n").unwrap();
         let e = plot_timeseries(&csv, &dir.0, None).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                IoError::RowLength {
-                    expected: 2,
-                    got: 1,
-                    ..
-                }
-            ),
-            "{e}"
-        );
+        assert!(matches!(e, IoError::RowLength { expected: 2, got: 1, .. }), "{e}");
         assert!(e.to_string().contains("bad.csv"), "{e}");
 
         std::fs::write(&csv, "time_s,kinetic_energy_j\n0,1\n0.1,x\n").unwrap();
         let e = plot_timeseries(&csv, &dir.0, None).unwrap_err();
-        assert!(
-            e.to_string().contains("bad.csv") && e.to_string().contains("line 3"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("bad.csv") && e.to_string().contains("line 3"), "{e}");
 
         std::fs::write(&csv, "time_s,kinetic_energy_j\n0,1\n").unwrap();
         let e = plot_timeseries(&csv, &dir.0, Some(&["energy"])).unwrap_err();
-        assert!(
-            e.to_string().contains("bad.csv") && e.to_string().contains("`energy`"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("bad.csv") && e.to_string().contains("`energy`"), "{e}");
 
         std::fs::write(&csv, "t,kinetic_energy_j\n0,1\n").unwrap();
         let e = plot_timeseries(&csv, &dir.0, None).unwrap_err();
@@ -688,9 +542,6 @@ mod tests {
 
     #[test]
     fn quoted_header_fields_split() {
-        assert_eq!(
-            split_csv("time_s,\"a,b\",\"q\"\"x\""),
-            ["time_s", "a,b", "q\"x"]
-        );
+        assert_eq!(split_csv("time_s,\"a,b\",\"q\"\"x\""), ["time_s", "a,b", "q\"x"]);
     }
 }

@@ -75,22 +75,11 @@ impl Progress {
             .with_key("sps", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
                 let _ = write!(w, "{:.0} steps/s", s.per_sec());
             })
-            .with_key(
-                "sim_time",
-                move |_: &ProgressState, w: &mut dyn std::fmt::Write| {
-                    let _ = write!(
-                        w,
-                        "{}",
-                        fmt_sim_time(f64::from_bits(t.load(Ordering::Relaxed)))
-                    );
-                },
-            );
+            .with_key("sim_time", move |_: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{}", fmt_sim_time(f64::from_bits(t.load(Ordering::Relaxed))));
+            });
         let pb = ProgressBar::with_draw_target(Some(total), target).with_style(style);
-        Mode::Bar {
-            pb,
-            sim_time,
-            started: false,
-        }
+        Mode::Bar { pb, sim_time, started: false }
     }
 
     /// Reports that `step` steps are done and the simulation is at `sim_time` seconds. Cheap
@@ -98,11 +87,7 @@ impl Progress {
     pub fn set(&mut self, step: u64, sim_time: f64) {
         match &mut self.mode {
             Mode::Off => {}
-            Mode::Bar {
-                pb,
-                sim_time: t,
-                started,
-            } => {
+            Mode::Bar { pb, sim_time: t, started } => {
                 t.store(sim_time.to_bits(), Ordering::Relaxed);
                 pb.set_position(step);
                 if !*started {
@@ -262,15 +247,7 @@ mod tests {
     use super::*;
 
     fn plain(total: u64, t0: Instant) -> Plain {
-        Plain {
-            total,
-            start: t0,
-            first_step: None,
-            step: 0,
-            sim_time: 0.0,
-            next_tenth: 1,
-            finished: false,
-        }
+        Plain { total, start: t0, first_step: None, step: 0, sim_time: 0.0, next_tenth: 1, finished: false }
     }
 
     #[test]
@@ -286,15 +263,8 @@ mod tests {
             }
         }
         assert_eq!(lines.len(), 10, "{lines:#?}");
-        assert_eq!(
-            lines[1],
-            "step 1200/6000 (20%), 1000 steps/s, eta 5 s, t = 0.001200 s"
-        );
-        assert!(
-            lines[9].starts_with("step 6000/6000 (100%)"),
-            "{}",
-            lines[9]
-        );
+        assert_eq!(lines[1], "step 1200/6000 (20%), 1000 steps/s, eta 5 s, t = 0.001200 s");
+        assert!(lines[9].starts_with("step 6000/6000 (100%)"), "{}", lines[9]);
         assert_eq!(p.finish(t0 + Duration::from_secs(6)), None);
     }
 
@@ -305,10 +275,7 @@ mod tests {
         p.update(0, 0.0, t0);
         p.update(55, 0.5, t0 + Duration::from_secs(11));
         let line = p.finish(t0 + Duration::from_secs(11)).unwrap();
-        assert_eq!(
-            line,
-            "done: step 55/100 (55%) in 11 s, 5 steps/s, t = 0.5000 s"
-        );
+        assert_eq!(line, "done: step 55/100 (55%) in 11 s, 5 steps/s, t = 0.5000 s");
         assert_eq!(p.finish(t0 + Duration::from_secs(12)), None);
     }
 
@@ -327,9 +294,7 @@ mod tests {
         p.set(3, 0.1);
         p.println("quiet");
         p.finish();
-        let mut p = Progress {
-            mode: Progress::bar(10, ProgressDrawTarget::hidden()),
-        };
+        let mut p = Progress { mode: Progress::bar(10, ProgressDrawTarget::hidden()) };
         for i in 0..=10 {
             p.set(i, i as f64 * 0.01);
         }

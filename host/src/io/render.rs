@@ -15,8 +15,8 @@
 //! [`read_snapshot_vtu`], [`read_walls_vtp`], [`read_polyhedra_vtp`] and [`read_objects_vtp`]
 //! read back the files a run writes, so `blaze render` can picture a finished run.
 
-use blaze_kernels::math::Real;
 use crate::shape::polygon_area_normal;
+use blaze_kernels::math::Real;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -46,9 +46,7 @@ impl FromStr for ColorBy {
             "velocity" | "speed" => Ok(ColorBy::Velocity),
             "type" => Ok(ColorBy::Type),
             "id" => Ok(ColorBy::Id),
-            _ => Err(format!(
-                "unknown colouring `{s}`: expected velocity, type or id"
-            )),
+            _ => Err(format!("unknown colouring `{s}`: expected velocity, type or id")),
         }
     }
 }
@@ -81,12 +79,7 @@ pub struct RenderOptions {
 
 impl Default for RenderOptions {
     fn default() -> Self {
-        RenderOptions {
-            width: 1280,
-            height: 960,
-            color: ColorBy::Velocity,
-            camera: None,
-        }
+        RenderOptions { width: 1280, height: 960, color: ColorBy::Velocity, camera: None }
     }
 }
 
@@ -123,12 +116,8 @@ pub fn render_snapshot_png(
 
 /// Encodes `pix` and writes it to `path` atomically.
 pub(crate) fn write_png(path: &Path, pix: &Pixmap) -> Result<(), IoError> {
-    let bytes = pix
-        .encode_png()
-        .map_err(|e| IoError::io(path, std::io::Error::other(format!("PNG encoding: {e}"))))?;
-    write_atomic(path, false, |w| {
-        w.write_all(&bytes).map_err(|e| IoError::io(path, e))
-    })
+    let bytes = pix.encode_png().map_err(|e| IoError::io(path, std::io::Error::other(format!("PNG encoding: {e}"))))?;
+    write_atomic(path, false, |w| w.write_all(&bytes).map_err(|e| IoError::io(path, e)))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -161,10 +150,7 @@ impl View {
             return Err(format!("camera {cam:?} is not finite"));
         }
         if !(cam.fov_deg > 0.0 && cam.fov_deg < 180.0) {
-            return Err(format!(
-                "camera fov_deg must be in (0, 180), got {}",
-                cam.fov_deg
-            ));
+            return Err(format!("camera fov_deg must be in (0, 180), got {}", cam.fov_deg));
         }
         let f = sub(cam.target, cam.eye);
         if norm(f) == 0.0 {
@@ -178,16 +164,7 @@ impl View {
         let right = normalize(r);
         let up = cross(right, fwd);
         let focal = 0.5 * h as f64 / (0.5 * cam.fov_deg.to_radians()).tan();
-        Ok(View {
-            eye: cam.eye,
-            right,
-            up,
-            fwd,
-            focal,
-            cx: 0.5 * w as f64,
-            cy: 0.5 * h as f64,
-            near,
-        })
+        Ok(View { eye: cam.eye, right, up, fwd, focal, cx: 0.5 * w as f64, cy: 0.5 * h as f64, near })
     }
 
     /// Camera coordinates (right, up, depth along the view direction).
@@ -211,19 +188,8 @@ impl Camera {
     /// A camera looking at the box `[lo, hi]` from the front-right and above (z up), at the
     /// distance where the whole box fits in the image of `width` x `height` pixels, leaving
     /// `margin_x` pixels free on the left and right and `margin_y` on the top and bottom.
-    pub fn fit(
-        lo: [f64; 3],
-        hi: [f64; 3],
-        width: u32,
-        height: u32,
-        margin_x: u32,
-        margin_y: u32,
-    ) -> Camera {
-        let c = [
-            0.5 * (lo[0] + hi[0]),
-            0.5 * (lo[1] + hi[1]),
-            0.5 * (lo[2] + hi[2]),
-        ];
+    pub fn fit(lo: [f64; 3], hi: [f64; 3], width: u32, height: u32, margin_x: u32, margin_y: u32) -> Camera {
+        let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])];
         let diag = norm(sub(hi, lo)).max(1e-9);
         let dir = normalize(DEFAULT_VIEW_DIR);
         let up = [0.0, 0.0, 1.0];
@@ -250,11 +216,7 @@ impl Camera {
         }
         let dist = 1.04 * dist;
         Camera {
-            eye: [
-                c[0] + dist * dir[0],
-                c[1] + dist * dir[1],
-                c[2] + dist * dir[2],
-            ],
+            eye: [c[0] + dist * dir[0], c[1] + dist * dir[1], c[2] + dist * dir[2]],
             target: c,
             up,
             fov_deg: DEFAULT_FOV_DEG,
@@ -268,15 +230,11 @@ impl Camera {
 /// Google's Turbo colour map (polynomial fit), `t` in [0, 1].
 fn turbo(t: f64) -> [u8; 3] {
     let x = t.clamp(0.0, 1.0);
-    let r = 0.13572138
-        + x * (4.61539260
-            + x * (-42.66032258 + x * (132.13108234 + x * (-152.94239396 + x * 59.28637943))));
-    let g = 0.09140261
-        + x * (2.19418839
-            + x * (4.84296658 + x * (-14.18503333 + x * (4.27729857 + x * 2.82956604))));
-    let b = 0.10667330
-        + x * (12.64194608
-            + x * (-60.58204836 + x * (110.36276771 + x * (-89.90310912 + x * 27.34824973))));
+    let r =
+        0.13572138 + x * (4.61539260 + x * (-42.66032258 + x * (132.13108234 + x * (-152.94239396 + x * 59.28637943))));
+    let g = 0.09140261 + x * (2.19418839 + x * (4.84296658 + x * (-14.18503333 + x * (4.27729857 + x * 2.82956604))));
+    let b =
+        0.10667330 + x * (12.64194608 + x * (-60.58204836 + x * (110.36276771 + x * (-89.90310912 + x * 27.34824973))));
     let q = |v: f64| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
     [q(r), q(g), q(b)]
 }
@@ -348,11 +306,8 @@ pub(crate) fn draw_text(pix: &mut Pixmap, x: i32, y: i32, scale: u32, text: &str
     let data = pix.data_mut();
     for (k, ch) in text.chars().enumerate() {
         let code = ch as usize;
-        let glyph = if code < 128 {
-            font8x8::legacy::BASIC_LEGACY[code]
-        } else {
-            font8x8::legacy::BASIC_LEGACY[b'?' as usize]
-        };
+        let glyph =
+            if code < 128 { font8x8::legacy::BASIC_LEGACY[code] } else { font8x8::legacy::BASIC_LEGACY[b'?' as usize] };
         let gx = x + k as i32 * 8 * s;
         for (row, bits) in glyph.iter().enumerate() {
             for col in 0..8 {
@@ -381,52 +336,22 @@ pub(crate) fn draw_text(pix: &mut Pixmap, x: i32, y: i32, scale: u32, text: &str
 /// A tiny-skia paint of one colour with alpha in [0, 1].
 pub(crate) fn paint(rgb: [u8; 3], alpha: f32) -> Paint<'static> {
     let mut p = Paint::default();
-    p.set_color(Color::from_rgba8(
-        rgb[0],
-        rgb[1],
-        rgb[2],
-        (alpha.clamp(0.0, 1.0) * 255.0).round() as u8,
-    ));
+    p.set_color(Color::from_rgba8(rgb[0], rgb[1], rgb[2], (alpha.clamp(0.0, 1.0) * 255.0).round() as u8));
     p.anti_alias = true;
     p
 }
 
-pub(crate) fn fill_rect(
-    pix: &mut Pixmap,
-    x: f32,
-    y: f32,
-    w: f32,
-    h: f32,
-    rgb: [u8; 3],
-    alpha: f32,
-) {
+pub(crate) fn fill_rect(pix: &mut Pixmap, x: f32, y: f32, w: f32, h: f32, rgb: [u8; 3], alpha: f32) {
     if let Some(r) = Rect::from_xywh(x, y, w, h) {
         pix.fill_rect(r, &paint(rgb, alpha), Transform::identity(), None);
     }
 }
 
-pub(crate) fn stroke_rect(
-    pix: &mut Pixmap,
-    x: f32,
-    y: f32,
-    w: f32,
-    h: f32,
-    rgb: [u8; 3],
-    width: f32,
-) {
+pub(crate) fn stroke_rect(pix: &mut Pixmap, x: f32, y: f32, w: f32, h: f32, rgb: [u8; 3], width: f32) {
     if let Some(r) = Rect::from_xywh(x, y, w, h) {
         let path = PathBuilder::from_rect(r);
-        let stroke = Stroke {
-            width,
-            ..Stroke::default()
-        };
-        pix.stroke_path(
-            &path,
-            &paint(rgb, 1.0),
-            &stroke,
-            Transform::identity(),
-            None,
-        );
+        let stroke = Stroke { width, ..Stroke::default() };
+        pix.stroke_path(&path, &paint(rgb, 1.0), &stroke, Transform::identity(), None);
     }
 }
 
@@ -475,10 +400,7 @@ impl Legend {
                     .max()
                     .unwrap_or(0)
                     .max(text_width("type (count)", s));
-                (
-                    w + 2 * pad,
-                    (types.len() as i32 + 1) * (ch * 3 / 2) + 2 * pad,
-                )
+                (w + 2 * pad, (types.len() as i32 + 1) * (ch * 3 / 2) + 2 * pad)
             }
         }
     }
@@ -500,36 +422,16 @@ pub(crate) fn render_pixmap(
 /// bar's (min, max) for [`ColorBy::Velocity`] and [`ColorBy::Id`] (values outside are clamped
 /// to its ends); `None` takes it from the snapshot (0 to the largest speed, smallest to
 /// largest id).
-fn legend_and_colors(
-    snap: &Snapshot,
-    color: ColorBy,
-    range: Option<(f64, f64)>,
-) -> (Legend, Vec<[u8; 3]>) {
+fn legend_and_colors(snap: &Snapshot, color: ColorBy, range: Option<(f64, f64)>) -> (Legend, Vec<[u8; 3]>) {
     match color {
         ColorBy::Velocity => {
             let (lo, hi) = range.unwrap_or_else(|| {
-                let vmax = snap
-                    .vel
-                    .par_iter()
-                    .map(|&v| speed(v))
-                    .filter(|s| s.is_finite())
-                    .reduce(|| 0.0, f64::max);
+                let vmax = snap.vel.par_iter().map(|&v| speed(v)).filter(|s| s.is_finite()).reduce(|| 0.0, f64::max);
                 (0.0, vmax)
             });
             let inv = if hi > lo { 1.0 / (hi - lo) } else { 0.0 };
-            let cols = snap
-                .vel
-                .par_iter()
-                .map(|&v| colormap((speed(v) - lo) * inv))
-                .collect();
-            (
-                Legend::Bar {
-                    label: "speed (m/s)".into(),
-                    min: lo,
-                    max: hi,
-                },
-                cols,
-            )
+            let cols = snap.vel.par_iter().map(|&v| colormap((speed(v) - lo) * inv)).collect();
+            (Legend::Bar { label: "speed (m/s)".into(), min: lo, max: hi }, cols)
         }
         ColorBy::Id => {
             let (lo, hi) = range.unwrap_or_else(|| {
@@ -538,19 +440,8 @@ fn legend_and_colors(
                 (lo as f64, hi as f64)
             });
             let span = if hi > lo { hi - lo } else { 1.0 };
-            let cols = snap
-                .ids
-                .par_iter()
-                .map(|&i| colormap((i as f64 - lo) / span))
-                .collect();
-            (
-                Legend::Bar {
-                    label: "id".into(),
-                    min: lo,
-                    max: hi,
-                },
-                cols,
-            )
+            let cols = snap.ids.par_iter().map(|&i| colormap((i as f64 - lo) / span)).collect();
+            (Legend::Bar { label: "id".into(), min: lo, max: hi }, cols)
         }
         ColorBy::Type => {
             let mut counts = std::collections::BTreeMap::<u32, usize>::new();
@@ -573,14 +464,7 @@ fn fit_with_legend(scene: ([f64; 3], [f64; 3]), w: u32, h: u32, legend: &Legend)
     let s = text_scale(w, h);
     let ch = 8 * s as i32;
     let (leg_w, _) = legend.size(s);
-    Camera::fit(
-        scene.0,
-        scene.1,
-        w,
-        h,
-        (leg_w + ch).min(w as i32 / 4) as u32,
-        (title_height(s) + ch / 2) as u32,
-    )
+    Camera::fit(scene.0, scene.1, w, h, (leg_w + ch).min(w as i32 / 4) as u32, (title_height(s) + ch / 2) as u32)
 }
 
 /// The camera [`render_snapshot_pixmap`] fits when `opts.camera` is `None`, but framing the
@@ -612,36 +496,25 @@ pub fn render_snapshot_pixmap(
     opts: &RenderOptions,
     color_range: Option<(f64, f64)>,
 ) -> Result<Pixmap, IoError> {
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
+    let invalid = |reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
     let n = snap.check(path)?;
     let (w, h) = (opts.width, opts.height);
     if w < 16 || h < 16 || w > MAX_SIDE || h > MAX_SIDE {
-        return Err(invalid(format!(
-            "image size {w} x {h}: each side must be in 16..={MAX_SIDE} pixels"
-        )));
+        return Err(invalid(format!("image size {w} x {h}: each side must be in 16..={MAX_SIDE} pixels")));
     }
     if let Some((lo, hi)) = color_range {
         if !lo.is_finite() || !hi.is_finite() || hi < lo {
-            return Err(invalid(format!(
-                "colour range ({lo}, {hi}) is not a finite interval"
-            )));
+            return Err(invalid(format!("colour range ({lo}, {hi}) is not a finite interval")));
         }
     }
     if let Some((lo, hi)) = bounds {
         if !finite3(lo) || !finite3(hi) || (0..3).any(|k| hi[k] < lo[k]) {
-            return Err(invalid(format!(
-                "bounds min {lo:?} / max {hi:?} are not a finite box"
-            )));
+            return Err(invalid(format!("bounds min {lo:?} / max {hi:?} are not a finite box")));
         }
     }
     for (i, &(p, nrm)) in walls.iter().enumerate() {
         if !finite3(p) || !finite3(nrm) || norm(nrm) == 0.0 {
-            return Err(invalid(format!(
-                "wall {i}: point {p:?} / normal {nrm:?} do not define a plane"
-            )));
+            return Err(invalid(format!("wall {i}: point {p:?} / normal {nrm:?} do not define a plane")));
         }
     }
 
@@ -681,14 +554,8 @@ pub fn render_snapshot_pixmap(
     };
     let view = View::new(&cam, w, h, 1e-6 * diag).map_err(invalid)?;
 
-    let mut pix =
-        Pixmap::new(w, h).ok_or_else(|| invalid(format!("cannot allocate a {w} x {h} image")))?;
-    pix.fill(Color::from_rgba8(
-        BACKGROUND[0],
-        BACKGROUND[1],
-        BACKGROUND[2],
-        255,
-    ));
+    let mut pix = Pixmap::new(w, h).ok_or_else(|| invalid(format!("cannot allocate a {w} x {h} image")))?;
+    pix.fill(Color::from_rgba8(BACKGROUND[0], BACKGROUND[1], BACKGROUND[2], 255));
 
     // Walls: clipped polygons, split into behind (camera on the inner side) and in front.
     let line_w = (1.0 + 0.6 * s as f32).min(4.0);
@@ -696,10 +563,8 @@ pub fn render_snapshot_pixmap(
     let mut front = Vec::new();
     for &(p, nrm) in walls {
         let poly = clip_plane_to_box(p, nrm, wall_box.0, wall_box.1);
-        let pts: Option<Vec<(f32, f32)>> = poly
-            .iter()
-            .map(|&q| view.project(q).map(|(x, y, _)| (x as f32, y as f32)))
-            .collect();
+        let pts: Option<Vec<(f32, f32)>> =
+            poly.iter().map(|&q| view.project(q).map(|(x, y, _)| (x as f32, y as f32))).collect();
         let Some(pts) = pts else { continue };
         if pts.len() < 3 {
             continue;
@@ -718,25 +583,10 @@ pub fn render_snapshot_pixmap(
         }
     }
     let wall_rgb = [70, 90, 125];
-    let stroke = Stroke {
-        width: line_w,
-        ..Stroke::default()
-    };
+    let stroke = Stroke { width: line_w, ..Stroke::default() };
     for path in &back {
-        pix.fill_path(
-            path,
-            &paint(wall_rgb, 0.09),
-            FillRule::Winding,
-            Transform::identity(),
-            None,
-        );
-        pix.stroke_path(
-            path,
-            &paint(wall_rgb, 0.55),
-            &stroke,
-            Transform::identity(),
-            None,
-        );
+        pix.fill_path(path, &paint(wall_rgb, 0.09), FillRule::Winding, Transform::identity(), None);
+        pix.stroke_path(path, &paint(wall_rgb, 0.55), &stroke, Transform::identity(), None);
     }
 
     // Objects behind the particles.
@@ -744,11 +594,8 @@ pub fn render_snapshot_pixmap(
     objects.draw(&mut pix, false, line_w);
 
     // Polyhedra: flat-shaded faces into a depth buffer the spheres then test against.
-    let by_id: std::collections::HashMap<u32, usize> = if meshes.faces.is_empty() {
-        Default::default()
-    } else {
-        (0..n).map(|i| (snap.ids[i], i)).collect()
-    };
+    let by_id: std::collections::HashMap<u32, usize> =
+        if meshes.faces.is_empty() { Default::default() } else { (0..n).map(|i| (snap.ids[i], i)).collect() };
     let mut is_poly = vec![false; if meshes.faces.is_empty() { 0 } else { n }];
     let mut poly_ids = std::collections::BTreeSet::new();
     let mut zbuf = Vec::new();
@@ -764,9 +611,7 @@ pub fn render_snapshot_pixmap(
                 }
                 None => legend_color(&legend, opts.color, f),
             };
-            draw_face(
-                data, &mut zbuf, w as usize, h as usize, &view, &f.verts, rgb,
-            );
+            draw_face(data, &mut zbuf, w as usize, h as usize, &view, &f.verts, rgb);
         }
     }
 
@@ -786,14 +631,7 @@ pub fn render_snapshot_pixmap(
             if x + rr < 0.0 || y + rr < 0.0 || x - rr > wf || y - rr > hf {
                 return None;
             }
-            Some(Disc {
-                depth: z as f32,
-                x,
-                y,
-                r,
-                zr: p[3].abs() as f32,
-                rgb: colors[i],
-            })
+            Some(Disc { depth: z as f32, x, y, r, zr: p[3].abs() as f32, rgb: colors[i] })
         })
         .collect();
     discs.par_sort_by(|a, b| b.depth.total_cmp(&a.depth));
@@ -807,20 +645,8 @@ pub fn render_snapshot_pixmap(
     objects.draw(&mut pix, true, line_w);
 
     for path in &front {
-        pix.fill_path(
-            path,
-            &paint(wall_rgb, 0.03),
-            FillRule::Winding,
-            Transform::identity(),
-            None,
-        );
-        pix.stroke_path(
-            path,
-            &paint(wall_rgb, 0.45),
-            &stroke,
-            Transform::identity(),
-            None,
-        );
+        pix.fill_path(path, &paint(wall_rgb, 0.03), FillRule::Winding, Transform::identity(), None);
+        pix.stroke_path(path, &paint(wall_rgb, 0.45), &stroke, Transform::identity(), None);
     }
 
     // Title and legend.
@@ -833,22 +659,11 @@ pub fn render_snapshot_pixmap(
         title.push_str(&format!("step {}   {} spheres", snap.step, n));
     } else {
         let n_sph = n.saturating_sub(is_poly.iter().filter(|&&b| b).count());
-        title.push_str(&format!(
-            "step {}   {n_sph} spheres, {n_poly} polyhedra",
-            snap.step
-        ));
+        title.push_str(&format!("step {}   {n_sph} spheres, {n_poly} polyhedra", snap.step));
     }
     fill_rect(&mut pix, 0.0, 0.0, wf, title_h as f32, [255, 255, 255], 0.6);
     draw_text(&mut pix, ch, ch, s, &title, TEXT);
-    draw_legend(
-        &mut pix,
-        &legend,
-        s,
-        w as i32 - leg_w - ch / 2,
-        title_h + ch / 2,
-        leg_w,
-        leg_h,
-    );
+    draw_legend(&mut pix, &legend, s, w as i32 - leg_w - ch / 2, title_h + ch / 2, leg_w, leg_h);
     Ok(pix)
 }
 
@@ -994,27 +809,15 @@ impl Meshes {
 
     /// The faces of the polyhedral particles of `snap` (`shapes[type]`, body frame, `None`
     /// for spheres) at their poses, as [`super::write_polyhedra_vtp`] writes them.
-    pub fn polyhedra_of(
-        snap: &Snapshot,
-        shapes: &[Option<crate::shape::ConvexShape>],
-    ) -> Vec<ParticleFace> {
+    pub fn polyhedra_of(snap: &Snapshot, shapes: &[Option<crate::shape::ConvexShape>]) -> Vec<ParticleFace> {
         use blaze_kernels::math::{Quat, Vec3};
         let mut out = Vec::new();
-        let n = snap
-            .pos
-            .len()
-            .min(snap.types.len())
-            .min(snap.ids.len())
-            .min(snap.vel.len());
+        let n = snap.pos.len().min(snap.types.len()).min(snap.ids.len()).min(snap.vel.len());
         for i in 0..n {
             let Some(Some(shape)) = shapes.get(snap.types[i] as usize) else {
                 continue;
             };
-            let q = snap
-                .orient
-                .get(i)
-                .map(|q| Quat::from4(*q))
-                .unwrap_or(Quat::IDENTITY);
+            let q = snap.orient.get(i).map(|q| Quat::from4(*q)).unwrap_or(Quat::IDENTITY);
             let x = Vec3::from4(snap.pos[i]);
             let verts: Vec<[f64; 3]> = shape
                 .vertices()
@@ -1053,20 +856,14 @@ impl Meshes {
             }
             let (pts, polys) = posed.surface(o, origin, 48);
             for poly in polys {
-                out.push(ObjectPolygon {
-                    object: o as i32,
-                    verts: poly.iter().map(|&k| pts[k]).collect(),
-                });
+                out.push(ObjectPolygon { object: o as i32, verts: poly.iter().map(|&k| pts[k]).collect() });
             }
         }
         out
     }
 
     pub(crate) fn vertices(&self) -> impl Iterator<Item = &[f64; 3]> {
-        self.faces
-            .iter()
-            .flat_map(|f| f.verts.iter())
-            .chain(self.objects.iter().flat_map(|o| o.verts.iter()))
+        self.faces.iter().flat_map(|f| f.verts.iter()).chain(self.objects.iter().flat_map(|o| o.verts.iter()))
     }
 }
 
@@ -1089,15 +886,7 @@ fn legend_color(legend: &Legend, color: ColorBy, f: &ParticleFace) -> [u8; 3] {
 /// ambient shading from its normal (lit from whichever side faces the camera), the pixels
 /// within 0.75 px of its edges darkened to outline it. Polygons crossing the near plane are
 /// skipped.
-fn draw_face(
-    data: &mut [u8],
-    zbuf: &mut [f32],
-    w: usize,
-    h: usize,
-    view: &View,
-    verts: &[[f64; 3]],
-    rgb: [u8; 3],
-) {
+fn draw_face(data: &mut [u8], zbuf: &mut [f32], w: usize, h: usize, view: &View, verts: &[[f64; 3]], rgb: [u8; 3]) {
     if verts.len() < 3 || !verts.iter().all(|v| finite3(*v)) {
         return;
     }
@@ -1114,20 +903,12 @@ fn draw_face(
     if dot(nrm, cv[0]) > 0.0 {
         nrm = [-nrm[0], -nrm[1], -nrm[2]];
     }
-    let lam =
-        (nrm[0] as f32 * LIGHT[0] + nrm[1] as f32 * LIGHT[1] - nrm[2] as f32 * LIGHT[2]).max(0.0);
+    let lam = (nrm[0] as f32 * LIGHT[0] + nrm[1] as f32 * LIGHT[1] - nrm[2] as f32 * LIGHT[2]).max(0.0);
     let shade = 0.30 + 0.70 * lam;
     let face = rgb.map(|c| (c as f32 * shade).round().min(255.0) as u8);
     let edge = rgb.map(|c| (c as f32 * shade * 0.72).round().min(255.0) as u8);
-    let pts: Vec<(f64, f64)> = cv
-        .iter()
-        .map(|c| {
-            (
-                view.cx + c[0] * view.focal / c[2],
-                view.cy - c[1] * view.focal / c[2],
-            )
-        })
-        .collect();
+    let pts: Vec<(f64, f64)> =
+        cv.iter().map(|c| (view.cx + c[0] * view.focal / c[2], view.cy - c[1] * view.focal / c[2])).collect();
     let m = pts.len();
     let mut area = 0.0;
     for i in 0..m {
@@ -1147,12 +928,7 @@ fn draw_face(
             (l > 0.0).then(|| (a / l, b / l, -(a * p.0 + b * p.1) / l))
         })
         .collect();
-    let (mut x0, mut y0, mut x1, mut y1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
     for p in &pts {
         x0 = x0.min(p.0);
         y0 = y0.min(p.1);
@@ -1185,11 +961,7 @@ fn draw_face(
             let dx = (fx - view.cx) / view.focal;
             let den = nrm[0] * dx + nrm[1] * dy + nrm[2];
             let t = d0 / den;
-            let z = if t.is_finite() && t > 0.0 {
-                t
-            } else {
-                mean_depth
-            } as f32;
+            let z = if t.is_finite() && t > 0.0 { t } else { mean_depth } as f32;
             let k = py * w + px;
             if z >= zbuf[k] {
                 continue;
@@ -1214,9 +986,7 @@ impl ObjectLayers {
     const RGB: [u8; 3] = [96, 72, 140];
 
     fn new(polys: &[ObjectPolygon], view: &View, cam: &Camera, snap: &Snapshot) -> ObjectLayers {
-        let mut out = ObjectLayers {
-            layers: [(None, None), (None, None)],
-        };
+        let mut out = ObjectLayers { layers: [(None, None), (None, None)] };
         if polys.is_empty() {
             return out;
         }
@@ -1231,14 +1001,9 @@ impl ObjectLayers {
             }
             (k > 0).then(|| acc.map(|a| a / k as f64))
         };
-        let reference = mean(
-            &mut snap
-                .pos
-                .iter()
-                .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]),
-        )
-        .or_else(|| mean(&mut polys.iter().flat_map(|p| p.verts.iter().copied())))
-        .unwrap_or([0.0; 3]);
+        let reference = mean(&mut snap.pos.iter().map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]))
+            .or_else(|| mean(&mut polys.iter().flat_map(|p| p.verts.iter().copied())))
+            .unwrap_or([0.0; 3]);
         // Per object: vertex mean (to orient normals outwards for silhouettes).
         let mut centres = std::collections::HashMap::<i32, ([f64; 3], usize)>::new();
         for p in polys {
@@ -1254,20 +1019,14 @@ impl ObjectLayers {
         let mut ebs = [PathBuilder::new(), PathBuilder::new()];
         // Edge key (object, sorted endpoint bits) -> (faces seen, first face normal, front?, toward camera?)
         type Key = (i32, [u64; 6]);
-        let mut edge_map = std::collections::HashMap::<
-            Key,
-            (usize, [f64; 3], bool, bool, [f64; 3], [f64; 3]),
-        >::new();
+        let mut edge_map = std::collections::HashMap::<Key, (usize, [f64; 3], bool, bool, [f64; 3], [f64; 3])>::new();
         let mut order: Vec<Key> = Vec::new();
         for p in polys {
             if p.verts.len() < 2 || !p.verts.iter().all(|v| finite3(*v)) {
                 continue;
             }
             let nn = polygon_area_normal(&p.verts);
-            let c = p
-                .verts
-                .iter()
-                .fold([0.0; 3], |a, v| [a[0] + v[0], a[1] + v[1], a[2] + v[2]]);
+            let c = p.verts.iter().fold([0.0; 3], |a, v| [a[0] + v[0], a[1] + v[1], a[2] + v[2]]);
             let c = c.map(|x| x / p.verts.len() as f64);
             let (nrm, front, toward) = if norm(nn) > 0.0 {
                 let mut nrm = normalize(nn);
@@ -1282,11 +1041,8 @@ impl ObjectLayers {
             } else {
                 ([0.0; 3], true, true)
             };
-            let pts: Option<Vec<(f32, f32)>> = p
-                .verts
-                .iter()
-                .map(|&q| view.project(q).map(|(x, y, _)| (x as f32, y as f32)))
-                .collect();
+            let pts: Option<Vec<(f32, f32)>> =
+                p.verts.iter().map(|&q| view.project(q).map(|(x, y, _)| (x as f32, y as f32))).collect();
             let Some(mut pts) = pts else { continue };
             if pts.len() >= 3 {
                 let mut area = 0.0f32;
@@ -1351,26 +1107,11 @@ impl ObjectLayers {
         let (fill, edges) = &self.layers[front as usize];
         let (fa, ea) = if front { (0.06, 0.6) } else { (0.10, 0.45) };
         if let Some(path) = fill {
-            pix.fill_path(
-                path,
-                &paint(Self::RGB, fa),
-                FillRule::Winding,
-                Transform::identity(),
-                None,
-            );
+            pix.fill_path(path, &paint(Self::RGB, fa), FillRule::Winding, Transform::identity(), None);
         }
         if let Some(path) = edges {
-            let stroke = Stroke {
-                width: line_w,
-                ..Stroke::default()
-            };
-            pix.stroke_path(
-                path,
-                &paint(Self::RGB, ea),
-                &stroke,
-                Transform::identity(),
-                None,
-            );
+            let stroke = Stroke { width: line_w, ..Stroke::default() };
+            pix.stroke_path(path, &paint(Self::RGB, ea), &stroke, Transform::identity(), None);
         }
     }
 }
@@ -1378,24 +1119,8 @@ impl ObjectLayers {
 fn draw_legend(pix: &mut Pixmap, legend: &Legend, s: u32, x: i32, y: i32, lw: i32, lh: i32) {
     let ch = 8 * s as i32;
     let pad = ch;
-    fill_rect(
-        pix,
-        x as f32,
-        y as f32,
-        lw as f32,
-        lh as f32,
-        [255, 255, 255],
-        0.82,
-    );
-    stroke_rect(
-        pix,
-        x as f32 + 0.5,
-        y as f32 + 0.5,
-        lw as f32 - 1.0,
-        lh as f32 - 1.0,
-        [200, 204, 212],
-        1.0,
-    );
+    fill_rect(pix, x as f32, y as f32, lw as f32, lh as f32, [255, 255, 255], 0.82);
+    stroke_rect(pix, x as f32 + 0.5, y as f32 + 0.5, lw as f32 - 1.0, lh as f32 - 1.0, [200, 204, 212], 1.0);
     let (x, y) = (x + pad, y + pad);
     match legend {
         Legend::Bar { label, min, max } => {
@@ -1405,15 +1130,7 @@ fn draw_legend(pix: &mut Pixmap, legend: &Legend, s: u32, x: i32, y: i32, lw: i3
             let by = y + ch + ch / 2;
             for j in 0..bar_h {
                 let t = 1.0 - (j as f64 + 0.5) / bar_h as f64;
-                fill_rect(
-                    pix,
-                    x as f32,
-                    (by + j) as f32,
-                    bar_w as f32,
-                    1.0,
-                    colormap(t),
-                    1.0,
-                );
+                fill_rect(pix, x as f32, (by + j) as f32, bar_w as f32, 1.0, colormap(t), 1.0);
             }
             stroke_rect(
                 pix,
@@ -1433,15 +1150,7 @@ fn draw_legend(pix: &mut Pixmap, legend: &Legend, s: u32, x: i32, y: i32, lw: i3
             let step = ch * 3 / 2;
             for (k, (t, c)) in types.iter().enumerate() {
                 let ty = y + (k as i32 + 1) * step;
-                fill_rect(
-                    pix,
-                    x as f32,
-                    ty as f32,
-                    ch as f32,
-                    ch as f32,
-                    type_color(*t),
-                    1.0,
-                );
+                fill_rect(pix, x as f32, ty as f32, ch as f32, ch as f32, type_color(*t), 1.0);
                 draw_text(pix, x + 2 * ch, ty, s, &format!("{t}  ({c})"), TEXT);
             }
         }
@@ -1508,34 +1217,19 @@ fn find_array(attrs: &[Attribute], name: &str) -> Option<(IOBuffer, usize)> {
 /// (`particles_000500.vtu`), the time from a `particles.pvd` in the file's directory or the
 /// one above that lists it. Errors name `path`.
 pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
+    let invalid = |reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
     let vtk = import_vtk(path)?;
     let piece = match vtk.data {
-        DataSet::UnstructuredGrid { mut pieces, .. } if !pieces.is_empty() => {
-            match pieces.remove(0) {
-                Piece::Inline(p) => *p,
-                _ => return Err(invalid("expected an inline UnstructuredGrid piece".into())),
-            }
-        }
-        _ => {
-            return Err(invalid(
-                "not a VTK UnstructuredGrid (.vtu) with a piece".into(),
-            ))
-        }
+        DataSet::UnstructuredGrid { mut pieces, .. } if !pieces.is_empty() => match pieces.remove(0) {
+            Piece::Inline(p) => *p,
+            _ => return Err(invalid("expected an inline UnstructuredGrid piece".into())),
+        },
+        _ => return Err(invalid("not a VTK UnstructuredGrid (.vtu) with a piece".into())),
     };
-    let points: Vec<Real> = piece
-        .points
-        .cast_into()
-        .ok_or_else(|| invalid("points are not numbers".into()))?;
+    let points: Vec<Real> = piece.points.cast_into().ok_or_else(|| invalid("points are not numbers".into()))?;
     let n = points.len() / 3;
     if 3 * n != points.len() {
-        return Err(invalid(format!(
-            "{} point coordinates is not a multiple of 3",
-            points.len()
-        )));
+        return Err(invalid(format!("{} point coordinates is not a multiple of 3", points.len())));
     }
     let attrs = &piece.data.point;
     let get = |name: &str, comps: usize, required: bool| -> Result<Option<Vec<f64>>, IoError> {
@@ -1543,9 +1237,7 @@ pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
             None if required => Err(invalid(format!("no point array `{name}`"))),
             None => Ok(None),
             Some((buf, nc)) => {
-                let v: Vec<f64> = buf
-                    .cast_into()
-                    .ok_or_else(|| invalid(format!("array `{name}` is not numeric")))?;
+                let v: Vec<f64> = buf.cast_into().ok_or_else(|| invalid(format!("array `{name}` is not numeric")))?;
                 if nc != comps || v.len() != comps * n {
                     return Err(invalid(format!(
                         "array `{name}` has {} values in {nc} components, expected {} ({n} points x {comps})",
@@ -1564,18 +1256,11 @@ pub fn read_snapshot_vtu(path: &Path) -> Result<SnapshotData, IoError> {
     let ids = get("id", 1, false)?;
     let vec4 = |v: &Option<Vec<f64>>| -> Vec<[Real; 4]> {
         match v {
-            Some(v) => v
-                .chunks_exact(3)
-                .map(|c| [c[0] as Real, c[1] as Real, c[2] as Real, 0.0])
-                .collect(),
+            Some(v) => v.chunks_exact(3).map(|c| [c[0] as Real, c[1] as Real, c[2] as Real, 0.0]).collect(),
             None => vec![[0.0; 4]; n],
         }
     };
-    let pos = points
-        .chunks_exact(3)
-        .zip(&radius)
-        .map(|(c, &r)| [c[0], c[1], c[2], r as Real])
-        .collect();
+    let pos = points.chunks_exact(3).zip(&radius).map(|(c, &r)| [c[0], c[1], c[2], r as Real]).collect();
     let step = step_from_name(path).unwrap_or(0);
     Ok(SnapshotData {
         time: time_from_pvd(path).unwrap_or(f64::NAN),
@@ -1611,11 +1296,7 @@ fn time_from_pvd(path: &Path) -> Option<f64> {
     let dir = path.parent()?;
     let dirs = [Some(dir), dir.parent()];
     for d in dirs.into_iter().flatten() {
-        let d = if d.as_os_str().is_empty() {
-            Path::new(".")
-        } else {
-            d
-        };
+        let d = if d.as_os_str().is_empty() { Path::new(".") } else { d };
         let Ok(text) = std::fs::read_to_string(d.join("particles.pvd")) else {
             continue;
         };
@@ -1692,27 +1373,14 @@ pub fn read_walls_vtp(path: &Path) -> Result<Walls, IoError> {
 /// writes `DIR/walls.vtp` and `DIR/snapshots/particles_*.vtu`).
 pub fn find_walls_vtp(snapshot: &Path) -> Option<PathBuf> {
     let dir = snapshot.parent()?;
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    [Some(dir), dir.parent()]
-        .into_iter()
-        .flatten()
-        .map(|d| d.join("walls.vtp"))
-        .find(|p| p.is_file())
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    [Some(dir), dir.parent()].into_iter().flatten().map(|d| d.join("walls.vtp")).find(|p| p.is_file())
 }
 
 /// The points, polygons (vertex index loops) and attributes of the first piece of a VTK XML
 /// PolyData file. Errors name `path`.
-fn read_polygons(
-    path: &Path,
-) -> Result<(Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes), IoError> {
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
+fn read_polygons(path: &Path) -> Result<(Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes), IoError> {
+    let invalid = |reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
     let vtk = import_vtk(path)?;
     let piece = match vtk.data {
         DataSet::PolyData { mut pieces, .. } if !pieces.is_empty() => match pieces.remove(0) {
@@ -1721,10 +1389,7 @@ fn read_polygons(
         },
         _ => return Err(invalid("not a VTK PolyData (.vtp) with a piece".into())),
     };
-    let flat: Vec<f64> = piece
-        .points
-        .cast_into()
-        .ok_or_else(|| invalid("points are not numbers".into()))?;
+    let flat: Vec<f64> = piece.points.cast_into().ok_or_else(|| invalid("points are not numbers".into()))?;
     let pts: Vec<[f64; 3]> = flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     let mut polys = Vec::new();
     if let Some(vn) = piece.polys {
@@ -1769,10 +1434,7 @@ pub fn read_polyhedra_vtp(path: &Path) -> Result<Vec<ParticleFace>, IoError> {
     let mut verts_of = std::collections::HashMap::<u32, std::collections::BTreeSet<usize>>::new();
     if vel.is_some() {
         for (c, poly) in polys.iter().enumerate() {
-            verts_of
-                .entry(id_of(c))
-                .or_default()
-                .extend(poly.iter().copied());
+            verts_of.entry(id_of(c)).or_default().extend(poly.iter().copied());
         }
     }
     let mean: std::collections::HashMap<u32, [f64; 3]> = match &vel {
@@ -1839,11 +1501,7 @@ pub fn find_polyhedra_vtp(snapshot: &Path) -> Option<PathBuf> {
 /// or one up (a run writes `DIR/objects.vtp`, `DIR/objects/` and `DIR/snapshots/`).
 pub fn find_objects_vtp(snapshot: &Path) -> Option<PathBuf> {
     let dir = snapshot.parent()?;
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
     let step = step_from_name(snapshot);
     for d in [Some(dir), dir.parent()].into_iter().flatten() {
         if let Some(step) = step {
@@ -1868,20 +1526,11 @@ mod tests {
 
     /// 50 spheres on a jittered grid in a unit box, slow, ids 0..49, two types.
     fn fifty() -> SnapshotData {
-        let mut d = SnapshotData {
-            time: 0.25,
-            step: 2500,
-            ..Default::default()
-        };
+        let mut d = SnapshotData { time: 0.25, step: 2500, ..Default::default() };
         for i in 0..50u32 {
             let (a, b, c) = (i % 5, (i / 5) % 5, i / 25);
             let r = 0.05 + 0.01 * (i % 3) as Real;
-            d.pos.push([
-                0.15 + 0.17 * a as Real,
-                0.15 + 0.17 * b as Real,
-                0.1 + 0.12 * c as Real,
-                r,
-            ]);
+            d.pos.push([0.15 + 0.17 * a as Real, 0.15 + 0.17 * b as Real, 0.1 + 0.12 * c as Real, r]);
             d.vel.push([0.01 * (i % 7) as Real, 0.0, -0.02, 0.0]);
             d.omega.push([0.0; 4]);
             d.ids.push(i);
@@ -1904,10 +1553,8 @@ mod tests {
 
     fn variance(p: &Pixmap) -> f64 {
         let px = p.pixels();
-        let lum: Vec<f64> = px
-            .iter()
-            .map(|c| 0.299 * c.red() as f64 + 0.587 * c.green() as f64 + 0.114 * c.blue() as f64)
-            .collect();
+        let lum: Vec<f64> =
+            px.iter().map(|c| 0.299 * c.red() as f64 + 0.587 * c.green() as f64 + 0.114 * c.blue() as f64).collect();
         let m = lum.iter().sum::<f64>() / lum.len() as f64;
         lum.iter().map(|l| (l - m) * (l - m)).sum::<f64>() / lum.len() as f64
     }
@@ -1916,27 +1563,10 @@ mod tests {
     fn fifty_spheres_render_to_a_png_of_the_requested_size() {
         let dir = TempDir::new("render");
         let d = fifty();
-        for (color, name) in [
-            (ColorBy::Velocity, "v.png"),
-            (ColorBy::Type, "t.png"),
-            (ColorBy::Id, "i.png"),
-        ] {
+        for (color, name) in [(ColorBy::Velocity, "v.png"), (ColorBy::Type, "t.png"), (ColorBy::Id, "i.png")] {
             let path = dir.0.join("pics").join(name);
-            let opts = RenderOptions {
-                width: 640,
-                height: 480,
-                color,
-                camera: None,
-            };
-            render_snapshot_png(
-                &path,
-                &d.as_snapshot(),
-                &box_walls(),
-                Some(UNIT),
-                &Meshes::default(),
-                &opts,
-            )
-            .unwrap();
+            let opts = RenderOptions { width: 640, height: 480, color, camera: None };
+            render_snapshot_png(&path, &d.as_snapshot(), &box_walls(), Some(UNIT), &Meshes::default(), &opts).unwrap();
             let back = Pixmap::load_png(&path).expect("decodes");
             assert_eq!((back.width(), back.height()), (640, 480));
             let var = variance(&back);
@@ -1960,39 +1590,20 @@ mod tests {
         for t in d.types.iter_mut().take(50) {
             *t = 1;
         }
-        let cam = Camera {
-            eye: [0.5, -2.0, 0.5],
-            target: [0.5, 0.5, 0.5],
-            up: [0.0, 0.0, 1.0],
-            fov_deg: 30.0,
-        };
+        let cam = Camera { eye: [0.5, -2.0, 0.5], target: [0.5, 0.5, 0.5], up: [0.0, 0.0, 1.0], fov_deg: 30.0 };
         let path = Path::new("unused.png");
-        let mut opts = RenderOptions {
-            width: 320,
-            height: 240,
-            color: ColorBy::Type,
-            camera: Some(cam),
-        };
+        let mut opts = RenderOptions { width: 320, height: 240, color: ColorBy::Type, camera: Some(cam) };
         let pix = render_pixmap(path, &d.as_snapshot(), &[], None, &opts).unwrap();
         let c = pix.pixel(160, 120).unwrap();
-        assert!(
-            c.blue() > c.red() + 40 && c.blue() > c.green() + 20,
-            "type 0 should be blue: {c:?}"
-        );
+        assert!(c.blue() > c.red() + 40 && c.blue() > c.green() + 20, "type 0 should be blue: {c:?}");
 
         opts.color = ColorBy::Velocity;
         let pix = render_pixmap(path, &d.as_snapshot(), &[], None, &opts).unwrap();
         let c = pix.pixel(160, 120).unwrap();
-        assert!(
-            c.red() > c.blue() + 60 && c.red() > c.green(),
-            "fastest should be red: {c:?}"
-        );
+        assert!(c.red() > c.blue() + 60 && c.red() > c.green(), "fastest should be red: {c:?}");
         // A corner shows the background.
         let bg = pix.pixel(2, h_minus(&pix, 3)).unwrap();
-        assert_eq!(
-            (bg.red(), bg.green(), bg.blue()),
-            (BACKGROUND[0], BACKGROUND[1], BACKGROUND[2])
-        );
+        assert_eq!((bg.red(), bg.green(), bg.blue()), (BACKGROUND[0], BACKGROUND[1], BACKGROUND[2]));
     }
 
     fn h_minus(p: &Pixmap, k: u32) -> u32 {
@@ -2003,52 +1614,27 @@ mod tests {
     fn bad_inputs_name_the_file() {
         let d = fifty();
         let path = Path::new("/nonexistent-dir-for-test/x.png");
-        let opts = RenderOptions {
-            width: 4,
-            ..Default::default()
-        };
-        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts)
-            .unwrap_err();
+        let opts = RenderOptions { width: 4, ..Default::default() };
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts).unwrap_err();
         assert_eq!(e.path(), path);
         assert!(e.to_string().contains("image size"), "{e}");
-        let cam = Camera {
-            eye: [0.0; 3],
-            target: [0.0; 3],
-            up: [0.0, 0.0, 1.0],
-            fov_deg: 30.0,
-        };
-        let opts = RenderOptions {
-            camera: Some(cam),
-            ..Default::default()
-        };
-        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts)
-            .unwrap_err();
+        let cam = Camera { eye: [0.0; 3], target: [0.0; 3], up: [0.0, 0.0, 1.0], fov_deg: 30.0 };
+        let opts = RenderOptions { camera: Some(cam), ..Default::default() };
+        let e = render_snapshot_png(path, &d.as_snapshot(), &[], None, &Meshes::default(), &opts).unwrap_err();
         assert!(e.to_string().contains("coincide"), "{e}");
         let mut short = d.as_snapshot();
         short.ids = &d.ids[..3];
-        let e = render_snapshot_png(
-            path,
-            &short,
-            &[],
-            None,
-            &Meshes::default(),
-            &RenderOptions::default(),
-        )
-        .unwrap_err();
+        let e =
+            render_snapshot_png(path, &short, &[], None, &Meshes::default(), &RenderOptions::default()).unwrap_err();
         assert!(matches!(e, IoError::InvalidSnapshot { .. }), "{e}");
     }
 
     #[test]
     fn empty_snapshot_renders() {
         let d = SnapshotData::default();
-        let pix = render_pixmap(
-            Path::new("e.png"),
-            &d.as_snapshot(),
-            &box_walls(),
-            Some(UNIT),
-            &RenderOptions::default(),
-        )
-        .unwrap();
+        let pix =
+            render_pixmap(Path::new("e.png"), &d.as_snapshot(), &box_walls(), Some(UNIT), &RenderOptions::default())
+                .unwrap();
         assert_eq!(pix.width(), 1280);
     }
 
@@ -2078,20 +1664,9 @@ mod tests {
             assert!(dot(*n, sub(*p, *p0)).abs() < 1e-12);
         }
         // Rendering what was read back gives the same picture as rendering the original.
-        let opts = RenderOptions {
-            width: 200,
-            height: 150,
-            ..Default::default()
-        };
+        let opts = RenderOptions { width: 200, height: 150, ..Default::default() };
         let a = render_pixmap(&vtu, &d.as_snapshot(), &box_walls(), Some(UNIT), &opts).unwrap();
-        let b = render_pixmap(
-            &vtu,
-            &back.as_snapshot(),
-            &walls.planes,
-            walls.bounds,
-            &opts,
-        )
-        .unwrap();
+        let b = render_pixmap(&vtu, &back.as_snapshot(), &walls.planes, walls.bounds, &opts).unwrap();
         assert!(a.data() == b.data());
 
         let e = read_snapshot_vtu(&dir.0.join("walls.vtp")).unwrap_err();
@@ -2116,37 +1691,19 @@ mod tests {
             types: vec![ORANGE_TYPE],
         };
         let shapes = vec![None, Some(crate::shape::ConvexShape::cube(0.2).unwrap())];
-        let cam = Camera {
-            eye: [1.6, -1.4, 1.5],
-            target: [0.5, 0.5, 0.5],
-            up: [0.0, 0.0, 1.0],
-            fov_deg: 30.0,
-        };
+        let cam = Camera { eye: [1.6, -1.4, 1.5], target: [0.5, 0.5, 0.5], up: [0.0, 0.0, 1.0], fov_deg: 30.0 };
         (d, shapes, cam)
     }
 
     fn opts_for(cam: Camera) -> RenderOptions {
-        RenderOptions {
-            width: 320,
-            height: 240,
-            color: ColorBy::Type,
-            camera: Some(cam),
-        }
+        RenderOptions { width: 320, height: 240, color: ColorBy::Type, camera: Some(cam) }
     }
 
     /// The picture of the polyhedra (and spheres) of `d` seen by `cam`, without walls.
-    fn render_shapes(
-        d: &SnapshotData,
-        shapes: &[Option<crate::shape::ConvexShape>],
-        cam: Camera,
-    ) -> tiny_skia::Pixmap {
+    fn render_shapes(d: &SnapshotData, shapes: &[Option<crate::shape::ConvexShape>], cam: Camera) -> tiny_skia::Pixmap {
         let snap = d.as_snapshot();
-        let meshes = Meshes {
-            faces: Meshes::polyhedra_of(&snap, shapes),
-            objects: Vec::new(),
-        };
-        render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None)
-            .unwrap()
+        let meshes = Meshes { faces: Meshes::polyhedra_of(&snap, shapes), objects: Vec::new() };
+        render_snapshot_pixmap(Path::new("x.png"), &snap, &[], None, &meshes, &opts_for(cam), None).unwrap()
     }
 
     fn is_bg(c: tiny_skia::PremultipliedColorU8) -> bool {
@@ -2172,10 +1729,7 @@ mod tests {
         let (d, shapes, cam) = one_cube();
         let snap = d.as_snapshot();
         let opts = opts_for(cam);
-        let meshes = Meshes {
-            faces: Meshes::polyhedra_of(&snap, &shapes),
-            objects: Vec::new(),
-        };
+        let meshes = Meshes { faces: Meshes::polyhedra_of(&snap, &shapes), objects: Vec::new() };
         assert_eq!(meshes.faces.len(), 6);
         let path = Path::new("cube.png");
         let pix = render_snapshot_pixmap(path, &snap, &[], None, &meshes, &opts, None).unwrap();
@@ -2190,10 +1744,7 @@ mod tests {
                 (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
             }
         }
-        assert!(
-            x1 - x0 > 20.0 && y1 - y0 > 20.0,
-            "cube projects to {x0}..{x1} x {y0}..{y1}"
-        );
+        assert!(x1 - x0 > 20.0 && y1 - y0 > 20.0, "cube projects to {x0}..{x1} x {y0}..{y1}");
         let (mut inside, mut coloured) = (0, 0);
         for y in 0..240 {
             for x in 0..320 {
@@ -2209,29 +1760,21 @@ mod tests {
             }
         }
         // A cube's outline (a hexagon here) fills well over half of its bounding box.
-        assert!(
-            coloured * 2 > inside,
-            "{coloured} of {inside} pixels in the cube's box are orange"
-        );
+        assert!(coloured * 2 > inside, "{coloured} of {inside} pixels in the cube's box are orange");
         let c = pix.pixel(160, 120).unwrap();
         assert!(orange(c), "centre pixel {c:?}");
 
         // The same snapshot without the polyhedra: its disc reaches past the cube's box.
-        let disc = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None)
-            .unwrap();
+        let disc = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None).unwrap();
         let outside = (0..240u32)
             .flat_map(|y| (0..320u32).map(move |x| (x, y)))
             .filter(|&(x, y)| {
                 let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
-                scene_area(x, y)
-                    && !(fx >= x0 - 1.0 && fx <= x1 + 1.0 && fy >= y0 - 1.0 && fy <= y1 + 1.0)
+                scene_area(x, y) && !(fx >= x0 - 1.0 && fx <= x1 + 1.0 && fy >= y0 - 1.0 && fy <= y1 + 1.0)
             })
             .filter(|&(x, y)| !is_bg(disc.pixel(x, y).unwrap()))
             .count();
-        assert!(
-            outside > 20,
-            "the bounding-sphere disc should show outside the cube's box"
-        );
+        assert!(outside > 20, "the bounding-sphere disc should show outside the cube's box");
     }
 
     /// A small sphere between the camera and the cube hides the cube at the centre pixel; the
@@ -2241,11 +1784,7 @@ mod tests {
         let (mut d, shapes, cam) = one_cube();
         let dir = normalize(sub(cam.eye, cam.target));
         for (sign, front) in [(1.0, true), (-1.0, false)] {
-            let c = [
-                0.5 + sign * 0.4 * dir[0],
-                0.5 + sign * 0.4 * dir[1],
-                0.5 + sign * 0.4 * dir[2],
-            ];
+            let c = [0.5 + sign * 0.4 * dir[0], 0.5 + sign * 0.4 * dir[1], 0.5 + sign * 0.4 * dir[2]];
             d.pos.truncate(1);
             d.vel.truncate(1);
             d.omega.truncate(1);
@@ -2265,10 +1804,7 @@ mod tests {
             if front {
                 assert!(blue(centre), "sphere in front: centre pixel {centre:?}");
                 // Around the sphere the cube still shows.
-                assert!(
-                    orange(pix.pixel(160, 120 + 25).unwrap())
-                        || orange(pix.pixel(160 + 25, 120).unwrap())
-                );
+                assert!(orange(pix.pixel(160, 120 + 25).unwrap()) || orange(pix.pixel(160 + 25, 120).unwrap()));
                 assert!(blues > 50, "{blues} blue pixels");
             } else {
                 assert!(orange(centre), "sphere behind: centre pixel {centre:?}");
@@ -2282,12 +1818,7 @@ mod tests {
     #[test]
     fn sphere_cutting_a_cube_face_is_partly_hidden() {
         let (mut d, shapes, _) = one_cube();
-        let cam = Camera {
-            eye: [0.5, -2.0, 0.5],
-            target: [0.5, 0.5, 0.5],
-            up: [0.0, 0.0, 1.0],
-            fov_deg: 30.0,
-        };
+        let cam = Camera { eye: [0.5, -2.0, 0.5], target: [0.5, 0.5, 0.5], up: [0.0, 0.0, 1.0], fov_deg: 30.0 };
         // Centred on the front face (y = 0.4) towards its top edge.
         d.pos.push([0.5, 0.4, 0.55, 0.03]);
         d.vel.push([0.0; 4]);
@@ -2314,31 +1845,17 @@ mod tests {
         d.types.truncate(1);
         d.pos[0] = [0.5, 0.5, 0.5, 0.12];
         d.types[0] = 0;
-        let cam = Camera {
-            eye: [1.8, -1.6, 1.6],
-            target: [0.5, 0.5, 0.4],
-            up: [0.0, 0.0, 1.0],
-            fov_deg: 35.0,
-        };
+        let cam = Camera { eye: [1.8, -1.6, 1.6], target: [0.5, 0.5, 0.4], up: [0.0, 0.0, 1.0], fov_deg: 35.0 };
         let plate = ObjectPolygon {
             object: 0,
-            verts: vec![
-                [0.0, 0.0, 0.0],
-                [1.0, 0.0, 0.0],
-                [1.0, 1.0, 0.0],
-                [0.0, 1.0, 0.0],
-            ],
+            verts: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
         };
         let snap = d.as_snapshot();
         let opts = opts_for(cam);
         let view = View::new(&cam, 320, 240, 1e-6).unwrap();
         let path = Path::new("o.png");
-        let none = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None)
-            .unwrap();
-        let meshes = Meshes {
-            faces: Vec::new(),
-            objects: vec![plate],
-        };
+        let none = render_snapshot_pixmap(path, &snap, &[], None, &Meshes::default(), &opts, None).unwrap();
+        let meshes = Meshes { faces: Vec::new(), objects: vec![plate] };
         let pix = render_snapshot_pixmap(path, &snap, &[], None, &meshes, &opts, None).unwrap();
         if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
             pix.save_png(Path::new(&keep).join("plate.png")).unwrap();
@@ -2352,10 +1869,7 @@ mod tests {
         // Its outline: the projected corner is drawn dark.
         let (cx, cy, _) = view.project([1.0, 0.0, 0.0]).unwrap();
         let c = pix.pixel(cx as u32, cy as u32).unwrap();
-        assert!(
-            (c.red() as i32) < BACKGROUND[0] as i32 - 40,
-            "plate corner {c:?}"
-        );
+        assert!((c.red() as i32) < BACKGROUND[0] as i32 - 40, "plate corner {c:?}");
         // Far from it: background.
         assert!(is_bg(pix.pixel(3, 236).unwrap()));
 
@@ -2368,15 +1882,9 @@ mod tests {
                 2.0 * std::f64::consts::PI * ((k + 1) % n) as f64 / n as f64,
             );
             let p = |x: f64, a: f64| [x, 0.5 + 0.3 * a.cos(), 0.5 + 0.3 * a.sin()];
-            drum.push(ObjectPolygon {
-                object: 1,
-                verts: vec![p(0.2, a0), p(0.2, a1), p(0.8, a1), p(0.8, a0)],
-            });
+            drum.push(ObjectPolygon { object: 1, verts: vec![p(0.2, a0), p(0.2, a1), p(0.8, a1), p(0.8, a0)] });
         }
-        let meshes = Meshes {
-            faces: Vec::new(),
-            objects: drum,
-        };
+        let meshes = Meshes { faces: Vec::new(), objects: drum };
         let pix = render_snapshot_pixmap(path, &snap, &[], None, &meshes, &opts, None).unwrap();
         if let Ok(keep) = std::env::var("BLAZE_KEEP_RENDER") {
             pix.save_png(Path::new(&keep).join("drum.png")).unwrap();
@@ -2414,18 +1922,13 @@ mod tests {
                 assert!((f.vel[k] - d.vel[0][k] as f64).abs() < 1e-6, "{:?}", f.vel);
             }
         }
-        let direct = Meshes {
-            faces: Meshes::polyhedra_of(&d.as_snapshot(), &shapes),
-            objects: Vec::new(),
-        };
+        let direct = Meshes { faces: Meshes::polyhedra_of(&d.as_snapshot(), &shapes), objects: Vec::new() };
         let back = Meshes::for_snapshot(&vtu).unwrap();
         assert_eq!(back.faces.len(), 6);
         assert!(back.objects.is_empty());
         let opts = opts_for(cam);
-        let a = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &direct, &opts, None)
-            .unwrap();
-        let b =
-            render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &back, &opts, None).unwrap();
+        let a = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &direct, &opts, None).unwrap();
+        let b = render_snapshot_pixmap(&vtu, &d.as_snapshot(), &[], None, &back, &opts, None).unwrap();
         assert!(a.data() == b.data());
 
         // Objects: the per-step file wins over objects.vtp; other steps fall back to it.
@@ -2450,12 +1953,7 @@ mod tests {
         let mut d = SnapshotData::default();
         for i in 0..n {
             let (a, b, c) = (i % side, (i / side) % side, i / (side * side));
-            d.pos.push([
-                0.01 * a as Real + 0.005,
-                0.01 * b as Real + 0.005,
-                0.01 * c as Real + 0.005,
-                0.005,
-            ]);
+            d.pos.push([0.01 * a as Real + 0.005, 0.01 * b as Real + 0.005, 0.01 * c as Real + 0.005, 0.005]);
             d.vel.push([0.0, 0.0, -(c as Real) * 0.01, 0.0]);
             d.omega.push([0.0; 4]);
             d.ids.push(i as u32);

@@ -27,10 +27,7 @@ impl TimeSeries {
     /// containing commas, quotes or line breaks are quoted.
     pub fn new(path: &Path, header: &[&str]) -> Result<Self, IoError> {
         if header.is_empty() {
-            return Err(IoError::InvalidInput {
-                path: path.to_path_buf(),
-                reason: "CSV header has no columns".into(),
-            });
+            return Err(IoError::InvalidInput { path: path.to_path_buf(), reason: "CSV header has no columns".into() });
         }
         ensure_parent(path)?;
         let file = File::create(path).map_err(|e| IoError::io(path, e))?;
@@ -72,11 +69,7 @@ impl TimeSeries {
     /// Appends one row; it must have exactly as many values as the header has columns.
     pub fn push(&mut self, row: &[f64]) -> Result<(), IoError> {
         if row.len() != self.columns {
-            return Err(IoError::RowLength {
-                path: self.path.clone(),
-                expected: self.columns,
-                got: row.len(),
-            });
+            return Err(IoError::RowLength { path: self.path.clone(), expected: self.columns, got: row.len() });
         }
         let mut line = String::with_capacity(24 * row.len());
         for (i, &x) in row.iter().enumerate() {
@@ -86,9 +79,7 @@ impl TimeSeries {
             line.push_str(&fmt_f64(x));
         }
         line.push('\n');
-        self.out
-            .write_all(line.as_bytes())
-            .map_err(|e| IoError::io(&self.path, e))?;
+        self.out.write_all(line.as_bytes()).map_err(|e| IoError::io(&self.path, e))?;
         if self.last_flush.elapsed() >= AUTO_FLUSH {
             self.flush()?;
         }
@@ -136,11 +127,7 @@ mod tests {
 
         let err = ts.push(&[1.0, 2.0]).unwrap_err();
         match &err {
-            IoError::RowLength {
-                path: p,
-                expected,
-                got,
-            } => {
+            IoError::RowLength { path: p, expected, got } => {
                 assert_eq!(p, &path);
                 assert_eq!((*expected, *got), (3, 2));
             }
@@ -162,9 +149,6 @@ mod tests {
     fn empty_header_is_rejected() {
         let dir = TempDir::new("csv0");
         let path = dir.0.join("t.csv");
-        assert!(matches!(
-            TimeSeries::new(&path, &[]),
-            Err(IoError::InvalidInput { .. })
-        ));
+        assert!(matches!(TimeSeries::new(&path, &[]), Err(IoError::InvalidInput { .. })));
     }
 }

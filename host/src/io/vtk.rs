@@ -6,11 +6,11 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use vtkio::model::{
-    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, IOBuffer, PolyDataPiece,
-    UnstructuredGridPiece, Version, VertexNumbers, Vtk,
+    Attribute, Attributes, ByteOrder, CellType, Cells, DataSet, IOBuffer, PolyDataPiece, UnstructuredGridPiece,
+    Version, VertexNumbers, Vtk,
 };
 
-use blaze_kernels::math::{Real, Quat, Vec3};
+use blaze_kernels::math::{Quat, Real, Vec3};
 
 use super::{fmt_f64, write_atomic, IoError, Snapshot};
 use crate::shape::ConvexShape;
@@ -33,10 +33,7 @@ fn vtk_err(path: &Path, source: vtkio::Error) -> IoError {
         }
         cause = e.source();
     }
-    IoError::Vtk {
-        path: path.to_path_buf(),
-        source,
-    }
+    IoError::Vtk { path: path.to_path_buf(), source }
 }
 
 /// Writes the model to `path` as VTK XML (inline base64 binary, little endian), atomically.
@@ -90,10 +87,7 @@ pub fn write_snapshot_vtu(path: &Path, s: &Snapshot) -> Result<(), IoError> {
     let piece = UnstructuredGridPiece {
         points: points.into(),
         cells: Cells {
-            cell_verts: VertexNumbers::XML {
-                connectivity: (0..n as u64).collect(),
-                offsets: (1..=n as u64).collect(),
-            },
+            cell_verts: VertexNumbers::XML { connectivity: (0..n as u64).collect(), offsets: (1..=n as u64).collect() },
             types: vec![CellType::Vertex; n],
         },
         data: Attributes {
@@ -178,10 +172,7 @@ impl SnapshotSeries {
     /// snapshot; the `.pvd` of an earlier run in the same directory is replaced then.
     pub fn new(dir: &Path) -> Result<Self, IoError> {
         let snaps = dir.join("snapshots");
-        std::fs::create_dir_all(&snaps).map_err(|source| IoError::CreateDir {
-            path: snaps.clone(),
-            source,
-        })?;
+        std::fs::create_dir_all(&snaps).map_err(|source| IoError::CreateDir { path: snaps.clone(), source })?;
         Ok(SnapshotSeries {
             dir: dir.to_path_buf(),
             pvd_path: dir.join("particles.pvd"),
@@ -205,7 +196,9 @@ impl SnapshotSeries {
         };
         let prefix = relative_path(previous_dir, dir);
         for line in xml.lines().filter(|l| l.trim_start().starts_with("<DataSet ")) {
-            let (Some(time), Some(file)) = (attr(line, "timestep").and_then(|t| t.parse::<f64>().ok()), attr(line, "file")) else {
+            let (Some(time), Some(file)) =
+                (attr(line, "timestep").and_then(|t| t.parse::<f64>().ok()), attr(line, "file"))
+            else {
                 continue;
             };
             let file = xml_unescape(&file);
@@ -284,10 +277,7 @@ impl SnapshotSeries {
             );
         }
         xml.push_str("  </Collection>\n</VTKFile>\n");
-        write_atomic(path, false, |w| {
-            w.write_all(xml.as_bytes())
-                .map_err(|e| IoError::io(path, e))
-        })
+        write_atomic(path, false, |w| w.write_all(xml.as_bytes()).map_err(|e| IoError::io(path, e)))
     }
 }
 
@@ -333,11 +323,7 @@ pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 pub(super) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
 pub(super) fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
@@ -374,11 +360,7 @@ pub fn clip_plane_to_box(
     let corner = |i: usize| -> [f64; 3] {
         let mut c = [0.0; 3];
         for (k, ck) in c.iter_mut().enumerate() {
-            *ck = if i >> k & 1 == 1 {
-                bounds_max[k]
-            } else {
-                bounds_min[k]
-            };
+            *ck = if i >> k & 1 == 1 { bounds_max[k] } else { bounds_min[k] };
         }
         c
     };
@@ -434,9 +416,7 @@ pub fn clip_plane_to_box(
     let u = scale(u, 1.0 / norm(u));
     let v = cross(n, u);
     let inv = 1.0 / pts.len() as f64;
-    let c = pts.iter().fold([0.0; 3], |acc, p| {
-        [acc[0] + p[0], acc[1] + p[1], acc[2] + p[2]]
-    });
+    let c = pts.iter().fold([0.0; 3], |acc, p| [acc[0] + p[0], acc[1] + p[1], acc[2] + p[2]]);
     let c = scale(c, inv);
     let mut keyed: Vec<(f64, [f64; 3])> = pts
         .into_iter()
@@ -459,15 +439,10 @@ pub fn write_walls_vtp(
     bounds_min: [f64; 3],
     bounds_max: [f64; 3],
 ) -> Result<(), IoError> {
-    let invalid = |reason: String| IoError::InvalidInput {
-        path: path.to_path_buf(),
-        reason,
-    };
+    let invalid = |reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
     let finite = |a: [f64; 3]| a.iter().all(|x| x.is_finite());
     if !finite(bounds_min) || !finite(bounds_max) || (0..3).any(|k| bounds_max[k] < bounds_min[k]) {
-        return Err(invalid(format!(
-            "bounds min {bounds_min:?} / max {bounds_max:?} are not a finite box"
-        )));
+        return Err(invalid(format!("bounds min {bounds_min:?} / max {bounds_max:?} are not a finite box")));
     }
     let mut points = Vec::new();
     let mut connectivity = Vec::new();
@@ -477,9 +452,7 @@ pub fn write_walls_vtp(
     for (w, &(p, nrm)) in planes.iter().enumerate() {
         let len = norm(nrm);
         if !positive_finite(len) || !finite(p) {
-            return Err(invalid(format!(
-                "wall {w}: point {p:?} / normal {nrm:?} do not define a plane"
-            )));
+            return Err(invalid(format!("wall {w}: point {p:?} / normal {nrm:?} do not define a plane")));
         }
         let poly = clip_plane_to_box(p, nrm, bounds_min, bounds_max);
         if poly.is_empty() {
@@ -495,20 +468,10 @@ pub fn write_walls_vtp(
     }
     let piece = PolyDataPiece {
         points: IOBuffer::F64(points),
-        polys: if offsets.is_empty() {
-            None
-        } else {
-            Some(VertexNumbers::XML {
-                connectivity,
-                offsets,
-            })
-        },
+        polys: if offsets.is_empty() { None } else { Some(VertexNumbers::XML { connectivity, offsets }) },
         data: Attributes {
             point: Vec::new(),
-            cell: vec![
-                Attribute::generic("wall", 1).with_data(wall),
-                Attribute::normals("normal").with_data(normals),
-            ],
+            cell: vec![Attribute::generic("wall", 1).with_data(wall), Attribute::normals("normal").with_data(normals)],
         },
         ..Default::default()
     };
@@ -590,43 +553,16 @@ mod tests {
     /// Five particles in shuffled (device) order.
     fn five() -> Owned {
         let ids = vec![3, 0, 4, 1, 2];
-        let pos = ids
-            .iter()
-            .map(|&i| {
-                [
-                    i as Real,
-                    10.0 + i as Real,
-                    -0.5 * i as Real,
-                    0.01 * (i + 1) as Real,
-                ]
-            })
-            .collect();
-        let vel = ids
-            .iter()
-            .map(|&i| [3.0, 4.0 * i as Real, 0.0, 0.0])
-            .collect();
+        let pos =
+            ids.iter().map(|&i| [i as Real, 10.0 + i as Real, -0.5 * i as Real, 0.01 * (i + 1) as Real]).collect();
+        let vel = ids.iter().map(|&i| [3.0, 4.0 * i as Real, 0.0, 0.0]).collect();
         let omega = ids.iter().map(|&i| [0.0, 0.0, i as Real, 0.0]).collect();
         let types = ids.iter().map(|&i| i % 2).collect();
-        Owned {
-            pos,
-            vel,
-            omega,
-            ids,
-            types,
-        }
+        Owned { pos, vel, omega, ids, types }
     }
 
     fn snap(o: &Owned, step: u64, time: f64) -> Snapshot<'_> {
-        Snapshot {
-            time,
-            step,
-            pos: &o.pos,
-            vel: &o.vel,
-            omega: &o.omega,
-            orient: &[],
-            ids: &o.ids,
-            types: &o.types,
-        }
+        Snapshot { time, step, pos: &o.pos, vel: &o.vel, omega: &o.omega, orient: &[], ids: &o.ids, types: &o.types }
     }
 
     #[test]
@@ -651,9 +587,7 @@ mod tests {
 
         let piece = read_ugrid(&path);
         let pts = piece.points.clone().cast_into::<Real>().unwrap();
-        let want: Vec<Real> = (0..5)
-            .flat_map(|i| [i as Real, 10.0 + i as Real, -0.5 * i as Real])
-            .collect();
+        let want: Vec<Real> = (0..5).flat_map(|i| [i as Real, 10.0 + i as Real, -0.5 * i as Real]).collect();
         assert_eq!(pts, want);
         assert_eq!(piece.cells.types, vec![CellType::Vertex; 5]);
         let (conn, offs) = piece.cells.cell_verts.clone().into_xml();
@@ -671,10 +605,7 @@ mod tests {
         let v = array(p, "velocity").clone().cast_into::<Real>().unwrap();
         assert_eq!(v.len(), 15);
         assert_eq!(&v[3..6], &[3.0, 4.0, 0.0]);
-        let w = array(p, "angular_velocity")
-            .clone()
-            .cast_into::<Real>()
-            .unwrap();
+        let w = array(p, "angular_velocity").clone().cast_into::<Real>().unwrap();
         assert_eq!(&w[6..9], &[0.0, 0.0, 2.0]);
 
         // Device order does not matter: the same particles shuffled give the same bytes.
@@ -686,26 +617,14 @@ mod tests {
         o2.types.reverse();
         let path2 = dir.0.join("p2.vtu");
         write_snapshot_vtu(&path2, &snap(&o2, 7, 0.25)).unwrap();
-        assert_eq!(
-            std::fs::read(&path).unwrap(),
-            std::fs::read(&path2).unwrap()
-        );
+        assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&path2).unwrap());
     }
 
     #[test]
     fn empty_snapshot_writes() {
         let dir = TempDir::new("vtu0");
         let path = dir.0.join("empty.vtu");
-        let s = Snapshot {
-            time: 0.0,
-            step: 0,
-            pos: &[],
-            vel: &[],
-            omega: &[],
-            orient: &[],
-            ids: &[],
-            types: &[],
-        };
+        let s = Snapshot { time: 0.0, step: 0, pos: &[], vel: &[], omega: &[], orient: &[], ids: &[], types: &[] };
         write_snapshot_vtu(&path, &s).unwrap();
         let piece = read_ugrid(&path);
         assert_eq!(piece.num_points(), 0);
@@ -737,15 +656,9 @@ mod tests {
         let pvd = std::fs::read_to_string(dir.0.join("particles.pvd")).unwrap();
         assert!(pvd.contains("<VTKFile type=\"Collection\""), "{pvd}");
         assert!(pvd.contains("timestep=\"0\""), "{pvd}");
-        assert!(
-            pvd.contains("file=\"snapshots/particles_000000.vtu\""),
-            "{pvd}"
-        );
+        assert!(pvd.contains("file=\"snapshots/particles_000000.vtu\""), "{pvd}");
         assert!(pvd.contains("timestep=\"1.5e-7\""), "{pvd}");
-        assert!(
-            pvd.contains("file=\"snapshots/particles_000123.vtu\""),
-            "{pvd}"
-        );
+        assert!(pvd.contains("file=\"snapshots/particles_000123.vtu\""), "{pvd}");
         assert_eq!(pvd.matches("<DataSet ").count(), 2);
         // Same step again replaces, does not duplicate.
         series.write(&snap(&o, 123, 2.0e-7)).unwrap();

@@ -186,7 +186,10 @@ mod tests {
     #[test]
     fn flat_floor_has_only_its_border_valley_edges_are_dropped() {
         // Two triangles making the unit square floor: the diagonal goes, four borders stay.
-        let floor = [tri([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]), tri([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0])];
+        let floor = [
+            tri([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]),
+            tri([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]),
+        ];
         let rows = mesh_edges(&floor, false);
         assert_eq!(rows.len(), 4);
         assert!(rows.iter().all(|r| r[2][2] == 1.0), "{rows:?}");
@@ -194,7 +197,10 @@ mod tests {
         assert!(mesh_edges(&floor, true).iter().all(|r| r[2][..3] == [0.0; 3]));
         // Valley z = |x| (concave from the front): one-sided, only its 4 border edges;
         // two-sided, the valley line too, facing down.
-        let valley = [tri([0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]), tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 1.0])];
+        let valley = [
+            tri([0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+            tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 1.0]),
+        ];
         assert_eq!(mesh_edges(&valley, false).len(), 4);
         let two = mesh_edges(&valley, true);
         assert_eq!(two.len(), 5);

@@ -114,7 +114,8 @@ pub fn build_grid(
             for z in range(2) {
                 for y in range(1) {
                     for x in range(0) {
-                        let centre = [o[0] + (x as f64 + 0.5) * hc, o[1] + (y as f64 + 0.5) * hc, o[2] + (z as f64 + 0.5) * hc];
+                        let centre =
+                            [o[0] + (x as f64 + 0.5) * hc, o[1] + (y as f64 + 0.5) * hc, o[2] + (z as f64 + 0.5) * hc];
                         if triangle_touches_box(&v, centre, 0.5 * hc + dist) {
                             pairs[kind].push(((x + dims[0] * (y + dims[1] * z)) as u32, i as u32));
                         }
@@ -165,7 +166,8 @@ fn triangle_touches_box(t: &[[f64; 3]; 3], centre: [f64; 3], half: f64) -> bool 
     let v = t.map(|p| [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]]);
     let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
     let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-    let cross = |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+    let cross =
+        |a: [f64; 3], b: [f64; 3]| [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
     let separates = |axis: [f64; 3]| {
         let p = v.map(|q| dot(q, axis));
         let r = half * (axis[0].abs() + axis[1].abs() + axis[2].abs());
@@ -232,7 +234,12 @@ mod tests {
         // Cells of about the reach: (1 + 2 * 0.0303) / 0.0303 = 35 across, 2 high.
         assert!(row.grid_dims[0] >= 30 && row.grid_dims[2] == 2, "{:?}", row.grid_dims);
         let dist2 = |x: Vec3, t: &MeshTriangle| {
-            let (q, _) = blaze_kernels::narrow_phase::closest_point_triangle(x, Vec3::from4(t[0]), Vec3::from4(t[1]), Vec3::from4(t[2]));
+            let (q, _) = blaze_kernels::narrow_phase::closest_point_triangle(
+                x,
+                Vec3::from4(t[0]),
+                Vec3::from4(t[1]),
+                Vec3::from4(t[2]),
+            );
             (q - x).length_squared()
         };
         // Probe points over and beside the floor: every triangle within reach is listed,

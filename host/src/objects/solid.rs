@@ -87,9 +87,8 @@ pub fn rim_rows(centre: [f64; 3], dir: [f64; 3], radius: f64, slope: f64, outwar
     let e1 = unit(cross(d, a));
     let e2 = cross(d, e1);
     let at = |ang: f64| add(scale(e1, ang.cos()), scale(e2, ang.sin()));
-    let corners: Vec<[Real; 3]> = (0..n)
-        .map(|k| add(centre, scale(at(2.0 * PI * k as f64 / n as f64), radius)).map(|x| x as Real))
-        .collect();
+    let corners: Vec<[Real; 3]> =
+        (0..n).map(|k| add(centre, scale(at(2.0 * PI * k as f64 / n as f64), radius)).map(|x| x as Real)).collect();
     (0..n)
         .map(|k| {
             let (p, q) = (corners[k], corners[(k + 1) % n]);
@@ -125,7 +124,9 @@ pub fn rims(scene: &crate::scene::Scene) -> Vec<[bool; 2]> {
     let radial = [1.0, 0.0, 0.0];
     for (i, o) in scene.objects.iter().enumerate() {
         let (base, axis, length, r0, r1, caps) = match &o.shape {
-            ObjectShape::Cylinder { base, axis, length, radius, caps } => (*base, *axis, *length, *radius, *radius, *caps),
+            ObjectShape::Cylinder { base, axis, length, radius, caps } => {
+                (*base, *axis, *length, *radius, *radius, *caps)
+            }
             ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
                 (*base, *axis, *length, *radius_start, *radius_end, *caps)
             }
@@ -135,7 +136,13 @@ pub fn rims(scene: &crate::scene::Scene) -> Vec<[bool; 2]> {
         // A radial direction across the axis, the same for parallel and opposite axes (so
         // two rims' walls are compared in one meridian half-plane; any will do, the test
         // is the same all round).
-        let c = if d[0].abs() > 1e-12 { d[0] } else if d[1].abs() > 1e-12 { d[1] } else { d[2] };
+        let c = if d[0].abs() > 1e-12 {
+            d[0]
+        } else if d[1].abs() > 1e-12 {
+            d[1]
+        } else {
+            d[2]
+        };
         let dc = scale(d, c.signum());
         let u = unit(cross(dc, if dc[0].abs() < 0.9 { radial } else { [0.0, 1.0, 0.0] }));
         let slope = (r1 - r0) / length;
@@ -285,7 +292,10 @@ mod tests {
         let bin_down = r#"{"kind": "cylinder", "base": [0, 0, 0.54], "axis": [0, 0, -1], "length": 0.4, "radius": 0.1, "material": "m"}"#;
         assert_eq!(rims(&scene_with(&format!("{cone}, {bin_down}"))), vec![[true, false], [true, false]]);
         // Capped ends and different motions are no joints.
-        let turning = bin.replace(r#""material": "m""#, r#""material": "m", "rotation": {"axis_point": [0, 0, 0], "axis": [0, 0, 1], "rpm": 10}"#);
+        let turning = bin.replace(
+            r#""material": "m""#,
+            r#""material": "m", "rotation": {"axis_point": [0, 0, 0], "axis": [0, 0, 1], "rpm": 10}"#,
+        );
         assert_eq!(rims(&scene_with(&format!("{cone}, {turning}"))), vec![[true, true], [true, true]]);
         let capped = bin.replace(r#""material": "m""#, r#""material": "m", "caps": "start""#);
         assert_eq!(rims(&scene_with(&format!("{cone}, {capped}"))), vec![[true, true], [false, true]]);

@@ -223,13 +223,20 @@ mod tests {
             ("zero.stl", Vec::new(), "the file is empty (0 bytes)"),
             ("short.stl", b"hello".to_vec(), "5 bytes, too short for binary STL"),
             ("garbage.stl", vec![7u8; 300], "its header says 117901063 triangles"),
-            ("cut.stl", binary(&tetra())[..150].to_vec(), "says 4 triangles, which take 284 bytes, but the file has 150"),
+            (
+                "cut.stl",
+                binary(&tetra())[..150].to_vec(),
+                "says 4 triangles, which take 284 bytes, but the file has 150",
+            ),
         ];
         for (name, bytes, expect) in cases {
             let f = dir.path().join(name);
             std::fs::write(&f, bytes).unwrap();
             let e = load_stl(&f, 1.0).unwrap_err().to_string();
-            assert!(e.contains(name) && e.contains(expect) && e.ends_with("export the mesh again as ASCII or binary STL"), "{e}");
+            assert!(
+                e.contains(name) && e.contains(expect) && e.ends_with("export the mesh again as ASCII or binary STL"),
+                "{e}"
+            );
             assert!(!e.contains("failed to fill whole buffer"), "{e}");
         }
         let bad_ascii = dir.path().join("bad_ascii.stl");

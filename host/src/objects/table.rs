@@ -9,8 +9,8 @@ use blaze_kernels::objects::{flags, kind, MeshTriangle, WallObject};
 
 use super::grid::{build_grid, MAX_GRID_CELLS};
 use super::stl::load_stl;
-use crate::scene::object::MAX_MESH_TRIANGLES;
 use crate::scene::object::object_motion;
+use crate::scene::object::MAX_MESH_TRIANGLES;
 use crate::scene::{unit, Caps, ObjectShape, Scene, SceneError, Shape};
 
 /// The object tables of a scene.
@@ -88,7 +88,15 @@ impl ObjectTable {
                     row.dir = real3(unit(*axis));
                     row.length = *length as Real;
                     row.radius0 = *radius as Real;
-                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius, *radius), rims[i], rim_side);
+                    t.push_rims(
+                        &mut row,
+                        rel(*base, origin),
+                        unit(*axis),
+                        *length,
+                        (*radius, *radius),
+                        rims[i],
+                        rim_side,
+                    );
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Cone { base, axis, length, radius_start, radius_end, caps } => {
@@ -98,7 +106,15 @@ impl ObjectTable {
                     row.length = *length as Real;
                     row.radius0 = *radius_start as Real;
                     row.radius1 = *radius_end as Real;
-                    t.push_rims(&mut row, rel(*base, origin), unit(*axis), *length, (*radius_start, *radius_end), rims[i], rim_side);
+                    t.push_rims(
+                        &mut row,
+                        rel(*base, origin),
+                        unit(*axis),
+                        *length,
+                        (*radius_start, *radius_end),
+                        rims[i],
+                        rim_side,
+                    );
                     (row, rel(*base, origin))
                 }
                 ObjectShape::Mesh { .. } | ObjectShape::Prism { .. } | ObjectShape::Box { .. } => {
@@ -106,11 +122,17 @@ impl ObjectTable {
                     let (tris, two_sided, path) = match &o.shape {
                         ObjectShape::Mesh { file, scale, two_sided } => {
                             let path = format!("objects[{i}].file");
-                            (load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?, two_sided, path)
+                            (
+                                load_stl(file, *scale).map_err(|e| SceneError::invalid(&path, e.to_string()))?,
+                                two_sided,
+                                path,
+                            )
                         }
-                        ObjectShape::Prism { vertices, extrude } => {
-                            (super::solid::prism_triangles(vertices, *extrude), &false, format!("objects[{i}].vertices"))
-                        }
+                        ObjectShape::Prism { vertices, extrude } => (
+                            super::solid::prism_triangles(vertices, *extrude),
+                            &false,
+                            format!("objects[{i}].vertices"),
+                        ),
                         ObjectShape::Box { centre, size, axes } => {
                             (super::solid::box_triangles(*centre, *size, *axes), &false, format!("objects[{i}].size"))
                         }
@@ -191,7 +213,16 @@ impl ObjectTable {
     /// ([`super::solid::rims`]) to the mesh table, the start end's first
     /// ([`super::solid::rim_rows`]), flags them and points `first` / `edges` at them.
     #[allow(clippy::too_many_arguments)]
-    fn push_rims(&mut self, row: &mut WallObject, base: [f64; 3], dir: [f64; 3], length: f64, (r0, r1): (f64, f64), keep: [bool; 2], side: Option<f64>) {
+    fn push_rims(
+        &mut self,
+        row: &mut WallObject,
+        base: [f64; 3],
+        dir: [f64; 3],
+        length: f64,
+        (r0, r1): (f64, f64),
+        keep: [bool; 2],
+        side: Option<f64>,
+    ) {
         let Some(side) = side else { return };
         row.first = self.triangles.len() as u32;
         let slope = (r1 - r0) / length;
@@ -241,7 +272,8 @@ impl ObjectTable {
                 }
             }
             _ => {
-                let (r0, r1) = if row.kind == kind::CONE { (row.radius0, row.radius1) } else { (row.radius0, row.radius0) };
+                let (r0, r1) =
+                    if row.kind == kind::CONE { (row.radius0, row.radius1) } else { (row.radius0, row.radius0) };
                 let b = row.base.map(f64::from);
                 let d = row.dir.map(f64::from);
                 // Two unit vectors across the axis.

@@ -89,10 +89,10 @@ impl Scene {
                             return Err(SceneError::invalid(
                                 field,
                                 format!(
-                                    "{name:?} has {n} vertices; a particle type may have at most {} (the GPU keeps every \
+                                "{name:?} has {n} vertices; a particle type may have at most {} (the GPU keeps every \
                                      shape in constant memory)",
-                                    shape::MAX_VERTICES
-                                ),
+                                shape::MAX_VERTICES
+                            ),
                             ))
                         }
                         _ => shape::named(name, None),
@@ -180,7 +180,9 @@ pub fn pack_polyhedra(g: &mut Geometry, bodies: &[TypeBody]) -> Result<(), Scene
     let mut tables = PolyTables::default();
     for (t, b) in bodies.iter().enumerate() {
         if let Some(shape) = &b.shape {
-            tables.add(g, t, shape).map_err(|why| SceneError::invalid(format!("particle_types[{t}].polyhedron"), why))?;
+            tables
+                .add(g, t, shape)
+                .map_err(|why| SceneError::invalid(format!("particle_types[{t}].polyhedron"), why))?;
         }
     }
     Ok(())

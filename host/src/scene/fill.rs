@@ -6,9 +6,7 @@ use std::hash::BuildHasherDefault;
 use crate::shape::{cross, dot};
 
 use super::validate::CellHasher;
-use super::{
-    fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP,
-};
+use super::{fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP};
 
 /// Most random tries for one particle of a random fill before the fill gives up.
 pub(crate) const MAX_FILL_TRIES: u64 = 10_000;
@@ -129,7 +127,9 @@ impl Packer {
                     let Some(v) = self.cells.get(&c) else { continue };
                     for &j in v {
                         let p = &self.pts[j as usize];
-                        let d2 = (x[0] - p[0]) * (x[0] - p[0]) + (x[1] - p[1]) * (x[1] - p[1]) + (x[2] - p[2]) * (x[2] - p[2]);
+                        let d2 = (x[0] - p[0]) * (x[0] - p[0])
+                            + (x[1] - p[1]) * (x[1] - p[1])
+                            + (x[2] - p[2]) * (x[2] - p[2]);
                         let s = r + p[3];
                         if d2 < s * s {
                             return false;
@@ -188,14 +188,7 @@ pub(crate) struct Lattice {
 }
 
 impl Lattice {
-    pub(crate) fn new(
-        min: [f64; 3],
-        max: [f64; 3],
-        r: f64,
-        spacing: Option<f64>,
-        jitter: f64,
-        seed: u64,
-    ) -> Self {
+    pub(crate) fn new(min: [f64; 3], max: [f64; 3], r: f64, spacing: Option<f64>, jitter: f64, seed: u64) -> Self {
         let s = spacing.unwrap_or(2.2 * r);
         let n = [0, 1, 2].map(|a| axis_capacity(max[a] - min[a], r, s));
         Lattice {
@@ -209,9 +202,7 @@ impl Lattice {
     }
 
     pub(crate) fn capacity(&self) -> u64 {
-        self.n[0]
-            .saturating_mul(self.n[1])
-            .saturating_mul(self.n[2])
+        self.n[0].saturating_mul(self.n[1]).saturating_mul(self.n[2])
     }
 
     /// Centre of lattice point `k` (x fastest, then y, then z), jittered.
@@ -245,12 +236,9 @@ impl Scene {
                 fv3(*point),
                 fv3(plane.normal)
             ),
-            Some(Wall::Box { min, max, .. }) => format!(
-                "walls[{}] (box {} .. {})",
-                plane.wall_index,
-                fv3(*min),
-                fv3(*max)
-            ),
+            Some(Wall::Box { min, max, .. }) => {
+                format!("walls[{}] (box {} .. {})", plane.wall_index, fv3(*min), fv3(*max))
+            }
             None => format!("walls[{}]", plane.wall_index),
         }
     }
@@ -267,10 +255,7 @@ impl Scene {
         r: f64,
         reach: impl Fn([f64; 3]) -> f64,
     ) -> Option<String> {
-        if !p
-            .iter()
-            .all(|x| x.is_finite() && x.abs() <= f32::MAX as f64)
-        {
+        if !p.iter().all(|x| x.is_finite() && x.abs() <= f32::MAX as f64) {
             return Some(format!(
                 "is not representable: every coordinate must be finite and within the \
                  single-precision range |x| <= {:e} the kernels compute in",
@@ -305,10 +290,7 @@ impl Scene {
     /// most [`MAX_INITIAL_OVERLAP`] of its radius into a wall, coordinates within f32) and
     /// hands the particles to `emit`. Assumes `validate_structure` passed (returns errors
     /// otherwise). Particle-particle overlaps are checked afterwards ([`Scene::check_overlaps`]).
-    pub(crate) fn walk_particles(
-        &self,
-        mut emit: impl FnMut(ParticleInit),
-    ) -> Result<(), SceneError> {
+    pub(crate) fn walk_particles(&self, mut emit: impl FnMut(ParticleInit)) -> Result<(), SceneError> {
         let planes = self.planes();
         // Body-frame vertices of each polyhedral type, for the wall check.
         let verts: Vec<Option<Vec<[f64; 3]>>> = (0..self.particle_types.len())
@@ -332,14 +314,24 @@ impl Scene {
         };
         // The k-th particle of a lattice or random fill (`what`) at `p`: oriented (at random
         // from `orient_seed` when given) and checked against the walls.
-        let region_particle = |i: usize, what: &str, k: u64, ti: usize, p: [f64; 3], velocity: [f64; 3], orient_seed: Option<u64>| {
-            let q = orient_seed.map_or([1.0, 0.0, 0.0, 0.0], |seed| random_rotation(seed, k));
-            let r = self.particle_types[ti].radius;
-            if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
-                return Err(SceneError::invalid(format!("fill[{i}]"), format!("{what} particle {k} (centre {}) {why}", fv3(p))));
-            }
-            Ok(ParticleInit { type_index: ti as u32, position: p, velocity, angular_velocity: [0.0; 3], orientation: q })
-        };
+        let region_particle =
+            |i: usize, what: &str, k: u64, ti: usize, p: [f64; 3], velocity: [f64; 3], orient_seed: Option<u64>| {
+                let q = orient_seed.map_or([1.0, 0.0, 0.0, 0.0], |seed| random_rotation(seed, k));
+                let r = self.particle_types[ti].radius;
+                if let Some(why) = self.placement_error(&planes, p, r, |n| reach(ti, q, n)) {
+                    return Err(SceneError::invalid(
+                        format!("fill[{i}]"),
+                        format!("{what} particle {k} (centre {}) {why}", fv3(p)),
+                    ));
+                }
+                Ok(ParticleInit {
+                    type_index: ti as u32,
+                    position: p,
+                    velocity,
+                    angular_velocity: [0.0; 3],
+                    orientation: q,
+                })
+            };
         for (i, f) in self.fill.iter().enumerate() {
             match f {
                 Fill::Lattice {
@@ -354,15 +346,20 @@ impl Scene {
                     random_orientation,
                 } => {
                     let ti = self.type_index(particle_type).ok_or_else(|| {
-                        SceneError::invalid(
-                            format!("fill[{i}].particle_type"),
-                            "unknown particle type",
-                        )
+                        SceneError::invalid(format!("fill[{i}].particle_type"), "unknown particle type")
                     })?;
                     let r = self.particle_types[ti].radius;
                     let lat = Lattice::new(*min, *max, r, *spacing, *jitter, *seed);
                     for k in 0..*count {
-                        let init = region_particle(i, "lattice", k, ti, lat.point(k), *velocity, random_orientation.then_some(*seed))?;
+                        let init = region_particle(
+                            i,
+                            "lattice",
+                            k,
+                            ti,
+                            lat.point(k),
+                            *velocity,
+                            random_orientation.then_some(*seed),
+                        )?;
                         emit(&mut earlier, init, i);
                     }
                 }
@@ -409,7 +406,8 @@ impl Scene {
                             ));
                         };
                         packer.add(p, r);
-                        let init = region_particle(i, "random", k, ti, p, *velocity, random_orientation.then_some(*seed))?;
+                        let init =
+                            region_particle(i, "random", k, ti, p, *velocity, random_orientation.then_some(*seed))?;
                         emit(&mut earlier, init, i);
                     }
                 }
@@ -429,13 +427,17 @@ impl Scene {
                                 format!("centre {} {why}", fv3(q.position)),
                             ));
                         }
-                        emit(&mut earlier, ParticleInit {
-                            type_index: ti as u32,
-                            position: q.position,
-                            velocity: q.velocity,
-                            angular_velocity: q.angular_velocity,
-                            orientation: o,
-                        }, i);
+                        emit(
+                            &mut earlier,
+                            ParticleInit {
+                                type_index: ti as u32,
+                                position: q.position,
+                                velocity: q.velocity,
+                                angular_velocity: q.angular_velocity,
+                                orientation: o,
+                            },
+                            i,
+                        );
                     }
                 }
             }

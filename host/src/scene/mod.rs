@@ -33,12 +33,12 @@ pub mod object;
 mod parse;
 pub mod sink;
 pub mod source;
+pub use body::{pack_polyhedra, TypeBody};
+pub(crate) use fill::{near_box, rotation_from, uniform_in, Packer};
+pub use fill::{random_rotation, unit_interval, SplitMix64};
 pub use object::{object_motion, Caps, Object, ObjectMotion, ObjectShape, Rotation};
 pub use sink::{Sink, SinkShape};
 pub use source::Source;
-pub use body::{pack_polyhedra, TypeBody};
-pub use fill::{random_rotation, unit_interval, SplitMix64};
-pub(crate) use fill::{near_box, rotation_from, uniform_in, Packer};
 #[cfg(test)]
 mod tests;
 mod validate;
@@ -97,10 +97,7 @@ pub enum SceneError {
 
 impl SceneError {
     pub(crate) fn invalid(path: impl Into<String>, message: impl Into<String>) -> Self {
-        SceneError::Invalid {
-            path: path.into(),
-            message: message.into(),
-        }
+        SceneError::Invalid { path: path.into(), message: message.into() }
     }
 
     /// The field path the error is about (`""` for I/O errors and root-level parse errors).
@@ -444,10 +441,8 @@ impl Scene {
 
     /// Reads, parses and validates a scene file. An I/O error names the path.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| SceneError::Io { path: path.to_path_buf(), source })?;
         let mut scene = parse::parse(&text)?;
         // Mesh files are relative to the scene file; absolute from here on, so the scene
         // a checkpoint stores finds them from anywhere.
@@ -492,12 +487,8 @@ impl Scene {
     /// If `type_index` is out of range or the scene was not validated (unknown material).
     pub fn type_material(&self, type_index: usize) -> usize {
         let t = &self.particle_types[type_index];
-        self.material_index(&t.material).unwrap_or_else(|| {
-            panic!(
-                "particle type {:?} has unknown material {:?}",
-                t.name, t.material
-            )
-        })
+        self.material_index(&t.material)
+            .unwrap_or_else(|| panic!("particle type {:?} has unknown material {:?}", t.name, t.material))
     }
 
     /// The interaction between materials `mat_a` and `mat_b` (indices; unordered).
@@ -526,11 +517,7 @@ impl Scene {
         let mut out = Vec::new();
         for (wall_index, wall) in self.walls.iter().enumerate() {
             match wall {
-                Wall::Plane {
-                    point,
-                    normal,
-                    material,
-                } => out.push(Plane {
+                Wall::Plane { point, normal, material } => out.push(Plane {
                     point: *point,
                     normal: unit(*normal),
                     material: self.material_index(material).unwrap_or(usize::MAX),
@@ -541,19 +528,9 @@ impl Scene {
                     for axis in 0..3 {
                         let mut n = [0.0; 3];
                         n[axis] = 1.0;
-                        out.push(Plane {
-                            point: *min,
-                            normal: n,
-                            material,
-                            wall_index,
-                        });
+                        out.push(Plane { point: *min, normal: n, material, wall_index });
                         n[axis] = -1.0;
-                        out.push(Plane {
-                            point: *max,
-                            normal: n,
-                            material,
-                            wall_index,
-                        });
+                        out.push(Plane { point: *max, normal: n, material, wall_index });
                     }
                 }
             }
@@ -568,12 +545,8 @@ impl Scene {
         let total = self.particle_count();
         let mut out = Vec::new();
         crate::limits::check_scene(total).map_err(|e| SceneError::invalid("fill", e))?;
-        out.try_reserve_exact(total as usize).map_err(|_| {
-            SceneError::invalid(
-                "fill",
-                format!("cannot allocate memory for {total} particles"),
-            )
-        })?;
+        out.try_reserve_exact(total as usize)
+            .map_err(|_| SceneError::invalid("fill", format!("cannot allocate memory for {total} particles")))?;
         self.walk_particles(|p| out.push(p))?;
         self.check_overlaps(out.len(), |k| (out[k].position, out[k].type_index), |k| out[k].orientation)?;
         Ok(out)

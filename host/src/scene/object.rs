@@ -295,11 +295,15 @@ fn check_polygon(path: &str, v: &[[f64; 3]]) -> R {
 /// does not come back to `i`, and `i` gives no motion of its own.
 fn check_attachment(objects: &[Object], i: usize, target: &str) -> R {
     let p = format!("objects[{i}]");
-    let names: Vec<String> = (0..objects.len()).filter(|&j| j != i).map(|j| format!("{:?}", objects[j].output_name(j))).collect();
+    let names: Vec<String> =
+        (0..objects.len()).filter(|&j| j != i).map(|j| format!("{:?}", objects[j].output_name(j))).collect();
     let Some(mut k) = find_object(objects, target) else {
         return Err(SceneError::invalid(
             format!("{p}.attach_to"),
-            format!("no object is named {target:?} (the other objects: {})", if names.is_empty() { "none".into() } else { names.join(", ") }),
+            format!(
+                "no object is named {target:?} (the other objects: {})",
+                if names.is_empty() { "none".into() } else { names.join(", ") }
+            ),
         ));
     };
     let mut chain = vec![objects[i].output_name(i)];
@@ -351,7 +355,11 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
         let p = format!("objects[{i}]");
         if let Some(name) = &o.name {
             super::sink::check_name(&format!("{p}.name"), name)?;
-            if objects[..i].iter().enumerate().any(|(j, q)| q.name.clone().unwrap_or_else(|| format!("object{j}")) == *name) {
+            if objects[..i]
+                .iter()
+                .enumerate()
+                .any(|(j, q)| q.name.clone().unwrap_or_else(|| format!("object{j}")) == *name)
+            {
                 return Err(SceneError::invalid(format!("{p}.name"), format!("duplicate object name {name:?}")));
             }
         }
@@ -373,7 +381,10 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
                 non_negative(&format!("{p}.radius_start"), *radius_start)?;
                 non_negative(&format!("{p}.radius_end"), *radius_end)?;
                 if *radius_start == 0.0 && *radius_end == 0.0 {
-                    return Err(SceneError::invalid(format!("{p}.radius_end"), "radius_start and radius_end must not both be 0"));
+                    return Err(SceneError::invalid(
+                        format!("{p}.radius_end"),
+                        "radius_start and radius_end must not both be 0",
+                    ));
                 }
             }
             ObjectShape::Mesh { file, scale, .. } => {
@@ -390,7 +401,10 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
                 if !(dot(n, *extrude).abs() >= 1e-3 * nl * el) {
                     return Err(SceneError::invalid(
                         format!("{p}.extrude"),
-                        format!("{} lies in the plane of the vertices: it must leave it (the prism would be flat)", fv3(*extrude)),
+                        format!(
+                            "{} lies in the plane of the vertices: it must leave it (the prism would be flat)",
+                            fv3(*extrude)
+                        ),
                     ));
                 }
             }
@@ -419,7 +433,10 @@ pub(super) fn validate_objects(objects: &[Object]) -> R {
             finite3(&format!("{p}.rotation.axis_point"), r.axis_point)?;
             nonzero3(&format!("{p}.rotation.axis"), r.axis)?;
             if !r.rpm.is_finite() {
-                return Err(SceneError::invalid(format!("{p}.rotation.rpm"), format!("must be finite, got {}", fv(r.rpm))));
+                return Err(SceneError::invalid(
+                    format!("{p}.rotation.rpm"),
+                    format!("must be finite, got {}", fv(r.rpm)),
+                ));
             }
         }
         finite3(&format!("{p}.velocity"), o.velocity)?;
@@ -452,9 +469,8 @@ impl super::Scene {
         for (i, o) in self.objects.iter().enumerate() {
             let ObjectShape::Polygon { vertices: v, two_sided: false } = &o.shape else { continue };
             let n = polygon_area_normal(v);
-            let over = |p: [f64; 3]| {
-                (0..v.len()).all(|k| dot(cross(sub(v[(k + 1) % v.len()], v[k]), sub(p, v[k])), n) >= 0.0)
-            };
+            let over =
+                |p: [f64; 3]| (0..v.len()).all(|k| dot(cross(sub(v[(k + 1) % v.len()], v[k]), sub(p, v[k])), n) >= 0.0);
             let (mut front, mut behind) = (0usize, 0usize);
             for &c in centres.iter().filter(|&&c| over(c)) {
                 if dot(sub(c, v[0]), n) >= 0.0 {

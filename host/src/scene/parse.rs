@@ -9,10 +9,7 @@
 use super::object::{Caps, Object, ObjectShape, Rotation};
 use super::sink::{Sink, SinkShape};
 use super::source::Source;
-use super::{
-    ExplicitParticle, Fill, Integrator, Interaction, Material, ParticleType, Scene, SceneError,
-    Wall,
-};
+use super::{ExplicitParticle, Fill, Integrator, Interaction, Material, ParticleType, Scene, SceneError, Wall};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 use serde_path_to_error::Segment;
@@ -52,13 +49,8 @@ fn field_path(path: &serde_path_to_error::Path) -> String {
         match seg {
             Segment::Seq { index } => out.push_str(&format!("[{index}]")),
             Segment::Map { key } | Segment::Enum { variant: key }
-                if key
-                    .chars()
-                    .next()
-                    .is_some_and(|c| c.is_ascii_lowercase() || c == '_')
-                    && key
-                        .chars()
-                        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_') =>
+                if key.chars().next().is_some_and(|c| c.is_ascii_lowercase() || c == '_')
+                    && key.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_') =>
             {
                 if !out.is_empty() {
                     out.push('.');
@@ -247,15 +239,7 @@ fn one_line(s: String) -> String {
     if !s.chars().any(char::is_control) {
         return s;
     }
-    s.chars()
-        .map(|c| {
-            if c.is_control() {
-                c.escape_default().to_string()
-            } else {
-                c.to_string()
-            }
-        })
-        .collect()
+    s.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 /// serde's "invalid type: floating point `1000000000000.0`, expected u64 at ..." for a
@@ -267,7 +251,11 @@ fn integer_hint(message: String) -> String {
     let Some((value, tail)) = rest.split_once('`') else {
         return message;
     };
-    let Some(at) = tail.strip_prefix(", expected u64").or_else(|| tail.strip_prefix(", expected u32")).or_else(|| tail.strip_prefix(", expected usize")) else {
+    let Some(at) = tail
+        .strip_prefix(", expected u64")
+        .or_else(|| tail.strip_prefix(", expected u32"))
+        .or_else(|| tail.strip_prefix(", expected usize"))
+    else {
         return message;
     };
     match value.parse::<f64>() {
@@ -284,44 +272,22 @@ pub(super) fn parse(s: &str) -> Result<Scene, SceneError> {
     if s.trim().is_empty() {
         return Err(SceneError::Parse {
             path: String::new(),
-            message: "the scene is empty; write it as a JSON object of its fields (see docs/SCENES.md), at line 1 column 0".into(),
+            message:
+                "the scene is empty; write it as a JSON object of its fields (see docs/SCENES.md), at line 1 column 0"
+                    .into(),
         });
     }
     let mut de = serde_json::Deserializer::from_str(s);
-    let Obj(repr): Obj<SceneRepr> =
-        serde_path_to_error::deserialize(&mut de).map_err(|e| SceneError::Parse {
-            path: field_path(e.path()),
-            message: one_line(integer_hint(e.into_inner().to_string())),
-        })?;
-    de.end().map_err(|e| SceneError::Parse {
-        path: String::new(),
-        message: e.to_string(),
+    let Obj(repr): Obj<SceneRepr> = serde_path_to_error::deserialize(&mut de).map_err(|e| SceneError::Parse {
+        path: field_path(e.path()),
+        message: one_line(integer_hint(e.into_inner().to_string())),
     })?;
+    de.end().map_err(|e| SceneError::Parse { path: String::new(), message: e.to_string() })?;
 
-    let walls = repr
-        .walls
-        .into_iter()
-        .enumerate()
-        .map(|(i, w)| wall(i, w.0))
-        .collect::<Result<Vec<_>, _>>()?;
-    let objects = repr
-        .objects
-        .into_iter()
-        .enumerate()
-        .map(|(i, o)| object(i, o.0))
-        .collect::<Result<Vec<_>, _>>()?;
-    let sinks = repr
-        .sinks
-        .into_iter()
-        .enumerate()
-        .map(|(i, k)| sink(i, k.0))
-        .collect::<Result<Vec<_>, _>>()?;
-    let fill = repr
-        .fill
-        .into_iter()
-        .enumerate()
-        .map(|(i, f)| fill(i, f.0))
-        .collect::<Result<Vec<_>, _>>()?;
+    let walls = repr.walls.into_iter().enumerate().map(|(i, w)| wall(i, w.0)).collect::<Result<Vec<_>, _>>()?;
+    let objects = repr.objects.into_iter().enumerate().map(|(i, o)| object(i, o.0)).collect::<Result<Vec<_>, _>>()?;
+    let sinks = repr.sinks.into_iter().enumerate().map(|(i, k)| sink(i, k.0)).collect::<Result<Vec<_>, _>>()?;
+    let fill = repr.fill.into_iter().enumerate().map(|(i, f)| fill(i, f.0)).collect::<Result<Vec<_>, _>>()?;
     Ok(Scene {
         name: repr.name,
         description: repr.description,
@@ -360,7 +326,8 @@ fn sink(i: usize, k: SinkRepr) -> Result<Sink, SceneError> {
             check_fields(&path, "plane", &given, &["point", "normal"], &["name"])?;
             let n = k.normal.unwrap_or_default();
             // Left as given when zero or not finite: validation names it.
-            let normal = if n.iter().all(|x| x.is_finite()) && n.iter().any(|x| *x != 0.0) { super::unit(n) } else { n };
+            let normal =
+                if n.iter().all(|x| x.is_finite()) && n.iter().any(|x| *x != 0.0) { super::unit(n) } else { n };
             SinkShape::Plane { point: k.point.unwrap_or_default(), normal }
         }
     };
@@ -384,10 +351,7 @@ fn check_fields(
             list.extend_from_slice(optional);
             return Err(SceneError::Parse {
                 path: format!("{path}.{field}"),
-                message: format!(
-                    "field not allowed for kind \"{kind}\" (its fields: {})",
-                    list.join(", ")
-                ),
+                message: format!("field not allowed for kind \"{kind}\" (its fields: {})", list.join(", ")),
             });
         }
         if !present && required.contains(&field) {
@@ -410,13 +374,7 @@ fn wall(i: usize, w: WallRepr) -> Result<Wall, SceneError> {
     ];
     Ok(match w.kind {
         WallKind::Plane => {
-            check_fields(
-                &path,
-                "plane",
-                &given,
-                &["point", "normal", "material"],
-                &[],
-            )?;
+            check_fields(&path, "plane", &given, &["point", "normal", "material"], &[])?;
             Wall::Plane {
                 point: w.point.unwrap_or_default(),
                 normal: w.normal.unwrap_or_default(),
@@ -425,11 +383,7 @@ fn wall(i: usize, w: WallRepr) -> Result<Wall, SceneError> {
         }
         WallKind::Box => {
             check_fields(&path, "box", &given, &["min", "max", "material"], &[])?;
-            Wall::Box {
-                min: w.min.unwrap_or_default(),
-                max: w.max.unwrap_or_default(),
-                material: w.material,
-            }
+            Wall::Box { min: w.min.unwrap_or_default(), max: w.max.unwrap_or_default(), material: w.material }
         }
     })
 }
@@ -489,9 +443,7 @@ fn fill(i: usize, f: FillRepr) -> Result<Fill, SceneError> {
         }
         FillKind::Explicit => {
             check_fields(&path, "explicit", &given, &["particles"], &[])?;
-            Fill::Explicit {
-                particles: objs(f.particles.unwrap_or_default()),
-            }
+            Fill::Explicit { particles: objs(f.particles.unwrap_or_default()) }
         }
     })
 }
@@ -539,7 +491,13 @@ fn object(i: usize, o: ObjectRepr) -> Result<Object, SceneError> {
             ObjectShape::Polygon { vertices: o.vertices.unwrap_or_default(), two_sided: o.two_sided.unwrap_or(false) }
         }
         ObjectKind::Cylinder => {
-            check_fields(&path, "cylinder", &given, &["base", "axis", "length", "radius", "material"], &opt(&["caps"]))?;
+            check_fields(
+                &path,
+                "cylinder",
+                &given,
+                &["base", "axis", "length", "radius", "material"],
+                &opt(&["caps"]),
+            )?;
             ObjectShape::Cylinder {
                 base: o.base.unwrap_or_default(),
                 axis: o.axis.unwrap_or_default(),

@@ -100,7 +100,10 @@ pub(super) fn validate_sinks(sinks: &[Sink]) -> Result<(), SceneError> {
                 finite3(format!("{p}.point"), *point)?;
                 finite3(format!("{p}.normal"), *normal)?;
                 if normal.iter().all(|x| *x == 0.0) {
-                    return Err(SceneError::invalid(format!("{p}.normal"), format!("must be nonzero, got {}", fv3(*normal))));
+                    return Err(SceneError::invalid(
+                        format!("{p}.normal"),
+                        format!("must be nonzero, got {}", fv3(*normal)),
+                    ));
                 }
             }
         }

@@ -74,13 +74,7 @@ fn good_scene_parses() {
 fn defaults_apply() {
     let mut v = base();
     let o = v.as_object_mut().unwrap();
-    for k in [
-        "description",
-        "output_interval",
-        "integrator",
-        "neighbor_skin",
-        "walls",
-    ] {
+    for k in ["description", "output_interval", "integrator", "neighbor_skin", "walls"] {
         o.remove(k);
     }
     v["fill"][0] = json!({"kind": "lattice", "particle_type": "bead8", "count": 8,
@@ -91,24 +85,13 @@ fn defaults_apply() {
     assert_eq!(s.output_interval_or_default(), 0.01);
     assert!(s.walls.is_empty());
     match &s.fill[0] {
-        Fill::Lattice {
-            spacing,
-            jitter,
-            seed,
-            velocity,
-            ..
-        } => {
-            assert_eq!(
-                (*spacing, *jitter, *seed, *velocity),
-                (None, 0.1, 0, [0.0; 3])
-            );
+        Fill::Lattice { spacing, jitter, seed, velocity, .. } => {
+            assert_eq!((*spacing, *jitter, *seed, *velocity), (None, 0.1, 0, [0.0; 3]));
         }
         _ => panic!(),
     }
     let ps = s.build_particles().unwrap();
-    assert!(
-        (ps[1].position[0] - ps[0].position[0] - 2.2 * 0.004).abs() < 2.0 * 0.1 * 0.0004 + 1e-12
-    );
+    assert!((ps[1].position[0] - ps[0].position[0] - 2.2 * 0.004).abs() < 2.0 * 0.1 * 0.0004 + 1e-12);
 }
 
 #[test]
@@ -116,10 +99,7 @@ fn negative_radius_message_exact() {
     let mut v = base();
     v["particle_types"][0]["radius"] = json!(-0.004);
     let e = load(&v).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "particle_types[0].radius: must be > 0, got -0.004"
-    );
+    assert_eq!(e.to_string(), "particle_types[0].radius: must be > 0, got -0.004");
     assert_eq!(e.field_path(), "particle_types[0].radius");
 }
 
@@ -153,10 +133,7 @@ fn wrong_type_and_fields_of_other_kind() {
     let mut v = base();
     v["fill"][1]["particles"][0]["position"][2] = json!("high");
     let e = err(&v);
-    assert!(
-        e.starts_with("fill[1].particles[0].position[2]: invalid type"),
-        "{e}"
-    );
+    assert!(e.starts_with("fill[1].particles[0].position[2]: invalid type"), "{e}");
 
     let mut v = base();
     v["walls"][0]["min"] = json!([0, 0, 0]);
@@ -166,20 +143,14 @@ fn wrong_type_and_fields_of_other_kind() {
     );
     let mut v = base();
     v["walls"][1].as_object_mut().unwrap().remove("max");
-    assert_eq!(
-        err(&v),
-        "walls[1].max: missing field, required for kind \"box\""
-    );
+    assert_eq!(err(&v), "walls[1].max: missing field, required for kind \"box\"");
     let mut v = base();
     v["fill"][1]["count"] = json!(3);
     assert!(err(&v).starts_with("fill[1].count: field not allowed for kind \"explicit\""));
     let mut v = base();
     v["walls"][0]["kind"] = json!("sphere");
     let e = err(&v);
-    assert!(
-        e.starts_with("walls[0].kind") && e.contains("`plane`") && e.contains("`box`"),
-        "{e}"
-    );
+    assert!(e.starts_with("walls[0].kind") && e.contains("`plane`") && e.contains("`box`"), "{e}");
 }
 
 #[test]
@@ -188,17 +159,11 @@ fn unknown_shape_lists_allowed() {
     v["particle_types"][0]["shape"] = json!("cube");
     let e = err(&v);
     assert!(e.starts_with("particle_types[0].shape"), "{e}");
-    assert!(
-        e.contains("unknown variant `cube`, expected `sphere`"),
-        "{e}"
-    );
+    assert!(e.contains("unknown variant `cube`, expected `sphere`"), "{e}");
     let mut v = base();
     v["integrator"] = json!("rk4");
     let e = err(&v);
-    assert!(
-        e.starts_with("integrator") && e.contains("`symplectic_euler`"),
-        "{e}"
-    );
+    assert!(e.starts_with("integrator") && e.contains("`symplectic_euler`"), "{e}");
 }
 
 #[test]
@@ -217,10 +182,7 @@ fn unknown_references() {
     assert!(err(&v).starts_with("walls[1].material: unknown material \"x\""));
     let mut v = base();
     v["fill"][0]["particle_type"] = json!("bead9");
-    assert_eq!(
-        err(&v),
-        "fill[0].particle_type: unknown particle type \"bead9\", allowed values: \"bead8\""
-    );
+    assert_eq!(err(&v), "fill[0].particle_type: unknown particle type \"bead9\", allowed values: \"bead8\"");
     let mut v = base();
     v["fill"][1]["particles"][0]["particle_type"] = json!("bead9");
     assert!(err(&v).starts_with("fill[1].particles[0].particle_type: unknown particle type"));
@@ -230,19 +192,10 @@ fn unknown_references() {
 fn stiffness_xor_contact_time() {
     let mut v = base();
     v["interactions"][1]["stiffness"] = json!(100.0);
-    assert_eq!(
-        err(&v),
-        "interactions[1]: give exactly one of \"stiffness\" (N/m) and \"contact_time\" (s), got both"
-    );
+    assert_eq!(err(&v), "interactions[1]: give exactly one of \"stiffness\" (N/m) and \"contact_time\" (s), got both");
     let mut v = base();
-    v["interactions"][0]
-        .as_object_mut()
-        .unwrap()
-        .remove("stiffness");
-    assert!(
-        err(&v).starts_with("interactions[0]: give exactly one")
-            && err(&v).ends_with("got neither")
-    );
+    v["interactions"][0].as_object_mut().unwrap().remove("stiffness");
+    assert!(err(&v).starts_with("interactions[0]: give exactly one") && err(&v).ends_with("got neither"));
     let mut v = base();
     v["interactions"][1]["contact_time"] = json!(0.0);
     assert_eq!(err(&v), "interactions[1].contact_time: must be > 0, got 0");
@@ -252,10 +205,7 @@ fn stiffness_xor_contact_time() {
 fn interaction_ranges() {
     let mut v = base();
     v["interactions"][0]["restitution"] = json!(1.5);
-    assert_eq!(
-        err(&v),
-        "interactions[0].restitution: must be in [0.01, 1], got 1.5"
-    );
+    assert_eq!(err(&v), "interactions[0].restitution: must be in [0.01, 1], got 1.5");
     v["interactions"][0]["restitution"] = json!(0.0);
     assert!(err(&v).starts_with("interactions[0].restitution: must be in [0.01, 1], got 0 (below 0.01"), "{}", err(&v));
     v["interactions"][0]["tensile_dashpot"] = json!(true);
@@ -269,10 +219,7 @@ fn interaction_ranges() {
     assert_eq!(err(&v), "interactions[0].friction: must be >= 0, got -0.1");
     v["interactions"][0]["friction"] = json!(0.1);
     v["interactions"][0]["tangential_stiffness_ratio"] = json!(1.01);
-    assert_eq!(
-        err(&v),
-        "interactions[0].tangential_stiffness_ratio: must be in [0, 1], got 1.01"
-    );
+    assert_eq!(err(&v), "interactions[0].tangential_stiffness_ratio: must be in [0, 1], got 1.01");
 }
 
 #[test]
@@ -291,15 +238,10 @@ fn duplicate_and_missing_pairs() {
     );
     let mut v = base();
     v["interactions"].as_array_mut().unwrap().remove(0);
-    assert!(
-        err(&v).contains("[\"bead\", \"bead\"], needed by particle_types[0] and particle_types[0]")
-    );
+    assert!(err(&v).contains("[\"bead\", \"bead\"], needed by particle_types[0] and particle_types[0]"));
     let mut v = base();
     v["materials"][1]["name"] = json!("bead");
-    assert_eq!(
-        err(&v),
-        "materials[1].name: duplicate name \"bead\", already used by materials[0]"
-    );
+    assert_eq!(err(&v), "materials[1].name: duplicate name \"bead\", already used by materials[0]");
 }
 
 #[test]
@@ -353,11 +295,7 @@ fn jitter_deterministic_and_non_overlapping() {
     let a = lattice_scene(7, 1.0).build_particles().unwrap();
     let b = lattice_scene(7, 1.0).build_particles().unwrap();
     let c = lattice_scene(8, 1.0).build_particles().unwrap();
-    let bits = |ps: &[ParticleInit]| -> Vec<u64> {
-        ps.iter()
-            .flat_map(|p| p.position.map(f64::to_bits))
-            .collect()
-    };
+    let bits = |ps: &[ParticleInit]| -> Vec<u64> { ps.iter().flat_map(|p| p.position.map(f64::to_bits)).collect() };
     assert_eq!(bits(&a), bits(&b));
     assert_ne!(bits(&a), bits(&c));
     let zero = lattice_scene(7, 0.0).build_particles().unwrap();
@@ -378,10 +316,7 @@ fn jitter_deterministic_and_non_overlapping() {
     assert!(moved > 600);
     for i in 0..a.len() {
         for k in i + 1..a.len() {
-            let d: f64 = (0..3)
-                .map(|m| (a[i].position[m] - a[k].position[m]).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let d: f64 = (0..3).map(|m| (a[i].position[m] - a[k].position[m]).powi(2)).sum::<f64>().sqrt();
             assert!(d >= 2.0 * 0.004 - 1e-12, "overlap between {i} and {k}: {d}");
         }
     }
@@ -395,8 +330,7 @@ fn jitter_deterministic_and_non_overlapping() {
 #[test]
 fn box_expands_to_six_unit_inward_planes() {
     let mut v = base();
-    v["walls"] =
-        json!([{"kind": "box", "min": [-1, 2, 0], "max": [3, 5, 0.5], "material": "steel_wall"}]);
+    v["walls"] = json!([{"kind": "box", "min": [-1, 2, 0], "max": [3, 5, 0.5], "material": "steel_wall"}]);
     v["fill"] = json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [1, 3, 0.25]}]}]);
     let s = load(&v).unwrap();
     let planes = s.planes();
@@ -426,10 +360,7 @@ fn plane_normal_normalised_and_nonzero() {
     assert_eq!(err(&v), "walls[0].normal: must be nonzero, got [0, 0, 0]");
     let mut v = base();
     v["walls"][1]["max"] = json!([0.12, 0.0, 0.3]);
-    assert_eq!(
-        err(&v),
-        "walls[1].max: must be > min on every axis, got max [0.12, 0, 0.3] with min [0, 0, 0]"
-    );
+    assert_eq!(err(&v), "walls[1].max: must be > min on every axis, got max [0.12, 0, 0.3] with min [0, 0, 0]");
 }
 
 #[test]
@@ -443,14 +374,8 @@ fn particles_outside_walls_rejected() {
     let mut v = base();
     v["walls"][0]["point"] = json!([0, 0, 0.15]);
     let e = err(&v);
-    assert!(
-        e.starts_with("fill[0]: lattice particle 0 (centre ["),
-        "{e}"
-    );
-    assert!(
-        e.ends_with("is behind walls[0] (plane through [0, 0, 0.15] with inward normal [0, 0, 1])"),
-        "{e}"
-    );
+    assert!(e.starts_with("fill[0]: lattice particle 0 (centre ["), "{e}");
+    assert!(e.ends_with("is behind walls[0] (plane through [0, 0, 0.15] with inward normal [0, 0, 1])"), "{e}");
 }
 
 #[test]
@@ -461,7 +386,9 @@ fn size_ratio_and_limits() {
         {"name": "bead8", "shape": "sphere", "radius": 0.0041, "material": "bead"}]);
     let e = err(&v);
     assert!(
-        e.starts_with("particle_types[1].radius: size ratio largest / smallest radius = 0.0041 / 0.001 (particle_types[0]) = 4.1"),
+        e.starts_with(
+            "particle_types[1].radius: size ratio largest / smallest radius = 0.0041 / 0.001 (particle_types[0]) = 4.1"
+        ),
         "{e}"
     );
     assert!(e.ends_with(", must be <= 4"), "{e}");
@@ -473,30 +400,21 @@ fn size_ratio_and_limits() {
         .map(|i| json!({"name": format!("t{i}"), "shape": "sphere", "radius": 0.004, "material": "bead"}))
         .collect();
     v["particle_types"] = Value::Array(types);
-    assert_eq!(
-        err(&v),
-        "particle_types: at most 8 particle types are supported, got 9"
-    );
+    assert_eq!(err(&v), "particle_types: at most 8 particle types are supported, got 9");
 
     let mut v = base();
     let walls: Vec<Value> = (0..6)
         .map(|_| json!({"kind": "box", "min": [0, 0, 0], "max": [0.12, 0.12, 0.3], "material": "steel_wall"}))
         .collect();
     v["walls"] = Value::Array(walls);
-    assert_eq!(
-        err(&v),
-        "walls: at most 32 planes are supported after expansion (a box counts as 6), got 36"
-    );
+    assert_eq!(err(&v), "walls: at most 32 planes are supported after expansion (a box counts as 6), got 36");
 }
 
 #[test]
 fn counts_and_empty_arrays() {
     let mut v = base();
     v["fill"][0]["count"] = json!(300_000_000u64);
-    assert_eq!(
-        err(&v),
-        "fill[0].count: must be <= 200000000 (the particle limit), got 300000000"
-    );
+    assert_eq!(err(&v), "fill[0].count: must be <= 200000000 (the particle limit), got 300000000");
     v["fill"][0]["count"] = json!(u64::MAX);
     assert!(err(&v).starts_with("fill[0].count: must be <="));
     v["fill"][0]["count"] = json!(0);
@@ -520,61 +438,36 @@ fn counts_and_empty_arrays() {
                      "min": [0, 0, 0], "max": [100, 100, 100], "spacing": 0.008});
     v["fill"] = json!([big.clone(), big]);
     v["walls"] = json!([]);
-    assert_eq!(
-        err(&v),
-        "fill: total particle count must be <= 200000000, got 300000000"
-    );
+    assert_eq!(err(&v), "fill: total particle count must be <= 200000000, got 300000000");
 }
 
 #[test]
 fn non_finite_values_rejected_without_panic() {
     let mut s = load(&base()).unwrap();
     s.particle_types[0].radius = f64::NAN;
-    assert_eq!(
-        s.validate().unwrap_err().to_string(),
-        "particle_types[0].radius: must be finite, got NaN"
-    );
+    assert_eq!(s.validate().unwrap_err().to_string(), "particle_types[0].radius: must be finite, got NaN");
     assert!(s.build_particles().is_err());
     let mut s = load(&base()).unwrap();
     s.gravity[2] = f64::NEG_INFINITY;
-    assert_eq!(
-        s.validate().unwrap_err().to_string(),
-        "gravity[2]: must be finite, got -inf"
-    );
+    assert_eq!(s.validate().unwrap_err().to_string(), "gravity[2]: must be finite, got -inf");
     let mut s = load(&base()).unwrap();
     if let Fill::Explicit { particles } = &mut s.fill[1] {
         particles[0].velocity[0] = f64::NAN;
     }
-    assert_eq!(
-        s.validate().unwrap_err().to_string(),
-        "fill[1].particles[0].velocity[0]: must be finite, got NaN"
-    );
+    assert_eq!(s.validate().unwrap_err().to_string(), "fill[1].particles[0].velocity[0]: must be finite, got NaN");
     let mut s = load(&base()).unwrap();
     s.dt = 1e-30;
-    assert!(s
-        .validate()
-        .unwrap_err()
-        .to_string()
-        .starts_with("duration: round(duration / dt) must be between 1 and"));
+    assert!(s.validate().unwrap_err().to_string().starts_with("duration: round(duration / dt) must be between 1 and"));
     let mut s = load(&base()).unwrap();
     s.dt = f64::NAN;
     assert_eq!(s.steps(), 0);
-    assert_eq!(
-        s.validate().unwrap_err().to_string(),
-        "dt: must be finite, got NaN"
-    );
+    assert_eq!(s.validate().unwrap_err().to_string(), "dt: must be finite, got NaN");
     let mut s = load(&base()).unwrap();
     s.output_interval = Some(-1.0);
-    assert_eq!(
-        s.validate().unwrap_err().to_string(),
-        "output_interval: must be > 0, got -1"
-    );
+    assert_eq!(s.validate().unwrap_err().to_string(), "output_interval: must be > 0, got -1");
     s.output_interval = None;
     s.neighbor_skin = Some(-1e-9);
-    assert_eq!(
-        s.validate().unwrap_err().to_string(),
-        "neighbor_skin: must be >= 0, got -1e-9"
-    );
+    assert_eq!(s.validate().unwrap_err().to_string(), "neighbor_skin: must be >= 0, got -1e-9");
 }
 
 #[test]
@@ -599,16 +492,9 @@ fn garbage_never_panics() {
     let e = Scene::from_json_str(&trailing).unwrap_err().to_string();
     assert!(e.contains("trailing"), "{e}");
     let e = Scene::from_json_str("{\"name\":\"a\",\"gravity\":[0,0],\"dt\":1}").unwrap_err();
-    assert!(
-        e.to_string().starts_with("gravity: invalid length 2"),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("gravity: invalid length 2"), "{e}");
     let e = Scene::load(std::path::Path::new("/nonexistent/scene.json")).unwrap_err();
-    assert!(
-        e.to_string()
-            .starts_with("cannot read scene file /nonexistent/scene.json: "),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("cannot read scene file /nonexistent/scene.json: "), "{e}");
 }
 
 #[test]
@@ -632,9 +518,7 @@ fn shipped_scenes_validate() {
     for path in entries {
         let scene = Scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         scene.validate().unwrap();
-        let ps = scene
-            .build_particles()
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let ps = scene.build_particles().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert_eq!(ps.len() as u64, scene.particle_count());
         // A pour starts empty: its sources bring the particles.
         assert!(!ps.is_empty() || !scene.sources.is_empty());
@@ -670,9 +554,11 @@ fn overlapping_particles_rejected_naming_both() {
         q.position[2] += 0.007;
         particles.push(q);
     }
-    assert!(s.build_particles().unwrap_err().to_string().starts_with(
-        "fill[1].particles[1].position: centre [0.06, 0.06, 0.257] overlaps fill[1].particles[0]"
-    ));
+    assert!(s
+        .build_particles()
+        .unwrap_err()
+        .to_string()
+        .starts_with("fill[1].particles[1].position: centre [0.06, 0.06, 0.257] overlaps fill[1].particles[0]"));
     // the tolerance: 1% of the smaller radius (0.04 mm here)
     let v = with_explicit(json!([
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
@@ -681,11 +567,7 @@ fn overlapping_particles_rejected_naming_both() {
     let v = with_explicit(json!([
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.2579]}]));
-    assert!(
-        err(&v).contains("by 0.0001 m = 2.5% of the smaller radius"),
-        "{}",
-        err(&v)
-    );
+    assert!(err(&v).contains("by 0.0001 m = 2.5% of the smaller radius"), "{}", err(&v));
     // touching spheres are fine, so is an exact-fit lattice (spacing = 2r, no jitter)
     let v = with_explicit(json!([
         {"particle_type": "bead8", "position": [0.06, 0.06, 0.25]},
@@ -724,7 +606,10 @@ fn overlapping_fills_rejected_with_the_lowest_pair() {
     let e = err(&v);
     assert!(
         e.starts_with("fill[1].particles[0].position: centre [")
-            && e.contains(&format!("overlaps fill[0] lattice particle 0 (centre {}) by 0.001 m = 50% of the smaller radius 0.002 m", fv3(p0))),
+            && e.contains(&format!(
+                "overlaps fill[0] lattice particle 0 (centre {}) by 0.001 m = 50% of the smaller radius 0.002 m",
+                fv3(p0)
+            )),
         "{e}"
     );
 }
@@ -734,10 +619,7 @@ fn overlap_check_is_linear() {
     // 200,000 spheres in two abutting lattice fills plus an explicit one, near them (a
     // compact grid: dense cell table) or 1 m away (a sparse grid: hashed cells). Measured
     // 0.05 s and 0.16 s in release on one core; the bound only catches an O(n^2) check.
-    for (far, grid) in [
-        ([0.25, 0.25, 1.01], "dense"),
-        ([-1.0, -1.0, -1.0], "hashed"),
-    ] {
+    for (far, grid) in [([0.25, 0.25, 1.01], "dense"), ([-1.0, -1.0, -1.0], "hashed")] {
         let mut v = base();
         v["walls"] = json!([]);
         v["fill"] = json!([
@@ -752,18 +634,14 @@ fn overlap_check_is_linear() {
         let ps = s.build_particles().unwrap();
         assert_eq!(ps.len(), 200_001);
         let t = std::time::Instant::now();
-        s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index), |k| ps[k].orientation)
-            .unwrap();
+        s.check_overlaps(ps.len(), |k| (ps[k].position, ps[k].type_index), |k| ps[k].orientation).unwrap();
         let dt = t.elapsed().as_secs_f64();
-        eprintln!(
-            "overlap check of 200,001 particles ({grid} grid): {dt:.3} s, whole load {t_load:.3} s"
-        );
+        eprintln!("overlap check of 200,001 particles ({grid} grid): {dt:.3} s, whole load {t_load:.3} s");
         assert!(dt < 2.0, "overlap check took {dt} s");
     }
     // a pile of 20,000 particles on one spot is refused at once, not after n^2 tests
-    let pile: Vec<Value> = (0..20_000)
-        .map(|_| json!({"particle_type": "bead8", "position": [0.06, 0.06, 0.25]}))
-        .collect();
+    let pile: Vec<Value> =
+        (0..20_000).map(|_| json!({"particle_type": "bead8", "position": [0.06, 0.06, 0.25]})).collect();
     let v = with_explicit(Value::Array(pile));
     let t = std::time::Instant::now();
     assert!(err(&v).starts_with("fill[1].particles[1].position: centre [0.06, 0.06, 0.25] overlaps fill[1].particles[0] (centre [0.06, 0.06, 0.25]) by 0.008 m = 200%"));
@@ -803,12 +681,7 @@ fn positions_outside_f32_rejected() {
     v["fill"] = json!([{"kind": "lattice", "particle_type": "bead8", "count": 8,
         "min": [-1.7e308, 0, 0], "max": [1.7e308, 1, 1], "spacing": 1e308, "jitter": 0.0}]);
     let e = err(&v);
-    assert!(
-        e.starts_with(
-            "fill[0]: lattice particle 0 (centre [-1.7e308, 0.004, 0.004]) is not representable"
-        ),
-        "{e}"
-    );
+    assert!(e.starts_with("fill[0]: lattice particle 0 (centre [-1.7e308, 0.004, 0.004]) is not representable"), "{e}");
     let mut s = load(&base()).unwrap();
     s.walls.clear();
     s.fill = vec![Fill::Lattice {
@@ -845,10 +718,7 @@ fn particles_reaching_into_walls_rejected() {
     );
     // touching the wall, or 0.5% into it, is fine
     for z in [0.296, 0.29602] {
-        load(&with_explicit(
-            json!([{"particle_type": "bead8", "position": [0.06, 0.06, z]}]),
-        ))
-        .unwrap();
+        load(&with_explicit(json!([{"particle_type": "bead8", "position": [0.06, 0.06, z]}]))).unwrap();
     }
     // a lattice filling its box exactly (particles touching the walls)
     let mut v = base();
@@ -872,9 +742,7 @@ fn unusable_masses_rejected_naming_the_type() {
     v["fill"] = json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [0, 0, 0]}]}]);
     v["walls"] = json!([]);
     assert!(
-        err(&v).starts_with(
-            "particle_types[0]: type \"bead8\" has mass 6.702e42 kg (radius 10000000000000 m"
-        ),
+        err(&v).starts_with("particle_types[0]: type \"bead8\" has mass 6.702e42 kg (radius 10000000000000 m"),
         "{}",
         err(&v)
     );
@@ -889,7 +757,8 @@ fn unusable_masses_rejected_naming_the_type() {
     // small but usable: a 10 micron sphere
     let mut v = base();
     v["particle_types"][0]["radius"] = json!(1e-5);
-    v["fill"] = json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [0.06, 0.06, 0.25]}]}]);
+    v["fill"] =
+        json!([{"kind": "explicit", "particles": [{"particle_type": "bead8", "position": [0.06, 0.06, 0.25]}]}]);
     load(&v).unwrap();
 }
 
@@ -915,11 +784,7 @@ fn overlap_check_matches_brute_force() {
     let mut hits = 0;
     for case in 0..60 {
         let n = 2 + (rnd() * 300.0) as usize;
-        let size = if case % 3 == 0 {
-            1e4
-        } else {
-            0.05 + rnd() * 0.3
-        };
+        let size = if case % 3 == 0 { 1e4 } else { 0.05 + rnd() * 0.3 };
         let mut v = base();
         v["walls"] = json!([]);
         v["particle_types"] = json!([
@@ -965,10 +830,7 @@ fn overlap_check_matches_brute_force() {
             (got, want) => panic!("case {case}: got {got:?}, brute force {want:?}"),
         }
     }
-    assert!(
-        hits > 10 && hits < 55,
-        "{hits} of 60 cases overlap: make the test discriminate"
-    );
+    assert!(hits > 10 && hits < 55, "{hits} of 60 cases overlap: make the test discriminate");
 }
 
 /// The base scene with one object of each analytic kind.
@@ -1080,11 +942,19 @@ fn attachment_and_solid_errors_name_the_field() {
     assert!(err(&v).starts_with("objects[3].attach_to: attachments form a cycle (lifter -> lifter)"), "{}", err(&v));
     let mut v = with_attached();
     v["objects"][3]["attach_to"] = json!("object4");
-    assert!(err(&v).starts_with("objects[3].attach_to: attachments form a cycle (lifter -> object4 -> lifter)"), "{}", err(&v));
+    assert!(
+        err(&v).starts_with("objects[3].attach_to: attachments form a cycle (lifter -> object4 -> lifter)"),
+        "{}",
+        err(&v)
+    );
     // Own motion next to attach_to: named, with what is allowed instead.
     let mut v = with_attached();
     v["objects"][3]["velocity"] = json!([0, 0, 0]);
-    assert!(err(&v).starts_with("objects[3].velocity: not allowed together with attach_to (\"object1\")"), "{}", err(&v));
+    assert!(
+        err(&v).starts_with("objects[3].velocity: not allowed together with attach_to (\"object1\")"),
+        "{}",
+        err(&v)
+    );
     assert!(err(&v).contains("give the motion on \"object1\", or remove attach_to"), "{}", err(&v));
     let mut v = with_attached();
     v["objects"][4]["rotation"] = json!({"axis_point": [0, 0, 0], "axis": [0, 1, 0], "rpm": 3});
@@ -1128,7 +998,11 @@ fn hertz_mindlin_refuses_the_ratios_it_would_ignore() {
         let mut w = v.clone();
         w["interactions"][1][field] = json!(0.5);
         let e = err(&w);
-        assert!(e.starts_with(&format!("interactions[1].{field}: model \"hertz_mindlin\" takes")) && e.contains("remove it"), "{e}");
+        assert!(
+            e.starts_with(&format!("interactions[1].{field}: model \"hertz_mindlin\" takes"))
+                && e.contains("remove it"),
+            "{e}"
+        );
     }
     // The plastic limit only with the raw force.
     v["interactions"][0]["restitution"] = json!(0.0);
@@ -1153,7 +1027,11 @@ fn loader_says_what_it_changed_or_what_will_not_work() {
     let s = load(&v).unwrap();
     let notes = s.polygon_notes(&above);
     assert_eq!(notes.len(), 1, "{notes:?}");
-    assert!(notes[0].starts_with("objects[0]: 2 particles starting over this one-sided polygon are behind it"), "{}", notes[0]);
+    assert!(
+        notes[0].starts_with("objects[0]: 2 particles starting over this one-sided polygon are behind it"),
+        "{}",
+        notes[0]
+    );
     // Two-sided, or nobody over it: nothing to say.
     assert!(s.polygon_notes(&[[0.5, 0.5, 0.1]]).is_empty());
     v["objects"][0]["two_sided"] = json!(true);
@@ -1164,13 +1042,20 @@ fn loader_says_what_it_changed_or_what_will_not_work() {
         "polyhedron": {"vertices": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0.1, 0.1, 0.1]]}});
     let notes = load(&v).unwrap().shape_notes();
     assert_eq!(notes.len(), 1, "{notes:?}");
-    assert!(notes[0].starts_with("particle_types[0].polyhedron.vertices[4]: 1 of the 5 listed points is not a corner"), "{}", notes[0]);
+    assert!(
+        notes[0].starts_with("particle_types[0].polyhedron.vertices[4]: 1 of the 5 listed points is not a corner"),
+        "{}",
+        notes[0]
+    );
     // A list too long for any hull the GPU takes is refused before the hull is built.
     let max = super::body::MAX_LISTED_POINTS;
     let many: Vec<Value> = (0..=max).map(|i| json!([i, i * i, i * i * i])).collect();
     v["particle_types"][0]["polyhedron"] = json!({"vertices": many});
     assert!(
-        err(&v).starts_with(&format!("particle_types[0].polyhedron.vertices: {} points listed; list at most {max}", max + 1)),
+        err(&v).starts_with(&format!(
+            "particle_types[0].polyhedron.vertices: {} points listed; list at most {max}",
+            max + 1
+        )),
         "{}",
         err(&v)
     );

@@ -1,14 +1,13 @@
 //! Range and reference checks. Every error names the field path, the rule and the bad value.
 
-use blaze_kernels::math::{Real, Quat, Vec3};
+use blaze_kernels::math::{Quat, Real, Vec3};
 use blaze_kernels::narrow_phase::{contact_poly_poly, contact_sphere_poly};
 use blaze_kernels::params::{shape as kshape, Geometry};
 
 use super::body::mass_check;
 use super::fill::{Lattice, MAX_RANDOM_FRACTION};
 use super::{
-    ContactModel,
-    fv, fv3, sig, Fill, Scene, Shape, SceneError, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
+    fv, fv3, sig, ContactModel, Fill, Scene, SceneError, Shape, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
     MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
 };
 use rayon::prelude::*;
@@ -26,10 +25,7 @@ fn finite(path: &str, x: f64) -> R {
     if x.is_finite() {
         Ok(())
     } else {
-        Err(SceneError::invalid(
-            path,
-            format!("must be finite, got {}", fv(x)),
-        ))
+        Err(SceneError::invalid(path, format!("must be finite, got {}", fv(x))))
     }
 }
 
@@ -38,10 +34,7 @@ fn positive(path: &str, x: f64) -> R {
     if x > 0.0 {
         Ok(())
     } else {
-        Err(SceneError::invalid(
-            path,
-            format!("must be > 0, got {}", fv(x)),
-        ))
+        Err(SceneError::invalid(path, format!("must be > 0, got {}", fv(x))))
     }
 }
 
@@ -50,10 +43,7 @@ fn non_negative(path: &str, x: f64) -> R {
     if x >= 0.0 {
         Ok(())
     } else {
-        Err(SceneError::invalid(
-            path,
-            format!("must be >= 0, got {}", fv(x)),
-        ))
+        Err(SceneError::invalid(path, format!("must be >= 0, got {}", fv(x))))
     }
 }
 
@@ -81,10 +71,7 @@ fn unique_names<'a>(list: &str, names: impl Iterator<Item = &'a str>) -> R {
             return Err(SceneError::invalid(path, "must not be empty"));
         }
         if let Some(j) = names[..i].iter().position(|m| m == n) {
-            return Err(SceneError::invalid(
-                path,
-                format!("duplicate name {n:?}, already used by {list}[{j}]"),
-            ));
+            return Err(SceneError::invalid(path, format!("duplicate name {n:?}, already used by {list}[{j}]")));
         }
     }
     Ok(())
@@ -96,11 +83,7 @@ fn box_order(path_max: &str, min: [f64; 3], max: [f64; 3]) -> R {
     } else {
         Err(SceneError::invalid(
             path_max,
-            format!(
-                "must be > min on every axis, got max {} with min {}",
-                fv3(max),
-                fv3(min)
-            ),
+            format!("must be > min on every axis, got max {} with min {}", fv3(max), fv3(min)),
         ))
     }
 }
@@ -109,7 +92,6 @@ fn box_order(path_max: &str, min: [f64; 3], max: [f64; 3]) -> R {
 pub(super) fn normal_f32(x: f64) -> bool {
     (x as f32).is_normal()
 }
-
 
 /// FxHash-style hasher for the overlap check's cell map (the keys are not attacker-chosen
 /// in any way that matters: the worst case is a slower check, never a wrong one).
@@ -188,11 +170,7 @@ impl CellGrid {
                 }
             }
             runs.sort_unstable_by_key(|r| r.1);
-            return CellGrid {
-                order,
-                runs,
-                lookup: Lookup::Dense { dims, start },
-            };
+            return CellGrid { order, runs, lookup: Lookup::Dense { dims, start } };
         }
         let mut sorted: Vec<([u64; 3], usize)> = (0..n).map(|k| (key(k), k)).collect();
         sorted.sort_unstable();
@@ -208,11 +186,7 @@ impl CellGrid {
             runs.push((sorted[s].0, s, e));
             s = e;
         }
-        CellGrid {
-            order: sorted.into_iter().map(|(_, k)| k).collect(),
-            runs,
-            lookup: Lookup::Hashed(map),
-        }
+        CellGrid { order: sorted.into_iter().map(|(_, k)| k).collect(), runs, lookup: Lookup::Hashed(map) }
     }
 
     /// The range in `order` of the particles in cell `k`, if any.
@@ -241,12 +215,8 @@ impl Scene {
         let mut pts: Vec<([f64; 3], u32, [f64; 4])> = Vec::new();
         let total = self.particle_count();
         crate::limits::check_scene(total).map_err(|e| SceneError::invalid("fill", e))?;
-        pts.try_reserve_exact(total as usize).map_err(|_| {
-            SceneError::invalid(
-                "fill",
-                format!("cannot allocate memory for {total} particles"),
-            )
-        })?;
+        pts.try_reserve_exact(total as usize)
+            .map_err(|_| SceneError::invalid("fill", format!("cannot allocate memory for {total} particles")))?;
         self.walk_particles(|p| pts.push((p.position, p.type_index, p.orientation)))?;
         self.check_overlaps(pts.len(), |k| (pts[k].0, pts[k].1), |k| pts[k].2)
     }
@@ -268,11 +238,9 @@ impl Scene {
                         format!("lattice particle {k}"),
                         format!("fill[{i}] lattice particle {k}"),
                     ),
-                    Fill::Random { .. } => (
-                        format!("fill[{i}]"),
-                        format!("random particle {k}"),
-                        format!("fill[{i}] random particle {k}"),
-                    ),
+                    Fill::Random { .. } => {
+                        (format!("fill[{i}]"), format!("random particle {k}"), format!("fill[{i}] random particle {k}"))
+                    }
                     Fill::Explicit { .. } => (
                         format!("fill[{i}].particles[{k}].position"),
                         format!("fill[{i}].particles[{k}]"),
@@ -282,11 +250,7 @@ impl Scene {
             }
             start += len;
         }
-        (
-            "fill".into(),
-            format!("particle {g}"),
-            format!("particle {g}"),
-        )
+        ("fill".into(), format!("particle {g}"), format!("particle {g}"))
     }
 
     /// Refuses overlapping initial particles: for any two particles `a`, `b`,
@@ -299,7 +263,12 @@ impl Scene {
     /// O(n): a hash grid of cells of edge 2.02 r_max, each particle tested against the 27
     /// cells around it. The particles must span at most [`MAX_SPAN_DIAMETERS`] largest
     /// diameters along every axis (else an error), which keeps the cell indices exact.
-    pub(crate) fn check_overlaps(&self, n: usize, at: impl Fn(usize) -> ([f64; 3], u32) + Sync, orient: impl Fn(usize) -> [f64; 4] + Sync) -> R {
+    pub(crate) fn check_overlaps(
+        &self,
+        n: usize,
+        at: impl Fn(usize) -> ([f64; 3], u32) + Sync,
+        orient: impl Fn(usize) -> [f64; 4] + Sync,
+    ) -> R {
         if n < 2 {
             return Ok(());
         }
@@ -308,19 +277,16 @@ impl Scene {
         let depth = |ia: usize, ib: usize, sphere_depth: f64| -> f64 {
             let ((xa, ta), (xb, tb)) = (at(ia), at(ib));
             match &shapes {
-                Some(g) if self.particle_types[ta as usize].shape == Shape::Polyhedron
-                    || self.particle_types[tb as usize].shape == Shape::Polyhedron =>
+                Some(g)
+                    if self.particle_types[ta as usize].shape == Shape::Polyhedron
+                        || self.particle_types[tb as usize].shape == Shape::Polyhedron =>
                 {
                     shape_overlap(g, (xa, ta, orient(ia)), (xb, tb, orient(ib)))
                 }
                 _ => sphere_depth,
             }
         };
-        let radius = |t: u32| {
-            self.particle_types
-                .get(t as usize)
-                .map_or(0.0, |p| p.radius)
-        };
+        let radius = |t: u32| self.particle_types.get(t as usize).map_or(0.0, |p| p.radius);
         let mut rmax = 0.0f64;
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         let (mut ilo, mut ihi) = ([0usize; 3], [0usize; 3]);
@@ -365,8 +331,7 @@ impl Scene {
         // span / h < 2^40, so every cell index is an exact integer below 2^40 and two
         // centres closer than 2 r_max on an axis are at most one cell apart on it (the
         // rounding error of the index, < 2^40 * 2^-51, is far below the 1% margin of h).
-        let key =
-            |x: [f64; 3]| -> [u64; 3] { [0, 1, 2].map(|a| ((x[a] - lo[a]) / h).floor() as u64) };
+        let key = |x: [f64; 3]| -> [u64; 3] { [0, 1, 2].map(|a| ((x[a] - lo[a]) / h).floor() as u64) };
         let grid = CellGrid::new(n, key(hi), |k| key(at(k).0));
         let sorted = &grid.order;
         // Pass 1, fast: cell by cell over centres and radii copied into cell order, each
@@ -381,9 +346,7 @@ impl Scene {
         // Entries i, j of `sp` (cell order).
         let too_close = |i: usize, j: usize| {
             let (a, b) = (&sp[i], &sp[j]);
-            let d2 = (a[0] - b[0]) * (a[0] - b[0])
-                + (a[1] - b[1]) * (a[1] - b[1])
-                + (a[2] - b[2]) * (a[2] - b[2]);
+            let d2 = (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
             let tol = MAX_INITIAL_OVERLAP * a[3].min(b[3]);
             let limit = a[3] + b[3] - tol;
             d2 < limit * limit && depth(sorted[i], sorted[j], a[3] + b[3] - d2.sqrt()) > tol
@@ -404,11 +367,9 @@ impl Scene {
                         if (dx, dy, dz) <= (1, 1, 1) {
                             continue; // this cell and the 13 before it
                         }
-                        let (Some(cx), Some(cy), Some(cz)) = (
-                            (k[0] + dx).checked_sub(1),
-                            (k[1] + dy).checked_sub(1),
-                            (k[2] + dz).checked_sub(1),
-                        ) else {
+                        let (Some(cx), Some(cy), Some(cz)) =
+                            ((k[0] + dx).checked_sub(1), (k[1] + dy).checked_sub(1), (k[2] + dz).checked_sub(1))
+                        else {
                             continue;
                         };
                         if let Some((s2, e2)) = grid.cell([cx, cy, cz]) {
@@ -438,11 +399,9 @@ impl Scene {
             for dz in 0..3u64 {
                 for dy in 0..3u64 {
                     for dx in 0..3u64 {
-                        let (Some(cx), Some(cy), Some(cz)) = (
-                            (ka[0] + dx).checked_sub(1),
-                            (ka[1] + dy).checked_sub(1),
-                            (ka[2] + dz).checked_sub(1),
-                        ) else {
+                        let (Some(cx), Some(cy), Some(cz)) =
+                            ((ka[0] + dx).checked_sub(1), (ka[1] + dy).checked_sub(1), (ka[2] + dz).checked_sub(1))
+                        else {
                             continue;
                         };
                         let Some((s, e)) = grid.cell([cx, cy, cz]) else {
@@ -454,9 +413,7 @@ impl Scene {
                             }
                             let (xb, tb) = at(ib);
                             let rb = radius(tb);
-                            let d2 = (0..3)
-                                .map(|m| (xa[m] - xb[m]) * (xa[m] - xb[m]))
-                                .sum::<f64>();
+                            let d2 = (0..3).map(|m| (xa[m] - xb[m]) * (xa[m] - xb[m])).sum::<f64>();
                             let tol = MAX_INITIAL_OVERLAP * ra.min(rb);
                             let limit = ra + rb - tol;
                             if d2 < limit * limit {
@@ -615,16 +572,10 @@ impl Scene {
         if self.particle_types.len() > MAX_PARTICLE_TYPES {
             return Err(SceneError::invalid(
                 "particle_types",
-                format!(
-                    "at most {MAX_PARTICLE_TYPES} particle types are supported, got {}",
-                    self.particle_types.len()
-                ),
+                format!("at most {MAX_PARTICLE_TYPES} particle types are supported, got {}", self.particle_types.len()),
             ));
         }
-        unique_names(
-            "particle_types",
-            self.particle_types.iter().map(|t| t.name.as_str()),
-        )?;
+        unique_names("particle_types", self.particle_types.iter().map(|t| t.name.as_str()))?;
         for (i, t) in self.particle_types.iter().enumerate() {
             positive(&format!("particle_types[{i}].radius"), t.radius)?;
             let m = self.material_ref(&format!("particle_types[{i}].material"), &t.material)?;
@@ -639,10 +590,7 @@ impl Scene {
                 imax = i;
             }
         }
-        let (rmin, rmax) = (
-            self.particle_types[imin].radius,
-            self.particle_types[imax].radius,
-        );
+        let (rmin, rmax) = (self.particle_types[imin].radius, self.particle_types[imax].radius);
         if rmax / rmin > MAX_SIZE_RATIO {
             return Err(SceneError::invalid(
                 format!("particle_types[{imax}].radius"),
@@ -727,7 +675,10 @@ impl Scene {
                 } else {
                     ""
                 };
-                return Err(SceneError::invalid(format!("{p}.restitution"), format!("must be in {range}, got {}{hint}", fv(e))));
+                return Err(SceneError::invalid(
+                    format!("{p}.restitution"),
+                    format!("must be in {range}, got {}{hint}", fv(e)),
+                ));
             }
             non_negative(&format!("{p}.friction"), it.friction)?;
             match it.model {
@@ -767,11 +718,7 @@ impl Scene {
         for (i, w) in self.walls.iter().enumerate() {
             let p = format!("walls[{i}]");
             match w {
-                Wall::Plane {
-                    point,
-                    normal,
-                    material,
-                } => {
+                Wall::Plane { point, normal, material } => {
                     finite3(&format!("{p}.point"), *point)?;
                     finite3(&format!("{p}.normal"), *normal)?;
                     if normal.iter().all(|x| *x == 0.0) {
@@ -808,9 +755,7 @@ impl Scene {
         }
 
         // --- every interaction the scene needs
-        let type_mats: Vec<usize> = (0..self.particle_types.len())
-            .map(|t| self.type_material(t))
-            .collect();
+        let type_mats: Vec<usize> = (0..self.particle_types.len()).map(|t| self.type_material(t)).collect();
         let need = |a: usize, b: usize, why: String| -> R {
             if self.interaction(a, b).is_some() {
                 Ok(())
@@ -826,11 +771,7 @@ impl Scene {
         };
         for (ti, &a) in type_mats.iter().enumerate() {
             for (tj, &b) in type_mats.iter().enumerate().skip(ti) {
-                need(
-                    a,
-                    b,
-                    format!("particle_types[{ti}] and particle_types[{tj}]"),
-                )?;
+                need(a, b, format!("particle_types[{ti}] and particle_types[{tj}]"))?;
             }
             for (wi, w) in self.walls.iter().enumerate() {
                 let (Wall::Plane { material, .. } | Wall::Box { material, .. }) = w;
@@ -858,7 +799,8 @@ impl Scene {
                     velocity,
                     random_orientation,
                 } => {
-                    let (ti, r) = self.region_fill(&p, particle_type, *count, *min, *max, *velocity, *random_orientation)?;
+                    let (ti, r) =
+                        self.region_fill(&p, particle_type, *count, *min, *max, *velocity, *random_orientation)?;
                     box_order(&format!("{p}.max"), *min, *max)?;
                     if let Some(s) = spacing {
                         positive(&format!("{p}.spacing"), *s)?;
@@ -899,7 +841,8 @@ impl Scene {
                     }
                 }
                 Fill::Random { particle_type, count, min, max, seed: _, velocity, random_orientation } => {
-                    let (_, r) = self.region_fill(&p, particle_type, *count, *min, *max, *velocity, *random_orientation)?;
+                    let (_, r) =
+                        self.region_fill(&p, particle_type, *count, *min, *max, *velocity, *random_orientation)?;
                     box_fits(&p, *min, *max, r, particle_type)?;
                     let volume: f64 = (0..3).map(|a| max[a] - min[a]).product();
                     let fraction = *count as f64 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / volume;
@@ -919,18 +862,12 @@ impl Scene {
                 }
                 Fill::Explicit { particles } => {
                     if particles.is_empty() {
-                        return Err(SceneError::invalid(
-                            format!("{p}.particles"),
-                            "must not be empty",
-                        ));
+                        return Err(SceneError::invalid(format!("{p}.particles"), "must not be empty"));
                     }
                     if particles.len() as u64 > MAX_PARTICLES {
                         return Err(SceneError::invalid(
                             format!("{p}.particles"),
-                            format!(
-                                "at most {MAX_PARTICLES} particles (the particle limit), got {}",
-                                particles.len()
-                            ),
+                            format!("at most {MAX_PARTICLES} particles (the particle limit), got {}", particles.len()),
                         ));
                     }
                     for (j, q) in particles.iter().enumerate() {
@@ -962,10 +899,7 @@ impl Scene {
         }
         let total = self.particle_count();
         if total == 0 && self.sources.is_empty() {
-            return Err(SceneError::invalid(
-                "fill",
-                "total particle count must be > 0, got 0",
-            ));
+            return Err(SceneError::invalid("fill", "total particle count must be > 0, got 0"));
         }
         if total > MAX_PARTICLES {
             return Err(SceneError::invalid(
@@ -1001,7 +935,11 @@ impl Scene {
             if s.t_start >= self.duration {
                 return Err(SceneError::invalid(
                     format!("{p}.t_start"),
-                    format!("must be < duration = {} s (the source would never insert), got {}", fv(self.duration), fv(s.t_start)),
+                    format!(
+                        "must be < duration = {} s (the source would never insert), got {}",
+                        fv(self.duration),
+                        fv(s.t_start)
+                    ),
                 ));
             }
             if let Some(te) = s.t_end {
@@ -1083,7 +1021,11 @@ fn quaternion_ok(q: [f64; 4]) -> bool {
 
 /// Penetration depth (m, 0 when apart) of two particles of which at least one is a
 /// polyhedron, by the kernels' own narrow phase, in `Real` about the first centre.
-fn shape_overlap(g: &Geometry, (xa, ta, qa): ([f64; 3], u32, [f64; 4]), (xb, tb, qb): ([f64; 3], u32, [f64; 4])) -> f64 {
+fn shape_overlap(
+    g: &Geometry,
+    (xa, ta, qa): ([f64; 3], u32, [f64; 4]),
+    (xb, tb, qb): ([f64; 3], u32, [f64; 4]),
+) -> f64 {
     let d = Vec3::new((xb[0] - xa[0]) as Real, (xb[1] - xa[1]) as Real, (xb[2] - xa[2]) as Real);
     let q = |q: [f64; 4]| Quat::from4(q.map(|c| c as Real));
     let (sa, sb) = (g.ptype(ta), g.ptype(tb));

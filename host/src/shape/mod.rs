@@ -463,7 +463,10 @@ impl ConvexShape {
     /// document gave: listed points that are not corners of their convex hull (dropped) and
     /// face loops wound clockwise seen from outside (reversed). One line each, naming the
     /// field; empty when the shape is exactly what was written.
-    pub fn from_json_value_report(v: &serde_json::Value, rel_tol: f64) -> Result<(ConvexShape, Vec<String>), ShapeError> {
+    pub fn from_json_value_report(
+        v: &serde_json::Value,
+        rel_tol: f64,
+    ) -> Result<(ConvexShape, Vec<String>), ShapeError> {
         let obj = v
             .as_object()
             .ok_or_else(|| ShapeError::invalid("(document)", "must be a JSON object with a `vertices` field"))?;

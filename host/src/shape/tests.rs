@@ -540,13 +540,22 @@ fn shape_json_says_what_it_changed() {
     let (s, notes) = report(r#"{"vertices": [[0,0,0],[1,0,0],[0.2,0.2,0.2],[0,1,0],[0.5,0,0],[0,0,1]]}"#);
     assert_eq!(s.vertices().len(), 4);
     assert_eq!(notes.len(), 1, "{notes:?}");
-    assert!(notes[0].starts_with("vertices[2], vertices[4]: 2 of the 6 listed points are not a corner"), "{}", notes[0]);
+    assert!(
+        notes[0].starts_with("vertices[2], vertices[4]: 2 of the 6 listed points are not a corner"),
+        "{}",
+        notes[0]
+    );
     // Faces 0 and 3 written clockwise seen from outside: reversed, and said.
-    let (s, notes) = report(r#"{"vertices": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "faces": [[0,1,2],[0,1,3],[0,3,2],[1,3,2]]}"#);
+    let (s, notes) =
+        report(r#"{"vertices": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "faces": [[0,1,2],[0,1,3],[0,3,2],[1,3,2]]}"#);
     assert_eq!(s.faces().len(), 4);
-    assert_eq!(notes, vec!["faces[0], faces[3]: wound clockwise seen from outside (back-facing); reversed to face outward"]);
+    assert_eq!(
+        notes,
+        vec!["faces[0], faces[3]: wound clockwise seen from outside (back-facing); reversed to face outward"]
+    );
     // Exactly what was written: no note.
-    let (_, notes) = report(r#"{"vertices": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "faces": [[0,2,1],[0,1,3],[0,3,2],[1,2,3]]}"#);
+    let (_, notes) =
+        report(r#"{"vertices": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "faces": [[0,2,1],[0,1,3],[0,3,2],[1,2,3]]}"#);
     assert!(notes.is_empty(), "{notes:?}");
 }
 

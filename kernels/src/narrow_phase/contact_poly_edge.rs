@@ -45,7 +45,13 @@ pub struct SegmentContacts {
 /// changes: there the depth is continuous but the normal turns (as in
 /// [`super::contact_poly_poly`]).
 #[inline(always)]
-pub fn contact_segment_poly(a: Vec3, b: Vec3, faces: &[[Real; 4]], keep_a: bool, keep_b: bool) -> Option<SegmentContacts> {
+pub fn contact_segment_poly(
+    a: Vec3,
+    b: Vec3,
+    faces: &[[Real; 4]],
+    keep_a: bool,
+    keep_b: bool,
+) -> Option<SegmentContacts> {
     let mut t0: Real = 0.0;
     let mut t1: Real = 1.0;
     for pl in faces {
@@ -135,13 +141,18 @@ mod tests {
         // A shelf edge along y, 0.01 above the bottom face z = -1, at x = 0.3, running
         // through the cube: clipped at y = -1 and y = 1, depth 0.01 behind the bottom face,
         // normal +z (the cube is pushed up, away from the edge).
-        let c = contact_segment_poly(Vec3::new(0.3, -5.0, -0.99), Vec3::new(0.3, 5.0, -0.99), &CUBE, true, true).unwrap();
+        let c =
+            contact_segment_poly(Vec3::new(0.3, -5.0, -0.99), Vec3::new(0.3, 5.0, -0.99), &CUBE, true, true).unwrap();
         assert_eq!(c.count, 2);
         assert!(close(c.normal, Vec3::new(0.0, 0.0, 1.0)), "{c:?}");
-        assert!(close(c.points[0], Vec3::new(0.3, -1.0, -0.99)) && close(c.points[1], Vec3::new(0.3, 1.0, -0.99)), "{c:?}");
+        assert!(
+            close(c.points[0], Vec3::new(0.3, -1.0, -0.99)) && close(c.points[1], Vec3::new(0.3, 1.0, -0.99)),
+            "{c:?}"
+        );
         assert!((c.depths[0] - 0.01).abs() <= TOL && (c.depths[1] - 0.01).abs() <= TOL, "{c:?}");
         // Tilted about x (z = -0.985 - 0.005 y): depth 0.02 at y = -1, 0.01 at y = 1.
-        let c = contact_segment_poly(Vec3::new(0.3, -3.0, -0.97), Vec3::new(0.3, 5.0, -1.01), &CUBE, true, true).unwrap();
+        let c =
+            contact_segment_poly(Vec3::new(0.3, -3.0, -0.97), Vec3::new(0.3, 5.0, -1.01), &CUBE, true, true).unwrap();
         assert_eq!(c.count, 2);
         assert!((c.depths[0] - 0.02).abs() <= TOL && (c.depths[1] - 0.01).abs() <= TOL, "{c:?}");
     }
@@ -153,7 +164,10 @@ mod tests {
         let (out, v) = (Vec3::new(2.0, 0.5, 0.0), Vec3::new(0.9, 0.0, 0.0));
         let c = contact_segment_poly(out, v, &CUBE, false, true).unwrap();
         assert_eq!(c.count, 1);
-        assert!(close(c.points[0], v) && (c.depths[0] - 0.1).abs() <= TOL && close(c.normal, Vec3::new(-1.0, 0.0, 0.0)), "{c:?}");
+        assert!(
+            close(c.points[0], v) && (c.depths[0] - 0.1).abs() <= TOL && close(c.normal, Vec3::new(-1.0, 0.0, 0.0)),
+            "{c:?}"
+        );
         assert!(contact_segment_poly(out, v, &CUBE, false, false).is_none());
         // Reversed, the same vertex as `a`.
         let c = contact_segment_poly(v, out, &CUBE, true, false).unwrap();
@@ -166,7 +180,9 @@ mod tests {
         // Passing beside a corner: inside each slab in turn but never inside all.
         assert!(contact_segment_poly(Vec3::new(0.5, 2.0, 0.0), Vec3::new(2.0, 0.5, 0.0), &CUBE, true, true).is_none());
         // Lying on the bottom face plane.
-        assert!(contact_segment_poly(Vec3::new(0.0, -5.0, -1.0), Vec3::new(0.0, 5.0, -1.0), &CUBE, true, true).is_none());
+        assert!(
+            contact_segment_poly(Vec3::new(0.0, -5.0, -1.0), Vec3::new(0.0, 5.0, -1.0), &CUBE, true, true).is_none()
+        );
         // NaN is no contact.
         assert!(contact_segment_poly(Vec3::new(Real::NAN, 0.0, 0.0), Vec3::ZERO, &CUBE, true, true).is_none());
     }
@@ -175,7 +191,8 @@ mod tests {
     fn edge_pushed_into_a_side_face_pushes_along_its_normal() {
         // A vertical edge 0.05 inside the -x face: normal +x on the cube, depth 0.05 at the
         // top and bottom faces.
-        let c = contact_segment_poly(Vec3::new(-0.95, 0.2, -3.0), Vec3::new(-0.95, 0.2, 3.0), &CUBE, true, true).unwrap();
+        let c =
+            contact_segment_poly(Vec3::new(-0.95, 0.2, -3.0), Vec3::new(-0.95, 0.2, 3.0), &CUBE, true, true).unwrap();
         assert_eq!(c.count, 2);
         assert!(close(c.normal, Vec3::new(1.0, 0.0, 0.0)), "{c:?}");
         assert!((c.depths[0] - 0.05).abs() <= TOL && (c.depths[1] - 0.05).abs() <= TOL);

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{Real, Quat, Vec3};
+use crate::math::{Quat, Real, Vec3};
 use crate::params::Plane;
 
 /// Contacts of a convex polyhedron (vertices in its body frame, about its centre of mass;

@@ -2,7 +2,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::Contact;
-use crate::math::{Real, sqrt, Quat, Vec3};
+use crate::math::{sqrt, Quat, Real, Vec3};
 use crate::params::PolyView;
 
 /// Face axes win over an edge-edge axis unless the edge axis is shallower by more than
@@ -373,7 +373,8 @@ impl Centroid {
         // Points carry an absolute error of ~1e-7 of their coordinates (about the size of
         // the bodies, here r's magnitude plus the extent); the volume is trusted once it is
         // well above that error times the region's squared diameter.
-        let size = ext.x.abs().max(ext.y.abs()).max(ext.z.abs()) + self.r.x.abs().max(self.r.y.abs()).max(self.r.z.abs());
+        let size =
+            ext.x.abs().max(ext.y.abs()).max(ext.z.abs()) + self.r.x.abs().max(self.r.y.abs()).max(self.r.z.abs());
         let thr = 1e-5 * size * ext.length_squared();
         let w = if self.vol6 > 0.0 && thr > 0.0 { (self.vol6 / thr).min(1.0) } else { 0.0 };
         // A denormal volume (a sliver of a region, at the first touch) makes 0.25 / vol6
@@ -559,8 +560,8 @@ impl Mat3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::narrow_phase::test_shapes::{axis_angle, dist, reference_centroid, reference_depth, Rng, Shape};
     use crate::math::consts::{FRAC_PI_4, SQRT_2};
+    use crate::narrow_phase::test_shapes::{axis_angle, dist, reference_centroid, reference_depth, Rng, Shape};
 
     const I: Quat = Quat::IDENTITY;
 
@@ -768,7 +769,13 @@ mod tests {
     /// steps that both touch, |change of depth| <= `dd` + 0.1 % of the depth (face bias) +
     /// 1e-5. Returns (max depth change, max point change where both depths are >= 0.01,
     /// max point change anywhere, number of steps compared).
-    fn sweep(a: &Shape, b: &Shape, steps: usize, pose: impl Fn(Real) -> (Vec3, Quat), dd: Real) -> (Real, Real, Real, usize) {
+    fn sweep(
+        a: &Shape,
+        b: &Shape,
+        steps: usize,
+        pose: impl Fn(Real) -> (Vec3, Quat),
+        dd: Real,
+    ) -> (Real, Real, Real, usize) {
         let mut prev: Option<(Contact, Vec3)> = None;
         let (mut md, mut mp, mut mp_all, mut n) = (0.0 as Real, 0.0 as Real, 0.0 as Real, 0);
         for s in 0..=steps {
@@ -818,7 +825,12 @@ mod tests {
             &cube,
             &cube,
             n,
-            |s| (Vec3::new(0.3, 0.2, 1.95 + 0.414 * (1.0 - (2.0 * s - 1.0).abs())), axis_angle([0.0, 1.0, 0.0], s * crate::math::consts::FRAC_PI_2)),
+            |s| {
+                (
+                    Vec3::new(0.3, 0.2, 1.95 + 0.414 * (1.0 - (2.0 * s - 1.0).abs())),
+                    axis_angle([0.0, 1.0, 0.0], s * crate::math::consts::FRAC_PI_2),
+                )
+            },
             dd,
         );
         std::println!("rock: {k} steps, max depth step {md:.2e}, max point step {mp:.2e} (anywhere {ma:.2e})");

@@ -1,6 +1,6 @@
 use super::contact_sphere_cylinder::{axial_coords, push};
 use super::Contact;
-use crate::math::{Real, sqrt, Vec3};
+use crate::math::{sqrt, Real, Vec3};
 use crate::objects::{flags, Frustum};
 
 #[allow(clippy::too_many_arguments)]
@@ -8,7 +8,12 @@ use crate::objects::{flags, Frustum};
 fn cone_contacts(x: Vec3, r: Real, back: Real, rims: bool, f: &Frustum, reference: Vec3, out: &mut [Contact]) -> usize {
     let (s, rho, radial) = axial_coords(x, f.base, f.dir);
     let mut k = 0;
-    let contact = |normal: Vec3, depth: Real, point: Vec3| Contact { normal, depth, arm_i: normal * -r, arm_j: point - reference };
+    let contact = |normal: Vec3, depth: Real, point: Vec3| Contact {
+        normal,
+        depth,
+        arm_i: normal * -r,
+        arm_j: point - reference,
+    };
     // The wall's generator in the (s, rho) half-plane: from (0, r0) to (L, r1).
     let dr = f.radius1 - f.radius0;
     let l2 = f.length * f.length + dr * dr;
@@ -37,7 +42,11 @@ fn cone_contacts(x: Vec3, r: Real, back: Real, rims: bool, f: &Frustum, referenc
             let dist2 = ds * ds + drho * drho;
             if dist2 < r * r {
                 let dist = sqrt(dist2);
-                let n = if dist > r * 1e-6 { (f.dir * ds + radial * drho) * (1.0 / dist) } else { f.dir * ns + radial * nr };
+                let n = if dist > r * 1e-6 {
+                    (f.dir * ds + radial * drho) * (1.0 / dist)
+                } else {
+                    f.dir * ns + radial * nr
+                };
                 push(out, &mut k, contact(n, r - dist, f.base + f.dir * end_s + radial * end_r));
             }
         }
@@ -152,7 +161,14 @@ mod tests {
 
     #[test]
     fn equal_radii_agree_with_the_cylinder() {
-        let f = Frustum { base: Vec3::ZERO, dir: Vec3::new(0.0, 0.0, 1.0), length: 2.0, radius0: 1.0, radius1: 1.0, caps: 3 };
+        let f = Frustum {
+            base: Vec3::ZERO,
+            dir: Vec3::new(0.0, 0.0, 1.0),
+            length: 2.0,
+            radius0: 1.0,
+            radius1: 1.0,
+            caps: 3,
+        };
         let c = Cylinder { base: Vec3::ZERO, dir: Vec3::new(0.0, 0.0, 1.0), length: 2.0, radius: 1.0, caps: 3 };
         for x in [
             Vec3::new(0.95, 0.0, 1.0),
@@ -168,7 +184,10 @@ mod tests {
             let nb = contact_sphere_cylinder(x, 0.1, &c, Vec3::ZERO, &mut b);
             assert_eq!(na, nb, "{x:?}");
             for (p, q) in a[..na].iter().zip(&b[..nb]) {
-                assert!(close(p.normal, q.normal) && (p.depth - q.depth).abs() <= TOL && close(p.arm_j, q.arm_j), "{p:?} {q:?}");
+                assert!(
+                    close(p.normal, q.normal) && (p.depth - q.depth).abs() <= TOL && close(p.arm_j, q.arm_j),
+                    "{p:?} {q:?}"
+                );
             }
         }
     }

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{Real, sqrt, Vec3};
+use crate::math::{sqrt, Real, Vec3};
 use crate::objects::{flags, Cylinder};
 
 /// A unit vector perpendicular to the unit vector `u` (deterministic choice).
@@ -53,7 +53,12 @@ fn cylinder_contacts(
     let (s, rho, radial) = axial_coords(x, cyl.base, cyl.dir);
     let big_r = cyl.radius;
     let mut k = 0;
-    let contact = |normal: Vec3, depth: Real, point: Vec3| Contact { normal, depth, arm_i: normal * -r, arm_j: point - reference };
+    let contact = |normal: Vec3, depth: Real, point: Vec3| Contact {
+        normal,
+        depth,
+        arm_i: normal * -r,
+        arm_j: point - reference,
+    };
     // Side: inward distance of the centre from the wall, sd = R - rho.
     if s >= 0.0 && s <= cyl.length {
         let sd = big_r - rho;
@@ -62,7 +67,11 @@ fn cylinder_contacts(
         }
     } else if rims {
         // Beyond an open end: the rim circle of that end acts like an edge.
-        let (end_s, open) = if s < 0.0 { (0.0, cyl.caps & flags::CAP_START == 0) } else { (cyl.length, cyl.caps & flags::CAP_END == 0) };
+        let (end_s, open) = if s < 0.0 {
+            (0.0, cyl.caps & flags::CAP_START == 0)
+        } else {
+            (cyl.length, cyl.caps & flags::CAP_END == 0)
+        };
         if open {
             let q = cyl.base + cyl.dir * end_s + radial * big_r;
             let d = x - q;
@@ -196,7 +205,13 @@ mod tests {
     #[test]
     fn tilted_cylinder_side() {
         // Axis (0.6, 0.8, 0) from (1, 1, 1): the wall point 1 m along the axis and 1 m up z.
-        let cyl = Cylinder { base: Vec3::new(1.0, 1.0, 1.0), dir: Vec3::new(0.6, 0.8, 0.0), length: 3.0, radius: 1.0, caps: 0 };
+        let cyl = Cylinder {
+            base: Vec3::new(1.0, 1.0, 1.0),
+            dir: Vec3::new(0.6, 0.8, 0.0),
+            length: 3.0,
+            radius: 1.0,
+            caps: 0,
+        };
         let wall = Vec3::new(1.6, 1.8, 2.0);
         let mut out = [NO_CONTACT; 4];
         let n = contact_sphere_cylinder(wall - Vec3::new(0.0, 0.0, 0.05), 0.1, &cyl, Vec3::ZERO, &mut out);

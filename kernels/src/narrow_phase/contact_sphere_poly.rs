@@ -4,7 +4,7 @@
 
 use super::contact_poly_poly::{face_loop, vert};
 use super::Contact;
-use crate::math::{Real, sqrt, Quat, Vec3};
+use crate::math::{sqrt, Quat, Real, Vec3};
 use crate::params::PolyView;
 
 /// Contact between sphere i (centre `xs`, radius `r`) and convex polyhedron j (centre of
@@ -133,15 +133,47 @@ mod tests {
         let t = 0.3 / (3.0 as Real).sqrt();
         let o = Vec3::ZERO;
         // Face: 0.4 above the top face.
-        check(contact_sphere_poly(Vec3::new(0.2, 0.3, 1.4), 0.5, o, I, &p), 0.5, o, Vec3::new(0.0, 0.0, 1.0), 0.1, Vec3::new(0.2, 0.3, 1.0), 1e-6);
+        check(
+            contact_sphere_poly(Vec3::new(0.2, 0.3, 1.4), 0.5, o, I, &p),
+            0.5,
+            o,
+            Vec3::new(0.0, 0.0, 1.0),
+            0.1,
+            Vec3::new(0.2, 0.3, 1.0),
+            1e-6,
+        );
         // Edge (x = 1, z = 1): 0.3 away along (1, 0, 1) / sqrt 2.
         let n = Vec3::new(1.0, 0.0, 1.0) * (1.0 / (2.0 as Real).sqrt());
-        check(contact_sphere_poly(Vec3::new(1.0 + s, 0.1, 1.0 + s), 0.5, o, I, &p), 0.5, o, n, 0.2, Vec3::new(1.0, 0.1, 1.0), 1e-6);
+        check(
+            contact_sphere_poly(Vec3::new(1.0 + s, 0.1, 1.0 + s), 0.5, o, I, &p),
+            0.5,
+            o,
+            n,
+            0.2,
+            Vec3::new(1.0, 0.1, 1.0),
+            1e-6,
+        );
         // Vertex (1, 1, 1): 0.3 away along the diagonal.
         let n = Vec3::new(1.0, 1.0, 1.0) * (1.0 / (3.0 as Real).sqrt());
-        check(contact_sphere_poly(Vec3::new(1.0 + t, 1.0 + t, 1.0 + t), 0.5, o, I, &p), 0.5, o, n, 0.2, Vec3::new(1.0, 1.0, 1.0), 1e-6);
+        check(
+            contact_sphere_poly(Vec3::new(1.0 + t, 1.0 + t, 1.0 + t), 0.5, o, I, &p),
+            0.5,
+            o,
+            n,
+            0.2,
+            Vec3::new(1.0, 1.0, 1.0),
+            1e-6,
+        );
         // Centre inside, 0.1 from the +x face: depth r + 0.1.
-        check(contact_sphere_poly(Vec3::new(0.9, 0.2, 0.1), 0.5, o, I, &p), 0.5, o, Vec3::new(1.0, 0.0, 0.0), 0.6, Vec3::new(1.0, 0.2, 0.1), 1e-6);
+        check(
+            contact_sphere_poly(Vec3::new(0.9, 0.2, 0.1), 0.5, o, I, &p),
+            0.5,
+            o,
+            Vec3::new(1.0, 0.0, 0.0),
+            0.6,
+            Vec3::new(1.0, 0.2, 0.1),
+            1e-6,
+        );
         // Centre exactly on an edge: depth r, point on the edge, a face normal.
         let c = contact_sphere_poly(Vec3::new(1.0, 0.3, 1.0), 0.5, o, I, &p).expect("contact");
         assert!((c.depth - 0.5).abs() < 1e-6 && (c.normal.x == 1.0 || c.normal.z == 1.0), "{c:?}");

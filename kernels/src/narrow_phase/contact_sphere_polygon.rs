@@ -78,7 +78,13 @@ pub fn closest_point_polygon(p: Vec3, verts: &[[Real; 4]], n: Vec3) -> (Vec3, Re
 /// One- or two-sided exactly as [`super::contact_sphere_triangle`]. `arm_i = normal * -r`,
 /// `arm_j` = closest point - `reference`.
 #[inline(always)]
-pub fn contact_sphere_polygon(x: Vec3, r: Real, verts: &[[Real; 4]], two_sided: bool, reference: Vec3) -> Option<Contact> {
+pub fn contact_sphere_polygon(
+    x: Vec3,
+    r: Real,
+    verts: &[[Real; 4]],
+    two_sided: bool,
+    reference: Vec3,
+) -> Option<Contact> {
     if verts.len() < 3 {
         return None;
     }
@@ -122,12 +128,24 @@ mod tests {
         assert_eq!(n, Vec3::new(0.0, 0.0, 1.0));
         assert_eq!(closest_point_polygon(Vec3::new(0.5, 1.5, 3.0), &SQ, n), (Vec3::new(0.5, 1.5, 1.0), Region::Face));
         // Beyond edge 2 (vertex 2 -> 3, x = 2).
-        assert_eq!(closest_point_polygon(Vec3::new(2.5, 1.5, 1.2), &SQ, n), (Vec3::new(2.0, 1.5, 1.0), Region::Edge(2)));
+        assert_eq!(
+            closest_point_polygon(Vec3::new(2.5, 1.5, 1.2), &SQ, n),
+            (Vec3::new(2.0, 1.5, 1.0), Region::Edge(2))
+        );
         // Beyond edge 4 (vertex 4 -> 0, x = 0).
-        assert_eq!(closest_point_polygon(Vec3::new(-1.0, 0.5, 1.0), &SQ, n), (Vec3::new(0.0, 0.5, 1.0), Region::Edge(4)));
+        assert_eq!(
+            closest_point_polygon(Vec3::new(-1.0, 0.5, 1.0), &SQ, n),
+            (Vec3::new(0.0, 0.5, 1.0), Region::Edge(4))
+        );
         // Beyond vertex 3 (2, 2) and vertex 0.
-        assert_eq!(closest_point_polygon(Vec3::new(3.0, 3.0, 1.0), &SQ, n), (Vec3::new(2.0, 2.0, 1.0), Region::Vertex(3)));
-        assert_eq!(closest_point_polygon(Vec3::new(-1.0, -1.0, 0.0), &SQ, n), (Vec3::new(0.0, 0.0, 1.0), Region::Vertex(0)));
+        assert_eq!(
+            closest_point_polygon(Vec3::new(3.0, 3.0, 1.0), &SQ, n),
+            (Vec3::new(2.0, 2.0, 1.0), Region::Vertex(3))
+        );
+        assert_eq!(
+            closest_point_polygon(Vec3::new(-1.0, -1.0, 0.0), &SQ, n),
+            (Vec3::new(0.0, 0.0, 1.0), Region::Vertex(0))
+        );
     }
 
     #[test]
@@ -162,7 +180,14 @@ mod tests {
         let u = Vec3::new(h, 0.0, -h);
         let v = Vec3::new(0.0, 1.0, 0.0);
         let mut verts = [[0.0; 4]; 6];
-        let cs = [(1.0, 0.0), (0.5, 0.866_025_4), (-0.5, 0.866_025_4), (-1.0, 0.0), (-0.5, -0.866_025_4), (0.5, -0.866_025_4)];
+        let cs = [
+            (1.0, 0.0),
+            (0.5, 0.866_025_4),
+            (-0.5, 0.866_025_4),
+            (-1.0, 0.0),
+            (-0.5, -0.866_025_4),
+            (0.5, -0.866_025_4),
+        ];
         for (w, (c, s)) in verts.iter_mut().zip(cs) {
             *w = (u * c + v * s).to4(0.0);
         }

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{Real, sqrt, Vec3};
+use crate::math::{sqrt, Real, Vec3};
 
 /// Contact between sphere i (centre `xi`, radius `ri`) and sphere j.
 ///
@@ -17,12 +17,7 @@ pub fn contact_sphere_sphere(xi: Vec3, ri: Real, xj: Vec3, rj: Real) -> Option<C
     }
     let dist = sqrt(dist2);
     let normal = d * (1.0 / dist);
-    Some(Contact {
-        normal,
-        depth: rsum - dist,
-        arm_i: normal * -ri,
-        arm_j: normal * rj,
-    })
+    Some(Contact { normal, depth: rsum - dist, arm_i: normal * -ri, arm_j: normal * rj })
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 use super::Contact;
-use crate::math::{Real, sqrt, Vec3};
+use crate::math::{sqrt, Real, Vec3};
 use crate::objects::MeshTriangle;
 
 /// Which feature of a triangle or polygon holds the closest point to a query point.
@@ -298,15 +298,47 @@ mod tests {
     #[test]
     fn face_edge_and_vertex_regions() {
         for two in [false, true] {
-            check(Vec3::new(0.25, 0.25, 0.3), 0.5, two, Region::Face, Vec3::new(0.25, 0.25, 0.0), Vec3::new(0.0, 0.0, 1.0), 0.2);
+            check(
+                Vec3::new(0.25, 0.25, 0.3),
+                0.5,
+                two,
+                Region::Face,
+                Vec3::new(0.25, 0.25, 0.0),
+                Vec3::new(0.0, 0.0, 1.0),
+                0.2,
+            );
             // Edge ab: d = (0, -0.3, 0.4), |d| = 0.5.
-            check(Vec3::new(0.5, -0.3, 0.4), 0.6, two, Region::Edge(0), Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.0, -0.6, 0.8), 0.1);
+            check(
+                Vec3::new(0.5, -0.3, 0.4),
+                0.6,
+                two,
+                Region::Edge(0),
+                Vec3::new(0.5, 0.0, 0.0),
+                Vec3::new(0.0, -0.6, 0.8),
+                0.1,
+            );
             // Edge bc (hypotenuse): foot (0.5, 0.5, 0), d = (0.25, 0.25, 0.1).
             let d = Vec3::new(0.25, 0.25, 0.1);
             let dl = (0.135 as Real).sqrt();
-            check(Vec3::new(0.75, 0.75, 0.1), 0.5, two, Region::Edge(1), Vec3::new(0.5, 0.5, 0.0), d * (1.0 / dl), 0.5 - dl);
+            check(
+                Vec3::new(0.75, 0.75, 0.1),
+                0.5,
+                two,
+                Region::Edge(1),
+                Vec3::new(0.5, 0.5, 0.0),
+                d * (1.0 / dl),
+                0.5 - dl,
+            );
             // Edge ca.
-            check(Vec3::new(-0.3, 0.5, 0.4), 0.6, two, Region::Edge(2), Vec3::new(0.0, 0.5, 0.0), Vec3::new(-0.6, 0.0, 0.8), 0.1);
+            check(
+                Vec3::new(-0.3, 0.5, 0.4),
+                0.6,
+                two,
+                Region::Edge(2),
+                Vec3::new(0.0, 0.5, 0.0),
+                Vec3::new(-0.6, 0.0, 0.8),
+                0.1,
+            );
             // Vertices: |d| = 0.5 each.
             check(Vec3::new(-0.3, -0.4, 0.0), 0.6, two, Region::Vertex(0), A, Vec3::new(-0.6, -0.8, 0.0), 0.1);
             check(Vec3::new(1.3, -0.4, 0.0), 0.6, two, Region::Vertex(1), B, Vec3::new(0.6, -0.8, 0.0), 0.1);
@@ -358,7 +390,10 @@ mod tests {
     #[test]
     fn mesh_shared_diagonal_and_neighbour_edges_give_one_contact() {
         // A unit square in z = 0 from two triangles sharing the diagonal (0,0)-(1,1).
-        let sq = [tri([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]), tri([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0])];
+        let sq = [
+            tri([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]),
+            tri([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]),
+        ];
         for two in [false, true] {
             // On the diagonal: both triangles report the same edge point: one contact.
             let (out, n) = mesh(&sq, Vec3::new(0.5, 0.5, 0.3), 0.5, two);
@@ -378,16 +413,26 @@ mod tests {
     #[test]
     fn mesh_ridge_gives_one_edge_contact_valley_one_per_face() {
         // Convex ridge along y (front up): both faces' closest point is the ridge (0, 0.3, 0).
-        let ridge = [tri([0.0, 0.0, 0.0], [1.0, 0.0, -1.0], [0.0, 1.0, 0.0]), tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, -1.0])];
+        let ridge = [
+            tri([0.0, 0.0, 0.0], [1.0, 0.0, -1.0], [0.0, 1.0, 0.0]),
+            tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, -1.0]),
+        ];
         for two in [false, true] {
             let (out, n) = mesh(&ridge, Vec3::new(0.0, 0.3, 0.4), 0.5, two);
             assert_eq!(n, 1);
-            assert!(close(out[0].normal, Vec3::new(0.0, 0.0, 1.0)) && (out[0].depth - 0.1).abs() <= TOL, "{:?}", out[0]);
+            assert!(
+                close(out[0].normal, Vec3::new(0.0, 0.0, 1.0)) && (out[0].depth - 0.1).abs() <= TOL,
+                "{:?}",
+                out[0]
+            );
             assert!(close(out[0].arm_j, Vec3::new(0.0, 0.3, 0.0)));
         }
         // Concave valley z = |x|: a sphere at height 0.5 on the bottom line touches both
         // faces at distance 0.5 / sqrt 2, with normals (-1, 0, 1)/sqrt 2 and (1, 0, 1)/sqrt 2.
-        let valley = [tri([0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]), tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 1.0])];
+        let valley = [
+            tri([0.0, 0.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+            tri([0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 1.0]),
+        ];
         let (out, n) = mesh(&valley, Vec3::new(0.0, 0.5, 0.5), 0.4, false);
         assert_eq!(n, 2);
         let h = crate::math::consts::FRAC_1_SQRT_2;

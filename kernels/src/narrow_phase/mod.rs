@@ -20,7 +20,9 @@ pub use contact_sphere_cone::{contact_point_cone, contact_sphere_cone};
 pub use contact_sphere_cylinder::{contact_point_cylinder, contact_sphere_cylinder};
 pub use contact_sphere_plane::contact_sphere_plane;
 pub use contact_sphere_poly::contact_sphere_poly;
-pub use contact_sphere_polygon::{closest_point_polygon, contact_point_polygon, contact_sphere_polygon, polygon_normal};
+pub use contact_sphere_polygon::{
+    closest_point_polygon, contact_point_polygon, contact_sphere_polygon, polygon_normal,
+};
 pub use contact_sphere_sphere::contact_sphere_sphere;
 pub use contact_sphere_triangle::{
     closest_point_triangle, contact_point_triangle, contact_sphere_mesh, contact_sphere_triangle, Region,

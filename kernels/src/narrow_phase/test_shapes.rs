@@ -4,7 +4,7 @@
 
 use std::vec::Vec;
 
-use crate::math::{Real, Quat, Vec3};
+use crate::math::{Quat, Real, Vec3};
 use crate::params::PolyView;
 
 /// Owned polyhedron tables.
@@ -59,7 +59,13 @@ impl Shape {
                 }
             }
         }
-        let mut s = Shape { verts: Vec::new(), faces: Vec::new(), face_loops: Vec::new(), loops: Vec::new(), edges: Vec::new() };
+        let mut s = Shape {
+            verts: Vec::new(),
+            faces: Vec::new(),
+            face_loops: Vec::new(),
+            loops: Vec::new(),
+            edges: Vec::new(),
+        };
         for p in pts {
             s.verts.push([p[0] as Real, p[1] as Real, p[2] as Real, 0.0]);
         }
@@ -122,7 +128,13 @@ impl Shape {
 
     /// The tables as slices.
     pub fn view(&self) -> PolyView<'_> {
-        PolyView { verts: &self.verts, faces: &self.faces, face_loops: &self.face_loops, loops: &self.loops, edges: &self.edges }
+        PolyView {
+            verts: &self.verts,
+            faces: &self.faces,
+            face_loops: &self.face_loops,
+            loops: &self.loops,
+            edges: &self.edges,
+        }
     }
 
     /// Vertices in the world frame (f64).
@@ -172,7 +184,12 @@ impl Rng {
     /// A random unit quaternion.
     pub fn quat(&mut self) -> Quat {
         loop {
-            let q = Quat { w: self.range(-1.0, 1.0), x: self.range(-1.0, 1.0), y: self.range(-1.0, 1.0), z: self.range(-1.0, 1.0) };
+            let q = Quat {
+                w: self.range(-1.0, 1.0),
+                x: self.range(-1.0, 1.0),
+                y: self.range(-1.0, 1.0),
+                z: self.range(-1.0, 1.0),
+            };
             let n = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
             if n > 0.1 && n < 1.0 {
                 return q.normalized();
@@ -202,7 +219,9 @@ pub(crate) fn reference_depth(xa: Vec3, qa: Quat, a: &Shape, xb: Vec3, qb: Quat,
     }
     let mut best = f64::INFINITY;
     for n in axes {
-        let ext = |v: &Vec<V>| v.iter().map(|p| dot(n, *p)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s), hi.max(s)));
+        let ext = |v: &Vec<V>| {
+            v.iter().map(|p| dot(n, *p)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(s), hi.max(s)))
+        };
         let (alo, ahi) = ext(&va);
         let (blo, bhi) = ext(&vb);
         let o = (ahi - blo).min(bhi - alo);
