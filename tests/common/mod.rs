@@ -70,6 +70,7 @@ pub fn sim_on(s: &Scene, backend: Backend) -> Simulation {
 }
 
 /// Two spheres of radius `r` (one material "m", density `rho`) with explicit particles.
+#[allow(clippy::too_many_arguments)]
 pub fn two_body_scene(
     r: f64,
     rho: f64,

@@ -57,6 +57,8 @@ fn par(n: usize, f: impl Fn(usize) + Sync + Send) {
         isa::widest(
             #[inline(always)]
             || {
+                // The closure is there for its attribute: `f` inlined into the widest build.
+                #[allow(clippy::redundant_closure)]
                 block(n, b).for_each(
                     #[inline(always)]
                     |i| f(i),

@@ -485,7 +485,7 @@ impl CudaBackend {
         // The kernels move four-lane records in 16-byte loads (`arrays::ld4`); the driver
         // aligns allocations far more than that, and this says so if one ever is not.
         let at = self.ptr(&s);
-        if at % 16 != 0 {
+        if !at.is_multiple_of(16) {
             return Err(Error::Cuda {
                 stage: "allocating device memory",
                 message: format!("the driver returned address {at:#x}, not 16-byte aligned"),

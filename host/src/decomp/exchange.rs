@@ -199,7 +199,9 @@ mod tests {
     #[test]
     fn in_process_ranks_exchange_and_reduce() {
         let group = InProcess::group(3);
-        let out: Vec<(Vec<Vec<u8>>, Vec<u64>, Vec<u64>)> = std::thread::scope(|s| {
+        // Per rank: the messages it received, the maxima and the sums it reduced.
+        type Received = (Vec<Vec<u8>>, Vec<u64>, Vec<u64>);
+        let out: Vec<Received> = std::thread::scope(|s| {
             let hs: Vec<_> = group
                 .into_iter()
                 .map(|mut ex| {

@@ -177,7 +177,7 @@ mod tests {
             key,
             layer: key / 10,
             tag,
-            owned: id % 2 == 0,
+            owned: id.is_multiple_of(2),
             vec4: (0..9).map(|a| r(id as f32 * 10.0 + a as f32)).collect(),
             wall: vec![r(-(id as f32)), r(id as f32 + 0.5)],
             hist: (0..id % 3).map(|k| (k + 100, r(k as f32))).collect(),
@@ -199,8 +199,8 @@ mod tests {
         assert_eq!(full.vec4[FullState::WALL_XI][4 + 2][0], 2.5);
         assert_eq!(full.count, [0, 1, 2, 1]);
         assert_eq!(&full.hist_id[4..6], &[100, 101]);
-        assert_eq!(full.hist_id[1 * 2 + 1], u32::MAX);
-        // The record of a particle of that state is the one that went in.
+        assert_eq!(full.hist_id[2 + 1], u32::MAX); // particle 1's second slot of 2
+                                                   // The record of a particle of that state is the one that went in.
         let back = Record::from_state(&full, 2, 4, 2);
         assert_eq!(
             (back.vec4, back.wall, back.hist),

@@ -1377,9 +1377,11 @@ pub fn find_walls_vtp(snapshot: &Path) -> Option<PathBuf> {
     [Some(dir), dir.parent()].into_iter().flatten().map(|d| d.join("walls.vtp")).find(|p| p.is_file())
 }
 
-/// The points, polygons (vertex index loops) and attributes of the first piece of a VTK XML
-/// PolyData file. Errors name `path`.
-fn read_polygons(path: &Path) -> Result<(Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes), IoError> {
+/// Points, polygons (vertex index loops into the points) and their attributes.
+type Polygons = (Vec<[f64; 3]>, Vec<Vec<usize>>, vtkio::model::Attributes);
+
+/// The polygons of the first piece of a VTK XML PolyData file. Errors name `path`.
+fn read_polygons(path: &Path) -> Result<Polygons, IoError> {
     let invalid = |reason: String| IoError::InvalidInput { path: path.to_path_buf(), reason };
     let vtk = import_vtk(path)?;
     let piece = match vtk.data {
