@@ -7,9 +7,8 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use blaze_dem::io::animate::{animate_run, AnimateOptions};
 use blaze_dem::io::plot::plot_timeseries;
-use blaze_dem::io::render::{
-    find_walls_vtp, read_snapshot_vtu, read_walls_vtp, render_snapshot_png, ColorBy, Meshes, RenderOptions,
-};
+use blaze_dem::io::render::{render_snapshot_png, ColorBy, Meshes, RenderOptions};
+use blaze_dem::io::vtk::read::{find_walls_vtp, read_snapshot_vtu, read_walls_vtp};
 use clap::{Args, ValueEnum};
 
 /// What the sphere colours show.

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backend::{Backend, DeviceChoice};
 use crate::error::Error;
-use crate::io::{plot, IoError};
+use crate::io::IoError;
 use crate::scene::Scene;
 use crate::sim::Simulation;
 use crate::validate::{
@@ -38,6 +38,7 @@ pub const CASES: [&str; 5] = [
     "settling_bed_final_com_height",
 ];
 /// Short plot labels of [`CASES`].
+#[cfg(feature = "pictures")]
 const LABELS: [&str; 5] = ["hertz", "linear", "bed h(t1)", "bed KE(t1)", "bed h(end)"];
 /// The integrators compared.
 pub const INTEGRATORS: [&str; 3] = ["forward_euler", "symplectic_euler", "velocity_verlet"];
@@ -452,7 +453,16 @@ pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
     std::fs::write(&path, csv).map_err(|source| IoError::Io { path, source })?;
     crate::io::write_json_atomic(&dir.join("orders.json"), &merged.orders)?;
     crate::io::write_json_atomic(&dir.join("bed_reference.json"), &merged.bed_reference)?;
-    // Per case, one line per integrator and precision: (label, wall times, t_c/dt, errors).
+    #[cfg(feature = "pictures")]
+    plot_accuracy(dir, rows)?;
+    Ok(merged)
+}
+
+/// Per case, one line per integrator and precision: the error against wall time and against
+/// t_c/dt, `DIR/work_precision_<case>.png` and `DIR/convergence_<case>.png`.
+#[cfg(feature = "pictures")]
+fn plot_accuracy(dir: &Path, rows: &[Row]) -> Result<(), Error> {
+    use crate::io::plot;
     let column = |sel: &[&Row], f: fn(&Row) -> f64| sel.iter().map(|r| f(r)).collect::<Vec<f64>>();
     for (case, short) in CASES.iter().zip(LABELS) {
         let mut lines = Vec::new();
@@ -479,5 +489,5 @@ pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
         let cv: Vec<plot::Series> = lines.iter().map(|d| (d.0.as_str(), d.2.as_slice(), d.3.as_slice())).collect();
         plot::plot_loglog(&dir.join(format!("convergence_{case}.png")), &cv, "t_c / dt", &ylabel)?;
     }
-    Ok(merged)
+    Ok(())
 }

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use crate::backend::ObjectLoad;
 use crate::error::Error;
-use crate::io::{plot, TimeSeries};
+use crate::io::TimeSeries;
 use crate::scene::Scene;
 use crate::sim::{Simulation, SinkTally, SourceTally};
 
@@ -287,11 +287,13 @@ impl Monitor {
     }
 
     /// Flushes the CSV files, plots them into `out/plots` and returns the headline figures.
+    #[cfg_attr(not(feature = "pictures"), allow(unused_variables))] // `out`: where the plots go
     pub fn finish(mut self, out: &Path, sim: &mut Simulation) -> Result<ProcessSummary, Error> {
         let mut summary = ProcessSummary::default();
         if let Some(mut ts) = self.discharge.take() {
             ts.flush()?;
-            plot::plot_timeseries(&out.join("discharge.csv"), &out.join("plots"), None)?;
+            #[cfg(feature = "pictures")]
+            crate::io::plot::plot_timeseries(&out.join("discharge.csv"), &out.join("plots"), None)?;
             let fit = steady_flow_rate(&self.mass.0, &self.mass.1, 0.2, 0.8);
             summary.discharge = Some(DischargeSummary {
                 discharged_mass_kg: sim.removed_mass(),
@@ -334,8 +336,9 @@ impl Monitor {
             ts.flush()?;
             // Loads were sampled at t = 0 before any force stage recorded them: skip that row.
             let samples: Vec<&(f64, Vec<(ObjectLoad, f64)>)> = self.loads.iter().filter(|s| s.0 > 0.0).collect();
+            #[cfg(feature = "pictures")]
             if !samples.is_empty() {
-                plot::plot_timeseries(&out.join("objects.csv"), &out.join("plots"), None)?;
+                crate::io::plot::plot_timeseries(&out.join("objects.csv"), &out.join("plots"), None)?;
             }
             let k = samples.len().max(1) as f64;
             for (o, name) in self.names.iter().enumerate() {

@@ -11,8 +11,7 @@ use crate::backend::{Backend, DeviceChoice};
 use crate::checkpoint::Checkpoint;
 use crate::error::Error;
 use crate::io::manifest::{Manifest, MANIFEST};
-use crate::io::render::{self, RenderOptions};
-use crate::io::{self, plot, Progress, Snapshot, SnapshotSeries, TimeSeries};
+use crate::io::{self, Progress, Snapshot, SnapshotSeries, TimeSeries};
 use crate::process::{Monitor, ProcessSummary};
 use crate::scene::Scene;
 use crate::sim::{Simulation, StageTimes};
@@ -230,6 +229,25 @@ fn same_dir(a: &Path, b: &Path) -> bool {
     matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
 }
 
+/// The PNG frame of the current state, `frames/frame_NNNNNN.png` (`--render-every`).
+#[cfg(feature = "pictures")]
+fn write_frame(sim: &mut Simulation, out: &Path, bounds: ([f64; 3], [f64; 3])) -> Result<(), Error> {
+    use crate::io::render::{self, RenderOptions};
+    let s = sim.state()?;
+    let frame = out.join("frames").join(format!("frame_{:06}.png", sim.step));
+    if let Some(dir) = frame.parent() {
+        std::fs::create_dir_all(dir).map_err(|source| io::IoError::CreateDir { path: dir.into(), source })?;
+    }
+    let types = s.types();
+    let snap = snapshot(&s, &types, sim.time(), sim.step);
+    let meshes = render::Meshes {
+        faces: render::Meshes::polyhedra_of(&snap, &sim.world.type_shapes),
+        objects: render::Meshes::objects_of(&sim.world.objects, sim.objects(), sim.world.origin),
+    };
+    render::render_snapshot_png(&frame, &snap, &sim.world.planes, Some(bounds), &meshes, &RenderOptions::default())?;
+    Ok(())
+}
+
 /// [`drive_steps`], with the manifest brought up to date whatever happened.
 fn drive(
     sim: Simulation,
@@ -254,6 +272,14 @@ fn drive_steps(
     steps: u64,
     previous: Option<(&Path, u64)>,
 ) -> Result<Summary, Error> {
+    #[cfg(not(feature = "pictures"))]
+    if opts.render_every.is_some() {
+        return Err(Error::Physics(
+            "render_every: this build has no pictures (blaze-host's `pictures` feature); build with it or leave \
+             render_every unset"
+                .into(),
+        ));
+    }
     let every = sim.world.output_every;
     let ck_every = opts.checkpoint_every.map(|t| ((t / scene.dt).round() as u64).max(1));
     let ck_path = opts.out.join("checkpoint.blz");
@@ -365,29 +391,11 @@ fn drive_steps(
             output_time += t;
             last = Some(s);
         }
+        #[cfg(feature = "pictures")]
         if let Some(k) = opts.render_every.filter(|&k| k > 0) {
             if sim.step.is_multiple_of(k) {
                 let t = Instant::now();
-                let s = sim.state()?;
-                let frame = out.join("frames").join(format!("frame_{:06}.png", sim.step));
-                if let Some(dir) = frame.parent() {
-                    std::fs::create_dir_all(dir)
-                        .map_err(|source| io::IoError::CreateDir { path: dir.into(), source })?;
-                }
-                let types = s.types();
-                let snap = snapshot(&s, &types, sim.time(), sim.step);
-                let meshes = render::Meshes {
-                    faces: render::Meshes::polyhedra_of(&snap, &sim.world.type_shapes),
-                    objects: render::Meshes::objects_of(&sim.world.objects, sim.objects(), sim.world.origin),
-                };
-                render::render_snapshot_png(
-                    &frame,
-                    &snap,
-                    &sim.world.planes,
-                    Some(bounds),
-                    &meshes,
-                    &RenderOptions::default(),
-                )?;
+                write_frame(&mut sim, out, bounds)?;
                 output_time += t.elapsed().as_secs_f64();
             }
         }
@@ -405,7 +413,8 @@ fn drive_steps(
     // The plots and the process summary are output, like the snapshots: not stepping.
     let t = Instant::now();
     ts.flush()?;
-    plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
+    #[cfg(feature = "pictures")]
+    crate::io::plot::plot_timeseries(&out.join("timeseries.csv"), &out.join("plots"), None)?;
     sim.record_object_loads = false;
     let process = monitor.finish(out, &mut sim)?;
     output_time += t.elapsed().as_secs_f64();

@@ -24,10 +24,8 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use tiny_skia::Pixmap;
 
-use super::render::{
-    self, particle_extent, read_snapshot_vtu, read_walls_vtp, render_snapshot_pixmap, Camera, ColorBy, RenderOptions,
-    SnapshotData,
-};
+use super::render::{self, particle_extent, render_snapshot_pixmap, Camera, ColorBy, RenderOptions};
+use super::vtk::read::{self, read_snapshot_vtu, read_walls_vtp, SnapshotData};
 use super::{write_atomic, IoError};
 
 /// What [`animate_run`] draws and writes.
@@ -177,7 +175,7 @@ pub fn animate_run(run_dir: &Path, out: &Path, opts: &AnimateOptions) -> Result<
     // The objects' surfaces at the start frame the view too (a drum around the particles).
     let objects_path = run_dir.join("objects.vtp");
     if objects_path.is_file() {
-        for o in render::read_objects_vtp(&objects_path)? {
+        for o in read::read_objects_vtp(&objects_path)? {
             for v in o.verts.iter().filter(|v| v.iter().all(|x| x.is_finite())) {
                 for k in 0..3 {
                     lo[k] = lo[k].min(v[k]);
@@ -314,10 +312,10 @@ fn list_snapshots(run_dir: &Path) -> Result<Vec<Entry>, IoError> {
     if pvd.is_file() {
         let text = std::fs::read_to_string(&pvd).map_err(|e| IoError::io(&pvd, e))?;
         for line in text.lines().filter(|l| l.contains("<DataSet")) {
-            let Some(file) = render::xml_attr(line, "file") else {
+            let Some(file) = read::xml_attr(line, "file") else {
                 continue;
             };
-            let time = render::xml_attr(line, "timestep").and_then(|t| t.parse::<f64>().ok());
+            let time = read::xml_attr(line, "timestep").and_then(|t| t.parse::<f64>().ok());
             entries.push(Entry { path: run_dir.join(xml_unescape(file)), time });
         }
         entries.sort_by(|a, b| a.time.unwrap_or(f64::INFINITY).total_cmp(&b.time.unwrap_or(f64::INFINITY)));

@@ -7,13 +7,16 @@
 //! while a run is going (`.vtu`, `.pvd`, `.json`) are written to a temporary file in the same
 //! directory and renamed into place, so a reader never sees a half-written file.
 
+#[cfg(feature = "pictures")]
 pub mod animate;
 pub mod manifest;
+#[cfg(feature = "pictures")]
 pub mod plot;
 mod progress;
+#[cfg(feature = "pictures")]
 pub mod render;
 mod timeseries;
-mod vtk;
+pub mod vtk;
 
 pub use progress::Progress;
 pub use timeseries::TimeSeries;

@@ -12,8 +12,8 @@ use vtkio::model::{
 
 use blaze_kernels::math::{Quat, Real, Vec3};
 
-use super::{fmt_f64, write_atomic, IoError, Snapshot};
-use crate::shape::ConvexShape;
+use crate::io::{fmt_f64, write_atomic, IoError, Snapshot};
+use crate::shape::{cross, dot, norm, scale, sub, ConvexShape};
 
 /// XML file format version. 1.0 is the first that carries `header_type` (vtkio writes UInt64
 /// block headers), which ParaView needs to decode the base64 arrays.
@@ -316,21 +316,6 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
-pub(super) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-pub(super) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-pub(super) fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-pub(super) fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
 fn positive_finite(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
@@ -517,8 +502,8 @@ pub fn write_objects_vtp(
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_util::TempDir;
     use super::*;
+    use crate::io::test_util::TempDir;
     use vtkio::model::Piece;
 
     fn read_ugrid(path: &Path) -> UnstructuredGridPiece {

@@ -1,0 +1,6 @@
+//! VTK XML through `vtkio`: what a run writes ([`write`]) and reads back ([`read`]).
+
+pub mod read;
+mod write;
+
+pub use write::*;
