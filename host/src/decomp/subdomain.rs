@@ -15,9 +15,10 @@ use super::exchange::{Exchange, InProcess};
 use super::halo::{ghost_ranks, HaloPlan};
 use super::migrate::{assemble, Record};
 use super::{balanced_layers, imbalanced, owner, slab_counts, DecompOptions, Slabs};
-use crate::backend::Backend;
+use crate::backend::{Backend, Status};
 use crate::checkpoint::FullState;
 use crate::error::Error;
+use crate::sim::schedule::{self, StepHooks};
 use crate::sim::{non_finite, too_deep, Grid, Simulation};
 use crate::world::{HostState, World};
 
@@ -66,6 +67,9 @@ pub struct Subdomain<E: Exchange> {
     total: usize,
     /// Counters.
     pub stats: DecompStats,
+    /// The deepest overlap of the last reduced status, as [`Subdomain::deepest_owned`]
+    /// over all ranks.
+    deepest: u64,
 }
 
 /// Cell key and layer along `axis` of a centre on the grid of `p`.
@@ -183,6 +187,7 @@ impl<E: Exchange> Subdomain<E> {
             plan: HaloPlan::default(),
             total,
             stats: DecompStats { rank, axis, ..DecompStats::default() },
+            deepest: 0,
         };
         d.install(recs, grid)?;
         // The first forces, as `Simulation::new`.
@@ -196,7 +201,7 @@ impl<E: Exchange> Subdomain<E> {
             st = b.read_status()?;
         }
         let g = d.global_status(&st)?;
-        d.check(&g, 0)?;
+        d.check_global(&g, 0)?;
         d.refresh()?;
         Ok(d)
     }
@@ -233,7 +238,8 @@ impl<E: Exchange> Subdomain<E> {
     /// box) and overlap maxima, the lowest bad id, over all ranks (ghosts hold their
     /// owners' bits, so they change none), and the id of the particle with the deepest
     /// overlap.
-    fn global_status(&mut self, st: &[u32; status::LEN]) -> Result<([u32; status::LEN], u64), Error> {
+    /// Keeps the deepest overlap's id for [`Self::check_global`].
+    fn global_status(&mut self, st: &Status) -> Result<Status, Error> {
         const MAXED: [usize; 5] =
             [status::MAX_DISP2, status::MAX_OVERLAP, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2];
         const MINNED: [usize; 4] = [status::BAD_PARTICLE, status::DISP_MIN, status::DISP_MIN + 1, status::DISP_MIN + 2];
@@ -253,7 +259,8 @@ impl<E: Exchange> Subdomain<E> {
         for (j, &k) in MINNED.iter().enumerate() {
             g[k] = u32::MAX - v[MAXED.len() + j] as u32;
         }
-        Ok((g, v[v.len() - 1]))
+        self.deepest = v[v.len() - 1];
+        Ok(g)
     }
 
     /// (ratio as f32 bits << 32 | !id) of this rank's owned particle with the deepest
@@ -267,9 +274,10 @@ impl<E: Exchange> Subdomain<E> {
             .unwrap_or(0))
     }
 
-    /// The single domain's checks on a reduced status (`deepest`: as
-    /// [`Self::deepest_owned`], over all ranks); `step`: the step it reports.
-    fn check(&mut self, (g, deepest): &([u32; status::LEN], u64), step: u64) -> Result<(), Error> {
+    /// The single domain's checks on a reduced status ([`Self::global_status`]); `step`:
+    /// the step it reports.
+    fn check_global(&mut self, g: &Status, step: u64) -> Result<(), Error> {
+        let deepest = self.deepest;
         let bad = g[status::BAD_PARTICLE];
         if bad != u32::MAX {
             return Err(non_finite(step, bad, "position or velocity"));
@@ -277,7 +285,7 @@ impl<E: Exchange> Subdomain<E> {
         let ratio = f32::from_bits(g[status::MAX_OVERLAP]);
         self.sim.max_overlap_ratio = self.sim.max_overlap_ratio.max(ratio);
         if status::overlap_too_deep(g[status::MAX_OVERLAP]) {
-            return Err(too_deep(self.sim.step, u32::MAX - (*deepest as u32), ratio));
+            return Err(too_deep(self.sim.step, u32::MAX - (deepest as u32), ratio));
         }
         Ok(())
     }
@@ -292,37 +300,10 @@ impl<E: Exchange> Subdomain<E> {
         Ok(())
     }
 
-    /// One time step, the single domain's: integrate, rebuild (re-partitioning) when the
-    /// skin is used up anywhere, forces, integrate; then the halo refresh.
+    /// One time step, the single domain's ([`crate::sim::schedule`]): the status reduced
+    /// over the ranks, a re-partition for a rebuild, the halo refreshed after.
     pub fn step(&mut self) -> Result<(), Error> {
-        let p = self.sim.params;
-        let mut st = status::INIT;
-        if p.n > 0 {
-            let b = self.sim.backend.stages();
-            b.integrate_pre(&p)?;
-            st = b.read_status()?;
-            b.reset_status(&status::STEP_WORDS)?;
-        }
-        let g = self.global_status(&st)?;
-        self.check(&g, self.sim.step + 1)?;
-        if status::rebuild_due(|k| g.0[k], p.skin) {
-            self.repartition()?;
-        }
-        let t = (self.sim.step + 1) as f64 * f64::from(p.dt);
-        if self.sim.params.n > 0 {
-            self.sim.update_objects(t)?;
-            let p = self.sim.force_params();
-            let b = self.sim.backend.stages();
-            b.force(&p)?;
-            b.integrate_post(&p)?;
-        } else {
-            // Nothing here to push: only keep the poses for particles that arrive later.
-            self.sim.objects.iter_mut().for_each(|o| {
-                o.update(t);
-            });
-        }
-        self.sim.step += 1;
-        self.refresh()
+        schedule::step(self)
     }
 
     /// `n` steps.
@@ -714,4 +695,27 @@ fn merge_full(parts: &[&FullState], all: &[(u32, usize, usize)]) -> FullState {
         .flat_map(|row| all.iter().map(move |&(_, r, k)| parts[r].vec4[wall][row * parts[r].id.len() + k]))
         .collect();
     f
+}
+
+/// A subdomain steps as the single domain, with the status over all ranks.
+impl<E: Exchange> StepHooks for Subdomain<E> {
+    fn sim(&mut self) -> &mut Simulation {
+        &mut self.sim
+    }
+
+    fn reduce(&mut self, local: Status) -> Result<Status, Error> {
+        self.global_status(&local)
+    }
+
+    fn check(&mut self, st: &Status, step: u64) -> Result<(), Error> {
+        self.check_global(st, step)
+    }
+
+    fn rebuild(&mut self) -> Result<(), Error> {
+        self.repartition()
+    }
+
+    fn after_step(&mut self) -> Result<(), Error> {
+        self.refresh()
+    }
 }

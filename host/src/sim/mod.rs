@@ -17,6 +17,9 @@ use crate::world::{HostState, World, WorldOptions};
 
 pub use blaze_kernels::status::MAX_OVERLAP_RATIO;
 
+pub(crate) mod schedule;
+use schedule::StepHooks;
+
 /// The longest batch of steps run between two status reads (`Simulation::advance`).
 const MAX_BATCH: u64 = 256;
 
@@ -149,7 +152,7 @@ impl Simulation {
         if sim.params.n == 0 {
             return Ok(sim); // the sources will bring the particles
         }
-        sim.rebuild()?;
+        sim.rebuild_lists()?;
         let p = sim.force_params();
         let b = sim.backend.stages();
         b.reset_status(&[status::MAX_OVERLAP])?;
@@ -341,15 +344,7 @@ impl Simulation {
 
     /// [`Simulation::step`] on this thread.
     fn step_here(&mut self) -> Result<(), Error> {
-        if self.params.n == 0 {
-            // Every particle has left through a sink: time goes on, nothing moves.
-            self.step += 1;
-            return Ok(());
-        }
-        let p = self.params;
-        self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
-        let st = self.read_status()?;
-        self.finish_step(&st, false)
+        schedule::step(self)
     }
 
     fn read_status(&mut self) -> Result<Status, Error> {
@@ -367,38 +362,15 @@ impl Simulation {
             self.step += n; // as `step`: nothing moves
             return Ok(());
         }
-        let p = self.params;
-        self.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
+        let mut st = schedule::first_half(self)?;
         for j in 0..n {
-            let st = self.read_status()?;
             self.record_object_loads = loads && j + 1 == n;
-            self.finish_step(&st, j + 1 < n)?;
+            let next_pre = j + 1 < n;
+            schedule::finish_step(self, &st, next_pre)?;
+            if next_pre {
+                st = self.read_status()?;
+            }
         }
-        Ok(())
-    }
-
-    /// The rest of a step after its first integration half, whose status is `st`: the
-    /// checks, the rebuild if the skin is used up, forces, the second half, and with
-    /// `next_pre` the next step's first half.
-    fn finish_step(&mut self, st: &Status, next_pre: bool) -> Result<(), Error> {
-        let t = Instant::now();
-        self.backend.stages().reset_status(&status::STEP_WORDS)?;
-        self.check_status(st, self.step + 1)?;
-        self.times.status += t.elapsed().as_secs_f64();
-        if status::rebuild_due(|k| st[k], self.params.skin) {
-            self.timed(|s| s.rebuild(), |t| &mut t.broad_phase)?;
-        }
-        // The force stage sees the positions at the end of this step.
-        self.update_objects((self.step + 1) as f64 * f64::from(self.params.dt))?;
-        let p = self.force_params();
-        if next_pre {
-            // The CPU integrates in the force stage's last pass: timed as the force stage.
-            self.timed(|s| s.backend.stages().force_post_pre(&p), |t| &mut t.force)?;
-        } else {
-            self.timed(|s| s.backend.stages().force(&p), |t| &mut t.force)?;
-            self.timed(|s| s.backend.stages().integrate_post(&p), |t| &mut t.integrate)?;
-        }
-        self.step += 1;
         Ok(())
     }
 
@@ -454,19 +426,12 @@ impl Simulation {
     /// on from that point as [`Simulation::step`] would have.
     fn batch(&mut self, k: u64, loads_last: bool) -> Result<(), Error> {
         let first = self.step;
-        let dt = f64::from(self.params.dt);
         for j in 0..k {
             let mut p = self.params;
             p.flags |= flags::BATCH;
             p.batch_step = j as u32;
-            self.backend.stages().integrate_pre(&p)?;
-            self.update_objects((first + j + 1) as f64 * dt)?;
-            if loads_last && j + 1 == k && p.n_objects > 0 {
-                p.flags |= flags::OBJECT_LOADS;
-            }
-            let b = self.backend.stages();
-            b.force(&p)?;
-            b.integrate_post(&p)?;
+            self.step = first + j;
+            schedule::batched_step(self, &p, loads_last && j + 1 == k)?;
         }
         let t = Instant::now();
         let b = self.backend.stages();
@@ -487,7 +452,7 @@ impl Simulation {
         self.step = first + j;
         self.record_object_loads = loads_last && j + 1 == k;
         let r = if stop % 4 == status::phase::PRE {
-            self.finish_step(&st, false)
+            schedule::finish_step(self, &st, false)
         } else {
             // The overlap guard fired in the force stage: finish the step, and the next
             // one's status check reports it, as step by step.
@@ -609,7 +574,7 @@ impl Simulation {
         let full = self.backend.stages().save_state(&self.params)?;
         let kept = compact_state(&full, &keep, n, self.params.slots as usize, self.params.wall_rows());
         self.load_full(self.params_for(m), &kept)?;
-        self.rebuild()?;
+        self.rebuild_lists()?;
         Ok(gone.len())
     }
 
@@ -712,7 +677,7 @@ impl Simulation {
         let full = if n > 0 { self.backend.stages().save_state(&self.params)? } else { empty_state() };
         let grown = append_state(&full, &rows, n, self.params.slots as usize, self.params.wall_rows());
         self.load_full(self.params_for(n + rows.len()), &grown)?;
-        self.rebuild()?;
+        self.rebuild_lists()?;
         Ok(rows.len())
     }
 
@@ -802,7 +767,7 @@ impl Simulation {
     }
 
     /// Broad phase: bounding box, grid, sort, reorder, neighbour lists (grown if full).
-    fn rebuild(&mut self) -> Result<(), Error> {
+    fn rebuild_lists(&mut self) -> Result<(), Error> {
         let b = self.backend.stages();
         b.reset_status(&[
             status::BBOX_MIN,
@@ -856,7 +821,7 @@ impl Simulation {
     pub fn time_rebuild(&mut self) -> Result<Duration, Error> {
         self.check_state()?;
         let t = Instant::now();
-        self.rebuild()?;
+        self.rebuild_lists()?;
         self.backend.stages().read_status()?;
         Ok(t.elapsed())
     }
@@ -1097,6 +1062,32 @@ impl Grid {
             }
             h *= (total / cap).cbrt() * 1.01;
         }
+    }
+}
+
+/// A single domain: its own status, its own lists.
+impl StepHooks for Simulation {
+    fn sim(&mut self) -> &mut Simulation {
+        self
+    }
+
+    fn reduce(&mut self, local: Status) -> Result<Status, Error> {
+        Ok(local)
+    }
+
+    fn check(&mut self, st: &Status, step: u64) -> Result<(), Error> {
+        let t = Instant::now();
+        let r = self.check_status(st, step);
+        self.times.status += t.elapsed().as_secs_f64();
+        r
+    }
+
+    fn rebuild(&mut self) -> Result<(), Error> {
+        self.timed(|s| s.rebuild_lists(), |t| &mut t.broad_phase)
+    }
+
+    fn after_step(&mut self) -> Result<(), Error> {
+        Ok(())
     }
 }
 
