@@ -1,6 +1,7 @@
-//! Every kernel the CUDA backend loads must be an entry point of the embedded PTX: a
-//! renamed or removed entry then fails here, on a machine without a GPU, instead of at
-//! the first GPU run.
+//! Every kernel the CUDA backend loads must be an entry point of the embedded PTX, with
+//! the parameters its typed launcher passes: a renamed or removed entry, or a parameter
+//! added, dropped or changed in `gpu.rs` but not in `blaze_kernels::entries`, then fails
+//! here, on a machine without a GPU, instead of at the first GPU run.
 
 #[cfg(feature = "cuda")]
 #[test]
@@ -12,6 +13,49 @@ fn every_kernel_the_cuda_backend_loads_is_in_the_ptx() {
         .filter(|name| !ptx.contains(&format!(".visible .entry {name}(")))
         .collect();
     assert!(missing.is_empty(), "entry points the CUDA backend loads but the PTX lacks: {missing:?}");
+}
+
+/// The (size, alignment) of each parameter of the PTX entry `name`: an aggregate passed by
+/// value is `.param .align A .b8 x[N]`, a scalar or pointer `.param .u64 x` (alignment
+/// its size; a pointer's `.ptr .align` is its target's, not its own).
+#[cfg(feature = "cuda")]
+fn ptx_params(ptx: &str, name: &str) -> Option<Vec<(usize, usize)>> {
+    let start = ptx.find(&format!(".visible .entry {name}("))?;
+    let list = &ptx[start..start + ptx[start..].find(')')?];
+    let mut out = Vec::new();
+    for line in list.lines().filter(|l| l.trim_start().starts_with(".param")) {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let param = if let Some(b8) = words.iter().position(|w| *w == ".b8") {
+            let align = words.iter().position(|w| *w == ".align").map(|k| words[k + 1].parse().unwrap()).unwrap();
+            let name = words[b8 + 1];
+            let n = name[name.find('[').unwrap() + 1..name.find(']').unwrap()].parse().unwrap();
+            (n, align)
+        } else {
+            let bits: usize = words[1][2..].parse().unwrap_or_else(|_| panic!("{name}: parameter {line:?}"));
+            (bits / 8, bits / 8)
+        };
+        out.push(param);
+    }
+    Some(out)
+}
+
+#[cfg(feature = "cuda")]
+#[test]
+fn every_launch_passes_the_parameters_its_ptx_entry_takes() {
+    let ptx = blaze_dem::PTX;
+    let mut wrong = Vec::new();
+    for (name, launch) in blaze_dem::backend::cuda::KERNEL_PARAMS {
+        let entry = ptx_params(ptx, name).unwrap_or_else(|| panic!("{name}: not in the PTX"));
+        if entry != *launch {
+            wrong.push(format!("{name}: the PTX takes {entry:?}, the launcher passes {launch:?} (size, alignment)"));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    assert_eq!(
+        blaze_dem::backend::cuda::KERNEL_PARAMS.len(),
+        ptx.matches(".visible .entry ").count(),
+        "an entry the table lacks"
+    );
 }
 
 /// Kernels that may keep per-thread arrays in local memory: the contact stages (a

@@ -7,6 +7,7 @@
 //! integration half (it decides whether the neighbour lists must be rebuilt).
 
 use blaze_kernels::math::Real;
+use std::marker::PhantomData;
 use std::sync::Arc;
 
 use blaze_kernels::arrays::{Contacts, History, Particles};
@@ -16,8 +17,8 @@ use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, Geometry, Integrator, StepParams};
 use blaze_kernels::status;
 use cudarc::driver::{
-    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, LaunchConfig, PushKernelArg,
-    ValidAsZeroBits,
+    CudaContext, CudaFunction, CudaModule, CudaSlice, CudaStream, DevicePtr, DeviceRepr, DriverError, LaunchConfig,
+    PushKernelArg, ValidAsZeroBits,
 };
 use cudarc::nvrtc::Ptx;
 
@@ -43,64 +44,72 @@ fn err(stage: &'static str) -> impl Fn(cudarc::driver::DriverError) -> Error {
     move |e| Error::Cuda { stage, message: e.to_string() }
 }
 
-/// The kernel entry points this backend loads, declared once: the `Kernels` fields and
-/// [`KERNEL_ENTRIES`] (which a test checks against the PTX, so that a renamed or removed
-/// entry fails on a machine without a GPU rather than at a GPU's first run).
+/// A PTX entry point whose parameters are the tuple `A`, as `blaze_kernels::with_entries!`
+/// declares them: a launch takes exactly those types.
+struct Entry<A> {
+    f: CudaFunction,
+    _params: PhantomData<fn(A)>,
+}
+
+impl<A> Clone for Entry<A> {
+    fn clone(&self) -> Self {
+        Entry { f: self.f.clone(), _params: PhantomData }
+    }
+}
+
+/// `Entry::launch` for entries of one arity.
+macro_rules! entry_launch {
+    ($($a:ident: $T:ident),+) => {
+        impl<$($T: Copy),+> Entry<($($T,)+)> {
+            /// Launches a thread per item of `n` on `stream`, the parameters passed by value
+            /// in the entry's order.
+            ///
+            /// # Safety
+            /// Every pointer (also inside a parameter struct) is a device pointer to a buffer
+            /// that the kernel may read and write as the entry's types say.
+            #[allow(clippy::too_many_arguments)] // what the entry takes, in its order
+            unsafe fn launch(&self, stream: &CudaStream, n: usize, $($a: $T),+) -> Result<(), DriverError> {
+                $(let $a = Arg($a);)+
+                let mut l = stream.launch_builder(&self.f);
+                $(l.arg(&$a);)+
+                l.launch(cfg(n)).map(|_| ())
+            }
+        }
+    };
+}
+entry_launch!(a: A, b: B, c: C);
+entry_launch!(a: A, b: B, c: C, d: D);
+entry_launch!(a: A, b: B, c: C, d: D, e: E);
+entry_launch!(a: A, b: B, c: C, d: D, e: E, f: F);
+entry_launch!(a: A, b: B, c: C, d: D, e: E, f: F, g: G);
+entry_launch!(a: A, b: B, c: C, d: D, e: E, f: F, g: G, h: H);
+
+/// The entry points this backend loads, from the kernels' table: the `Kernels` fields
+/// (typed launchers), [`KERNEL_ENTRIES`] and [`KERNEL_PARAMS`], which a test checks against
+/// the PTX, so that a renamed entry or a changed parameter fails on a machine without a
+/// GPU rather than at a GPU's first run.
 macro_rules! kernels {
-    ($($name:ident),* $(,)?) => {
+    ($($name:ident($($t:ty),* $(,)?)),* $(,)?) => {
         struct Kernels {
-            $($name: CudaFunction,)*
+            $($name: Entry<($($t,)*)>,)*
         }
 
         /// Names of the PTX entry points the CUDA backend loads.
         pub const KERNEL_ENTRIES: &[&str] = &[$(stringify!($name)),*];
 
+        /// Per entry, the (size, alignment) in bytes of each parameter a launch passes.
+        pub const KERNEL_PARAMS: &[(&str, &[(usize, usize)])] =
+            &[$((stringify!($name), &[$((size_of::<$t>(), align_of::<$t>())),*])),*];
+
         impl Kernels {
             fn load(module: &Arc<CudaModule>) -> Result<Self, Error> {
                 let f = |name: &str| module.load_function(name).map_err(err("loading a kernel"));
-                Ok(Kernels { $($name: f(stringify!($name))?,)* })
+                Ok(Kernels { $($name: Entry { f: f(stringify!($name))?, _params: PhantomData },)* })
             }
         }
     };
 }
-
-kernels!(
-    integrate_pre,
-    integrate_post,
-    force_friction_rotation,
-    force_rotation,
-    force_plain,
-    force_objects_friction_rotation,
-    force_objects_rotation,
-    force_objects_plain,
-    force_poly_friction,
-    force_poly,
-    bbox,
-    cell_key,
-    radix_histogram,
-    radix_scatter,
-    scan_chunk_sum,
-    scan_chunk_apply,
-    gather4,
-    scatter4,
-    gather1,
-    reorder_history,
-    cell_range,
-    build_neighbors,
-    pair_counts,
-    pair_list,
-    screen_poly_friction,
-    pairs_poly_friction,
-    gather_poly_friction,
-    screen_poly,
-    pairs_poly,
-    gather_poly,
-    objects_friction_rotation,
-    objects_rotation,
-    objects_plain,
-    objects_poly_friction,
-    objects_poly,
-);
+blaze_kernels::with_entries!(kernels);
 
 struct ContactSet {
     count: CudaSlice<u32>,
@@ -417,6 +426,11 @@ impl CudaBackend {
         s.device_ptr(&self.stream).0
     }
 
+    /// `s` as the kernels' pointer type (a device address).
+    fn dev<T>(&self, s: &CudaSlice<T>) -> *mut T {
+        self.ptr(s) as *mut T
+    }
+
     fn contacts_view(&self, c: &ContactSet) -> Contacts {
         Contacts {
             count: self.ptr(&c.count) as *mut u32,
@@ -431,6 +445,11 @@ impl CudaBackend {
     }
 
     /// Device address of record `first` of the state arrays.
+    /// The state rows from row `first` on, as the kernels' pointer type.
+    fn state_rows(&self, first: usize) -> *mut [Real; 4] {
+        self.state_ptr(first) as *mut [Real; 4]
+    }
+
     fn state_ptr(&self, first: usize) -> u64 {
         self.ptr(&self.buf.as_ref().expect("uploaded").state) + (first * size_of::<[Real; 4]>()) as u64
     }
@@ -502,8 +521,8 @@ impl CudaBackend {
         Ok(d)
     }
 
-    fn status_ptr(&self) -> u64 {
-        self.ptr(&self.buf.as_ref().expect("uploaded").status)
+    fn status_ptr(&self) -> *mut u32 {
+        self.dev(&self.buf.as_ref().expect("uploaded").status)
     }
 
     fn contact_set(&self, s: &ArraySizes) -> Result<ContactSet, Error> {
@@ -520,36 +539,31 @@ impl CudaBackend {
     }
 
     /// Exclusive scan of the first `m` entries of `data` (levels as on the CPU).
-    fn scan(&self, data: u64, m: usize, level: usize) -> Result<(), Error> {
-        let null = 0u64;
+    fn scan(&self, data: *mut u32, m: usize, level: usize) -> Result<(), Error> {
+        let null = std::ptr::null();
         let m32 = m as u32;
         if m <= GPU_SORT.chunk {
-            let mut l = self.stream.launch_builder(&self.k.scan_chunk_apply);
-            l.arg(&data).arg(&m32).arg(&null);
-            unsafe { l.launch(cfg(1)) }.map_err(err("broad phase: scan"))?;
+            unsafe { self.k.scan_chunk_apply.launch(&self.stream, 1, data, m32, null) }
+                .map_err(err("broad phase: scan"))?;
             return Ok(());
         }
-        let sums = self.ptr(&self.buf.as_ref().expect("uploaded").levels[level]);
+        let sums = self.dev(&self.buf.as_ref().expect("uploaded").levels[level]);
         let nc = GPU_SORT.chunks(m);
-        let mut l = self.stream.launch_builder(&self.k.scan_chunk_sum);
-        l.arg(&data).arg(&m32).arg(&sums);
-        unsafe { l.launch(cfg(nc)) }.map_err(err("broad phase: scan"))?;
+        unsafe { self.k.scan_chunk_sum.launch(&self.stream, nc, data, m32, sums) }.map_err(err("broad phase: scan"))?;
         self.scan(sums, nc, level + 1)?;
-        let mut l = self.stream.launch_builder(&self.k.scan_chunk_apply);
-        l.arg(&data).arg(&m32).arg(&sums);
-        unsafe { l.launch(cfg(nc)) }.map_err(err("broad phase: scan"))?;
+        unsafe { self.k.scan_chunk_apply.launch(&self.stream, nc, data, m32, sums) }
+            .map_err(err("broad phase: scan"))?;
         Ok(())
     }
 
     fn build(&mut self, p: &StepParams) -> Result<(), Error> {
-        let a = Arg(self.particles());
+        let a = self.particles();
         let b = self.buf.as_ref().expect("uploaded");
-        let prev = Arg(self.history_view(&b.prev));
-        let (s, e, st) = (self.ptr(&b.cell_start), self.ptr(&b.cell_end), self.ptr(&b.status));
-        let pp = Arg(*p);
-        let mut l = self.stream.launch_builder(&self.k.build_neighbors);
-        l.arg(&a).arg(&prev).arg(&pp).arg(&s).arg(&e).arg(&st);
-        unsafe { l.launch(cfg(self.n)) }.map_err(err("broad phase: neighbour lists"))?;
+        let prev = self.history_view(&b.prev);
+        let (s, e, st) = (self.dev(&b.cell_start), self.dev(&b.cell_end), self.dev(&b.status));
+        let pp = *p;
+        unsafe { self.k.build_neighbors.launch(&self.stream, self.n, a, prev, pp, s, e, st) }
+            .map_err(err("broad phase: neighbour lists"))?;
         self.pair_table = None;
         Ok(())
     }
@@ -576,19 +590,18 @@ impl CudaBackend {
             });
         }
         let h = self.half.as_ref().expect("allocated");
-        let (a, pp) = (Arg(self.particles()), Arg(*p));
-        let (rev, offsets, pairs) = (self.ptr(&h.rev), self.ptr(&h.offsets), self.ptr(&h.pairs));
-        let (total, one_sided) = (self.ptr(&h.result), self.ptr(&h.result) + 4);
+        let (a, pp) = (self.particles(), *p);
+        let (rev, offsets, pairs) = (self.dev(&h.rev), self.dev(&h.offsets), self.dev(&h.pairs));
+        let total = self.dev(&h.result);
+        let one_sided = total.wrapping_add(1);
         let mut result = [0u32; 3];
         let stream = self.stream.clone();
         stream.memset_zeros(&mut self.half.as_mut().expect("allocated").result).map_err(err("pair table"))?;
-        let mut l = self.stream.launch_builder(&self.k.pair_counts);
-        l.arg(&a).arg(&pp).arg(&rev).arg(&offsets).arg(&one_sided);
-        unsafe { l.launch(cfg(n)) }.map_err(err("pair table: counts"))?;
+        unsafe { self.k.pair_counts.launch(&self.stream, n, a, pp, rev, offsets, one_sided) }
+            .map_err(err("pair table: counts"))?;
         self.scan(offsets, n, 0)?;
-        let mut l = self.stream.launch_builder(&self.k.pair_list);
-        l.arg(&a).arg(&pp).arg(&offsets).arg(&pairs).arg(&total);
-        unsafe { l.launch(cfg(n)) }.map_err(err("pair table: list"))?;
+        unsafe { self.k.pair_list.launch(&self.stream, n, a, pp, offsets, pairs, total) }
+            .map_err(err("pair table: list"))?;
         let h = self.half.as_ref().expect("allocated");
         stream.memcpy_dtoh(&h.result, &mut result).map_err(err("pair table"))?;
         stream.synchronize().map_err(err("pair table"))?;
@@ -610,10 +623,8 @@ impl CudaBackend {
                 &k.objects_plain,
             ],
         );
-        let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
-        let mut l = self.stream.launch_builder(f);
-        l.arg(&a).arg(&pp).arg(&st);
-        unsafe { l.launch(cfg(self.n * p.n_objects as usize)) }.map_err(err("force: objects"))?;
+        let (a, pp, st) = (self.particles(), *p, self.status_ptr());
+        unsafe { f.launch(&self.stream, self.n * p.n_objects as usize, a, pp, st) }.map_err(err("force: objects"))?;
         Ok(())
     }
 
@@ -621,40 +632,37 @@ impl CudaBackend {
     /// lists are symmetric; `false` otherwise.
     fn force_half(&mut self, p: &StepParams) -> Result<bool, Error> {
         let k = &self.k;
-        let kernels = match (p.poly(), p.friction()) {
+        // Cloned: the pair table below needs the backend.
+        let (screen_k, pairs_k, gather_k) = match (p.poly(), p.friction()) {
             _ if !self.half_pairs || self.n == 0 => return Ok(false),
-            (true, true) => [&k.screen_poly_friction, &k.pairs_poly_friction, &k.gather_poly_friction],
-            (true, false) => [&k.screen_poly, &k.pairs_poly, &k.gather_poly],
+            (true, true) => {
+                (k.screen_poly_friction.clone(), k.pairs_poly_friction.clone(), k.gather_poly_friction.clone())
+            }
+            (true, false) => (k.screen_poly.clone(), k.pairs_poly.clone(), k.gather_poly.clone()),
             (false, _) => return Ok(false),
-        }
-        .map(|f| f.clone());
-        let [screen_k, pairs_k, gather_k] = kernels;
+        };
         let Some(n_pairs) = self.pair_table(p)? else { return Ok(false) };
         let h = self.half.as_ref().expect("built with the table");
-        let r = Arg(PairResults {
-            touch: self.ptr(&h.touch) as *mut u8,
-            force: self.ptr(&h.force) as *mut _,
-            torque: self.ptr(&h.torque) as *mut _,
-            rev: self.ptr(&h.rev) as *const u32,
-        });
-        let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
-        let (pairs, live, n_live) = (self.ptr(&h.pairs), self.ptr(&h.live), self.ptr(&h.result) + 8);
+        let r = PairResults {
+            touch: self.dev(&h.touch),
+            force: self.dev(&h.force),
+            torque: self.dev(&h.torque),
+            rev: self.dev(&h.rev),
+        };
+        let (a, pp, st) = (self.particles(), *p, self.status_ptr());
+        let (pairs, live, n_live) = (self.dev(&h.pairs), self.dev(&h.live), self.dev(&h.result).wrapping_add(2));
         if n_pairs > 0 {
             // The screen's list is unordered; the pair kernel's results go to each pair's
             // own slots, so the bits do not depend on that order.
             let stream = self.stream.clone();
             let h = self.half.as_mut().expect("built with the table");
             stream.memset_zeros(&mut h.result.slice_mut(2..3)).map_err(err("force: screen"))?;
-            let mut l = self.stream.launch_builder(&screen_k);
-            l.arg(&a).arg(&pp).arg(&r).arg(&pairs).arg(&n_pairs).arg(&live).arg(&n_live).arg(&st);
-            unsafe { l.launch(cfg(n_pairs as usize)) }.map_err(err("force: screen"))?;
-            let mut l = self.stream.launch_builder(&pairs_k);
-            l.arg(&a).arg(&pp).arg(&r).arg(&live).arg(&n_live).arg(&st);
-            unsafe { l.launch(cfg(n_pairs as usize)) }.map_err(err("force: pairs"))?;
+            unsafe { screen_k.launch(&self.stream, n_pairs as usize, a, pp, r, pairs, n_pairs, live, n_live, st) }
+                .map_err(err("force: screen"))?;
+            unsafe { pairs_k.launch(&self.stream, n_pairs as usize, a, pp, r, live, n_live, st) }
+                .map_err(err("force: pairs"))?;
         }
-        let mut l = self.stream.launch_builder(&gather_k);
-        l.arg(&a).arg(&pp).arg(&r).arg(&st);
-        unsafe { l.launch(cfg(self.n)) }.map_err(err("force: gather"))?;
+        unsafe { gather_k.launch(&self.stream, self.n, a, pp, r, st) }.map_err(err("force: gather"))?;
         Ok(true)
     }
 }
@@ -767,19 +775,15 @@ impl Stages for CudaBackend {
     }
 
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {
-        let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
-        let mut l = self.stream.launch_builder(&self.k.integrate_pre);
-        l.arg(&a).arg(&pp).arg(&st);
-        unsafe { l.launch(cfg(self.n)) }.map_err(err("integrate"))?;
+        let (a, pp, st) = (self.particles(), *p, self.status_ptr());
+        unsafe { self.k.integrate_pre.launch(&self.stream, self.n, a, pp, st) }.map_err(err("integrate"))?;
         Ok(())
     }
 
     fn bbox(&mut self, p: &StepParams) -> Result<(), Error> {
         self.mark("since the last mark");
-        let (a, st) = (Arg(self.particles()), self.status_ptr());
-        let mut l = self.stream.launch_builder(&self.k.bbox);
-        l.arg(&a).arg(&p.n).arg(&st);
-        unsafe { l.launch(cfg(self.n)) }.map_err(err("broad phase: bounding box"))?;
+        let (a, st) = (self.particles(), self.status_ptr());
+        unsafe { self.k.bbox.launch(&self.stream, self.n, a, p.n, st) }.map_err(err("broad phase: bounding box"))?;
         Ok(())
     }
 
@@ -787,29 +791,27 @@ impl Stages for CudaBackend {
         self.mark("before the sort");
         let n = self.n;
         let n32 = n as u32;
-        let pp = Arg(*p);
+        let pp = *p;
         {
             let b = self.buf.as_ref().expect("uploaded");
-            let a = Arg(self.particles());
-            let (k0, v0) = (self.ptr(&b.keys[0]), self.ptr(&b.vals[0]));
-            let mut l = self.stream.launch_builder(&self.k.cell_key);
-            l.arg(&a).arg(&pp).arg(&k0).arg(&v0);
-            unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: cell keys"))?;
+            let a = self.particles();
+            let (k0, v0) = (self.dev(&b.keys[0]), self.dev(&b.vals[0]));
+            unsafe { self.k.cell_key.launch(&self.stream, n, a, pp, k0, v0) }.map_err(err("broad phase: cell keys"))?;
         }
         let mut src = 0;
         for pass in 0..GPU_SORT.passes(p.n_cells) {
             let shift = pass * GPU_SORT.bits();
             let b = self.buf.as_ref().expect("uploaded");
-            let (ki, vi) = (self.ptr(&b.keys[src]), self.ptr(&b.vals[src]));
-            let (ko, vo) = (self.ptr(&b.keys[1 - src]), self.ptr(&b.vals[1 - src]));
-            let counts = self.ptr(&b.counts);
-            let mut l = self.stream.launch_builder(&self.k.radix_histogram);
-            l.arg(&ki).arg(&n32).arg(&shift).arg(&counts);
-            unsafe { l.launch(cfg(GPU_SORT.chunks(n))) }.map_err(err("broad phase: radix histogram"))?;
+            let (ki, vi) = (self.dev(&b.keys[src]), self.dev(&b.vals[src]));
+            let (ko, vo) = (self.dev(&b.keys[1 - src]), self.dev(&b.vals[1 - src]));
+            let counts = self.dev(&b.counts);
+            unsafe { self.k.radix_histogram.launch(&self.stream, GPU_SORT.chunks(n), ki, n32, shift, counts) }
+                .map_err(err("broad phase: radix histogram"))?;
             self.scan(counts, GPU_SORT.histogram(n), 0)?;
-            let mut l = self.stream.launch_builder(&self.k.radix_scatter);
-            l.arg(&ki).arg(&vi).arg(&ko).arg(&vo).arg(&n32).arg(&shift).arg(&counts);
-            unsafe { l.launch(cfg(GPU_SORT.chunks(n))) }.map_err(err("broad phase: radix scatter"))?;
+            unsafe {
+                self.k.radix_scatter.launch(&self.stream, GPU_SORT.chunks(n), ki, vi, ko, vo, n32, shift, counts)
+            }
+            .map_err(err("broad phase: radix scatter"))?;
             src = 1 - src;
         }
         self.mark("cell keys and radix sort");
@@ -817,13 +819,11 @@ impl Stages for CudaBackend {
         // the ids into the sort's free key buffer; the old history rows go to `prev`.
         let stage = "broad phase: reorder";
         let b = self.buf.as_ref().expect("uploaded");
-        let perm = self.ptr(&b.vals[src]);
+        let perm = self.dev(&b.vals[src]);
         let mut layout = b.layout;
         for (from, to) in layout.reorder() {
-            let (s, d) = (self.state_ptr(from), self.state_ptr(to));
-            let mut l = self.stream.launch_builder(&self.k.gather4);
-            l.arg(&perm).arg(&s).arg(&d).arg(&n32);
-            unsafe { l.launch(cfg(n)) }.map_err(err(stage))?;
+            let (s, d) = (self.state_rows(from), self.state_rows(to));
+            unsafe { self.k.gather4.launch(&self.stream, n, perm, s, d, n32) }.map_err(err(stage))?;
         }
         self.copy_dtod(
             self.state_ptr(layout.pos()),
@@ -831,14 +831,10 @@ impl Stages for CudaBackend {
             n * size_of::<[Real; 4]>(),
             stage,
         )?;
-        let (id, spare) = (self.ptr(&b.id), self.ptr(&b.keys[1 - src]));
-        let mut l = self.stream.launch_builder(&self.k.gather1);
-        l.arg(&perm).arg(&id).arg(&spare).arg(&n32);
-        unsafe { l.launch(cfg(n)) }.map_err(err(stage))?;
-        let (old, prev) = (Arg(self.contacts_view(&b.contacts)), Arg(self.history_view(&b.prev)));
-        let mut l = self.stream.launch_builder(&self.k.reorder_history);
-        l.arg(&perm).arg(&old).arg(&prev).arg(&pp);
-        unsafe { l.launch(cfg(n)) }.map_err(err(stage))?;
+        let (id, spare) = (self.dev(&b.id), self.dev(&b.keys[1 - src]));
+        unsafe { self.k.gather1.launch(&self.stream, n, perm, id, spare, n32) }.map_err(err(stage))?;
+        let (old, prev) = (self.contacts_view(&b.contacts), self.history_view(&b.prev));
+        unsafe { self.k.reorder_history.launch(&self.stream, n, perm, old, prev, pp) }.map_err(err(stage))?;
         let b = self.buf();
         b.layout = layout;
         let b = &mut *b;
@@ -861,10 +857,9 @@ impl Stages for CudaBackend {
         }
         {
             let b = self.buf.as_ref().expect("uploaded");
-            let (keys, s, e) = (self.ptr(&b.keys[src]), self.ptr(&b.cell_start), self.ptr(&b.cell_end));
-            let mut l = self.stream.launch_builder(&self.k.cell_range);
-            l.arg(&keys).arg(&n32).arg(&s).arg(&e);
-            unsafe { l.launch(cfg(n)) }.map_err(err("broad phase: cell ranges"))?;
+            let (keys, s, e) = (self.dev(&b.keys[src]), self.dev(&b.cell_start), self.dev(&b.cell_end));
+            unsafe { self.k.cell_range.launch(&self.stream, n, keys, n32, s, e) }
+                .map_err(err("broad phase: cell ranges"))?;
         }
         self.mark("cell ranges");
         self.build(p)?;
@@ -906,7 +901,7 @@ impl Stages for CudaBackend {
         if self.force_half(p)? {
             return Ok(());
         }
-        let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
+        let (a, pp, st) = (self.particles(), *p, self.status_ptr());
         let k = &self.k;
         // Sphere scenes without boundary objects take the entries compiled without them.
         let spheres = if p.n_objects > 0 {
@@ -915,9 +910,7 @@ impl Stages for CudaBackend {
             [&k.force_friction_rotation, &k.force_rotation, &k.force_plain]
         };
         let f = variant(p, [&k.force_poly_friction, &k.force_poly, spheres[0], spheres[1], spheres[2]]);
-        let mut l = self.stream.launch_builder(f);
-        l.arg(&a).arg(&pp).arg(&st);
-        unsafe { l.launch(cfg(self.n)) }.map_err(err("force"))?;
+        unsafe { f.launch(&self.stream, self.n, a, pp, st) }.map_err(err("force"))?;
         Ok(())
     }
 
@@ -945,10 +938,9 @@ impl Stages for CudaBackend {
         if p.integrator != Integrator::VelocityVerlet as u32 {
             return Ok(());
         }
-        let (a, pp, st) = (Arg(self.particles()), Arg(*p), self.status_ptr());
-        let mut l = self.stream.launch_builder(&self.k.integrate_post);
-        l.arg(&a).arg(&pp).arg(&st);
-        unsafe { l.launch(cfg(self.n)) }.map_err(err("integrate (second half)"))?;
+        let (a, pp, st) = (self.particles(), *p, self.status_ptr());
+        unsafe { self.k.integrate_post.launch(&self.stream, self.n, a, pp, st) }
+            .map_err(err("integrate (second half)"))?;
         Ok(())
     }
 
@@ -1021,13 +1013,11 @@ impl Stages for CudaBackend {
     fn halo_pack(&mut self, p: &StepParams, idx: &[u32]) -> Result<Vec<[Real; 4]>, Error> {
         let m = idx.len();
         let arrays = self.halo_scratch(p, idx)?;
-        let (hi, hr) = self.halo.as_ref().map(|(i, r)| (self.ptr(i), self.ptr(r))).expect("scratch made");
+        let (hi, hr) = self.halo.as_ref().map(|(i, r)| (self.dev(i), self.dev(r))).expect("scratch made");
         let n32 = m as u32;
         for (a, &src) in arrays.iter().enumerate() {
-            let dst = hr + (a * m * size_of::<[Real; 4]>()) as u64;
-            let mut l = self.stream.launch_builder(&self.k.gather4);
-            l.arg(&hi).arg(&src).arg(&dst).arg(&n32);
-            unsafe { l.launch(cfg(m)) }.map_err(err("halo: pack"))?;
+            let (src, dst) = (src as *const [Real; 4], hr.wrapping_add(a * m));
+            unsafe { self.k.gather4.launch(&self.stream, m, hi, src, dst, n32) }.map_err(err("halo: pack"))?;
         }
         let (_, rows) = self.halo.as_ref().expect("scratch made");
         self.read(rows, 0..arrays.len() * m).map_err(err("halo: pack"))
@@ -1048,13 +1038,11 @@ impl Stages for CudaBackend {
             let (_, r) = self.halo.as_mut().expect("scratch made");
             stream.memcpy_htod(rows, &mut r.slice_mut(0..rows.len())).map_err(err("halo: unpack"))?;
         }
-        let (hi, hr) = self.halo.as_ref().map(|(i, r)| (self.ptr(i), self.ptr(r))).expect("scratch made");
+        let (hi, hr) = self.halo.as_ref().map(|(i, r)| (self.dev(i), self.dev(r))).expect("scratch made");
         let n32 = m as u32;
         for (a, &dst) in arrays.iter().enumerate() {
-            let src = hr + (a * m * size_of::<[Real; 4]>()) as u64;
-            let mut l = self.stream.launch_builder(&self.k.scatter4);
-            l.arg(&hi).arg(&src).arg(&dst).arg(&n32);
-            unsafe { l.launch(cfg(m)) }.map_err(err("halo: unpack"))?;
+            let (src, dst) = (hr.wrapping_add(a * m), dst as *mut [Real; 4]);
+            unsafe { self.k.scatter4.launch(&self.stream, m, hi, src, dst, n32) }.map_err(err("halo: unpack"))?;
         }
         Ok(())
     }
