@@ -67,7 +67,8 @@ if [ "${1:-}" = "--old" ]; then
     | python3 -c 'import sys,json
 for l in sys.stdin:
     m=json.loads(l)
-    if m.get("reason")=="build-script-executed" and "blaze-dem" in m["package_id"]: print(m["out_dir"])' | tail -1)
+    # The PTX: built by blaze-ptx, or by the root crate in revisions before ptx/ existed.
+    if m.get("reason")=="build-script-executed" and ("blaze-ptx" in m["package_id"] or "blaze-dem" in m["package_id"]): print(m["out_dir"])' | tail -1)
   git worktree remove --force "$wt"
   cp "$out_dir/kernels.ptx" "gpu-old/$rev/"
   cp target/old-target/release/blaze "gpu-old/$rev/" && strip "gpu-old/$rev/blaze"
