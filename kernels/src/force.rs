@@ -10,14 +10,13 @@
 
 use crate::arrays::{ld4, st4, Particles};
 use crate::math::{nonzero, sqrt, tag, untag, Quat, Real, Vec3};
+use crate::narrow_phase::dispatch::{contact_point_object, contact_sphere_object, poly_edge_contacts_object};
+use crate::narrow_phase::NO_CONTACT;
 use crate::narrow_phase::{
     contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere,
     poly_poly_apart, Contact,
 };
-use crate::objects::{
-    contact_point_object, contact_sphere_object, flags as object_flags, object_cell, poly_edge_contacts_object,
-    ObjectTables, WallObject, MAX_OBJECT_CONTACTS, NO_CONTACT,
-};
+use crate::objects::{flags as object_flags, object_cell, ObjectTables, WallObject, MAX_OBJECT_CONTACTS};
 use crate::params::{flags, shape, Geometry, PairParams, Plane, PolyView, StepParams};
 
 /// Motion of one body at a contact.

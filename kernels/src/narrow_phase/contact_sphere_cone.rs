@@ -100,7 +100,8 @@ pub fn contact_point_cone(p: Vec3, max_depth: Real, f: &Frustum, reference: Vec3
 mod tests {
     use super::*;
     use crate::narrow_phase::contact_sphere_cylinder;
-    use crate::objects::{Cylinder, NO_CONTACT};
+    use crate::narrow_phase::NO_CONTACT;
+    use crate::objects::Cylinder;
 
     // Tolerance for hand-computed values: 1e-6 (Real rounding of O(1) quantities).
     const TOL: Real = 1e-6;

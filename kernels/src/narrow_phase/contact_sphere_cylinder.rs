@@ -128,7 +128,7 @@ pub fn contact_point_cylinder(p: Vec3, max_depth: Real, cyl: &Cylinder, referenc
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::objects::NO_CONTACT;
+    use crate::narrow_phase::NO_CONTACT;
 
     // Tolerance for hand-computed values: 1e-6 (Real rounding of O(1) quantities).
     const TOL: Real = 1e-6;

@@ -1,4 +1,5 @@
-//! Narrow phase: exact contact geometry of a candidate pair, one file per shape pair.
+//! Narrow phase: exact contact geometry of a candidate pair, one file per shape pair, and
+//! [`dispatch`]: which of them an object's kind takes.
 
 mod contact_poly_edge;
 mod contact_poly_plane;
@@ -10,6 +11,7 @@ mod contact_sphere_poly;
 mod contact_sphere_polygon;
 mod contact_sphere_sphere;
 mod contact_sphere_triangle;
+pub mod dispatch;
 #[cfg(test)]
 pub(crate) mod test_shapes;
 
@@ -43,6 +45,9 @@ pub struct Contact {
     /// Lever arm from the centre of the other body to the contact point.
     pub arm_j: Vec3,
 }
+
+/// The empty contact, for initialising output buffers.
+pub const NO_CONTACT: Contact = Contact { normal: Vec3::ZERO, depth: 0.0, arm_i: Vec3::ZERO, arm_j: Vec3::ZERO };
 
 impl Contact {
     /// The same contact seen from the other body: normal negated, lever arms swapped.
