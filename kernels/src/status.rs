@@ -13,29 +13,128 @@
 use crate::math::{ordered_bounds, ordered_to_f32, status_bits, Real, Vec3};
 use crate::params::{flags, StepParams};
 
-/// Largest squared displacement since the last neighbour build, over the steps since
-/// (`f32` bits, >= 0).
-pub const MAX_DISP2: usize = 0;
-/// Least displacement since the last neighbour build, x y z, over the steps since, as
-/// [`crate::math::f32_to_ordered`] (rounded down): with [`DISP_MAX`] a box that holds
-/// every particle's displacement at every step since.
-pub const DISP_MIN: usize = 1;
-/// Largest displacement since the last neighbour build, x y z (rounded up).
-pub const DISP_MAX: usize = 4;
-/// Largest overlap / smaller radius of any contact in the last force stage (`f32` bits).
-pub const MAX_OVERLAP: usize = 7;
-/// Lowest global id of a particle with a non-finite position or velocity (`u32::MAX`: none).
-pub const BAD_PARTICLE: usize = 8;
-/// Largest neighbour count found by the last build (may exceed the slot capacity).
-pub const MAX_NEIGHBOURS: usize = 9;
-/// Bounding box minimum, x y z, as [`crate::math::f32_to_ordered`].
-pub const BBOX_MIN: usize = 10;
-/// Bounding box maximum, x y z, as [`crate::math::f32_to_ordered`].
-pub const BBOX_MAX: usize = 13;
-/// The first event of a batch that needs the host, as [`stop_code`] (`u32::MAX`: none).
-pub const STOP: usize = 16;
+/// The status words by name: what the host reads back (`#[repr(C)]`, all `u32`, so its
+/// layout is the word array the kernels reduce into; the word indices below are its
+/// fields' offsets).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Status {
+    /// Largest squared displacement since the last neighbour build, over the steps since
+    /// (`f32` bits, >= 0).
+    pub max_disp2: u32,
+    /// Least displacement since the last neighbour build, x y z, over the steps since, as
+    /// [`crate::math::f32_to_ordered`] (rounded down): with `disp_max` a box that holds
+    /// every particle's displacement at every step since.
+    pub disp_min: [u32; 3],
+    /// Largest displacement since the last neighbour build, x y z (rounded up).
+    pub disp_max: [u32; 3],
+    /// Largest overlap / smaller radius of any contact in the last force stage (`f32` bits).
+    pub max_overlap: u32,
+    /// Lowest global id of a particle with a non-finite position or velocity (`u32::MAX`: none).
+    pub bad_particle: u32,
+    /// Largest neighbour count found by the last build (may exceed the slot capacity).
+    pub max_neighbours: u32,
+    /// Bounding box minimum, x y z, as [`crate::math::f32_to_ordered`].
+    pub bbox_min: [u32; 3],
+    /// Bounding box maximum, x y z, as [`crate::math::f32_to_ordered`].
+    pub bbox_max: [u32; 3],
+    /// The first event of a batch that needs the host, as [`stop_code`] (`u32::MAX`: none).
+    pub stop: u32,
+}
+
+/// Index of the status word at byte offset `bytes` of [`Status`].
+const fn word(bytes: usize) -> usize {
+    bytes / core::mem::size_of::<u32>()
+}
+
+/// [`Status::max_disp2`].
+pub const MAX_DISP2: usize = word(core::mem::offset_of!(Status, max_disp2));
+/// [`Status::disp_min`] (x; y and z follow).
+pub const DISP_MIN: usize = word(core::mem::offset_of!(Status, disp_min));
+/// [`Status::disp_max`] (x; y and z follow).
+pub const DISP_MAX: usize = word(core::mem::offset_of!(Status, disp_max));
+/// [`Status::max_overlap`].
+pub const MAX_OVERLAP: usize = word(core::mem::offset_of!(Status, max_overlap));
+/// [`Status::bad_particle`].
+pub const BAD_PARTICLE: usize = word(core::mem::offset_of!(Status, bad_particle));
+/// [`Status::max_neighbours`].
+pub const MAX_NEIGHBOURS: usize = word(core::mem::offset_of!(Status, max_neighbours));
+/// [`Status::bbox_min`] (x; y and z follow).
+pub const BBOX_MIN: usize = word(core::mem::offset_of!(Status, bbox_min));
+/// [`Status::bbox_max`] (x; y and z follow).
+pub const BBOX_MAX: usize = word(core::mem::offset_of!(Status, bbox_max));
+/// [`Status::stop`].
+pub const STOP: usize = word(core::mem::offset_of!(Status, stop));
 /// Length of the status array.
-pub const LEN: usize = 17;
+pub const LEN: usize = word(core::mem::size_of::<Status>());
+
+/// The bounding box words ([`Status::bbox_min`], [`Status::bbox_max`]).
+pub const BBOX_WORDS: [usize; 6] = [BBOX_MIN, BBOX_MIN + 1, BBOX_MIN + 2, BBOX_MAX, BBOX_MAX + 1, BBOX_MAX + 2];
+
+impl Status {
+    /// The status of a stage that wrote nothing (every reduction's identity, [`INIT`]).
+    pub const INIT: Status = Status::from_words(INIT);
+
+    /// The status from its word array.
+    pub const fn from_words(w: [u32; LEN]) -> Status {
+        Status {
+            max_disp2: w[MAX_DISP2],
+            disp_min: [w[DISP_MIN], w[DISP_MIN + 1], w[DISP_MIN + 2]],
+            disp_max: [w[DISP_MAX], w[DISP_MAX + 1], w[DISP_MAX + 2]],
+            max_overlap: w[MAX_OVERLAP],
+            bad_particle: w[BAD_PARTICLE],
+            max_neighbours: w[MAX_NEIGHBOURS],
+            bbox_min: [w[BBOX_MIN], w[BBOX_MIN + 1], w[BBOX_MIN + 2]],
+            bbox_max: [w[BBOX_MAX], w[BBOX_MAX + 1], w[BBOX_MAX + 2]],
+            stop: w[STOP],
+        }
+    }
+
+    /// The word array (what the kernels reduce into).
+    pub const fn words(&self) -> [u32; LEN] {
+        let mut w = [0; LEN];
+        w[MAX_DISP2] = self.max_disp2;
+        let mut d = 0;
+        while d < 3 {
+            w[DISP_MIN + d] = self.disp_min[d];
+            w[DISP_MAX + d] = self.disp_max[d];
+            w[BBOX_MIN + d] = self.bbox_min[d];
+            w[BBOX_MAX + d] = self.bbox_max[d];
+            d += 1;
+        }
+        w[MAX_OVERLAP] = self.max_overlap;
+        w[BAD_PARTICLE] = self.bad_particle;
+        w[MAX_NEIGHBOURS] = self.max_neighbours;
+        w[STOP] = self.stop;
+        w
+    }
+
+    /// [`rebuild_due`] on this status.
+    pub fn rebuild_due(&self, skin: Real) -> bool {
+        let w = self.words();
+        rebuild_due(|k| w[k], skin)
+    }
+
+    /// The deepest overlap of the last force stage, as a fraction of the smaller radius.
+    pub fn overlap_ratio(&self) -> f32 {
+        f32::from_bits(self.max_overlap)
+    }
+
+    /// The overlap guard ([`overlap_too_deep`]) on this status.
+    pub fn overlap_too_deep(&self) -> bool {
+        overlap_too_deep(self.max_overlap)
+    }
+
+    /// The lowest id of a particle with a non-finite state, if any.
+    pub fn bad_particle(&self) -> Option<u32> {
+        (self.bad_particle != u32::MAX).then_some(self.bad_particle)
+    }
+
+    /// The first event that stopped a batch, as a [`stop_code`], if any.
+    pub fn stopped_at(&self) -> Option<u32> {
+        (self.stop != INIT[STOP]).then_some(self.stop)
+    }
+}
 
 /// The displacement words ([`MAX_DISP2`], [`DISP_MIN`], [`DISP_MAX`]): they gather over
 /// every step since the last build, which resets them. Gathered rather than per step,
@@ -180,6 +279,18 @@ mod tests {
 
     fn due(st: [u32; LEN], skin: Real) -> bool {
         rebuild_due(|k| st[k], skin)
+    }
+
+    #[test]
+    fn the_struct_is_the_word_array() {
+        assert_eq!(LEN, 17);
+        let w: [u32; LEN] = core::array::from_fn(|k| 100 + k as u32);
+        let s = Status::from_words(w);
+        assert_eq!(s.words(), w);
+        // Field by field where the kernels' word indices put them.
+        assert_eq!((s.max_disp2, s.disp_min[2], s.disp_max[0], s.max_overlap), (100, 103, 104, 107));
+        assert_eq!((s.bad_particle, s.max_neighbours, s.bbox_min[0], s.bbox_max[2], s.stop), (108, 109, 110, 115, 116));
+        assert_eq!(Status::INIT.words(), INIT);
     }
 
     #[test]

@@ -270,7 +270,7 @@ pub struct CpuBackend {
     levels: Vec<Vec<u32>>,
     cell_start: Vec<u32>,
     cell_end: Vec<u32>,
-    status: Status,
+    status: [u32; status::LEN],
     triangles: Vec<MeshTriangle>,
     mesh_cells: Vec<u32>,
     object_load: Vec<[Real; 4]>,
@@ -781,7 +781,7 @@ impl Stages for CpuBackend {
     }
 
     fn read_status(&mut self) -> Result<Status, Error> {
-        Ok(self.status)
+        Ok(Status::from_words(self.status))
     }
 
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {

@@ -771,7 +771,7 @@ impl Stages for CudaBackend {
         let b = self.buf();
         stream.memcpy_dtoh(&b.status, &mut out).map_err(err("reading status"))?;
         stream.synchronize().map_err(err("step (a kernel failed)"))?;
-        Ok(out)
+        Ok(Status::from_words(out))
     }
 
     fn integrate_pre(&mut self, p: &StepParams) -> Result<(), Error> {

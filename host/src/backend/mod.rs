@@ -11,7 +11,6 @@ use blaze_kernels::broad_phase::SortShape;
 use blaze_kernels::math::Real;
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::StepParams;
-use blaze_kernels::status;
 
 use crate::checkpoint::FullState;
 use crate::error::Error;
@@ -310,8 +309,8 @@ pub fn halo_arrays(p: &StepParams) -> usize {
     5 + p.poly() as usize
 }
 
-/// Status words read back after a stage (see `blaze_kernels::status`).
-pub type Status = [u32; status::LEN];
+/// The status read back after a stage (see `blaze_kernels::status`).
+pub use blaze_kernels::status::Status;
 
 /// The pipeline stages a backend provides.
 pub trait Stages {

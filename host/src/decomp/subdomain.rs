@@ -192,7 +192,7 @@ impl<E: Exchange> Subdomain<E> {
         d.install(recs, grid)?;
         // The first forces, as `Simulation::new`.
         let n = d.sim.params.n;
-        let mut st = status::INIT;
+        let mut st = Status::INIT;
         if n > 0 {
             let p = d.sim.force_params();
             let b = d.sim.backend.stages();
@@ -240,25 +240,23 @@ impl<E: Exchange> Subdomain<E> {
     /// overlap.
     /// Keeps the deepest overlap's id for [`Self::check_global`].
     fn global_status(&mut self, st: &Status) -> Result<Status, Error> {
-        const MAXED: [usize; 5] =
-            [status::MAX_DISP2, status::MAX_OVERLAP, status::DISP_MAX, status::DISP_MAX + 1, status::DISP_MAX + 2];
-        const MINNED: [usize; 4] = [status::BAD_PARTICLE, status::DISP_MIN, status::DISP_MIN + 1, status::DISP_MIN + 2];
-        let deepest = if status::overlap_too_deep(st[status::MAX_OVERLAP]) { self.deepest_owned()? } else { 0 };
+        let deepest = if st.overlap_too_deep() { self.deepest_owned()? } else { 0 };
         // One max-reduction: a minimum as the maximum of its complement.
-        let mut v: Vec<u64> = MAXED
-            .iter()
-            .map(|&k| u64::from(st[k]))
-            .chain(MINNED.iter().map(|&k| u64::from(u32::MAX - st[k])))
-            .collect();
+        let [x, y, z] = st.disp_max;
+        let [a, b, c] = st.disp_min.map(|w| u32::MAX - w);
+        let mut v: Vec<u64> =
+            [st.max_disp2, st.max_overlap, x, y, z, u32::MAX - st.bad_particle, a, b, c].map(u64::from).to_vec();
         v.push(deepest);
         self.ex.max_u64(&mut v)?;
-        let mut g = *st;
-        for (j, &k) in MAXED.iter().enumerate() {
-            g[k] = v[j] as u32;
-        }
-        for (j, &k) in MINNED.iter().enumerate() {
-            g[k] = u32::MAX - v[MAXED.len() + j] as u32;
-        }
+        let w = |k: usize| v[k] as u32;
+        let g = Status {
+            max_disp2: w(0),
+            max_overlap: w(1),
+            disp_max: [w(2), w(3), w(4)],
+            bad_particle: u32::MAX - w(5),
+            disp_min: [u32::MAX - w(6), u32::MAX - w(7), u32::MAX - w(8)],
+            ..*st
+        };
         self.deepest = v[v.len() - 1];
         Ok(g)
     }
@@ -278,13 +276,12 @@ impl<E: Exchange> Subdomain<E> {
     /// the step it reports.
     fn check_global(&mut self, g: &Status, step: u64) -> Result<(), Error> {
         let deepest = self.deepest;
-        let bad = g[status::BAD_PARTICLE];
-        if bad != u32::MAX {
+        if let Some(bad) = g.bad_particle() {
             return Err(non_finite(step, bad, "position or velocity"));
         }
-        let ratio = f32::from_bits(g[status::MAX_OVERLAP]);
+        let ratio = g.overlap_ratio();
         self.sim.max_overlap_ratio = self.sim.max_overlap_ratio.max(ratio);
-        if status::overlap_too_deep(g[status::MAX_OVERLAP]) {
+        if g.overlap_too_deep() {
             return Err(too_deep(self.sim.step, u32::MAX - (deepest as u32), ratio));
         }
         Ok(())
@@ -324,19 +321,11 @@ impl<E: Exchange> Subdomain<E> {
         let b = self.sim.backend.stages();
         let mut lohi = [u32::MAX; 3].map(u64::from).into_iter().chain([0u64; 3]).collect::<Vec<_>>();
         let full = if n > 0 {
-            let bb = [
-                status::BBOX_MIN,
-                status::BBOX_MIN + 1,
-                status::BBOX_MIN + 2,
-                status::BBOX_MAX,
-                status::BBOX_MAX + 1,
-                status::BBOX_MAX + 2,
-            ];
-            b.reset_status(&bb)?;
+            b.reset_status(&status::BBOX_WORDS)?;
             b.bbox(&p)?;
             let st = b.read_status()?;
-            for (k, &e) in bb.iter().enumerate() {
-                lohi[k] = u64::from(st[e]);
+            for (k, w) in st.bbox_min.into_iter().chain(st.bbox_max).enumerate() {
+                lohi[k] = u64::from(w);
             }
             b.save_state(&p)?
         } else {

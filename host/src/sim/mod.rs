@@ -438,14 +438,13 @@ impl Simulation {
         let st = b.read_status()?;
         b.reset_status(&[status::STOP])?;
         self.times.status += t.elapsed().as_secs_f64();
-        let stop = st[status::STOP];
-        if stop == status::INIT[status::STOP] {
+        let Some(stop) = st.stopped_at() else {
             // No event: every check the steps would have made passed.
             self.backend.stages().reset_status(&status::STEP_WORDS)?;
-            self.max_overlap_ratio = self.max_overlap_ratio.max(f32::from_bits(st[status::MAX_OVERLAP]));
+            self.max_overlap_ratio = self.max_overlap_ratio.max(st.overlap_ratio());
             self.step = first + k;
             return Ok(());
-        }
+        };
         // Steps before the event are done; the object rows are those of the batch's last
         // step and `update_objects` sends what differs.
         let j = u64::from(stop / 4);
@@ -732,17 +731,16 @@ impl Simulation {
 
     /// `step`: the step whose integration the status reports.
     fn check_status(&mut self, st: &Status, step: u64) -> Result<(), Error> {
-        let bad = st[status::BAD_PARTICLE];
-        if bad != u32::MAX {
+        if let Some(bad) = st.bad_particle() {
             return Err(non_finite(step, bad, "position or velocity"));
         }
         self.check_overlap(st)
     }
 
     fn check_overlap(&mut self, st: &Status) -> Result<(), Error> {
-        let ratio = f32::from_bits(st[status::MAX_OVERLAP]);
+        let ratio = st.overlap_ratio();
         self.max_overlap_ratio = self.max_overlap_ratio.max(ratio);
-        if status::overlap_too_deep(st[status::MAX_OVERLAP]) {
+        if st.overlap_too_deep() {
             let state = self.backend.stages().download()?;
             // An overlap past two radii (centres passed each other: no contact force made
             // it) with a particle moving more than half its radius per step: say that,
@@ -769,19 +767,12 @@ impl Simulation {
     /// Broad phase: bounding box, grid, sort, reorder, neighbour lists (grown if full).
     fn rebuild_lists(&mut self) -> Result<(), Error> {
         let b = self.backend.stages();
-        b.reset_status(&[
-            status::BBOX_MIN,
-            status::BBOX_MIN + 1,
-            status::BBOX_MIN + 2,
-            status::BBOX_MAX,
-            status::BBOX_MAX + 1,
-            status::BBOX_MAX + 2,
-            status::MAX_NEIGHBOURS,
-        ])?;
+        let [x0, y0, z0, x1, y1, z1] = status::BBOX_WORDS;
+        b.reset_status(&[x0, y0, z0, x1, y1, z1, status::MAX_NEIGHBOURS])?;
         b.bbox(&self.params)?;
         let st = b.read_status()?;
-        let lo: [Real; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MIN + d]) as Real);
-        let hi: [Real; 3] = std::array::from_fn(|d| ordered_to_f32(st[status::BBOX_MAX + d]) as Real);
+        let lo: [Real; 3] = st.bbox_min.map(|b| ordered_to_f32(b) as Real);
+        let hi: [Real; 3] = st.bbox_max.map(|b| ordered_to_f32(b) as Real);
         if lo.iter().chain(&hi).any(|x| !x.is_finite()) {
             // Caught here rather than a step later from the status: name the particle.
             let s = self.backend.stages().download()?;
@@ -802,14 +793,14 @@ impl Simulation {
         b.sort_and_list(&self.params)?;
         // Displacements count from the positions just sorted.
         b.reset_status(&status::DISP_WORDS)?;
-        let mut needed = b.read_status()?[status::MAX_NEIGHBOURS];
+        let mut needed = b.read_status()?.max_neighbours;
         while needed > self.params.slots {
             let old = self.params;
             self.params.slots = slots_for(needed);
             b.grow_slots(&old, &self.params)?;
             b.reset_status(&[status::MAX_NEIGHBOURS])?;
             b.list_again(&self.params)?;
-            needed = b.read_status()?[status::MAX_NEIGHBOURS];
+            needed = b.read_status()?.max_neighbours;
         }
         self.rebuilds += 1;
         Ok(())

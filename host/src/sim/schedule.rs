@@ -40,7 +40,7 @@ pub(crate) fn step(h: &mut impl StepHooks) -> Result<(), Error> {
 /// domain holds no particle: it still takes part in every reduction).
 pub(crate) fn first_half(sim: &mut Simulation) -> Result<Status, Error> {
     if sim.params.n == 0 {
-        return Ok(status::INIT);
+        return Ok(Status::INIT);
     }
     let p = sim.params;
     sim.timed(|s| s.backend.stages().integrate_pre(&p), |t| &mut t.integrate)?;
@@ -57,7 +57,7 @@ pub(crate) fn finish_step(h: &mut impl StepHooks, local: &Status, next_pre: bool
     let st = h.reduce(*local)?;
     let step = h.sim().step + 1;
     h.check(&st, step)?;
-    if status::rebuild_due(|k| st[k], h.sim().params.skin) {
+    if st.rebuild_due(h.sim().params.skin) {
         h.rebuild()?;
     }
     let sim = h.sim();
