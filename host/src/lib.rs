@@ -1,7 +1,7 @@
 //! Host side of Blaze-DEM: the scene model, world setup, the CPU and CUDA backends, the
 //! step pipeline and output.
 //!
-//! Pipeline of one step (see [`sim::Simulation::step`]), the same on both backends:
+//! Pipeline of one step, written once in `sim/schedule.rs` and the same on both backends:
 //! `integrate` (first half) -> `broad_phase` (when a particle has moved more than half the
 //! Verlet skin) -> `force` (narrow phase + contact models, gathered per particle) ->
 //! `integrate` (second half). The physics itself is in `blaze_kernels`.
