@@ -64,7 +64,7 @@ fn every_launch_passes_the_parameters_its_ptx_entry_takes() {
 const LOCAL_MEMORY_ALLOWED: &[&str] = &["force_", "gather_poly", "objects_", "pairs_poly", "radix_"];
 
 /// Every other kernel runs from registers. Local memory there is a regression a GPU run
-/// finds only as lost speed: session 10's warp reduction in `integrate_pre` put its loop's
+/// finds only as lost speed: a warp reduction in `integrate_pre` once put its loop's
 /// shuffle offsets in local memory, and with its atomics the step of 1e6 spheres took 1.7x
 /// as long on an H100 (docs/PERFORMANCE.md).
 #[cfg(feature = "cuda")]

@@ -4,17 +4,10 @@
 //! before they are allocated. A scene that does not fit is refused with one line saying
 //! how much it needs and how much there is, instead of an abort in the allocator.
 
-use crate::scene::ParticleInit;
-
 /// An environment variable that caps the memory blaze counts as available (bytes; a
 /// suffix k, M, G or T multiplies by 1024s): to keep a run below what the machine has,
 /// and to test the limit.
 pub const MEMORY_ENV: &str = "BLAZE_MEMORY_AVAILABLE";
-
-/// Host bytes per particle while a scene is loaded and its world built: the generated
-/// particle (the fills' and the overlap check's copies) and the world's state arrays.
-pub const SCENE_BYTES_PER_PARTICLE: u64 =
-    (2 * size_of::<ParticleInit>() + 6 * size_of::<[blaze_kernels::math::Real; 4]>() + 4) as u64;
 
 /// The smallest neighbour-list capacity the memory model assumes before the first list
 /// build has sized it: the lists of a loose packing.
@@ -91,12 +84,6 @@ pub fn check_fits(what: &str, need: u64, have: Option<u64>, place: &str) -> Resu
         )),
         _ => Ok(()),
     }
-}
-
-/// The scene check: `particles` generated on the host.
-pub fn check_scene(particles: u64) -> Result<(), String> {
-    let need = particles.saturating_mul(SCENE_BYTES_PER_PARTICLE);
-    check_fits(&format!("loading {particles} particles"), need, host_available()?, "host")
 }
 
 #[cfg(test)]

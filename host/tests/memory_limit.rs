@@ -6,8 +6,9 @@
 use std::time::Instant;
 
 use blaze_host::backend::ArraySizes;
-use blaze_host::limits::{MEMORY_ENV, MIN_MODEL_SLOTS, SCENE_BYTES_PER_PARTICLE};
+use blaze_host::limits::{MEMORY_ENV, MIN_MODEL_SLOTS};
 use blaze_host::scene::Scene;
+use blaze_host::scene::SCENE_BYTES_PER_PARTICLE;
 use blaze_host::{Backend, DeviceChoice, Simulation, World, WorldOptions};
 
 fn quick() -> String {

@@ -26,10 +26,10 @@ pub const CPU_SORT: SortShape = SortShape { chunk: 256, radix: 256 };
 /// The GPU's shape: short chunks with 4-bit digits. A GPU thread walks its chunk serially
 /// and waits on each load; with the CPU's 256 keys per thread the sort took 1.6-1.7 ms of
 /// every rebuild at any size from 1e5 to 1e6 spheres on an H100 (one wave of threads at
-/// either size), the main cost of a small bed. With this shape, on an H200 (session 7),
+/// either size), the main cost of a small bed. With this shape, on an H200,
 /// a rebuild took 0.53 ms instead of 1.76 at 1e5 and 1.29 instead of 2.42 at 1e6, but
 /// 5.5 instead of 4.8 ms at 4e6, where twice the digit passes cost more than the shorter
-/// chunks save (docs/PERFORMANCE.md, "GPU, session 7").
+/// chunks save (docs/PERFORMANCE.md).
 pub const GPU_SORT: SortShape = SHORT_SORT;
 /// Chunks of 32 and 4-bit digits (see [`GPU_SORT`]).
 pub const SHORT_SORT: SortShape = SortShape { chunk: 32, radix: 16 };

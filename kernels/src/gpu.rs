@@ -87,7 +87,7 @@ pub unsafe extern "ptx-kernel" fn integrate_pre(a: Particles, p: StepParams, st:
     let lo = [warp_fold(w.lo[0], u32::min), warp_fold(w.lo[1], u32::min), warp_fold(w.lo[2], u32::min)];
     let hi = [warp_fold(w.hi[0], u32::max), warp_fold(w.hi[1], u32::max), warp_fold(w.hi[2], u32::max)];
     // Seven atomics per warp on one 32-byte sector of the status took 3.5x the
-    // integration's time at 1e6 spheres on an H100 (docs/PERFORMANCE.md, session 11). So
+    // integration's time at 1e6 spheres on an H100 (docs/PERFORMANCE.md). So
     // lane k takes word k (constant indices: an index by lane puts the arrays in local
     // memory), and only a warp that moves its word issues the atomic: the words gather
     // since the last build, so after its first step few warps do. Skipping a value the

@@ -72,7 +72,7 @@ pub(crate) fn sum_object_loads(rows: &[[Real; 4]], n: usize, n_objects: usize) -
 /// (1,950 beads) and 22,100 for the mill (242 balls) on an H200 (docs/PERFORMANCE.md).
 const GPU_SMALL_SCENE_STEPS_PER_S: f64 = 20_000.0;
 /// Particle-steps per second one CPU thread manages (stepping on the pool,
-/// `Simulation::on_pool`; docs/PERFORMANCE.md, session 13): spheres 2e7 (the
+/// `Simulation::on_pool`; docs/PERFORMANCE.md): spheres 2e7 (the
 /// LIGGGHTS box, 66,560 beads, 2.2-2.5e7; the 512-bead quick box 2.4e7), spheres among
 /// boundary objects 6e6 (the 242-ball mill 6.2e6; its lifter mesh dominates), polyhedra
 /// 1.2e5 (cube bed, 2.5e5 to 4.6e5 on 2 cores since each pair is evaluated once).

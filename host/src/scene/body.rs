@@ -7,7 +7,6 @@ use blaze_kernels::params::{
     shape as kshape, Geometry, PolyShape, MAX_POLY_EDGES, MAX_POLY_FACES, MAX_POLY_LOOP, MAX_POLY_VERTS,
 };
 
-use super::validate::normal_f32;
 use super::{fv, sig, ParticleType, Scene, SceneError, Shape};
 use crate::shape::{self, ConvexShape, DEFAULT_TOLERANCE};
 
@@ -249,4 +248,9 @@ impl PolyTables {
             (self.verts + v.len(), self.faces + f.len(), self.edges + e.len(), self.loops + l);
         Ok(())
     }
+}
+
+/// `true` when `x` is a normal (not zero, subnormal, infinite or NaN) `f32` once rounded.
+fn normal_f32(x: f64) -> bool {
+    (x as f32).is_normal()
 }

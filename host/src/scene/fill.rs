@@ -1,12 +1,33 @@
 //! Particle generation: the seeded PRNG, lattice geometry and the walk over every fill.
 
 use std::collections::HashMap;
-use std::hash::BuildHasherDefault;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::shape::{cross, dot};
 
-use super::validate::CellHasher;
 use super::{fv, fv3, sig, Fill, ParticleInit, Plane, Scene, SceneError, Wall, MAX_INITIAL_OVERLAP};
+
+/// FxHash-style hasher for the overlap check's cell map (the keys are not attacker-chosen
+/// in any way that matters: the worst case is a slower check, never a wrong one).
+#[derive(Default)]
+pub(super) struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(*b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
 
 /// Most random tries for one particle of a random fill before the fill gives up.
 pub(crate) const MAX_FILL_TRIES: u64 = 10_000;

@@ -403,6 +403,18 @@ fn identity_quaternion() -> [f64; 4] {
     [1.0, 0.0, 0.0, 0.0]
 }
 
+/// Host bytes per particle while a scene is loaded and its world built: the generated
+/// particle (the fills' and the overlap check's copies) and the world's state arrays.
+pub const SCENE_BYTES_PER_PARTICLE: u64 =
+    (2 * size_of::<ParticleInit>() + 6 * size_of::<[blaze_kernels::math::Real; 4]>() + 4) as u64;
+
+/// The host memory that loading `particles` particles takes, against what there is
+/// ([`crate::limits::host_available`]), before they are generated.
+pub(crate) fn check_memory(particles: u64) -> Result<(), String> {
+    let need = particles.saturating_mul(SCENE_BYTES_PER_PARTICLE);
+    crate::limits::check_fits(&format!("loading {particles} particles"), need, crate::limits::host_available()?, "host")
+}
+
 /// The initial state of one particle, as produced by [`Scene::build_particles`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParticleInit {
@@ -544,7 +556,7 @@ impl Scene {
         self.validate_structure()?;
         let total = self.particle_count();
         let mut out = Vec::new();
-        crate::limits::check_scene(total).map_err(|e| SceneError::invalid("fill", e))?;
+        check_memory(total).map_err(|e| SceneError::invalid("fill", e))?;
         out.try_reserve_exact(total as usize)
             .map_err(|_| SceneError::invalid("fill", format!("cannot allocate memory for {total} particles")))?;
         self.walk_particles(|p| out.push(p))?;

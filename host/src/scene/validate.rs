@@ -5,14 +5,14 @@ use blaze_kernels::narrow_phase::{contact_poly_poly, contact_sphere_poly};
 use blaze_kernels::params::{shape as kshape, Geometry};
 
 use super::body::mass_check;
-use super::fill::{Lattice, MAX_RANDOM_FRACTION};
+use super::fill::{CellHasher, Lattice, MAX_RANDOM_FRACTION};
 use super::{
     fv, fv3, sig, ContactModel, Fill, Scene, SceneError, Shape, Wall, MAX_INITIAL_OVERLAP, MAX_PARTICLES,
     MAX_PARTICLE_TYPES, MAX_PLANES, MAX_SIZE_RATIO, MAX_SPAN_DIAMETERS, MAX_STEPS,
 };
 use rayon::prelude::*;
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::BuildHasherDefault;
 
 /// The smallest restitution a clamped normal force takes: e -> 0 needs a damping that
 /// grows without bound (e ~ 1/(4 zeta^2) for the linear model), which an explicit
@@ -85,33 +85,6 @@ fn box_order(path_max: &str, min: [f64; 3], max: [f64; 3]) -> R {
             path_max,
             format!("must be > min on every axis, got max {} with min {}", fv3(max), fv3(min)),
         ))
-    }
-}
-
-/// `true` when `x` is a normal (not zero, subnormal, infinite or NaN) `f32` once rounded.
-pub(super) fn normal_f32(x: f64) -> bool {
-    (x as f32).is_normal()
-}
-
-/// FxHash-style hasher for the overlap check's cell map (the keys are not attacker-chosen
-/// in any way that matters: the worst case is a slower check, never a wrong one).
-#[derive(Default)]
-pub(super) struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.write_u64(*b as u64);
-        }
-    }
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x517c_c1b7_2722_0a95);
-    }
-    fn write_usize(&mut self, x: usize) {
-        self.write_u64(x as u64);
     }
 }
 
@@ -214,7 +187,7 @@ impl Scene {
         self.validate_structure()?;
         let mut pts: Vec<([f64; 3], u32, [f64; 4])> = Vec::new();
         let total = self.particle_count();
-        crate::limits::check_scene(total).map_err(|e| SceneError::invalid("fill", e))?;
+        super::check_memory(total).map_err(|e| SceneError::invalid("fill", e))?;
         pts.try_reserve_exact(total as usize)
             .map_err(|_| SceneError::invalid("fill", format!("cannot allocate memory for {total} particles")))?;
         self.walk_particles(|p| pts.push((p.position, p.type_index, p.orientation)))?;
