@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use blaze_kernels::params::StepParams;
 use serde::{Deserialize, Serialize};
 
+use crate::codec::{Reader, Writer};
 use crate::error::Error;
 use crate::io::IoError;
 
@@ -237,40 +238,10 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |source| Error::Io(IoError::Io { path: path.to_path_buf(), source })
 }
 
-// The arrays are written and read as the machine's bytes (`bytemuck`): the format says
-// little-endian, so a big-endian build would need byte swapping that nobody would test.
-#[cfg(not(target_endian = "little"))]
-compile_error!("checkpoints are little-endian; this target is not");
-
 /// The CRC-32 of the embedded scene, which the header carries: it names an edited scene
 /// as that rather than as a damaged file.
 fn scene_crc(scene: &str) -> u32 {
     crc32fast::hash(scene.as_bytes())
-}
-
-/// A bounds-checked reader of the payload: every length read from the file is checked
-/// against the bytes that are there before anything is allocated for it.
-struct Cursor<'a> {
-    bytes: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Cursor<'a> {
-    fn take(&mut self, len: usize) -> Option<&'a [u8]> {
-        let s = self.bytes.get(self.at..self.at.checked_add(len)?)?;
-        self.at += len;
-        Some(s)
-    }
-    fn u32(&mut self) -> Option<u32> {
-        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
-    }
-    fn u64(&mut self) -> Option<u64> {
-        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
-    }
-    /// `count` plain records (copied: the payload need not be aligned for them).
-    fn records<T: bytemuck::Pod>(&mut self, count: usize) -> Option<Vec<T>> {
-        Some(bytemuck::pod_collect_to_vec(self.take(count.checked_mul(size_of::<T>())?)?))
-    }
 }
 
 impl Checkpoint {
@@ -321,22 +292,18 @@ impl Checkpoint {
             self.removed_ids.len(),
         ]);
         let json = serde_json::to_vec(&header).map_err(|e| Error::Physics(format!("checkpoint header: {e}")))?;
-        let mut buf = Vec::with_capacity(json.len() + 64);
-        buf.extend_from_slice(MAGIC);
-        buf.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
-        buf.extend_from_slice(&json);
+        let mut w = Writer::default();
+        w.put_all(MAGIC).put(FORMAT_VERSION).put(json.len() as u64).put_all(&json);
         for v in &s.vec4 {
-            buf.extend_from_slice(bytemuck::cast_slice(v));
+            w.put_all(v);
         }
         for v in [&s.id, &s.count, &s.nbr, &s.hist_id] {
-            buf.extend_from_slice(bytemuck::cast_slice(v));
+            w.put_all(v);
         }
-        buf.extend_from_slice(bytemuck::cast_slice(&s.hist_xi));
-        buf.extend_from_slice(bytemuck::cast_slice(&self.removed_ids));
-        let crc = crc32fast::hash(&buf);
-        buf.extend_from_slice(&crc.to_le_bytes());
-        Ok(buf)
+        w.put_all(&s.hist_xi).put_all(&self.removed_ids);
+        let crc = crc32fast::hash(w.bytes());
+        w.put(crc);
+        Ok(w.into_bytes())
     }
 
     /// Writes atomically: temporary file, fsync, rename.
@@ -369,27 +336,28 @@ impl Checkpoint {
     /// [`Checkpoint::read`] of bytes in memory.
     pub fn from_bytes(bytes: &[u8]) -> Result<Checkpoint, ReadError> {
         let damaged = |what: &str| ReadError::Damaged(what.to_string());
-        let mut c = Cursor { bytes, at: 0 };
+        let mut c = Reader::new(bytes);
         if c.take(MAGIC.len()) != Some(MAGIC) {
             return Err(damaged("wrong magic bytes"));
         }
         // The version before the checksum: a file of another version is refused as that.
-        let version = c.u32().ok_or_else(|| damaged("truncated"))?;
+        let version = c.get::<u32>().ok_or_else(|| damaged("truncated"))?;
         if version != FORMAT_VERSION {
             return Err(ReadError::Refused(format!(
                 "checkpoint format version {version}, this blaze reads version {FORMAT_VERSION}; \
                  resume it with the blaze version that wrote it"
             )));
         }
-        let Some(body_len) = bytes.len().checked_sub(4).filter(|&l| l >= c.at + 8) else {
+        let Some(body_len) = bytes.len().checked_sub(4).filter(|&l| l >= c.position() + 8) else {
             return Err(damaged("truncated"));
         };
-        let stored = u32::from_le_bytes(bytes[body_len..].try_into().map_err(|_| damaged("truncated"))?);
+        let stored = Reader::new(&bytes[body_len..]).get::<u32>().ok_or_else(|| damaged("truncated"))?;
         if crc32fast::hash(&bytes[..body_len]) != stored {
             return Err(damaged("checksum mismatch: the file is damaged, truncated or has bytes appended"));
         }
-        let mut c = Cursor { bytes: &bytes[..body_len], at: c.at };
-        let hlen = c.u64().and_then(|l| usize::try_from(l).ok()).ok_or_else(|| damaged("truncated"))?;
+        let mut c = Reader::new(&bytes[..body_len]);
+        c.take(MAGIC.len() + size_of::<u32>());
+        let hlen = c.get::<u64>().and_then(|l| usize::try_from(l).ok()).ok_or_else(|| damaged("truncated"))?;
         let header: Header = serde_json::from_slice(c.take(hlen).ok_or_else(|| damaged("truncated header"))?)
             .map_err(|e| damaged(&format!("header: {e}")))?;
         if header.precision != crate::PRECISION {
@@ -411,16 +379,16 @@ impl Checkpoint {
         let truncated = || damaged("truncated arrays");
         let mut vec4 = Vec::with_capacity(k);
         for &len in &l[..k] {
-            vec4.push(c.records::<[Real; 4]>(len).ok_or_else(truncated)?);
+            vec4.push(c.get_all::<[Real; 4]>(len).ok_or_else(truncated)?);
         }
-        let id = c.records(l[k]).ok_or_else(truncated)?;
-        let count = c.records(l[k + 1]).ok_or_else(truncated)?;
-        let nbr = c.records(l[k + 2]).ok_or_else(truncated)?;
-        let hist_id = c.records(l[k + 3]).ok_or_else(truncated)?;
-        let hist_xi = c.records(l[k + 4]).ok_or_else(truncated)?;
-        let removed_ids = c.records(l[k + 5]).ok_or_else(truncated)?;
-        if c.at != c.bytes.len() {
-            return Err(damaged(&format!("{} bytes after the arrays", c.bytes.len() - c.at)));
+        let id = c.get_all(l[k]).ok_or_else(truncated)?;
+        let count = c.get_all(l[k + 1]).ok_or_else(truncated)?;
+        let nbr = c.get_all(l[k + 2]).ok_or_else(truncated)?;
+        let hist_id = c.get_all(l[k + 3]).ok_or_else(truncated)?;
+        let hist_xi = c.get_all(l[k + 4]).ok_or_else(truncated)?;
+        let removed_ids = c.get_all(l[k + 5]).ok_or_else(truncated)?;
+        if c.remaining() != 0 {
+            return Err(damaged(&format!("{} bytes after the arrays", c.remaining())));
         }
         let mut header = header;
         header.lengths.clear();

@@ -11,6 +11,7 @@ pub mod accuracy;
 pub mod backend;
 pub mod bench_scenes;
 pub mod checkpoint;
+pub mod codec;
 pub mod damping;
 pub mod decomp;
 pub mod error;

@@ -11,7 +11,7 @@ R=$(mktemp -d); trap 'tar czf $OUT/r.tgz -C $R .' EXIT
 exec > >(tee "$R/log.txt") 2>&1
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader
 BINS=${BINS:-gpu-old/188c762/blaze gpu-bin/blaze}
-for r in 1 2 3; do for b in $BINS; do for fl in "" --frictionless; do
+for r in 1 2; do for b in $BINS; do for fl in "" --frictionless; do
   echo "-- $b ${fl:---friction} round $r"
   timeout 60 $b bench --device cuda $fl --sizes 4e6 --steps 50 --repeats 5 --out $R/bed_$(basename $(dirname $b))${fl}_$r.json | grep -E "^ +4000000"
 done; done; done

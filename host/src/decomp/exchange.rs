@@ -11,6 +11,7 @@ use std::sync::mpsc::{channel, Receiver, Sender};
 
 use blaze_kernels::math::Real;
 
+use crate::codec::{Reader, Writer};
 use crate::error::Error;
 
 /// The messages between subdomains.
@@ -41,18 +42,20 @@ pub trait Exchange: Send {
     /// A reduction built on [`Exchange::all_to_all`]: every rank receives every vector
     /// and folds them in rank order (the default; a transport may do better).
     fn reduce(&mut self, v: &mut [u64], f: fn(u64, u64) -> u64) -> Result<(), Error> {
-        let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
-        let all = self.all_to_all(vec![bytes; self.size()])?;
+        let mut w = Writer::default();
+        w.put_all(v);
+        let all = self.all_to_all(vec![w.into_bytes(); self.size()])?;
         for (q, msg) in all.iter().enumerate() {
-            if msg.len() != 8 * v.len() {
+            let got =
+                Some(msg).filter(|m| m.len() == size_of_val(v)).and_then(|m| Reader::new(m).get_all::<u64>(v.len()));
+            let Some(got) = got else {
                 return Err(Error::Physics(format!(
                     "decomposition: rank {q} sent a reduction of {} bytes, expected {}",
                     msg.len(),
-                    8 * v.len()
+                    size_of_val(v)
                 )));
-            }
-            for (k, c) in msg.chunks_exact(8).enumerate() {
-                let x = u64::from_le_bytes(c.try_into().expect("8 bytes"));
+            };
+            for (k, x) in got.into_iter().enumerate() {
                 v[k] = if q == 0 { x } else { f(v[k], x) };
             }
         }

@@ -13,6 +13,7 @@
 use blaze_kernels::math::Real;
 
 use crate::checkpoint::FullState;
+use crate::codec::{Reader, Writer};
 use crate::error::Error;
 
 /// One particle on its way to a rank.
@@ -55,69 +56,30 @@ impl Record {
     }
 
     /// Appends the record to a message.
-    pub fn encode(&self, out: &mut Vec<u8>) {
-        for x in [
-            self.id,
-            self.key,
-            self.layer,
-            self.owned as u32,
-            self.vec4.len() as u32,
-            self.wall.len() as u32,
-            self.hist.len() as u32,
-        ] {
-            out.extend_from_slice(&x.to_le_bytes());
-        }
-        out.extend_from_slice(&self.tag.to_le_bytes());
-        let put = |out: &mut Vec<u8>, r: &[Real; 4]| r.iter().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
-        self.vec4.iter().chain(&self.wall).for_each(|r| put(out, r));
+    pub fn encode(&self, out: &mut Writer) {
+        let counts = [self.vec4.len(), self.wall.len(), self.hist.len()].map(|n| n as u32);
+        out.put_all(&[self.id, self.key, self.layer, self.owned as u32]).put_all(&counts).put(self.tag);
+        out.put_all(&self.vec4).put_all(&self.wall);
         for (id, x) in &self.hist {
-            out.extend_from_slice(&id.to_le_bytes());
-            put(out, x);
+            out.put(*id).put(*x);
         }
     }
 
     /// The records of a message made by [`Record::encode`].
     pub fn decode_all(msg: &[u8]) -> Result<Vec<Record>, Error> {
-        let mut r = Reader { b: msg, at: 0 };
+        let truncated = || Error::Physics("decomposition: a migration message is truncated".into());
+        let mut r = Reader::new(msg);
         let mut out = Vec::new();
-        while r.at < msg.len() {
-            let h: Vec<u32> = (0..7).map(|_| r.u32()).collect::<Result<_, _>>()?;
-            let tag = r.u64()?;
-            let vec4 = (0..h[4]).map(|_| r.real4()).collect::<Result<_, _>>()?;
-            let wall = (0..h[5]).map(|_| r.real4()).collect::<Result<_, _>>()?;
-            let hist = (0..h[6]).map(|_| Ok((r.u32()?, r.real4()?))).collect::<Result<_, Error>>()?;
+        while r.remaining() > 0 {
+            let h = r.get::<[u32; 7]>().ok_or_else(truncated)?;
+            let tag = r.get::<u64>().ok_or_else(truncated)?;
+            let vec4 = r.get_all(h[4] as usize).ok_or_else(truncated)?;
+            let wall = r.get_all(h[5] as usize).ok_or_else(truncated)?;
+            let hist = (0..h[6]).map(|_| Some((r.get::<u32>()?, r.get::<[Real; 4]>()?))).collect::<Option<_>>();
+            let hist = hist.ok_or_else(truncated)?;
             out.push(Record { id: h[0], key: h[1], layer: h[2], owned: h[3] != 0, tag, vec4, wall, hist });
         }
         Ok(out)
-    }
-}
-
-struct Reader<'a> {
-    b: &'a [u8],
-    at: usize,
-}
-
-impl Reader<'_> {
-    fn take<const N: usize>(&mut self) -> Result<[u8; N], Error> {
-        let s = self
-            .b
-            .get(self.at..self.at + N)
-            .ok_or_else(|| Error::Physics("decomposition: a migration message is truncated".into()))?;
-        self.at += N;
-        Ok(s.try_into().expect("N bytes"))
-    }
-    fn u32(&mut self) -> Result<u32, Error> {
-        Ok(u32::from_le_bytes(self.take()?))
-    }
-    fn u64(&mut self) -> Result<u64, Error> {
-        Ok(u64::from_le_bytes(self.take()?))
-    }
-    fn real4(&mut self) -> Result<[Real; 4], Error> {
-        let mut r = [0.0 as Real; 4];
-        for c in &mut r {
-            *c = Real::from_le_bytes(self.take()?);
-        }
-        Ok(r)
     }
 }
 
@@ -187,8 +149,9 @@ mod tests {
     #[test]
     fn records_round_trip_and_sort_by_cell_then_tag() {
         let recs = vec![rec(4, 12, 7), rec(1, 3, 9), rec(2, 12, 2), rec(3, 3, 1)];
-        let mut msg = Vec::new();
-        recs.iter().for_each(|r| r.encode(&mut msg));
+        let mut w = Writer::default();
+        recs.iter().for_each(|r| r.encode(&mut w));
+        let msg = w.into_bytes();
         assert_eq!(Record::decode_all(&msg).unwrap(), recs);
         assert!(Record::decode_all(&msg[..msg.len() - 1]).is_err());
         let (sorted, full, tags) = assemble(recs, 2);

@@ -24,6 +24,7 @@ use cudarc::nccl::{group_end, group_start, Comm, Id, ReduceOp};
 
 use super::exchange::Exchange;
 use crate::backend::Backend;
+use crate::codec::{Reader, Writer};
 use crate::error::Error;
 
 fn nccl_err(what: &'static str) -> impl Fn(cudarc::nccl::result::NcclError) -> Error {
@@ -196,23 +197,24 @@ impl Exchange for NcclExchange {
         recv: &[(usize, usize)],
     ) -> Result<Vec<Vec<[Real; 4]>>, Error> {
         const B: usize = size_of::<[Real; 4]>();
-        let bytes: Vec<(usize, Vec<u8>)> =
-            send.iter().map(|(q, rows)| (*q, rows.iter().flatten().flat_map(|x| x.to_le_bytes()).collect())).collect();
+        let bytes: Vec<(usize, Vec<u8>)> = send
+            .iter()
+            .map(|(q, rows)| {
+                let mut w = Writer::default();
+                w.put_all(rows);
+                (*q, w.into_bytes())
+            })
+            .collect();
         let sends: Vec<(usize, &[u8])> = bytes.iter().map(|(q, b)| (*q, &b[..])).collect();
         let recvs: Vec<(usize, usize)> = recv.iter().map(|&(q, n)| (q, n * B)).collect();
         let got = self.p2p(&sends, &recvs)?;
-        Ok(got
-            .iter()
+        got.iter()
             .map(|b| {
-                b.chunks_exact(B)
-                    .map(|c| {
-                        std::array::from_fn(|k| {
-                            Real::from_le_bytes(c[k * B / 4..(k + 1) * B / 4].try_into().expect("one float"))
-                        })
-                    })
-                    .collect()
+                Reader::new(b).get_all::<[Real; 4]>(b.len() / B).filter(|_| b.len() % B == 0).ok_or_else(|| {
+                    Error::Physics(format!("decomposition: a halo message of {} bytes is not whole records", b.len()))
+                })
             })
-            .collect())
+            .collect()
     }
 }
 

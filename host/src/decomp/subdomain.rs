@@ -17,6 +17,7 @@ use super::migrate::{assemble, Record};
 use super::{balanced_layers, imbalanced, owner, slab_counts, DecompOptions, Slabs};
 use crate::backend::{Backend, Status};
 use crate::checkpoint::FullState;
+use crate::codec::{Reader, Writer};
 use crate::error::Error;
 use crate::sim::schedule::{self, StepHooks};
 use crate::sim::{non_finite, too_deep, Grid, Simulation};
@@ -368,7 +369,7 @@ impl<E: Exchange> Subdomain<E> {
         }
         // Each owned particle to its owner and to the ranks that hold it as a ghost.
         let rank = self.ex.rank();
-        let mut out = vec![Vec::new(); k];
+        let mut out = vec![Writer::default(); k];
         for r in &mut mine {
             let o = owner(&bounds, r.layer);
             r.owned = true;
@@ -379,7 +380,7 @@ impl<E: Exchange> Subdomain<E> {
             }
         }
         drop(mine);
-        let got = self.ex.all_to_all(out)?;
+        let got = self.ex.all_to_all(out.into_iter().map(Writer::into_bytes).collect())?;
         let mut recs = Vec::new();
         for (q, msg) in got.iter().enumerate() {
             let rs = Record::decode_all(msg)?;
@@ -400,19 +401,15 @@ impl<E: Exchange> Subdomain<E> {
     pub fn gather_to_root(&mut self) -> Result<(Option<HostState>, Vec<DecompStats>, f32), Error> {
         let (h, _) = self.owned_state()?;
         let k = self.ex.size();
-        let mut msg = Vec::new();
+        let mut msg = Writer::default();
         let stats =
             serde_json::to_vec(&self.stats).map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?;
-        msg.extend_from_slice(&(stats.len() as u64).to_le_bytes());
-        msg.extend_from_slice(&stats);
+        msg.put(stats.len() as u64).put_all(&stats);
         for i in 0..h.len() {
-            msg.extend_from_slice(&h.id[i].to_le_bytes());
-            for r in [&h.pos[i], &h.vel[i], &h.omega[i], &h.orient[i], &h.force[i], &h.torque[i]] {
-                r.iter().for_each(|c| msg.extend_from_slice(&c.to_le_bytes()));
-            }
+            msg.put(h.id[i]).put_all(&[h.pos[i], h.vel[i], h.omega[i], h.orient[i], h.force[i], h.torque[i]]);
         }
         let mut out = vec![Vec::new(); k];
-        out[0] = msg;
+        out[0] = msg.into_bytes();
         let got = self.ex.all_to_all(out)?;
         let mut ratio = [u64::from(self.sim.max_overlap_ratio.to_bits())];
         self.ex.max_u64(&mut ratio)?;
@@ -421,36 +418,24 @@ impl<E: Exchange> Subdomain<E> {
             return Ok((None, vec![self.stats.clone()], ratio));
         }
         let bad = || Error::Physics("decomposition: a final-state message is truncated".into());
-        const R: usize = size_of::<Real>();
         let mut all = HostState::default();
         let mut stats = Vec::new();
         for m in &got {
-            let len = u64::from_le_bytes(m.get(..8).ok_or_else(bad)?.try_into().expect("8 bytes")) as usize;
-            let js = m.get(8..8 + len).ok_or_else(bad)?;
+            let mut r = Reader::new(m);
+            let len = r.get::<u64>().and_then(|l| usize::try_from(l).ok()).ok_or_else(bad)?;
             stats.push(
-                serde_json::from_slice::<DecompStats>(js)
+                serde_json::from_slice::<DecompStats>(r.take(len).ok_or_else(bad)?)
                     .map_err(|e| Error::Physics(format!("decomposition: counters: {e}")))?,
             );
-            let rec = 4 + 24 * R;
-            let body = &m[8 + len..];
-            if body.len() % rec != 0 {
-                return Err(bad());
-            }
-            for c in body.chunks_exact(rec) {
-                all.id.push(u32::from_le_bytes(c[..4].try_into().expect("4 bytes")));
-                let r4 = |j: usize| -> [Real; 4] {
-                    std::array::from_fn(|x| {
-                        Real::from_le_bytes(
-                            c[4 + (4 * j + x) * R..4 + (4 * j + x + 1) * R].try_into().expect("one float"),
-                        )
-                    })
-                };
-                all.pos.push(r4(0));
-                all.vel.push(r4(1));
-                all.omega.push(r4(2));
-                all.orient.push(r4(3));
-                all.force.push(r4(4));
-                all.torque.push(r4(5));
+            while r.remaining() > 0 {
+                all.id.push(r.get::<u32>().ok_or_else(bad)?);
+                let [pos, vel, omega, orient, force, torque] = r.get::<[[Real; 4]; 6]>().ok_or_else(bad)?;
+                all.pos.push(pos);
+                all.vel.push(vel);
+                all.omega.push(omega);
+                all.orient.push(orient);
+                all.force.push(force);
+                all.torque.push(torque);
             }
         }
         Ok((Some(all.sorted_by_id()), stats, ratio))

@@ -92,7 +92,7 @@ pub fn read_stl<R: Read + Seek>(reader: &mut R, path: &Path, scale: f64) -> Resu
     reader.read_to_end(&mut bytes).map_err(named)?;
     let malformed = |problem: String| StlError::Malformed { path: path.to_path_buf(), problem };
     // Binary STL: an 80-byte header, a u32 triangle count, 50 bytes per triangle.
-    let binary_count = bytes.get(80..84).map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes")) as u64);
+    let binary_count = bytes.get(80..).and_then(|b| crate::codec::Reader::new(b).get::<u32>()).map(u64::from);
     let binary_fits = binary_count.is_some_and(|n| 84 + 50 * n == bytes.len() as u64);
     let ascii = bytes.trim_ascii_start().starts_with(b"solid");
     if bytes.is_empty() {
