@@ -21,5 +21,9 @@ for r in 1 2; do for b in $BINS; do for shape in cube dodecahedron; do
 done; done; done
 for r in 1 2; do for b in $BINS; do
   echo "-- $b box_deposition_spheres (32768, 5 s) round $r"
-  timeout 60 $b run scenes/box_deposition_spheres.json --device cuda --no-snapshots --quiet --out $R/box_$(basename $(dirname $b))_$r --force 2>&1 | grep -E "particles,"
+  timeout 60 $b run scenes/box_deposition_spheres.json --device cuda --allow-large-dt --no-snapshots --quiet --out $R/box_$(basename $(dirname $b))_$r --force 2>&1 | grep -E "particles,"
 done; done
+echo "== validate on the GPU, 188c762 and this commit (the e = 0 case)"
+for b in $BINS; do timeout 90 $b validate --device cuda --out $R/val_$(basename $(dirname $b)) | tail -1; grep -o '"name": "chung_ooi_test3_alumina_e0.0_restitution"[^}]*' $R/val_$(basename $(dirname $b))/validation.json; done
+echo "== device memory: a cap below the GPU arrays of the 32k box (issue 28)"
+BLAZE_MEMORY_AVAILABLE=12M timeout 60 gpu-bin/blaze run scenes/box_deposition_spheres.json --device cuda --allow-large-dt --steps 10 --out $R/mem 2>&1 | tail -2
