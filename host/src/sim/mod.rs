@@ -864,7 +864,7 @@ fn check_memory(world: &World, backend: &mut Backend, slots: u32) -> Result<(), 
     let need = ArraySizes::new(&p, b.sort_shape()).bytes() as u64;
     let place = if b.kind() == "cpu" { "host".to_string() } else { b.device_name() };
     crate::limits::check_fits(
-        &format!("{}: the arrays of {} particles", world.name, p.n),
+        &format!("{}: holding the arrays of {} particles", world.name, p.n),
         need,
         b.free_memory()?,
         &place,
