@@ -48,7 +48,9 @@ fn limits_are_checked_before_the_work() {
     let world = World::from_scene(&scene, &WorldOptions::default()).unwrap();
     let e = Simulation::new(world, backend).err().expect("arrays over the cap are refused").to_string();
     assert!(
-        e.contains("holding the arrays of 512 particles needs about") && e.contains("the host has") && e.contains("available"),
+        e.contains("holding the arrays of 512 particles needs about")
+            && e.contains("the host has")
+            && e.contains("available"),
         "{e}"
     );
     // The scene check: more particles than the cap holds.

@@ -753,7 +753,7 @@ impl Simulation {
             let fastest = (0..state.len()).map(|k| (k, per_step(k))).max_by(|a, b| a.1 .1.total_cmp(&b.1 .1));
             if let Some((k, (v, radii))) = fastest.filter(|f| f.1 .1 > 0.5 && ratio > 2.0) {
                 return Err(Error::Unstable(format!(
-                    "step {}: particle {} moves {radii:.3e} of its radius per step (speed {v:.3e} m/s, dt = {dt:e} s), \
+                    "step {}: particle {} moves {radii:.3e} of its radius per step (speed {v:.3e} m/s, dt = {dt:.4e} s), \
                      too fast for any contact to hold (deepest overlap {ratio:.3e} of a radius); lower its speed or dt",
                     self.step, state.id[k]
                 )));
