@@ -19,6 +19,7 @@ extern crate std;
 
 pub mod arrays;
 pub mod broad_phase;
+pub mod contact_model;
 pub mod entries;
 pub mod force;
 pub mod integrate;
