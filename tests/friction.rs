@@ -3,7 +3,7 @@
 
 mod common;
 
-use blaze_dem::kernels::force::{contact_force, BodyMotion};
+use blaze_dem::kernels::contact_model::{contact_force, BodyMotion};
 use blaze_dem::kernels::math::Vec3;
 use blaze_dem::kernels::narrow_phase::Contact;
 use blaze_dem::kernels::params::PairParams;
