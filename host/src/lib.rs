@@ -7,7 +7,6 @@
 //! `integrate` (second half). The physics itself is in `blaze_kernels`.
 #![warn(missing_docs)]
 
-pub mod accuracy;
 pub mod backend;
 pub mod bench_scenes;
 pub mod checkpoint;
@@ -23,9 +22,7 @@ pub mod run;
 pub mod scene;
 pub mod shape;
 pub mod sim;
-pub mod stress;
 pub mod traffic;
-pub mod validate;
 pub mod world;
 
 pub use backend::{Backend, DeviceChoice};

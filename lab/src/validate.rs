@@ -12,11 +12,11 @@ use std::f64::consts::PI;
 
 use serde::Serialize;
 
-use crate::backend::{Backend, DeviceChoice};
-use crate::error::Error;
-use crate::scene::Scene;
-use crate::sim::Simulation;
-use crate::world::{World, WorldOptions};
+use blaze_host::backend::{Backend, DeviceChoice};
+use blaze_host::error::Error;
+use blaze_host::scene::Scene;
+use blaze_host::sim::Simulation;
+use blaze_host::world::{World, WorldOptions};
 
 /// One validation result.
 #[derive(Clone, Debug, Serialize)]
@@ -144,7 +144,7 @@ pub(crate) struct Impact {
 pub(crate) fn impact(
     scene: &Scene,
     device: DeviceChoice,
-    overlap: impl Fn(&crate::world::HostState) -> f64,
+    overlap: impl Fn(&blaze_host::world::HostState) -> f64,
 ) -> Result<Impact, Error> {
     let world = World::from_scene(scene, &WorldOptions { allow_large_dt: true })?;
     let dt = scene.dt;
@@ -181,14 +181,14 @@ pub(crate) fn impact(
     )))
 }
 
-pub(crate) fn sphere_pair_overlap(r: f64) -> impl Fn(&crate::world::HostState) -> f64 {
+pub(crate) fn sphere_pair_overlap(r: f64) -> impl Fn(&blaze_host::world::HostState) -> f64 {
     move |s| {
         let d: f64 = (0..3).map(|k| (s.pos[1][k] as f64 - s.pos[0][k] as f64).powi(2)).sum::<f64>().sqrt();
         2.0 * r - d
     }
 }
 
-pub(crate) fn sphere_floor_overlap(r: f64) -> impl Fn(&crate::world::HostState) -> f64 {
+pub(crate) fn sphere_floor_overlap(r: f64) -> impl Fn(&blaze_host::world::HostState) -> f64 {
     move |s| r - s.pos[0][2] as f64
 }
 
@@ -398,7 +398,7 @@ fn test8(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
             dt = tc / 1000.0
         );
         let s = Scene::from_json_str(&json).expect("valid");
-        let overlap = move |st: &crate::world::HostState| {
+        let overlap = move |st: &blaze_host::world::HostState| {
             let d: f64 = (0..3).map(|k| (st.pos[1][k] as f64 - st.pos[0][k] as f64).powi(2)).sum::<f64>().sqrt();
             5.0 * r - d
         };
@@ -437,13 +437,13 @@ fn test7(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
 
 /// Linear spring-dashpot: restitution, contact time and peak overlap of a sphere-wall
 /// collision against the damped-oscillator closed forms. The normal force is clamped: it
-/// reaches zero at `tau / omega_0` ([`crate::damping::linear_restitution`]), when the
+/// reaches zero at `tau / omega_0` ([`blaze_host::damping::linear_restitution`]), when the
 /// overlap is still `2 zeta e v / omega_0`, which the sphere leaves at `e v`, so the
 /// overlap lasts `(tau + 2 zeta) / omega_0`.
 fn linear_closed_form(device: DeviceChoice, out: &mut Vec<Case>) -> Result<(), Error> {
     let (r, rho, k, e, v): (f64, f64, f64, f64, f64) = (0.005, 2500.0, 1.0e4, 0.5, 0.5);
     let m = rho * 4.0 / 3.0 * PI * r.powi(3);
-    let (zeta, tau) = crate::damping::linear_damping(e, false);
+    let (zeta, tau) = blaze_host::damping::linear_damping(e, false);
     let w0 = (k / m).sqrt();
     let wd = w0 * (1.0 - zeta * zeta).sqrt();
     let tc = (tau + 2.0 * zeta) / w0;

@@ -20,11 +20,11 @@ use std::f64::consts::PI;
 
 use serde::Serialize;
 
-use crate::backend::{Backend, DeviceChoice};
-use crate::error::Error;
-use crate::scene::{unit_interval, Scene, SplitMix64};
-use crate::sim::{Simulation, MAX_OVERLAP_RATIO};
-use crate::world::{HostState, World, WorldOptions};
+use blaze_host::backend::{Backend, DeviceChoice};
+use blaze_host::error::Error;
+use blaze_host::scene::{unit_interval, Scene, SplitMix64};
+use blaze_host::sim::{Simulation, MAX_OVERLAP_RATIO};
+use blaze_host::world::{HostState, World, WorldOptions};
 
 /// One named number a case measured.
 #[derive(Clone, Debug, Serialize)]

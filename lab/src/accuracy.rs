@@ -6,7 +6,7 @@
 //! the rebound ratio must equal e exactly in the continuous model), and a settling bed
 //! against a fine-dt velocity Verlet run of the same scene (no exact answer exists: the
 //! bed is compared in bulk quantities, see [`Bed`]). The time step runs from t_c/5 to
-//! t_c/500, in this build's precision ([`crate::PRECISION`]). A sweep of the other
+//! t_c/500, in this build's precision ([`blaze_host::PRECISION`]). A sweep of the other
 //! precision (the `f64` build, `scripts/blaze-f64`) written to the same folder joins it:
 //! the table and the plots then cover both, and the bed rows of both are measured against
 //! the f64 reference.
@@ -16,15 +16,15 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::backend::{Backend, DeviceChoice};
-use crate::error::Error;
-use crate::io::IoError;
-use crate::scene::Scene;
-use crate::sim::Simulation;
 use crate::validate::{
     hertz_closed_form, hertz_scene_with, impact, mass, sphere_floor_overlap, sphere_pair_overlap, GLASS,
 };
-use crate::world::{HostState, World, WorldOptions};
+use blaze_host::backend::{Backend, DeviceChoice};
+use blaze_host::error::Error;
+use blaze_host::io::IoError;
+use blaze_host::scene::Scene;
+use blaze_host::sim::Simulation;
+use blaze_host::world::{HostState, World, WorldOptions};
 
 /// The time steps, as fractions 1/k of the contact time.
 pub const DT_FRACTIONS: [f64; 7] = [5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0];
@@ -301,7 +301,7 @@ pub fn run_accuracy(device: DeviceChoice, bed: &Bed) -> Result<Sweep, Error> {
                 rows.push(Row {
                     case: case.into(),
                     integrator: integrator.into(),
-                    precision: crate::PRECISION.into(),
+                    precision: blaze_host::PRECISION.into(),
                     steps_per_contact: k,
                     dt: scene.dt,
                     value: measured,
@@ -331,7 +331,7 @@ pub fn run_accuracy(device: DeviceChoice, bed: &Bed) -> Result<Sweep, Error> {
                 rows.push(Row {
                     case: case.into(),
                     integrator: integrator.into(),
-                    precision: crate::PRECISION.into(),
+                    precision: blaze_host::PRECISION.into(),
                     steps_per_contact: k,
                     dt: tc_bed / k,
                     value,
@@ -344,7 +344,7 @@ pub fn run_accuracy(device: DeviceChoice, bed: &Bed) -> Result<Sweep, Error> {
     let orders = observed_orders(&rows);
     let bed_reference = BedReference {
         bed: *bed,
-        precision: crate::PRECISION.into(),
+        precision: blaze_host::PRECISION.into(),
         contact_time_s: tc_bed,
         dt_s: tc_bed / bed.reference,
         measure: reference,
@@ -417,7 +417,7 @@ fn slope(p: &[(f64, f64)]) -> f64 {
 pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
     std::fs::create_dir_all(dir).map_err(|source| IoError::CreateDir { path: dir.into(), source })?;
     let own = sweep.bed_reference.precision.clone();
-    crate::io::write_json_atomic(&dir.join(format!("sweep_{own}.json")), sweep)?;
+    blaze_host::io::write_json_atomic(&dir.join(format!("sweep_{own}.json")), sweep)?;
     let other_precision = if own == "f32" { "f64" } else { "f32" };
     let other_path = dir.join(format!("sweep_{other_precision}.json"));
     let other: Option<Sweep> = match std::fs::read(&other_path) {
@@ -451,8 +451,8 @@ pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
     }
     let path = dir.join("accuracy.csv");
     std::fs::write(&path, csv).map_err(|source| IoError::Io { path, source })?;
-    crate::io::write_json_atomic(&dir.join("orders.json"), &merged.orders)?;
-    crate::io::write_json_atomic(&dir.join("bed_reference.json"), &merged.bed_reference)?;
+    blaze_host::io::write_json_atomic(&dir.join("orders.json"), &merged.orders)?;
+    blaze_host::io::write_json_atomic(&dir.join("bed_reference.json"), &merged.bed_reference)?;
     #[cfg(feature = "pictures")]
     plot_accuracy(dir, rows)?;
     Ok(merged)
@@ -462,7 +462,7 @@ pub fn write_accuracy(dir: &Path, sweep: &Sweep) -> Result<Sweep, Error> {
 /// t_c/dt, `DIR/work_precision_<case>.png` and `DIR/convergence_<case>.png`.
 #[cfg(feature = "pictures")]
 fn plot_accuracy(dir: &Path, rows: &[Row]) -> Result<(), Error> {
-    use crate::io::plot;
+    use blaze_host::io::plot;
     let column = |sel: &[&Row], f: fn(&Row) -> f64| sel.iter().map(|r| f(r)).collect::<Vec<f64>>();
     for (case, short) in CASES.iter().zip(LABELS) {
         let mut lines = Vec::new();
