@@ -11,11 +11,12 @@ use crate::arrays::{ld4, st4, Particles};
 use crate::contact_model::normal::{coefficients, dashpot_fraction};
 use crate::contact_model::tangential::{spring_growth, tangential_force};
 use crate::contact_model::{contact_force, BodyMotion, ContactForce};
+use crate::lanes::{Lanes, Serial};
 use crate::math::{nonzero, sqrt, tag, untag, Quat, Real, Vec3};
 use crate::narrow_phase::dispatch::{contact_point_object, contact_sphere_object, poly_edge_contacts_object};
 use crate::narrow_phase::NO_CONTACT;
 use crate::narrow_phase::{
-    contact_poly_plane, contact_poly_poly, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere,
+    contact_poly_plane, contact_poly_poly_lanes, contact_sphere_plane, contact_sphere_poly, contact_sphere_sphere,
     poly_poly_apart, Contact,
 };
 use crate::objects::{flags as object_flags, object_cell, ObjectTables, WallObject, MAX_OBJECT_CONTACTS};
@@ -34,13 +35,14 @@ pub struct ForceReport {
 }
 
 /// Contact geometry of a listed pair, seen from `lo` (the partner with the lower id; see
-/// [`pair_force`]), whatever their shapes.
+/// [`pair_force`]), whatever their shapes; a polyhedron pair's work spread over `lanes`.
 ///
 /// Most listed pairs are apart: a polyhedron pair whose bounding spheres do not touch is
-/// rejected before any shape test.
+/// rejected before any shape test (and callers run [`pair_apart`] first).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn pair_contact<const POLY: bool>(
+unsafe fn pair_contact<const POLY: bool, L: Lanes>(
+    lanes: &L,
     lo: usize,
     hi: usize,
     (xi, ri, ti): (Vec3, Real, u32),
@@ -66,7 +68,7 @@ unsafe fn pair_contact<const POLY: bool>(
         return contact_sphere_poly(xj, rj, xi, qi, &g.poly(ti)).map(Contact::flipped);
     }
     let qj = Quat::from4(ld4(a.orient.add(hi)));
-    contact_poly_poly(xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
+    contact_poly_poly_lanes(lanes, xi, qi, &g.poly(ti), xj, qj, &g.poly(tj))
 }
 
 /// `true` when the cheap tests that [`pair_contact`] starts with (bounding spheres, then
@@ -152,7 +154,8 @@ impl PairForce {
 /// asks: everything is loaded through them, so a caller that is sometimes `lo` and
 /// sometimes `hi` does not branch on it.
 #[inline(always)]
-unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool, L: Lanes>(
+    lanes: &L,
     lo: usize,
     hi: usize,
     a: &Particles,
@@ -163,7 +166,7 @@ unsafe fn pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: boo
     let (s_lo, s_hi) = (pair_side::<POLY>(lo, a), pair_side::<POLY>(hi, a));
     let (r_lo, r_hi) = (s_lo.1, s_hi.1);
     let vel = |k: usize| ld4(a.vel_sync.add(k));
-    let c = pair_contact::<POLY>(lo, hi, s_lo, s_hi, a, g)?;
+    let c = pair_contact::<POLY, L>(lanes, lo, hi, s_lo, s_hi, a, g)?;
     // Most listed pairs are apart: only a contact reads the motions.
     let (v_lo, v_hi) = (vel(lo), vel(hi));
     let motion = |k: usize, v4: [Real; 4]| BodyMotion {
@@ -608,7 +611,12 @@ pub unsafe fn force_particle<const FRICTION: bool, const ROTATION: bool, const P
         let mut spring = if FRICTION { Vec3::from4(rec) } else { Vec3::ZERO };
         let j = *a.contacts.nbr.add(k) as usize;
         let (l, h) = if lo { (i, j) } else { (j, i) };
-        match pair_force::<FRICTION, ROTATION, POLY>(l, h, a, p, g, &mut spring) {
+        let pf = if pair_apart::<POLY>(l, h, a, g) {
+            None
+        } else {
+            pair_force::<FRICTION, ROTATION, POLY, Serial>(&Serial, l, h, a, p, g, &mut spring)
+        };
+        match pf {
             Some(pf) => {
                 if FRICTION {
                     st4(hist, spring.to4(partner));
@@ -651,12 +659,13 @@ unsafe impl Sync for PairResults {}
 /// id (`broad_phase::list_lead_pairs`; both backends run a task per such pair), evaluated
 /// once and stored for both (`r.rev` gives the partner's slot), with the canonical spring
 /// written to both slots. Writes only the two slots of this pair: no other task touches
-/// them.
+/// them. A polyhedron pair's work is spread over `lanes`; their leader writes.
 ///
 /// # Safety
 /// As [`force_particle`]; `r` holds a slot table of the current lists.
 #[inline(always)]
-pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool>(
+pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const POLY: bool, L: Lanes>(
+    lanes: &L,
     i: usize,
     s: usize,
     a: &Particles,
@@ -670,7 +679,11 @@ pub unsafe fn lead_pair_force<const FRICTION: bool, const ROTATION: bool, const 
     let rec = ld4(hist);
     let partner = rec[3];
     let mut spring = if FRICTION { Vec3::from4(rec) } else { Vec3::ZERO };
-    match pair_force::<FRICTION, ROTATION, POLY>(i, *a.contacts.nbr.add(k) as usize, a, p, g, &mut spring) {
+    let pf = pair_force::<FRICTION, ROTATION, POLY, L>(lanes, i, *a.contacts.nbr.add(k) as usize, a, p, g, &mut spring);
+    if !lanes.leader() {
+        return;
+    }
+    match pf {
         Some(pf) => {
             let kj = *r.rev.add(k) as usize;
             if FRICTION {

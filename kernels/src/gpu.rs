@@ -6,6 +6,7 @@ use core::arch::nvptx::{_block_dim_x, _block_idx_x, _thread_idx_x};
 
 use crate::arrays::{ld4, Contacts, History, Particles, Record};
 use crate::broad_phase::GPU_SORT;
+use crate::lanes::{Fold, Lanes, TILE};
 use crate::math::{ordered_bounds, status_bits, Real};
 use crate::params::{flags, Geometry, StepParams};
 use crate::{broad_phase as bp, force, integrate, status};
@@ -195,8 +196,71 @@ unsafe fn append(list: *mut [u32; 2], len: *mut u32, keep: bool, item: [u32; 2])
     }
 }
 
+/// `TILE` consecutive lanes of a warp that share one pair's contact ([`Lanes`]).
+struct Tile {
+    lane: u32,
+    mask: u32,
+}
+
+impl Tile {
+    /// This thread's tile (the launch covers whole tiles: blocks are whole warps).
+    #[inline(always)]
+    unsafe fn new() -> Tile {
+        let lane: u32;
+        asm!("mov.u32 {l}, %laneid;", l = out(reg32) lane);
+        let base = lane & !(TILE as u32 - 1);
+        Tile { lane: lane - base, mask: ((1u32 << TILE) - 1) << base }
+    }
+
+    /// The word of lane `lane ^ k` of the tile.
+    #[inline(always)]
+    unsafe fn bfly(&self, w: u32, k: u32) -> u32 {
+        let o: u32;
+        asm!("shfl.sync.bfly.b32 {o}, {w}, {k}, 0x1f, {m};", o = out(reg32) o, w = in(reg32) w, k = in(reg32) k, m = in(reg32) self.mask);
+        o
+    }
+
+    /// `true` in every lane when `v` holds in some lane of the tile.
+    #[inline(always)]
+    unsafe fn any(&self, v: bool) -> bool {
+        let out: u32;
+        asm!(
+            "{{ .reg .pred p, q; setp.ne.u32 p, {v}, 0; vote.sync.any.pred q, p, {m}; selp.u32 {o}, 1, 0, q; }}",
+            v = in(reg32) v as u32, m = in(reg32) self.mask, o = out(reg32) out,
+        );
+        out != 0
+    }
+}
+
+impl Lanes for Tile {
+    #[inline(always)]
+    fn fold<T: Fold>(&self, count: usize, mut item: impl FnMut(usize) -> T) -> T {
+        const { assert!(TILE == 8, "the butterfly below is written out for 8 lanes") };
+        let mut acc = T::EMPTY;
+        let mut k = self.lane as usize;
+        while k < count {
+            acc = acc.join(item(k));
+            if acc.done() {
+                break;
+            }
+            k += TILE;
+        }
+        // Written out: as a loop over the offsets, the offsets went to local memory.
+        unsafe {
+            acc = acc.join(acc.map_words(&mut |w| self.bfly(w, 4)));
+            acc = acc.join(acc.map_words(&mut |w| self.bfly(w, 2)));
+            acc.join(acc.map_words(&mut |w| self.bfly(w, 1)))
+        }
+    }
+
+    #[inline(always)]
+    fn leader(&self) -> bool {
+        self.lane == 0
+    }
+}
+
 /// The half evaluation (`force::lead_pair_force`, then `force::gather_pair_forces`): a
-/// thread per listed pair, then a thread per particle summing its slots in order, the same
+/// tile of threads per listed pair, then a thread per particle summing its slots in order, the same
 /// bits as the entries above. Polyhedron pairs cost so much and so unevenly that a thread
 /// per particle waits for its slowest neighbour; a thread per pair does not. A screen
 /// first rejects the pairs that are clearly apart (most of a bed's listed pairs), so that
@@ -226,8 +290,8 @@ macro_rules! half_entries {
             append(live, n_live, keep, [i, s]);
         }
 
-        /// Half evaluation, pass 1b: a thread per pair of `live` (launched for all listed
-        /// pairs; those beyond `n_live` return at once).
+        /// Half evaluation, pass 1b: a [`Tile`] of `TILE` threads per pair of `live`
+        /// (launched for all listed pairs; those beyond `n_live` return at once).
         #[no_mangle]
         pub unsafe extern "ptx-kernel" fn $pairs(
             a: Particles,
@@ -237,12 +301,17 @@ macro_rules! half_entries {
             n_live: *const u32,
             st: *mut u32,
         ) {
-            let t = tid();
-            if t >= *n_live as usize || force_stopped(st, &p) {
+            let pair = tid() / TILE;
+            // A whole tile returns, or none of its lanes.
+            if pair >= *n_live as usize {
                 return;
             }
-            let [i, s] = *live.add(t);
-            force::lead_pair_force::<$friction, $rotation, $poly>(i as usize, s as usize, &a, &p, geom(), &r);
+            let tile = Tile::new();
+            if tile.any(force_stopped(st, &p)) {
+                return;
+            }
+            let [i, s] = *live.add(pair);
+            force::lead_pair_force::<$friction, $rotation, $poly, _>(&tile, i as usize, s as usize, &a, &p, geom(), &r);
         }
 
         /// Half evaluation, pass 2: a particle's pair results, walls and objects.

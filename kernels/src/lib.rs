@@ -23,6 +23,7 @@ pub mod contact_model;
 pub mod entries;
 pub mod force;
 pub mod integrate;
+pub mod lanes;
 pub mod math;
 pub mod narrow_phase;
 pub mod objects;

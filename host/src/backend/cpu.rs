@@ -3,6 +3,7 @@
 use blaze_kernels::arrays::{Contacts, History, Particles};
 use blaze_kernels::broad_phase::{self as bp, SortShape, CPU_SORT};
 use blaze_kernels::force::{ForceReport, PairResults};
+use blaze_kernels::lanes::Serial;
 use blaze_kernels::math::{ordered_bounds, status_bits, Real};
 use blaze_kernels::objects::{MeshTriangle, WallObject};
 use blaze_kernels::params::{flags, Geometry, StepParams};
@@ -595,7 +596,9 @@ impl CpuBackend {
             |t| unsafe {
                 let [i, s] = *pairs.get().add(t);
                 if force::lead_pair_screen::<FRICTION, POLY>(i as usize, s as usize, &a, p, g, &r) {
-                    force::lead_pair_force::<FRICTION, ROTATION, POLY>(i as usize, s as usize, &a, p, g, &r);
+                    force::lead_pair_force::<FRICTION, ROTATION, POLY, _>(
+                        &Serial, i as usize, s as usize, &a, p, g, &r,
+                    );
                 }
             },
         );

@@ -13,6 +13,7 @@ use std::sync::Arc;
 use blaze_kernels::arrays::{Contacts, History, Particles};
 use blaze_kernels::broad_phase::{SortShape, GPU_SORT};
 use blaze_kernels::force::PairResults;
+use blaze_kernels::lanes::TILE;
 use blaze_kernels::objects::WallObject;
 use blaze_kernels::params::{flags, Geometry, Integrator, StepParams};
 use blaze_kernels::status;
@@ -659,7 +660,7 @@ impl CudaBackend {
             stream.memset_zeros(&mut h.result.slice_mut(2..3)).map_err(err("force: screen"))?;
             unsafe { screen_k.launch(&self.stream, n_pairs as usize, a, pp, r, pairs, n_pairs, live, n_live, st) }
                 .map_err(err("force: screen"))?;
-            unsafe { pairs_k.launch(&self.stream, n_pairs as usize, a, pp, r, live, n_live, st) }
+            unsafe { pairs_k.launch(&self.stream, n_pairs as usize * TILE, a, pp, r, live, n_live, st) }
                 .map_err(err("force: pairs"))?;
         }
         unsafe { gather_k.launch(&self.stream, self.n, a, pp, r, st) }.map_err(err("force: gather"))?;

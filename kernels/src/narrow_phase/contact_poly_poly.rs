@@ -2,6 +2,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::Contact;
+use crate::lanes::{map_real, map_u64, map_vec3, Fold, Lanes, Least, Serial};
 use crate::math::{sqrt, Quat, Real, Vec3};
 use crate::params::PolyView;
 
@@ -12,6 +13,8 @@ const FACE_BIAS: Real = 0.999;
 const PARALLEL_SIN2: Real = 1e-10;
 /// Distance tolerance for "a face lies on a plane", relative to the bodies' size.
 const PLANE_TOL: Real = 1e-5;
+/// Faces of b whose side of an edge plane of a is kept per edge of a ([`edge_axes`]).
+const SIDE_CACHE: usize = 64;
 /// Capacity of a clipped polygon: a face loop plus one vertex per clipping plane.
 const CLIP_MAX: usize = 24;
 
@@ -22,8 +25,8 @@ const CLIP_MAX: usize = 24;
 /// rotation matrix; vertices are never transformed for the test, the axis is rotated
 /// instead). Axes: the face normals of both bodies and those edge-pair cross products
 /// that are faces of the Minkowski difference (the Gauss-map arc test of Gregorius, GDC
-/// 2013), so that edge pairs cost a few dot products and no vertex projections. The first
-/// axis with non-positive overlap returns `None`. The depth is the least overlap, i.e. the
+/// 2013), so that edge pairs cost a few dot products and no vertex projections. An axis
+/// with non-positive overlap returns `None`. The depth is the least overlap, i.e. the
 /// exact penetration depth (minimum translation distance) of the pair. Edge pairs within
 /// sin = 1e-5 of parallel are skipped: their Minkowski face is a sliver whose neighbours
 /// are face axes, so this changes the depth by at most about 1e-5 times the edge length.
@@ -32,7 +35,8 @@ const CLIP_MAX: usize = 24;
 ///
 /// **Point.** The contact point is the volume centroid of the intersection a ∩ b, from
 /// its boundary: each face of a clipped to b's half-spaces and each face of b clipped to
-/// a's (Sutherland-Hodgman), summed as tetrahedra from a point of the region. Faces of
+/// a's (Sutherland-Hodgman), summed as tetrahedra from the point of the line of centres
+/// where the bodies' inscribed sizes meet (near the region, and known before it). Faces of
 /// the two bodies that lie on one plane with the same orientation are counted once. When
 /// the region is too thin for its volume to be resolved in Real (volume below about 1e-5
 /// of `size * diameter^2`), the point blends continuously into the mean of the region's
@@ -47,111 +51,215 @@ const CLIP_MAX: usize = 24;
 /// The normal is piecewise constant per axis and switches discontinuously where two
 /// axes have equal depth (e.g. a cube sliding over another's edge).
 ///
+/// **Lanes.** The axes and the faces to clip are items folded over [`Lanes`]
+/// ([`contact_poly_poly_lanes`]): a GPU tile shares a pair, and one thread ([`Serial`])
+/// plays the same lanes in turn, with the same order of every sum.
+///
 /// **Symmetry.** `contact_poly_poly(b, a)` gives the same depth and point up to rounding
 /// and, away from equal-depth ties, the opposite normal; callers evaluate a pair in one
 /// order and use [`Contact::flipped`] for the other body so forces are exactly opposite.
 ///
 /// **Limits.** Clipped polygons hold at most 24 vertices (a face's loop plus one per
 /// clipping plane; dodecahedra need 17); further vertices are dropped. Face straddling is
-/// cached for the first 64 faces (beyond that it is recomputed). Table indices are
+/// cached for the first 64 faces (beyond those every face is clipped). Table indices are
 /// expected in range (validated on the host); an out-of-range index reads as vertex/face
 /// 0, never panics.
 #[inline(always)]
 pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> Option<Contact> {
-    let fr = Frame::new(xa, qa, xb, qb);
-    // The loops below reuse the two axes that `facing_axes` tried.
-    let FacingAxes { fa, first_a, fb, first_b } = facing_axes(a, b, &fr)?;
-    let Frame { rot, t, ta } = fr;
+    // Most pairs that reach here alone are apart, and the facing axes tell that early;
+    // the full search finds the same axes, so the result is the same either way.
+    if poly_poly_apart(xa, qa, a, xb, qb, b) {
+        return None;
+    }
+    contact_poly_poly_lanes(&Serial, xa, qa, a, xb, qb, b)
+}
+
+/// [`contact_poly_poly`] with its axes and faces spread over `lanes` (a GPU tile, or
+/// [`Serial`]): the same bits on every [`Lanes`], every lane gets the contact.
+#[inline(always)]
+pub fn contact_poly_poly_lanes<L: Lanes>(
+    lanes: &L,
+    xa: Vec3,
+    qa: Quat,
+    a: &PolyView,
+    xb: Vec3,
+    qb: Quat,
+    b: &PolyView,
+) -> Option<Contact> {
+    let Frame { rot, t, ta } = Frame::new(xa, qa, xb, qb);
     let tol = PLANE_TOL * (max_offset(a) + max_offset(b));
-
-    // Face axes of a: overlap = w - min_b(n . x). Normal candidates point from b to a.
-    let mut face_depth = Real::INFINITY;
-    let mut face_n = Vec3::ZERO;
-    let mut straddle_a = 0u64;
-    for (f, pl) in a.faces.iter().enumerate() {
-        let (depth, reach) = if f == fa { first_a } else { face_axis_a(pl, b, &rot, t) };
-        if !(depth > 0.0) {
-            return None;
-        }
-        if depth < face_depth {
-            face_depth = depth;
-            face_n = -Vec3::from4(*pl);
-        }
-        if reach > pl[3] - tol {
-            straddle_a |= bit(f);
-        }
-    }
-    // Face axes of b.
-    let mut straddle_b = 0u64;
-    for (g, pl) in b.faces.iter().enumerate() {
-        let (m, depth, hi, w) = if g == fb { first_b } else { face_axis_b(pl, a, &rot, t) };
-        if !(depth > 0.0) {
-            return None;
-        }
-        if depth < face_depth {
-            face_depth = depth;
-            face_n = m;
-        }
-        if hi > w - tol {
-            straddle_b |= bit(g);
-        }
+    let (na, nb) = (a.faces.len(), b.faces.len());
+    if na == 0 || nb == 0 {
+        return None;
     }
 
-    // Edge-edge axes, in b's frame (a's edge data is rotated once per edge of a).
-    let mut edge_depth = Real::INFINITY;
-    let mut edge_n = Vec3::ZERO;
-    for e in a.edges {
-        let (va, vb) = (vert(a, e[0]), vert(a, e[1]));
-        let dir = rot.mul_t(vb - va);
-        let mid = rot.mul_t((va + vb) * 0.5 - t);
-        let u1 = rot.mul_t(face_normal(a, e[2]));
-        let u2 = rot.mul_t(face_normal(a, e[3]));
-        // u2 x u1 is parallel to -dir for a convex body with CCW loops; only signs matter.
-        let bxa = -dir;
-        let dir2 = dir.length_squared();
-        for eb in b.edges {
-            let (gl, gr) = (eb[2], eb[3]);
-            let (wa, wb) = (vert(b, eb[0]), vert(b, eb[1]));
-            let edir = wb - wa;
-            // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map; (-m_r) x (-m_l) ~ -edir.
-            let c = -face_normal(b, gl);
-            let d = -face_normal(b, gr);
-            let dxc = -edir;
-            let cba = c.dot(bxa);
-            let dba = d.dot(bxa);
-            let adc = u1.dot(dxc);
-            let bdc = u2.dot(dxc);
-            if !(cba * dba < 0.0 && adc * bdc < 0.0 && cba * bdc > 0.0) {
-                continue;
-            }
-            let mut n = dir.cross(edir);
-            let len2 = n.length_squared();
-            if !(len2 > PARALLEL_SIN2 * dir2 * edir.length_squared()) {
-                continue;
-            }
-            n = n * (1.0 / sqrt(len2));
-            if n.dot(mid - ta) < 0.0 {
-                n = -n;
-            }
-            // Offset between the edges with its component along a's edge removed: the
-            // computed n is least accurate along the edges when they are nearly parallel.
-            let dm = mid - (wa + wb) * 0.5;
-            let dm = dm - dir * (dm.dot(dir) / dir2);
-            let depth = n.dot(dm);
-            if !(depth > 0.0) {
-                return None;
-            }
-            if depth < edge_depth {
-                edge_depth = depth;
-                edge_n = n;
-            }
-        }
+    // Face axes, a's then b's (index na + g): the least overlap, and which faces the
+    // other body reaches across (those are clipped below).
+    let faces = lanes.fold(na + nb, |k| face_axis(k, a, b, &rot, t, tol));
+    if faces.axis.done() {
+        return None;
     }
-    let (depth, n_local) =
-        if edge_depth < FACE_BIAS * face_depth { (edge_depth, -rot.mul(edge_n)) } else { (face_depth, face_n) };
+    let face_depth = faces.axis.value;
+    let f = faces.axis.index as usize;
+    let face_n = if f < na { -face_normal(a, f as u16) } else { rot.mul(face_normal(b, (f - na) as u16)) };
 
-    let p = intersection_centroid(a, b, &rot, t, tol, straddle_a, straddle_b);
+    // Edge-edge axes, a lane per edge of a (index e * edges of b + edge of b).
+    let edges = lanes.fold(a.edges.len(), |e| edge_axes(e, a, b, &rot, t, ta));
+    if edges.axis.done() {
+        return None;
+    }
+    let (depth, n_local) = if edges.axis.value < FACE_BIAS * face_depth {
+        (edges.axis.value, -rot.mul(edges.normal))
+    } else {
+        (face_depth, face_n)
+    };
+
+    // The region's boundary, a face of either body per item.
+    let region = lanes.fold(na + nb, |k| clipped_face(k, a, b, &rot, t, tol, (faces.straddle_a, faces.straddle_b)));
+    let p = region.point(t * 0.5);
     Some(Contact { normal: qa.rotate(n_local), depth, arm_i: qa.rotate(p), arm_j: qa.rotate(p - t) })
+}
+
+/// The face axes' fold: the least overlap and the faces each body straddles.
+#[derive(Clone, Copy)]
+struct FaceAxes {
+    axis: Least,
+    /// Faces of a (of the first 64) that b reaches across.
+    straddle_a: u64,
+    /// Faces of b that a reaches across.
+    straddle_b: u64,
+}
+
+impl Fold for FaceAxes {
+    const EMPTY: FaceAxes = FaceAxes { axis: Least::EMPTY, straddle_a: 0, straddle_b: 0 };
+
+    #[inline(always)]
+    fn join(self, o: FaceAxes) -> FaceAxes {
+        FaceAxes {
+            axis: self.axis.join(o.axis),
+            straddle_a: self.straddle_a | o.straddle_a,
+            straddle_b: self.straddle_b | o.straddle_b,
+        }
+    }
+
+    #[inline(always)]
+    fn done(&self) -> bool {
+        self.axis.done()
+    }
+
+    #[inline(always)]
+    fn map_words(self, f: &mut impl FnMut(u32) -> u32) -> FaceAxes {
+        FaceAxes {
+            axis: self.axis.map_words(f),
+            straddle_a: map_u64(self.straddle_a, f),
+            straddle_b: map_u64(self.straddle_b, f),
+        }
+    }
+}
+
+/// Face axis `k`: face k of a (overlap `w - min_b(n . x)`), or face `k - faces of a` of b.
+/// Normal candidates point from b to a.
+#[inline(always)]
+fn face_axis(k: usize, a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: Real) -> FaceAxes {
+    if let Some(pl) = a.faces.get(k) {
+        let (depth, reach) = face_axis_a(pl, b, rot, t);
+        let straddle_a = if reach > pl[3] - tol { bit(k) } else { 0 };
+        return FaceAxes { axis: Least::of(depth, k), straddle_a, straddle_b: 0 };
+    }
+    let g = k - a.faces.len();
+    let Some(pl) = b.faces.get(g) else { return FaceAxes::EMPTY };
+    let (_, depth, hi, w) = face_axis_b(pl, a, rot, t);
+    let straddle_b = if hi > w - tol { bit(g) } else { 0 };
+    FaceAxes { axis: Least::of(depth, k), straddle_a: 0, straddle_b }
+}
+
+/// The edge-edge axes' fold: the least overlap and its normal (b's frame).
+#[derive(Clone, Copy)]
+struct EdgeAxes {
+    axis: Least,
+    normal: Vec3,
+}
+
+impl Fold for EdgeAxes {
+    const EMPTY: EdgeAxes = EdgeAxes { axis: Least::EMPTY, normal: Vec3::ZERO };
+
+    #[inline(always)]
+    fn join(self, o: EdgeAxes) -> EdgeAxes {
+        let axis = self.axis.join(o.axis);
+        EdgeAxes { axis, normal: if axis.index == self.axis.index { self.normal } else { o.normal } }
+    }
+
+    #[inline(always)]
+    fn done(&self) -> bool {
+        self.axis.done()
+    }
+
+    #[inline(always)]
+    fn map_words(self, f: &mut impl FnMut(u32) -> u32) -> EdgeAxes {
+        EdgeAxes { axis: self.axis.map_words(f), normal: map_vec3(self.normal, f) }
+    }
+}
+
+/// The axes of edge `e` of a with every edge of b, in b's frame (a's edge data is rotated
+/// once): those cross products that are faces of the Minkowski difference.
+#[inline(always)]
+fn edge_axes(e: usize, a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, ta: Vec3) -> EdgeAxes {
+    let Some(ea) = a.edges.get(e) else { return EdgeAxes::EMPTY };
+    let (va, vb) = (vert(a, ea[0]), vert(a, ea[1]));
+    let dir = rot.mul_t(vb - va);
+    let mid = rot.mul_t((va + vb) * 0.5 - t);
+    let u1 = rot.mul_t(face_normal(a, ea[2]));
+    let u2 = rot.mul_t(face_normal(a, ea[3]));
+    let dir2 = dir.length_squared();
+    // Arcs (u1, u2) and (-m_l, -m_r) on the Gauss map, where u2 x u1 ~ -dir (a convex
+    // body with CCW loops; only signs matter) and (-m_r) x (-m_l) ~ -edir. The first
+    // test, on which side of the plane normal to a's edge b's face normals lie
+    // ((-m) . (-dir) = m . dir), is one dot product per face of b, shared by its edges.
+    let mut side = [0.0 as Real; SIDE_CACHE];
+    for (s, pl) in side.iter_mut().zip(b.faces) {
+        *s = Vec3::from4(*pl).dot(dir);
+    }
+    let side_of = |g: u16| match side.get(g as usize) {
+        Some(s) => *s,
+        None => face_normal(b, g).dot(dir),
+    };
+    let mut best = EdgeAxes::EMPTY;
+    for (j, eb) in b.edges.iter().enumerate() {
+        let cba = side_of(eb[2]);
+        if !(cba * side_of(eb[3]) < 0.0) {
+            continue;
+        }
+        let (wa, wb) = (vert(b, eb[0]), vert(b, eb[1]));
+        let edir = wb - wa;
+        let dxc = -edir;
+        let adc = u1.dot(dxc);
+        let bdc = u2.dot(dxc);
+        if !(adc * bdc < 0.0 && cba * bdc > 0.0) {
+            continue;
+        }
+        let mut n = dir.cross(edir);
+        let len2 = n.length_squared();
+        if !(len2 > PARALLEL_SIN2 * dir2 * edir.length_squared()) {
+            continue;
+        }
+        n = n * (1.0 / sqrt(len2));
+        if n.dot(mid - ta) < 0.0 {
+            n = -n;
+        }
+        // Offset between the edges with its component along a's edge removed: the
+        // computed n is least accurate along the edges when they are nearly parallel.
+        let dm = mid - (wa + wb) * 0.5;
+        let dm = dm - dir * (dm.dot(dir) / dir2);
+        let axis = Least::of(n.dot(dm), e * b.edges.len() + j);
+        if axis.done() {
+            return EdgeAxes { axis, normal: n };
+        }
+        // Indices rise along the loop: the first strict minimum is the fold's.
+        if axis.value < best.axis.value {
+            best = EdgeAxes { axis, normal: n };
+        }
+    }
+    best
 }
 
 /// `true` when the two face axes that [`contact_poly_poly`] tries first (those of the
@@ -161,7 +269,7 @@ pub fn contact_poly_poly(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b
 /// into the pair kernel's warps).
 #[inline(always)]
 pub fn poly_poly_apart(xa: Vec3, qa: Quat, a: &PolyView, xb: Vec3, qb: Quat, b: &PolyView) -> bool {
-    facing_axes(a, b, &Frame::new(xa, qa, xb, qb)).is_none()
+    facing_apart(a, b, &Frame::new(xa, qa, xb, qb))
 }
 
 /// b seen from a's body frame.
@@ -184,32 +292,14 @@ impl Frame {
     }
 }
 
-/// The face of each body turned most towards the other's centre, with its axis results
-/// ([`face_axis_a`], [`face_axis_b`]).
-struct FacingAxes {
-    fa: usize,
-    first_a: (Real, Real),
-    fb: usize,
-    first_b: (Vec3, Real, Real, Real),
-}
-
 /// Most listed pairs are apart, and the faces turned towards the other body separate them
-/// first: those two axes, or `None` when one separates (or a body has no faces). The full
+/// first: `true` when one of those two axes separates (or a body has no faces). The full
 /// search returns `None` exactly when some axis separates, so trying these two early
 /// changes no result.
 #[inline(always)]
-fn facing_axes(a: &PolyView, b: &PolyView, fr: &Frame) -> Option<FacingAxes> {
-    let fa = facing(a, fr.t);
-    let first_a = face_axis_a(a.faces.get(fa)?, b, &fr.rot, fr.t);
-    if !(first_a.0 > 0.0) {
-        return None;
-    }
-    let fb = facing(b, fr.ta);
-    let first_b = face_axis_b(b.faces.get(fb)?, a, &fr.rot, fr.t);
-    if !(first_b.1 > 0.0) {
-        return None;
-    }
-    Some(FacingAxes { fa, first_a, fb, first_b })
+fn facing_apart(a: &PolyView, b: &PolyView, fr: &Frame) -> bool {
+    let (Some(pa), Some(pb)) = (a.faces.get(facing(a, fr.t)), b.faces.get(facing(b, fr.ta))) else { return true };
+    !(face_axis_a(pa, b, &fr.rot, fr.t).0 > 0.0) || !(face_axis_b(pb, a, &fr.rot, fr.t).1 > 0.0)
 }
 
 /// The face of `p` whose normal points most along `d`: towards the other body's centre.
@@ -245,119 +335,176 @@ fn face_axis_b(pl: &[Real; 4], a: &PolyView, rot: &Mat3, t: Vec3) -> (Vec3, Real
     (m, w - lo, hi, w)
 }
 
-/// Volume centroid of a ∩ b in a's frame (see [`contact_poly_poly`]).
+/// Item `k` of the boundary of a ∩ b (a's frame): face k of a clipped to b's half-spaces,
+/// or face `k - faces of a` of b clipped to a's, as a [`Region`]. Faces that the
+/// other body does not reach across (`straddle`) add nothing. Faces of the two bodies that
+/// lie on one plane with the same orientation are counted once, as a's: b's face is
+/// skipped, and a's face is not clipped by it.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn intersection_centroid(a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: Real, sa: u64, sb: u64) -> Vec3 {
-    let mut acc = Centroid::new();
+fn clipped_face(k: usize, a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: Real, (sa, sb): (u64, u64)) -> Region {
     let mut p0 = [Vec3::ZERO; CLIP_MAX];
     let mut p1 = [Vec3::ZERO; CLIP_MAX];
-    // Faces of b (of the first 64) found coplanar with a straddled face of a: that face
-    // stands for both, and the second pass skips them.
-    let mut shared_b = 0u64;
-    // Faces of a clipped to b.
-    for (f, pl) in a.faces.iter().enumerate() {
-        if !straddled(sa, f) {
-            continue;
+    let mut region = Region::EMPTY;
+    if let Some(pl) = a.faces.get(k) {
+        if !straddled(sa, k) {
+            return region;
         }
-        let mut n = load_loop(a, f, &mut p0, |v| v);
+        let mut n = load_loop(a, k, &mut p0, |v| v);
         // a's face normal in b's frame: the parallel test needs no rotation per face of b.
         let nf_b = rot.mul_t(Vec3::from4(*pl));
         for (g, plb) in b.faces.iter().enumerate() {
-            let ng = Vec3::from4(*plb);
-            if ng.dot(nf_b) > 0.99 && coplanar(a, f, b, g, rot, t, tol) {
-                shared_b |= bit(g);
-                continue;
-            }
-            if n > 0 {
-                let m = rot.mul(ng);
-                n = clip(&mut p0, &mut p1, n, m, plb[3] + m.dot(t));
-            }
-        }
-        acc.add(&p0, n);
-    }
-    // Faces of b clipped to a, except those already covered by a coplanar face of a. (A
-    // face of a coplanar with one of b but not straddled, at the rounding edge of the
-    // test, was not counted, and b's face is: either way the plane counts once.)
-    for (g, plb) in b.faces.iter().enumerate() {
-        if !straddled(sb, g) {
-            continue;
-        }
-        let shared = if g < 64 {
-            shared_b & bit(g) != 0
-        } else {
-            // The first pass's test, with the same expressions, so both passes agree.
-            let ng = Vec3::from4(*plb);
-            a.faces.iter().enumerate().any(|(f, pl)| {
-                straddled(sa, f) && ng.dot(rot.mul_t(Vec3::from4(*pl))) > 0.99 && coplanar(a, f, b, g, rot, t, tol)
-            })
-        };
-        if shared {
-            continue;
-        }
-        let mut n = load_loop(b, g, &mut p0, |v| rot.mul(v) + t);
-        for pl in a.faces {
             if n == 0 {
                 break;
             }
-            n = clip(&mut p0, &mut p1, n, Vec3::from4(*pl), pl[3]);
+            let ng = Vec3::from4(*plb);
+            if ng.dot(nf_b) > 0.99 && coplanar(a, k, b, g, rot, t, tol) {
+                continue;
+            }
+            let m = rot.mul(ng);
+            n = clip(&mut p0, &mut p1, n, m, plb[3] + m.dot(t));
         }
-        acc.add(&p0, n);
+        region.add(&p0, n, k);
+        return region;
     }
-    acc.point(t)
+    let g = k - a.faces.len();
+    let Some(plb) = b.faces.get(g) else { return region };
+    let ng = Vec3::from4(*plb);
+    // The test above, with the same expressions, so that both sides agree.
+    let shared = a.faces.iter().enumerate().any(|(f, pl)| {
+        straddled(sa, f) && ng.dot(rot.mul_t(Vec3::from4(*pl))) > 0.99 && coplanar(a, f, b, g, rot, t, tol)
+    });
+    if !straddled(sb, g) || shared {
+        return region;
+    }
+    let mut n = load_loop(b, g, &mut p0, |v| rot.mul(v) + t);
+    for pl in a.faces {
+        if n == 0 {
+            break;
+        }
+        n = clip(&mut p0, &mut p1, n, Vec3::from4(*pl), pl[3]);
+    }
+    region.add(&p0, n, k);
+    region
 }
 
-/// Running sums of the boundary polygons of a region, relative to its first point.
-struct Centroid {
-    r: Vec3,
-    started: bool,
+/// Sums over boundary polygons of a region about its origin `o`, the first point of its
+/// first polygon (item `first`): six times the volume, the first moment, and the points'
+/// sum, count and bounds; with the area vectors' sum `s` and the moments `q` of the area
+/// vectors, which move the sums to another origin exactly. Two regions join at the origin
+/// of the lower item, so that a fold's origin is that of its first non-empty polygon, as
+/// in one pass over the faces: a point of the region, about which the tetrahedra are small
+/// and a clipped vertex computed twice, a little differently, in the two passes opens no
+/// gap whose volume counts.
+#[derive(Clone, Copy)]
+struct Region {
+    first: u32,
+    o: Vec3,
     vol6: Real,
     mom: Vec3,
+    s: Vec3,
+    /// Rows of the sum of (a + b + c) s^T over the tetrahedra.
+    q: [Vec3; 3],
     sum: Vec3,
     count: Real,
     lo: Vec3,
     hi: Vec3,
 }
 
-impl Centroid {
+impl Fold for Region {
+    const EMPTY: Region = Region {
+        first: u32::MAX,
+        o: Vec3::ZERO,
+        vol6: 0.0,
+        mom: Vec3::ZERO,
+        s: Vec3::ZERO,
+        q: [Vec3::ZERO; 3],
+        sum: Vec3::ZERO,
+        count: 0.0,
+        lo: Vec3 { x: Real::INFINITY, y: Real::INFINITY, z: Real::INFINITY },
+        hi: Vec3 { x: Real::NEG_INFINITY, y: Real::NEG_INFINITY, z: Real::NEG_INFINITY },
+    };
+
     #[inline(always)]
-    fn new() -> Self {
-        Centroid {
-            r: Vec3::ZERO,
-            started: false,
-            vol6: 0.0,
-            mom: Vec3::ZERO,
-            sum: Vec3::ZERO,
-            count: 0.0,
-            lo: Vec3::ZERO,
-            hi: Vec3::ZERO,
+    fn join(self, other: Region) -> Region {
+        let (base, o) = if self.first <= other.first { (self, other) } else { (other, self) };
+        if o.first == u32::MAX {
+            return base;
+        }
+        // o's sums about base's origin: d = base.o - o.o.
+        let d = base.o - o.o;
+        let ds = d.dot(o.s);
+        let qd = Vec3::new(o.q[0].dot(d), o.q[1].dot(d), o.q[2].dot(d));
+        Region {
+            first: base.first,
+            o: base.o,
+            vol6: base.vol6 + (o.vol6 - ds),
+            mom: base.mom + (o.mom - qd - d * (3.0 * o.vol6) + d * (3.0 * ds)),
+            s: base.s + o.s,
+            q: [
+                base.q[0] + (o.q[0] - o.s * (3.0 * d.x)),
+                base.q[1] + (o.q[1] - o.s * (3.0 * d.y)),
+                base.q[2] + (o.q[2] - o.s * (3.0 * d.z)),
+            ],
+            sum: base.sum + (o.sum - d * o.count),
+            count: base.count + o.count,
+            lo: min3(base.lo, o.lo - d),
+            hi: max3(base.hi, o.hi - d),
         }
     }
 
-    /// Adds polygon `p[..n]` (counter-clockwise seen from outside the region).
     #[inline(always)]
-    fn add(&mut self, p: &[Vec3; CLIP_MAX], n: usize) {
+    fn map_words(self, f: &mut impl FnMut(u32) -> u32) -> Region {
+        Region {
+            first: f(self.first),
+            o: map_vec3(self.o, f),
+            vol6: map_real(self.vol6, f),
+            mom: map_vec3(self.mom, f),
+            s: map_vec3(self.s, f),
+            q: [map_vec3(self.q[0], f), map_vec3(self.q[1], f), map_vec3(self.q[2], f)],
+            sum: map_vec3(self.sum, f),
+            count: map_real(self.count, f),
+            lo: map_vec3(self.lo, f),
+            hi: map_vec3(self.hi, f),
+        }
+    }
+}
+
+impl Region {
+    /// Adds polygon `p[..n]` (counter-clockwise seen from outside the region) of item `k`.
+    #[inline(always)]
+    fn add(&mut self, p: &[Vec3; CLIP_MAX], n: usize, k: usize) {
         let n = n.min(CLIP_MAX);
         if n == 0 {
             return;
         }
-        if !self.started {
-            self.started = true;
-            self.r = p[0];
+        if self.first == u32::MAX {
+            self.first = k as u32;
+            self.o = p[0];
         }
-        let a = p[0] - self.r;
-        let mut prev = a;
-        for (k, q) in p.iter().take(n).enumerate() {
-            let c = *q - self.r;
-            if k >= 2 {
-                let v = a.dot(prev.cross(c));
+        // The tetrahedra (o, p0, p[j-1], p[j]) from the polygon's own edges.
+        let a = p[0] - self.o;
+        let a3 = a * 3.0;
+        let mut prev = Vec3::ZERO;
+        for (j, q) in p.iter().take(n).enumerate() {
+            let e = *q - p[0];
+            if j >= 2 {
+                let s = prev.cross(e);
+                let v = a.dot(s);
+                let sigma = a3 + prev + e;
                 self.vol6 += v;
-                self.mom += (a + prev + c) * v;
+                self.mom += sigma * v;
+                self.s += s;
+                self.q[0] += s * sigma.x;
+                self.q[1] += s * sigma.y;
+                self.q[2] += s * sigma.z;
             }
-            prev = c;
+            prev = e;
+            let c = *q - self.o;
             self.sum += c;
             self.count += 1.0;
-            self.lo = Vec3::new(self.lo.x.min(c.x), self.lo.y.min(c.y), self.lo.z.min(c.z));
-            self.hi = Vec3::new(self.hi.x.max(c.x), self.hi.y.max(c.y), self.hi.z.max(c.z));
+            self.lo = min3(self.lo, c);
+            self.hi = max3(self.hi, c);
         }
     }
 
@@ -366,23 +513,33 @@ impl Centroid {
     #[inline(always)]
     fn point(&self, fallback: Vec3) -> Vec3 {
         if !(self.count > 0.0) {
-            return fallback * 0.5;
+            return fallback;
         }
         let mean = self.sum * (1.0 / self.count);
         let ext = self.hi - self.lo;
         // Points carry an absolute error of ~1e-7 of their coordinates (about the size of
-        // the bodies, here r's magnitude plus the extent); the volume is trusted once it is
-        // well above that error times the region's squared diameter.
-        let size =
-            ext.x.abs().max(ext.y.abs()).max(ext.z.abs()) + self.r.x.abs().max(self.r.y.abs()).max(self.r.z.abs());
+        // the bodies, here the origin's magnitude plus the extent); the volume is trusted
+        // once it is well above that error times the region's squared diameter.
+        let r = self.o;
+        let size = ext.x.abs().max(ext.y.abs()).max(ext.z.abs()) + r.x.abs().max(r.y.abs()).max(r.z.abs());
         let thr = 1e-5 * size * ext.length_squared();
         let w = if self.vol6 > 0.0 && thr > 0.0 { (self.vol6 / thr).min(1.0) } else { 0.0 };
         // A denormal volume (a sliver of a region, at the first touch) makes 0.25 / vol6
         // infinite, and a zero moment component times it NaN; its weight is nil anyway.
         let centroid = self.mom * (0.25 / self.vol6);
         let rel = if w > 0.0 && centroid.is_finite() { mean + (centroid - mean) * w } else { mean };
-        self.r + rel
+        r + rel
     }
+}
+
+#[inline(always)]
+fn min3(a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::new(a.x.min(b.x), a.y.min(b.y), a.z.min(b.z))
+}
+
+#[inline(always)]
+fn max3(a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::new(a.x.max(b.x), a.y.max(b.y), a.z.max(b.z))
 }
 
 /// Loads face `f`'s loop of `p`, mapped by `map`, into `out`; returns the count.
@@ -560,6 +717,7 @@ impl Mat3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::tests::EmulatedTile;
     use crate::math::consts::{FRAC_PI_4, SQRT_2};
     use crate::narrow_phase::test_shapes::{axis_angle, dist, reference_centroid, reference_depth, Rng, Shape};
 
@@ -849,6 +1007,39 @@ mod tests {
         );
         std::println!("orbit: {k} steps, max depth step {md:.2e}, max point step {mp:.2e} (anywhere {ma:.2e})");
         assert!(k > 1000 && mp < 15.0 * dd, "{k} {mp}");
+    }
+
+    #[test]
+    fn a_tile_of_lanes_gives_the_bits_of_one_thread() {
+        // Every lane of a GPU tile (emulated: each lane's items, then the butterfly through
+        // the words a shuffle moves) ends with the contact of one thread playing all lanes.
+        let shapes = [Shape::cube(1.0), Shape::tetra(0.9), Shape::cuboid([1.2, 0.5, 0.8]), Shape::dodecahedron(1.0)];
+        let mut rng = Rng(0x5eed_0f_7113);
+        let mut touching = 0;
+        for k in 0..400 {
+            let (a, b) = (&shapes[k % 4], &shapes[(k / 4) % 4]);
+            let (xa, qa, xb, qb) = random_pair(&mut rng, 2.2);
+            let (av, bv) = (a.view(), b.view());
+            let one = contact_poly_poly_lanes(&Serial, xa, qa, &av, xb, qb, &bv);
+            let tile = contact_poly_poly_lanes(&EmulatedTile, xa, qa, &av, xb, qb, &bv);
+            assert_eq!(one.map(bits), tile.map(bits), "case {k}");
+            assert_eq!(
+                contact(xa, qa, a, xb, qb, b).map(bits),
+                one.map(bits),
+                "case {k}: the screen changed the result"
+            );
+            touching += one.is_some() as usize;
+        }
+        assert!(touching > 50, "{touching} touching pairs of 400");
+    }
+
+    fn bits(c: Contact) -> [u64; 10] {
+        let v = [c.normal, c.arm_i, c.arm_j];
+        let mut out = [c.depth.to_bits() as u64; 10];
+        for (k, x) in v.iter().flat_map(|v| [v.x, v.y, v.z]).enumerate() {
+            out[k + 1] = x.to_bits() as u64;
+        }
+        out
     }
 
     #[test]

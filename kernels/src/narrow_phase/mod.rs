@@ -17,7 +17,7 @@ pub(crate) mod test_shapes;
 
 pub use contact_poly_edge::{contact_segment_poly, SegmentContacts};
 pub use contact_poly_plane::contact_poly_plane;
-pub use contact_poly_poly::{contact_poly_poly, edge_faces, poly_poly_apart};
+pub use contact_poly_poly::{contact_poly_poly, contact_poly_poly_lanes, edge_faces, poly_poly_apart};
 pub use contact_sphere_cone::{contact_point_cone, contact_sphere_cone};
 pub use contact_sphere_cylinder::{contact_point_cylinder, contact_sphere_cylinder};
 pub use contact_sphere_plane::contact_sphere_plane;

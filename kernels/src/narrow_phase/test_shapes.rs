@@ -126,6 +126,21 @@ impl Shape {
         Shape::hull(&[[s, s, s], [s, -s, -s], [-s, s, -s], [-s, -s, s]])
     }
 
+    /// A regular dodecahedron of circumradius `r`: the cube's corners (±1, ±1, ±1) and the
+    /// cyclic permutations of (0, ±1/φ, ±φ), scaled.
+    pub fn dodecahedron(r: f64) -> Shape {
+        let phi = (1.0 + 5f64.sqrt()) / 2.0;
+        let k = r / 3f64.sqrt();
+        let mut pts: Vec<V> = Shape::cube(k).verts.iter().map(|v| [v[0] as f64, v[1] as f64, v[2] as f64]).collect();
+        for s1 in [-1.0, 1.0] {
+            for s2 in [-1.0, 1.0] {
+                let (a, b) = (s1 * k / phi, s2 * k * phi);
+                pts.extend([[0.0, a, b], [a, b, 0.0], [b, 0.0, a]]);
+            }
+        }
+        Shape::hull(&pts)
+    }
+
     /// The tables as slices.
     pub fn view(&self) -> PolyView<'_> {
         PolyView {
