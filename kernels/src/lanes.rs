@@ -41,33 +41,48 @@ pub trait Lanes {
     fn leader(&self) -> bool;
 }
 
-/// All [`TILE`] lanes in turn, in one thread.
+/// All [`TILE`] lanes in turn, in one thread, in the order the butterfly joins them.
 pub struct Serial;
 
 impl Lanes for Serial {
     #[inline(always)]
     fn fold<T: Fold>(&self, count: usize, mut item: impl FnMut(usize) -> T) -> T {
-        let mut acc = [T::EMPTY; TILE];
-        for (l, lane) in acc.iter_mut().enumerate() {
+        const { assert!(TILE == 8, "the butterfly below is written out for 8 lanes") };
+        let mut lane = |l: usize| {
+            let mut acc = T::EMPTY;
             let mut k = l;
             while k < count {
-                *lane = lane.join(item(k));
-                if lane.done() {
-                    // Done stays done under every join below.
-                    return *lane;
+                acc = acc.join(item(k));
+                if acc.done() {
+                    break;
                 }
                 k += TILE;
             }
-        }
-        // The butterfly as lane 0 sees it: the lanes >= h hold what lanes < h hold.
-        let mut h = TILE / 2;
-        while h > 0 {
-            for l in 0..h {
-                acc[l] = acc[l].join(acc[l + h]);
+            acc
+        };
+        // The butterfly's joins as lane 0 makes them (the partner on the right), each lane
+        // folded when it is needed, so that at most three values are live; a done value
+        // stays done under every later join.
+        let mut pair = |x: usize, y: usize| {
+            let a = lane(x);
+            if a.done() {
+                return a;
             }
-            h /= 2;
+            a.join(lane(y))
+        };
+        let l04 = pair(0, 4);
+        if l04.done() {
+            return l04;
         }
-        acc[0]
+        let low = l04.join(pair(2, 6));
+        if low.done() {
+            return low;
+        }
+        let l15 = pair(1, 5);
+        if l15.done() {
+            return l15;
+        }
+        low.join(l15.join(pair(3, 7)))
     }
 
     #[inline(always)]
@@ -233,8 +248,9 @@ pub(crate) mod tests {
             Least::of(if k == 2 { 0.0 } else { values[k] }, k)
         };
         assert!(Serial.fold(values.len(), with_zero).done());
-        // Lane 0 takes items 0 and 8, lane 1 items 1 and 9, lane 2 item 2: done.
-        assert_eq!(calls, 5, "the fold went on after a done value");
+        // Lanes in the butterfly's order: lane 0 takes items 0 and 8, lane 4 item 4, lane
+        // 2 item 2: done.
+        assert_eq!(calls, 4, "the fold went on after a done value");
         assert!(EmulatedTile.fold(values.len(), |k| Least::of(if k == 7 { Real::NAN } else { values[k] }, k)).done());
     }
 }

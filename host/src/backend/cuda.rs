@@ -660,6 +660,7 @@ impl CudaBackend {
             stream.memset_zeros(&mut h.result.slice_mut(2..3)).map_err(err("force: screen"))?;
             unsafe { screen_k.launch(&self.stream, n_pairs as usize, a, pp, r, pairs, n_pairs, live, n_live, st) }
                 .map_err(err("force: screen"))?;
+            // A tile of TILE threads per pair (`blaze_kernels::lanes`).
             unsafe { pairs_k.launch(&self.stream, n_pairs as usize * TILE, a, pp, r, live, n_live, st) }
                 .map_err(err("force: pairs"))?;
         }

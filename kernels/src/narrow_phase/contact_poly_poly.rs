@@ -2,6 +2,8 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::Contact;
+use core::mem::MaybeUninit;
+
 use crate::lanes::{map_real, map_u64, map_vec3, Fold, Lanes, Least, Serial};
 use crate::math::{sqrt, Quat, Real, Vec3};
 use crate::params::PolyView;
@@ -215,13 +217,16 @@ fn edge_axes(e: usize, a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, ta: Vec3
     // body with CCW loops; only signs matter) and (-m_r) x (-m_l) ~ -edir. The first
     // test, on which side of the plane normal to a's edge b's face normals lie
     // ((-m) . (-dir) = m . dir), is one dot product per face of b, shared by its edges.
-    let mut side = [0.0 as Real; SIDE_CACHE];
+    // Not zeroed: only the entries of b's faces are written, and only those are read.
+    let mut side = [MaybeUninit::<Real>::uninit(); SIDE_CACHE];
     for (s, pl) in side.iter_mut().zip(b.faces) {
-        *s = Vec3::from4(*pl).dot(dir);
+        s.write(Vec3::from4(*pl).dot(dir));
     }
+    let cached = b.faces.len().min(SIDE_CACHE);
     let side_of = |g: u16| match side.get(g as usize) {
-        Some(s) => *s,
-        None => face_normal(b, g).dot(dir),
+        // SAFETY: the entries below `cached` were written above.
+        Some(s) if (g as usize) < cached => unsafe { s.assume_init() },
+        _ => face_normal(b, g).dot(dir),
     };
     let mut best = EdgeAxes::EMPTY;
     for (j, eb) in b.edges.iter().enumerate() {
@@ -351,17 +356,16 @@ fn clipped_face(k: usize, a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: 
             return region;
         }
         let mut n = load_loop(a, k, &mut p0, |v| v);
-        // a's face normal in b's frame: the parallel test needs no rotation per face of b.
-        let nf_b = rot.mul_t(Vec3::from4(*pl));
+        let nf = Vec3::from4(*pl);
         for (g, plb) in b.faces.iter().enumerate() {
             if n == 0 {
                 break;
             }
-            let ng = Vec3::from4(*plb);
-            if ng.dot(nf_b) > 0.99 && coplanar(a, k, b, g, rot, t, tol) {
+            // b's face normal in a's frame, for the parallel test and the clip alike.
+            let m = rot.mul(Vec3::from4(*plb));
+            if m.dot(nf) > 0.99 && coplanar(a, k, b, g, rot, t, tol) {
                 continue;
             }
-            let m = rot.mul(ng);
             n = clip(&mut p0, &mut p1, n, m, plb[3] + m.dot(t));
         }
         region.add(&p0, n, k);
@@ -369,12 +373,17 @@ fn clipped_face(k: usize, a: &PolyView, b: &PolyView, rot: &Mat3, t: Vec3, tol: 
     }
     let g = k - a.faces.len();
     let Some(plb) = b.faces.get(g) else { return region };
-    let ng = Vec3::from4(*plb);
+    if !straddled(sb, g) {
+        return region;
+    }
     // The test above, with the same expressions, so that both sides agree.
-    let shared = a.faces.iter().enumerate().any(|(f, pl)| {
-        straddled(sa, f) && ng.dot(rot.mul_t(Vec3::from4(*pl))) > 0.99 && coplanar(a, f, b, g, rot, t, tol)
-    });
-    if !straddled(sb, g) || shared {
+    let m = rot.mul(Vec3::from4(*plb));
+    let shared = a
+        .faces
+        .iter()
+        .enumerate()
+        .any(|(f, pl)| straddled(sa, f) && m.dot(Vec3::from4(*pl)) > 0.99 && coplanar(a, f, b, g, rot, t, tol));
+    if shared {
         return region;
     }
     let mut n = load_loop(b, g, &mut p0, |v| rot.mul(v) + t);

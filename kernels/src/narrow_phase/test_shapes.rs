@@ -131,7 +131,7 @@ impl Shape {
     pub fn dodecahedron(r: f64) -> Shape {
         let phi = (1.0 + 5f64.sqrt()) / 2.0;
         let k = r / 3f64.sqrt();
-        let mut pts: Vec<V> = Shape::cube(k).verts.iter().map(|v| [v[0] as f64, v[1] as f64, v[2] as f64]).collect();
+        let mut pts: Vec<V> = (0..8).map(|i| [0, 1, 2].map(|a| if i & (1 << a) == 0 { -k } else { k })).collect();
         for s1 in [-1.0, 1.0] {
             for s2 in [-1.0, 1.0] {
                 let (a, b) = (s1 * k / phi, s2 * k * phi);
