@@ -47,3 +47,11 @@ rm -f $R/dep/snapshots/polyhedra_*.vtp $R/dep/plots/*.png
 echo "== original, dodeca_box_8k"
 SEED_BUDGET_S=250 OUT=$R/original bash gpu-peer/blaze-original/run.sh dodeca_box_8k 2>&1 | tail -1
 grep -v "^#" $R/original/original.log | tail -2
+echo "== ncu: the polyhedron kernels at step 3000 of the dodecahedron impact, 188c762 and this build"
+for b in gpu-old/188c762/blaze gpu-bin/blaze; do
+  tag=$(basename $(dirname $b))
+  timeout 100 ncu --clock-control none -k "regex:(screen|pairs|gather)_poly_friction" --launch-skip 9000 --launch-count 3 \
+    --section SpeedOfLight --section Occupancy --section LaunchStats --section WarpStateStats \
+    $b run $M/dodecahedra_impact.json --device cuda --steps 3010 --no-snapshots --allow-large-dt -q --out /tmp/ncu_run --force > $R/ncu_$tag.txt 2>&1
+  echo "-- $tag"; grep -E "^  [a-z_]+_poly_friction|Duration|Registers Per|Achieved Occupancy|Compute \(SM\) Throughput|Memory Throughput|Local|Warp Cycles Per Issued|Theoretical Occupancy" $R/ncu_$tag.txt | head -40
+done
