@@ -228,7 +228,7 @@ pub(crate) mod tests {
     #[test]
     fn serial_adds_in_the_order_of_the_tiles_butterfly() {
         // Values whose sum depends on the order of the additions.
-        let v = |k: usize| Sum(((k * 7919) % 101) as Real * 1e-3 + if k % 5 == 0 { 1e4 } else { 0.0 });
+        let v = |k: usize| Sum(((k * 7919) % 101) as Real * 1e-3 + if k.is_multiple_of(5) { 1e4 } else { 0.0 });
         for count in [0, 1, 3, 8, 9, 24, 30, 61] {
             let s = Serial.fold(count, v);
             let e = EmulatedTile.fold(count, v);

@@ -1023,7 +1023,7 @@ mod tests {
         // Every lane of a GPU tile (emulated: each lane's items, then the butterfly through
         // the words a shuffle moves) ends with the contact of one thread playing all lanes.
         let shapes = [Shape::cube(1.0), Shape::tetra(0.9), Shape::cuboid([1.2, 0.5, 0.8]), Shape::dodecahedron(1.0)];
-        let mut rng = Rng(0x5eed_0f_7113);
+        let mut rng = Rng(0x005e_ed0f_7113);
         let mut touching = 0;
         for k in 0..400 {
             let (a, b) = (&shapes[k % 4], &shapes[(k / 4) % 4]);
