@@ -65,7 +65,9 @@ fn polydisperse_box() {
 }
 
 /// Cubes and spheres from interleaved lattices, thrown onto the floor under strong gravity:
-/// a pile with lasting sphere-cube and cube-cube contacts.
+/// a pile with lasting sphere-cube and cube-cube contacts. The pile is still forming until
+/// about step 4,500 (70-100 contacts from step 2,000, depending on rounding: f32 and f64
+/// differ); by step 6,000 about 200.
 #[test]
 fn spheres_and_cubes_in_contact() {
     let s = common::edited_scene("box_deposition_mixed.json", |v| {
@@ -80,7 +82,7 @@ fn spheres_and_cubes_in_contact() {
             f["velocity"] = serde_json::json!([0.0, 0.0, -1.0]);
         }
     });
-    half_matches_full(&s, 4000, 100.0);
+    half_matches_full(&s, 6000, 150.0);
 }
 
 /// Removals by a sink and insertions by a source (few contacts: this checks that the
